@@ -1,0 +1,36 @@
+//! f64 reference kernels, one module per shader, with the shader's names.
+
+pub mod channel_gain;
+pub mod phase_mm;
+
+use super::{Kernels, PhaseOutcome, PhaseSettings, PhaseTask};
+use crate::error::Result;
+use crate::model::{Gains, Links};
+
+/// The CPU backend: rayon across slots, each slot computed sequentially.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CpuKernels;
+
+impl Kernels for CpuKernels {
+    fn name(&self) -> String {
+        format!("cpu (f64, {} threads)", rayon::current_num_threads())
+    }
+
+    fn channel_gains(
+        &self,
+        links: &Links,
+        positions: &[[f64; 3]],
+        phases: &[Vec<f64>],
+    ) -> Result<Gains> {
+        Ok(channel_gain::channel_gains(links, positions, phases))
+    }
+
+    fn phase_mm(
+        &self,
+        links: &Links,
+        tasks: &[PhaseTask],
+        settings: &PhaseSettings,
+    ) -> Result<Vec<PhaseOutcome>> {
+        Ok(phase_mm::phase_mm(links, tasks, settings))
+    }
+}

@@ -1,0 +1,114 @@
+//! CPU twin of `shaders/phase_mm.wgsl`: per slot, Dinkelbach on the SINR ratio with the
+//! closed-form MM update (the paper's Algorithm 1).
+//!
+//! With v_i = e^{jθ_i}, everything scaled by 1/σ and the device power set to 1 W (the optimal
+//! phases do not depend on it), the slot's signal and jamming amplitudes are
+//! s_k = c_k + x_kᵀv and s_j = c_j + x_jᵀv, with c the direct links and x_i the cascades
+//! conj(h_xr[i]) h_ru[i] (times √p_j for the jammer). Dinkelbach with η = (|s_j|² + 1)/|s_k|²
+//! minimizes |s_j|² + 1 − η|s_k|² = vᴴΦv + 2Re(vᴴβ) + const, Φ = x̄_j x_jᵀ − η x̄_k x_kᵀ.
+//! Majorizing vᴴΦv by λ_max(Φ)‖v‖² − 2Re(vᴴ(λ_max I − Φ)ṽ) + const leaves
+//! max Re(vᴴω) with ω = (λ_max I − Φ)ṽ − β, which simplifies to
+//! ω = λ_max ṽ + η x̄_k s_k − x̄_j s_j, maximized by v_i = e^{+j arg ω_i} (MODEL.md errata).
+//! Φ has rank two, so λ_max is the largest eigenvalue of diag(1, −η)·Gram([x̄_j, x̄_k]):
+//! O(M) per iteration. Each iteration cannot lower the SINR (MM on the Dinkelbach function,
+//! which is zero at ṽ).
+
+use num_complex::Complex64;
+use rayon::prelude::*;
+
+use crate::backend::{PhaseOutcome, PhaseSettings, PhaseTask};
+use crate::model::Links;
+use crate::model::channel::Source;
+
+/// Largest eigenvalue of x̄_j x_jᵀ − η x̄_k x_kᵀ from the Gram entries
+/// ‖x_j‖², ‖x_k‖² and x_jᵀ x̄_k.
+pub fn lambda_max(norm_j: f64, norm_k: f64, cross: Complex64, eta: f64) -> f64 {
+    let trace = norm_j - eta * norm_k;
+    let det = -eta * (norm_j * norm_k - cross.norm_sqr()).max(0.0);
+    0.5 * trace + (0.25 * trace * trace - det).sqrt()
+}
+
+/// One slot's phase sub-problem, solved in place of the shader's workgroup.
+pub fn solve_slot(links: &Links, task: &PhaseTask, settings: &PhaseSettings) -> PhaseOutcome {
+    let m = links.elements();
+    let sigma = links.noise_w.sqrt();
+    let jam = links.jammer_power_w.sqrt() / sigma;
+    let source = Source::Device(task.device);
+    let c_k = links.direct(source, &task.position) / sigma;
+    let c_j = links.direct(Source::Jammer, &task.position) * jam;
+    if m == 0 {
+        return PhaseOutcome {
+            phases: Vec::new(),
+            ratio: c_k.norm_sqr() / (c_j.norm_sqr() + 1.0),
+            iterations: 0,
+        };
+    }
+    let mut h_ru = vec![Complex64::new(0.0, 0.0); m];
+    links.irs_uav(&task.position, &mut h_ru);
+    let mut x_k = vec![Complex64::new(0.0, 0.0); m];
+    let mut x_j = vec![Complex64::new(0.0, 0.0); m];
+    links.cascade(source, &h_ru, &mut x_k);
+    links.cascade(Source::Jammer, &h_ru, &mut x_j);
+    x_k.iter_mut().for_each(|x| *x /= sigma);
+    x_j.iter_mut().for_each(|x| *x *= jam);
+
+    let mut v: Vec<Complex64> = if task.init.len() == m {
+        task.init
+            .iter()
+            .map(|&t| Complex64::from_polar(1.0, t))
+            .collect()
+    } else {
+        // Co-phasing every cascade with the direct link: optimal without a jammer.
+        x_k.iter()
+            .map(|x| Complex64::from_polar(1.0, c_k.arg() - x.arg()))
+            .collect()
+    };
+    let norm_k: f64 = x_k.iter().map(|x| x.norm_sqr()).sum();
+    let norm_j: f64 = x_j.iter().map(|x| x.norm_sqr()).sum();
+    let cross: Complex64 = x_j.iter().zip(&x_k).map(|(a, b)| a * b.conj()).sum();
+
+    let amplitudes = |v: &[Complex64]| -> (Complex64, Complex64) {
+        let s_k = c_k + x_k.iter().zip(v).map(|(x, v)| x * v).sum::<Complex64>();
+        let s_j = c_j + x_j.iter().zip(v).map(|(x, v)| x * v).sum::<Complex64>();
+        (s_k, s_j)
+    };
+    let ratio_of = |s_k: Complex64, s_j: Complex64| s_k.norm_sqr() / (s_j.norm_sqr() + 1.0);
+
+    let (mut s_k, mut s_j) = amplitudes(&v);
+    let mut ratio = ratio_of(s_k, s_j);
+    let mut iterations = 0;
+    let mut next = v.clone();
+    while iterations < settings.max_iterations && ratio > 0.0 {
+        let eta = 1.0 / ratio;
+        let lambda = lambda_max(norm_j, norm_k, cross, eta);
+        for i in 0..m {
+            let omega = lambda * v[i] + eta * x_k[i].conj() * s_k - x_j[i].conj() * s_j;
+            let r = omega.norm();
+            next[i] = if r > 0.0 { omega / r } else { v[i] };
+        }
+        let (nk, nj) = amplitudes(&next);
+        let new_ratio = ratio_of(nk, nj);
+        iterations += 1;
+        if new_ratio < ratio {
+            break; // rounding at a fixed point; keep the better iterate
+        }
+        std::mem::swap(&mut v, &mut next);
+        let gain = new_ratio - ratio;
+        (s_k, s_j, ratio) = (nk, nj, new_ratio);
+        if gain <= settings.tolerance * ratio {
+            break;
+        }
+    }
+    PhaseOutcome {
+        phases: v.iter().map(|z| z.arg()).collect(),
+        ratio,
+        iterations,
+    }
+}
+
+pub fn phase_mm(links: &Links, tasks: &[PhaseTask], settings: &PhaseSettings) -> Vec<PhaseOutcome> {
+    tasks
+        .par_iter()
+        .map(|t| solve_slot(links, t, settings))
+        .collect()
+}

@@ -1,0 +1,79 @@
+//! The two data-parallel kernels behind one seam: channel gains of all slots and the
+//! Dinkelbach-MM phase update of all slots. The CPU implementation (f64, rayon across slots)
+//! is the reference every other backend is compared against.
+
+pub mod cpu;
+
+use crate::error::Result;
+use crate::model::{Gains, Links};
+
+/// One phase sub-problem: the slot's UAV position, the device to serve, and a start.
+#[derive(Clone, Debug)]
+pub struct PhaseTask {
+    pub position: [f64; 3],
+    pub device: usize,
+    /// Starting phases (M entries), or empty to start from co-phasing with the direct link.
+    pub init: Vec<f64>,
+}
+
+/// Stopping rule of the per-slot Dinkelbach-MM iterations.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhaseSettings {
+    pub max_iterations: u32,
+    /// Stop a slot once an iteration raises its SINR by less than this fraction.
+    pub tolerance: f64,
+}
+
+impl Default for PhaseSettings {
+    fn default() -> Self {
+        PhaseSettings {
+            max_iterations: 400,
+            tolerance: 1e-7,
+        }
+    }
+}
+
+/// Result of one phase sub-problem.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhaseOutcome {
+    pub phases: Vec<f64>,
+    /// g_k / (p_j g_j + σ²): the SINR per watt of device power.
+    pub ratio: f64,
+    pub iterations: u32,
+}
+
+/// The kernels a backend provides. Results must not depend on thread count or chunking.
+pub trait Kernels: Send + Sync {
+    /// Human-readable name of the backend and adapter.
+    fn name(&self) -> String;
+
+    /// g_k[n] for every device and g_j[n] for the jammer, the UAV at `positions[n]` with
+    /// phases `phases[n]`.
+    fn channel_gains(
+        &self,
+        links: &Links,
+        positions: &[[f64; 3]],
+        phases: &[Vec<f64>],
+    ) -> Result<Gains>;
+
+    /// Solves every phase task: maximize g_k / (p_j g_j + σ²) over unit-modulus phases.
+    fn phase_mm(
+        &self,
+        links: &Links,
+        tasks: &[PhaseTask],
+        settings: &PhaseSettings,
+    ) -> Result<Vec<PhaseOutcome>>;
+}
+
+/// Which backend a command runs on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BackendKind {
+    Cpu,
+}
+
+/// Builds the kernels for a backend choice.
+pub fn create(kind: BackendKind) -> Result<Box<dyn Kernels>> {
+    match kind {
+        BackendKind::Cpu => Ok(Box::new(cpu::CpuKernels)),
+    }
+}

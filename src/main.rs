@@ -1,0 +1,185 @@
+//! The `irs-uav` command line. Only this file decides exit codes: 0 success, 2 invalid
+//! input, 1 solver failure (after writing the best feasible solution).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+use irs_uav::output;
+use irs_uav::solve::Status;
+use irs_uav::{BackendKind, Baseline, Error, Scenario, SolveOptions, backend};
+
+#[derive(Parser)]
+#[command(
+    name = "irs-uav",
+    version,
+    about = "Energy-efficient IRS-aided UAV data collection under jamming"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Optimize trajectory, IRS phases, powers and schedule; print a summary and write
+    /// DIR/solution.json and DIR/trajectory.csv.
+    Solve(SolveArgs),
+    /// Print a scenario (a preset or a file, with overrides) as TOML.
+    Scenario(ScenarioArgs),
+}
+
+#[derive(Args)]
+struct ScenarioSource {
+    /// A preset (paper-a: remote jammer, paper-b: local jammer) or a TOML file.
+    #[arg(
+        long = "scenario",
+        value_name = "PRESET|FILE.toml",
+        default_value = "paper-a"
+    )]
+    scenario: String,
+    /// Override one scenario field, e.g. --set jammer_power_dbm=35 or
+    /// --set propulsion.air_density=1.2 (values are TOML).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+#[derive(Args)]
+struct ScenarioArgs {
+    /// A preset name or a TOML file.
+    #[arg(value_name = "PRESET|FILE.toml", default_value = "paper-a")]
+    scenario: String,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum BaselineArg {
+    /// The full alternating optimization.
+    None,
+    /// Straight flight at constant speed.
+    Straight,
+    /// Fixed random IRS phases.
+    RandomPhases,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum BackendArg {
+    /// f64 reference kernels on the CPU (rayon).
+    Cpu,
+}
+
+#[derive(Args)]
+struct SolveArgs {
+    #[command(flatten)]
+    source: ScenarioSource,
+    /// Solve without the IRS (M = 0), the paper's "w/o IRS" benchmark.
+    #[arg(long)]
+    no_irs: bool,
+    /// Solve a baseline design instead of the full method.
+    #[arg(long, value_enum, default_value = "none")]
+    baseline: BaselineArg,
+    /// Seed of the random phases of --baseline random-phases.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Compute backend for the data-parallel kernels.
+    #[arg(long, value_enum, default_value = "cpu")]
+    backend: BackendArg,
+    /// Directory for solution.json and trajectory.csv.
+    #[arg(long, value_name = "DIR", default_value = "out")]
+    out: PathBuf,
+    /// Relative EE change below which the alternation stops.
+    #[arg(long, default_value_t = 1e-4)]
+    tolerance: f64,
+    /// Cap on alternating iterations.
+    #[arg(long, default_value_t = 60)]
+    max_iterations: usize,
+}
+
+fn load(spec: &str, overrides: &[String]) -> irs_uav::Result<Scenario> {
+    let base = if spec.ends_with(".toml") || std::path::Path::new(spec).is_file() {
+        let text = std::fs::read_to_string(spec).map_err(|source| Error::Io {
+            path: spec.to_string(),
+            source,
+        })?;
+        Scenario::from_toml_str(&text)?
+    } else {
+        Scenario::preset(spec)?
+    };
+    base.with_overrides(overrides)
+}
+
+fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
+    let mut scenario = load(&args.source.scenario, &args.source.set)?;
+    if args.no_irs {
+        scenario = scenario.without_irs();
+    }
+    if !(args.tolerance.is_finite() && args.tolerance >= 0.0) {
+        return Err(Error::InvalidParameter {
+            name: "--tolerance".into(),
+            value: args.tolerance.to_string(),
+            allowed: ">= 0".into(),
+        });
+    }
+    let kernels = backend::create(match args.backend {
+        BackendArg::Cpu => BackendKind::Cpu,
+    })?;
+    let options = SolveOptions {
+        tolerance: args.tolerance,
+        max_iterations: args.max_iterations,
+        baseline: match args.baseline {
+            BaselineArg::None => Baseline::None,
+            BaselineArg::Straight => Baseline::StraightLine,
+            BaselineArg::RandomPhases => Baseline::RandomPhases { seed: args.seed },
+        },
+        ..SolveOptions::default()
+    };
+    let solution = irs_uav::solve(&scenario, kernels.as_ref(), &options)?;
+    output::write_solution(&args.out, &solution)?;
+    let m = &solution.metrics;
+    println!("backend            {}", solution.backend);
+    println!("IRS elements       {}", scenario.elements());
+    println!(
+        "energy efficiency  {:.4} kbit/J",
+        m.energy_efficiency_bits_per_j / 1e3
+    );
+    println!("throughput         {:.4} Mbit", m.throughput_bits / 1e6);
+    println!("energy             {:.2} J", m.energy_j);
+    println!(
+        "flight length      {:.2} m",
+        solution.design.flight_length_m()
+    );
+    println!("iterations         {}", solution.history.len() - 1);
+    println!("wall time          {:.3} s", solution.wall_time_s);
+    println!("status             {:?}", solution.status);
+    println!(
+        "wrote              {}",
+        args.out.join("solution.json").display()
+    );
+    Ok(match solution.status {
+        Status::Failed(msg) => {
+            eprintln!("error: solver failed: {msg} (best feasible design written)");
+            ExitCode::from(1)
+        }
+        _ => ExitCode::SUCCESS,
+    })
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Solve(args) => run_solve(args),
+        Command::Scenario(args) => load(&args.scenario, &args.set).map(|s| {
+            print!("{}", s.to_toml_string());
+            ExitCode::SUCCESS
+        }),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(if e.is_invalid_input() { 2 } else { 1 })
+        }
+    }
+}

@@ -1,0 +1,147 @@
+//! Line-of-sight channels, the IRS cascade, gains and SINR (MODEL.md, "Channels").
+
+use num_complex::Complex64;
+
+use super::geometry::{IrsArray, distance};
+use crate::scenario::Scenario;
+
+/// Who transmits toward the UAV.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Source {
+    Device(usize),
+    Jammer,
+}
+
+/// Everything about the links that does not depend on the UAV: the geometry, ρ, λ, the
+/// device–IRS and jammer–IRS responses (computed once per scenario), noise and jammer power.
+#[derive(Clone, Debug)]
+pub struct Links {
+    pub ref_gain: f64,
+    pub wavelength_m: f64,
+    pub irs: IrsArray,
+    pub devices: Vec<[f64; 3]>,
+    pub jammer: [f64; 3],
+    /// h_kr for each device k: √ρ / D_k · a(q_k), M entries.
+    pub device_irs: Vec<Vec<Complex64>>,
+    /// h_jr: √ρ / D_j · a(q_j).
+    pub jammer_irs: Vec<Complex64>,
+    pub noise_w: f64,
+    pub jammer_power_w: f64,
+}
+
+/// Gains of all slots: `device[k][n]` = g_k[n], `jammer[n]` = g_j[n].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Gains {
+    pub device: Vec<Vec<f64>>,
+    pub jammer: Vec<f64>,
+}
+
+impl Links {
+    pub fn new(scenario: &Scenario) -> Links {
+        let irs = IrsArray {
+            position: scenario.irs_position,
+            elements_x: scenario.irs_elements_x as usize,
+            elements_z: scenario.irs_elements_z as usize,
+            spacing_m: scenario.irs_spacing_m,
+            wavelength_m: scenario.wavelength_m,
+        };
+        let ref_gain = scenario.ref_gain();
+        let to_irs = |p: &[f64; 3]| {
+            let mut h = vec![Complex64::new(0.0, 0.0); irs.elements()];
+            if !h.is_empty() {
+                let d = irs.response(p, &mut h);
+                let amplitude = ref_gain.sqrt() / d;
+                h.iter_mut().for_each(|x| *x *= amplitude);
+            }
+            h
+        };
+        Links {
+            ref_gain,
+            wavelength_m: scenario.wavelength_m,
+            device_irs: scenario.device_positions.iter().map(to_irs).collect(),
+            jammer_irs: to_irs(&scenario.jammer_position),
+            irs,
+            devices: scenario.device_positions.clone(),
+            jammer: scenario.jammer_position,
+            noise_w: scenario.noise_w(),
+            jammer_power_w: scenario.jammer_power_w(),
+        }
+    }
+
+    pub fn elements(&self) -> usize {
+        self.irs.elements()
+    }
+
+    pub fn position(&self, source: Source) -> &[f64; 3] {
+        match source {
+            Source::Device(k) => &self.devices[k],
+            Source::Jammer => &self.jammer,
+        }
+    }
+
+    /// h_xr: the source–IRS response.
+    pub fn source_irs(&self, source: Source) -> &[Complex64] {
+        match source {
+            Source::Device(k) => &self.device_irs[k],
+            Source::Jammer => &self.jammer_irs,
+        }
+    }
+
+    /// Direct link h = √ρ / D · exp(−j2πD/λ) from `source` to the UAV at `uav`.
+    pub fn direct(&self, source: Source, uav: &[f64; 3]) -> Complex64 {
+        let d = distance(self.position(source), uav);
+        Complex64::from_polar(
+            self.ref_gain.sqrt() / d,
+            -2.0 * std::f64::consts::PI * d / self.wavelength_m,
+        )
+    }
+
+    /// h_ru = √ρ / D · a(q) for the UAV at `uav`, into `out` (M entries).
+    pub fn irs_uav(&self, uav: &[f64; 3], out: &mut [Complex64]) {
+        if out.is_empty() {
+            return;
+        }
+        let d = self.irs.response(uav, out);
+        let amplitude = self.ref_gain.sqrt() / d;
+        out.iter_mut().for_each(|x| *x *= amplitude);
+    }
+
+    /// The per-element cascade b[i] = conj(h_xr[i]) · h_ru[i]; the cascaded term is
+    /// Σ_i e^{jθ_i} b[i].
+    pub fn cascade(&self, source: Source, irs_uav: &[Complex64], out: &mut [Complex64]) {
+        for ((o, h_xr), h_ru) in out.iter_mut().zip(self.source_irs(source)).zip(irs_uav) {
+            *o = h_xr.conj() * h_ru;
+        }
+    }
+
+    /// The total channel h_xu + Σ_i conj(h_xr[i]) e^{jθ_i} h_ru[i], given h_ru.
+    pub fn total_channel(
+        &self,
+        source: Source,
+        uav: &[f64; 3],
+        irs_uav: &[Complex64],
+        phases: &[f64],
+    ) -> Complex64 {
+        let cascaded: Complex64 = self
+            .source_irs(source)
+            .iter()
+            .zip(irs_uav)
+            .zip(phases)
+            .map(|((h_xr, h_ru), &theta)| h_xr.conj() * Complex64::from_polar(1.0, theta) * h_ru)
+            .sum();
+        self.direct(source, uav) + cascaded
+    }
+
+    /// g = |h_xu + h_xr^H Γ h_ru|² for one UAV position and phase vector (M phases, or
+    /// none when there is no IRS).
+    pub fn gain(&self, source: Source, uav: &[f64; 3], phases: &[f64]) -> f64 {
+        let mut irs_uav = vec![Complex64::new(0.0, 0.0); self.elements()];
+        self.irs_uav(uav, &mut irs_uav);
+        self.total_channel(source, uav, &irs_uav, phases).norm_sqr()
+    }
+
+    /// SINR = p g_k / (p_j g_j + σ²).
+    pub fn sinr(&self, power_w: f64, device_gain: f64, jammer_gain: f64) -> f64 {
+        power_w * device_gain / (self.jammer_power_w * jammer_gain + self.noise_w)
+    }
+}

@@ -1,0 +1,43 @@
+//! Positions, distances and the far-field response of the IRS's uniform planar array.
+
+use num_complex::Complex64;
+
+pub use crate::scenario::distance;
+
+/// The IRS: a uniform planar array in the x–z plane, element i = i_x · M_z + i_z.
+#[derive(Clone, Debug)]
+pub struct IrsArray {
+    pub position: [f64; 3],
+    pub elements_x: usize,
+    pub elements_z: usize,
+    pub spacing_m: f64,
+    pub wavelength_m: f64,
+}
+
+impl IrsArray {
+    pub fn elements(&self) -> usize {
+        self.elements_x * self.elements_z
+    }
+
+    /// Distance to `p` and the steering vector a(p) (MODEL.md, "Geometry of the IRS"):
+    /// a(p)[i] = exp(−j2πD/λ) · exp(−j2πd(i_x φ_x + i_z φ_z)/λ).
+    pub fn response(&self, p: &[f64; 3], out: &mut [Complex64]) -> f64 {
+        debug_assert_eq!(out.len(), self.elements());
+        let r = &self.position;
+        let dist = distance(p, r);
+        let phi_x = (p[0] - r[0]) / dist;
+        let phi_z = (p[2] - r[2]) / dist;
+        let k = 2.0 * std::f64::consts::PI / self.wavelength_m;
+        let common = Complex64::from_polar(1.0, -k * dist);
+        let step_x = -k * self.spacing_m * phi_x;
+        let step_z = -k * self.spacing_m * phi_z;
+        for ix in 0..self.elements_x {
+            let ux = common * Complex64::from_polar(1.0, step_x * ix as f64);
+            let row = &mut out[ix * self.elements_z..(ix + 1) * self.elements_z];
+            for (iz, slot) in row.iter_mut().enumerate() {
+                *slot = ux * Complex64::from_polar(1.0, step_z * iz as f64);
+            }
+        }
+        dist
+    }
+}

@@ -1,0 +1,86 @@
+//! Throughput, flight energy and energy efficiency of a complete design.
+
+use serde::{Deserialize, Serialize};
+
+use super::channel::{Gains, Links};
+use super::propulsion;
+use crate::scenario::Scenario;
+
+/// A complete design: trajectory Q, schedule U, powers P and IRS phases Γ.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Design {
+    /// N+1 waypoints q[0..N].
+    pub trajectory: Vec<[f64; 3]>,
+    /// The device served in each of the N slots.
+    pub schedule: Vec<usize>,
+    /// `power_w[k][n]`: zero wherever device k is not scheduled.
+    pub power_w: Vec<Vec<f64>>,
+    /// `irs_phases_rad[n]`: the M phases of slot n (empty with no IRS).
+    pub irs_phases_rad: Vec<Vec<f64>>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Metrics {
+    pub energy_efficiency_bits_per_j: f64,
+    pub throughput_bits: f64,
+    pub energy_j: f64,
+}
+
+/// Metrics plus the per-slot figures they come from.
+#[derive(Clone, Debug)]
+pub struct Evaluation {
+    pub metrics: Metrics,
+    pub sinr: Vec<f64>,
+    pub slot_bits: Vec<f64>,
+}
+
+impl Design {
+    /// Straight flight from start to end at constant speed, no device scheduled power yet.
+    pub fn straight_line(scenario: &Scenario) -> Vec<[f64; 3]> {
+        let n = scenario.slots();
+        (0..=n)
+            .map(|i| {
+                let t = i as f64 / n as f64;
+                std::array::from_fn(|a| {
+                    scenario.start[a] + t * (scenario.end[a] - scenario.start[a])
+                })
+            })
+            .collect()
+    }
+
+    /// Horizontal flight length Σ ‖q[n] − q[n−1]‖ in m.
+    pub fn flight_length_m(&self) -> f64 {
+        self.trajectory
+            .windows(2)
+            .map(|w| crate::scenario::distance(&w[0], &w[1]))
+            .sum()
+    }
+}
+
+/// Bits per slot for a given SINR: Δt B log2(1 + SINR).
+pub fn slot_bits(scenario: &Scenario, sinr: f64) -> f64 {
+    scenario.slot_s * scenario.bandwidth_hz * (1.0 + sinr).log2()
+}
+
+/// Evaluates a design from the gains of its own trajectory and phases.
+pub fn evaluate(scenario: &Scenario, links: &Links, design: &Design, gains: &Gains) -> Evaluation {
+    let sinr: Vec<f64> = design
+        .schedule
+        .iter()
+        .enumerate()
+        .map(|(n, &k)| links.sinr(design.power_w[k][n], gains.device[k][n], gains.jammer[n]))
+        .collect();
+    let slot_bits: Vec<f64> = sinr.iter().map(|&s| slot_bits(scenario, s)).collect();
+    let throughput_bits: f64 = slot_bits.iter().sum();
+    let energy_j =
+        propulsion::flight_energy_j(&scenario.propulsion, &design.trajectory, scenario.slot_s);
+    Evaluation {
+        metrics: Metrics {
+            energy_efficiency_bits_per_j: throughput_bits / energy_j,
+            throughput_bits,
+            energy_j,
+        },
+        sinr,
+        slot_bits,
+    }
+}

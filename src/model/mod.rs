@@ -1,0 +1,9 @@
+//! The exact f64 physics of MODEL.md: the single source of truth for every reported figure.
+
+pub mod channel;
+pub mod geometry;
+pub mod metrics;
+pub mod propulsion;
+
+pub use channel::{Gains, Links};
+pub use metrics::{Design, Evaluation, Metrics};

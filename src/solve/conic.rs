@@ -1,0 +1,158 @@
+//! Convex sub-problems as data: a small builder of clarabel's (P, q, A, b, cones).
+//!
+//! Each cone constraint is a list of affine expressions e_r = c_r + Σ a_ri x_i that must lie
+//! in the cone; clarabel's form A x + s = b, s ∈ K is then b = c, A = −a, rows in cone order.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+
+use crate::error::{Error, Result};
+
+/// An affine expression c + Σ a_i x_i.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Affine {
+    pub constant: f64,
+    pub terms: Vec<(usize, f64)>,
+}
+
+impl Affine {
+    pub fn constant(c: f64) -> Affine {
+        Affine {
+            constant: c,
+            terms: Vec::new(),
+        }
+    }
+
+    pub fn var(i: usize, a: f64) -> Affine {
+        Affine {
+            constant: 0.0,
+            terms: vec![(i, a)],
+        }
+    }
+
+    pub fn add(&mut self, i: usize, a: f64) -> &mut Affine {
+        if a != 0.0 {
+            self.terms.push((i, a));
+        }
+        self
+    }
+
+    pub fn with(mut self, i: usize, a: f64) -> Affine {
+        self.add(i, a);
+        self
+    }
+
+    pub fn eval(&self, x: &[f64]) -> f64 {
+        self.constant + self.terms.iter().map(|&(i, a)| a * x[i]).sum::<f64>()
+    }
+}
+
+/// minimize ½ xᵀPx + qᵀx subject to the cone constraints.
+#[derive(Clone, Debug)]
+pub struct ConicProblem {
+    vars: usize,
+    quadratic: Vec<(usize, usize, f64)>,
+    linear: Vec<f64>,
+    rows: Vec<Affine>,
+    cones: Vec<SupportedConeT<f64>>,
+}
+
+impl ConicProblem {
+    pub fn new(vars: usize) -> ConicProblem {
+        ConicProblem {
+            vars,
+            quadratic: Vec::new(),
+            linear: vec![0.0; vars],
+            rows: Vec::new(),
+            cones: Vec::new(),
+        }
+    }
+
+    pub fn add_var(&mut self) -> usize {
+        self.vars += 1;
+        self.linear.push(0.0);
+        self.vars - 1
+    }
+
+    pub fn vars(&self) -> usize {
+        self.vars
+    }
+
+    pub fn add_linear(&mut self, i: usize, c: f64) {
+        self.linear[i] += c;
+    }
+
+    /// Adds c · x_i² to the objective.
+    pub fn add_square(&mut self, i: usize, c: f64) {
+        self.quadratic.push((i, i, 2.0 * c));
+    }
+
+    pub fn add_cone(&mut self, cone: SupportedConeT<f64>, rows: Vec<Affine>) {
+        debug_assert_eq!(cone_dim(&cone), rows.len());
+        self.cones.push(cone);
+        self.rows.extend(rows);
+    }
+
+    /// Solves; accepts `Solved` and `AlmostSolved` only.
+    pub fn solve(&self, stage: &'static str) -> Result<Vec<f64>> {
+        let n = self.vars;
+        let (pi, pj, pv) = self.quadratic.iter().fold(
+            (Vec::new(), Vec::new(), Vec::new()),
+            |(mut i, mut j, mut v), &(a, b, c)| {
+                i.push(a.min(b));
+                j.push(a.max(b));
+                v.push(c);
+                (i, j, v)
+            },
+        );
+        let p = CscMatrix::new_from_triplets(n, n, pi, pj, pv);
+        let (mut ai, mut aj, mut av) = (Vec::new(), Vec::new(), Vec::new());
+        let mut b = Vec::with_capacity(self.rows.len());
+        for (r, row) in self.rows.iter().enumerate() {
+            for &(i, a) in &row.terms {
+                ai.push(r);
+                aj.push(i);
+                av.push(-a);
+            }
+            b.push(row.constant);
+        }
+        let a = CscMatrix::new_from_triplets(self.rows.len(), n, ai, aj, av);
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(200)
+            .build()
+            .map_err(|e| Error::SolverFailed {
+                stage,
+                status: format!("settings: {e:?}"),
+            })?;
+        let mut solver = DefaultSolver::new(&p, &self.linear, &a, &b, &self.cones, settings)
+            .map_err(|e| Error::SolverFailed {
+                stage,
+                status: format!("setup: {e}"),
+            })?;
+        solver.solve();
+        let solution = &solver.solution;
+        match solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(solution.x.clone()),
+            status => Err(Error::SolverFailed {
+                stage,
+                status: format!(
+                    "{status:?} (primal residual {:.2e}, dual residual {:.2e})",
+                    solution.r_prim, solution.r_dual
+                ),
+            }),
+        }
+    }
+}
+
+fn cone_dim(cone: &SupportedConeT<f64>) -> usize {
+    match cone {
+        SupportedConeT::ZeroConeT(n)
+        | SupportedConeT::NonnegativeConeT(n)
+        | SupportedConeT::SecondOrderConeT(n) => *n,
+        SupportedConeT::ExponentialConeT() | SupportedConeT::PowerConeT(_) => 3,
+        _ => unimplemented!("cone not used by this crate"),
+    }
+}

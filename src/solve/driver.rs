@@ -1,0 +1,455 @@
+//! The alternating optimization (the paper's Algorithm 2): power → schedule → phases →
+//! trajectory, every candidate evaluated on the exact model and kept only if the EE does not
+//! fall, so the recorded EE never decreases.
+
+use std::time::Instant;
+
+use rand::{Rng, SeedableRng};
+use serde::Serialize;
+
+use super::trajectory::{self, DinkelbachSettings};
+use super::{phase, power, schedule};
+use crate::backend::{Kernels, PhaseSettings};
+use crate::error::{Error, Result};
+use crate::model::metrics::{self, Design, Evaluation, Metrics};
+use crate::model::{Gains, Links};
+use crate::scenario::Scenario;
+
+/// The designs users compare the full method with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Baseline {
+    /// The full alternating optimization.
+    None,
+    /// Straight flight at constant speed; phases, powers and schedule optimized.
+    StraightLine,
+    /// Optimized trajectory, powers and schedule with fixed random IRS phases.
+    RandomPhases { seed: u64 },
+}
+
+#[derive(Clone, Debug)]
+pub struct SolveOptions {
+    /// Stop when the relative EE change of an iteration falls below this.
+    pub tolerance: f64,
+    pub max_iterations: usize,
+    pub phase: PhaseSettings,
+    pub dinkelbach: DinkelbachSettings,
+    pub baseline: Baseline,
+    /// Trust-region radius of the first trajectory step (default: one slot at V_max).
+    pub initial_trust_radius_m: Option<f64>,
+    /// Trajectory proposals tried per iteration before giving up on it.
+    pub trajectory_attempts: usize,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        SolveOptions {
+            tolerance: 1e-4,
+            max_iterations: 60,
+            phase: PhaseSettings::default(),
+            dinkelbach: DinkelbachSettings::default(),
+            baseline: Baseline::None,
+            initial_trust_radius_m: None,
+            trajectory_attempts: 4,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct IterationRecord {
+    pub iteration: usize,
+    pub energy_efficiency_bits_per_j: f64,
+    pub throughput_bits: f64,
+    pub energy_j: f64,
+    pub trust_radius_m: f64,
+    /// The blocks whose result was kept this iteration.
+    pub accepted: Vec<&'static str>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", content = "message", rename_all = "kebab-case")]
+pub enum Status {
+    Converged,
+    IterationLimit,
+    /// A sub-problem failed for good; the design is the best feasible one found before.
+    Failed(String),
+}
+
+#[derive(Clone, Debug)]
+pub struct Solution {
+    pub scenario: Scenario,
+    pub design: Design,
+    pub metrics: Metrics,
+    pub history: Vec<IterationRecord>,
+    pub status: Status,
+    pub backend: String,
+    pub baseline: Baseline,
+    pub wall_time_s: f64,
+}
+
+struct State<'a> {
+    scenario: &'a Scenario,
+    links: Links,
+    kernels: &'a dyn Kernels,
+    options: &'a SolveOptions,
+    design: Design,
+    eval: Evaluation,
+    gains: Gains,
+}
+
+impl State<'_> {
+    fn evaluate(&self, design: &Design) -> Result<(Evaluation, Gains)> {
+        let gains = self.kernels.channel_gains(
+            &self.links,
+            &design.trajectory[1..],
+            &design.irs_phases_rad,
+        )?;
+        Ok((
+            metrics::evaluate(self.scenario, &self.links, design, &gains),
+            gains,
+        ))
+    }
+
+    fn ee(&self) -> f64 {
+        self.eval.metrics.energy_efficiency_bits_per_j
+    }
+
+    /// Keeps `design` if its EE is not below the current one.
+    fn offer(&mut self, design: Design) -> Result<bool> {
+        let (eval, gains) = self.evaluate(&design)?;
+        if eval.metrics.energy_efficiency_bits_per_j >= self.ee() {
+            (self.design, self.eval, self.gains) = (design, eval, gains);
+            Ok(true)
+        } else {
+            Ok(false)
+        }
+    }
+
+    fn phases_fixed(&self) -> bool {
+        matches!(self.options.baseline, Baseline::RandomPhases { .. }) || self.links.elements() == 0
+    }
+
+    /// SINR per watt of each device in each slot, with phases optimized for it (or the fixed
+    /// phases), and those phases.
+    fn candidate_ratios(
+        &self,
+        trajectory: &[[f64; 3]],
+    ) -> Result<(Vec<Vec<f64>>, Vec<Vec<Vec<f64>>>)> {
+        let positions = &trajectory[1..];
+        if self.phases_fixed() {
+            let phases = &self.design.irs_phases_rad;
+            let gains = self.kernels.channel_gains(&self.links, positions, phases)?;
+            let ratios = gains
+                .device
+                .iter()
+                .map(|g| {
+                    g.iter()
+                        .zip(&gains.jammer)
+                        .map(|(&gk, &gj)| self.links.sinr(1.0, gk, gj))
+                        .collect()
+                })
+                .collect();
+            Ok((ratios, vec![phases.clone(); self.links.devices.len()]))
+        } else {
+            let all = phase::optimize_all_devices(
+                self.kernels,
+                &self.links,
+                positions,
+                &self.design.schedule,
+                &self.design.irs_phases_rad,
+                &self.options.phase,
+            )?;
+            let ratios = all
+                .iter()
+                .map(|d| d.iter().map(|o| o.ratio).collect())
+                .collect();
+            let phases = all
+                .into_iter()
+                .map(|d| d.into_iter().map(|o| o.phases).collect())
+                .collect();
+            Ok((ratios, phases))
+        }
+    }
+
+    fn served_ratios(&self) -> Vec<f64> {
+        self.design
+            .schedule
+            .iter()
+            .enumerate()
+            .map(|(n, &k)| match self.gains.device.get(k) {
+                Some(g) => self.links.sinr(1.0, g[n], self.gains.jammer[n]),
+                None => 0.0, // nobody scheduled yet
+            })
+            .collect()
+    }
+
+    fn allocate(&self, schedule: &[usize], ratios: &[f64]) -> (Vec<Vec<f64>>, Vec<Option<f64>>) {
+        power::allocate(
+            schedule,
+            ratios,
+            self.links.devices.len(),
+            self.scenario.avg_power_w(),
+            self.scenario.max_power_w(),
+        )
+    }
+
+    fn power_block(&mut self) -> Result<bool> {
+        let ratios = self.served_ratios();
+        let (power_w, _) = self.allocate(&self.design.schedule, &ratios);
+        let design = Design {
+            power_w,
+            ..self.design.clone()
+        };
+        self.offer(design)
+    }
+
+    fn schedule_block(&mut self) -> Result<bool> {
+        let (ratios, phases) = self.candidate_ratios(&self.design.trajectory)?;
+        let (_, levels) = self.allocate(&self.design.schedule, &self.served_ratios());
+        let n = self.design.schedule.len();
+        let budget = n as f64 * self.scenario.avg_power_w();
+        let rates: Vec<Vec<f64>> = (0..self.links.devices.len())
+            .map(|k| {
+                let spent: f64 = self.design.power_w[k].iter().sum();
+                (0..n)
+                    .map(|i| {
+                        let p = if self.design.schedule[i] == k {
+                            self.design.power_w[k][i]
+                        } else {
+                            power::candidate_power(
+                                ratios[k][i],
+                                levels[k],
+                                spent,
+                                budget,
+                                self.scenario.max_power_w(),
+                            )
+                        };
+                        (1.0 + p * ratios[k][i]).log2()
+                    })
+                    .collect()
+            })
+            .collect();
+        // The paper's LP (closed form) with candidate powers, then single-slot moves; the
+        // current schedule, refined the same way, competes with it.
+        let budget_w = budget;
+        let p_max = self.scenario.max_power_w();
+        let mut proposal = schedule::best_device(&rates);
+        let mut best = schedule::refine(&mut proposal, &ratios, budget_w, p_max, 50);
+        if self.design.schedule.iter().all(|&k| k < ratios.len()) {
+            let mut current = self.design.schedule.clone();
+            let value = schedule::refine(&mut current, &ratios, budget_w, p_max, 50);
+            if value > best {
+                (proposal, best) = (current, value);
+            }
+        }
+        let _ = best;
+        let schedule = proposal;
+        let served: Vec<f64> = schedule
+            .iter()
+            .enumerate()
+            .map(|(i, &k)| ratios[k][i])
+            .collect();
+        let (power_w, _) = self.allocate(&schedule, &served);
+        let irs_phases_rad = schedule
+            .iter()
+            .enumerate()
+            .map(|(i, &k)| phases[k][i].clone())
+            .collect();
+        let design = Design {
+            schedule,
+            power_w,
+            irs_phases_rad,
+            trajectory: self.design.trajectory.clone(),
+        };
+        self.offer(design)
+    }
+
+    fn optimized_phases(&self, trajectory: &[[f64; 3]]) -> Result<Vec<Vec<f64>>> {
+        if self.phases_fixed() {
+            return Ok(self.design.irs_phases_rad.clone());
+        }
+        let out = phase::optimize(
+            self.kernels,
+            &self.links,
+            &trajectory[1..],
+            &self.design.schedule,
+            &self.design.irs_phases_rad,
+            &self.options.phase,
+        )?;
+        Ok(out.into_iter().map(|o| o.phases).collect())
+    }
+
+    fn phase_block(&mut self) -> Result<bool> {
+        if self.phases_fixed() {
+            return Ok(false);
+        }
+        let irs_phases_rad = self.optimized_phases(&self.design.trajectory)?;
+        let design = Design {
+            irs_phases_rad,
+            ..self.design.clone()
+        };
+        self.offer(design)
+    }
+
+    /// Returns whether a proposal was kept, and the last solver error if every try failed.
+    fn trajectory_block(&mut self, radius: &mut f64) -> Result<(bool, Option<Error>)> {
+        let max_radius = self.scenario.slots() as f64 * self.scenario.max_step_m();
+        let mut last_error = None;
+        let mut errors = 0;
+        for _ in 0..self.options.trajectory_attempts {
+            let proposal = trajectory::propose(
+                self.scenario,
+                &self.links,
+                &self.design,
+                *radius,
+                &self.options.dinkelbach,
+            );
+            match proposal {
+                Ok(None) => return Ok((false, None)),
+                Ok(Some(p)) => {
+                    let irs_phases_rad = self.optimized_phases(&p.trajectory)?;
+                    let design = Design {
+                        trajectory: p.trajectory,
+                        irs_phases_rad,
+                        ..self.design.clone()
+                    };
+                    if self.offer(design)? {
+                        *radius = (*radius * 2.0).min(max_radius);
+                        return Ok((true, None));
+                    }
+                }
+                Err(e @ Error::SolverFailed { .. }) => {
+                    errors += 1;
+                    last_error = Some(e);
+                }
+                Err(e) => return Err(e),
+            }
+            *radius *= 0.5;
+        }
+        *radius = radius.max(1e-3);
+        let failed = if errors == self.options.trajectory_attempts {
+            last_error
+        } else {
+            None
+        };
+        Ok((false, failed))
+    }
+
+    fn record(
+        &self,
+        iteration: usize,
+        radius: f64,
+        accepted: Vec<&'static str>,
+    ) -> IterationRecord {
+        let m = &self.eval.metrics;
+        IterationRecord {
+            iteration,
+            energy_efficiency_bits_per_j: m.energy_efficiency_bits_per_j,
+            throughput_bits: m.throughput_bits,
+            energy_j: m.energy_j,
+            trust_radius_m: radius,
+            accepted,
+        }
+    }
+}
+
+/// Runs the alternating optimization on a validated scenario.
+pub fn solve(
+    scenario: &Scenario,
+    kernels: &dyn Kernels,
+    options: &SolveOptions,
+) -> Result<Solution> {
+    scenario.validate()?;
+    let started = Instant::now();
+    let links = Links::new(scenario);
+    let n = scenario.slots();
+    let k = scenario.devices();
+    let m = links.elements();
+    let trajectory = Design::straight_line(scenario);
+    let irs_phases_rad = match options.baseline {
+        Baseline::RandomPhases { seed } => {
+            let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+            (0..n)
+                .map(|_| {
+                    (0..m)
+                        .map(|_| rng.gen_range(0.0..std::f64::consts::TAU))
+                        .collect()
+                })
+                .collect()
+        }
+        _ => vec![Vec::new(); n],
+    };
+    // Start: no one scheduled yet, so the schedule block judges every device with p_max.
+    let placeholder = Design {
+        trajectory,
+        schedule: vec![usize::MAX; n],
+        power_w: vec![vec![0.0; n]; k],
+        irs_phases_rad,
+    };
+    let mut state = State {
+        scenario,
+        kernels,
+        options,
+        eval: Evaluation {
+            metrics: Metrics {
+                energy_efficiency_bits_per_j: f64::NEG_INFINITY,
+                throughput_bits: 0.0,
+                energy_j: 0.0,
+            },
+            sinr: Vec::new(),
+            slot_bits: Vec::new(),
+        },
+        gains: Gains {
+            device: vec![vec![0.0; n]; k],
+            jammer: vec![0.0; n],
+        },
+        design: placeholder,
+        links,
+    };
+    state.schedule_block()?;
+    let mut radius = options
+        .initial_trust_radius_m
+        .unwrap_or(scenario.max_step_m());
+    let mut history = vec![state.record(0, radius, vec!["initial"])];
+    let mut status = Status::IterationLimit;
+    for iteration in 1..=options.max_iterations {
+        let before = state.ee();
+        let mut accepted = Vec::new();
+        if state.power_block()? {
+            accepted.push("power");
+        }
+        if state.schedule_block()? {
+            accepted.push("schedule");
+        }
+        if state.phase_block()? {
+            accepted.push("phases");
+        }
+        if options.baseline != Baseline::StraightLine {
+            let (kept, failure) = state.trajectory_block(&mut radius)?;
+            if kept {
+                accepted.push("trajectory");
+            }
+            if let Some(e) = failure {
+                history.push(state.record(iteration, radius, accepted));
+                status = Status::Failed(e.to_string());
+                break;
+            }
+        }
+        history.push(state.record(iteration, radius, accepted));
+        let after = state.ee();
+        if (after - before).abs() <= options.tolerance * before.abs() {
+            status = Status::Converged;
+            break;
+        }
+    }
+    Ok(Solution {
+        scenario: scenario.clone(),
+        metrics: state.eval.metrics,
+        design: state.design,
+        history,
+        status,
+        backend: kernels.name(),
+        baseline: options.baseline,
+        wall_time_s: started.elapsed().as_secs_f64(),
+    })
+}

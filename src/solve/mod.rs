@@ -1,0 +1,11 @@
+//! The four blocks of the alternating optimization (the paper's Algorithm 2), one file each,
+//! and the driver that alternates them.
+
+pub mod conic;
+pub mod driver;
+pub mod phase;
+pub mod power;
+pub mod schedule;
+pub mod trajectory;
+
+pub use driver::{Baseline, IterationRecord, Solution, SolveOptions, Status, solve};

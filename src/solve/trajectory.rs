@@ -1,0 +1,476 @@
+//! Trajectory block: the paper's SCA construction with Dinkelbach on the EE ratio, each
+//! convex sub-problem solved by clarabel, inside a trust region.
+//!
+//! # The surrogate, re-derived
+//! Phase terms are frozen at the expansion point q0 (the paper's H_k, H_j): in slot n the
+//! served device's gain is g_k = |c1 δ1 + c2 δ2|² = δᵀA_kδ with δ = (1/d_ku, 1/d_ru),
+//! c1 = √ρ e^{−j2πd_ku0/λ}, c2 = d_ru0 · h_krᴴΓh_ru(q0), A_k = Re(c cᴴ) (2 × 2, PSD); the
+//! jammer's gain is δ_jᵀA_jδ_j likewise. With S, G as in the paper,
+//! R = log2(1 + 1/(SG)), p g_k ≥ 1/S, p_j g_j + σ² ≤ G, and:
+//!
+//! * **Lemma 1.** log2(1 + 1/(SG)) is jointly convex for S, G > 0 (its Hessian is positive
+//!   definite), so its tangent at (S0, G0) is a global lower bound. The printed slopes
+//!   ζ = −log2(e/(S0 + S0²G0)) are a slip: the derivative is ζ1 = −log2(e)/(S0 + S0²G0)
+//!   (and ζ2 likewise). In the scaled variables s = S/S0, γ = G/G0 both slopes equal
+//!   −log2(e)·Γ0/(1 + Γ0), Γ0 the SINR at q0.
+//! * **Signal (C1).** δᵀA_kδ is convex in δ, so p g_k ≥ p(f0 + w·(δ − δ0)), w = 2A_kδ0,
+//!   a global bound. The paper then uses lower slacks ξ ≤ 1/d for both links, which is valid
+//!   only when both slopes w_i are positive (cascade and direct link in phase). Here each
+//!   slack's direction follows the sign of its slope: w_i > 0 takes ξ_i ≤ 1/d_i (the paper's
+//!   ξ1, ξ2: F ≤ ξ^{−2}, with ξ^{−2} replaced by its tangent, a lower bound since ξ^{−2} is
+//!   convex; the printed "F − ξ̃^{−2}" should read "F − ξ̃"), w_i < 0 takes ξ_i ≥ 1/d_i.
+//! * **Jamming (C2).** The paper upper-bounds g_j by the same quadratic form in upper slacks
+//!   ξ3, ξ4 ≥ 1/d, which holds only if g_j is increasing in both, false whenever the IRS
+//!   cancels part of the jamming (the case it is there for). Here the expansion is exact:
+//!   g_j(δ) = f_j0 + w_j·(δ − δ0) + (δ − δ0)ᵀA_j(δ − δ0), and the last term is at most
+//!   λ_max(A_j) Σ_i ‖q − q0‖²/(d_i,min d_i0)², since |1/d − 1/d0| ≤ ‖q − q0‖/(d d0) and the
+//!   trust region keeps d ≥ d_i,min. The linear term takes sign-directed slacks as above
+//!   (ξ ≥ 1/d: ξ^{−2} ≤ F̃, F̃ the tangent of the convex F, a lower bound).
+//! * **Energy.** ϑ1 follows MODEL.md's erratum; e ≥ ϑ1^{1/2} is equivalent to
+//!   1/e² ≤ e² + v²/v0², whose right side is replaced by its tangent L0 (e² L0 ≥ 1 is a power
+//!   cone). The speed enters through v̂ ≥ ‖Δq‖/Δt (tight, since the v² and v³ terms grow with
+//!   v) and ŵ ≥ v̂³ (a power cone); the induced term uses ‖Δq‖ directly, as it falls with v.
+//!
+//! Every bound is tight at the expansion point, so the point is feasible and the surrogate EE
+//! there equals the exact EE; the surrogate never exceeds the frozen-phase EE. Because the
+//! frozen phases drift as the UAV moves (λ = 0.2 m), the driver accepts a proposal only if
+//! the exact EE, with phases re-optimized, does not fall, and shrinks the trust region if not.
+
+use clarabel::solver::SupportedConeT;
+use num_complex::Complex64;
+
+use super::conic::{Affine, ConicProblem};
+use crate::error::Result;
+use crate::model::channel::Source;
+use crate::model::geometry::distance;
+use crate::model::{Design, Links, propulsion};
+use crate::scenario::Scenario;
+
+/// Dinkelbach iterations per proposal, and its stopping tolerance relative to the throughput.
+#[derive(Clone, Copy, Debug)]
+pub struct DinkelbachSettings {
+    pub max_iterations: usize,
+    pub tolerance: f64,
+}
+
+impl Default for DinkelbachSettings {
+    fn default() -> Self {
+        DinkelbachSettings {
+            max_iterations: 4,
+            tolerance: 1e-5,
+        }
+    }
+}
+
+/// A proposed trajectory and what the surrogate predicts for it.
+#[derive(Clone, Debug)]
+pub struct Proposal {
+    pub trajectory: Vec<[f64; 3]>,
+    pub surrogate_ee: f64,
+    pub dinkelbach_iterations: usize,
+}
+
+/// Whether a slack bounds 1/d from below (ξ ≤ 1/d) or from above (ξ ≥ 1/d).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Side {
+    Below,
+    Above,
+}
+
+/// One link of the frozen model: the node the UAV links to and the distance at q0.
+struct Link {
+    node: [f64; 3],
+    d0: f64,
+}
+
+/// The frozen two-term model |c1/d1 + c2/d2|² of one slot and source.
+struct Frozen {
+    links: [Link; 2],
+    a: [[f64; 2]; 2],
+}
+
+impl Frozen {
+    fn new(
+        links: &Links,
+        source: Source,
+        q0: &[f64; 3],
+        h_ru: &[Complex64],
+        theta: &[f64],
+    ) -> Self {
+        let node = *links.position(source);
+        let d_direct = distance(&node, q0);
+        let c1 = links.direct(source, q0) * d_direct;
+        let (c2, d_irs) = if links.elements() > 0 {
+            let cascaded = links.total_channel(source, q0, h_ru, theta) - links.direct(source, q0);
+            let d = distance(&links.irs.position, q0);
+            (cascaded * d, d)
+        } else {
+            (Complex64::new(0.0, 0.0), 1.0)
+        };
+        let c = [c1, c2];
+        let a = std::array::from_fn(|i| std::array::from_fn(|l| (c[i] * c[l].conj()).re));
+        Frozen {
+            links: [
+                Link { node, d0: d_direct },
+                Link {
+                    node: links.irs.position,
+                    d0: d_irs,
+                },
+            ],
+            a,
+        }
+    }
+
+    fn delta0(&self) -> [f64; 2] {
+        [1.0 / self.links[0].d0, 1.0 / self.links[1].d0]
+    }
+
+    fn value(&self) -> f64 {
+        let d = self.delta0();
+        (0..2)
+            .map(|i| (0..2).map(|l| d[i] * self.a[i][l] * d[l]).sum::<f64>())
+            .sum()
+    }
+
+    /// w_i δ0_i: the slope along each link times its δ0 (the scaled slack's coefficient).
+    fn scaled_slopes(&self) -> [f64; 2] {
+        let d = self.delta0();
+        std::array::from_fn(|i| 2.0 * (self.a[i][0] * d[0] + self.a[i][1] * d[1]) * d[i])
+    }
+
+    fn lambda_max(&self) -> f64 {
+        let [[a, b], [_, c]] = self.a;
+        0.5 * (a + c) + (0.25 * (a - c).powi(2) + b * b).sqrt()
+    }
+}
+
+struct Builder<'a> {
+    prob: ConicProblem,
+    scenario: &'a Scenario,
+    scale_m: f64,
+}
+
+impl Builder<'_> {
+    fn xy(n: usize) -> (usize, usize) {
+        (2 * n, 2 * n + 1)
+    }
+
+    /// A slack x = ξ/δ0 on the inverse distance from waypoint n to `link.node`.
+    fn slack(&mut self, n: usize, link: &Link, q0: &[f64; 3], side: Side) -> usize {
+        let x = self.prob.add_var();
+        let (xi, yi) = Self::xy(n);
+        let l = self.scale_m;
+        let d0 = link.d0;
+        let p = link.node;
+        let dz = self.scenario.altitude_m - p[2];
+        match side {
+            Side::Below => {
+                // F(q)/d0² ≤ 3 − 2x  (tangent of x^{−2} at 1)
+                let t = Affine::constant(3.0 - dz * dz / (d0 * d0)).with(x, -2.0);
+                let z1 = Affine::constant(-p[0] / d0).with(xi, l / d0);
+                let z2 = Affine::constant(-p[1] / d0).with(yi, l / d0);
+                self.square_below(vec![z1, z2], t);
+            }
+            Side::Above => {
+                // x^{−2} ≤ F̃/d0², F̃ = d0² + 2(q0 − p)·(q − q0)
+                let gx = 2.0 * (q0[0] - p[0]) / (d0 * d0);
+                let gy = 2.0 * (q0[1] - p[1]) / (d0 * d0);
+                let t = Affine::constant(1.0 - gx * q0[0] - gy * q0[1])
+                    .with(xi, gx * l)
+                    .with(yi, gy * l);
+                self.prob.add_cone(
+                    SupportedConeT::PowerConeT(2.0 / 3.0),
+                    vec![Affine::var(x, 1.0), t, Affine::constant(1.0)],
+                );
+            }
+        }
+        x
+    }
+
+    /// ‖z‖² ≤ t as the second-order cone ‖(z, (t − 1)/2)‖ ≤ (t + 1)/2.
+    fn square_below(&mut self, z: Vec<Affine>, t: Affine) {
+        let mut rows = Vec::with_capacity(z.len() + 2);
+        let mut head = t.clone();
+        head.constant = 0.5 * (t.constant + 1.0);
+        head.terms.iter_mut().for_each(|(_, a)| *a *= 0.5);
+        let mut tail = t;
+        tail.constant = 0.5 * (tail.constant - 1.0);
+        tail.terms.iter_mut().for_each(|(_, a)| *a *= 0.5);
+        rows.push(head);
+        rows.extend(z);
+        rows.push(tail);
+        let dim = rows.len();
+        self.prob
+            .add_cone(SupportedConeT::SecondOrderConeT(dim), rows);
+    }
+}
+
+/// Builds and solves the SCA sub-problem around `design` and returns the Dinkelbach optimum.
+/// Returns `Ok(None)` when the design moves no bits (nothing for the trajectory to improve).
+pub fn propose(
+    scenario: &Scenario,
+    links: &Links,
+    design: &Design,
+    trust_radius_m: f64,
+    settings: &DinkelbachSettings,
+) -> Result<Option<Proposal>> {
+    let n_slots = scenario.slots();
+    let q0 = &design.trajectory;
+    let prop = &scenario.propulsion;
+    let dt = scenario.slot_s;
+    let span = distance(&scenario.start, &scenario.end);
+    let scale_m = (0.25 * span.max(scenario.max_step_m())).max(1.0);
+    let v_ref = scenario.max_speed_mps;
+    let noise = links.noise_w;
+    let bits_per_slot = dt * scenario.bandwidth_hz;
+
+    let mut b = Builder {
+        prob: ConicProblem::new(2 * (n_slots + 1)),
+        scenario,
+        scale_m,
+    };
+    // Waypoints: endpoints fixed, the rest inside the trust region.
+    for (n, fixed) in [(0, scenario.start), (n_slots, scenario.end)] {
+        let (xi, yi) = Builder::xy(n);
+        b.prob.add_cone(
+            SupportedConeT::ZeroConeT(2),
+            vec![
+                Affine::constant(-fixed[0] / scale_m).with(xi, 1.0),
+                Affine::constant(-fixed[1] / scale_m).with(yi, 1.0),
+            ],
+        );
+    }
+    for (n, q) in q0.iter().enumerate().take(n_slots).skip(1) {
+        let (xi, yi) = Builder::xy(n);
+        b.prob.add_cone(
+            SupportedConeT::SecondOrderConeT(3),
+            vec![
+                Affine::constant(trust_radius_m / scale_m),
+                Affine::constant(-q[0] / scale_m).with(xi, 1.0),
+                Affine::constant(-q[1] / scale_m).with(yi, 1.0),
+            ],
+        );
+    }
+
+    // Energy: per slot v̂ (speed / v_ref), ŵ ≥ v̂³ and e (induced factor).
+    let mut energy_const = 0.0;
+    let mut energy_terms: Vec<(usize, f64)> = Vec::new(); // linear, J
+    let mut energy_squares: Vec<(usize, f64)> = Vec::new(); // quadratic, J
+    let v0 = prop.induced_velocity_mps;
+    for n in 1..=n_slots {
+        let (x1, y1) = Builder::xy(n);
+        let (x0, y0) = Builder::xy(n - 1);
+        let vhat = b.prob.add_var();
+        let what = b.prob.add_var();
+        let e = b.prob.add_var();
+        // ‖Δq‖/Δt ≤ v_ref v̂ and v̂ ≤ V_max / v_ref
+        b.prob.add_cone(
+            SupportedConeT::SecondOrderConeT(3),
+            vec![
+                Affine::var(vhat, v_ref * dt / scale_m),
+                Affine::var(x1, 1.0).with(x0, -1.0),
+                Affine::var(y1, 1.0).with(y0, -1.0),
+            ],
+        );
+        b.prob.add_cone(
+            SupportedConeT::NonnegativeConeT(1),
+            vec![Affine::constant(scenario.max_speed_mps / v_ref).with(vhat, -1.0)],
+        );
+        b.prob.add_cone(
+            SupportedConeT::PowerConeT(1.0 / 3.0),
+            vec![
+                Affine::var(what, 1.0),
+                Affine::constant(1.0),
+                Affine::var(vhat, 1.0),
+            ],
+        );
+        // e² L0 ≥ 1, L0 = 2e0 e − e0² + (2Δq0·Δq − ‖Δq0‖²)/(v0Δt)²
+        let dq0 = [q0[n][0] - q0[n - 1][0], q0[n][1] - q0[n - 1][1]];
+        let speed0 = dq0[0].hypot(dq0[1]) / dt;
+        let e0 = propulsion::induced_factor(prop, speed0);
+        let c = 1.0 / (v0 * dt).powi(2);
+        let l0 = Affine::constant(-e0 * e0 - c * (dq0[0].powi(2) + dq0[1].powi(2)))
+            .with(e, 2.0 * e0)
+            .with(x1, 2.0 * c * dq0[0] * scale_m)
+            .with(x0, -2.0 * c * dq0[0] * scale_m)
+            .with(y1, 2.0 * c * dq0[1] * scale_m)
+            .with(y0, -2.0 * c * dq0[1] * scale_m);
+        b.prob.add_cone(
+            SupportedConeT::PowerConeT(2.0 / 3.0),
+            vec![Affine::var(e, 1.0), l0, Affine::constant(1.0)],
+        );
+        energy_const += dt * prop.blade_profile_w;
+        energy_squares.push((
+            vhat,
+            dt * 3.0 * prop.blade_profile_w * v_ref * v_ref / prop.tip_speed_mps.powi(2),
+        ));
+        energy_terms.push((e, dt * prop.induced_w));
+        energy_terms.push((
+            what,
+            dt * propulsion::parasite_coefficient(prop) * v_ref.powi(3),
+        ));
+    }
+
+    // Throughput: per slot with a transmitting device, s, γ and the link slacks.
+    let mut rate_const = 0.0;
+    let mut rate_terms: Vec<(usize, f64)> = Vec::new(); // bits
+    let m = links.elements();
+    let mut h_ru = vec![Complex64::new(0.0, 0.0); m];
+    for n in 1..=n_slots {
+        let slot = n - 1;
+        let k = design.schedule[slot];
+        let p = design.power_w[k][slot];
+        let q = &q0[n];
+        links.irs_uav(q, &mut h_ru);
+        let theta = &design.irs_phases_rad[slot];
+        let signal = Frozen::new(links, Source::Device(k), q, &h_ru, theta);
+        let f0 = signal.value();
+        if p <= 0.0 || f0 <= 0.0 {
+            continue;
+        }
+        let jam = Frozen::new(links, Source::Jammer, q, &h_ru, theta);
+        let pj = links.jammer_power_w / noise;
+        let g0 = 1.0 + pj * jam.value();
+        let sinr0 = p * f0 / noise / g0;
+        let slope = std::f64::consts::LOG2_E * sinr0 / (1.0 + sinr0);
+        let s = b.prob.add_var();
+        let gamma = b.prob.add_var();
+        rate_const += bits_per_slot * ((1.0 + sinr0).log2() + 2.0 * slope);
+        rate_terms.push((s, -bits_per_slot * slope));
+        rate_terms.push((gamma, -bits_per_slot * slope));
+        let active = if m > 0 { 2 } else { 1 };
+
+        // s · t ≥ 1, t = 1 + Σ c_i (x_i − 1), c_i = w_i δ0_i / f0
+        let coeff = signal.scaled_slopes().map(|w| w / f0);
+        let mut t = Affine::constant(1.0);
+        for i in 0..active {
+            if coeff[i] == 0.0 {
+                continue;
+            }
+            let side = if coeff[i] > 0.0 {
+                Side::Below
+            } else {
+                Side::Above
+            };
+            let x = b.slack(n, &signal.links[i], q, side);
+            t.constant -= coeff[i];
+            t.add(x, coeff[i]);
+        }
+        let mut sum = t.clone().with(s, 1.0);
+        sum.terms.sort_by_key(|&(i, _)| i);
+        let mut diff = t.clone();
+        diff.terms.iter_mut().for_each(|(_, a)| *a = -*a);
+        diff.constant = -diff.constant;
+        diff.add(s, 1.0);
+        b.prob.add_cone(
+            SupportedConeT::SecondOrderConeT(3),
+            vec![sum, diff, Affine::constant(2.0)],
+        );
+
+        // γ − 1 − Σ a_i (x_i − 1) ≥ β ‖X − X0‖², and G ≥ σ² (γ ≥ 1/G0).
+        let coeff = jam.scaled_slopes().map(|w| pj * w / g0);
+        let mut t = Affine::var(gamma, 1.0);
+        t.constant = -1.0;
+        let mut kappa = 0.0;
+        for i in 0..active {
+            let link = &jam.links[i];
+            let dz = (scenario.altitude_m - link.node[2]).abs();
+            let d_min = (link.d0 - trust_radius_m).max(dz).max(1e-9 * link.d0);
+            kappa += 1.0 / (d_min * link.d0).powi(2);
+            if coeff[i] == 0.0 {
+                continue;
+            }
+            let side = if coeff[i] > 0.0 {
+                Side::Above
+            } else {
+                Side::Below
+            };
+            let x = b.slack(n, link, q, side);
+            t.constant += coeff[i];
+            t.add(x, -coeff[i]);
+        }
+        let beta = pj * jam.lambda_max() * kappa * scale_m * scale_m / g0;
+        let (xi, yi) = Builder::xy(n);
+        let root = beta.sqrt();
+        b.square_below(
+            vec![
+                Affine::constant(-root * q[0] / scale_m).with(xi, root),
+                Affine::constant(-root * q[1] / scale_m).with(yi, root),
+            ],
+            t,
+        );
+        b.prob.add_cone(
+            SupportedConeT::NonnegativeConeT(1),
+            vec![Affine::constant(-1.0 / g0).with(gamma, 1.0)],
+        );
+    }
+    if rate_terms.is_empty() {
+        return Ok(None);
+    }
+
+    let throughput0: f64 = (1..=n_slots)
+        .map(|n| {
+            let slot = n - 1;
+            let k = design.schedule[slot];
+            let g = links.gain(Source::Device(k), &q0[n], &design.irs_phases_rad[slot]);
+            let gj = links.gain(Source::Jammer, &q0[n], &design.irs_phases_rad[slot]);
+            bits_per_slot * (1.0 + links.sinr(design.power_w[k][slot], g, gj)).log2()
+        })
+        .sum();
+    let energy0 = propulsion::flight_energy_j(prop, q0, dt);
+    let norm = throughput0.max(f64::MIN_POSITIVE);
+
+    let rate_of = |x: &[f64]| rate_const + rate_terms.iter().map(|&(i, a)| a * x[i]).sum::<f64>();
+    let energy_of = |x: &[f64]| {
+        energy_const
+            + energy_terms.iter().map(|&(i, a)| a * x[i]).sum::<f64>()
+            + energy_squares
+                .iter()
+                .map(|&(i, a)| a * x[i] * x[i])
+                .sum::<f64>()
+    };
+
+    let mut lambda = throughput0 / energy0;
+    let mut best: Option<(Vec<f64>, f64)> = None;
+    let mut iterations = 0;
+    for _ in 0..settings.max_iterations {
+        iterations += 1;
+        let mut prob = b.prob.clone();
+        for &(i, a) in &rate_terms {
+            prob.add_linear(i, -a / norm);
+        }
+        for &(i, a) in &energy_terms {
+            prob.add_linear(i, lambda * a / norm);
+        }
+        for &(i, a) in &energy_squares {
+            prob.add_square(i, lambda * a / norm);
+        }
+        let x = prob.solve("trajectory")?;
+        let (rate, energy) = (rate_of(&x), energy_of(&x));
+        let gap = rate - lambda * energy;
+        let ratio = rate / energy;
+        let improved = best.as_ref().is_none_or(|(_, r)| ratio > *r);
+        if improved {
+            best = Some((x, ratio));
+        }
+        if gap <= settings.tolerance * norm || !improved {
+            break;
+        }
+        lambda = ratio;
+    }
+    let (x, surrogate_ee) = best.expect("at least one Dinkelbach iteration ran");
+    let trajectory = (0..=n_slots)
+        .map(|n| {
+            let (xi, yi) = Builder::xy(n);
+            [x[xi] * scale_m, x[yi] * scale_m, scenario.altitude_m]
+        })
+        .collect::<Vec<_>>();
+    let mut trajectory = trajectory;
+    trajectory[0] = scenario.start;
+    trajectory[n_slots] = scenario.end;
+    Ok(Some(Proposal {
+        trajectory,
+        surrogate_ee,
+        dinkelbach_iterations: iterations,
+    }))
+}
