@@ -4,6 +4,9 @@
 //! Data flow: [`scenario`] → [`model`] (exact f64 physics) → [`solve`] (the four blocks and
 //! the alternating driver, with the data-parallel kernels behind [`backend`]) → [`output`].
 
+// Index loops over slots and devices read like the model's equations.
+#![allow(clippy::needless_range_loop)]
+
 pub mod backend;
 pub mod error;
 pub mod model;

@@ -31,11 +31,14 @@ impl IrsArray {
         let common = Complex64::from_polar(1.0, -k * dist);
         let step_x = -k * self.spacing_m * phi_x;
         let step_z = -k * self.spacing_m * phi_z;
-        for ix in 0..self.elements_x {
+        // u_x ⊗ u_z, built from the two factors: M products, M_x + M_z exponentials.
+        let u_z: Vec<Complex64> = (0..self.elements_z)
+            .map(|iz| Complex64::from_polar(1.0, step_z * iz as f64))
+            .collect();
+        for (ix, row) in out.chunks_exact_mut(self.elements_z).enumerate() {
             let ux = common * Complex64::from_polar(1.0, step_x * ix as f64);
-            let row = &mut out[ix * self.elements_z..(ix + 1) * self.elements_z];
-            for (iz, slot) in row.iter_mut().enumerate() {
-                *slot = ux * Complex64::from_polar(1.0, step_z * iz as f64);
+            for (slot, uz) in row.iter_mut().zip(&u_z) {
+                *slot = ux * uz;
             }
         }
         dist

@@ -122,6 +122,9 @@ impl ConicProblem {
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
             .max_iter(200)
+            .tol_gap_abs(1e-7)
+            .tol_gap_rel(1e-7)
+            .tol_feas(1e-7)
             .build()
             .map_err(|e| Error::SolverFailed {
                 stage,

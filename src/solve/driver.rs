@@ -87,6 +87,9 @@ pub struct Solution {
     pub wall_time_s: f64,
 }
 
+/// `ratios[k][n]` (SINR per watt) and `phases[k][n]` of every device in every slot.
+type Candidates = (Vec<Vec<f64>>, Vec<Vec<Vec<f64>>>);
+
 struct State<'a> {
     scenario: &'a Scenario,
     links: Links,
@@ -131,10 +134,7 @@ impl State<'_> {
 
     /// SINR per watt of each device in each slot, with phases optimized for it (or the fixed
     /// phases), and those phases.
-    fn candidate_ratios(
-        &self,
-        trajectory: &[[f64; 3]],
-    ) -> Result<(Vec<Vec<f64>>, Vec<Vec<Vec<f64>>>)> {
+    fn candidate_ratios(&self, trajectory: &[[f64; 3]]) -> Result<Candidates> {
         let positions = &trajectory[1..];
         if self.phases_fixed() {
             let phases = &self.design.irs_phases_rad;
@@ -231,19 +231,15 @@ impl State<'_> {
             .collect();
         // The paper's LP (closed form) with candidate powers, then single-slot moves; the
         // current schedule, refined the same way, competes with it.
-        let budget_w = budget;
         let p_max = self.scenario.max_power_w();
-        let mut proposal = schedule::best_device(&rates);
-        let mut best = schedule::refine(&mut proposal, &ratios, budget_w, p_max, 50);
+        let mut schedule = schedule::best_device(&rates);
+        let best = schedule::refine(&mut schedule, &ratios, budget, p_max, 50);
         if self.design.schedule.iter().all(|&k| k < ratios.len()) {
             let mut current = self.design.schedule.clone();
-            let value = schedule::refine(&mut current, &ratios, budget_w, p_max, 50);
-            if value > best {
-                (proposal, best) = (current, value);
+            if schedule::refine(&mut current, &ratios, budget, p_max, 50) > best {
+                schedule = current;
             }
         }
-        let _ = best;
-        let schedule = proposal;
         let served: Vec<f64> = schedule
             .iter()
             .enumerate()
@@ -412,6 +408,7 @@ pub fn solve(
         .unwrap_or(scenario.max_step_m());
     let mut history = vec![state.record(0, radius, vec!["initial"])];
     let mut status = Status::IterationLimit;
+    let mut quiet = 0; // consecutive iterations below the tolerance
     for iteration in 1..=options.max_iterations {
         let before = state.ee();
         let mut accepted = Vec::new();
@@ -437,9 +434,16 @@ pub fn solve(
         }
         history.push(state.record(iteration, radius, accepted));
         let after = state.ee();
+        // Two quiet iterations in a row: one alone may only mean that the trust region
+        // was too large for this iteration's trajectory step.
         if (after - before).abs() <= options.tolerance * before.abs() {
-            status = Status::Converged;
-            break;
+            quiet += 1;
+            if quiet == 2 {
+                status = Status::Converged;
+                break;
+            }
+        } else {
+            quiet = 0;
         }
     }
     Ok(Solution {

@@ -27,9 +27,8 @@
 //!   trust region keeps d ≥ d_i,min. The linear term takes sign-directed slacks as above
 //!   (ξ ≥ 1/d: ξ^{−2} ≤ F̃, F̃ the tangent of the convex F, a lower bound).
 //! * **Energy.** ϑ1 follows MODEL.md's erratum; e ≥ ϑ1^{1/2} is equivalent to
-//!   1/e² ≤ e² + v²/v0², whose right side is replaced by its tangent L0 (e² L0 ≥ 1 is a power
-//!   cone). The speed enters through v̂ ≥ ‖Δq‖/Δt (tight, since the v² and v³ terms grow with
-//!   v) and ŵ ≥ v̂³ (a power cone); the induced term uses ‖Δq‖ directly, as it falls with v.
+//!   1/e² ≤ e² + v²/v0², whose right side is replaced by its tangent L0. The speed enters through v̂ ≥ ‖Δq‖/Δt (tight, since the v² and v³ terms grow with
+//!   v) and ŵ ≥ v̂³; all cones are second-order cones. the induced term uses ‖Δq‖ directly, as it falls with v.
 //!
 //! Every bound is tight at the expansion point, so the point is feasible and the surrogate EE
 //! there equals the exact EE; the surrogate never exceeds the frozen-phase EE. Because the
@@ -56,7 +55,7 @@ pub struct DinkelbachSettings {
 impl Default for DinkelbachSettings {
     fn default() -> Self {
         DinkelbachSettings {
-            max_iterations: 4,
+            max_iterations: 1,
             tolerance: 1e-5,
         }
     }
@@ -178,13 +177,33 @@ impl Builder<'_> {
                 let t = Affine::constant(1.0 - gx * q0[0] - gy * q0[1])
                     .with(xi, gx * l)
                     .with(yi, gy * l);
-                self.prob.add_cone(
-                    SupportedConeT::PowerConeT(2.0 / 3.0),
-                    vec![Affine::var(x, 1.0), t, Affine::constant(1.0)],
-                );
+                self.inverse_square_below(Affine::var(x, 1.0), t);
             }
         }
         x
+    }
+
+    /// 1/x² ≤ t with x > 0, as two second-order cones: x·y ≥ 1 and y² ≤ t. (Power cones
+    /// would do in one, but clarabel needs fewer iterations on symmetric cones.)
+    fn inverse_square_below(&mut self, x: Affine, t: Affine) {
+        let y = self.prob.add_var();
+        self.product_above(x, Affine::var(y, 1.0), Affine::constant(1.0));
+        self.square_below(vec![Affine::var(y, 1.0)], t);
+    }
+
+    /// a·b ≥ c², a, b ≥ 0, as ‖(a − b, 2c)‖ ≤ a + b.
+    fn product_above(&mut self, a: Affine, b: Affine, c: Affine) {
+        let mut sum = a.clone();
+        sum.constant += b.constant;
+        sum.terms.extend(b.terms.iter().copied());
+        let mut diff = a;
+        diff.constant -= b.constant;
+        diff.terms.extend(b.terms.iter().map(|&(i, v)| (i, -v)));
+        let mut twice = c;
+        twice.constant *= 2.0;
+        twice.terms.iter_mut().for_each(|(_, v)| *v *= 2.0);
+        self.prob
+            .add_cone(SupportedConeT::SecondOrderConeT(3), vec![sum, diff, twice]);
     }
 
     /// ‖z‖² ≤ t as the second-order cone ‖(z, (t − 1)/2)‖ ≤ (t + 1)/2.
@@ -276,13 +295,13 @@ pub fn propose(
             SupportedConeT::NonnegativeConeT(1),
             vec![Affine::constant(scenario.max_speed_mps / v_ref).with(vhat, -1.0)],
         );
-        b.prob.add_cone(
-            SupportedConeT::PowerConeT(1.0 / 3.0),
-            vec![
-                Affine::var(what, 1.0),
-                Affine::constant(1.0),
-                Affine::var(vhat, 1.0),
-            ],
+        // ŵ ≥ v̂³ ⇔ ∃ σ: σ ≥ v̂², σ² ≤ ŵ v̂ (then v̂⁴ ≤ σ² ≤ ŵ v̂)
+        let sq = b.prob.add_var();
+        b.square_below(vec![Affine::var(vhat, 1.0)], Affine::var(sq, 1.0));
+        b.product_above(
+            Affine::var(what, 1.0),
+            Affine::var(vhat, 1.0),
+            Affine::var(sq, 1.0),
         );
         // e² L0 ≥ 1, L0 = 2e0 e − e0² + (2Δq0·Δq − ‖Δq0‖²)/(v0Δt)²
         let dq0 = [q0[n][0] - q0[n - 1][0], q0[n][1] - q0[n - 1][1]];
@@ -295,10 +314,7 @@ pub fn propose(
             .with(x0, -2.0 * c * dq0[0] * scale_m)
             .with(y1, 2.0 * c * dq0[1] * scale_m)
             .with(y0, -2.0 * c * dq0[1] * scale_m);
-        b.prob.add_cone(
-            SupportedConeT::PowerConeT(2.0 / 3.0),
-            vec![Affine::var(e, 1.0), l0, Affine::constant(1.0)],
-        );
+        b.inverse_square_below(Affine::var(e, 1.0), l0);
         energy_const += dt * prop.blade_profile_w;
         energy_squares.push((
             vhat,
@@ -313,6 +329,7 @@ pub fn propose(
 
     // Throughput: per slot with a transmitting device, s, γ and the link slacks.
     let mut rate_const = 0.0;
+    let mut throughput0 = 0.0; // exact, since every bound is tight at q0
     let mut rate_terms: Vec<(usize, f64)> = Vec::new(); // bits
     let m = links.elements();
     let mut h_ru = vec![Complex64::new(0.0, 0.0); m];
@@ -335,6 +352,7 @@ pub fn propose(
         let slope = std::f64::consts::LOG2_E * sinr0 / (1.0 + sinr0);
         let s = b.prob.add_var();
         let gamma = b.prob.add_var();
+        throughput0 += bits_per_slot * (1.0 + sinr0).log2();
         rate_const += bits_per_slot * ((1.0 + sinr0).log2() + 2.0 * slope);
         rate_terms.push((s, -bits_per_slot * slope));
         rate_terms.push((gamma, -bits_per_slot * slope));
@@ -356,16 +374,7 @@ pub fn propose(
             t.constant -= coeff[i];
             t.add(x, coeff[i]);
         }
-        let mut sum = t.clone().with(s, 1.0);
-        sum.terms.sort_by_key(|&(i, _)| i);
-        let mut diff = t.clone();
-        diff.terms.iter_mut().for_each(|(_, a)| *a = -*a);
-        diff.constant = -diff.constant;
-        diff.add(s, 1.0);
-        b.prob.add_cone(
-            SupportedConeT::SecondOrderConeT(3),
-            vec![sum, diff, Affine::constant(2.0)],
-        );
+        b.product_above(Affine::var(s, 1.0), t, Affine::constant(1.0));
 
         // γ − 1 − Σ a_i (x_i − 1) ≥ β ‖X − X0‖², and G ≥ σ² (γ ≥ 1/G0).
         let coeff = jam.scaled_slopes().map(|w| pj * w / g0);
@@ -408,15 +417,6 @@ pub fn propose(
         return Ok(None);
     }
 
-    let throughput0: f64 = (1..=n_slots)
-        .map(|n| {
-            let slot = n - 1;
-            let k = design.schedule[slot];
-            let g = links.gain(Source::Device(k), &q0[n], &design.irs_phases_rad[slot]);
-            let gj = links.gain(Source::Jammer, &q0[n], &design.irs_phases_rad[slot]);
-            bits_per_slot * (1.0 + links.sinr(design.power_w[k][slot], g, gj)).log2()
-        })
-        .sum();
     let energy0 = propulsion::flight_energy_j(prop, q0, dt);
     let norm = throughput0.max(f64::MIN_POSITIVE);
 

@@ -83,7 +83,7 @@ pub fn solve_slot(links: &Links, task: &PhaseTask, settings: &PhaseSettings) -> 
         let lambda = lambda_max(norm_j, norm_k, cross, eta);
         for i in 0..m {
             let omega = lambda * v[i] + eta * x_k[i].conj() * s_k - x_j[i].conj() * s_j;
-            let r = omega.norm();
+            let r = omega.norm_sqr().sqrt();
             next[i] = if r > 0.0 { omega / r } else { v[i] };
         }
         let (nk, nj) = amplitudes(&next);
