@@ -25,6 +25,17 @@ pub enum Error {
     /// A compute backend that cannot run here.
     #[error("backend `{backend}` unavailable: {reason}")]
     BackendUnavailable { backend: String, reason: String },
+    /// A configuration that the device's limits cannot hold even chunked.
+    #[error("{resource} needs {required} bytes in one binding, more than this device's {limit}; {hint}")]
+    DeviceLimit {
+        resource: String,
+        required: u64,
+        limit: u64,
+        hint: String,
+    },
+    /// The GPU reported an error (validation, out of memory, a lost device, a failed map).
+    #[error("gpu {stage} failed: {message}")]
+    GpuFailure { stage: String, message: String },
     /// Reading or writing a file.
     #[error("{path}: {source}")]
     Io {

@@ -99,9 +99,10 @@ struct SolveArgs {
 
 fn load(spec: &str, overrides: &[String]) -> irs_uav::Result<Scenario> {
     let base = if spec.ends_with(".toml") || std::path::Path::new(spec).is_file() {
-        let text = std::fs::read_to_string(spec).map_err(|source| Error::Io {
-            path: spec.to_string(),
-            source,
+        let text = std::fs::read_to_string(spec).map_err(|e| Error::InvalidParameter {
+            name: "--scenario".into(),
+            value: format!("{spec} ({e})"),
+            allowed: "a preset (paper-a, paper-b) or a readable TOML file".into(),
         })?;
         Scenario::from_toml_str(&text)?
     } else {

@@ -1,0 +1,281 @@
+//! Host side of `shaders/channel_gain.wgsl` (CPU twin: `backend/cpu/channel_gain.rs`).
+//!
+//! Per slot the host forms, in f64, the steering phase of a(q[n]) in fixed-point turns, and
+//! per slot and source the direct link h_xu/σ and the cascade amplitude; the phases go up
+//! as fixed-point turns. Slots are chunked so that the phases, partial sums and links each
+//! fit one binding; elements are chunked as the responses are ([`ElementChunk`]).
+
+use rayon::prelude::*;
+
+use super::layout::{GainParams, GainSlot, SourceLink, Steering, radians_to_turns};
+use super::responses::{ELEMENTS_PER_THREAD, Responses, SOURCES_PER_GROUP, source};
+use super::{Context, Reusable, bind, grid};
+use crate::error::{Error, Result};
+use crate::model::{Gains, Links};
+
+/// Invocations per workgroup of the `gains` entry point.
+const GAINS_WORKGROUP_SIZE: u32 = 64;
+
+pub(super) struct Buffers {
+    params: Reusable,
+    slots: Reusable,
+    theta: Reusable,
+    partials: Reusable,
+    links: Reusable,
+    gains: Reusable,
+    /// Host copy of one chunk of phases in fixed-point turns.
+    theta_turns: Vec<u32>,
+}
+
+impl Buffers {
+    pub fn new() -> Buffers {
+        use wgpu::BufferUsages as U;
+        Buffers {
+            params: Reusable::new("irs.channel_gain.params", U::UNIFORM | U::COPY_DST),
+            slots: Reusable::new("irs.channel_gain.slots", U::STORAGE | U::COPY_DST),
+            theta: Reusable::new("irs.channel_gain.theta", U::STORAGE | U::COPY_DST),
+            partials: Reusable::new("irs.channel_gain.partials", U::STORAGE),
+            links: Reusable::new("irs.channel_gain.links", U::STORAGE | U::COPY_DST),
+            gains: Reusable::new("irs.channel_gain.gains", U::STORAGE | U::COPY_SRC),
+            theta_turns: Vec::new(),
+        }
+    }
+}
+
+/// No IRS: only the direct links, in f64 on the host (as the CPU backend).
+fn direct_only(links: &Links, positions: &[[f64; 3]]) -> Gains {
+    let sources = links.devices.len() + 1;
+    let gain = |s: usize, q: &[f64; 3]| links.direct(source(links, s), q).norm_sqr();
+    Gains {
+        device: (0..sources - 1)
+            .map(|k| positions.iter().map(|q| gain(k, q)).collect())
+            .collect(),
+        jammer: positions.iter().map(|q| gain(sources - 1, q)).collect(),
+    }
+}
+
+pub(super) fn run(
+    context: &Context,
+    links: &Links,
+    positions: &[[f64; 3]],
+    phases: &[Vec<f64>],
+) -> Result<Gains> {
+    if positions.len() != phases.len() {
+        return Err(Error::invalid(
+            "phases",
+            format!("{} phase vectors", phases.len()),
+            format!("one per slot ({} slots)", positions.len()),
+        ));
+    }
+    let n = positions.len();
+    let m = links.elements();
+    let sources = links.devices.len() + 1;
+    if m == 0 || n == 0 {
+        return Ok(direct_only(links, positions));
+    }
+    let mut workspace = context.workspace.lock().unwrap_or_else(|p| p.into_inner());
+    let workspace = &mut *workspace;
+    let responses = Responses::of(&mut workspace.responses, links)?;
+    let rms = responses.rms.clone();
+    let chunks = responses.by_element(context, links)?;
+    let buffers = &mut workspace.gain;
+    let limit = context.limits.binding_bytes;
+
+    let groups = sources.div_ceil(SOURCES_PER_GROUP);
+    let stride = (groups * SOURCES_PER_GROUP) as u64;
+    let total_workgroups: u32 = chunks.iter().map(|c| c.workgroups).sum();
+    let longest = chunks.iter().map(|c| c.len).max().unwrap_or(1) as u64;
+    let per_slot = [
+        4 * longest,                           // theta
+        8 * stride * total_workgroups as u64, // partials
+        16 * sources as u64,                  // links
+    ];
+    let slots_per_chunk = per_slot
+        .iter()
+        .map(|&bytes| limit / bytes)
+        .min()
+        .unwrap_or(0)
+        .min(context.limits.workgroups_per_dimension as u64)
+        .min(n as u64) as usize;
+    if slots_per_chunk == 0 {
+        let worst = per_slot.iter().copied().max().unwrap_or(0);
+        return Err(super::responses::too_large(
+            "channel_gain: one slot's phases or partial sums",
+            worst,
+            limit,
+        ));
+    }
+
+    let sigma = links.noise_w.sqrt();
+    let mut gains = vec![vec![0.0; n]; sources];
+    for first in (0..n).step_by(slots_per_chunk) {
+        let count = slots_per_chunk.min(n - first);
+        let slot_range = first..first + count;
+        // f64 on the host: steering phases, direct links and cascade amplitudes.
+        let mut slots = Vec::with_capacity(count);
+        let mut source_links = Vec::with_capacity(count * sources);
+        for (q, theta) in positions[slot_range.clone()]
+            .iter()
+            .zip(&phases[slot_range.clone()])
+        {
+            let (steering, dist) = Steering::toward(&links.irs, q);
+            slots.push(GainSlot {
+                steering,
+                phased_elements: theta.len().min(m) as u32,
+            });
+            let irs_uav = links.ref_gain.sqrt() / dist / sigma;
+            for s in 0..sources {
+                let direct = links.direct(source(links, s), q) / sigma;
+                source_links.push(SourceLink {
+                    direct: [direct.re as f32, direct.im as f32],
+                    alpha: (rms[s] * irs_uav) as f32,
+                    _pad: 0,
+                });
+            }
+        }
+        let device = &context.device;
+        let queue = &context.queue;
+        let slot_bytes = (count * size_of::<GainSlot>()) as u64;
+        let link_bytes = (count * sources * size_of::<SourceLink>()) as u64;
+        let partial_bytes = count as u64 * total_workgroups as u64 * stride * 8;
+        let gain_bytes = (count * sources * 4) as u64;
+        queue.write_buffer(
+            buffers.slots.ensure(device, slot_bytes, limit),
+            0,
+            bytemuck::cast_slice(&slots),
+        );
+        queue.write_buffer(
+            buffers.links.ensure(device, link_bytes, limit),
+            0,
+            bytemuck::cast_slice(&source_links),
+        );
+        buffers.partials.ensure(device, partial_bytes, limit);
+        buffers.gains.ensure(device, gain_bytes, limit);
+        buffers
+            .params
+            .ensure(device, size_of::<GainParams>() as u64, u64::MAX);
+
+        for (c, chunk) in chunks.iter().enumerate() {
+            let theta_bytes = (count * chunk.len * 4) as u64;
+            buffers.theta_turns.resize(count * chunk.len, 0);
+            buffers
+                .theta_turns
+                .par_chunks_mut(chunk.len)
+                .zip(&phases[slot_range.clone()])
+                .for_each(|(out, theta)| {
+                    let theta = theta.get(chunk.offset..).unwrap_or(&[]);
+                    let have = theta.len().min(chunk.len);
+                    for (o, &t) in out.iter_mut().zip(&theta[..have]) {
+                        *o = radians_to_turns(t);
+                    }
+                    out[have..].fill(0); // elements without a phase are skipped in the shader
+                });
+            queue.write_buffer(
+                buffers.theta.ensure(device, theta_bytes, limit),
+                0,
+                bytemuck::cast_slice(&buffers.theta_turns),
+            );
+            let params = GainParams {
+                slots: count as u32,
+                sources: sources as u32,
+                groups: groups as u32,
+                elements_z: links.irs.elements_z as u32,
+                element_offset: chunk.offset as u32,
+                chunk_elements: chunk.len as u32,
+                elements_per_thread: ELEMENTS_PER_THREAD,
+                total_workgroups,
+                workgroup_offset: chunk.workgroup_offset,
+                ..GainParams::default()
+            };
+            queue.write_buffer(buffers.params.get(), 0, bytemuck::bytes_of(&params));
+            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("irs.channel_gain.bind_group"),
+                layout: &context.channel_gain.layout,
+                entries: &[
+                    entry(0, bind(buffers.params.get(), size_of::<GainParams>() as u64)),
+                    entry(1, bind(buffers.slots.get(), slot_bytes)),
+                    entry(2, bind(buffers.theta.get(), theta_bytes)),
+                    entry(3, chunk.buffer.as_entire_binding()),
+                    entry(4, bind(buffers.partials.get(), partial_bytes)),
+                    entry(5, bind(buffers.links.get(), link_bytes)),
+                    entry(6, bind(buffers.gains.get(), gain_bytes)),
+                ],
+            });
+            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("irs.channel_gain.encoder"),
+            });
+            {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("irs.channel_gain.pass"),
+                    timestamp_writes: None,
+                });
+                pass.set_bind_group(0, &bind_group, &[]);
+                pass.set_pipeline(context.channel_gain.pipeline("cascade_sums"));
+                pass.dispatch_workgroups(chunk.workgroups, count as u32, groups as u32);
+                if c + 1 == chunks.len() {
+                    let invocations = (count * sources) as u32;
+                    let (x, y) = grid(
+                        invocations.div_ceil(GAINS_WORKGROUP_SIZE),
+                        context.limits.workgroups_per_dimension,
+                    );
+                    pass.set_pipeline(context.channel_gain.pipeline("gains"));
+                    pass.dispatch_workgroups(x, y, 1);
+                }
+            }
+            if c + 1 < chunks.len() {
+                queue.submit([encoder.finish()]);
+                continue;
+            }
+            context.read_back(
+                &mut workspace.staging,
+                encoder,
+                &[(buffers.gains.get(), gain_bytes)],
+                |parts| {
+                    let scaled = super::words::<f32>(parts[0]);
+                    for (i, g) in scaled.iter().enumerate() {
+                        let (slot, s) = (i / sources, i % sources);
+                        // g/σ² back to watts per watt.
+                        gains[s][first + slot] = *g as f64 * links.noise_w;
+                    }
+                },
+            )?;
+        }
+        context.failure("channel_gain")?;
+    }
+    let jammer = gains.pop().expect("K + 1 sources");
+    Ok(Gains {
+        device: gains,
+        jammer,
+    })
+}
+
+fn entry(binding: u32, resource: wgpu::BindingResource<'_>) -> wgpu::BindGroupEntry<'_> {
+    wgpu::BindGroupEntry { binding, resource }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::backend::gpu::WORKGROUP_SIZE;
+
+    #[test]
+    fn chunk_arithmetic_reaches_every_element_once() {
+        // The grid of `cascade_sums` covers each element of a chunk exactly once.
+        let per_workgroup = (WORKGROUP_SIZE * ELEMENTS_PER_THREAD) as usize;
+        for len in [1usize, 150, 4095, 4096, 4097, 1 << 20] {
+            let workgroups = len.div_ceil(per_workgroup);
+            let mut covered = 0;
+            for w in 0..workgroups {
+                for t in 0..ELEMENTS_PER_THREAD as usize {
+                    for lid in 0..WORKGROUP_SIZE as usize {
+                        let local = w * per_workgroup + t * WORKGROUP_SIZE as usize + lid;
+                        if local < len {
+                            covered += 1;
+                        }
+                    }
+                }
+            }
+            assert_eq!(covered, len);
+        }
+    }
+}

@@ -1,0 +1,575 @@
+//! The GPU backend: `shaders/channel_gain.wgsl` and `shaders/phase_mm.wgsl` through wgpu, on
+//! any adapter wgpu finds (a real GPU, or Mesa's lavapipe in software).
+//!
+//! # Precision: f32 on the device, f64 on the host
+//! Everything with a large dynamic range or a large phase is formed on the host in f64 and
+//! handed to the device as O(1) f32 numbers or as fixed-point turns:
+//! - Phases never reach cos/sin as large numbers. A steering phase 2π(D + d(i_x φ_x +
+//!   i_z φ_z))/λ is about 10⁴ rad at D = 300 m, λ = 0.2 m, where an f32 argument is only
+//!   good to ~10⁻³ rad. The host reduces D/λ and the per-element steps dφ/λ modulo one turn
+//!   in f64 and sends them as 2^-32-turn fixed point (the steps as 64-bit fractions,
+//!   [`layout::Steering`]); the shader adds them in wrapping u32 arithmetic, which is exact
+//!   reduction modulo 2π, and converts the sum once to an angle in [−π, π). Error of that
+//!   angle: f64 reduction ≤ 2⁻⁵² turn·(1 + i_x + i_z) (≤ 10⁻⁸ rad for 2^24 elements), fixed
+//!   point ≤ 3·2⁻³² turn, the i32 → f32 conversion and scaling ≤ 2⁻²⁵ turn + π·2⁻²⁴ rad;
+//!   in all |δψ| ≤ 4·10⁻⁷ rad for every element of every array size, against 2⁻¹¹ rad
+//!   that Vulkan allows cos/sin itself on [−π, π] (lavapipe's and NVIDIA's are near
+//!   10⁻⁷–10⁻⁶). The phases θ go the same way (f64 → turns, ≤ 7·10⁻¹⁰ rad).
+//! - Amplitudes are σ-scaled (g/σ² and the Dinkelbach amplitudes are O(1)–O(10⁹)); the
+//!   source–IRS responses are uploaded divided by their RMS magnitude, and the direct links,
+//!   the cascade amplitudes, the norms and the Gram determinant of λ_max are formed in f64.
+//! - Sums: each invocation adds at most M/256 terms, then a 256-way tree. A gain's relative
+//!   error is then about (|δψ| + |δcos/sin| + log₂(M)·2⁻²⁴)·Σ|terms|/|Σ terms| — 10⁻⁶ for a
+//!   co-phased IRS, larger only where the direct link and the IRS nearly cancel.
+//!
+//! What `tests/gpu_equivalence.rs` measures against the f64 CPU backend is reported in
+//! `docs/gpu-bench.md`.
+//!
+//! # Resources
+//! One [`Context`] per process (instance, adapter, device, queue, pipelines), built on first
+//! use; buffers live in a [`Workspace`] and grow, never shrink. The responses of a scenario
+//! are uploaded once and kept while the [`Links`] content is the same. Every resource is
+//! labelled `irs.<stage>.<resource>`. Work is chunked over slots and (for the channel
+//! gains) over elements so that no binding exceeds `max_storage_buffer_binding_size` and
+//! no grid dimension exceeds `max_compute_workgroups_per_dimension` (65 535).
+
+mod channel_gain;
+pub mod layout;
+mod phase_mm;
+mod responses;
+
+use std::sync::{Arc, Mutex, OnceLock};
+
+use super::{Kernels, PhaseOutcome, PhaseSettings, PhaseTask};
+use crate::error::{Error, Result};
+use crate::model::{Gains, Links};
+
+pub use phase_mm::PhaseProfile;
+
+/// `shaders/channel_gain.wgsl`.
+pub const CHANNEL_GAIN_WGSL: &str = include_str!("../../../shaders/channel_gain.wgsl");
+/// `shaders/phase_mm.wgsl`.
+pub const PHASE_MM_WGSL: &str = include_str!("../../../shaders/phase_mm.wgsl");
+
+/// Invocations per workgroup of the element loops (`WORKGROUP_SIZE` in both shaders).
+const WORKGROUP_SIZE: u32 = 256;
+
+/// What to install when no adapter exists.
+const INSTALL_HINT: &str = "install a Vulkan driver: on Debian/Ubuntu `apt-get install \
+    mesa-vulkan-drivers libvulkan1` gives lavapipe (software), or install your GPU's driver; \
+    WGPU_BACKEND (vulkan, metal, dx12, gl) restricts which APIs are tried";
+
+/// One adapter as wgpu reports it.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct AdapterSummary {
+    pub name: String,
+    pub backend: String,
+    pub device_type: String,
+    pub driver: String,
+    pub driver_info: String,
+    /// A CPU (software) implementation such as lavapipe or llvmpipe.
+    pub software: bool,
+}
+
+impl AdapterSummary {
+    fn of(info: &wgpu::AdapterInfo) -> AdapterSummary {
+        AdapterSummary {
+            name: info.name.clone(),
+            backend: format!("{:?}", info.backend),
+            device_type: format!("{:?}", info.device_type),
+            driver: info.driver.clone(),
+            driver_info: info.driver_info.clone(),
+            software: !is_hardware(info.device_type),
+        }
+    }
+}
+
+/// Real GPUs. `Other` is not trusted to be one; `auto` falls back to the CPU for it.
+fn is_hardware(kind: wgpu::DeviceType) -> bool {
+    matches!(
+        kind,
+        wgpu::DeviceType::DiscreteGpu | wgpu::DeviceType::IntegratedGpu | wgpu::DeviceType::VirtualGpu
+    )
+}
+
+/// Lower is better: hardware before software, then the explicit APIs before GL.
+fn rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
+    let kind = match info.device_type {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Other => 3,
+        wgpu::DeviceType::Cpu => 4,
+    };
+    let api = match info.backend {
+        wgpu::Backend::Vulkan | wgpu::Backend::Metal | wgpu::Backend::Dx12 => 0,
+        wgpu::Backend::Gl => 1,
+        _ => 2,
+    };
+    (kind, api)
+}
+
+/// The instance, honouring WGPU_BACKEND (and WGPU_DEBUG, WGPU_VALIDATION, ...).
+fn instance() -> wgpu::Instance {
+    wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
+}
+
+fn enumerate(instance: &wgpu::Instance) -> Vec<wgpu::Adapter> {
+    let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+    let mut adapters = pollster::block_on(instance.enumerate_adapters(backends));
+    adapters.sort_by_key(|a| rank(&a.get_info()));
+    adapters
+}
+
+/// Every adapter wgpu sees, best first (the first is what `--backend gpu` uses).
+pub fn adapters() -> Vec<AdapterSummary> {
+    enumerate(&instance())
+        .iter()
+        .map(|a| AdapterSummary::of(&a.get_info()))
+        .collect()
+}
+
+/// Limits the kernels size their buffers and grids against.
+#[derive(Clone, Copy, Debug)]
+struct DeviceLimits {
+    /// The largest storage binding (also bounded by the largest buffer).
+    binding_bytes: u64,
+    workgroups_per_dimension: u32,
+}
+
+/// A compute pipeline per entry point, all sharing one bind group layout per shader.
+struct Stage {
+    layout: wgpu::BindGroupLayout,
+    pipelines: Vec<(&'static str, wgpu::ComputePipeline)>,
+}
+
+impl Stage {
+    fn new(
+        device: &wgpu::Device,
+        stage: &'static str,
+        source: &'static str,
+        bindings: &[(u32, Binding)],
+        entry_points: &[&'static str],
+    ) -> Stage {
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(&format!("irs.{stage}.shader")),
+            source: wgpu::ShaderSource::Wgsl(source.into()),
+        });
+        let entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
+            .iter()
+            .map(|&(binding, kind)| wgpu::BindGroupLayoutEntry {
+                binding,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: match kind {
+                    Binding::Uniform => wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    Binding::Read | Binding::ReadWrite => wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Storage {
+                            read_only: kind == Binding::Read,
+                        },
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                },
+                count: None,
+            })
+            .collect();
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(&format!("irs.{stage}.bind_group_layout")),
+            entries: &entries,
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(&format!("irs.{stage}.pipeline_layout")),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipelines = entry_points
+            .iter()
+            .map(|&entry| {
+                let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(&format!("irs.{stage}.{entry}")),
+                    layout: Some(&pipeline_layout),
+                    module: &module,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    cache: None,
+                });
+                (entry, pipeline)
+            })
+            .collect();
+        Stage { layout, pipelines }
+    }
+
+    fn pipeline(&self, entry: &str) -> &wgpu::ComputePipeline {
+        &self
+            .pipelines
+            .iter()
+            .find(|(name, _)| *name == entry)
+            .expect("entry points are fixed at context creation")
+            .1
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Binding {
+    Uniform,
+    Read,
+    ReadWrite,
+}
+
+/// A buffer kept across calls, reallocated only when a call needs more.
+struct Reusable {
+    label: &'static str,
+    usage: wgpu::BufferUsages,
+    buffer: Option<wgpu::Buffer>,
+}
+
+impl Reusable {
+    fn new(label: &'static str, usage: wgpu::BufferUsages) -> Reusable {
+        Reusable {
+            label,
+            usage,
+            buffer: None,
+        }
+    }
+
+    /// A buffer of at least `bytes` (rounded up to 256, grown by at least doubling up to
+    /// `cap`).
+    fn ensure(&mut self, device: &wgpu::Device, bytes: u64, cap: u64) -> &wgpu::Buffer {
+        let bytes = bytes.max(4).next_multiple_of(256);
+        let current = self.buffer.as_ref().map_or(0, |b| b.size());
+        if current < bytes {
+            let size = (current * 2).clamp(bytes, cap.max(bytes));
+            self.buffer = Some(device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(self.label),
+                size,
+                usage: self.usage,
+                mapped_at_creation: false,
+            }));
+        }
+        self.buffer.as_ref().expect("allocated above")
+    }
+
+    fn get(&self) -> &wgpu::Buffer {
+        self.buffer
+            .as_ref()
+            .expect("ensure() is called before the buffer is bound")
+    }
+}
+
+/// `bytes` of `buffer` from its start, as a binding.
+fn bind(buffer: &wgpu::Buffer, bytes: u64) -> wgpu::BindingResource<'_> {
+    wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+        buffer,
+        offset: 0,
+        size: wgpu::BufferSize::new(bytes.max(4).next_multiple_of(4)),
+    })
+}
+
+/// Splits `workgroups` into a grid (x, y) with x, y ≤ `max`; shaders index y · x_extent + x.
+fn grid(workgroups: u32, max: u32) -> (u32, u32) {
+    let x = workgroups.clamp(1, max);
+    (x, workgroups.div_ceil(x).max(1))
+}
+
+/// Buffers reused across calls, and the responses of the current scenario.
+struct Workspace {
+    responses: Option<responses::Responses>,
+    gain: channel_gain::Buffers,
+    phase: phase_mm::Buffers,
+    staging: Reusable,
+}
+
+/// The per-process GPU state.
+struct Context {
+    info: wgpu::AdapterInfo,
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    limits: DeviceLimits,
+    channel_gain: Stage,
+    phase_mm: Stage,
+    /// Errors wgpu reported outside any call's control (validation, out of memory).
+    errors: Arc<Mutex<Vec<String>>>,
+    workspace: Mutex<Workspace>,
+}
+
+impl Context {
+    fn new() -> std::result::Result<Context, String> {
+        let instance = instance();
+        let adapter = enumerate(&instance).into_iter().next().ok_or_else(|| {
+            let requested = std::env::var("WGPU_BACKEND").unwrap_or_else(|_| "all".into());
+            format!("wgpu found no adapter (WGPU_BACKEND={requested}); {INSTALL_HINT}")
+        })?;
+        let info = adapter.get_info();
+        // The adapter's own limits: lavapipe binds 128 MiB, a datacenter GPU 2-4 GiB.
+        let adapter_limits = adapter.limits();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("irs.device"),
+            required_features: wgpu::Features::empty(),
+            required_limits: adapter_limits.clone(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| format!("adapter {} refused a device: {e}", info.name))?;
+        if adapter_limits.max_storage_buffers_per_shader_stage < 8
+            || adapter_limits.max_compute_invocations_per_workgroup < WORKGROUP_SIZE
+        {
+            return Err(format!(
+                "adapter {} lacks compute limits the kernels need (8 storage buffers per \
+                 stage, {WORKGROUP_SIZE} invocations per workgroup)",
+                info.name
+            ));
+        }
+        let errors = Arc::new(Mutex::new(Vec::new()));
+        let sink = errors.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            sink.lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .push(e.to_string());
+        }));
+        let limits = DeviceLimits {
+            binding_bytes: adapter_limits
+                .max_storage_buffer_binding_size
+                .min(adapter_limits.max_buffer_size),
+            workgroups_per_dimension: adapter_limits.max_compute_workgroups_per_dimension,
+        };
+        use Binding::{Read, ReadWrite, Uniform};
+        let channel_gain = Stage::new(
+            &device,
+            "channel_gain",
+            CHANNEL_GAIN_WGSL,
+            &[
+                (0, Uniform),
+                (1, Read),
+                (2, Read),
+                (3, Read),
+                (4, ReadWrite),
+                (5, Read),
+                (6, ReadWrite),
+            ],
+            &["cascade_sums", "gains"],
+        );
+        let phase_mm = Stage::new(
+            &device,
+            "phase_mm",
+            PHASE_MM_WGSL,
+            &[
+                (0, Uniform),
+                (1, Read),
+                (2, Read),
+                (3, Read),
+                (4, ReadWrite),
+                (5, ReadWrite),
+                (6, ReadWrite),
+                (7, ReadWrite),
+            ],
+            &["start", "iterate", "finish"],
+        );
+        let context = Context {
+            info,
+            device,
+            queue,
+            limits,
+            channel_gain,
+            phase_mm,
+            errors,
+            workspace: Mutex::new(Workspace {
+                responses: None,
+                gain: channel_gain::Buffers::new(),
+                phase: phase_mm::Buffers::new(),
+                staging: Reusable::new(
+                    "irs.readback.staging",
+                    wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                ),
+            }),
+        };
+        context.check("pipeline creation")?;
+        Ok(context)
+    }
+
+    /// Turns errors wgpu reported since the last check into one.
+    fn check(&self, stage: &str) -> std::result::Result<(), String> {
+        let mut errors = self.errors.lock().unwrap_or_else(|p| p.into_inner());
+        if errors.is_empty() {
+            Ok(())
+        } else {
+            let message = errors.join("; ");
+            errors.clear();
+            Err(format!("{stage}: {message}"))
+        }
+    }
+
+    fn failure(&self, stage: &str) -> Result<()> {
+        self.check(stage).map_err(|message| Error::GpuFailure {
+            stage: stage.to_string(),
+            message,
+        })
+    }
+
+    fn wait(&self, stage: &str) -> Result<()> {
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| Error::GpuFailure {
+                stage: stage.to_string(),
+                message: e.to_string(),
+            })?;
+        self.failure(stage)
+    }
+
+    /// The one readback path: copies `sources` (buffer, bytes) into the staging buffer at
+    /// the end of `encoder`, submits, maps, and hands the bytes of each to `consume`.
+    fn read_back<R>(
+        &self,
+        staging: &mut Reusable,
+        mut encoder: wgpu::CommandEncoder,
+        sources: &[(&wgpu::Buffer, u64)],
+        consume: impl FnOnce(&[&[u8]]) -> R,
+    ) -> Result<R> {
+        let mut offsets = Vec::with_capacity(sources.len());
+        let mut total = 0u64;
+        for &(_, bytes) in sources {
+            offsets.push(total);
+            total += bytes.next_multiple_of(wgpu::MAP_ALIGNMENT);
+        }
+        let staging = staging.ensure(&self.device, total, u64::MAX);
+        for (&(buffer, bytes), &offset) in sources.iter().zip(&offsets) {
+            encoder.copy_buffer_to_buffer(buffer, 0, staging, offset, bytes.next_multiple_of(4));
+        }
+        self.queue.submit([encoder.finish()]);
+        let slice = staging.slice(..total.max(wgpu::MAP_ALIGNMENT));
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait("readback")?;
+        rx.recv()
+            .map_err(|e| e.to_string())
+            .and_then(|r| r.map_err(|e| e.to_string()))
+            .map_err(|message| Error::GpuFailure {
+                stage: "readback".into(),
+                message,
+            })?;
+        let result = {
+            let view = slice.get_mapped_range().map_err(|e| Error::GpuFailure {
+                stage: "readback".into(),
+                message: e.to_string(),
+            })?;
+            let parts: Vec<&[u8]> = sources
+                .iter()
+                .zip(&offsets)
+                .map(|(&(_, bytes), &offset)| &view[offset as usize..(offset + bytes) as usize])
+                .collect();
+            consume(&parts)
+        };
+        staging.unmap();
+        Ok(result)
+    }
+}
+
+/// u32 words of mapped bytes (copied only if the mapping is not 4-byte aligned).
+fn words<T: bytemuck::Pod>(bytes: &[u8]) -> std::borrow::Cow<'_, [T]> {
+    match bytemuck::try_cast_slice(bytes) {
+        Ok(words) => std::borrow::Cow::Borrowed(words),
+        Err(_) => std::borrow::Cow::Owned(bytemuck::pod_collect_to_vec(bytes)),
+    }
+}
+
+static CONTEXT: OnceLock<std::result::Result<Arc<Context>, String>> = OnceLock::new();
+
+fn context() -> Result<Arc<Context>> {
+    CONTEXT
+        .get_or_init(|| Context::new().map(Arc::new))
+        .clone()
+        .map_err(|reason| Error::BackendUnavailable {
+            backend: "gpu".into(),
+            reason,
+        })
+}
+
+/// The GPU kernels on the process's best adapter.
+#[derive(Clone)]
+pub struct GpuKernels {
+    context: Arc<Context>,
+}
+
+impl GpuKernels {
+    /// The best adapter wgpu finds, software ones included (lavapipe in CI).
+    pub fn new() -> Result<GpuKernels> {
+        Ok(GpuKernels { context: context()? })
+    }
+
+    /// A real GPU only: a software adapter is reported as unavailable.
+    pub fn hardware() -> Result<GpuKernels> {
+        let kernels = GpuKernels::new()?;
+        if kernels.adapter().software {
+            return Err(Error::BackendUnavailable {
+                backend: "gpu".into(),
+                reason: format!(
+                    "the best adapter, {} ({}), is a software implementation",
+                    kernels.context.info.name, kernels.adapter().device_type
+                ),
+            });
+        }
+        Ok(kernels)
+    }
+
+    pub fn adapter(&self) -> AdapterSummary {
+        AdapterSummary::of(&self.context.info)
+    }
+
+    /// The phase update with the time spent in the `iterate` dispatches measured apart from
+    /// uploads, `start`, `finish` and readback (for the benchmark).
+    pub fn phase_mm_profiled(
+        &self,
+        links: &Links,
+        tasks: &[PhaseTask],
+        settings: &PhaseSettings,
+    ) -> Result<(Vec<PhaseOutcome>, PhaseProfile)> {
+        let mut profile = PhaseProfile::default();
+        let outcomes = phase_mm::run(&self.context, links, tasks, settings, Some(&mut profile))?;
+        Ok((outcomes, profile))
+    }
+}
+
+impl std::fmt::Debug for GpuKernels {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GpuKernels")
+            .field("adapter", &self.context.info.name)
+            .finish()
+    }
+}
+
+impl Kernels for GpuKernels {
+    fn name(&self) -> String {
+        let a = self.adapter();
+        format!(
+            "gpu (f32, {} via {}, {}{})",
+            a.name,
+            a.backend,
+            a.device_type,
+            if a.software { ", software" } else { "" }
+        )
+    }
+
+    fn channel_gains(
+        &self,
+        links: &Links,
+        positions: &[[f64; 3]],
+        phases: &[Vec<f64>],
+    ) -> Result<Gains> {
+        channel_gain::run(&self.context, links, positions, phases)
+    }
+
+    fn phase_mm(
+        &self,
+        links: &Links,
+        tasks: &[PhaseTask],
+        settings: &PhaseSettings,
+    ) -> Result<Vec<PhaseOutcome>> {
+        phase_mm::run(&self.context, links, tasks, settings, None)
+    }
+}

@@ -1,0 +1,307 @@
+//! Host side of `shaders/phase_mm.wgsl` (CPU twin: `backend/cpu/phase_mm.rs`).
+//!
+//! Tasks are grouped by device (a dispatch binds one device's response and the jammer's) and
+//! chunked so that the two iterate buffers and the phases of a chunk each fit one binding.
+//! Per chunk: one submission of `start`, ⌈max_iterations / iterations_per_dispatch⌉
+//! `iterate` dispatches and `finish`, and one readback; nothing is read between iterations.
+//! Slots that have stopped return at once from the remaining `iterate` dispatches.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::layout::{PhaseParams, PhaseTask as TaskTwin, SlotState, Steering};
+use super::layout::{radians_to_turns, turns_to_radians};
+use super::responses::{Responses, too_large};
+use super::{Context, Reusable, WORKGROUP_SIZE, bind};
+use crate::backend::{PhaseOutcome, PhaseSettings, PhaseTask};
+use crate::error::{Error, Result};
+use crate::model::Links;
+use crate::model::channel::Source;
+
+/// Elements per invocation in `finish`.
+const FINISH_ELEMENTS_PER_THREAD: u32 = 16;
+/// Element updates one workgroup performs per `iterate` dispatch, about: keeps each
+/// dispatch short on any device, while small arrays still run all iterations in one.
+const UPDATES_PER_DISPATCH: u32 = 1 << 22;
+
+/// Where the time of a GPU phase update went (the benchmark's device-only figure).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseProfile {
+    /// Wall time of the `iterate` submissions, from submit until the device is idle.
+    pub iterate_s: f64,
+    /// Wall time of the whole call.
+    pub total_s: f64,
+}
+
+pub(super) struct Buffers {
+    params: Reusable,
+    tasks: Reusable,
+    states: Reusable,
+    u_even: Reusable,
+    u_odd: Reusable,
+    phases: Reusable,
+    /// Host copy of one chunk's start phases in fixed-point turns.
+    phase_turns: Vec<u32>,
+}
+
+impl Buffers {
+    pub fn new() -> Buffers {
+        use wgpu::BufferUsages as U;
+        Buffers {
+            params: Reusable::new("irs.phase_mm.params", U::UNIFORM | U::COPY_DST),
+            tasks: Reusable::new("irs.phase_mm.tasks", U::STORAGE | U::COPY_DST),
+            states: Reusable::new("irs.phase_mm.states", U::STORAGE | U::COPY_SRC),
+            u_even: Reusable::new("irs.phase_mm.u_even", U::STORAGE),
+            u_odd: Reusable::new("irs.phase_mm.u_odd", U::STORAGE),
+            phases: Reusable::new(
+                "irs.phase_mm.phases",
+                U::STORAGE | U::COPY_DST | U::COPY_SRC,
+            ),
+            phase_turns: Vec::new(),
+        }
+    }
+}
+
+/// No IRS: nothing to optimize, the ratio of the direct links (as the CPU backend).
+fn direct_only(links: &Links, task: &PhaseTask) -> PhaseOutcome {
+    let sigma = links.noise_w.sqrt();
+    let jam = links.jammer_power_w.sqrt() / sigma;
+    let c_k = links.direct(Source::Device(task.device), &task.position) / sigma;
+    let c_j = links.direct(Source::Jammer, &task.position) * jam;
+    PhaseOutcome {
+        phases: Vec::new(),
+        ratio: c_k.norm_sqr() / (c_j.norm_sqr() + 1.0),
+        iterations: 0,
+    }
+}
+
+/// The shader's view of one task: σ-scaled amplitudes, device at 1 W, all formed in f64.
+fn task_twin(links: &Links, responses: &Responses, task: &PhaseTask) -> TaskTwin {
+    let sigma = links.noise_w.sqrt();
+    let jam = links.jammer_power_w.sqrt() / sigma;
+    let k = task.device;
+    let jammer = responses.sources - 1;
+    let (steering, dist) = Steering::toward(&links.irs, &task.position);
+    let irs_uav = links.ref_gain.sqrt() / dist;
+    let c_k = links.direct(Source::Device(k), &task.position) / sigma;
+    let c_j = links.direct(Source::Jammer, &task.position) * jam;
+    let alpha_k = responses.rms[k] * irs_uav / sigma;
+    let alpha_j = responses.rms[jammer] * irs_uav * jam;
+    let norm_k = alpha_k * alpha_k * responses.norm[k];
+    let norm_j = alpha_j * alpha_j * responses.norm[jammer];
+    let cross = alpha_j * alpha_k * responses.cross[k];
+    TaskTwin {
+        steering,
+        has_init: (task.init.len() == responses.elements) as u32,
+        c_k: [c_k.re as f32, c_k.im as f32],
+        c_j: [c_j.re as f32, c_j.im as f32],
+        alpha_k: alpha_k as f32,
+        alpha_j: alpha_j as f32,
+        norm_k: norm_k as f32,
+        norm_j: norm_j as f32,
+        gram_det: (norm_j * norm_k - cross.norm_sqr()).max(0.0) as f32,
+        _pad: 0,
+    }
+}
+
+pub(super) fn run(
+    context: &Context,
+    links: &Links,
+    tasks: &[PhaseTask],
+    settings: &PhaseSettings,
+    mut profile: Option<&mut PhaseProfile>,
+) -> Result<Vec<PhaseOutcome>> {
+    let started = Instant::now();
+    let k_devices = links.devices.len();
+    if let Some(t) = tasks.iter().find(|t| t.device >= k_devices) {
+        return Err(Error::invalid(
+            "phase task device",
+            t.device,
+            format!("< {k_devices} (the scenario's devices)"),
+        ));
+    }
+    let m = links.elements();
+    if m == 0 || tasks.is_empty() {
+        return Ok(tasks.iter().map(|t| direct_only(links, t)).collect());
+    }
+    let limit = context.limits.binding_bytes;
+    let iterate_bytes = 8 * m as u64;
+    if iterate_bytes > limit {
+        return Err(too_large("phase_mm: one slot's iterate", iterate_bytes, limit));
+    }
+    let mut workspace = context.workspace.lock().unwrap_or_else(|p| p.into_inner());
+    let workspace = &mut *workspace;
+    let responses = Responses::of(&mut workspace.responses, links)?;
+    let twins: Vec<TaskTwin> = tasks
+        .iter()
+        .map(|t| task_twin(links, responses, t))
+        .collect();
+    let irs = responses.by_source(context, links)?;
+    let buffers = &mut workspace.phase;
+
+    let per_task = [
+        iterate_bytes,                        // u_even, u_odd
+        4 * m as u64,                         // phases
+        size_of::<TaskTwin>() as u64,         // tasks
+        size_of::<SlotState>() as u64,        // states
+    ];
+    let tasks_per_chunk = per_task
+        .iter()
+        .map(|&bytes| limit / bytes)
+        .min()
+        .unwrap_or(0)
+        .min(context.limits.workgroups_per_dimension as u64) as usize;
+    let per_dispatch = (UPDATES_PER_DISPATCH / m as u32).clamp(1, settings.max_iterations.max(1));
+    let dispatches = settings.max_iterations.div_ceil(per_dispatch);
+    let finish_workgroups = (m as u32).div_ceil(WORKGROUP_SIZE * FINISH_ELEMENTS_PER_THREAD);
+
+    // A stable grouping by device; results go back to the callers' order.
+    let mut order: Vec<usize> = (0..tasks.len()).collect();
+    order.sort_by_key(|&i| tasks[i].device);
+    let mut outcomes: Vec<Option<PhaseOutcome>> = vec![None; tasks.len()];
+    let device = &context.device;
+    let queue = &context.queue;
+    let mut begin = 0;
+    while begin < order.len() {
+        let dev = tasks[order[begin]].device;
+        let mut end = begin;
+        while end < order.len() && end - begin < tasks_per_chunk && tasks[order[end]].device == dev
+        {
+            end += 1;
+        }
+        let chunk = &order[begin..end];
+        let count = chunk.len();
+        let chunk_twins: Vec<TaskTwin> = chunk.iter().map(|&i| twins[i]).collect();
+        let task_bytes = (count * size_of::<TaskTwin>()) as u64;
+        let state_bytes = (count * size_of::<SlotState>()) as u64;
+        let u_bytes = count as u64 * iterate_bytes;
+        let phase_bytes = (count * m * 4) as u64;
+        queue.write_buffer(
+            buffers.tasks.ensure(device, task_bytes, limit),
+            0,
+            bytemuck::cast_slice(&chunk_twins),
+        );
+        buffers.states.ensure(device, state_bytes, limit);
+        buffers.u_even.ensure(device, u_bytes, limit);
+        buffers.u_odd.ensure(device, u_bytes, limit);
+        buffers.phases.ensure(device, phase_bytes, limit);
+        if chunk_twins.iter().any(|t| t.has_init != 0) {
+            buffers.phase_turns.resize(count * m, 0);
+            buffers
+                .phase_turns
+                .par_chunks_mut(m)
+                .zip(chunk)
+                .for_each(|(out, &i)| {
+                    if tasks[i].init.len() == m {
+                        for (o, &t) in out.iter_mut().zip(&tasks[i].init) {
+                            *o = radians_to_turns(t);
+                        }
+                    }
+                });
+            queue.write_buffer(
+                buffers.phases.get(),
+                0,
+                bytemuck::cast_slice(&buffers.phase_turns),
+            );
+        }
+        let params = PhaseParams {
+            elements: m as u32,
+            elements_z: links.irs.elements_z as u32,
+            tasks: count as u32,
+            max_iterations: settings.max_iterations,
+            iterations_per_dispatch: per_dispatch,
+            tolerance: settings.tolerance as f32,
+            elements_per_thread: FINISH_ELEMENTS_PER_THREAD,
+            _pad: 0,
+        };
+        queue.write_buffer(
+            buffers
+                .params
+                .ensure(device, size_of::<PhaseParams>() as u64, u64::MAX),
+            0,
+            bytemuck::bytes_of(&params),
+        );
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("irs.phase_mm.bind_group"),
+            layout: &context.phase_mm.layout,
+            entries: &[
+                entry(0, bind(buffers.params.get(), size_of::<PhaseParams>() as u64)),
+                entry(1, bind(buffers.tasks.get(), task_bytes)),
+                entry(2, bind(&irs[dev], iterate_bytes)),
+                entry(3, bind(&irs[irs.len() - 1], iterate_bytes)),
+                entry(4, bind(buffers.states.get(), state_bytes)),
+                entry(5, bind(buffers.u_even.get(), u_bytes)),
+                entry(6, bind(buffers.u_odd.get(), u_bytes)),
+                entry(7, bind(buffers.phases.get(), phase_bytes)),
+            ],
+        });
+        let stage = &context.phase_mm;
+        let encode = |entry_point: &str, times: u32, grid: (u32, u32)| {
+            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("irs.phase_mm.encoder"),
+            });
+            {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("irs.phase_mm.pass"),
+                    timestamp_writes: None,
+                });
+                pass.set_bind_group(0, &bind_group, &[]);
+                pass.set_pipeline(stage.pipeline(entry_point));
+                for _ in 0..times {
+                    pass.dispatch_workgroups(grid.0, grid.1, 1);
+                }
+            }
+            encoder
+        };
+        let count32 = count as u32;
+        queue.submit([encode("start", 1, (count32, 1)).finish()]);
+        if let Some(p) = profile.as_deref_mut() {
+            context.wait("phase_mm.start")?;
+            let t = Instant::now();
+            queue.submit([encode("iterate", dispatches, (count32, 1)).finish()]);
+            context.wait("phase_mm.iterate")?;
+            p.iterate_s += t.elapsed().as_secs_f64();
+        } else {
+            queue.submit([encode("iterate", dispatches, (count32, 1)).finish()]);
+        }
+        let finish = encode("finish", 1, (finish_workgroups, count32));
+        context.read_back(
+            &mut workspace.staging,
+            finish,
+            &[
+                (buffers.states.get(), state_bytes),
+                (buffers.phases.get(), phase_bytes),
+            ],
+            |parts| {
+                let states = super::words::<SlotState>(parts[0]);
+                let turns = super::words::<u32>(parts[1]);
+                let done: Vec<PhaseOutcome> = turns
+                    .par_chunks(m)
+                    .zip(states.par_iter())
+                    .map(|(turns, state)| PhaseOutcome {
+                        phases: turns.iter().map(|&t| turns_to_radians(t)).collect(),
+                        ratio: state.ratio as f64,
+                        iterations: state.iterations,
+                    })
+                    .collect();
+                for (&i, outcome) in chunk.iter().zip(done) {
+                    outcomes[i] = Some(outcome);
+                }
+            },
+        )?;
+        context.failure("phase_mm")?;
+        begin = end;
+    }
+    if let Some(p) = profile {
+        p.total_s += started.elapsed().as_secs_f64();
+    }
+    Ok(outcomes
+        .into_iter()
+        .map(|o| o.expect("every task is in one chunk"))
+        .collect())
+}
+
+fn entry(binding: u32, resource: wgpu::BindingResource<'_>) -> wgpu::BindGroupEntry<'_> {
+    wgpu::BindGroupEntry { binding, resource }
+}

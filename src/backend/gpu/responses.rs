@@ -1,0 +1,256 @@
+//! The device–IRS and jammer–IRS responses of one scenario on the device, uploaded once and
+//! kept while the [`Links`] content stays the same, in the two layouts the kernels read:
+//! by source (phase_mm reads one device and the jammer, contiguously) and by element chunk
+//! (channel_gain reads every source of an element together).
+
+use num_complex::Complex64;
+use rayon::prelude::*;
+
+use super::{Context, WORKGROUP_SIZE};
+use crate::error::{Error, Result};
+use crate::model::Links;
+use crate::model::channel::Source;
+
+/// Elements each invocation of `cascade_sums` adds up; a workgroup covers 4 096.
+pub(super) const ELEMENTS_PER_THREAD: u32 = 16;
+/// Sources per `cascade_sums` workgroup (`SOURCES_PER_GROUP` in channel_gain.wgsl).
+pub(super) const SOURCES_PER_GROUP: usize = 8;
+
+/// Source s of the kernels: the devices 0..K, then the jammer.
+pub(super) fn source(links: &Links, s: usize) -> Source {
+    if s < links.devices.len() {
+        Source::Device(s)
+    } else {
+        Source::Jammer
+    }
+}
+
+/// A range of IRS elements whose responses fit one binding.
+pub(super) struct ElementChunk {
+    pub offset: usize,
+    pub len: usize,
+    /// `cascade_sums` workgroups of this chunk, and how many precede it.
+    pub workgroups: u32,
+    pub workgroup_offset: u32,
+    /// [group][element][4] vec4: sources 2p, 2p + 1 of each group of eight.
+    pub buffer: wgpu::Buffer,
+}
+
+pub(super) struct Responses {
+    key: u64,
+    pub elements: usize,
+    /// K + 1.
+    pub sources: usize,
+    /// RMS magnitude of each source's response: the uploaded a_s is h_sr / rms_s.
+    pub rms: Vec<f64>,
+    /// ‖a_s‖² (f64, from the f64 responses).
+    pub norm: Vec<f64>,
+    /// Σ_i conj(a_j[i]) a_k[i] for each device k.
+    pub cross: Vec<Complex64>,
+    by_source: Option<Vec<wgpu::Buffer>>,
+    by_element: Option<Vec<ElementChunk>>,
+}
+
+/// A 64-bit digest of everything uploaded (array shape and every response value).
+fn key_of(links: &Links) -> u64 {
+    let mix = |h: u64, w: u64| (h.rotate_left(5) ^ w).wrapping_mul(0x517c_c1b7_2722_0a95);
+    let per_source: Vec<u64> = (0..=links.devices.len())
+        .into_par_iter()
+        .map(|s| {
+            links
+                .source_irs(source(links, s))
+                .iter()
+                .fold(s as u64, |h, z| {
+                    mix(mix(h, z.re.to_bits()), z.im.to_bits())
+                })
+        })
+        .collect();
+    let shape = [
+        links.irs.elements_x as u64,
+        links.irs.elements_z as u64,
+        links.devices.len() as u64,
+    ];
+    shape.iter().chain(&per_source).fold(0, |h, &w| mix(h, w))
+}
+
+impl Responses {
+    /// The responses of `links`, reusing `cached` when its content is the same.
+    pub fn of<'a>(cached: &'a mut Option<Responses>, links: &Links) -> Result<&'a mut Responses> {
+        let key = key_of(links);
+        if cached.as_ref().is_none_or(|r| r.key != key) {
+            *cached = Some(Responses::new(links, key)?);
+        }
+        Ok(cached.as_mut().expect("set above"))
+    }
+
+    fn new(links: &Links, key: u64) -> Result<Responses> {
+        let elements = links.elements();
+        let sources = links.devices.len() + 1;
+        for s in 0..sources {
+            let len = links.source_irs(source(links, s)).len();
+            if len != elements {
+                return Err(Error::invalid(
+                    format!("links response of source {s}"),
+                    format!("{len} entries"),
+                    format!("M = {elements} entries (M_x · M_z)"),
+                ));
+            }
+        }
+        let rms: Vec<f64> = (0..sources)
+            .map(|s| {
+                let h = links.source_irs(source(links, s));
+                let mean = h.iter().map(|z| z.norm_sqr()).sum::<f64>() / elements.max(1) as f64;
+                if mean > 0.0 { mean.sqrt() } else { 1.0 }
+            })
+            .collect();
+        let scaled = |s: usize| {
+            let r = rms[s];
+            links
+                .source_irs(source(links, s))
+                .iter()
+                .map(move |z| z / r)
+        };
+        let norm = (0..sources)
+            .map(|s| scaled(s).map(|a| a.norm_sqr()).sum())
+            .collect();
+        let jammer = sources - 1;
+        let cross = (0..jammer)
+            .map(|k| scaled(jammer).zip(scaled(k)).map(|(a_j, a_k)| a_j.conj() * a_k).sum())
+            .collect();
+        Ok(Responses {
+            key,
+            elements,
+            sources,
+            rms,
+            norm,
+            cross,
+            by_source: None,
+            by_element: None,
+        })
+    }
+
+    /// a_s as M complex f32 per source, one buffer each (phase_mm binds a device and the
+    /// jammer).
+    pub fn by_source(&mut self, context: &Context, links: &Links) -> Result<&[wgpu::Buffer]> {
+        if self.by_source.is_none() {
+            let bytes = 8 * self.elements.max(1) as u64;
+            if bytes > context.limits.binding_bytes {
+                return Err(too_large(
+                    "phase_mm: one source's IRS response",
+                    bytes,
+                    context.limits.binding_bytes,
+                ));
+            }
+            let buffers = (0..self.sources)
+                .map(|s| {
+                    let r = self.rms[s];
+                    let data: Vec<[f32; 2]> = links
+                        .source_irs(source(links, s))
+                        .iter()
+                        .map(|z| [(z.re / r) as f32, (z.im / r) as f32])
+                        .collect();
+                    let buffer = context.device.create_buffer(&wgpu::BufferDescriptor {
+                        label: Some(if s + 1 == self.sources {
+                            "irs.phase_mm.jammer_irs"
+                        } else {
+                            "irs.phase_mm.device_irs"
+                        }),
+                        size: bytes.next_multiple_of(256),
+                        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                        mapped_at_creation: false,
+                    });
+                    context
+                        .queue
+                        .write_buffer(&buffer, 0, bytemuck::cast_slice(&data));
+                    buffer
+                })
+                .collect();
+            self.by_source = Some(buffers);
+        }
+        Ok(self.by_source.as_deref().expect("set above"))
+    }
+
+    /// a_s of every source by element chunk (channel_gain), each chunk within one binding.
+    pub fn by_element(&mut self, context: &Context, links: &Links) -> Result<&[ElementChunk]> {
+        if self.by_element.is_none() {
+            let groups = self.sources.div_ceil(SOURCES_PER_GROUP);
+            let per_workgroup = (WORKGROUP_SIZE * ELEMENTS_PER_THREAD) as usize;
+            let bytes_per_element = (groups * SOURCES_PER_GROUP * 8) as u64;
+            let fit = (context.limits.binding_bytes / bytes_per_element) as usize;
+            let max_len = if self.elements <= fit {
+                self.elements
+            } else {
+                (fit / per_workgroup) * per_workgroup
+            };
+            let max_len = max_len.min(
+                context.limits.workgroups_per_dimension as usize * per_workgroup,
+            );
+            if max_len == 0 {
+                return Err(too_large(
+                    "channel_gain: the IRS responses of one workgroup's elements",
+                    bytes_per_element * per_workgroup as u64,
+                    context.limits.binding_bytes,
+                ));
+            }
+            let scaled: Vec<Vec<Complex64>> = (0..self.sources)
+                .map(|s| {
+                    let r = self.rms[s];
+                    links
+                        .source_irs(source(links, s))
+                        .iter()
+                        .map(|z| z / r)
+                        .collect()
+                })
+                .collect();
+            let mut chunks = Vec::new();
+            let mut offset = 0;
+            let mut workgroup_offset = 0;
+            while offset < self.elements {
+                let len = max_len.min(self.elements - offset);
+                let mut data = vec![[0f32; 4]; groups * len * 4];
+                for (s, a) in scaled.iter().enumerate() {
+                    let (g, lane) = (s / SOURCES_PER_GROUP, s % SOURCES_PER_GROUP);
+                    let (pair, half) = (lane / 2, 2 * (lane % 2));
+                    for i in 0..len {
+                        let z = a[offset + i];
+                        let slot = &mut data[(g * len + i) * 4 + pair];
+                        slot[half] = z.re as f32;
+                        slot[half + 1] = z.im as f32;
+                    }
+                }
+                let buffer = context.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("irs.channel_gain.source_irs"),
+                    size: (16 * data.len() as u64).next_multiple_of(256),
+                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
+                context
+                    .queue
+                    .write_buffer(&buffer, 0, bytemuck::cast_slice(&data));
+                let workgroups = len.div_ceil(per_workgroup) as u32;
+                chunks.push(ElementChunk {
+                    offset,
+                    len,
+                    workgroups,
+                    workgroup_offset,
+                    buffer,
+                });
+                offset += len;
+                workgroup_offset += workgroups;
+            }
+            self.by_element = Some(chunks);
+        }
+        Ok(self.by_element.as_deref().expect("set above"))
+    }
+}
+
+pub(super) fn too_large(resource: &str, required: u64, limit: u64) -> Error {
+    Error::DeviceLimit {
+        resource: resource.to_string(),
+        required,
+        limit,
+        hint: "use --backend cpu for this configuration, or a device with larger \
+               storage bindings"
+            .to_string(),
+    }
+}

@@ -1,0 +1,295 @@
+//! Each block of the alternating optimization against an independent oracle.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use irs_uav::Scenario;
+use irs_uav::backend::cpu::phase_mm::{lambda_max, solve_slot};
+use irs_uav::backend::{PhaseSettings, PhaseTask};
+use irs_uav::model::channel::{Links, Source};
+use irs_uav::solve::{power, schedule};
+use num_complex::Complex64;
+use rand::{Rng, SeedableRng};
+
+fn rng(seed: u64) -> rand::rngs::StdRng {
+    rand::rngs::StdRng::seed_from_u64(seed)
+}
+
+/// max Σ log(1 + r_n p_n), Σ p ≤ budget, 0 ≤ p ≤ p_max, as an exponential-cone program.
+fn water_fill_by_clarabel(ratios: &[f64], budget: f64, p_max: f64) -> Vec<f64> {
+    let n = ratios.len();
+    // variables: p_0..p_{n−1}, t_0..t_{n−1}; minimize −Σ t
+    let mut q = vec![0.0; 2 * n];
+    q[n..].iter_mut().for_each(|x| *x = -1.0);
+    let (mut ai, mut aj, mut av, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut row = 0;
+    let mut cones = Vec::new();
+    for i in 0..n {
+        // (t, 1, 1 + r p) ∈ K_exp: exp(t) ≤ 1 + r p; s = b − A x
+        ai.extend([row, row + 2]);
+        aj.extend([n + i, i]);
+        av.extend([-1.0, -ratios[i]]);
+        b.extend([0.0, 1.0, 1.0]);
+        row += 3;
+        cones.push(SupportedConeT::ExponentialConeT());
+    }
+    for i in 0..n {
+        ai.extend([row, row + 1]);
+        aj.extend([i, i]);
+        av.extend([-1.0, 1.0]);
+        b.extend([0.0, p_max]);
+        row += 2;
+    }
+    for i in 0..n {
+        ai.push(row);
+        aj.push(i);
+        av.push(1.0);
+    }
+    b.push(budget);
+    row += 1;
+    cones.push(SupportedConeT::NonnegativeConeT(2 * n + 1));
+    let a = CscMatrix::new_from_triplets(row, 2 * n, ai, aj, av);
+    let p = CscMatrix::zeros((2 * n, 2 * n));
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .tol_gap_abs(1e-9)
+        .tol_gap_rel(1e-9)
+        .tol_feas(1e-9)
+        .build()
+        .unwrap();
+    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).unwrap();
+    solver.solve();
+    let status = solver.solution.status;
+    assert!(
+        matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved),
+        "clarabel: {status:?}"
+    );
+    solver.solution.x[..n].to_vec()
+}
+
+#[test]
+fn water_filling_matches_clarabel() {
+    let mut r = rng(7);
+    for case in 0..30 {
+        let n = r.gen_range(1..25);
+        // SINR per watt spanning 0.1 to 1e3, some slots useless (0)
+        let ratios: Vec<f64> = (0..n)
+            .map(|_| if r.gen_bool(0.1) { 0.0 } else { 10f64.powf(r.gen_range(-1.0..3.0)) })
+            .collect();
+        let p_max = 0.398;
+        let budget = r.gen_range(0.05..1.2) * n as f64 * p_max;
+        let ours = power::water_fill(&ratios, budget, p_max);
+        let oracle = water_fill_by_clarabel(&ratios, budget, p_max);
+        let objective = |p: &[f64]| -> f64 {
+            ratios.iter().zip(p).map(|(r, p)| (1.0 + r * p).ln()).sum()
+        };
+        // Feasibility exact; objectives within the interior-point tolerance (1e-6 relative:
+        // clarabel stops at 1e-9 gaps but the log objective is flat near the optimum).
+        assert!(ours.powers.iter().sum::<f64>() <= budget * (1.0 + 1e-12));
+        assert!(ours.powers.iter().all(|&p| (0.0..=p_max).contains(&p)));
+        let (a, b) = (objective(&ours.powers), objective(&oracle));
+        assert!(a >= b - 1e-6 * b.abs().max(1e-9), "case {case}: {a} vs clarabel {b}");
+        // A slot with r = 0 takes any power in the oracle's optimum: compare the others.
+        for ((x, y), _) in ours.powers.iter().zip(&oracle).zip(&ratios).filter(|(_, r)| **r > 0.0) {
+            assert!((x - y).abs() < 1e-4 * p_max, "case {case}: power {x} vs {y}");
+        }
+    }
+}
+
+#[test]
+fn water_filling_spends_budget_or_caps() {
+    let wf = power::water_fill(&[1.0, 2.0, 3.0], 10.0, 0.5);
+    assert_eq!(wf.powers, vec![0.5, 0.5, 0.5]);
+    assert_eq!(wf.level, None);
+    let wf = power::water_fill(&[1.0, 2.0, 3.0], 0.6, 0.5);
+    assert!((wf.powers.iter().sum::<f64>() - 0.6).abs() < 1e-9);
+    assert!(wf.powers[2] >= wf.powers[1] && wf.powers[1] >= wf.powers[0]);
+}
+
+#[test]
+fn schedule_lp_optimum_is_integral_and_best_device() {
+    let mut r = rng(11);
+    for _ in 0..10 {
+        let k = r.gen_range(1..6);
+        let n = r.gen_range(1..30);
+        let rates: Vec<Vec<f64>> = (0..k)
+            .map(|_| (0..n).map(|_| r.gen_range(0.0..5.0)).collect())
+            .collect();
+        let u = schedule::lp_relaxation(&rates).unwrap();
+        let best = schedule::best_device(&rates);
+        for slot in 0..n {
+            for dev in 0..k {
+                let expect = if best[slot] == dev { 1.0 } else { 0.0 };
+                // interior-point solutions are integral up to its tolerance
+                assert!((u[dev][slot] - expect).abs() < 1e-5, "u = {}", u[dev][slot]);
+            }
+        }
+    }
+}
+
+#[test]
+fn schedule_refinement_never_loses_and_spreads_budget() {
+    // Five identical devices: one device in every slot would run out of budget; the
+    // refinement spreads the slots until every device can transmit at p_max, the optimum
+    // (any schedule with at most N p̄ / p_max = 10 slots per device reaches it).
+    let ratios = vec![vec![10.0; 40]; 5];
+    let mut sched = vec![0; 40];
+    let before: f64 = {
+        let wf = power::water_fill(&ratios[0], 40.0 * 0.1, 0.398);
+        wf.powers.iter().map(|p| (1.0 + 10.0 * p).log2()).sum()
+    };
+    let after = schedule::refine(&mut sched, &ratios, 40.0 * 0.1, 0.398, 50);
+    assert!(after > before);
+    let optimum = 40.0 * (1.0f64 + 10.0 * 0.398).log2();
+    assert!((after - optimum).abs() < 1e-9 * optimum, "{after} vs {optimum}");
+    for d in 0..5 {
+        let count = sched.iter().filter(|&&k| k == d).count();
+        assert!(count <= 10, "device {d} has {count} slots");
+    }
+}
+
+fn small_irs(mx: u32, mz: u32, jammer: &str) -> Scenario {
+    let mut s = Scenario::preset(jammer).unwrap();
+    s.irs_elements_x = mx;
+    s.irs_elements_z = mz;
+    s
+}
+
+fn sinr_of(links: &Links, q: &[f64; 3], k: usize, theta: &[f64]) -> f64 {
+    let g = links.gain(Source::Device(k), q, theta);
+    let gj = links.gain(Source::Jammer, q, theta);
+    links.sinr(1.0, g, gj)
+}
+
+#[test]
+fn lambda_max_matches_dense_eigen_solver() {
+    let mut r = rng(3);
+    for _ in 0..20 {
+        let m = r.gen_range(2..12);
+        let mut rand_c = || Complex64::new(r.gen_range(-1.0..1.0), r.gen_range(-1.0..1.0));
+        let xj: Vec<Complex64> = (0..m).map(|_| rand_c()).collect();
+        let xk: Vec<Complex64> = (0..m).map(|_| rand_c()).collect();
+        let eta = 0.3 + (xj[0].re + 1.0);
+        // Φ = x̄_j x_jᵀ − η x̄_k x_kᵀ, dense
+        let phi = nalgebra::DMatrix::<Complex64>::from_fn(m, m, |a, b| {
+            xj[a].conj() * xj[b] - eta * xk[a].conj() * xk[b]
+        });
+        let eig = phi.symmetric_eigenvalues();
+        let dense = eig.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let norm_j = xj.iter().map(|x| x.norm_sqr()).sum();
+        let norm_k = xk.iter().map(|x| x.norm_sqr()).sum();
+        let cross = xj.iter().zip(&xk).map(|(a, b)| a * b.conj()).sum();
+        let ours = lambda_max(norm_j, norm_k, cross, eta);
+        assert!((ours - dense).abs() < 1e-9 * dense.abs().max(1.0), "{ours} vs {dense}");
+    }
+}
+
+#[test]
+fn phase_iterations_never_lower_the_sinr() {
+    for preset in ["paper-a", "paper-b"] {
+        let s = Scenario::preset(preset).unwrap();
+        let links = Links::new(&s);
+        for q in [[150.0, 60.0, 100.0], [205.0, 100.0, 100.0], [300.0, 180.0, 100.0]] {
+            for k in 0..5 {
+                let mut prev = f64::NEG_INFINITY;
+                let mut theta = Vec::new();
+                for _ in 0..60 {
+                    let out = solve_slot(
+                        &links,
+                        &PhaseTask { position: q, device: k, init: theta.clone() },
+                        &PhaseSettings { max_iterations: 1, tolerance: 0.0 },
+                    );
+                    let exact = sinr_of(&links, &q, k, &out.phases);
+                    assert!((exact - out.ratio).abs() <= 1e-9 * exact, "reported ratio is exact");
+                    assert!(exact >= prev * (1.0 - 1e-12), "{preset} {q:?} k={k}: {exact} < {prev}");
+                    prev = exact;
+                    theta = out.phases;
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn no_jammer_gives_the_co_phasing_optimum() {
+    let mut s = Scenario::preset("paper-a").unwrap();
+    s.jammer_power_dbm = -300.0; // 1e-33 W: no jammer to speak of
+    let links = Links::new(&s);
+    let q = [180.0, 90.0, 100.0];
+    for k in 0..5 {
+        let run = |init: Vec<f64>| {
+            solve_slot(&links, &PhaseTask { position: q, device: k, init }, &PhaseSettings::default())
+        };
+        // From co-phasing the MM stays there; from an arbitrary start it climbs to it and
+        // stops once an iteration gains less than the 1e-7 tolerance (hence 1e-6 below).
+        let (start, arbitrary) = (run(Vec::new()), run(vec![0.3; 150]));
+        // |h_ku| + Σ |h_kr[i]| |h_ru[i]|: the triangle inequality, reached by co-phasing.
+        let mut h_ru = vec![Complex64::new(0.0, 0.0); 150];
+        links.irs_uav(&q, &mut h_ru);
+        let amplitude = links.direct(Source::Device(k), &q).norm()
+            + links.device_irs[k].iter().zip(&h_ru).map(|(a, b)| a.norm() * b.norm()).sum::<f64>();
+        let best = amplitude * amplitude / links.noise_w;
+        assert!((start.ratio - best).abs() <= 1e-12 * best, "{} vs {}", start.ratio, best);
+        assert!((arbitrary.ratio - best).abs() <= 1e-6 * best, "{} vs {}", arbitrary.ratio, best);
+    }
+}
+
+/// Best SINR over a grid of phases, refined by cyclic fine 1-D searches.
+fn exhaustive(links: &Links, q: &[f64; 3], k: usize, m: usize, steps: usize) -> f64 {
+    let tau = std::f64::consts::TAU;
+    let mut theta = vec![0.0; m];
+    let mut best = (f64::NEG_INFINITY, theta.clone());
+    let total = steps.pow(m as u32);
+    for code in 0..total {
+        let mut c = code;
+        for t in theta.iter_mut() {
+            *t = (c % steps) as f64 * tau / steps as f64;
+            c /= steps;
+        }
+        let v = sinr_of(links, q, k, &theta);
+        if v > best.0 {
+            best = (v, theta.clone());
+        }
+    }
+    let (mut value, mut theta) = best;
+    let mut width = tau / steps as f64;
+    for _ in 0..30 {
+        for i in 0..m {
+            let centre = theta[i];
+            for j in -20..=20 {
+                let mut t = theta.clone();
+                t[i] = centre + width * j as f64 / 20.0;
+                let v = sinr_of(links, q, k, &t);
+                if v > value {
+                    value = v;
+                    theta = t;
+                }
+            }
+        }
+        width *= 0.5;
+    }
+    value
+}
+
+#[test]
+fn phases_match_exhaustive_search_for_small_irs() {
+    let db = |x: f64| 10.0 * x.log10();
+    let mut r = rng(5);
+    for (mx, mz, steps) in [(1, 1, 360), (1, 2, 90), (3, 1, 48), (2, 2, 24)] {
+        for preset in ["paper-a", "paper-b"] {
+            let s = small_irs(mx, mz, preset);
+            let links = Links::new(&s);
+            for _ in 0..3 {
+                let q = [r.gen_range(100.0..300.0), r.gen_range(20.0..180.0), 100.0];
+                let k = r.gen_range(0..5);
+                let ours = solve_slot(
+                    &links,
+                    &PhaseTask { position: q, device: k, init: Vec::new() },
+                    &PhaseSettings { max_iterations: 5000, tolerance: 1e-12 },
+                );
+                let oracle = exhaustive(&links, &q, k, (mx * mz) as usize, steps);
+                let gap = db(oracle) - db(ours.ratio);
+                assert!(gap.abs() <= 0.05, "M = {}, {preset}, q = {q:?}: MM {:.4} dB vs search {:.4} dB", mx * mz, db(ours.ratio), db(oracle));
+            }
+        }
+    }
+}

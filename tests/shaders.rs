@@ -1,0 +1,119 @@
+//! Every shader under `shaders/` parses and validates with naga, and every host struct that
+//! mirrors a shader struct has the shader's size and field offsets. No adapter needed: this
+//! catches shader breakage in plain `cargo test`.
+
+use std::path::Path;
+
+use irs_uav::backend::gpu::layout::TWINS;
+use irs_uav::backend::gpu::{CHANNEL_GAIN_WGSL, PHASE_MM_WGSL};
+use wgpu::naga;
+use wgpu::naga::valid::{Capabilities, ValidationFlags, Validator};
+
+fn shader_dir() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders")
+}
+
+fn parse(name: &str, source: &str) -> (naga::Module, naga::valid::ModuleInfo) {
+    let module = naga::front::wgsl::parse_str(source)
+        .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
+    let info = Validator::new(ValidationFlags::all(), Capabilities::empty())
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
+    (module, info)
+}
+
+#[test]
+fn every_shader_parses_and_validates() {
+    let mut seen = 0;
+    for entry in std::fs::read_dir(shader_dir()).expect("shaders/ exists") {
+        let path = entry.expect("readable entry").path();
+        if path.extension().is_some_and(|e| e == "wgsl") {
+            let source = std::fs::read_to_string(&path).expect("readable shader");
+            parse(&path.display().to_string(), &source);
+            seen += 1;
+        }
+    }
+    assert!(seen >= 2, "expected the two kernels under shaders/, found {seen}");
+}
+
+#[test]
+fn the_crate_embeds_the_files_under_shaders() {
+    for (file, embedded) in [
+        ("channel_gain.wgsl", CHANNEL_GAIN_WGSL),
+        ("phase_mm.wgsl", PHASE_MM_WGSL),
+    ] {
+        let on_disk = std::fs::read_to_string(shader_dir().join(file)).expect("readable");
+        assert_eq!(on_disk, embedded, "{file}");
+    }
+}
+
+#[test]
+fn entry_points_are_the_ones_the_host_dispatches() {
+    for (file, source, expected) in [
+        (
+            "channel_gain.wgsl",
+            CHANNEL_GAIN_WGSL,
+            &["cascade_sums", "gains"][..],
+        ),
+        (
+            "phase_mm.wgsl",
+            PHASE_MM_WGSL,
+            &["start", "iterate", "finish"][..],
+        ),
+    ] {
+        let (module, _) = parse(file, source);
+        let names: Vec<&str> = module.entry_points.iter().map(|e| e.name.as_str()).collect();
+        for name in expected {
+            assert!(names.contains(name), "{file} lacks entry point {name}: {names:?}");
+        }
+    }
+}
+
+#[test]
+fn host_structs_match_their_shader_twins() {
+    assert!(!TWINS.is_empty());
+    for twin in TWINS {
+        let source = std::fs::read_to_string(shader_dir().join(twin.shader)).expect("readable");
+        let (module, _) = parse(twin.shader, &source);
+        let (_, ty) = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(twin.name))
+            .unwrap_or_else(|| panic!("{} has no struct {}", twin.shader, twin.name));
+        let naga::TypeInner::Struct { members, span } = &ty.inner else {
+            panic!("{}::{} is not a struct", twin.shader, twin.name);
+        };
+        assert_eq!(
+            *span as usize, twin.size,
+            "{}::{}: shader size {span}, host size {}",
+            twin.shader, twin.name, twin.size
+        );
+        let shader_fields: Vec<(&str, usize)> = members
+            .iter()
+            .map(|m| (m.name.as_deref().unwrap_or("?"), m.offset as usize))
+            .collect();
+        assert_eq!(
+            shader_fields, twin.fields,
+            "{}::{}: field names and offsets",
+            twin.shader, twin.name
+        );
+    }
+}
+
+#[test]
+fn every_shader_struct_has_a_host_twin() {
+    for (file, source) in [
+        ("channel_gain.wgsl", CHANNEL_GAIN_WGSL),
+        ("phase_mm.wgsl", PHASE_MM_WGSL),
+    ] {
+        let (module, _) = parse(file, source);
+        for (_, ty) in module.types.iter() {
+            if let (naga::TypeInner::Struct { .. }, Some(name)) = (&ty.inner, &ty.name) {
+                assert!(
+                    TWINS.iter().any(|t| t.shader == file && t.name == name),
+                    "{file}::{name} has no host twin in backend::gpu::layout::TWINS"
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,215 @@
+//! Full solves: feasibility of every returned design, monotone EE, the paper's orderings,
+//! and the trajectory block's bound against the frozen-phase model it was derived from.
+
+use std::sync::OnceLock;
+
+use irs_uav::backend::cpu::CpuKernels;
+use irs_uav::model::channel::{Links, Source};
+use irs_uav::model::geometry::distance;
+use irs_uav::model::metrics::slot_bits;
+use irs_uav::model::propulsion;
+use irs_uav::solve::trajectory::{self, DinkelbachSettings};
+use irs_uav::{Baseline, Scenario, Solution, SolveOptions, solve};
+
+#[derive(Clone, Copy)]
+enum Case {
+    Irs,
+    NoIrs,
+    Straight,
+    RandomPhases,
+}
+
+fn run(preset: &str, case: Case) -> Solution {
+    let mut s = Scenario::preset(preset).unwrap();
+    let mut options = SolveOptions::default();
+    match case {
+        Case::Irs => {}
+        Case::NoIrs => s = s.without_irs(),
+        Case::Straight => options.baseline = Baseline::StraightLine,
+        Case::RandomPhases => options.baseline = Baseline::RandomPhases { seed: 9 },
+    }
+    solve(&s, &CpuKernels, &options).unwrap()
+}
+
+fn solutions() -> &'static [(String, Solution)] {
+    static ALL: OnceLock<Vec<(String, Solution)>> = OnceLock::new();
+    ALL.get_or_init(|| {
+        let mut out = Vec::new();
+        for preset in ["paper-a", "paper-b"] {
+            for (name, case) in [
+                ("irs", Case::Irs),
+                ("no-irs", Case::NoIrs),
+                ("straight", Case::Straight),
+                ("random-phases", Case::RandomPhases),
+            ] {
+                out.push((format!("{preset}/{name}"), run(preset, case)));
+            }
+        }
+        out
+    })
+}
+
+fn ee(name: &str) -> f64 {
+    solutions()
+        .iter()
+        .find(|(n, _)| n == name)
+        .map(|(_, s)| s.metrics.energy_efficiency_bits_per_j)
+        .unwrap()
+}
+
+#[test]
+fn every_solution_is_feasible_and_its_metrics_recompute() {
+    for (name, sol) in solutions() {
+        let s = &sol.scenario;
+        let d = &sol.design;
+        let n = s.slots();
+        let k = s.devices();
+        assert_eq!(d.trajectory.len(), n + 1, "{name}");
+        assert_eq!(d.trajectory[0], s.start, "{name}");
+        assert_eq!(d.trajectory[n], s.end, "{name}");
+        for q in &d.trajectory {
+            assert_eq!(q[2], s.altitude_m, "{name}: altitude");
+        }
+        // Speeds: the interior-point solution meets ‖Δq‖ ≤ V_max Δt to its 1e-7 tolerance.
+        for v in propulsion::speeds_mps(&d.trajectory, s.slot_s) {
+            assert!(v <= s.max_speed_mps * (1.0 + 1e-6), "{name}: speed {v}");
+        }
+        assert_eq!(d.schedule.len(), n);
+        assert_eq!(d.power_w.len(), k);
+        assert_eq!(d.irs_phases_rad.len(), n);
+        for (slot, &dev) in d.schedule.iter().enumerate() {
+            assert!(dev < k, "{name}: device index");
+            for other in 0..k {
+                let p = d.power_w[other][slot];
+                if other == dev {
+                    assert!((0.0..=s.max_power_w()).contains(&p), "{name}: power cap");
+                } else {
+                    assert_eq!(p, 0.0, "{name}: one device per slot");
+                }
+            }
+            assert_eq!(d.irs_phases_rad[slot].len(), s.elements());
+        }
+        for dev in 0..k {
+            let avg = d.power_w[dev].iter().sum::<f64>() / n as f64;
+            // bisection on the water level stops within 1e-15 relative
+            assert!(avg <= s.avg_power_w() * (1.0 + 1e-9), "{name}: average power {avg}");
+        }
+        // Independent recomputation from the model, slot by slot.
+        let links = Links::new(s);
+        let bits: f64 = (0..n)
+            .map(|slot| {
+                let q = &d.trajectory[slot + 1];
+                let theta = &d.irs_phases_rad[slot];
+                let dev = d.schedule[slot];
+                let g = links.gain(Source::Device(dev), q, theta);
+                let gj = links.gain(Source::Jammer, q, theta);
+                slot_bits(s, links.sinr(d.power_w[dev][slot], g, gj))
+            })
+            .sum();
+        let energy = propulsion::flight_energy_j(&s.propulsion, &d.trajectory, s.slot_s);
+        let m = &sol.metrics;
+        assert!((m.throughput_bits - bits).abs() <= 1e-9 * bits, "{name}");
+        assert!((m.energy_j - energy).abs() <= 1e-9 * energy, "{name}");
+        assert!((m.energy_efficiency_bits_per_j - bits / energy).abs() <= 1e-9 * bits / energy);
+    }
+}
+
+#[test]
+fn energy_efficiency_never_decreases_across_iterations() {
+    for (name, sol) in solutions() {
+        assert!(sol.history.len() >= 2, "{name}: at least one iteration");
+        for w in sol.history.windows(2) {
+            assert!(
+                w[1].energy_efficiency_bits_per_j >= w[0].energy_efficiency_bits_per_j,
+                "{name}: EE fell at iteration {}",
+                w[1].iteration
+            );
+        }
+        let last = sol.history.last().unwrap();
+        assert_eq!(last.energy_efficiency_bits_per_j, sol.metrics.energy_efficiency_bits_per_j);
+    }
+}
+
+#[test]
+fn the_papers_orderings_hold() {
+    for preset in ["paper-a", "paper-b"] {
+        let with = ee(&format!("{preset}/irs"));
+        let without = ee(&format!("{preset}/no-irs"));
+        let straight = ee(&format!("{preset}/straight"));
+        let random = ee(&format!("{preset}/random-phases"));
+        assert!(with > without, "{preset}: with IRS {with} vs w/o IRS {without}");
+        assert!(with > random, "{preset}: optimized phases {with} vs random {random}");
+        assert!(with >= straight, "{preset}: optimized {with} vs straight {straight}");
+    }
+    // With the IRS the local jammer (b) is the easier one: the IRS cancels it.
+    assert!(ee("paper-b/irs") > ee("paper-a/irs"));
+    // Without the IRS the remote jammer (a) hurts less.
+    assert!(ee("paper-a/no-irs") > ee("paper-b/no-irs"));
+    // In setup (a) the optimized trajectory strictly beats the straight line; in setup (b)
+    // with the IRS the straight line is already stationary (the paper's Fig. 2 shows a
+    // straight flight there), so the optimized design may only tie it.
+    assert!(ee("paper-a/irs") > ee("paper-a/straight") * 1.01);
+}
+
+/// EE of a trajectory under the frozen-phase model of the trajectory block, built here
+/// from the definitions: g = |c1/d_direct + c2/d_irs|² with c frozen at q0.
+fn frozen_model_ee(s: &Scenario, design: &irs_uav::Design, q_new: &[[f64; 3]]) -> f64 {
+    let links = Links::new(s);
+    let mut bits = 0.0;
+    for slot in 0..s.slots() {
+        let q0 = &design.trajectory[slot + 1];
+        let q = &q_new[slot + 1];
+        let theta = &design.irs_phases_rad[slot];
+        let dev = design.schedule[slot];
+        let frozen = |src: Source| {
+            let mut h_ru = vec![num_complex::Complex64::new(0.0, 0.0); links.elements()];
+            links.irs_uav(q0, &mut h_ru);
+            let direct = links.direct(src, q0);
+            let cascaded = links.total_channel(src, q0, &h_ru, theta) - direct;
+            let c1 = direct * distance(links.position(src), q0);
+            let c2 = cascaded * distance(&links.irs.position, q0);
+            (c1 / distance(links.position(src), q) + c2 / distance(&links.irs.position, q))
+                .norm_sqr()
+        };
+        let sinr = links.sinr(design.power_w[dev][slot], frozen(Source::Device(dev)), frozen(Source::Jammer));
+        bits += slot_bits(s, sinr);
+    }
+    bits / propulsion::flight_energy_j(&s.propulsion, q_new, s.slot_s)
+}
+
+#[test]
+fn trajectory_surrogate_is_tight_and_a_lower_bound() {
+    for preset in ["paper-a", "paper-b"] {
+        let s = Scenario::preset(preset).unwrap();
+        let start = solve(&s, &CpuKernels, &SolveOptions { max_iterations: 0, ..Default::default() })
+            .unwrap();
+        let d = &start.design;
+        let ee0 = start.metrics.energy_efficiency_bits_per_j;
+        for radius in [2.0, 10.0, 30.0] {
+            let p = trajectory::propose(&s, &Links::new(&s), d, radius, &DinkelbachSettings::default())
+                .unwrap()
+                .expect("the start moves bits");
+            // Dinkelbach from the tight expansion point cannot end below it (solver tolerance).
+            assert!(p.surrogate_ee >= ee0 * (1.0 - 1e-6), "{preset} r={radius}: {} < {ee0}", p.surrogate_ee);
+            let frozen = frozen_model_ee(&s, d, &p.trajectory);
+            assert!(frozen >= p.surrogate_ee * (1.0 - 1e-6), "{preset} r={radius}: bound {} > model {frozen}", p.surrogate_ee);
+            for (a, b) in p.trajectory.iter().zip(&d.trajectory) {
+                assert!(distance(a, b) <= radius * (1.0 + 1e-6), "trust region");
+            }
+            for v in propulsion::speeds_mps(&p.trajectory, s.slot_s) {
+                assert!(v <= s.max_speed_mps * (1.0 + 1e-6));
+            }
+        }
+    }
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let s = Scenario::preset("paper-a").unwrap();
+    let options = SolveOptions { max_iterations: 3, ..Default::default() };
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let a = one.install(|| solve(&s, &CpuKernels, &options).unwrap());
+    let b = solve(&s, &CpuKernels, &options).unwrap();
+    assert_eq!(a.design, b.design);
+    assert_eq!(a.metrics, b.metrics);
+}
