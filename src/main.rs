@@ -28,6 +28,10 @@ enum Command {
     Solve(SolveArgs),
     /// Print a scenario (a preset or a file, with overrides) as TOML.
     Scenario(ScenarioArgs),
+    /// List the adapters wgpu sees (WGPU_BACKEND restricts them), with backend and type.
+    Devices(DevicesArgs),
+    /// Time the channel gains and the phase update on the CPU and the GPU, side by side.
+    Bench(BenchArgs),
 }
 
 #[derive(Args)]
@@ -68,6 +72,55 @@ enum BaselineArg {
 enum BackendArg {
     /// f64 reference kernels on the CPU (rayon).
     Cpu,
+    /// f32 WGSL kernels on the best wgpu adapter, software (lavapipe) included.
+    Gpu,
+    /// A real GPU if there is one, the CPU otherwise.
+    Auto,
+}
+
+impl BackendArg {
+    fn kind(self) -> BackendKind {
+        match self {
+            BackendArg::Cpu => BackendKind::Cpu,
+            BackendArg::Gpu => BackendKind::Gpu,
+            BackendArg::Auto => BackendKind::Auto,
+        }
+    }
+}
+
+#[derive(Args)]
+struct DevicesArgs {
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// A few seconds: M·N ≤ 2^22, 3 iterations, single measurements.
+    #[arg(long)]
+    quick: bool,
+    /// Which GPU to compare with (cpu: CPU columns only).
+    #[arg(long, value_enum, default_value = "gpu")]
+    backend: BackendArg,
+    /// IRS sizes M (default 150,1024,16384,262144,1048576).
+    #[arg(long, value_delimiter = ',')]
+    elements: Option<Vec<usize>>,
+    /// Slot counts N (default 40,1000).
+    #[arg(long, value_delimiter = ',')]
+    slots: Option<Vec<usize>>,
+    /// MM iterations per slot in the phase benchmark.
+    #[arg(long)]
+    iterations: Option<u32>,
+    /// Skip cells with M·N above this.
+    #[arg(long)]
+    max_element_slots: Option<u64>,
+    /// Skip the CPU columns of cells with M·N above this.
+    #[arg(long)]
+    cpu_max_element_slots: Option<u64>,
 }
 
 #[derive(Args)]
@@ -123,9 +176,7 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
             allowed: ">= 0".into(),
         });
     }
-    let kernels = backend::create(match args.backend {
-        BackendArg::Cpu => BackendKind::Cpu,
-    })?;
+    let kernels = backend::create(args.backend.kind())?;
     let options = SolveOptions {
         tolerance: args.tolerance,
         max_iterations: args.max_iterations,
@@ -167,6 +218,87 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
     })
 }
 
+fn run_devices(args: &DevicesArgs) -> irs_uav::Result<ExitCode> {
+    let adapters = backend::gpu::adapters();
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&adapters).expect("adapters serialize")
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    if adapters.is_empty() {
+        println!(
+            "no adapters (WGPU_BACKEND={})",
+            std::env::var("WGPU_BACKEND").unwrap_or_default()
+        );
+        println!("install a Vulkan driver, e.g. `apt-get install mesa-vulkan-drivers` (lavapipe)");
+    }
+    for (i, a) in adapters.iter().enumerate() {
+        println!(
+            "{i}: {} | backend {} | type {}{} | driver {} {}",
+            a.name,
+            a.backend,
+            a.device_type,
+            if a.software { " (software)" } else { "" },
+            a.driver,
+            a.driver_info
+        );
+    }
+    let best = adapters.first();
+    println!(
+        "--backend gpu uses: {}",
+        best.map_or("none (error)".to_string(), |a| a.name.clone())
+    );
+    println!(
+        "--backend auto uses: {}",
+        match best {
+            Some(a) if !a.software => a.name.clone(),
+            _ => "the CPU (no hardware adapter)".to_string(),
+        }
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_bench(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
+    use irs_uav::bench::{self, BenchOptions, GpuChoice};
+    let mut options = if args.quick {
+        BenchOptions::quick()
+    } else {
+        BenchOptions::default()
+    };
+    options.gpu = match args.backend {
+        BackendArg::Cpu => GpuChoice::None,
+        BackendArg::Gpu => GpuChoice::Any,
+        BackendArg::Auto => GpuChoice::Hardware,
+    };
+    if let Some(e) = &args.elements {
+        options.elements = e.clone();
+    }
+    if let Some(n) = &args.slots {
+        options.slots = n.clone();
+    }
+    if let Some(i) = args.iterations {
+        options.iterations = i;
+    }
+    if let Some(cap) = args.max_element_slots {
+        options.max_element_slots = cap;
+    }
+    if let Some(cap) = args.cpu_max_element_slots {
+        options.cpu_max_element_slots = cap;
+    }
+    let report = bench::run(&options, |cell| eprintln!("bench: {cell}"))?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).expect("the report serializes")
+        );
+    } else {
+        print!("{}", bench::table(&report));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
@@ -175,6 +307,8 @@ fn main() -> ExitCode {
             print!("{}", s.to_toml_string());
             ExitCode::SUCCESS
         }),
+        Command::Devices(args) => run_devices(args),
+        Command::Bench(args) => run_bench(args),
     };
     match result {
         Ok(code) => code,

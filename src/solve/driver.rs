@@ -50,7 +50,7 @@ impl Default for SolveOptions {
             dinkelbach: DinkelbachSettings::default(),
             baseline: Baseline::None,
             initial_trust_radius_m: None,
-            trajectory_attempts: 4,
+            trajectory_attempts: 3,
         }
     }
 }
@@ -303,6 +303,12 @@ impl State<'_> {
             match proposal {
                 Ok(None) => return Ok((false, None)),
                 Ok(Some(p)) => {
+                    let step = p
+                        .trajectory
+                        .iter()
+                        .zip(&self.design.trajectory)
+                        .map(|(a, b)| crate::scenario::distance(a, b))
+                        .fold(0.0, f64::max);
                     let irs_phases_rad = self.optimized_phases(&p.trajectory)?;
                     let design = Design {
                         trajectory: p.trajectory,
@@ -310,9 +316,14 @@ impl State<'_> {
                         ..self.design.clone()
                     };
                     if self.offer(design)? {
-                        *radius = (*radius * 2.0).min(max_radius);
+                        if step >= 0.5 * *radius {
+                            *radius = (*radius * 2.0).min(max_radius);
+                        }
                         return Ok((true, None));
                     }
+                    // Shrink below the step actually taken: a radius the step did not reach
+                    // would only reproduce the same proposal.
+                    *radius = radius.min(step);
                 }
                 Err(e @ Error::SolverFailed { .. }) => {
                     errors += 1;

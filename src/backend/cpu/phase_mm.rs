@@ -58,9 +58,18 @@ pub fn solve_slot(links: &Links, task: &PhaseTask, settings: &PhaseSettings) -> 
             .map(|&t| Complex64::from_polar(1.0, t))
             .collect()
     } else {
-        // Co-phasing every cascade with the direct link: optimal without a jammer.
+        // Co-phasing every cascade with the direct link, optimal without a jammer:
+        // v_i = e^{j(arg c_k − arg x_k,i)} = (c_k/|c_k|)·(x̄_k,i/|x_k,i|), no trigonometry.
+        let unit_c = c_k / c_k.norm();
         x_k.iter()
-            .map(|x| Complex64::from_polar(1.0, c_k.arg() - x.arg()))
+            .map(|x| {
+                let r = x.norm_sqr().sqrt();
+                if r > 0.0 {
+                    unit_c * x.conj() / r
+                } else {
+                    unit_c
+                }
+            })
             .collect()
     };
     let norm_k: f64 = x_k.iter().map(|x| x.norm_sqr()).sum();
