@@ -26,7 +26,9 @@ pub enum Error {
     #[error("backend `{backend}` unavailable: {reason}")]
     BackendUnavailable { backend: String, reason: String },
     /// A configuration that the device's limits cannot hold even chunked.
-    #[error("{resource} needs {required} bytes in one binding, more than this device's {limit}; {hint}")]
+    #[error(
+        "{resource} needs {required} bytes in one binding, more than this device's {limit}; {hint}"
+    )]
     DeviceLimit {
         resource: String,
         required: u64,
@@ -43,6 +45,9 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    /// Drawing a figure.
+    #[error("plot {path}: {message}")]
+    Plot { path: String, message: String },
 }
 
 impl Error {

@@ -8,9 +8,11 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod backend;
+pub mod bench;
 pub mod error;
 pub mod model;
 pub mod output;
+pub mod reproduce;
 pub mod scenario;
 pub mod solve;
 

@@ -32,6 +32,24 @@ enum Command {
     Devices(DevicesArgs),
     /// Time the channel gains and the phase update on the CPU and the GPU, side by side.
     Bench(BenchArgs),
+    /// Recompute every figure of the paper (CSV, PNG, SVG) and write DIR/REPORT.md.
+    Reproduce(ReproduceArgs),
+}
+
+#[derive(Args)]
+struct ReproduceArgs {
+    /// Directory for the figures, their CSV files and REPORT.md.
+    #[arg(long, value_name = "DIR", default_value = "results")]
+    out: PathBuf,
+    /// Run one figure only: fig2 (trajectories and convergence), fig3, fig4 or fig5.
+    #[arg(long, value_name = "FIGURE")]
+    only: Option<String>,
+    /// Keep the points an earlier, interrupted run already solved.
+    #[arg(long)]
+    resume: bool,
+    /// Compute backend for the data-parallel kernels.
+    #[arg(long, value_enum, default_value = "cpu")]
+    backend: BackendArg,
 }
 
 #[derive(Args)]
@@ -299,6 +317,36 @@ fn run_bench(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn run_reproduce(args: &ReproduceArgs) -> irs_uav::Result<ExitCode> {
+    use irs_uav::reproduce::{self, Figure, RunOptions};
+    let figures = match &args.only {
+        Some(name) => vec![Figure::parse(name)?],
+        None => Figure::ALL.to_vec(),
+    };
+    let kernels = backend::create(args.backend.kind())?;
+    eprintln!("backend: {}", kernels.name());
+    let started = std::time::Instant::now();
+    let options = RunOptions {
+        out: args.out.clone(),
+        resume: args.resume,
+        solve: SolveOptions::default(),
+        progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        stop_after: None,
+    };
+    let (results, failed) = reproduce::reproduce(&figures, kernels.as_ref(), &options)?;
+    let points: usize = results.values().map(Vec::len).sum();
+    println!(
+        "{points} points in {:.1} s, {failed} failed; report: {}",
+        started.elapsed().as_secs_f64(),
+        args.out.join("REPORT.md").display()
+    );
+    Ok(if failed > 0 {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
@@ -309,6 +357,7 @@ fn main() -> ExitCode {
         }),
         Command::Devices(args) => run_devices(args),
         Command::Bench(args) => run_bench(args),
+        Command::Reproduce(args) => run_reproduce(args),
     };
     match result {
         Ok(code) => code,

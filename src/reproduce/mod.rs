@@ -1,0 +1,415 @@
+//! `irs-uav reproduce`: every numerical result of the paper recomputed on the scenario of
+//! MODEL.md, as sweeps of full solves.
+//!
+//! Each sweep point is one solve. Points run in parallel (rayon) and each result is appended
+//! to `OUT/.cache/<sweep>.jsonl` as soon as it is known, so an interrupted run resumes where
+//! it stopped (`--resume`). The CSV, PNG and SVG files of a figure are written whole, by
+//! rename, only once its sweep has finished: a failed rerun never truncates them.
+
+pub mod plots;
+pub mod report;
+
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::backend::Kernels;
+use crate::error::{Error, Result};
+use crate::output::write_atomic;
+use crate::scenario::Scenario;
+use crate::solve::{SolveOptions, Status, solve};
+
+/// The paper's figures (the convergence plot rides on the Fig. 2 solves).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Figure {
+    Fig2,
+    Fig3,
+    Fig4,
+    Fig5,
+}
+
+impl Figure {
+    pub const ALL: [Figure; 4] = [Figure::Fig2, Figure::Fig3, Figure::Fig4, Figure::Fig5];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Figure::Fig2 => "fig2",
+            Figure::Fig3 => "fig3",
+            Figure::Fig4 => "fig4",
+            Figure::Fig5 => "fig5",
+        }
+    }
+
+    pub fn parse(name: &str) -> Result<Figure> {
+        Figure::ALL
+            .into_iter()
+            .find(|f| f.name() == name)
+            .ok_or_else(|| Error::InvalidParameter {
+                name: "--only".into(),
+                value: name.into(),
+                allowed: "fig2, fig3, fig4 or fig5".into(),
+            })
+    }
+}
+
+/// One solve of a sweep: which curve (setup, IRS or not) and where on the x axis. A
+/// scenario that failed to build is kept as its error message, and reported as a failed
+/// point.
+#[derive(Clone, Debug)]
+pub struct Point {
+    pub setup: char,
+    pub irs: bool,
+    pub x: f64,
+    pub scenario: std::result::Result<Scenario, String>,
+}
+
+impl Point {
+    pub fn key(&self) -> String {
+        format!("{}-{}-{}", self.setup, curve_name(self.irs), self.x)
+    }
+}
+
+pub fn curve_name(irs: bool) -> &'static str {
+    if irs { "irs" } else { "no-irs" }
+}
+
+/// What one point produced (or why it failed).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PointResult {
+    pub key: String,
+    pub setup: char,
+    pub irs: bool,
+    pub x: f64,
+    pub error: Option<String>,
+    pub energy_efficiency_bits_per_j: f64,
+    pub throughput_bits: f64,
+    pub energy_j: f64,
+    pub flight_length_m: f64,
+    pub trajectory: Vec<[f64; 3]>,
+    pub history_ee: Vec<f64>,
+}
+
+impl PointResult {
+    pub fn ok(&self) -> bool {
+        self.error.is_none()
+    }
+}
+
+fn preset(setup: char) -> Scenario {
+    Scenario::preset(if setup == 'a' { "paper-a" } else { "paper-b" })
+        .expect("the paper presets exist")
+}
+
+fn variant(setup: char, irs: bool, overrides: &[String]) -> std::result::Result<Scenario, String> {
+    let s = preset(setup)
+        .with_overrides(overrides)
+        .map_err(|e| e.to_string())?;
+    Ok(if irs { s } else { s.without_irs() })
+}
+
+/// The sweep points of a figure (MODEL.md's errata fix the ranges).
+pub fn points(figure: Figure) -> Vec<Point> {
+    let mut out = Vec::new();
+    let four = |x: f64, overrides: Vec<String>, out: &mut Vec<Point>| {
+        for setup in ['a', 'b'] {
+            for irs in [true, false] {
+                out.push(Point {
+                    setup,
+                    irs,
+                    x,
+                    scenario: variant(setup, irs, &overrides),
+                });
+            }
+        }
+    };
+    match figure {
+        Figure::Fig2 => four(0.0, Vec::new(), &mut out),
+        Figure::Fig3 => {
+            for i in 0..=8 {
+                let pj = 20.0 + 2.5 * i as f64;
+                four(pj, vec![format!("jammer_power_dbm={pj}")], &mut out);
+            }
+        }
+        Figure::Fig4 => {
+            for mx in [3u32, 5, 10, 15, 20, 30, 40] {
+                for setup in ['a', 'b'] {
+                    let m = mx * 10;
+                    out.push(Point {
+                        setup,
+                        irs: true,
+                        x: m as f64,
+                        scenario: variant(
+                            setup,
+                            true,
+                            &[format!("irs_elements_x={mx}"), "irs_elements_z=10".into()],
+                        ),
+                    });
+                }
+            }
+            for setup in ['a', 'b'] {
+                out.push(Point {
+                    setup,
+                    irs: false,
+                    x: 0.0,
+                    scenario: variant(setup, false, &[]),
+                });
+            }
+        }
+        Figure::Fig5 => {
+            for i in 0..=10 {
+                let p = 10.0 + 2.0 * i as f64;
+                four(p, vec![format!("avg_power_dbm={p}")], &mut out);
+            }
+        }
+    }
+    out
+}
+
+/// How a sweep runs.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    pub resume: bool,
+    pub solve: SolveOptions,
+    pub progress: bool,
+    /// Stop after this many new points (a stand-in for an interruption, for tests).
+    pub stop_after: Option<usize>,
+}
+
+fn solve_point(point: &Point, kernels: &dyn Kernels, options: &SolveOptions) -> PointResult {
+    let mut result = PointResult {
+        key: point.key(),
+        setup: point.setup,
+        irs: point.irs,
+        x: point.x,
+        error: None,
+        energy_efficiency_bits_per_j: f64::NAN,
+        throughput_bits: f64::NAN,
+        energy_j: f64::NAN,
+        flight_length_m: f64::NAN,
+        trajectory: Vec::new(),
+        history_ee: Vec::new(),
+    };
+    let solved = point
+        .scenario
+        .as_ref()
+        .map_err(Clone::clone)
+        .and_then(|s| solve(s, kernels, options).map_err(|e| e.to_string()));
+    match solved {
+        Ok(sol) => {
+            if let Status::Failed(msg) = &sol.status {
+                result.error = Some(format!("solver failed: {msg}"));
+            }
+            result.energy_efficiency_bits_per_j = sol.metrics.energy_efficiency_bits_per_j;
+            result.throughput_bits = sol.metrics.throughput_bits;
+            result.energy_j = sol.metrics.energy_j;
+            result.flight_length_m = sol.design.flight_length_m();
+            result.history_ee = sol
+                .history
+                .iter()
+                .map(|h| h.energy_efficiency_bits_per_j)
+                .collect();
+            result.trajectory = sol.design.trajectory;
+        }
+        Err(msg) => result.error = Some(msg),
+    }
+    result
+}
+
+fn cache_path(out: &Path, sweep: &str) -> PathBuf {
+    out.join(".cache").join(format!("{sweep}.jsonl"))
+}
+
+fn read_cache(path: &Path) -> HashMap<String, PointResult> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return HashMap::new();
+    };
+    // A line cut short by an interruption does not parse and is simply solved again.
+    text.lines()
+        .filter_map(|l| serde_json::from_str::<PointResult>(l).ok())
+        .filter(PointResult::ok)
+        .map(|r| (r.key.clone(), r))
+        .collect()
+}
+
+/// Runs the points of one sweep; returns every point's result in the points' order, and
+/// whether the sweep completed (false after `stop_after`).
+pub fn run_sweep(
+    sweep: &str,
+    points: &[Point],
+    kernels: &dyn Kernels,
+    options: &RunOptions,
+) -> Result<(Vec<Option<PointResult>>, bool)> {
+    let path = cache_path(&options.out, sweep);
+    let io = |source| Error::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    std::fs::create_dir_all(path.parent().expect("cache has a parent")).map_err(io)?;
+    let done = if options.resume {
+        read_cache(&path)
+    } else {
+        HashMap::new()
+    };
+    let mut file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(options.resume)
+        .write(true)
+        .truncate(!options.resume)
+        .open(&path)
+        .map_err(io)?;
+    if options.resume {
+        // Rewrite the cache with the good lines only, then append.
+        let mut text = String::new();
+        for p in points {
+            if let Some(r) = done.get(&p.key()) {
+                text.push_str(&serde_json::to_string(r).expect("results serialize"));
+                text.push('\n');
+            }
+        }
+        drop(file);
+        write_atomic(&path, &text)?;
+        file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .map_err(io)?;
+    }
+    let todo: Vec<&Point> = points
+        .iter()
+        .filter(|p| !done.contains_key(&p.key()))
+        .collect();
+    let todo: Vec<&Point> = match options.stop_after {
+        Some(n) => todo.into_iter().take(n).collect(),
+        None => todo,
+    };
+    let complete = done.len() + todo.len() == points.len();
+    let bar = if options.progress {
+        let bar = ProgressBar::new(todo.len() as u64);
+        bar.set_style(
+            ProgressStyle::with_template("{prefix:>5} [{bar:30}] {pos}/{len} eta {eta} {wide_msg}")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        bar.set_prefix(sweep.to_string());
+        bar
+    } else {
+        ProgressBar::hidden()
+    };
+    let file = Mutex::new(file);
+    let fresh: Vec<PointResult> = todo
+        .par_iter()
+        .map(|p| {
+            bar.set_message(format!("solving {}", p.key()));
+            let r = solve_point(p, kernels, &options.solve);
+            if let Some(e) = &r.error {
+                bar.println(format!("{sweep}: point {} failed: {e}", r.key));
+            }
+            let line = serde_json::to_string(&r).expect("results serialize") + "\n";
+            let mut f = file.lock().expect("no panic while holding the cache");
+            // Best effort: a failed append only costs a re-solve on resume.
+            let _ = f.write_all(line.as_bytes()).and_then(|_| f.flush());
+            bar.inc(1);
+            r
+        })
+        .collect();
+    bar.finish_and_clear();
+    let mut all: HashMap<String, PointResult> = done;
+    all.extend(fresh.into_iter().map(|r| (r.key.clone(), r)));
+    Ok((
+        points.iter().map(|p| all.remove(&p.key())).collect(),
+        complete,
+    ))
+}
+
+/// Every figure's results, by figure.
+pub type Results = HashMap<Figure, Vec<PointResult>>;
+
+/// Runs the requested figures, writes their CSV/PNG/SVG files, the convergence plot and
+/// `REPORT.md`. Returns the results and the number of failed points.
+pub fn reproduce(
+    figures: &[Figure],
+    kernels: &dyn Kernels,
+    options: &RunOptions,
+) -> Result<(Results, usize)> {
+    reproduce_points(figures, &points, kernels, options)
+}
+
+/// [`reproduce`] with the sweep points of each figure given by `points` (tests use reduced
+/// scenarios).
+pub fn reproduce_points(
+    figures: &[Figure],
+    points: &dyn Fn(Figure) -> Vec<Point>,
+    kernels: &dyn Kernels,
+    options: &RunOptions,
+) -> Result<(Results, usize)> {
+    let mut results = Results::new();
+    let mut failed = 0;
+    for &figure in figures {
+        let pts = points(figure);
+        let (res, complete) = run_sweep(figure.name(), &pts, kernels, options)?;
+        if !complete {
+            return Ok((results, failed));
+        }
+        let res: Vec<PointResult> = res.into_iter().flatten().collect();
+        failed += res.iter().filter(|r| !r.ok()).count();
+        write_figure(figure, &res, &options.out)?;
+        results.insert(figure, res);
+    }
+    // The report covers every figure whose sweep is complete, run now or before.
+    for figure in Figure::ALL {
+        if results.contains_key(&figure) {
+            continue;
+        }
+        let cached = read_cache(&cache_path(&options.out, figure.name()));
+        let pts = points(figure);
+        if pts.iter().all(|p| cached.contains_key(&p.key())) {
+            let res = pts.iter().map(|p| cached[&p.key()].clone()).collect();
+            results.insert(figure, res);
+        }
+    }
+    let text = report::report(&results);
+    write_atomic(&options.out.join("REPORT.md"), &text)?;
+    Ok((results, failed))
+}
+
+fn write_figure(figure: Figure, res: &[PointResult], out: &Path) -> Result<()> {
+    match figure {
+        Figure::Fig2 => {
+            write_atomic(
+                &out.join("fig2_trajectories.csv"),
+                &report::trajectories_csv(res),
+            )?;
+            write_atomic(&out.join("convergence.csv"), &report::convergence_csv(res))?;
+            plots::trajectories(res, &out.join("fig2_trajectories"))?;
+            plots::convergence(res, &out.join("convergence"))?;
+        }
+        Figure::Fig3 => {
+            write_atomic(
+                &out.join("fig3_jammer_power.csv"),
+                &report::sweep_csv(res, "jammer_power_dbm"),
+            )?;
+            plots::fig3(res, &out.join("fig3_jammer_power"))?;
+        }
+        Figure::Fig4 => {
+            write_atomic(
+                &out.join("fig4_elements.csv"),
+                &report::sweep_csv(res, "elements"),
+            )?;
+            plots::fig4(res, &out.join("fig4_elements"))?;
+        }
+        Figure::Fig5 => {
+            write_atomic(
+                &out.join("fig5_avg_power.csv"),
+                &report::sweep_csv(res, "avg_power_dbm"),
+            )?;
+            plots::fig5(res, &out.join("fig5_avg_power"))?;
+        }
+    }
+    Ok(())
+}

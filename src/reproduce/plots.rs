@@ -1,0 +1,376 @@
+//! The figures, each drawn once for PNG and once for SVG (plotters), titled, with labelled
+//! axes and units. Files are drawn under a temporary name and renamed when complete.
+
+use std::path::{Path, PathBuf};
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::PointResult;
+use super::report::curve;
+use crate::error::{Error, Result};
+use crate::scenario::Scenario;
+
+/// Pixel size of single-panel figures.
+pub const SIZE: (u32, u32) = (900, 600);
+/// Pixel size of the three-panel Fig. 3.
+pub const WIDE: (u32, u32) = (1500, 520);
+
+type DrawResult<DB> =
+    std::result::Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+fn style(setup: char, irs: bool) -> (RGBColor, &'static str) {
+    let color = match (setup, irs) {
+        ('a', true) => RGBColor(0, 90, 200),
+        ('a', false) => RGBColor(120, 170, 240),
+        (_, true) => RGBColor(200, 40, 30),
+        (_, false) => RGBColor(240, 150, 120),
+    };
+    let name = match (setup, irs) {
+        ('a', true) => "setup (a), with IRS",
+        ('a', false) => "setup (a), w/o IRS",
+        (_, true) => "setup (b), with IRS",
+        (_, false) => "setup (b), w/o IRS",
+    };
+    (color, name)
+}
+
+struct Series {
+    name: String,
+    color: RGBColor,
+    points: Vec<(f64, f64)>,
+    dashed: bool,
+}
+
+fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
+    let all = series.iter().flat_map(|s| s.points.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for &(x, y) in all {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if x0 > x1 {
+        return ((0.0, 1.0), (0.0, 1.0));
+    }
+    let pad = |a: f64, b: f64| {
+        let d = (b - a).abs().max(1e-9 * a.abs().max(1.0)) * 0.06;
+        (a - d, b + d)
+    };
+    (pad(x0, x1), pad(y0, y1))
+}
+
+fn line_chart<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    legend: SeriesLabelPosition,
+) -> DrawResult<DB> {
+    let ((x0, x1), (y0, y1)) = bounds(series);
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .label_style(("sans-serif", 15))
+        .draw()?;
+    for s in series {
+        let color = s.color;
+        let anno = if s.dashed {
+            chart.draw_series(DashedLineSeries::new(
+                s.points.iter().copied(),
+                8,
+                5,
+                color.stroke_width(2),
+            ))?
+        } else {
+            chart.draw_series(LineSeries::new(
+                s.points.iter().copied(),
+                color.stroke_width(2),
+            ))?
+        };
+        anno.label(s.name.clone()).legend(move |(x, y)| {
+            PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+        });
+        if !s.dashed {
+            chart.draw_series(s.points.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+        }
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(legend)
+        .draw()?;
+    Ok(())
+}
+
+fn finish(tmp: PathBuf, path: PathBuf) -> Result<()> {
+    std::fs::rename(&tmp, &path).map_err(|source| Error::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+fn plot_error(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Plot {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// Draws the body once into `<stem>.png` and once into `<stem>.svg` (the drawing code is
+/// generic over the backend, so a macro instantiates it for both).
+macro_rules! render_both {
+    ($stem:expr, $size:expr, |$area:ident| $body:expr) => {{
+        let stem: &Path = $stem;
+        if let Some(dir) = stem.parent() {
+            std::fs::create_dir_all(dir).map_err(|source| Error::Io {
+                path: dir.display().to_string(),
+                source,
+            })?;
+        }
+        let png = stem.with_extension("png");
+        let png_tmp = stem.with_extension("tmp.png");
+        {
+            let $area = BitMapBackend::new(&png_tmp, $size).into_drawing_area();
+            $area.fill(&WHITE).map_err(|e| plot_error(&png, e))?;
+            $body.map_err(|e| plot_error(&png, e))?;
+            $area.present().map_err(|e| plot_error(&png, e))?;
+        }
+        finish(png_tmp, png)?;
+        let svg = stem.with_extension("svg");
+        let svg_tmp = stem.with_extension("tmp.svg");
+        {
+            let $area = SVGBackend::new(&svg_tmp, $size).into_drawing_area();
+            $area.fill(&WHITE).map_err(|e| plot_error(&svg, e))?;
+            $body.map_err(|e| plot_error(&svg, e))?;
+            $area.present().map_err(|e| plot_error(&svg, e))?;
+        }
+        finish(svg_tmp, svg)
+    }};
+}
+
+fn four_curves(res: &[PointResult], value: impl Fn(&PointResult) -> f64) -> Vec<Series> {
+    let mut out = Vec::new();
+    for setup in ['a', 'b'] {
+        for irs in [true, false] {
+            let (color, name) = style(setup, irs);
+            let mut points: Vec<(f64, f64)> = res
+                .iter()
+                .filter(|r| r.setup == setup && r.irs == irs && r.ok())
+                .map(|r| (r.x, value(r)))
+                .collect();
+            points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            out.push(Series {
+                name: name.to_string(),
+                color,
+                points,
+                dashed: false,
+            });
+        }
+    }
+    out
+}
+
+pub fn fig3(res: &[PointResult], stem: &Path) -> Result<()> {
+    let thr = four_curves(res, |r| r.throughput_bits / 1e6);
+    let energy = four_curves(res, |r| r.energy_j);
+    let ee = four_curves(res, |r| r.energy_efficiency_bits_per_j / 1e3);
+    render_both!(stem, WIDE, |root| {
+        let panels = root.split_evenly((1, 3));
+        line_chart(
+            &panels[0],
+            "Fig. 3(a): throughput",
+            "jammer power p_j (dBm)",
+            "throughput (Mbit)",
+            &thr,
+            SeriesLabelPosition::UpperRight,
+        )
+        .and_then(|_| {
+            line_chart(
+                &panels[1],
+                "Fig. 3(b): UAV energy",
+                "jammer power p_j (dBm)",
+                "energy (J)",
+                &energy,
+                SeriesLabelPosition::MiddleRight,
+            )
+        })
+        .and_then(|_| {
+            line_chart(
+                &panels[2],
+                "Fig. 3(c): energy efficiency",
+                "jammer power p_j (dBm)",
+                "EE (kbit/J)",
+                &ee,
+                SeriesLabelPosition::UpperRight,
+            )
+        })
+    })
+}
+
+pub fn fig4(res: &[PointResult], stem: &Path) -> Result<()> {
+    let mut series = Vec::new();
+    let (m0, m1) = res
+        .iter()
+        .filter(|r| r.irs)
+        .fold((f64::MAX, f64::MIN), |(a, b), r| (a.min(r.x), b.max(r.x)));
+    for setup in ['a', 'b'] {
+        let (color, name) = style(setup, true);
+        series.push(Series {
+            name: name.into(),
+            color,
+            points: curve(res, setup, true)
+                .into_iter()
+                .map(|(x, y)| (x, y / 1e3))
+                .collect(),
+            dashed: false,
+        });
+        if let Some(level) = curve(res, setup, false).first() {
+            let (color, name) = style(setup, false);
+            series.push(Series {
+                name: format!("{name} (reference)"),
+                color,
+                points: vec![(m0, level.1 / 1e3), (m1, level.1 / 1e3)],
+                dashed: true,
+            });
+        }
+    }
+    render_both!(stem, SIZE, |root| line_chart(
+        &root,
+        "Fig. 4: EE versus the number of IRS elements (M_z = 10)",
+        "IRS elements M",
+        "EE (kbit/J)",
+        &series,
+        SeriesLabelPosition::UpperLeft
+    ))
+}
+
+pub fn fig5(res: &[PointResult], stem: &Path) -> Result<()> {
+    let series = four_curves(res, |r| r.energy_efficiency_bits_per_j / 1e3);
+    render_both!(stem, SIZE, |root| line_chart(
+        &root,
+        "Fig. 5: EE versus average device power",
+        "average device power p̄ (dBm)",
+        "EE (kbit/J)",
+        &series,
+        SeriesLabelPosition::UpperLeft
+    ))
+}
+
+pub fn convergence(res: &[PointResult], stem: &Path) -> Result<()> {
+    let series: Vec<Series> = res
+        .iter()
+        .filter(|r| r.ok())
+        .map(|r| {
+            let (color, name) = style(r.setup, r.irs);
+            Series {
+                name: name.into(),
+                color,
+                points: r
+                    .history_ee
+                    .iter()
+                    .enumerate()
+                    .map(|(i, ee)| (i as f64, ee / 1e3))
+                    .collect(),
+                dashed: false,
+            }
+        })
+        .collect();
+    render_both!(stem, SIZE, |root| line_chart(
+        &root,
+        "Convergence of the alternating optimization",
+        "iteration",
+        "EE (kbit/J)",
+        &series,
+        SeriesLabelPosition::MiddleRight
+    ))
+}
+
+fn draw_trajectories<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    res: &[PointResult],
+) -> DrawResult<DB> {
+    let a = Scenario::preset("paper-a").expect("preset");
+    let b = Scenario::preset("paper-b").expect("preset");
+    let mut chart = ChartBuilder::on(area)
+        .caption("Fig. 2: UAV trajectories", ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(-20.0..420.0, -20.0..230.0)?;
+    chart
+        .configure_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .label_style(("sans-serif", 15))
+        .draw()?;
+    for r in res.iter().filter(|r| r.ok()) {
+        let (color, name) = style(r.setup, r.irs);
+        let pts: Vec<(f64, f64)> = r.trajectory.iter().map(|q| (q[0], q[1])).collect();
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))?
+            .label(name)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 2, color.filled())))?;
+    }
+    let marks: Vec<((f64, f64), &str, RGBColor)> = vec![
+        ((a.start[0], a.start[1]), "start", BLACK),
+        ((a.end[0], a.end[1]), "end", BLACK),
+        (
+            (a.irs_position[0], a.irs_position[1]),
+            "IRS",
+            RGBColor(0, 140, 60),
+        ),
+        (
+            (a.jammer_position[0], a.jammer_position[1]),
+            "jammer (a)",
+            RGBColor(0, 90, 200),
+        ),
+        (
+            (b.jammer_position[0], b.jammer_position[1]),
+            "jammer (b)",
+            RGBColor(200, 40, 30),
+        ),
+    ];
+    for (p, text, color) in marks {
+        chart.draw_series(std::iter::once(Cross::new(p, 7, color.stroke_width(3))))?;
+        chart.draw_series(std::iter::once(Text::new(
+            text.to_string(),
+            (p.0 + 4.0, p.1 + 6.0),
+            ("sans-serif", 14).into_font().color(&color),
+        )))?;
+    }
+    chart
+        .draw_series(
+            a.device_positions
+                .iter()
+                .map(|q| TriangleMarker::new((q[0], q[1]), 5, RGBColor(90, 90, 90).filled())),
+        )?
+        .label("devices")
+        .legend(|(x, y)| TriangleMarker::new((x + 10, y), 5, RGBColor(90, 90, 90).filled()));
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()?;
+    Ok(())
+}
+
+pub fn trajectories(res: &[PointResult], stem: &Path) -> Result<()> {
+    render_both!(stem, SIZE, |root| draw_trajectories(&root, res))
+}

@@ -1,0 +1,394 @@
+//! The tables behind each figure and `REPORT.md`: the paper's claims checked one by one.
+
+use std::fmt::Write;
+
+use super::{Figure, PointResult, Results, curve_name};
+
+fn label(r: &PointResult) -> String {
+    format!(
+        "setup ({}) {}",
+        r.setup,
+        if r.irs { "with IRS" } else { "w/o IRS" }
+    )
+}
+
+/// fig2_trajectories.csv: design, waypoint index, x, y.
+pub fn trajectories_csv(res: &[PointResult]) -> String {
+    let mut out = String::from("setup,curve,n,x_m,y_m\n");
+    for r in res {
+        for (n, q) in r.trajectory.iter().enumerate() {
+            let _ = writeln!(
+                out,
+                "{},{},{n},{:.6},{:.6}",
+                r.setup,
+                curve_name(r.irs),
+                q[0],
+                q[1]
+            );
+        }
+    }
+    out
+}
+
+/// convergence.csv: EE per AO iteration of the four default designs.
+pub fn convergence_csv(res: &[PointResult]) -> String {
+    let mut out = String::from("setup,curve,iteration,ee_bits_per_j\n");
+    for r in res {
+        for (i, ee) in r.history_ee.iter().enumerate() {
+            let _ = writeln!(out, "{},{},{i},{ee:.6}", r.setup, curve_name(r.irs));
+        }
+    }
+    out
+}
+
+/// One row per sweep point; failed points keep their row, with the error.
+pub fn sweep_csv(res: &[PointResult], x_name: &str) -> String {
+    let mut out = format!(
+        "setup,curve,{x_name},ee_bits_per_j,throughput_bits,energy_j,flight_length_m,status\n"
+    );
+    for r in res {
+        let status = match &r.error {
+            None => "ok".to_string(),
+            Some(e) => format!("\"failed: {}\"", e.replace('"', "'")),
+        };
+        let _ = writeln!(
+            out,
+            "{},{},{},{:.6},{:.6},{:.6},{:.6},{status}",
+            r.setup,
+            curve_name(r.irs),
+            r.x,
+            r.energy_efficiency_bits_per_j,
+            r.throughput_bits,
+            r.energy_j,
+            r.flight_length_m
+        );
+    }
+    out
+}
+
+/// The (x, EE) points of one curve, in x order, failures left out.
+pub fn curve(res: &[PointResult], setup: char, irs: bool) -> Vec<(f64, f64)> {
+    let mut pts: Vec<(f64, f64)> = res
+        .iter()
+        .filter(|r| r.setup == setup && r.irs == irs && r.ok())
+        .map(|r| (r.x, r.energy_efficiency_bits_per_j))
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    pts
+}
+
+fn find(res: &[PointResult], setup: char, irs: bool, x: f64) -> Option<&PointResult> {
+    res.iter()
+        .find(|r| r.setup == setup && r.irs == irs && r.x == x && r.ok())
+}
+
+/// The x at which a curve first reaches `target` (linear interpolation), if it does.
+pub fn crossing(curve: &[(f64, f64)], target: f64) -> Option<f64> {
+    if let Some(&(x0, y0)) = curve.first()
+        && y0 >= target
+    {
+        return (y0 == target).then_some(x0);
+    }
+    curve.windows(2).find_map(|w| {
+        let ((xa, ya), (xb, yb)) = (w[0], w[1]);
+        (ya < target && yb >= target).then(|| xa + (target - ya) / (yb - ya) * (xb - xa))
+    })
+}
+
+fn verdict(ok: bool) -> &'static str {
+    if ok { "**holds**" } else { "**does not hold**" }
+}
+
+fn kbit(x: f64) -> String {
+    format!("{:.3}", x / 1e3)
+}
+
+/// Largest distance of a trajectory from the straight segment between its endpoints.
+pub fn deviation_from_straight_m(traj: &[[f64; 3]]) -> f64 {
+    let (Some(a), Some(b)) = (traj.first(), traj.last()) else {
+        return 0.0;
+    };
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len = dx.hypot(dy).max(f64::MIN_POSITIVE);
+    traj.iter()
+        .map(|q| ((q[0] - a[0]) * dy - (q[1] - a[1]) * dx).abs() / len)
+        .fold(0.0, f64::max)
+}
+
+fn sweep_table(out: &mut String, res: &[PointResult], x_label: &str) {
+    let _ = writeln!(
+        out,
+        "| {x_label} | design | EE (kbit/J) | throughput (Mbit) | energy (J) | status |\n|---|---|---|---|---|---|"
+    );
+    for r in res {
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {:.3} | {:.1} | {} |",
+            r.x,
+            label(r),
+            kbit(r.energy_efficiency_bits_per_j),
+            r.throughput_bits / 1e6,
+            r.energy_j,
+            r.error
+                .as_deref()
+                .map_or("ok".to_string(), |e| format!("failed: {e}"))
+        );
+    }
+    out.push('\n');
+}
+
+/// Checks `claim` at every x of a sweep; returns (holding, total) over the points present.
+fn count<F: Fn(f64) -> Option<bool>>(xs: &[f64], claim: F) -> (usize, usize) {
+    let checked: Vec<bool> = xs.iter().filter_map(|&x| claim(x)).collect();
+    (checked.iter().filter(|&&b| b).count(), checked.len())
+}
+
+fn xs(res: &[PointResult]) -> Vec<f64> {
+    let mut v: Vec<f64> = res.iter().map(|r| r.x).collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+fn orderings(out: &mut String, res: &[PointResult], what: &str) {
+    let x = xs(res);
+    let ee = |s, i, x| find(res, s, i, x).map(|r| r.energy_efficiency_bits_per_j);
+    let claims: [(&str, Box<dyn Fn(f64) -> Option<bool>>); 4] = [
+        (
+            "with IRS beats w/o IRS in setup (a)",
+            Box::new(|x| Some(ee('a', true, x)? > ee('a', false, x)?)),
+        ),
+        (
+            "with IRS beats w/o IRS in setup (b)",
+            Box::new(|x| Some(ee('b', true, x)? > ee('b', false, x)?)),
+        ),
+        (
+            "with IRS, setup (b) beats setup (a)",
+            Box::new(|x| Some(ee('b', true, x)? > ee('a', true, x)?)),
+        ),
+        (
+            "w/o IRS, setup (a) beats setup (b)",
+            Box::new(|x| Some(ee('a', false, x)? > ee('b', false, x)?)),
+        ),
+    ];
+    for (name, claim) in claims {
+        let (yes, total) = count(&x, claim);
+        let _ = writeln!(
+            out,
+            "- {name} at every {what}: {} ({yes} of {total} points)",
+            verdict(yes == total && total > 0)
+        );
+    }
+}
+
+fn increasing(curve: &[(f64, f64)]) -> bool {
+    curve.windows(2).all(|w| w[1].1 >= w[0].1)
+}
+
+/// REPORT.md: every table and claim for the figures present in `results`.
+pub fn report(results: &Results) -> String {
+    let mut out = String::from(
+        "# Reproduction report\n\nRecomputed by `irs-uav reproduce` on the scenario of \
+         `shared/MODEL.md` (CPU backend unless stated). EE in kbit/J. Each claim of the paper \
+         is checked against the numbers below; a mismatch is stated plainly.\n\n",
+    );
+    if let Some(res) = results.get(&Figure::Fig2) {
+        out.push_str("## Fig. 2: trajectories\n\n![trajectories](fig2_trajectories.png)\n\n");
+        out.push_str("| design | EE (kbit/J) | flight length (m) | max distance from the straight line (m) | iterations |\n|---|---|---|---|---|\n");
+        for r in res {
+            let _ = writeln!(
+                out,
+                "| {} | {} | {:.1} | {:.2} | {} |",
+                label(r),
+                kbit(r.energy_efficiency_bits_per_j),
+                r.flight_length_m,
+                deviation_from_straight_m(&r.trajectory),
+                r.history_ee.len().saturating_sub(1)
+            );
+        }
+        out.push('\n');
+        for setup in ['a', 'b'] {
+            if let (Some(w), Some(wo)) = (find(res, setup, true, 0.0), find(res, setup, false, 0.0))
+            {
+                let _ = writeln!(
+                    out,
+                    "- Shorter flight path with IRS in setup ({setup}): {} ({:.1} m with IRS, {:.1} m without).",
+                    verdict(w.flight_length_m < wo.flight_length_m),
+                    w.flight_length_m,
+                    wo.flight_length_m
+                );
+            }
+        }
+        if let Some(b) = find(res, 'b', true, 0.0) {
+            let dev = deviation_from_straight_m(&b.trajectory);
+            let _ = writeln!(
+                out,
+                "- Straight flight in setup (b) with IRS: {} (largest distance from the straight segment {dev:.2} m; within 1 m counts as straight).",
+                verdict(dev <= 1.0)
+            );
+        }
+        out.push_str(
+            "\nLikely reason for any mismatch on flight length: here the flight time is fixed \
+             at T = 20 s and the straight line is 447 m long, so every design flies at least \
+             22.4 m/s on average; the propulsion model makes detours costly, and the designs \
+             differ from the straight line by a few metres only.\n\n",
+        );
+        out.push_str("## Convergence\n\n![convergence](convergence.png)\n\n");
+        for r in res {
+            let _ = writeln!(
+                out,
+                "- {}: {} iterations, EE {} → {} kbit/J, never decreasing: {}",
+                label(r),
+                r.history_ee.len().saturating_sub(1),
+                kbit(*r.history_ee.first().unwrap_or(&f64::NAN)),
+                kbit(*r.history_ee.last().unwrap_or(&f64::NAN)),
+                verdict(r.history_ee.windows(2).all(|w| w[1] >= w[0]))
+            );
+        }
+        out.push('\n');
+    }
+    if let Some(res) = results.get(&Figure::Fig3) {
+        out.push_str("## Fig. 3: versus jammer power p_j\n\n![fig3](fig3_jammer_power.png)\n\n");
+        sweep_table(&mut out, res, "p_j (dBm)");
+        orderings(&mut out, res, "p_j");
+        let x = xs(res);
+        for setup in ['a', 'b'] {
+            let (yes, total) = count(&x, |x| {
+                Some(find(res, setup, true, x)?.energy_j < find(res, setup, false, x)?.energy_j)
+            });
+            let _ = writeln!(
+                out,
+                "- Lower UAV energy with IRS than w/o IRS in setup ({setup}): {} ({yes} of {total} points)",
+                verdict(yes == total && total > 0)
+            );
+        }
+        out.push('\n');
+    }
+    if let Some(res) = results.get(&Figure::Fig4) {
+        out.push_str(
+            "## Fig. 4: versus the number of IRS elements M\n\n![fig4](fig4_elements.png)\n\n",
+        );
+        out.push_str("M = 0 rows are the w/o IRS reference levels.\n\n");
+        sweep_table(&mut out, res, "M");
+        let (ca, cb) = (curve(res, 'a', true), curve(res, 'b', true));
+        let _ = writeln!(
+            out,
+            "- EE grows with M in setup (a): {}",
+            verdict(increasing(&ca))
+        );
+        let _ = writeln!(
+            out,
+            "- EE grows with M in setup (b): {}",
+            verdict(increasing(&cb))
+        );
+        let behind: Vec<String> = ca
+            .iter()
+            .zip(&cb)
+            .filter(|(a, b)| b.1 <= a.1)
+            .map(|(a, _)| a.0.to_string())
+            .collect();
+        let _ = writeln!(
+            out,
+            "- Setup (b) above setup (a) at every M: {}",
+            verdict(behind.is_empty())
+        );
+        if !behind.is_empty() {
+            let _ = writeln!(
+                out,
+                "  - not at M = {}: with so few elements the IRS cannot cancel the jammer that sits 5 m from it, and the local jammer is then the stronger one (as without IRS).",
+                behind.join(", ")
+            );
+        }
+        if let (Some(first), Some(last)) = (ca.first().zip(cb.first()), ca.last().zip(cb.last())) {
+            let (g0, g1) = (first.1.1 - first.0.1, last.1.1 - last.0.1);
+            let _ = writeln!(
+                out,
+                "- The (b) − (a) gap widens with M: {} ({} kbit/J at M = {}, {} kbit/J at M = {})",
+                verdict(g1 > g0),
+                kbit(g0),
+                first.0.0,
+                kbit(g1),
+                last.0.0
+            );
+        }
+        out.push('\n');
+    }
+    if let Some(res) = results.get(&Figure::Fig5) {
+        out.push_str("## Fig. 5: versus average device power p̄\n\n![fig5](fig5_avg_power.png)\n\n");
+        sweep_table(&mut out, res, "p̄ (dBm)");
+        orderings(&mut out, res, "p̄");
+        for setup in ['a', 'b'] {
+            for irs in [true, false] {
+                let _ = writeln!(
+                    out,
+                    "- EE grows with p̄, setup ({setup}) {}: {}",
+                    curve_name(irs),
+                    verdict(increasing(&curve(res, setup, irs)))
+                );
+            }
+        }
+        let target = 4000.0;
+        let paper = crate::scenario::Scenario::paper(crate::scenario::Setup::RemoteJammer);
+        let (k, p_max) = (paper.devices(), paper.max_power_dbm);
+        let knee = p_max - 10.0 * (k as f64).log10();
+        let _ = writeln!(
+            out,
+            "- Note: every curve flattens above p̄ ≈ {knee:.0} dBm. Each of the K = {k} devices is served in about N/K slots at no more than p_max = {p_max} dBm, so once N p̄ ≥ (N/K) p_max, i.e. p̄ ≥ p_max − 10 log10 K, the average-power budget no longer binds and more of it buys nothing. The paper's curves keep rising up to 26 dBm, so its setting must differ here (a larger p_max, or a schedule that does not share slots evenly)."
+        );
+        for (setup, claimed) in [('a', 7.0), ('b', 10.0)] {
+            let with = crossing(&curve(res, setup, true), target);
+            let without = crossing(&curve(res, setup, false), target);
+            let line = match (with, without) {
+                (Some(w), Some(wo)) => format!(
+                    "{:.1} dB measured ({w:.1} dBm with IRS, {wo:.1} dBm w/o IRS), paper: {claimed} dB — {}",
+                    wo - w,
+                    if (wo - w - claimed).abs() <= 1.5 {
+                        "matches within 1.5 dB"
+                    } else {
+                        "**mismatch**"
+                    }
+                ),
+                (None, _)
+                    if curve(res, setup, true)
+                        .first()
+                        .is_some_and(|p| p.1 >= target) =>
+                {
+                    format!(
+                        "with IRS already above 4 kbit/J at the lowest p̄ swept; the saving is more than the sweep can show (paper: {claimed} dB)"
+                    )
+                }
+                (w, _) => {
+                    let top = curve(res, setup, false)
+                        .iter()
+                        .map(|p| p.1)
+                        .fold(0.0, f64::max);
+                    format!(
+                        "w/o IRS never reaches 4 kbit/J (it tops out at {} kbit/J, see the note on the flattening){}; the saving cannot be measured (paper: {claimed} dB) — **mismatch**",
+                        kbit(top),
+                        w.map_or(String::new(), |w| format!(
+                            ", with IRS 4 kbit/J is reached at {w:.1} dBm"
+                        ))
+                    )
+                }
+            };
+            let _ = writeln!(
+                out,
+                "- Device power saved by the IRS at EE = 4 kbit/J, setup ({setup}): {line}"
+            );
+        }
+        out.push('\n');
+    }
+    let failed: Vec<String> = results
+        .values()
+        .flatten()
+        .filter_map(|r| r.error.as_ref().map(|e| format!("- {}: {e}", r.key)))
+        .collect();
+    out.push_str("## Failed points\n\n");
+    if failed.is_empty() {
+        out.push_str("None.\n");
+    } else {
+        out.push_str(&failed.join("\n"));
+        out.push('\n');
+    }
+    out
+}
