@@ -1,7 +1,9 @@
 //! Each block of the alternating optimization against an independent oracle.
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
 use irs_uav::Scenario;
 use irs_uav::backend::cpu::phase_mm::{lambda_max, solve_slot};
 use irs_uav::backend::{PhaseSettings, PhaseTask};
@@ -73,24 +75,41 @@ fn water_filling_matches_clarabel() {
         let n = r.gen_range(1..25);
         // SINR per watt spanning 0.1 to 1e3, some slots useless (0)
         let ratios: Vec<f64> = (0..n)
-            .map(|_| if r.gen_bool(0.1) { 0.0 } else { 10f64.powf(r.gen_range(-1.0..3.0)) })
+            .map(|_| {
+                if r.gen_bool(0.1) {
+                    0.0
+                } else {
+                    10f64.powf(r.gen_range(-1.0..3.0))
+                }
+            })
             .collect();
         let p_max = 0.398;
         let budget = r.gen_range(0.05..1.2) * n as f64 * p_max;
         let ours = power::water_fill(&ratios, budget, p_max);
         let oracle = water_fill_by_clarabel(&ratios, budget, p_max);
-        let objective = |p: &[f64]| -> f64 {
-            ratios.iter().zip(p).map(|(r, p)| (1.0 + r * p).ln()).sum()
-        };
+        let objective =
+            |p: &[f64]| -> f64 { ratios.iter().zip(p).map(|(r, p)| (1.0 + r * p).ln()).sum() };
         // Feasibility exact; objectives within the interior-point tolerance (1e-6 relative:
         // clarabel stops at 1e-9 gaps but the log objective is flat near the optimum).
         assert!(ours.powers.iter().sum::<f64>() <= budget * (1.0 + 1e-12));
         assert!(ours.powers.iter().all(|&p| (0.0..=p_max).contains(&p)));
         let (a, b) = (objective(&ours.powers), objective(&oracle));
-        assert!(a >= b - 1e-6 * b.abs().max(1e-9), "case {case}: {a} vs clarabel {b}");
+        assert!(
+            a >= b - 1e-6 * b.abs().max(1e-9),
+            "case {case}: {a} vs clarabel {b}"
+        );
         // A slot with r = 0 takes any power in the oracle's optimum: compare the others.
-        for ((x, y), _) in ours.powers.iter().zip(&oracle).zip(&ratios).filter(|(_, r)| **r > 0.0) {
-            assert!((x - y).abs() < 1e-4 * p_max, "case {case}: power {x} vs {y}");
+        for ((x, y), _) in ours
+            .powers
+            .iter()
+            .zip(&oracle)
+            .zip(&ratios)
+            .filter(|(_, r)| **r > 0.0)
+        {
+            assert!(
+                (x - y).abs() < 1e-4 * p_max,
+                "case {case}: power {x} vs {y}"
+            );
         }
     }
 }
@@ -140,7 +159,10 @@ fn schedule_refinement_never_loses_and_spreads_budget() {
     let after = schedule::refine(&mut sched, &ratios, 40.0 * 0.1, 0.398, 50);
     assert!(after > before);
     let optimum = 40.0 * (1.0f64 + 10.0 * 0.398).log2();
-    assert!((after - optimum).abs() < 1e-9 * optimum, "{after} vs {optimum}");
+    assert!(
+        (after - optimum).abs() < 1e-9 * optimum,
+        "{after} vs {optimum}"
+    );
     for d in 0..5 {
         let count = sched.iter().filter(|&&k| k == d).count();
         assert!(count <= 10, "device {d} has {count} slots");
@@ -179,7 +201,10 @@ fn lambda_max_matches_dense_eigen_solver() {
         let norm_k = xk.iter().map(|x| x.norm_sqr()).sum();
         let cross = xj.iter().zip(&xk).map(|(a, b)| a * b.conj()).sum();
         let ours = lambda_max(norm_j, norm_k, cross, eta);
-        assert!((ours - dense).abs() < 1e-9 * dense.abs().max(1.0), "{ours} vs {dense}");
+        assert!(
+            (ours - dense).abs() < 1e-9 * dense.abs().max(1.0),
+            "{ours} vs {dense}"
+        );
     }
 }
 
@@ -188,19 +213,36 @@ fn phase_iterations_never_lower_the_sinr() {
     for preset in ["paper-a", "paper-b"] {
         let s = Scenario::preset(preset).unwrap();
         let links = Links::new(&s);
-        for q in [[150.0, 60.0, 100.0], [205.0, 100.0, 100.0], [300.0, 180.0, 100.0]] {
+        for q in [
+            [150.0, 60.0, 100.0],
+            [205.0, 100.0, 100.0],
+            [300.0, 180.0, 100.0],
+        ] {
             for k in 0..5 {
                 let mut prev = f64::NEG_INFINITY;
                 let mut theta = Vec::new();
                 for _ in 0..60 {
                     let out = solve_slot(
                         &links,
-                        &PhaseTask { position: q, device: k, init: theta.clone() },
-                        &PhaseSettings { max_iterations: 1, tolerance: 0.0 },
+                        &PhaseTask {
+                            position: q,
+                            device: k,
+                            init: theta.clone(),
+                        },
+                        &PhaseSettings {
+                            max_iterations: 1,
+                            tolerance: 0.0,
+                        },
                     );
                     let exact = sinr_of(&links, &q, k, &out.phases);
-                    assert!((exact - out.ratio).abs() <= 1e-9 * exact, "reported ratio is exact");
-                    assert!(exact >= prev * (1.0 - 1e-12), "{preset} {q:?} k={k}: {exact} < {prev}");
+                    assert!(
+                        (exact - out.ratio).abs() <= 1e-9 * exact,
+                        "reported ratio is exact"
+                    );
+                    assert!(
+                        exact >= prev * (1.0 - 1e-12),
+                        "{preset} {q:?} k={k}: {exact} < {prev}"
+                    );
                     prev = exact;
                     theta = out.phases;
                 }
@@ -217,7 +259,15 @@ fn no_jammer_gives_the_co_phasing_optimum() {
     let q = [180.0, 90.0, 100.0];
     for k in 0..5 {
         let run = |init: Vec<f64>| {
-            solve_slot(&links, &PhaseTask { position: q, device: k, init }, &PhaseSettings::default())
+            solve_slot(
+                &links,
+                &PhaseTask {
+                    position: q,
+                    device: k,
+                    init,
+                },
+                &PhaseSettings::default(),
+            )
         };
         // From co-phasing the MM stays there; from an arbitrary start it climbs to it and
         // stops once an iteration gains less than the 1e-7 tolerance (hence 1e-6 below).
@@ -226,10 +276,24 @@ fn no_jammer_gives_the_co_phasing_optimum() {
         let mut h_ru = vec![Complex64::new(0.0, 0.0); 150];
         links.irs_uav(&q, &mut h_ru);
         let amplitude = links.direct(Source::Device(k), &q).norm()
-            + links.device_irs[k].iter().zip(&h_ru).map(|(a, b)| a.norm() * b.norm()).sum::<f64>();
+            + links.device_irs[k]
+                .iter()
+                .zip(&h_ru)
+                .map(|(a, b)| a.norm() * b.norm())
+                .sum::<f64>();
         let best = amplitude * amplitude / links.noise_w;
-        assert!((start.ratio - best).abs() <= 1e-12 * best, "{} vs {}", start.ratio, best);
-        assert!((arbitrary.ratio - best).abs() <= 1e-6 * best, "{} vs {}", arbitrary.ratio, best);
+        assert!(
+            (start.ratio - best).abs() <= 1e-12 * best,
+            "{} vs {}",
+            start.ratio,
+            best
+        );
+        assert!(
+            (arbitrary.ratio - best).abs() <= 1e-6 * best,
+            "{} vs {}",
+            arbitrary.ratio,
+            best
+        );
     }
 }
 
@@ -283,12 +347,25 @@ fn phases_match_exhaustive_search_for_small_irs() {
                 let k = r.gen_range(0..5);
                 let ours = solve_slot(
                     &links,
-                    &PhaseTask { position: q, device: k, init: Vec::new() },
-                    &PhaseSettings { max_iterations: 5000, tolerance: 1e-12 },
+                    &PhaseTask {
+                        position: q,
+                        device: k,
+                        init: Vec::new(),
+                    },
+                    &PhaseSettings {
+                        max_iterations: 5000,
+                        tolerance: 1e-12,
+                    },
                 );
                 let oracle = exhaustive(&links, &q, k, (mx * mz) as usize, steps);
                 let gap = db(oracle) - db(ours.ratio);
-                assert!(gap.abs() <= 0.05, "M = {}, {preset}, q = {q:?}: MM {:.4} dB vs search {:.4} dB", mx * mz, db(ours.ratio), db(oracle));
+                assert!(
+                    gap.abs() <= 0.05,
+                    "M = {}, {preset}, q = {q:?}: MM {:.4} dB vs search {:.4} dB",
+                    mx * mz,
+                    db(ours.ratio),
+                    db(oracle)
+                );
             }
         }
     }

@@ -16,31 +16,73 @@ fn temp_dir(name: &str) -> std::path::PathBuf {
 fn solve_writes_solution_and_trajectory() {
     let dir = temp_dir("solve");
     let out = irs_uav()
-        .args(["solve", "--scenario", "paper-b", "--max-iterations", "3", "--out"])
+        .args([
+            "solve",
+            "--scenario",
+            "paper-b",
+            "--max-iterations",
+            "3",
+            "--out",
+        ])
         .arg(&dir)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let stdout = String::from_utf8_lossy(&out.stdout);
-    for label in ["energy efficiency", "kbit/J", "Mbit", "flight length", "iterations", "wall time"] {
+    for label in [
+        "energy efficiency",
+        "kbit/J",
+        "Mbit",
+        "flight length",
+        "iterations",
+        "wall time",
+    ] {
         assert!(stdout.contains(label), "summary lacks {label}: {stdout}");
     }
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("solution.json")).unwrap()).unwrap();
     let scenario = &json["scenario"];
     for key in [
-        "start", "end", "altitude_m", "max_speed_mps", "flight_time_s", "slot_s", "irs_position",
-        "irs_elements_x", "irs_elements_z", "irs_spacing_m", "wavelength_m", "bandwidth_hz",
-        "noise_dbm", "ref_gain_db", "device_positions", "avg_power_dbm", "max_power_dbm",
-        "jammer_position", "jammer_power_dbm",
+        "start",
+        "end",
+        "altitude_m",
+        "max_speed_mps",
+        "flight_time_s",
+        "slot_s",
+        "irs_position",
+        "irs_elements_x",
+        "irs_elements_z",
+        "irs_spacing_m",
+        "wavelength_m",
+        "bandwidth_hz",
+        "noise_dbm",
+        "ref_gain_db",
+        "device_positions",
+        "avg_power_dbm",
+        "max_power_dbm",
+        "jammer_position",
+        "jammer_power_dbm",
     ] {
         assert!(!scenario[key].is_null(), "scenario.{key} missing");
     }
     for key in [
-        "blade_profile_w", "induced_w", "tip_speed_mps", "induced_velocity_mps",
-        "fuselage_drag_ratio", "air_density", "rotor_solidity", "rotor_disc_area_m2",
+        "blade_profile_w",
+        "induced_w",
+        "tip_speed_mps",
+        "induced_velocity_mps",
+        "fuselage_drag_ratio",
+        "air_density",
+        "rotor_solidity",
+        "rotor_disc_area_m2",
     ] {
-        assert!(scenario["propulsion"][key].is_number(), "propulsion.{key} missing");
+        assert!(
+            scenario["propulsion"][key].is_number(),
+            "propulsion.{key} missing"
+        );
     }
     assert_eq!(json["trajectory"].as_array().unwrap().len(), 41);
     assert_eq!(json["schedule"].as_array().unwrap().len(), 40);
@@ -48,7 +90,11 @@ fn solve_writes_solution_and_trajectory() {
     assert_eq!(json["power_w"][0].as_array().unwrap().len(), 40);
     assert_eq!(json["irs_phases_rad"].as_array().unwrap().len(), 40);
     assert_eq!(json["irs_phases_rad"][0].as_array().unwrap().len(), 150);
-    for key in ["energy_efficiency_bits_per_j", "throughput_bits", "energy_j"] {
+    for key in [
+        "energy_efficiency_bits_per_j",
+        "throughput_bits",
+        "energy_j",
+    ] {
         assert!(json["metrics"][key].as_f64().unwrap() > 0.0);
         assert!(json["history"][0][key].is_number());
     }
@@ -78,12 +124,27 @@ fn invalid_input_exits_2_with_the_field_named() {
     let dir = temp_dir("invalid");
     for (args, needle) in [
         (vec!["solve", "--set", "slot_s=0"], "slot_s"),
-        (vec!["solve", "--set", "irs_elements_x=4294967295", "--set", "irs_elements_z=4294967295"], "irs_elements_x"),
+        (
+            vec![
+                "solve",
+                "--set",
+                "irs_elements_x=4294967295",
+                "--set",
+                "irs_elements_z=4294967295",
+            ],
+            "irs_elements_x",
+        ),
         (vec!["solve", "--scenario", "paper-z"], "paper-z"),
-        (vec!["solve", "--scenario", "/nonexistent/file.toml"], "--scenario"),
+        (
+            vec!["solve", "--scenario", "/nonexistent/file.toml"],
+            "--scenario",
+        ),
         (vec!["solve", "--set", "nope=3"], "nope"),
         (vec!["solve", "--tolerance=-1"], "--tolerance"),
-        (vec!["scenario", "paper-a", "--set", "end=[5000, 0, 100]"], "end"),
+        (
+            vec!["scenario", "paper-a", "--set", "end=[5000, 0, 100]"],
+            "end",
+        ),
     ] {
         let mut cmd = irs_uav();
         cmd.args(&args);
@@ -99,7 +160,10 @@ fn invalid_input_exits_2_with_the_field_named() {
 
 #[test]
 fn scenario_prints_a_preset_that_reads_back() {
-    let out = irs_uav().args(["scenario", "paper-b", "--set", "jammer_power_dbm=35"]).output().unwrap();
+    let out = irs_uav()
+        .args(["scenario", "paper-b", "--set", "jammer_power_dbm=35"])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
     let s = irs_uav::Scenario::from_toml_str(&text).unwrap();
@@ -117,12 +181,20 @@ fn scenario_prints_a_preset_that_reads_back() {
         .arg(dir.join("out"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 #[test]
 fn every_command_has_help() {
-    for args in [vec!["--help"], vec!["solve", "--help"], vec!["scenario", "--help"]] {
+    for args in [
+        vec!["--help"],
+        vec!["solve", "--help"],
+        vec!["scenario", "--help"],
+    ] {
         let out = irs_uav().args(&args).output().unwrap();
         assert!(out.status.success(), "{args:?}");
         assert!(String::from_utf8_lossy(&out.stdout).contains("Usage"));

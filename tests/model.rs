@@ -32,7 +32,11 @@ fn propulsion_follows_zeng_not_the_printed_formula() {
     // The slack identity of the trajectory block: 1/e² = e² + v²/v0² at every speed.
     for v in [0.0, 3.0, 10.0, 30.0, 60.0] {
         let e = propulsion::induced_factor(&prop, v);
-        assert_relative_eq!(1.0 / (e * e), e * e + v * v / 4.03f64.powi(2), max_relative = 1e-9);
+        assert_relative_eq!(
+            1.0 / (e * e),
+            e * e + v * v / 4.03f64.powi(2),
+            max_relative = 1e-9
+        );
     }
 }
 
@@ -74,7 +78,11 @@ fn sinr_uses_jammer_and_noise() {
     let links = Links::new(&s);
     // p g / (p_j g_j + σ²) with p_j = 1 W, σ² = 1e-11 W
     let sinr = links.sinr(0.1, 2e-7, 3e-8);
-    assert_relative_eq!(sinr, 0.1 * 2e-7 / (1.0 * 3e-8 + 1e-11), max_relative = 1e-12);
+    assert_relative_eq!(
+        sinr,
+        0.1 * 2e-7 / (1.0 * 3e-8 + 1e-11),
+        max_relative = 1e-12
+    );
 }
 
 #[test]

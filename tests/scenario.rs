@@ -43,9 +43,15 @@ fn toml_round_trip() {
 fn unknown_and_missing_fields_are_rejected() {
     let a = Scenario::preset("paper-a").unwrap();
     let text = a.to_toml_string() + "\nfoo = 1\n";
-    assert!(matches!(Scenario::from_toml_str(&text), Err(Error::Parse(_))));
+    assert!(matches!(
+        Scenario::from_toml_str(&text),
+        Err(Error::Parse(_))
+    ));
     let text = a.to_toml_string().replace("slot_s = 0.5\n", "");
-    assert!(matches!(Scenario::from_toml_str(&text), Err(Error::Parse(_))));
+    assert!(matches!(
+        Scenario::from_toml_str(&text),
+        Err(Error::Parse(_))
+    ));
 }
 
 #[test]
@@ -61,10 +67,22 @@ fn overrides_set_fields_and_validate() {
     assert_eq!(b.jammer_power_dbm, 35.0);
     assert_eq!(b.jammer_position, [1.0, 2.0, 0.0]);
     assert_eq!(b.propulsion.air_density, 1.2);
-    assert!(matches!(a.with_overrides(&["nope=1"]), Err(Error::Parse(_))));
-    assert!(matches!(a.with_overrides(&["propulsion.nope=1"]), Err(Error::Parse(_))));
-    assert!(matches!(a.with_overrides(&["slot_s"]), Err(Error::Parse(_))));
-    assert!(matches!(a.with_overrides(&["slot_s=abc"]), Err(Error::Parse(_))));
+    assert!(matches!(
+        a.with_overrides(&["nope=1"]),
+        Err(Error::Parse(_))
+    ));
+    assert!(matches!(
+        a.with_overrides(&["propulsion.nope=1"]),
+        Err(Error::Parse(_))
+    ));
+    assert!(matches!(
+        a.with_overrides(&["slot_s"]),
+        Err(Error::Parse(_))
+    ));
+    assert!(matches!(
+        a.with_overrides(&["slot_s=abc"]),
+        Err(Error::Parse(_))
+    ));
     assert!(matches!(
         a.with_overrides(&["slot_s=-1"]),
         Err(Error::InvalidParameter { .. })
@@ -82,14 +100,20 @@ fn every_validation_error_names_its_field() {
         ("flight_time_s / slot_s", Box::new(|s| s.slot_s = 0.3)),
         ("flight_time_s / slot_s", Box::new(|s| s.slot_s = 30.0)), // N = 0
         ("flight_time_s / slot_s", Box::new(|s| s.slot_s = 1e-6)), // N too large
-        ("irs_elements_x * irs_elements_z", Box::new(|s| {
-            s.irs_elements_x = u32::MAX;
-            s.irs_elements_z = u32::MAX;
-        })),
-        ("irs_elements_x * irs_elements_z", Box::new(|s| {
-            s.irs_elements_x = 1 << 13;
-            s.irs_elements_z = 1 << 12;
-        })),
+        (
+            "irs_elements_x * irs_elements_z",
+            Box::new(|s| {
+                s.irs_elements_x = u32::MAX;
+                s.irs_elements_z = u32::MAX;
+            }),
+        ),
+        (
+            "irs_elements_x * irs_elements_z",
+            Box::new(|s| {
+                s.irs_elements_x = 1 << 13;
+                s.irs_elements_z = 1 << 12;
+            }),
+        ),
         ("end", Box::new(|s| s.end = [2000.0, 0.0, 100.0])),
         ("end.z", Box::new(|s| s.end[2] = 90.0)),
         ("start.x", Box::new(|s| s.start[0] = f64::NAN)),
@@ -99,16 +123,40 @@ fn every_validation_error_names_its_field() {
         ("irs_spacing_m", Box::new(|s| s.irs_spacing_m = 0.0)),
         ("bandwidth_hz", Box::new(|s| s.bandwidth_hz = f64::INFINITY)),
         ("noise_dbm", Box::new(|s| s.noise_dbm = f64::NAN)),
-        ("jammer_power_dbm", Box::new(|s| s.jammer_power_dbm = f64::NAN)),
+        (
+            "jammer_power_dbm",
+            Box::new(|s| s.jammer_power_dbm = f64::NAN),
+        ),
         ("device_positions", Box::new(|s| s.device_positions.clear())),
-        ("device_positions[1].y", Box::new(|s| s.device_positions[1][1] = f64::NAN)),
-        ("device_positions[2].z", Box::new(|s| s.device_positions[2][2] = 100.0)),
-        ("jammer_position.z", Box::new(|s| s.jammer_position[2] = 100.0)),
+        (
+            "device_positions[1].y",
+            Box::new(|s| s.device_positions[1][1] = f64::NAN),
+        ),
+        (
+            "device_positions[2].z",
+            Box::new(|s| s.device_positions[2][2] = 100.0),
+        ),
+        (
+            "jammer_position.z",
+            Box::new(|s| s.jammer_position[2] = 100.0),
+        ),
         ("irs_position.z", Box::new(|s| s.irs_position[2] = 100.0)),
-        ("device_positions[0]", Box::new(|s| s.device_positions[0] = s.irs_position)),
-        ("jammer_position", Box::new(|s| s.jammer_position = s.irs_position)),
-        ("propulsion.air_density", Box::new(|s| s.propulsion.air_density = 0.0)),
-        ("propulsion.tip_speed_mps", Box::new(|s| s.propulsion.tip_speed_mps = -3.0)),
+        (
+            "device_positions[0]",
+            Box::new(|s| s.device_positions[0] = s.irs_position),
+        ),
+        (
+            "jammer_position",
+            Box::new(|s| s.jammer_position = s.irs_position),
+        ),
+        (
+            "propulsion.air_density",
+            Box::new(|s| s.propulsion.air_density = 0.0),
+        ),
+        (
+            "propulsion.tip_speed_mps",
+            Box::new(|s| s.propulsion.tip_speed_mps = -3.0),
+        ),
     ];
     for (field, mutate) in cases {
         let mut s = base.clone();

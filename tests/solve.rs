@@ -92,7 +92,10 @@ fn every_solution_is_feasible_and_its_metrics_recompute() {
         for dev in 0..k {
             let avg = d.power_w[dev].iter().sum::<f64>() / n as f64;
             // bisection on the water level stops within 1e-15 relative
-            assert!(avg <= s.avg_power_w() * (1.0 + 1e-9), "{name}: average power {avg}");
+            assert!(
+                avg <= s.avg_power_w() * (1.0 + 1e-9),
+                "{name}: average power {avg}"
+            );
         }
         // Independent recomputation from the model, slot by slot.
         let links = Links::new(s);
@@ -126,7 +129,10 @@ fn energy_efficiency_never_decreases_across_iterations() {
             );
         }
         let last = sol.history.last().unwrap();
-        assert_eq!(last.energy_efficiency_bits_per_j, sol.metrics.energy_efficiency_bits_per_j);
+        assert_eq!(
+            last.energy_efficiency_bits_per_j,
+            sol.metrics.energy_efficiency_bits_per_j
+        );
     }
 }
 
@@ -137,9 +143,18 @@ fn the_papers_orderings_hold() {
         let without = ee(&format!("{preset}/no-irs"));
         let straight = ee(&format!("{preset}/straight"));
         let random = ee(&format!("{preset}/random-phases"));
-        assert!(with > without, "{preset}: with IRS {with} vs w/o IRS {without}");
-        assert!(with > random, "{preset}: optimized phases {with} vs random {random}");
-        assert!(with >= straight, "{preset}: optimized {with} vs straight {straight}");
+        assert!(
+            with > without,
+            "{preset}: with IRS {with} vs w/o IRS {without}"
+        );
+        assert!(
+            with > random,
+            "{preset}: optimized phases {with} vs random {random}"
+        );
+        assert!(
+            with >= straight,
+            "{preset}: optimized {with} vs straight {straight}"
+        );
     }
     // With the IRS the local jammer (b) is the easier one: the IRS cancels it.
     assert!(ee("paper-b/irs") > ee("paper-a/irs"));
@@ -171,7 +186,11 @@ fn frozen_model_ee(s: &Scenario, design: &irs_uav::Design, q_new: &[[f64; 3]]) -
             (c1 / distance(links.position(src), q) + c2 / distance(&links.irs.position, q))
                 .norm_sqr()
         };
-        let sinr = links.sinr(design.power_w[dev][slot], frozen(Source::Device(dev)), frozen(Source::Jammer));
+        let sinr = links.sinr(
+            design.power_w[dev][slot],
+            frozen(Source::Device(dev)),
+            frozen(Source::Jammer),
+        );
         bits += slot_bits(s, sinr);
     }
     bits / propulsion::flight_energy_j(&s.propulsion, q_new, s.slot_s)
@@ -181,18 +200,39 @@ fn frozen_model_ee(s: &Scenario, design: &irs_uav::Design, q_new: &[[f64; 3]]) -
 fn trajectory_surrogate_is_tight_and_a_lower_bound() {
     for preset in ["paper-a", "paper-b"] {
         let s = Scenario::preset(preset).unwrap();
-        let start = solve(&s, &CpuKernels, &SolveOptions { max_iterations: 0, ..Default::default() })
-            .unwrap();
+        let start = solve(
+            &s,
+            &CpuKernels,
+            &SolveOptions {
+                max_iterations: 0,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let d = &start.design;
         let ee0 = start.metrics.energy_efficiency_bits_per_j;
         for radius in [2.0, 10.0, 30.0] {
-            let p = trajectory::propose(&s, &Links::new(&s), d, radius, &DinkelbachSettings::default())
-                .unwrap()
-                .expect("the start moves bits");
+            let p = trajectory::propose(
+                &s,
+                &Links::new(&s),
+                d,
+                radius,
+                &DinkelbachSettings::default(),
+            )
+            .unwrap()
+            .expect("the start moves bits");
             // Dinkelbach from the tight expansion point cannot end below it (solver tolerance).
-            assert!(p.surrogate_ee >= ee0 * (1.0 - 1e-6), "{preset} r={radius}: {} < {ee0}", p.surrogate_ee);
+            assert!(
+                p.surrogate_ee >= ee0 * (1.0 - 1e-6),
+                "{preset} r={radius}: {} < {ee0}",
+                p.surrogate_ee
+            );
             let frozen = frozen_model_ee(&s, d, &p.trajectory);
-            assert!(frozen >= p.surrogate_ee * (1.0 - 1e-6), "{preset} r={radius}: bound {} > model {frozen}", p.surrogate_ee);
+            assert!(
+                frozen >= p.surrogate_ee * (1.0 - 1e-6),
+                "{preset} r={radius}: bound {} > model {frozen}",
+                p.surrogate_ee
+            );
             for (a, b) in p.trajectory.iter().zip(&d.trajectory) {
                 assert!(distance(a, b) <= radius * (1.0 + 1e-6), "trust region");
             }
@@ -206,8 +246,14 @@ fn trajectory_surrogate_is_tight_and_a_lower_bound() {
 #[test]
 fn results_do_not_depend_on_the_thread_count() {
     let s = Scenario::preset("paper-a").unwrap();
-    let options = SolveOptions { max_iterations: 3, ..Default::default() };
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let options = SolveOptions {
+        max_iterations: 3,
+        ..Default::default()
+    };
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
     let a = one.install(|| solve(&s, &CpuKernels, &options).unwrap());
     let b = solve(&s, &CpuKernels, &options).unwrap();
     assert_eq!(a.design, b.design);
