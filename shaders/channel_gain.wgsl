@@ -9,7 +9,7 @@
 // 32-bit fixed-point turns so that no large argument ever reaches cos/sin (see `Steering`).
 //
 // Two passes: `cascade_sums` (grid: element workgroups × slots × source groups) writes one
-// partial sum Σ_i conj(a_s[i]) e^{jθ_i} a_u[i] per workgroup and source; `gains` adds a slot's
+// partial sum Σ_i conj(a_s[i]) e^{jθ_i} a_u[i] per workgroup and source; `finish_gains` adds a slot's
 // partials and forms g = |h_direct + alpha · cascaded|².
 
 const WORKGROUP_SIZE: u32 = 256u;
@@ -41,10 +41,10 @@ struct GainParams {
 }
 
 // Twin: layout::Steering. The phase of a(q)[i] = exp(−j2π(D + d(i_x φ_x + i_z φ_z))/λ) in
-// turns, as 2^-32 fixed point: `common` = frac(−D/λ), the steps −dφ/λ as 64-bit fractions
+// turns, as 2^-32 fixed point: `origin` = frac(−D/λ), the steps −dφ/λ as 64-bit fractions
 // (hi, lo). Integer arithmetic wraps, which is exactly the reduction modulo one turn.
 struct Steering {
-    common: u32,
+    origin: u32,
     step_x_hi: u32,
     step_x_lo: u32,
     step_z_hi: u32,
@@ -59,7 +59,8 @@ struct GainSlot {
 }
 
 // Twin: layout::SourceLink. Per slot and source: the direct link h_xu/σ and the cascade
-// amplitude (√ρ/D_xr)(√ρ/D_ru)/σ · rms|h_xr| / (√ρ/D_xr) (the RMS of the uploaded response).
+// amplitude alpha = rms|h_xr| · (√ρ/D_ru) / σ, so that conj(h_xr[i]) h_ru[i] / σ =
+// alpha · conj(a_s[i]) a_u[i] with the uploaded a_s = h_xr / rms|h_xr|.
 struct SourceLink {
     direct: vec2<f32>,
     alpha: f32,
@@ -98,7 +99,7 @@ fn mul_hi(a: u32, b: u32) -> u32 {
 fn steering_turns(s: Steering, i: u32, elements_z: u32) -> u32 {
     let i_x = i / elements_z;
     let i_z = i - i_x * elements_z;
-    return s.common + i_x * s.step_x_hi + mul_hi(i_x, s.step_x_lo) + i_z * s.step_z_hi
+    return s.origin + i_x * s.step_x_hi + mul_hi(i_x, s.step_x_lo) + i_z * s.step_z_hi
         + mul_hi(i_z, s.step_z_lo);
 }
 
@@ -173,7 +174,7 @@ fn cascade_sums(
 }
 
 @compute @workgroup_size(64)
-fn gains(
+fn finish_gains(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) grid: vec3<u32>,
     @builtin(local_invocation_index) lid: u32,

@@ -31,12 +31,13 @@ struct PhaseParams {
     tolerance: f32,
     // Elements each invocation handles in `finish`.
     elements_per_thread: u32,
-    _pad: u32,
+    // Where a_j starts in `jammer_irs`.
+    jammer_offset: u32,
 }
 
 // Twin: layout::Steering (see shaders/channel_gain.wgsl).
 struct Steering {
-    common: u32,
+    origin: u32,
     step_x_hi: u32,
     step_x_lo: u32,
     step_z_hi: u32,
@@ -57,7 +58,8 @@ struct PhaseTask {
     norm_k: f32,
     norm_j: f32,
     gram_det: f32,
-    _pad: u32,
+    // Where this task's a_k starts in `device_irs`.
+    device_offset: u32,
 }
 
 // Twin: layout::SlotState. Carried across `iterate` dispatches.
@@ -73,7 +75,8 @@ struct SlotState {
 
 @group(0) @binding(0) var<uniform> params: PhaseParams;
 @group(0) @binding(1) var<storage, read> tasks: array<PhaseTask>;
-// a_k and a_j of this chunk's device and of the jammer (M entries each).
+// a_s of the sources, M entries each from `device_offset` and `jammer_offset` (all sources
+// in one buffer when they fit one binding, else one device and the jammer per chunk).
 @group(0) @binding(2) var<storage, read> device_irs: array<vec2<f32>>;
 @group(0) @binding(3) var<storage, read> jammer_irs: array<vec2<f32>>;
 @group(0) @binding(4) var<storage, read_write> states: array<SlotState>;
@@ -101,7 +104,7 @@ fn mul_hi(a: u32, b: u32) -> u32 {
 fn steering_turns(s: Steering, i: u32, elements_z: u32) -> u32 {
     let i_x = i / elements_z;
     let i_z = i - i_x * elements_z;
-    return s.common + i_x * s.step_x_hi + mul_hi(i_x, s.step_x_lo) + i_z * s.step_z_hi
+    return s.origin + i_x * s.step_x_hi + mul_hi(i_x, s.step_x_lo) + i_z * s.step_z_hi
         + mul_hi(i_z, s.step_z_lo);
 }
 
@@ -181,7 +184,7 @@ fn start(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) 
     let toward_direct = task.c_k / max(length(task.c_k), 1e-30);
     var sums = vec4<f32>(0.0);
     for (var i = lid; i < m; i += WORKGROUP_SIZE) {
-        let a_k = device_irs[i];
+        let a_k = device_irs[task.device_offset + i];
         var u: vec2<f32>;
         if task.has_init != 0u {
             u = unit_from_turns(phases[base + i] + steering_turns(task.steering, i, params.elements_z));
@@ -191,7 +194,7 @@ fn start(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) 
         }
         u_even[base + i] = u;
         let x_k = task.alpha_k * conj(a_k);
-        let x_j = task.alpha_j * conj(jammer_irs[i]);
+        let x_j = task.alpha_j * conj(jammer_irs[params.jammer_offset + i]);
         sums += vec4<f32>(mul(x_k, u), mul(x_j, u));
     }
     let total = workgroup_sum(lid, sums);
@@ -230,8 +233,8 @@ fn iterate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index
         var sums = vec4<f32>(0.0);
         for (var i = lid; i < m; i += WORKGROUP_SIZE) {
             let v = load_u(state.current, base + i);
-            let x_k = task.alpha_k * conj(device_irs[i]);
-            let x_j = task.alpha_j * conj(jammer_irs[i]);
+            let x_k = task.alpha_k * conj(device_irs[task.device_offset + i]);
+            let x_j = task.alpha_j * conj(jammer_irs[params.jammer_offset + i]);
             let omega = lambda * v + eta * mul(conj(x_k), state.s_k) - mul(conj(x_j), state.s_j);
             let r = length(omega);
             let next = select(v, omega / r, r > 0.0);

@@ -1,5 +1,8 @@
 //! Each block of the alternating optimization against an independent oracle.
 
+// Index loops over slots and devices read like the problem's rows.
+#![allow(clippy::needless_range_loop)]
+
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,

@@ -89,74 +89,55 @@ fn overrides_set_fields_and_validate() {
     ));
 }
 
+/// A change that makes a valid scenario invalid.
+type Mutation = fn(&mut Scenario);
+
 #[test]
 fn every_validation_error_names_its_field() {
     let base = Scenario::preset("paper-a").unwrap();
-    let cases: Vec<(&str, Box<dyn Fn(&mut Scenario)>)> = vec![
-        ("slot_s", Box::new(|s| s.slot_s = 0.0)),
-        ("slot_s", Box::new(|s| s.slot_s = -0.5)),
-        ("slot_s", Box::new(|s| s.slot_s = f64::NAN)),
-        ("flight_time_s", Box::new(|s| s.flight_time_s = 0.0)),
-        ("flight_time_s / slot_s", Box::new(|s| s.slot_s = 0.3)),
-        ("flight_time_s / slot_s", Box::new(|s| s.slot_s = 30.0)), // N = 0
-        ("flight_time_s / slot_s", Box::new(|s| s.slot_s = 1e-6)), // N too large
-        (
-            "irs_elements_x * irs_elements_z",
-            Box::new(|s| {
-                s.irs_elements_x = u32::MAX;
-                s.irs_elements_z = u32::MAX;
-            }),
-        ),
-        (
-            "irs_elements_x * irs_elements_z",
-            Box::new(|s| {
-                s.irs_elements_x = 1 << 13;
-                s.irs_elements_z = 1 << 12;
-            }),
-        ),
-        ("end", Box::new(|s| s.end = [2000.0, 0.0, 100.0])),
-        ("end.z", Box::new(|s| s.end[2] = 90.0)),
-        ("start.x", Box::new(|s| s.start[0] = f64::NAN)),
-        ("altitude_m", Box::new(|s| s.altitude_m = -1.0)),
-        ("max_speed_mps", Box::new(|s| s.max_speed_mps = 0.0)),
-        ("wavelength_m", Box::new(|s| s.wavelength_m = 0.0)),
-        ("irs_spacing_m", Box::new(|s| s.irs_spacing_m = 0.0)),
-        ("bandwidth_hz", Box::new(|s| s.bandwidth_hz = f64::INFINITY)),
-        ("noise_dbm", Box::new(|s| s.noise_dbm = f64::NAN)),
-        (
-            "jammer_power_dbm",
-            Box::new(|s| s.jammer_power_dbm = f64::NAN),
-        ),
-        ("device_positions", Box::new(|s| s.device_positions.clear())),
-        (
-            "device_positions[1].y",
-            Box::new(|s| s.device_positions[1][1] = f64::NAN),
-        ),
-        (
-            "device_positions[2].z",
-            Box::new(|s| s.device_positions[2][2] = 100.0),
-        ),
-        (
-            "jammer_position.z",
-            Box::new(|s| s.jammer_position[2] = 100.0),
-        ),
-        ("irs_position.z", Box::new(|s| s.irs_position[2] = 100.0)),
-        (
-            "device_positions[0]",
-            Box::new(|s| s.device_positions[0] = s.irs_position),
-        ),
-        (
-            "jammer_position",
-            Box::new(|s| s.jammer_position = s.irs_position),
-        ),
-        (
-            "propulsion.air_density",
-            Box::new(|s| s.propulsion.air_density = 0.0),
-        ),
-        (
-            "propulsion.tip_speed_mps",
-            Box::new(|s| s.propulsion.tip_speed_mps = -3.0),
-        ),
+    let cases: Vec<(&str, Mutation)> = vec![
+        ("slot_s", |s| s.slot_s = 0.0),
+        ("slot_s", |s| s.slot_s = -0.5),
+        ("slot_s", |s| s.slot_s = f64::NAN),
+        ("flight_time_s", |s| s.flight_time_s = 0.0),
+        ("flight_time_s / slot_s", |s| s.slot_s = 0.3),
+        ("flight_time_s / slot_s", |s| s.slot_s = 30.0), // N = 0
+        ("flight_time_s / slot_s", |s| s.slot_s = 1e-6), // N too large
+        ("irs_elements_x * irs_elements_z", |s| {
+            s.irs_elements_x = u32::MAX;
+            s.irs_elements_z = u32::MAX;
+        }),
+        ("irs_elements_x * irs_elements_z", |s| {
+            s.irs_elements_x = 1 << 13;
+            s.irs_elements_z = 1 << 12;
+        }),
+        ("end", |s| s.end = [2000.0, 0.0, 100.0]),
+        ("end.z", |s| s.end[2] = 90.0),
+        ("start.x", |s| s.start[0] = f64::NAN),
+        ("altitude_m", |s| s.altitude_m = -1.0),
+        ("max_speed_mps", |s| s.max_speed_mps = 0.0),
+        ("wavelength_m", |s| s.wavelength_m = 0.0),
+        ("irs_spacing_m", |s| s.irs_spacing_m = 0.0),
+        ("bandwidth_hz", |s| s.bandwidth_hz = f64::INFINITY),
+        ("noise_dbm", |s| s.noise_dbm = f64::NAN),
+        ("jammer_power_dbm", |s| s.jammer_power_dbm = f64::NAN),
+        ("device_positions", |s| s.device_positions.clear()),
+        ("device_positions[1].y", |s| {
+            s.device_positions[1][1] = f64::NAN
+        }),
+        ("device_positions[2].z", |s| {
+            s.device_positions[2][2] = 100.0
+        }),
+        ("jammer_position.z", |s| s.jammer_position[2] = 100.0),
+        ("irs_position.z", |s| s.irs_position[2] = 100.0),
+        ("device_positions[0]", |s| {
+            s.device_positions[0] = s.irs_position
+        }),
+        ("jammer_position", |s| s.jammer_position = s.irs_position),
+        ("propulsion.air_density", |s| s.propulsion.air_density = 0.0),
+        ("propulsion.tip_speed_mps", |s| {
+            s.propulsion.tip_speed_mps = -3.0
+        }),
     ];
     for (field, mutate) in cases {
         let mut s = base.clone();

@@ -33,7 +33,10 @@ fn every_shader_parses_and_validates() {
             seen += 1;
         }
     }
-    assert!(seen >= 2, "expected the two kernels under shaders/, found {seen}");
+    assert!(
+        seen >= 2,
+        "expected the two kernels under shaders/, found {seen}"
+    );
 }
 
 #[test]
@@ -53,7 +56,7 @@ fn entry_points_are_the_ones_the_host_dispatches() {
         (
             "channel_gain.wgsl",
             CHANNEL_GAIN_WGSL,
-            &["cascade_sums", "gains"][..],
+            &["cascade_sums", "finish_gains"][..],
         ),
         (
             "phase_mm.wgsl",
@@ -62,9 +65,16 @@ fn entry_points_are_the_ones_the_host_dispatches() {
         ),
     ] {
         let (module, _) = parse(file, source);
-        let names: Vec<&str> = module.entry_points.iter().map(|e| e.name.as_str()).collect();
+        let names: Vec<&str> = module
+            .entry_points
+            .iter()
+            .map(|e| e.name.as_str())
+            .collect();
         for name in expected {
-            assert!(names.contains(name), "{file} lacks entry point {name}: {names:?}");
+            assert!(
+                names.contains(name),
+                "{file} lacks entry point {name}: {names:?}"
+            );
         }
     }
 }

@@ -104,7 +104,11 @@ struct Fallback {
 
 impl Kernels for Fallback {
     fn name(&self) -> String {
-        format!("{} [auto: no GPU used: {}]", cpu::CpuKernels.name(), self.reason)
+        format!(
+            "{} [auto: no GPU used: {}]",
+            cpu::CpuKernels.name(),
+            self.reason
+        )
     }
 
     fn channel_gains(

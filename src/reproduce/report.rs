@@ -153,26 +153,31 @@ fn xs(res: &[PointResult]) -> Vec<f64> {
 fn orderings(out: &mut String, res: &[PointResult], what: &str) {
     let x = xs(res);
     let ee = |s, i, x| find(res, s, i, x).map(|r| r.energy_efficiency_bits_per_j);
-    let claims: [(&str, Box<dyn Fn(f64) -> Option<bool>>); 4] = [
+    // (claim, the design that should be above, the design it should beat)
+    let claims = [
         (
             "with IRS beats w/o IRS in setup (a)",
-            Box::new(|x| Some(ee('a', true, x)? > ee('a', false, x)?)),
+            ('a', true),
+            ('a', false),
         ),
         (
             "with IRS beats w/o IRS in setup (b)",
-            Box::new(|x| Some(ee('b', true, x)? > ee('b', false, x)?)),
+            ('b', true),
+            ('b', false),
         ),
         (
             "with IRS, setup (b) beats setup (a)",
-            Box::new(|x| Some(ee('b', true, x)? > ee('a', true, x)?)),
+            ('b', true),
+            ('a', true),
         ),
         (
             "w/o IRS, setup (a) beats setup (b)",
-            Box::new(|x| Some(ee('a', false, x)? > ee('b', false, x)?)),
+            ('a', false),
+            ('b', false),
         ),
     ];
-    for (name, claim) in claims {
-        let (yes, total) = count(&x, claim);
+    for (name, (s1, i1), (s2, i2)) in claims {
+        let (yes, total) = count(&x, |x| Some(ee(s1, i1, x)? > ee(s2, i2, x)?));
         let _ = writeln!(
             out,
             "- {name} at every {what}: {} ({yes} of {total} points)",

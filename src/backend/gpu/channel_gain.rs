@@ -13,7 +13,7 @@ use super::{Context, Reusable, bind, grid};
 use crate::error::{Error, Result};
 use crate::model::{Gains, Links};
 
-/// Invocations per workgroup of the `gains` entry point.
+/// Invocations per workgroup of the `finish_gains` entry point.
 const GAINS_WORKGROUP_SIZE: u32 = 64;
 
 pub(super) struct Buffers {
@@ -86,7 +86,7 @@ pub(super) fn run(
     let total_workgroups: u32 = chunks.iter().map(|c| c.workgroups).sum();
     let longest = chunks.iter().map(|c| c.len).max().unwrap_or(1) as u64;
     let per_slot = [
-        4 * longest,                           // theta
+        4 * longest,                          // theta
         8 * stride * total_workgroups as u64, // partials
         16 * sources as u64,                  // links
     ];
@@ -192,7 +192,10 @@ pub(super) fn run(
                 label: Some("irs.channel_gain.bind_group"),
                 layout: &context.channel_gain.layout,
                 entries: &[
-                    entry(0, bind(buffers.params.get(), size_of::<GainParams>() as u64)),
+                    entry(
+                        0,
+                        bind(buffers.params.get(), size_of::<GainParams>() as u64),
+                    ),
                     entry(1, bind(buffers.slots.get(), slot_bytes)),
                     entry(2, bind(buffers.theta.get(), theta_bytes)),
                     entry(3, chunk.buffer.as_entire_binding()),
@@ -218,7 +221,7 @@ pub(super) fn run(
                         invocations.div_ceil(GAINS_WORKGROUP_SIZE),
                         context.limits.workgroups_per_dimension,
                     );
-                    pass.set_pipeline(context.channel_gain.pipeline("gains"));
+                    pass.set_pipeline(context.channel_gain.pipeline("finish_gains"));
                     pass.dispatch_workgroups(x, y, 1);
                 }
             }

@@ -32,11 +32,11 @@ pub struct GainParams {
 
 /// Twin of `Steering` in `shaders/channel_gain.wgsl` and `shaders/phase_mm.wgsl`: the phase
 /// of the IRS–UAV steering vector a(q)[i] in fixed-point turns (2^-32 of a turn),
-/// `common + i_x · step_x + i_z · step_z` modulo one turn, the steps as 64-bit fractions.
+/// `origin + i_x · step_x + i_z · step_z` modulo one turn, the steps as 64-bit fractions.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
 pub struct Steering {
-    pub common: u32,
+    pub origin: u32,
     pub step_x_hi: u32,
     pub step_x_lo: u32,
     pub step_z_hi: u32,
@@ -73,7 +73,7 @@ pub struct PhaseParams {
     pub iterations_per_dispatch: u32,
     pub tolerance: f32,
     pub elements_per_thread: u32,
-    pub _pad: u32,
+    pub jammer_offset: u32,
 }
 
 /// Twin of `PhaseTask` in `shaders/phase_mm.wgsl`.
@@ -89,7 +89,7 @@ pub struct PhaseTask {
     pub norm_k: f32,
     pub norm_j: f32,
     pub gram_det: f32,
-    pub _pad: u32,
+    pub device_offset: u32,
 }
 
 /// Twin of `SlotState` in `shaders/phase_mm.wgsl`.
@@ -149,7 +149,7 @@ pub const TWINS: &[Twin] = &[
     twin!(
         "channel_gain.wgsl",
         Steering {
-            common,
+            origin,
             step_x_hi,
             step_x_lo,
             step_z_hi,
@@ -163,7 +163,14 @@ pub const TWINS: &[Twin] = &[
             phased_elements
         }
     ),
-    twin!("channel_gain.wgsl", SourceLink { direct, alpha, _pad }),
+    twin!(
+        "channel_gain.wgsl",
+        SourceLink {
+            direct,
+            alpha,
+            _pad
+        }
+    ),
     twin!(
         "phase_mm.wgsl",
         PhaseParams {
@@ -174,13 +181,13 @@ pub const TWINS: &[Twin] = &[
             iterations_per_dispatch,
             tolerance,
             elements_per_thread,
-            _pad,
+            jammer_offset,
         }
     ),
     twin!(
         "phase_mm.wgsl",
         Steering {
-            common,
+            origin,
             step_x_hi,
             step_x_lo,
             step_z_hi,
@@ -199,7 +206,7 @@ pub const TWINS: &[Twin] = &[
             norm_k,
             norm_j,
             gram_det,
-            _pad,
+            device_offset,
         }
     ),
     twin!(
@@ -245,12 +252,12 @@ impl Steering {
         let dist = distance(uav, r);
         let phi_x = (uav[0] - r[0]) / dist;
         let phi_z = (uav[2] - r[2]) / dist;
-        let common = ((-dist / irs.wavelength_m).rem_euclid(1.0) * TURN).round() as u64 as u32;
+        let origin = ((-dist / irs.wavelength_m).rem_euclid(1.0) * TURN).round() as u64 as u32;
         let (step_x_hi, step_x_lo) = fraction_64(-irs.spacing_m * phi_x / irs.wavelength_m);
         let (step_z_hi, step_z_lo) = fraction_64(-irs.spacing_m * phi_z / irs.wavelength_m);
         (
             Steering {
-                common,
+                origin,
                 step_x_hi,
                 step_x_lo,
                 step_z_hi,
@@ -265,7 +272,7 @@ impl Steering {
         let i_x = i / elements_z;
         let i_z = i - i_x * elements_z;
         let mul_hi = |a: u32, b: u32| ((a as u64 * b as u64) >> 32) as u32;
-        self.common
+        self.origin
             .wrapping_add(i_x.wrapping_mul(self.step_x_hi))
             .wrapping_add(mul_hi(i_x, self.step_x_lo))
             .wrapping_add(i_z.wrapping_mul(self.step_z_hi))
@@ -280,7 +287,7 @@ mod tests {
 
     #[test]
     fn turns_round_trip_within_half_a_step() {
-        for &theta in &[0.0, 1.0, -3.1, 3.14159, 100.0, -1e4, 6.283185307179586] {
+        for &theta in &[0.0, 1.0, -3.1, std::f64::consts::PI, 100.0, -1e4, TAU] {
             let back = turns_to_radians(radians_to_turns(theta));
             let diff = (back - theta).rem_euclid(TAU);
             let diff = diff.min(TAU - diff);

@@ -10,11 +10,13 @@
 //!   in f64 and sends them as 2^-32-turn fixed point (the steps as 64-bit fractions,
 //!   [`layout::Steering`]); the shader adds them in wrapping u32 arithmetic, which is exact
 //!   reduction modulo 2π, and converts the sum once to an angle in [−π, π). Error of that
-//!   angle: f64 reduction ≤ 2⁻⁵² turn·(1 + i_x + i_z) (≤ 10⁻⁸ rad for 2^24 elements), fixed
-//!   point ≤ 3·2⁻³² turn, the i32 → f32 conversion and scaling ≤ 2⁻²⁵ turn + π·2⁻²⁴ rad;
-//!   in all |δψ| ≤ 4·10⁻⁷ rad for every element of every array size, against 2⁻¹¹ rad
-//!   that Vulkan allows cos/sin itself on [−π, π] (lavapipe's and NVIDIA's are near
-//!   10⁻⁷–10⁻⁶). The phases θ go the same way (f64 → turns, ≤ 7·10⁻¹⁰ rad).
+//!   angle: f64 reduction of the steps ≤ 2⁻⁵³ turn·(i_x + i_z) (≤ 1.2·10⁻⁸ rad for 2^24
+//!   elements), fixed point ≤ 3·2⁻³² turn (4·10⁻⁹ rad), the i32 → f32 conversion ≤ 2⁻²⁵
+//!   turn (1.9·10⁻⁷ rad) and the scaling to radians ≤ 2π·2⁻²⁴ rad (3.7·10⁻⁷ rad); in all
+//!   |δψ| ≤ 6·10⁻⁷ rad for every element of every array size. Without the reduction, an
+//!   f32 argument of 10⁴ rad alone is off by up to 5·10⁻⁴ rad. What remains is cos/sin
+//!   itself, which Vulkan bounds only by 2⁻¹¹ absolute on [−π, π] (lavapipe and NVIDIA
+//!   are near 10⁻⁷–10⁻⁶). The phases θ go the same way (f64 → turns, ≤ 7·10⁻¹⁰ rad).
 //! - Amplitudes are σ-scaled (g/σ² and the Dinkelbach amplitudes are O(1)–O(10⁹)); the
 //!   source–IRS responses are uploaded divided by their RMS magnitude, and the direct links,
 //!   the cascade amplitudes, the norms and the Gram determinant of λ_max are formed in f64.
@@ -88,7 +90,9 @@ impl AdapterSummary {
 fn is_hardware(kind: wgpu::DeviceType) -> bool {
     matches!(
         kind,
-        wgpu::DeviceType::DiscreteGpu | wgpu::DeviceType::IntegratedGpu | wgpu::DeviceType::VirtualGpu
+        wgpu::DeviceType::DiscreteGpu
+            | wgpu::DeviceType::IntegratedGpu
+            | wgpu::DeviceType::VirtualGpu
     )
 }
 
@@ -109,14 +113,21 @@ fn rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
     (kind, api)
 }
 
+/// The APIs tried: WGPU_BACKEND when set (e.g. `vulkan`, `gl`), else the primary ones
+/// (Vulkan, Metal, DX12); GL compute is opt-in.
+fn backends() -> wgpu::Backends {
+    wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY)
+}
+
 /// The instance, honouring WGPU_BACKEND (and WGPU_DEBUG, WGPU_VALIDATION, ...).
 fn instance() -> wgpu::Instance {
-    wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
+    let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+    descriptor.backends = backends();
+    wgpu::Instance::new(descriptor)
 }
 
 fn enumerate(instance: &wgpu::Instance) -> Vec<wgpu::Adapter> {
-    let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
-    let mut adapters = pollster::block_on(instance.enumerate_adapters(backends));
+    let mut adapters = pollster::block_on(instance.enumerate_adapters(backends()));
     adapters.sort_by_key(|a| rank(&a.get_info()));
     adapters
 }
@@ -134,10 +145,13 @@ pub fn adapters() -> Vec<AdapterSummary> {
 struct DeviceLimits {
     /// The largest storage binding (also bounded by the largest buffer).
     binding_bytes: u64,
+    /// The largest buffer (the readback staging buffer holds several bindings' worth).
+    buffer_bytes: u64,
     workgroups_per_dimension: u32,
 }
 
 /// A compute pipeline per entry point, all sharing one bind group layout per shader.
+#[derive(Clone)]
 struct Stage {
     layout: wgpu::BindGroupLayout,
     pipelines: Vec<(&'static str, wgpu::ComputePipeline)>,
@@ -151,10 +165,24 @@ impl Stage {
         bindings: &[(u32, Binding)],
         entry_points: &[&'static str],
     ) -> Stage {
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        let descriptor = wgpu::ShaderModuleDescriptor {
             label: Some(&format!("irs.{stage}.shader")),
             source: wgpu::ShaderSource::Wgsl(source.into()),
-        });
+        };
+        // Bounds checks stay on. The forced loop bound (a counter naga adds to every loop
+        // against drivers that assume forward progress) halves lavapipe's throughput.
+        // SAFETY: every loop in both shaders terminates: each runs to a count taken from a
+        // uniform (elements, elements per thread, iterations per dispatch) or halves a
+        // stride to zero; none depends on data that could keep it going.
+        let module = unsafe {
+            device.create_shader_module_trusted(
+                descriptor,
+                wgpu::ShaderRuntimeChecks {
+                    force_loop_bounding: false,
+                    ..wgpu::ShaderRuntimeChecks::checked()
+                },
+            )
+        };
         let entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
             .iter()
             .map(|&(binding, kind)| wgpu::BindGroupLayoutEntry {
@@ -262,9 +290,14 @@ impl Reusable {
 
 /// `bytes` of `buffer` from its start, as a binding.
 fn bind(buffer: &wgpu::Buffer, bytes: u64) -> wgpu::BindingResource<'_> {
+    bind_range(buffer, 0, bytes)
+}
+
+/// `bytes` of `buffer` from `offset` (a multiple of 256), as a binding.
+fn bind_range(buffer: &wgpu::Buffer, offset: u64, bytes: u64) -> wgpu::BindingResource<'_> {
     wgpu::BindingResource::Buffer(wgpu::BufferBinding {
         buffer,
-        offset: 0,
+        offset,
         size: wgpu::BufferSize::new(bytes.max(4).next_multiple_of(4)),
     })
 }
@@ -281,6 +314,20 @@ struct Workspace {
     gain: channel_gain::Buffers,
     phase: phase_mm::Buffers,
     staging: Reusable,
+}
+
+impl Workspace {
+    fn new() -> Workspace {
+        Workspace {
+            responses: None,
+            gain: channel_gain::Buffers::new(),
+            phase: phase_mm::Buffers::new(),
+            staging: Reusable::new(
+                "irs.readback.staging",
+                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            ),
+        }
+    }
 }
 
 /// The per-process GPU state.
@@ -300,7 +347,8 @@ impl Context {
     fn new() -> std::result::Result<Context, String> {
         let instance = instance();
         let adapter = enumerate(&instance).into_iter().next().ok_or_else(|| {
-            let requested = std::env::var("WGPU_BACKEND").unwrap_or_else(|_| "all".into());
+            let requested = std::env::var("WGPU_BACKEND")
+                .unwrap_or_else(|_| "unset: vulkan, metal, dx12".into());
             format!("wgpu found no adapter (WGPU_BACKEND={requested}); {INSTALL_HINT}")
         })?;
         let info = adapter.get_info();
@@ -335,6 +383,7 @@ impl Context {
             binding_bytes: adapter_limits
                 .max_storage_buffer_binding_size
                 .min(adapter_limits.max_buffer_size),
+            buffer_bytes: adapter_limits.max_buffer_size,
             workgroups_per_dimension: adapter_limits.max_compute_workgroups_per_dimension,
         };
         use Binding::{Read, ReadWrite, Uniform};
@@ -351,7 +400,7 @@ impl Context {
                 (5, Read),
                 (6, ReadWrite),
             ],
-            &["cascade_sums", "gains"],
+            &["cascade_sums", "finish_gains"],
         );
         let phase_mm = Stage::new(
             &device,
@@ -377,15 +426,7 @@ impl Context {
             channel_gain,
             phase_mm,
             errors,
-            workspace: Mutex::new(Workspace {
-                responses: None,
-                gain: channel_gain::Buffers::new(),
-                phase: phase_mm::Buffers::new(),
-                staging: Reusable::new(
-                    "irs.readback.staging",
-                    wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                ),
-            }),
+            workspace: Mutex::new(Workspace::new()),
         };
         context.check("pipeline creation")?;
         Ok(context)
@@ -435,7 +476,7 @@ impl Context {
             offsets.push(total);
             total += bytes.next_multiple_of(wgpu::MAP_ALIGNMENT);
         }
-        let staging = staging.ensure(&self.device, total, u64::MAX);
+        let staging = staging.ensure(&self.device, total, self.limits.buffer_bytes);
         for (&(buffer, bytes), &offset) in sources.iter().zip(&offsets) {
             encoder.copy_buffer_to_buffer(buffer, 0, staging, offset, bytes.next_multiple_of(4));
         }
@@ -499,7 +540,9 @@ pub struct GpuKernels {
 impl GpuKernels {
     /// The best adapter wgpu finds, software ones included (lavapipe in CI).
     pub fn new() -> Result<GpuKernels> {
-        Ok(GpuKernels { context: context()? })
+        Ok(GpuKernels {
+            context: context()?,
+        })
     }
 
     /// A real GPU only: a software adapter is reported as unavailable.
@@ -510,11 +553,39 @@ impl GpuKernels {
                 backend: "gpu".into(),
                 reason: format!(
                     "the best adapter, {} ({}), is a software implementation",
-                    kernels.context.info.name, kernels.adapter().device_type
+                    kernels.context.info.name,
+                    kernels.adapter().device_type
                 ),
             });
         }
         Ok(kernels)
+    }
+
+    /// The same device and pipelines with their own buffers, as if the device bound at most
+    /// `bytes` per storage binding: forces the chunked paths on any adapter (tests).
+    pub fn with_binding_limit(&self, bytes: u64) -> GpuKernels {
+        let c = &self.context;
+        let context = Context {
+            info: c.info.clone(),
+            device: c.device.clone(),
+            queue: c.queue.clone(),
+            limits: DeviceLimits {
+                binding_bytes: bytes.min(c.limits.binding_bytes),
+                ..c.limits
+            },
+            channel_gain: c.channel_gain.clone(),
+            phase_mm: c.phase_mm.clone(),
+            errors: c.errors.clone(),
+            workspace: Mutex::new(Workspace::new()),
+        };
+        GpuKernels {
+            context: Arc::new(context),
+        }
+    }
+
+    /// The largest storage binding the kernels size their chunks against.
+    pub fn binding_limit(&self) -> u64 {
+        self.context.limits.binding_bytes
     }
 
     pub fn adapter(&self) -> AdapterSummary {

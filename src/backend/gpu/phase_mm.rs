@@ -1,7 +1,9 @@
 //! Host side of `shaders/phase_mm.wgsl` (CPU twin: `backend/cpu/phase_mm.rs`).
 //!
-//! Tasks are grouped by device (a dispatch binds one device's response and the jammer's) and
-//! chunked so that the two iterate buffers and the phases of a chunk each fit one binding.
+//! When the responses of all sources fit one binding, a dispatch serves tasks of every device;
+//! otherwise tasks are grouped by device (a dispatch binds one device's response and the
+//! jammer's). Either way they are chunked so that the two iterate buffers and the phases of a
+//! chunk each fit one binding.
 //! Per chunk: one submission of `start`, ⌈max_iterations / iterations_per_dispatch⌉
 //! `iterate` dispatches and `finish`, and one readback; nothing is read between iterations.
 //! Slots that have stopped return at once from the remaining `iterate` dispatches.
@@ -13,7 +15,7 @@ use rayon::prelude::*;
 use super::layout::{PhaseParams, PhaseTask as TaskTwin, SlotState, Steering};
 use super::layout::{radians_to_turns, turns_to_radians};
 use super::responses::{Responses, too_large};
-use super::{Context, Reusable, WORKGROUP_SIZE, bind};
+use super::{Context, Reusable, WORKGROUP_SIZE, bind, bind_range};
 use crate::backend::{PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::{Error, Result};
 use crate::model::Links;
@@ -101,7 +103,7 @@ fn task_twin(links: &Links, responses: &Responses, task: &PhaseTask) -> TaskTwin
         norm_k: norm_k as f32,
         norm_j: norm_j as f32,
         gram_det: (norm_j * norm_k - cross.norm_sqr()).max(0.0) as f32,
-        _pad: 0,
+        device_offset: 0,
     }
 }
 
@@ -128,23 +130,34 @@ pub(super) fn run(
     let limit = context.limits.binding_bytes;
     let iterate_bytes = 8 * m as u64;
     if iterate_bytes > limit {
-        return Err(too_large("phase_mm: one slot's iterate", iterate_bytes, limit));
+        return Err(too_large(
+            "phase_mm: one slot's iterate",
+            iterate_bytes,
+            limit,
+        ));
     }
     let mut workspace = context.workspace.lock().unwrap_or_else(|p| p.into_inner());
     let workspace = &mut *workspace;
     let responses = Responses::of(&mut workspace.responses, links)?;
-    let twins: Vec<TaskTwin> = tasks
+    let mut twins: Vec<TaskTwin> = tasks
         .iter()
         .map(|t| task_twin(links, responses, t))
         .collect();
+    let jammer = responses.sources - 1;
     let irs = responses.by_source(context, links)?;
+    let shared = irs.shared();
+    if shared {
+        for (twin, task) in twins.iter_mut().zip(tasks) {
+            twin.device_offset = irs.locate(task.device).1 as u32;
+        }
+    }
     let buffers = &mut workspace.phase;
 
     let per_task = [
-        iterate_bytes,                        // u_even, u_odd
-        4 * m as u64,                         // phases
-        size_of::<TaskTwin>() as u64,         // tasks
-        size_of::<SlotState>() as u64,        // states
+        iterate_bytes,                 // u_even, u_odd
+        4 * m as u64,                  // phases
+        size_of::<TaskTwin>() as u64,  // tasks
+        size_of::<SlotState>() as u64, // states
     ];
     let tasks_per_chunk = per_task
         .iter()
@@ -166,7 +179,9 @@ pub(super) fn run(
     while begin < order.len() {
         let dev = tasks[order[begin]].device;
         let mut end = begin;
-        while end < order.len() && end - begin < tasks_per_chunk && tasks[order[end]].device == dev
+        while end < order.len()
+            && end - begin < tasks_per_chunk
+            && (shared || tasks[order[end]].device == dev)
         {
             end += 1;
         }
@@ -213,7 +228,11 @@ pub(super) fn run(
             iterations_per_dispatch: per_dispatch,
             tolerance: settings.tolerance as f32,
             elements_per_thread: FINISH_ELEMENTS_PER_THREAD,
-            _pad: 0,
+            jammer_offset: if shared {
+                irs.locate(jammer).1 as u32
+            } else {
+                0
+            },
         };
         queue.write_buffer(
             buffers
@@ -222,14 +241,27 @@ pub(super) fn run(
             0,
             bytemuck::bytes_of(&params),
         );
+        let (device_irs, jammer_irs) = if shared {
+            let (buffer, _) = irs.locate(0);
+            (buffer.as_entire_binding(), buffer.as_entire_binding())
+        } else {
+            let slice = |s: usize| {
+                let (buffer, first) = irs.locate(s);
+                bind_range(buffer, 8 * first as u64, iterate_bytes)
+            };
+            (slice(dev), slice(jammer))
+        };
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("irs.phase_mm.bind_group"),
             layout: &context.phase_mm.layout,
             entries: &[
-                entry(0, bind(buffers.params.get(), size_of::<PhaseParams>() as u64)),
+                entry(
+                    0,
+                    bind(buffers.params.get(), size_of::<PhaseParams>() as u64),
+                ),
                 entry(1, bind(buffers.tasks.get(), task_bytes)),
-                entry(2, bind(&irs[dev], iterate_bytes)),
-                entry(3, bind(&irs[irs.len() - 1], iterate_bytes)),
+                entry(2, device_irs),
+                entry(3, jammer_irs),
                 entry(4, bind(buffers.states.get(), state_bytes)),
                 entry(5, bind(buffers.u_even.get(), u_bytes)),
                 entry(6, bind(buffers.u_odd.get(), u_bytes)),

@@ -36,6 +36,30 @@ pub(super) struct ElementChunk {
     pub buffer: wgpu::Buffer,
 }
 
+/// The responses by source: source s at element offset `padded · (s mod per_buffer)` of
+/// buffer `s / per_buffer`.
+pub(super) struct SourceBuffers {
+    pub buffers: Vec<wgpu::Buffer>,
+    pub per_buffer: usize,
+    /// M rounded up to a multiple of 64 elements (512 bytes).
+    pub padded: usize,
+}
+
+impl SourceBuffers {
+    /// The buffer holding source s and the element where it starts.
+    pub fn locate(&self, s: usize) -> (&wgpu::Buffer, usize) {
+        (
+            &self.buffers[s / self.per_buffer],
+            (s % self.per_buffer) * self.padded,
+        )
+    }
+
+    /// Every source in one buffer: one dispatch serves tasks of any device.
+    pub fn shared(&self) -> bool {
+        self.buffers.len() == 1
+    }
+}
+
 pub(super) struct Responses {
     key: u64,
     pub elements: usize,
@@ -47,7 +71,7 @@ pub(super) struct Responses {
     pub norm: Vec<f64>,
     /// Σ_i conj(a_j[i]) a_k[i] for each device k.
     pub cross: Vec<Complex64>,
-    by_source: Option<Vec<wgpu::Buffer>>,
+    by_source: Option<SourceBuffers>,
     by_element: Option<Vec<ElementChunk>>,
 }
 
@@ -60,9 +84,7 @@ fn key_of(links: &Links) -> u64 {
             links
                 .source_irs(source(links, s))
                 .iter()
-                .fold(s as u64, |h, z| {
-                    mix(mix(h, z.re.to_bits()), z.im.to_bits())
-                })
+                .fold(s as u64, |h, z| mix(mix(h, z.re.to_bits()), z.im.to_bits()))
         })
         .collect();
     let shape = [
@@ -115,7 +137,12 @@ impl Responses {
             .collect();
         let jammer = sources - 1;
         let cross = (0..jammer)
-            .map(|k| scaled(jammer).zip(scaled(k)).map(|(a_j, a_k)| a_j.conj() * a_k).sum())
+            .map(|k| {
+                scaled(jammer)
+                    .zip(scaled(k))
+                    .map(|(a_j, a_k)| a_j.conj() * a_k)
+                    .sum()
+            })
             .collect();
         Ok(Responses {
             key,
@@ -129,33 +156,36 @@ impl Responses {
         })
     }
 
-    /// a_s as M complex f32 per source, one buffer each (phase_mm binds a device and the
-    /// jammer).
-    pub fn by_source(&mut self, context: &Context, links: &Links) -> Result<&[wgpu::Buffer]> {
+    /// a_s as M complex f32 per source, source after source (each padded to a 512-byte
+    /// multiple so that a slice of one source is a valid binding offset), as many sources
+    /// per buffer as one binding holds (phase_mm).
+    pub fn by_source(&mut self, context: &Context, links: &Links) -> Result<&SourceBuffers> {
         if self.by_source.is_none() {
-            let bytes = 8 * self.elements.max(1) as u64;
-            if bytes > context.limits.binding_bytes {
+            let padded = self.elements.max(1).next_multiple_of(64);
+            let source_bytes = 8 * padded as u64;
+            if source_bytes > context.limits.binding_bytes {
                 return Err(too_large(
                     "phase_mm: one source's IRS response",
-                    bytes,
+                    source_bytes,
                     context.limits.binding_bytes,
                 ));
             }
+            let per_buffer =
+                ((context.limits.binding_bytes / source_bytes) as usize).clamp(1, self.sources);
             let buffers = (0..self.sources)
-                .map(|s| {
-                    let r = self.rms[s];
-                    let data: Vec<[f32; 2]> = links
-                        .source_irs(source(links, s))
-                        .iter()
-                        .map(|z| [(z.re / r) as f32, (z.im / r) as f32])
-                        .collect();
+                .step_by(per_buffer)
+                .map(|first| {
+                    let count = per_buffer.min(self.sources - first);
+                    let mut data = vec![[0f32; 2]; count * padded];
+                    for (s, out) in (first..first + count).zip(data.chunks_mut(padded)) {
+                        let r = self.rms[s];
+                        for (o, z) in out.iter_mut().zip(links.source_irs(source(links, s))) {
+                            *o = [(z.re / r) as f32, (z.im / r) as f32];
+                        }
+                    }
                     let buffer = context.device.create_buffer(&wgpu::BufferDescriptor {
-                        label: Some(if s + 1 == self.sources {
-                            "irs.phase_mm.jammer_irs"
-                        } else {
-                            "irs.phase_mm.device_irs"
-                        }),
-                        size: bytes.next_multiple_of(256),
+                        label: Some("irs.phase_mm.source_irs"),
+                        size: 8 * data.len() as u64,
                         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
                         mapped_at_creation: false,
                     });
@@ -165,9 +195,13 @@ impl Responses {
                     buffer
                 })
                 .collect();
-            self.by_source = Some(buffers);
+            self.by_source = Some(SourceBuffers {
+                buffers,
+                per_buffer,
+                padded,
+            });
         }
-        Ok(self.by_source.as_deref().expect("set above"))
+        Ok(self.by_source.as_ref().expect("set above"))
     }
 
     /// a_s of every source by element chunk (channel_gain), each chunk within one binding.
@@ -182,9 +216,8 @@ impl Responses {
             } else {
                 (fit / per_workgroup) * per_workgroup
             };
-            let max_len = max_len.min(
-                context.limits.workgroups_per_dimension as usize * per_workgroup,
-            );
+            let max_len =
+                max_len.min(context.limits.workgroups_per_dimension as usize * per_workgroup);
             if max_len == 0 {
                 return Err(too_large(
                     "channel_gain: the IRS responses of one workgroup's elements",

@@ -1,0 +1,410 @@
+//! `irs-uav bench`: the two data-parallel kernels, channel gains and the phase update, on the
+//! CPU (one thread, and every thread) and on the GPU, side by side, in element-slot updates
+//! per second.
+//!
+//! An element-slot update is one IRS element of one slot: a channel-gain call over N slots of
+//! an M-element IRS is M·N of them (each covering all K + 1 sources), and a phase update is
+//! M per slot and MM iteration actually run. The phase benchmark starts every slot from
+//! co-phasing and disables the gain test (tolerance −1), so every slot runs `iterations`
+//! iterations unless one would lower its ratio. For the GPU the table also gives the rate of
+//! the `iterate` dispatches alone (no upload, start, finish or readback). Timing belongs here,
+//! never in a test.
+
+use std::time::Instant;
+
+use rand::{Rng, SeedableRng};
+use serde::Serialize;
+
+use crate::backend::cpu::CpuKernels;
+use crate::backend::gpu::{AdapterSummary, GpuKernels};
+use crate::backend::{Kernels, PhaseSettings, PhaseTask};
+use crate::error::{Error, Result};
+use crate::model::Links;
+use crate::scenario::Scenario;
+
+/// The IRS sizes of the issue's benchmark.
+pub const ELEMENTS: [usize; 5] = [150, 1_024, 16_384, 262_144, 1_048_576];
+/// The slot counts of the issue's benchmark.
+pub const SLOTS: [usize; 2] = [40, 1_000];
+
+/// Which GPU the benchmark uses, as `--backend` elsewhere.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GpuChoice {
+    /// CPU columns only.
+    None,
+    /// The best adapter, software ones included; none is an error.
+    Any,
+    /// A real GPU if there is one, else CPU columns only (as `--backend auto`).
+    Hardware,
+}
+
+#[derive(Clone, Debug)]
+pub struct BenchOptions {
+    pub elements: Vec<usize>,
+    pub slots: Vec<usize>,
+    /// MM iterations per slot of the phase benchmark.
+    pub iterations: u32,
+    /// Cells with M·N above this are not run at all.
+    pub max_element_slots: u64,
+    /// CPU columns of cells with M·N above this are not run (a real GPU can go further).
+    pub cpu_max_element_slots: u64,
+    /// Each measurement repeats until it has taken this long (at least once).
+    pub min_time_s: f64,
+    pub gpu: GpuChoice,
+}
+
+impl Default for BenchOptions {
+    fn default() -> Self {
+        BenchOptions {
+            elements: ELEMENTS.to_vec(),
+            slots: SLOTS.to_vec(),
+            iterations: 10,
+            max_element_slots: 1 << 30,
+            cpu_max_element_slots: 1 << 30,
+            min_time_s: 0.5,
+            gpu: GpuChoice::Any,
+        }
+    }
+}
+
+impl BenchOptions {
+    /// A run of a few seconds: M·N ≤ 2^22, three iterations, single measurements.
+    pub fn quick() -> Self {
+        BenchOptions {
+            iterations: 3,
+            max_element_slots: 1 << 22,
+            cpu_max_element_slots: 1 << 22,
+            min_time_s: 0.0,
+            ..BenchOptions::default()
+        }
+    }
+}
+
+/// One timed run of one kernel on one backend.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Measurement {
+    /// Mean wall time of one call.
+    pub seconds: f64,
+    /// Element-slot updates of one call.
+    pub updates: f64,
+    pub updates_per_s: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchRow {
+    /// `channel_gain` or `phase_mm`.
+    pub kernel: &'static str,
+    pub elements: usize,
+    pub slots: usize,
+    pub cpu_one_thread: Option<Measurement>,
+    pub cpu_all_threads: Option<Measurement>,
+    pub gpu: Option<Measurement>,
+    /// Phase update only: the `iterate` dispatches alone, updates per second.
+    pub gpu_iterate_updates_per_s: Option<f64>,
+    /// Why a column is empty.
+    pub note: Option<String>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Machine {
+    pub cpu: String,
+    pub threads: usize,
+    pub memory_gib: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchReport {
+    pub machine: Machine,
+    pub cpu_backend: String,
+    pub gpu_backend: Option<String>,
+    pub adapter: Option<AdapterSummary>,
+    pub gpu_unavailable: Option<String>,
+    pub iterations: u32,
+    pub rows: Vec<BenchRow>,
+}
+
+fn machine() -> Machine {
+    let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let cpu = cpuinfo
+        .lines()
+        .find_map(|l| l.strip_prefix("model name"))
+        .and_then(|l| l.split_once(':'))
+        .map(|(_, name)| name.trim().to_string())
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    let meminfo = std::fs::read_to_string("/proc/meminfo").unwrap_or_default();
+    let memory_kib: f64 = meminfo
+        .lines()
+        .find_map(|l| l.strip_prefix("MemTotal:"))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0.0);
+    Machine {
+        cpu,
+        threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        memory_gib: memory_kib / (1024.0 * 1024.0),
+    }
+}
+
+/// An M_x × M_z array as square as M allows (150 is the paper's 15 × 10).
+fn shape(m: usize) -> (u32, u32) {
+    let mut m_z = (m as f64).sqrt() as usize;
+    while m_z > 1 && !m.is_multiple_of(m_z) {
+        m_z -= 1;
+    }
+    ((m / m_z.max(1)) as u32, m_z.max(1) as u32)
+}
+
+/// The paper's scenario (a) with an M-element IRS, and N slot positions on the straight line
+/// (also the workload of `benches/kernels.rs`).
+pub fn workload(m: usize, n: usize) -> (Links, Vec<[f64; 3]>) {
+    let mut scenario = Scenario::preset("paper-a").expect("a built-in preset");
+    (scenario.irs_elements_x, scenario.irs_elements_z) = shape(m);
+    let positions = (1..=n)
+        .map(|i| {
+            let t = i as f64 / n as f64;
+            std::array::from_fn(|a| scenario.start[a] + t * (scenario.end[a] - scenario.start[a]))
+        })
+        .collect();
+    (Links::new(&scenario), positions)
+}
+
+/// Mean time of `f` over repetitions lasting at least `min_time_s` (at least one), and its
+/// last result.
+fn time<T>(min_time_s: f64, mut f: impl FnMut() -> Result<T>) -> Result<(f64, T)> {
+    let started = Instant::now();
+    let mut runs = 0;
+    loop {
+        let out = f()?;
+        runs += 1;
+        let elapsed = started.elapsed().as_secs_f64();
+        if elapsed >= min_time_s {
+            return Ok((elapsed / runs as f64, out));
+        }
+    }
+}
+
+fn measurement(seconds: f64, updates: f64) -> Measurement {
+    Measurement {
+        seconds,
+        updates,
+        updates_per_s: updates / seconds,
+    }
+}
+
+/// Runs the benchmark; `progress` is told about each cell before it runs.
+pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<BenchReport> {
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .map_err(|e| Error::BackendUnavailable {
+            backend: "cpu (1 thread)".into(),
+            reason: e.to_string(),
+        })?;
+    let (gpu, gpu_unavailable) = match options.gpu {
+        GpuChoice::None => (None, Some("not requested (--backend cpu)".to_string())),
+        // As `--backend gpu` elsewhere: no adapter is an error.
+        GpuChoice::Any => (Some(GpuKernels::new()?), None),
+        GpuChoice::Hardware => match GpuKernels::hardware() {
+            Ok(k) => (Some(k), None),
+            Err(e) => (None, Some(e.to_string())),
+        },
+    };
+    let settings = PhaseSettings {
+        max_iterations: options.iterations,
+        tolerance: -1.0,
+    };
+    let mut rows = Vec::new();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(1);
+    for &n in &options.slots {
+        for &m in &options.elements {
+            let work = (m as u64) * (n as u64);
+            let skipped = |kernel| BenchRow {
+                kernel,
+                elements: m,
+                slots: n,
+                cpu_one_thread: None,
+                cpu_all_threads: None,
+                gpu: None,
+                gpu_iterate_updates_per_s: None,
+                note: Some(format!(
+                    "not run: M·N = {work} > --max-element-slots {}",
+                    options.max_element_slots
+                )),
+            };
+            if work > options.max_element_slots {
+                rows.push(skipped("channel_gain"));
+                rows.push(skipped("phase_mm"));
+                continue;
+            }
+            let run_cpu = work <= options.cpu_max_element_slots;
+            let cpu_note = (!run_cpu).then(|| {
+                format!(
+                    "CPU not run: M·N = {work} > --cpu-max-element-slots {}",
+                    options.cpu_max_element_slots
+                )
+            });
+            let (links, positions) = workload(m, n);
+
+            progress(&format!("channel_gain M = {m}, N = {n}"));
+            let phases: Vec<Vec<f64>> = (0..n)
+                .map(|_| {
+                    (0..m)
+                        .map(|_| rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI))
+                        .collect()
+                })
+                .collect();
+            let gains = |k: &dyn Kernels| {
+                time(options.min_time_s, || {
+                    k.channel_gains(&links, &positions, &phases)
+                })
+                .map(|(s, _)| measurement(s, work as f64))
+            };
+            let mut row = BenchRow {
+                kernel: "channel_gain",
+                elements: m,
+                slots: n,
+                cpu_one_thread: None,
+                cpu_all_threads: None,
+                gpu: None,
+                gpu_iterate_updates_per_s: None,
+                note: cpu_note.clone(),
+            };
+            if run_cpu {
+                row.cpu_one_thread = Some(one_thread.install(|| gains(&CpuKernels))?);
+                row.cpu_all_threads = Some(gains(&CpuKernels)?);
+            }
+            if let Some(g) = &gpu {
+                // Warm-up on one slot: uploads the scenario's responses.
+                g.channel_gains(&links, &positions[..1], &phases[..1])?;
+                row.gpu = Some(gains(g)?);
+            }
+            rows.push(row);
+            drop(phases);
+
+            progress(&format!("phase_mm M = {m}, N = {n}"));
+            let tasks: Vec<PhaseTask> = positions
+                .iter()
+                .enumerate()
+                .map(|(i, q)| PhaseTask {
+                    position: *q,
+                    device: i % links.devices.len(),
+                    init: Vec::new(),
+                })
+                .collect();
+            let updates = |outcomes: &[crate::backend::PhaseOutcome]| {
+                outcomes.iter().map(|o| o.iterations as f64).sum::<f64>() * m as f64
+            };
+            let phase = |k: &dyn Kernels| {
+                time(options.min_time_s, || k.phase_mm(&links, &tasks, &settings))
+                    .map(|(s, out)| measurement(s, updates(&out)))
+            };
+            let mut row = BenchRow {
+                kernel: "phase_mm",
+                elements: m,
+                slots: n,
+                cpu_one_thread: None,
+                cpu_all_threads: None,
+                gpu: None,
+                gpu_iterate_updates_per_s: None,
+                note: cpu_note,
+            };
+            if run_cpu {
+                row.cpu_one_thread = Some(one_thread.install(|| phase(&CpuKernels))?);
+                row.cpu_all_threads = Some(phase(&CpuKernels)?);
+            }
+            if let Some(g) = &gpu {
+                g.phase_mm(&links, &tasks[..1], &settings)?;
+                row.gpu = Some(phase(g)?);
+                let (out, profile) = g.phase_mm_profiled(&links, &tasks, &settings)?;
+                row.gpu_iterate_updates_per_s = Some(updates(&out) / profile.iterate_s);
+            }
+            rows.push(row);
+        }
+    }
+    Ok(BenchReport {
+        machine: machine(),
+        cpu_backend: format!(
+            "cpu (f64; 1 thread and {} threads)",
+            rayon::current_num_threads()
+        ),
+        gpu_backend: gpu.as_ref().map(|g| g.name()),
+        adapter: gpu.as_ref().map(|g| g.adapter()),
+        gpu_unavailable,
+        iterations: options.iterations,
+        rows,
+    })
+}
+
+fn rate(m: &Option<Measurement>) -> String {
+    m.map_or_else(|| "–".to_string(), |m| format!("{:.3e}", m.updates_per_s))
+}
+
+/// The report as a Markdown table.
+pub fn table(report: &BenchReport) -> String {
+    let mut out = String::new();
+    let machine = &report.machine;
+    out.push_str(&format!(
+        "machine: {} ({} threads, {:.0} GiB)\n",
+        machine.cpu, machine.threads, machine.memory_gib
+    ));
+    out.push_str(&format!("cpu: {}\n", report.cpu_backend));
+    match (&report.gpu_backend, &report.gpu_unavailable) {
+        (Some(name), _) => out.push_str(&format!("gpu: {name}\n")),
+        (None, Some(why)) => out.push_str(&format!("gpu: unavailable: {why}\n")),
+        (None, None) => {}
+    }
+    out.push_str(&format!(
+        "phase update: {} MM iterations per slot from co-phasing\n\n",
+        report.iterations
+    ));
+    out.push_str(
+        "| kernel | M | N | CPU 1 thread | CPU all threads | GPU | GPU iterate only | \
+         GPU / CPU 1 thread |\n|---|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    let mut notes = Vec::new();
+    for row in &report.rows {
+        let speedup = match (&row.gpu, &row.cpu_one_thread) {
+            (Some(g), Some(c)) => format!("{:.1}×", g.updates_per_s / c.updates_per_s),
+            _ => "–".to_string(),
+        };
+        out.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            row.kernel,
+            row.elements,
+            row.slots,
+            rate(&row.cpu_one_thread),
+            rate(&row.cpu_all_threads),
+            rate(&row.gpu),
+            row.gpu_iterate_updates_per_s
+                .map_or_else(|| "–".to_string(), |r| format!("{r:.3e}")),
+            speedup,
+        ));
+        if let Some(note) = &row.note {
+            notes.push(format!(
+                "{} M = {}, N = {}: {note}",
+                row.kernel, row.elements, row.slots
+            ));
+        }
+    }
+    for note in notes {
+        out.push_str(&format!("\n- {note}"));
+    }
+    out.push_str("\nfigures: element-slot updates per second\n");
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shapes_multiply_to_m_and_match_the_paper() {
+        assert_eq!(shape(150), (15, 10));
+        for m in ELEMENTS {
+            let (x, z) = shape(m);
+            assert_eq!(x as usize * z as usize, m);
+        }
+        assert_eq!(shape(1_048_576), (1024, 1024));
+        assert_eq!(shape(7), (7, 1));
+    }
+}

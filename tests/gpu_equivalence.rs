@@ -1,0 +1,516 @@
+//! The GPU backend (f32, WGSL) against the f64 CPU reference, on the presets and on random
+//! scenarios, the way the solver calls them.
+//!
+//! Tolerances, per quantity:
+//! - per-slot SINR from `channel_gains`, same phases: 1e-3 relative. f32 carries 6e-8; the
+//!   steering phase is reduced on the host (error ≤ 6e-7 rad per element), so the error of a
+//!   gain is ~1e-6 · Σ|terms| / |Σ terms|; 1e-3 leaves room for partial cancellation between
+//!   the direct link and the IRS under random phases.
+//! - phases from `phase_mm`: the SINR they give, evaluated on the exact f64 model, within
+//!   0.01 dB (2.3e-3) of the SINR of the CPU's phases. Both stop at a 1e-7 relative gain; f32
+//!   rounding may stop the GPU a few iterations earlier on a flat tail.
+//! - the ratio `phase_mm` reports for its own phases: 1e-3 relative of the f64 value.
+//! - the energy efficiency of a full `irs_uav::solve`: 0.1 % (the design path may differ in
+//!   accept/reject decisions taken on near-equal candidates).
+//!
+//! Without an adapter the tests print a notice and pass, unless IRS_UAV_REQUIRE_GPU=1, when
+//! they fail. On a machine without a GPU, Mesa's lavapipe (`mesa-vulkan-drivers`) is one.
+
+use std::io::Write;
+
+use irs_uav::backend::cpu::CpuKernels;
+use irs_uav::backend::gpu::GpuKernels;
+use irs_uav::backend::{Kernels, PhaseSettings, PhaseTask};
+use irs_uav::model::channel::Source;
+use irs_uav::model::{Design, Links};
+use irs_uav::{Scenario, SolveOptions};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+const SINR_RELATIVE: f64 = 1e-3;
+const PHASE_SINR_DB: f64 = 0.01;
+const RATIO_RELATIVE: f64 = 1e-3;
+const EE_RELATIVE: f64 = 1e-3;
+
+fn gpu() -> Option<GpuKernels> {
+    match GpuKernels::new() {
+        Ok(kernels) => {
+            eprintln!("GPU backend: {}", kernels.name());
+            Some(kernels)
+        }
+        Err(e) => {
+            if std::env::var("IRS_UAV_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+                panic!("IRS_UAV_REQUIRE_GPU=1 but the GPU backend is unavailable: {e}");
+            }
+            // Straight to stderr, past the test harness's capture: a skip must be seen.
+            let _ = writeln!(
+                std::io::stderr(),
+                "NOTICE: skipping GPU equivalence test, no adapter: {e}"
+            );
+            None
+        }
+    }
+}
+
+/// Relative difference, symmetric.
+fn relative(a: f64, b: f64) -> f64 {
+    (a - b).abs() / a.abs().max(b.abs()).max(f64::MIN_POSITIVE)
+}
+
+fn db(a: f64, b: f64) -> f64 {
+    (10.0 * (a / b).log10()).abs()
+}
+
+/// Worst relative SINR error of every device in every slot, or the first slot beyond the
+/// tolerance.
+fn compare_gains(
+    links: &Links,
+    positions: &[[f64; 3]],
+    phases: &[Vec<f64>],
+    cpu: &dyn Kernels,
+    gpu: &dyn Kernels,
+) -> Result<f64, String> {
+    let want = cpu.channel_gains(links, positions, phases).unwrap();
+    let got = gpu.channel_gains(links, positions, phases).unwrap();
+    let mut worst = 0.0f64;
+    for n in 0..positions.len() {
+        for k in 0..links.devices.len() {
+            let a = links.sinr(1.0, want.device[k][n], want.jammer[n]);
+            let b = links.sinr(1.0, got.device[k][n], got.jammer[n]);
+            let e = relative(a, b);
+            worst = worst.max(e);
+            if e.is_nan() || e > SINR_RELATIVE {
+                return Err(format!(
+                    "slot {n} device {k}: SINR {a:e} (cpu) vs {b:e} (gpu), relative {e:.2e}"
+                ));
+            }
+        }
+    }
+    Ok(worst)
+}
+
+/// SINR per watt of `phases` on the exact f64 model.
+fn exact_ratio(links: &Links, task: &PhaseTask, phases: &[f64]) -> f64 {
+    let g_k = links.gain(Source::Device(task.device), &task.position, phases);
+    let g_j = links.gain(Source::Jammer, &task.position, phases);
+    links.sinr(1.0, g_k, g_j)
+}
+
+/// Worst (dB gap of the phases' SINR, relative error of the reported ratio).
+fn compare_phases(
+    links: &Links,
+    tasks: &[PhaseTask],
+    settings: &PhaseSettings,
+    cpu: &dyn Kernels,
+    gpu: &dyn Kernels,
+) -> Result<(f64, f64), String> {
+    let want = cpu.phase_mm(links, tasks, settings).unwrap();
+    let got = gpu.phase_mm(links, tasks, settings).unwrap();
+    let (mut worst_db, mut worst_ratio) = (0.0f64, 0.0f64);
+    for (n, ((task, w), g)) in tasks.iter().zip(&want).zip(&got).enumerate() {
+        if g.phases.len() != w.phases.len() {
+            return Err(format!(
+                "task {n}: {} phases, expected {}",
+                g.phases.len(),
+                w.phases.len()
+            ));
+        }
+        let cpu_sinr = exact_ratio(links, task, &w.phases);
+        let gpu_sinr = exact_ratio(links, task, &g.phases);
+        let gap = db(gpu_sinr, cpu_sinr);
+        let reported = relative(g.ratio, gpu_sinr);
+        worst_db = worst_db.max(gap);
+        worst_ratio = worst_ratio.max(reported);
+        if gap.is_nan() || gap > PHASE_SINR_DB {
+            return Err(format!(
+                "task {n}: SINR of the GPU phases {gpu_sinr:e} vs CPU {cpu_sinr:e} ({gap:.4} dB; \
+                 {} vs {} iterations)",
+                g.iterations, w.iterations
+            ));
+        }
+        if reported.is_nan() || reported > RATIO_RELATIVE {
+            return Err(format!(
+                "task {n}: reported ratio {:e} vs {gpu_sinr:e} from its phases ({reported:.2e})",
+                g.ratio
+            ));
+        }
+    }
+    Ok((worst_db, worst_ratio))
+}
+
+/// Slot positions along the straight line, and the phase tasks the solver's scheduling
+/// block issues: every device in every slot, the scheduled one warm-started.
+fn preset_case(scenario: &Scenario, rng: &mut StdRng) -> (Links, Vec<[f64; 3]>, Vec<PhaseTask>) {
+    let links = Links::new(scenario);
+    let positions: Vec<[f64; 3]> = Design::straight_line(scenario)[1..].to_vec();
+    let m = links.elements();
+    let k = links.devices.len();
+    let mut tasks = Vec::new();
+    for dev in 0..k {
+        for (n, q) in positions.iter().enumerate() {
+            tasks.push(PhaseTask {
+                position: *q,
+                device: dev,
+                init: if n % k == dev {
+                    (0..m).map(|_| rng.gen_range(-3.2..3.2)).collect()
+                } else {
+                    Vec::new()
+                },
+            });
+        }
+    }
+    (links, positions, tasks)
+}
+
+fn random_phases(rng: &mut StdRng, n: usize, m: usize) -> Vec<Vec<f64>> {
+    (0..n)
+        .map(|_| {
+            (0..m)
+                .map(|_| rng.gen_range(0.0..std::f64::consts::TAU))
+                .collect()
+        })
+        .collect()
+}
+
+/// Half the slots with random phases, half with the CPU's optimized phases (as a solve
+/// evaluates them).
+fn mixed_phases(
+    links: &Links,
+    tasks: &[PhaseTask],
+    positions: &[[f64; 3]],
+    rng: &mut StdRng,
+) -> Vec<Vec<f64>> {
+    let optimized = CpuKernels
+        .phase_mm(links, &tasks[..positions.len()], &PhaseSettings::default())
+        .unwrap();
+    let random = random_phases(rng, positions.len(), links.elements());
+    optimized
+        .into_iter()
+        .zip(random)
+        .enumerate()
+        .map(|(n, (o, r))| if n % 2 == 0 { o.phases } else { r })
+        .collect()
+}
+
+#[test]
+fn presets_agree_slot_by_slot() {
+    let Some(gpu) = gpu() else { return };
+    let mut rng = StdRng::seed_from_u64(3);
+    for preset in irs_uav::scenario::PRESETS {
+        let scenario = Scenario::preset(preset).unwrap();
+        let (links, positions, tasks) = preset_case(&scenario, &mut rng);
+        let phases = mixed_phases(&links, &tasks, &positions, &mut rng);
+        let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, &gpu).unwrap();
+        let (gap_db, ratio) =
+            compare_phases(&links, &tasks, &PhaseSettings::default(), &CpuKernels, &gpu).unwrap();
+        eprintln!(
+            "{preset}: worst SINR error {sinr:.2e}, worst phase SINR gap {gap_db:.2e} dB, \
+             worst reported-ratio error {ratio:.2e}"
+        );
+    }
+}
+
+/// A random scenario: geometry, array shape (M from 1 to 4096), devices, powers, slots.
+/// Links, UAV positions, phase tasks and phases of one random scenario.
+type Case = (Links, Vec<[f64; 3]>, Vec<PhaseTask>, Vec<Vec<f64>>);
+
+fn random_case(seed: u64) -> Case {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut scenario = Scenario::preset("paper-a").unwrap();
+    // 1..4096, log-uniform, and both ends exactly.
+    let m_target = match seed {
+        0 => 4096,
+        1 => 1,
+        _ => (2f64.powf(rng.gen_range(0.0..12.0))).round() as u32,
+    };
+    // M_z: the largest divisor of M not above a random bound, so that M_x · M_z = M.
+    let bound = rng.gen_range(1..=m_target.min(64));
+    let m_z = (1..=bound).rev().find(|d| m_target % d == 0).unwrap_or(1);
+    scenario.irs_elements_z = m_z;
+    scenario.irs_elements_x = m_target / m_z;
+    scenario.wavelength_m = rng.gen_range(0.05..0.5);
+    scenario.irs_spacing_m = scenario.wavelength_m * rng.gen_range(0.25..0.75);
+    scenario.irs_position = [
+        rng.gen_range(0.0..400.0),
+        rng.gen_range(0.0..200.0),
+        rng.gen_range(1.0..30.0),
+    ];
+    let ground = |rng: &mut StdRng| {
+        [
+            rng.gen_range(0.0..400.0),
+            rng.gen_range(0.0..200.0),
+            rng.gen_range(0.0..3.0),
+        ]
+    };
+    scenario.device_positions = (0..rng.gen_range(1..=10))
+        .map(|_| ground(&mut rng))
+        .collect();
+    scenario.jammer_position = ground(&mut rng);
+    scenario.jammer_power_dbm = rng.gen_range(10.0..40.0);
+    scenario.noise_dbm = rng.gen_range(-100.0..-70.0);
+    let links = Links::new(&scenario);
+    let n = rng.gen_range(1..=200);
+    let altitude = rng.gen_range(30.0..200.0);
+    let positions: Vec<[f64; 3]> = (0..n)
+        .map(|_| {
+            [
+                rng.gen_range(-100.0..500.0),
+                rng.gen_range(-100.0..300.0),
+                altitude,
+            ]
+        })
+        .collect();
+    let k = links.devices.len();
+    let m = links.elements();
+    let tasks: Vec<PhaseTask> = positions
+        .iter()
+        .map(|q| PhaseTask {
+            position: *q,
+            device: rng.gen_range(0..k),
+            init: if rng.gen_bool(0.5) {
+                (0..m).map(|_| rng.gen_range(-10.0..10.0)).collect()
+            } else {
+                Vec::new()
+            },
+        })
+        .collect();
+    let phases = random_phases(&mut rng, n, m);
+    (links, positions, tasks, phases)
+}
+
+#[test]
+fn random_scenarios_agree() {
+    let Some(gpu) = gpu() else { return };
+    let (mut worst_sinr, mut worst_db, mut worst_ratio) = (0.0f64, 0.0f64, 0.0f64);
+    let seeds = 0u64..24;
+    for seed in seeds.clone() {
+        let (links, positions, tasks, random) = random_case(seed);
+        let context = format!(
+            "seed {seed}: M = {} ({} × {}), N = {}, K = {}",
+            links.elements(),
+            links.irs.elements_x,
+            links.irs.elements_z,
+            positions.len(),
+            links.devices.len()
+        );
+        let sinr = compare_gains(&links, &positions, &random, &CpuKernels, &gpu)
+            .unwrap_or_else(|e| panic!("{context}, random phases: {e}"));
+        let optimized: Vec<Vec<f64>> = CpuKernels
+            .phase_mm(&links, &tasks, &PhaseSettings::default())
+            .unwrap()
+            .into_iter()
+            .map(|o| o.phases)
+            .collect();
+        let sinr_opt = compare_gains(&links, &positions, &optimized, &CpuKernels, &gpu)
+            .unwrap_or_else(|e| panic!("{context}, optimized phases: {e}"));
+        let (gap, ratio) =
+            compare_phases(&links, &tasks, &PhaseSettings::default(), &CpuKernels, &gpu)
+                .unwrap_or_else(|e| panic!("{context}: {e}"));
+        eprintln!(
+            "{context}: SINR error {sinr:.1e} (random), {sinr_opt:.1e} (optimized); \
+             phase gap {gap:.1e} dB; ratio {ratio:.1e}"
+        );
+        worst_sinr = worst_sinr.max(sinr).max(sinr_opt);
+        worst_db = worst_db.max(gap);
+        worst_ratio = worst_ratio.max(ratio);
+    }
+    eprintln!(
+        "{} random scenarios: worst SINR error {worst_sinr:.2e}, worst phase SINR gap \
+         {worst_db:.2e} dB, worst reported-ratio error {worst_ratio:.2e}",
+        seeds.end - seeds.start
+    );
+}
+
+#[test]
+fn full_solves_agree_on_the_presets() {
+    let Some(gpu) = gpu() else { return };
+    for preset in irs_uav::scenario::PRESETS {
+        let scenario = Scenario::preset(preset).unwrap();
+        let options = SolveOptions::default();
+        let cpu = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
+        let on_gpu = irs_uav::solve(&scenario, &gpu, &options).unwrap();
+        let a = cpu.metrics.energy_efficiency_bits_per_j;
+        let b = on_gpu.metrics.energy_efficiency_bits_per_j;
+        let e = relative(a, b);
+        eprintln!(
+            "{preset}: EE {a:.6e} (cpu, {} iterations) vs {b:.6e} (gpu, {} iterations): \
+             relative {e:.2e}",
+            cpu.history.len() - 1,
+            on_gpu.history.len() - 1
+        );
+        assert!(e <= EE_RELATIVE, "{preset}: EE differs by {e:.2e}");
+        assert!(on_gpu.backend.starts_with("gpu"), "{}", on_gpu.backend);
+    }
+}
+
+/// The comparisons above can fail: the same GPU kernels fed a slightly wrong input (the UAV
+/// an eighth of a wavelength off in x, the jammer–IRS response scaled by 1 %) are caught.
+#[test]
+fn a_perturbed_kernel_input_fails_the_comparisons() {
+    let Some(gpu) = gpu() else { return };
+    let scenario = Scenario::preset("paper-b").unwrap();
+    let mut rng = StdRng::seed_from_u64(5);
+    let (links, positions, tasks) = preset_case(&scenario, &mut rng);
+    let phases = mixed_phases(&links, &tasks, &positions, &mut rng);
+
+    struct Perturbed<'a> {
+        inner: &'a GpuKernels,
+        shift_m: f64,
+        jammer_scale: f64,
+    }
+    impl Perturbed<'_> {
+        fn links(&self, links: &Links) -> Links {
+            let mut l = links.clone();
+            l.jammer_irs
+                .iter_mut()
+                .for_each(|z| *z *= self.jammer_scale);
+            l
+        }
+        fn shifted(&self, q: &[f64; 3]) -> [f64; 3] {
+            [q[0] + self.shift_m, q[1], q[2]]
+        }
+    }
+    impl Kernels for Perturbed<'_> {
+        fn name(&self) -> String {
+            format!("perturbed {}", self.inner.name())
+        }
+        fn channel_gains(
+            &self,
+            links: &Links,
+            positions: &[[f64; 3]],
+            phases: &[Vec<f64>],
+        ) -> irs_uav::Result<irs_uav::model::Gains> {
+            let moved: Vec<[f64; 3]> = positions.iter().map(|q| self.shifted(q)).collect();
+            self.inner.channel_gains(&self.links(links), &moved, phases)
+        }
+        fn phase_mm(
+            &self,
+            links: &Links,
+            tasks: &[PhaseTask],
+            settings: &PhaseSettings,
+        ) -> irs_uav::Result<Vec<irs_uav::backend::PhaseOutcome>> {
+            let moved: Vec<PhaseTask> = tasks
+                .iter()
+                .map(|t| PhaseTask {
+                    position: self.shifted(&t.position),
+                    ..t.clone()
+                })
+                .collect();
+            self.inner.phase_mm(&self.links(links), &moved, settings)
+        }
+    }
+
+    let shifted = Perturbed {
+        inner: &gpu,
+        shift_m: scenario.wavelength_m / 8.0,
+        jammer_scale: 1.0,
+    };
+    let err = compare_gains(&links, &positions, &phases, &CpuKernels, &shifted)
+        .expect_err("a λ/8 shift of the UAV must change some slot's SINR beyond 1e-3");
+    eprintln!("λ/8 shift caught by the SINR comparison: {err}");
+
+    let scaled = Perturbed {
+        inner: &gpu,
+        shift_m: 0.0,
+        jammer_scale: 1.01,
+    };
+    let err = compare_phases(
+        &links,
+        &tasks,
+        &PhaseSettings::default(),
+        &CpuKernels,
+        &scaled,
+    )
+    .expect_err("a 1 % error in the jammer–IRS response must show in the ratio");
+    eprintln!("1 % jammer response error caught by the phase comparison: {err}");
+
+    // And the unperturbed kernels pass the same comparisons.
+    compare_gains(&links, &positions, &phases, &CpuKernels, &gpu).unwrap();
+    compare_phases(&links, &tasks, &PhaseSettings::default(), &CpuKernels, &gpu).unwrap();
+}
+
+/// M = 2^20 elements: more than one slot per binding on lavapipe (128 MiB), so the phase
+/// update is chunked over slots; a few iterations only, to keep the test short.
+#[test]
+fn a_million_elements_run_chunked_and_agree() {
+    let Some(gpu) = gpu() else { return };
+    let mut scenario = Scenario::preset("paper-b").unwrap();
+    scenario.irs_elements_x = 1024;
+    scenario.irs_elements_z = 1024;
+    scenario.flight_time_s = 20.0;
+    scenario.slot_s = 1.0; // N = 20
+    let links = Links::new(&scenario);
+    let positions: Vec<[f64; 3]> = Design::straight_line(&scenario)[1..].to_vec();
+    let tasks: Vec<PhaseTask> = positions
+        .iter()
+        .enumerate()
+        .map(|(n, q)| PhaseTask {
+            position: *q,
+            device: n % links.devices.len(),
+            init: Vec::new(),
+        })
+        .collect();
+    let settings = PhaseSettings {
+        max_iterations: 3,
+        tolerance: 1e-7,
+    };
+    let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, &gpu).unwrap();
+    let mut rng = StdRng::seed_from_u64(11);
+    let phases = random_phases(&mut rng, positions.len(), links.elements());
+    let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, &gpu).unwrap();
+    eprintln!(
+        "M = 2^20, N = {}: SINR error {sinr:.2e}, phase gap {gap:.2e} dB, ratio {ratio:.2e}",
+        positions.len()
+    );
+}
+
+/// Every chunked path on any adapter: with bindings capped at 512 KiB, M = 8192 and K = 10
+/// split the channel gains into two element chunks and four slot chunks, and the phase
+/// update into per-device dispatches (the 11 responses no longer share one binding) of a
+/// few slots each.
+#[test]
+fn small_bindings_force_every_chunked_path() {
+    let Some(gpu) = gpu() else { return };
+    let small = gpu.with_binding_limit(512 * 1024);
+    let mut scenario = Scenario::preset("paper-a").unwrap();
+    scenario.irs_elements_x = 128;
+    scenario.irs_elements_z = 64;
+    scenario.device_positions = (0..10)
+        .map(|k| [180.0 + 5.0 * k as f64, 90.0 + 3.0 * k as f64, 0.0])
+        .collect();
+    let links = Links::new(&scenario);
+    let mut rng = StdRng::seed_from_u64(17);
+    let positions: Vec<[f64; 3]> = (0..100)
+        .map(|_| [rng.gen_range(0.0..400.0), rng.gen_range(0.0..200.0), 100.0])
+        .collect();
+    let tasks: Vec<PhaseTask> = positions
+        .iter()
+        .enumerate()
+        .map(|(n, q)| PhaseTask {
+            position: *q,
+            device: n % 10,
+            init: if n % 3 == 0 {
+                (0..links.elements())
+                    .map(|_| rng.gen_range(-3.0..3.0))
+                    .collect()
+            } else {
+                Vec::new()
+            },
+        })
+        .collect();
+    let settings = PhaseSettings {
+        max_iterations: 50,
+        tolerance: 1e-7,
+    };
+    let phases = random_phases(&mut rng, positions.len(), links.elements());
+    for (what, kernels) in [("default bindings", &gpu), ("512 KiB bindings", &small)] {
+        let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, kernels)
+            .unwrap_or_else(|e| panic!("{what}: {e}"));
+        let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, kernels)
+            .unwrap_or_else(|e| panic!("{what}: {e}"));
+        eprintln!(
+            "{what} ({} bytes): SINR error {sinr:.2e}, phase gap {gap:.2e} dB, ratio {ratio:.2e}",
+            kernels.binding_limit()
+        );
+    }
+}
