@@ -4,8 +4,8 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use irs_uav::backend::cpu::CpuKernels;
 use irs_uav::backend::gpu::GpuKernels;
-use irs_uav::backend::{Kernels, PhaseSettings, PhaseTask};
-use irs_uav::bench::workload;
+use irs_uav::backend::{Kernels, PhaseSettings};
+use irs_uav::bench::{phase_tasks, workload};
 
 const SIZES: [(usize, usize); 2] = [(150, 40), (16_384, 40)];
 
@@ -60,15 +60,7 @@ fn phase_mm(c: &mut Criterion) {
     for kernels in backends() {
         for (m, n) in SIZES {
             let (links, positions) = workload(m, n);
-            let tasks: Vec<PhaseTask> = positions
-                .iter()
-                .enumerate()
-                .map(|(i, q)| PhaseTask {
-                    position: *q,
-                    device: i % links.devices.len(),
-                    init: Vec::new(),
-                })
-                .collect();
+            let tasks = phase_tasks(&links, &positions);
             group.throughput(Throughput::Elements((m * n * 10) as u64));
             group.bench_function(
                 BenchmarkId::new(label(kernels.as_ref()), format!("M{m}-N{n}")),

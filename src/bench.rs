@@ -159,13 +159,22 @@ fn shape(m: usize) -> (u32, u32) {
 pub fn workload(m: usize, n: usize) -> (Links, Vec<[f64; 3]>) {
     let mut scenario = Scenario::preset("paper-a").expect("a built-in preset");
     (scenario.irs_elements_x, scenario.irs_elements_z) = shape(m);
-    let positions = (1..=n)
-        .map(|i| {
-            let t = i as f64 / n as f64;
-            std::array::from_fn(|a| scenario.start[a] + t * (scenario.end[a] - scenario.start[a]))
-        })
-        .collect();
+    scenario.slot_s = scenario.flight_time_s / n as f64;
+    let positions = crate::model::Design::straight_line(&scenario)[1..].to_vec();
     (Links::new(&scenario), positions)
+}
+
+/// One phase task per slot, the devices taken in turn, each starting from co-phasing.
+pub fn phase_tasks(links: &Links, positions: &[[f64; 3]]) -> Vec<PhaseTask> {
+    positions
+        .iter()
+        .enumerate()
+        .map(|(i, q)| PhaseTask {
+            position: *q,
+            device: i % links.devices.len(),
+            init: Vec::new(),
+        })
+        .collect()
 }
 
 /// Mean time of `f` over repetitions lasting at least `min_time_s` (at least one), and its
@@ -282,15 +291,7 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
             drop(phases);
 
             progress(&format!("phase_mm M = {m}, N = {n}"));
-            let tasks: Vec<PhaseTask> = positions
-                .iter()
-                .enumerate()
-                .map(|(i, q)| PhaseTask {
-                    position: *q,
-                    device: i % links.devices.len(),
-                    init: Vec::new(),
-                })
-                .collect();
+            let tasks = phase_tasks(&links, &positions);
             let updates = |outcomes: &[crate::backend::PhaseOutcome]| {
                 outcomes.iter().map(|o| o.iterations as f64).sum::<f64>() * m as f64
             };
