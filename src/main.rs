@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use irs_uav::output;
-use irs_uav::solve::Status;
+use irs_uav::solve::{IterationRecord, Status};
 use irs_uav::{BackendKind, Baseline, Error, Scenario, SolveOptions, backend};
 
 #[derive(Parser)]
@@ -182,6 +182,16 @@ fn load(spec: &str, overrides: &[String]) -> irs_uav::Result<Scenario> {
     base.with_overrides(overrides)
 }
 
+/// Progress of a solve on a terminal: one line per alternating iteration.
+fn print_iteration(r: &IterationRecord) {
+    eprintln!(
+        "iteration {:>3}: EE {:.4} kbit/J, kept {}",
+        r.iteration,
+        r.energy_efficiency_bits_per_j / 1e3,
+        r.accepted.join(", ")
+    );
+}
+
 fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
     let mut scenario = load(&args.source.scenario, &args.source.set)?;
     if args.no_irs {
@@ -203,6 +213,8 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
             BaselineArg::Straight => Baseline::StraightLine,
             BaselineArg::RandomPhases => Baseline::RandomPhases { seed: args.seed },
         },
+        on_iteration: std::io::IsTerminal::is_terminal(&std::io::stderr())
+            .then_some(print_iteration as fn(&IterationRecord)),
         ..SolveOptions::default()
     };
     let solution = irs_uav::solve(&scenario, kernels.as_ref(), &options)?;

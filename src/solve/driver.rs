@@ -39,6 +39,8 @@ pub struct SolveOptions {
     pub initial_trust_radius_m: Option<f64>,
     /// Trajectory proposals tried per iteration before giving up on it.
     pub trajectory_attempts: usize,
+    /// Called with each iteration's record as soon as it is known (progress on long runs).
+    pub on_iteration: Option<fn(&IterationRecord)>,
 }
 
 impl Default for SolveOptions {
@@ -51,6 +53,7 @@ impl Default for SolveOptions {
             baseline: Baseline::None,
             initial_trust_radius_m: None,
             trajectory_attempts: 3,
+            on_iteration: None,
         }
     }
 }
@@ -417,7 +420,13 @@ pub fn solve(
     let mut radius = options
         .initial_trust_radius_m
         .unwrap_or(scenario.max_step_m());
+    let report = |record: Option<&IterationRecord>| {
+        if let (Some(f), Some(r)) = (options.on_iteration, record) {
+            f(r);
+        }
+    };
     let mut history = vec![state.record(0, radius, vec!["initial"])];
+    report(history.last());
     let mut status = Status::IterationLimit;
     let mut quiet = 0; // consecutive iterations below the tolerance
     for iteration in 1..=options.max_iterations {
@@ -439,11 +448,13 @@ pub fn solve(
             }
             if let Some(e) = failure {
                 history.push(state.record(iteration, radius, accepted));
+                report(history.last());
                 status = Status::Failed(e.to_string());
                 break;
             }
         }
         history.push(state.record(iteration, radius, accepted));
+        report(history.last());
         let after = state.ee();
         // Two quiet iterations in a row: one alone may only mean that the trust region
         // was too large for this iteration's trajectory step.
