@@ -105,6 +105,22 @@ pub struct BenchRow {
     pub note: Option<String>,
 }
 
+impl BenchRow {
+    /// A row with no measurement yet.
+    fn empty(kernel: &'static str, elements: usize, slots: usize, note: Option<String>) -> Self {
+        BenchRow {
+            kernel,
+            elements,
+            slots,
+            cpu_one_thread: None,
+            cpu_all_threads: None,
+            gpu: None,
+            gpu_iterate_updates_per_s: None,
+            note,
+        }
+    }
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct Machine {
     pub cpu: String,
@@ -227,18 +243,12 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
     for &n in &options.slots {
         for &m in &options.elements {
             let work = (m as u64) * (n as u64);
-            let skipped = |kernel| BenchRow {
-                kernel,
-                elements: m,
-                slots: n,
-                cpu_one_thread: None,
-                cpu_all_threads: None,
-                gpu: None,
-                gpu_iterate_updates_per_s: None,
-                note: Some(format!(
+            let skipped = |kernel| {
+                let note = format!(
                     "not run: M·N = {work} > --max-element-slots {}",
                     options.max_element_slots
-                )),
+                );
+                BenchRow::empty(kernel, m, n, Some(note))
             };
             if work > options.max_element_slots {
                 rows.push(skipped("channel_gain"));
@@ -268,16 +278,7 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
                 })
                 .map(|(s, _)| measurement(s, work as f64))
             };
-            let mut row = BenchRow {
-                kernel: "channel_gain",
-                elements: m,
-                slots: n,
-                cpu_one_thread: None,
-                cpu_all_threads: None,
-                gpu: None,
-                gpu_iterate_updates_per_s: None,
-                note: cpu_note.clone(),
-            };
+            let mut row = BenchRow::empty("channel_gain", m, n, cpu_note.clone());
             if run_cpu {
                 row.cpu_one_thread = Some(one_thread.install(|| gains(&CpuKernels))?);
                 row.cpu_all_threads = Some(gains(&CpuKernels)?);
@@ -299,16 +300,7 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
                 time(options.min_time_s, || k.phase_mm(&links, &tasks, &settings))
                     .map(|(s, out)| measurement(s, updates(&out)))
             };
-            let mut row = BenchRow {
-                kernel: "phase_mm",
-                elements: m,
-                slots: n,
-                cpu_one_thread: None,
-                cpu_all_threads: None,
-                gpu: None,
-                gpu_iterate_updates_per_s: None,
-                note: cpu_note,
-            };
+            let mut row = BenchRow::empty("phase_mm", m, n, cpu_note);
             if run_cpu {
                 row.cpu_one_thread = Some(one_thread.install(|| phase(&CpuKernels))?);
                 row.cpu_all_threads = Some(phase(&CpuKernels)?);

@@ -43,10 +43,6 @@ impl Affine {
         self.add(i, a);
         self
     }
-
-    pub fn eval(&self, x: &[f64]) -> f64 {
-        self.constant + self.terms.iter().map(|&(i, a)| a * x[i]).sum::<f64>()
-    }
 }
 
 /// minimize ½ xᵀPx + qᵀx subject to the cone constraints.
@@ -74,10 +70,6 @@ impl ConicProblem {
         self.vars += 1;
         self.linear.push(0.0);
         self.vars - 1
-    }
-
-    pub fn vars(&self) -> usize {
-        self.vars
     }
 
     pub fn add_linear(&mut self, i: usize, c: f64) {

@@ -98,9 +98,10 @@ impl Frozen {
     ) -> Self {
         let node = *links.position(source);
         let d_direct = distance(&node, q0);
-        let c1 = links.direct(source, q0) * d_direct;
+        let direct = links.direct(source, q0);
+        let c1 = direct * d_direct;
         let (c2, d_irs) = if links.elements() > 0 {
-            let cascaded = links.total_channel(source, q0, h_ru, theta) - links.direct(source, q0);
+            let cascaded = links.total_channel(source, q0, h_ru, theta) - direct;
             let d = distance(&links.irs.position, q0);
             (cascaded * d, d)
         } else {
