@@ -11,11 +11,30 @@
 // (|a_u[i]| = 1 commutes with the normalization). No trigonometry inside the iterations;
 // a_u enters only at `start` (given phases) and `finish` (θ_i = arg u_i − arg a_u[i]).
 //
-// Passes: `start` (u from the start phases, s_k, s_j, ratio), then `iterate` as often as the
-// host likes (each runs up to `iterations_per_dispatch` iterations of every unfinished slot,
-// keeping its state in `states`), then `finish` (phases in fixed-point turns).
+// Two kernels, the same iterations:
+// - Streaming (real GPUs): `start` (u from the start phases, s_k, s_j, ratio), then `iterate`
+//   as often as the host likes (each runs up to `iterations_per_dispatch` iterations of every
+//   unfinished slot, keeping its state in `states` and its iterate in `u_even`/`u_odd`), then
+//   `finish` (phases in fixed-point turns). Every iteration streams u, a_k and a_j through
+//   storage buffers.
+// - Resident (CPU adapters such as lavapipe, where storage-buffer access is a bounds-checked
+//   gather or scatter per lane and costs more than the arithmetic): `iterate_resident` alone.
+//   Each invocation keeps its ≤ RESIDENT elements of x_k, x_j and of two iterates in private
+//   arrays for a whole dispatch; a slot the host marks FRESH is started in the same dispatch,
+//   and a slot that stops writes its phases at once, so storage buffers are touched once per
+//   dispatch, not once per iteration. A slot still running at the end of a dispatch parks its
+//   iterate in `u_even`/`u_odd` for the next one.
 
+// The host compiles the resident kernel with these two lines rewritten to the sizes of one
+// tier (`ResidentTier` in `src/backend/gpu/phase_mm.rs`); as written they are the streaming kernel's.
 const WORKGROUP_SIZE: u32 = 256u;
+const RESIDENT: u32 = 16u;
+
+// SlotState::done.
+const RUNNING: u32 = 0u;
+const DONE: u32 = 1u;
+// Set by the host: `iterate_resident` starts the slot (the streaming `start` ignores it).
+const FRESH: u32 = 2u;
 const TAU_OVER_2_POW_32: f32 = 1.4629180792671596e-9;
 const TURNS_PER_RADIAN_2_POW_32: f32 = 683565275.5764316;
 
@@ -68,6 +87,7 @@ struct SlotState {
     s_j: vec2<f32>,
     ratio: f32,
     iterations: u32,
+    // RUNNING, DONE or FRESH.
     done: u32,
     // Which of `u_even`/`u_odd` holds the current iterate.
     current: u32,
@@ -171,7 +191,71 @@ fn workgroup_sum(lid: u32, value: vec4<f32>) -> vec4<f32> {
     return total;
 }
 
-@compute @workgroup_size(256)
+// The start iterate of element i (at `index` in `phases`): the given phases, or co-phasing
+// every cascade with the direct link, u_i = e^{j arg c_k} a_k[i] / |a_k[i]|.
+fn start_iterate(task: PhaseTask, a_k: vec2<f32>, index: u32, i: u32) -> vec2<f32> {
+    if task.has_init != 0u {
+        return unit_from_turns(phases[index] + steering_turns(task.steering, i, params.elements_z));
+    }
+    let toward_direct = task.c_k / max(length(task.c_k), 1e-30);
+    let r = length(a_k);
+    return select(toward_direct, mul(toward_direct, a_k / r), r > 0.0);
+}
+
+// The state after `start_iterate`, from the workgroup's sums of x_k u and x_j u.
+fn started(task: PhaseTask, total: vec4<f32>) -> SlotState {
+    var state: SlotState;
+    state.s_k = task.c_k + total.xy;
+    state.s_j = task.c_j + total.zw;
+    state.ratio = ratio_of(state.s_k, state.s_j);
+    state.iterations = 0u;
+    state.done = select(RUNNING, DONE, !(state.ratio > 0.0) || params.max_iterations == 0u);
+    state.current = 0u;
+    return state;
+}
+
+// One element of the MM update: u_i = ω_i / |ω_i|, ω = λ_max v + η x̄_k s_k − x̄_j s_j, with
+// b_k = η s_k and b_j = s_j (a zero ω keeps v).
+fn mm_update(v: vec2<f32>, x_k: vec2<f32>, x_j: vec2<f32>, lambda: f32, b_k: vec2<f32>,
+             b_j: vec2<f32>) -> vec2<f32> {
+    let omega = lambda * v + mul(conj(x_k), b_k) - mul(conj(x_j), b_j);
+    let r = length(omega);
+    return select(v, omega / r, r > 0.0);
+}
+
+// The state after an iteration whose new iterate has the workgroup sums `total`: taken if it
+// does not lower the ratio (`current` then names the new iterate), and stopped once the gain
+// is within the tolerance or the iterations are used up.
+fn judged(state: SlotState, task: PhaseTask, total: vec4<f32>) -> SlotState {
+    var s = state;
+    let nk = task.c_k + total.xy;
+    let nj = task.c_j + total.zw;
+    let new_ratio = ratio_of(nk, nj);
+    s.iterations += 1u;
+    if new_ratio < state.ratio {
+        s.done = DONE; // rounding at a fixed point; keep the better iterate
+    } else {
+        let gain = new_ratio - state.ratio;
+        s.s_k = nk;
+        s.s_j = nj;
+        s.ratio = new_ratio;
+        s.current = 1u - state.current;
+        if gain <= params.tolerance * new_ratio {
+            s.done = DONE;
+        }
+    }
+    if s.iterations >= params.max_iterations {
+        s.done = DONE;
+    }
+    return s;
+}
+
+// arg u_i − arg a_u[i] in fixed-point turns, wrapping modulo one turn.
+fn phase_turns(task: PhaseTask, u: vec2<f32>, i: u32) -> u32 {
+    return turns_of(u) - steering_turns(task.steering, i, params.elements_z);
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn start(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
     let slot = wg.x;
     if slot >= params.tasks {
@@ -180,18 +264,10 @@ fn start(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) 
     let task = tasks[slot];
     let m = params.elements;
     let base = slot * m;
-    // Co-phasing every cascade with the direct link: u_i = e^{j arg c_k} a_k[i] / |a_k[i]|.
-    let toward_direct = task.c_k / max(length(task.c_k), 1e-30);
     var sums = vec4<f32>(0.0);
     for (var i = lid; i < m; i += WORKGROUP_SIZE) {
         let a_k = device_irs[task.device_offset + i];
-        var u: vec2<f32>;
-        if task.has_init != 0u {
-            u = unit_from_turns(phases[base + i] + steering_turns(task.steering, i, params.elements_z));
-        } else {
-            let r = length(a_k);
-            u = select(toward_direct, mul(toward_direct, a_k / r), r > 0.0);
-        }
+        let u = start_iterate(task, a_k, base + i, i);
         u_even[base + i] = u;
         let x_k = task.alpha_k * conj(a_k);
         let x_j = task.alpha_j * conj(jammer_irs[params.jammer_offset + i]);
@@ -199,18 +275,11 @@ fn start(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) 
     }
     let total = workgroup_sum(lid, sums);
     if lid == 0u {
-        var state: SlotState;
-        state.s_k = task.c_k + total.xy;
-        state.s_j = task.c_j + total.zw;
-        state.ratio = ratio_of(state.s_k, state.s_j);
-        state.iterations = 0u;
-        state.done = select(0u, 1u, !(state.ratio > 0.0) || params.max_iterations == 0u);
-        state.current = 0u;
-        states[slot] = state;
+        states[slot] = started(task, total);
     }
 }
 
-@compute @workgroup_size(256)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn iterate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
     let slot = wg.x;
     if slot >= params.tasks {
@@ -224,46 +293,25 @@ fn iterate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index
     }
     var state = workgroupUniformLoad(&shared_state);
     for (var step = 0u; step < params.iterations_per_dispatch; step++) {
-        if state.done != 0u {
+        if state.done != RUNNING {
             break;
         }
         let eta = 1.0 / state.ratio;
         let lambda = lambda_max(task.norm_j, task.norm_k, task.gram_det, eta);
+        let b_k = eta * state.s_k;
         let next_buffer = 1u - state.current;
         var sums = vec4<f32>(0.0);
         for (var i = lid; i < m; i += WORKGROUP_SIZE) {
-            let v = load_u(state.current, base + i);
             let x_k = task.alpha_k * conj(device_irs[task.device_offset + i]);
             let x_j = task.alpha_j * conj(jammer_irs[params.jammer_offset + i]);
-            let omega = lambda * v + eta * mul(conj(x_k), state.s_k) - mul(conj(x_j), state.s_j);
-            let r = length(omega);
-            let next = select(v, omega / r, r > 0.0);
+            let next = mm_update(load_u(state.current, base + i), x_k, x_j, lambda, b_k,
+                                 state.s_j);
             store_u(next_buffer, base + i, next);
             sums += vec4<f32>(mul(x_k, next), mul(x_j, next));
         }
         let total = workgroup_sum(lid, sums);
         if lid == 0u {
-            var s = state;
-            let nk = task.c_k + total.xy;
-            let nj = task.c_j + total.zw;
-            let new_ratio = ratio_of(nk, nj);
-            s.iterations += 1u;
-            if new_ratio < state.ratio {
-                s.done = 1u; // rounding at a fixed point; keep the better iterate
-            } else {
-                let gain = new_ratio - state.ratio;
-                s.s_k = nk;
-                s.s_j = nj;
-                s.ratio = new_ratio;
-                s.current = next_buffer;
-                if gain <= params.tolerance * new_ratio {
-                    s.done = 1u;
-                }
-            }
-            if s.iterations >= params.max_iterations {
-                s.done = 1u;
-            }
-            shared_state = s;
+            shared_state = judged(state, task, total);
         }
         state = workgroupUniformLoad(&shared_state);
     }
@@ -272,7 +320,104 @@ fn iterate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index
     }
 }
 
-@compute @workgroup_size(256)
+// One MM iteration over an invocation's resident elements, from `source` into `dest`; returns
+// its share of the sums of x_k u and x_j u.
+fn resident_pass(source: ptr<function, array<vec2<f32>, RESIDENT>>,
+                 dest: ptr<function, array<vec2<f32>, RESIDENT>>,
+                 x_k: ptr<function, array<vec2<f32>, RESIDENT>>,
+                 x_j: ptr<function, array<vec2<f32>, RESIDENT>>,
+                 count: u32, lambda: f32, b_k: vec2<f32>, b_j: vec2<f32>) -> vec4<f32> {
+    var sums = vec4<f32>(0.0);
+    for (var t = 0u; t < count; t++) {
+        let next = mm_update((*source)[t], (*x_k)[t], (*x_j)[t], lambda, b_k, b_j);
+        (*dest)[t] = next;
+        sums += vec4<f32>(mul((*x_k)[t], next), mul((*x_j)[t], next));
+    }
+    return sums;
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
+                    @builtin(local_invocation_index) lid: u32) {
+    let slot = wg.x;
+    if slot >= params.tasks {
+        return;
+    }
+    let task = tasks[slot];
+    let m = params.elements;
+    let base = slot * m;
+    if lid == 0u {
+        shared_state = states[slot];
+    }
+    var state = workgroupUniformLoad(&shared_state);
+    if state.done == DONE {
+        return;
+    }
+    // Elements lid, lid + WORKGROUP_SIZE, ...; the host keeps m ≤ RESIDENT · WORKGROUP_SIZE.
+    let count = min(select(0u, (m - 1u - lid) / WORKGROUP_SIZE + 1u, lid < m), RESIDENT);
+    var x_k: array<vec2<f32>, RESIDENT>;
+    var x_j: array<vec2<f32>, RESIDENT>;
+    // The two iterates; `state.current` names the one the state describes.
+    var u_0: array<vec2<f32>, RESIDENT>;
+    var u_1: array<vec2<f32>, RESIDENT>;
+    let fresh = state.done == FRESH;
+    var sums = vec4<f32>(0.0);
+    for (var t = 0u; t < count; t++) {
+        let i = lid + t * WORKGROUP_SIZE;
+        let a_k = device_irs[task.device_offset + i];
+        x_k[t] = task.alpha_k * conj(a_k);
+        x_j[t] = task.alpha_j * conj(jammer_irs[params.jammer_offset + i]);
+        if fresh {
+            u_0[t] = start_iterate(task, a_k, base + i, i);
+            sums += vec4<f32>(mul(x_k[t], u_0[t]), mul(x_j[t], u_0[t]));
+        } else if state.current == 0u {
+            u_0[t] = u_even[base + i];
+        } else {
+            u_1[t] = u_odd[base + i];
+        }
+    }
+    if fresh {
+        let total = workgroup_sum(lid, sums);
+        if lid == 0u {
+            shared_state = started(task, total);
+        }
+        state = workgroupUniformLoad(&shared_state);
+    }
+    for (var step = 0u; step < params.iterations_per_dispatch; step++) {
+        if state.done != RUNNING {
+            break;
+        }
+        let eta = 1.0 / state.ratio;
+        let lambda = lambda_max(task.norm_j, task.norm_k, task.gram_det, eta);
+        let b_k = eta * state.s_k;
+        var part: vec4<f32>;
+        if state.current == 0u {
+            part = resident_pass(&u_0, &u_1, &x_k, &x_j, count, lambda, b_k, state.s_j);
+        } else {
+            part = resident_pass(&u_1, &u_0, &x_k, &x_j, count, lambda, b_k, state.s_j);
+        }
+        let total = workgroup_sum(lid, part);
+        if lid == 0u {
+            shared_state = judged(state, task, total);
+        }
+        state = workgroupUniformLoad(&shared_state);
+    }
+    // A stopped slot writes its phases; a running one parks its iterate for the next dispatch.
+    for (var t = 0u; t < count; t++) {
+        let i = lid + t * WORKGROUP_SIZE;
+        let u = select(u_1[t], u_0[t], state.current == 0u);
+        if state.done == DONE {
+            phases[base + i] = phase_turns(task, u, i);
+        } else {
+            store_u(state.current, base + i, u);
+        }
+    }
+    if lid == 0u {
+        states[slot] = state;
+    }
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn finish(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
     let slot = wg.y;
     if slot >= params.tasks {
@@ -287,8 +432,6 @@ fn finish(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index)
         if i >= m {
             break;
         }
-        // θ_i = arg u_i − arg a_u[i], wrapping modulo one turn.
-        phases[slot * m + i] = turns_of(load_u(current, slot * m + i))
-            - steering_turns(task.steering, i, params.elements_z);
+        phases[slot * m + i] = phase_turns(task, load_u(current, slot * m + i), i);
     }
 }

@@ -16,7 +16,7 @@ use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
 use crate::backend::cpu::CpuKernels;
-use crate::backend::gpu::{AdapterSummary, GpuKernels};
+use crate::backend::gpu::{AdapterSummary, GpuKernels, PhaseKernel};
 use crate::backend::{Kernels, PhaseSettings, PhaseTask};
 use crate::error::{Error, Result};
 use crate::model::Links;
@@ -51,6 +51,8 @@ pub struct BenchOptions {
     /// Each measurement repeats until it has taken this long (at least once).
     pub min_time_s: f64,
     pub gpu: GpuChoice,
+    /// The GPU phase kernel; `None`: the adapter's own.
+    pub phase_kernel: Option<PhaseKernel>,
 }
 
 impl Default for BenchOptions {
@@ -63,6 +65,7 @@ impl Default for BenchOptions {
             cpu_max_element_slots: 1 << 30,
             min_time_s: 0.5,
             gpu: GpuChoice::Any,
+            phase_kernel: None,
         }
     }
 }
@@ -101,6 +104,9 @@ pub struct BenchRow {
     pub gpu: Option<Measurement>,
     /// Phase update only: the `iterate` dispatches alone, updates per second.
     pub gpu_iterate_updates_per_s: Option<f64>,
+    /// Phase update only: the GPU kernel that ran (`streaming`, or `resident` with its
+    /// workgroup size × elements per invocation).
+    pub gpu_phase_kernel: Option<String>,
     /// Why a column is empty.
     pub note: Option<String>,
 }
@@ -116,6 +122,7 @@ impl BenchRow {
             cpu_all_threads: None,
             gpu: None,
             gpu_iterate_updates_per_s: None,
+            gpu_phase_kernel: None,
             note,
         }
     }
@@ -225,7 +232,7 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
             backend: "cpu (1 thread)".into(),
             reason: e.to_string(),
         })?;
-    let (gpu, gpu_unavailable) = match options.gpu {
+    let (mut gpu, gpu_unavailable) = match options.gpu {
         GpuChoice::None => (None, Some("not requested (--backend cpu)".to_string())),
         // As `--backend gpu` elsewhere: no adapter is an error.
         GpuChoice::Any => (Some(GpuKernels::new()?), None),
@@ -234,6 +241,9 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
             Err(e) => (None, Some(e.to_string())),
         },
     };
+    if let (Some(g), Some(kernel)) = (&gpu, options.phase_kernel) {
+        gpu = Some(g.with_phase_kernel(kernel));
+    }
     let settings = PhaseSettings {
         max_iterations: options.iterations,
         tolerance: -1.0,
@@ -310,6 +320,10 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
                 row.gpu = Some(phase(g)?);
                 let (out, profile) = g.phase_mm_profiled(&links, &tasks, &settings)?;
                 row.gpu_iterate_updates_per_s = Some(updates(&out) / profile.iterate_s);
+                row.gpu_phase_kernel = Some(match g.resident_tier(m) {
+                    Some(t) => format!("resident {}×{}", t.workgroup_size, t.resident),
+                    None => "streaming".to_string(),
+                });
             }
             rows.push(row);
         }
@@ -352,7 +366,7 @@ pub fn table(report: &BenchReport) -> String {
     ));
     out.push_str(
         "| kernel | M | N | CPU 1 thread | CPU all threads | GPU | GPU iterate only | \
-         GPU / CPU 1 thread |\n|---|---:|---:|---:|---:|---:|---:|---:|\n",
+         GPU / CPU 1 thread | GPU phase kernel |\n|---|---:|---:|---:|---:|---:|---:|---:|---|\n",
     );
     let mut notes = Vec::new();
     for row in &report.rows {
@@ -361,7 +375,7 @@ pub fn table(report: &BenchReport) -> String {
             _ => "–".to_string(),
         };
         out.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             row.kernel,
             row.elements,
             row.slots,
@@ -371,6 +385,7 @@ pub fn table(report: &BenchReport) -> String {
             row.gpu_iterate_updates_per_s
                 .map_or_else(|| "–".to_string(), |r| format!("{r:.3e}")),
             speedup,
+            row.gpu_phase_kernel.as_deref().unwrap_or("–"),
         ));
         if let Some(note) = &row.note {
             notes.push(format!(

@@ -96,6 +96,14 @@ enum BackendArg {
     Auto,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum PhaseKernelArg {
+    /// Storage buffers every iteration (what real GPUs run).
+    Streaming,
+    /// Elements held in private arrays per dispatch (what CPU adapters run).
+    Resident,
+}
+
 impl BackendArg {
     fn kind(self) -> BackendKind {
         match self {
@@ -139,6 +147,10 @@ struct BenchArgs {
     /// Skip the CPU columns of cells with M·N above this.
     #[arg(long)]
     cpu_max_element_slots: Option<u64>,
+    /// The GPU phase kernel (default: the adapter's own, resident on CPU adapters such as
+    /// lavapipe and streaming on real GPUs).
+    #[arg(long, value_enum)]
+    phase_kernel: Option<PhaseKernelArg>,
 }
 
 #[derive(Args)]
@@ -317,6 +329,10 @@ fn run_bench(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
     if let Some(cap) = args.cpu_max_element_slots {
         options.cpu_max_element_slots = cap;
     }
+    options.phase_kernel = args.phase_kernel.map(|k| match k {
+        PhaseKernelArg::Streaming => irs_uav::backend::gpu::PhaseKernel::Streaming,
+        PhaseKernelArg::Resident => irs_uav::backend::gpu::PhaseKernel::Resident,
+    });
     let report = bench::run(&options, |cell| eprintln!("bench: {cell}"))?;
     if args.json {
         println!(

@@ -19,7 +19,7 @@
 use std::io::Write;
 
 use irs_uav::backend::cpu::CpuKernels;
-use irs_uav::backend::gpu::GpuKernels;
+use irs_uav::backend::gpu::{GpuKernels, PhaseKernel};
 use irs_uav::backend::{Kernels, PhaseSettings, PhaseTask};
 use irs_uav::model::channel::Source;
 use irs_uav::model::{Design, Links};
@@ -50,6 +50,15 @@ fn gpu() -> Option<GpuKernels> {
             None
         }
     }
+}
+
+/// Both phase kernels, whatever this adapter would pick for itself: the streaming one that
+/// real GPUs run and the resident one that CPU adapters run.
+fn phase_kernels(gpu: &GpuKernels) -> [(&'static str, GpuKernels); 2] {
+    [
+        ("streaming", gpu.with_phase_kernel(PhaseKernel::Streaming)),
+        ("resident", gpu.with_phase_kernel(PhaseKernel::Resident)),
+    ]
 }
 
 /// Relative difference, symmetric.
@@ -201,12 +210,16 @@ fn presets_agree_slot_by_slot() {
         let (links, positions, tasks) = preset_case(&scenario, &mut rng);
         let phases = mixed_phases(&links, &tasks, &positions, &mut rng);
         let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, &gpu).unwrap();
-        let (gap_db, ratio) =
-            compare_phases(&links, &tasks, &PhaseSettings::default(), &CpuKernels, &gpu).unwrap();
-        eprintln!(
-            "{preset}: worst SINR error {sinr:.2e}, worst phase SINR gap {gap_db:.2e} dB, \
-             worst reported-ratio error {ratio:.2e}"
-        );
+        eprintln!("{preset}: worst SINR error {sinr:.2e}");
+        for (kernel, kernels) in &phase_kernels(&gpu) {
+            let settings = PhaseSettings::default();
+            let (gap_db, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, kernels)
+                .unwrap_or_else(|e| panic!("{preset}, {kernel} kernel: {e}"));
+            eprintln!(
+                "{preset}, {kernel} kernel: worst phase SINR gap {gap_db:.2e} dB, worst \
+                 reported-ratio error {ratio:.2e}"
+            );
+        }
     }
 }
 
@@ -303,16 +316,21 @@ fn random_scenarios_agree() {
             .collect();
         let sinr_opt = compare_gains(&links, &positions, &optimized, &CpuKernels, &gpu)
             .unwrap_or_else(|e| panic!("{context}, optimized phases: {e}"));
-        let (gap, ratio) =
-            compare_phases(&links, &tasks, &PhaseSettings::default(), &CpuKernels, &gpu)
-                .unwrap_or_else(|e| panic!("{context}: {e}"));
-        eprintln!(
-            "{context}: SINR error {sinr:.1e} (random), {sinr_opt:.1e} (optimized); \
-             phase gap {gap:.1e} dB; ratio {ratio:.1e}"
-        );
+        eprintln!("{context}: SINR error {sinr:.1e} (random), {sinr_opt:.1e} (optimized)");
         worst_sinr = worst_sinr.max(sinr).max(sinr_opt);
-        worst_db = worst_db.max(gap);
-        worst_ratio = worst_ratio.max(ratio);
+        for (kernel, kernels) in &phase_kernels(&gpu) {
+            let (gap, ratio) = compare_phases(
+                &links,
+                &tasks,
+                &PhaseSettings::default(),
+                &CpuKernels,
+                kernels,
+            )
+            .unwrap_or_else(|e| panic!("{context}, {kernel} kernel: {e}"));
+            eprintln!("  {kernel} kernel: phase gap {gap:.1e} dB; ratio {ratio:.1e}");
+            worst_db = worst_db.max(gap);
+            worst_ratio = worst_ratio.max(ratio);
+        }
     }
     eprintln!(
         "{} random scenarios: worst SINR error {worst_sinr:.2e}, worst phase SINR gap \
@@ -506,11 +524,66 @@ fn small_bindings_force_every_chunked_path() {
     for (what, kernels) in [("default bindings", &gpu), ("512 KiB bindings", &small)] {
         let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, kernels)
             .unwrap_or_else(|e| panic!("{what}: {e}"));
-        let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, kernels)
-            .unwrap_or_else(|e| panic!("{what}: {e}"));
         eprintln!(
-            "{what} ({} bytes): SINR error {sinr:.2e}, phase gap {gap:.2e} dB, ratio {ratio:.2e}",
+            "{what} ({} bytes): SINR error {sinr:.2e}",
             kernels.binding_limit()
         );
+        for (kernel, kernels) in &phase_kernels(kernels) {
+            let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, kernels)
+                .unwrap_or_else(|e| panic!("{what}, {kernel} kernel: {e}"));
+            eprintln!("  {kernel} kernel: phase gap {gap:.2e} dB, ratio {ratio:.2e}");
+        }
     }
+}
+
+/// Slots that run across many dispatches: with about 3·M updates per workgroup and
+/// dispatch, each runs three iterations per dispatch, so the streaming kernel resumes from
+/// its stored state and the resident one parks and reloads its iterate (from either buffer)
+/// up to 16 times; some slots stop mid-way and must sit out the remaining dispatches.
+#[test]
+fn slots_resume_across_dispatches() {
+    let Some(gpu) = gpu() else { return };
+    let mut scenario = Scenario::preset("paper-a").unwrap();
+    scenario.irs_elements_x = 40;
+    scenario.irs_elements_z = 25;
+    let links = Links::new(&scenario);
+    let m = links.elements() as u32;
+    let mut rng = StdRng::seed_from_u64(23);
+    let positions: Vec<[f64; 3]> = (0..30)
+        .map(|_| [rng.gen_range(0.0..400.0), rng.gen_range(0.0..200.0), 100.0])
+        .collect();
+    let tasks: Vec<PhaseTask> = positions
+        .iter()
+        .enumerate()
+        .map(|(n, q)| PhaseTask {
+            position: *q,
+            device: n % links.devices.len(),
+            init: if n % 2 == 0 {
+                (0..m).map(|_| rng.gen_range(-3.0..3.0)).collect()
+            } else {
+                Vec::new()
+            },
+        })
+        .collect();
+    let settings = PhaseSettings {
+        max_iterations: 48,
+        tolerance: 1e-6,
+    };
+    let many = gpu.with_updates_per_dispatch(3 * m);
+    let mut iterations = Vec::new();
+    for (kernel, kernels) in &phase_kernels(&many) {
+        let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, kernels)
+            .unwrap_or_else(|e| panic!("{kernel} kernel: {e}"));
+        let outcomes = kernels.phase_mm(&links, &tasks, &settings).unwrap();
+        let counts: Vec<u32> = outcomes.iter().map(|o| o.iterations).collect();
+        eprintln!(
+            "{kernel} kernel: phase gap {gap:.2e} dB, ratio {ratio:.2e}, iterations {counts:?}"
+        );
+        iterations.push(counts);
+    }
+    let all: Vec<u32> = iterations.concat();
+    assert!(
+        all.iter().any(|&i| i > 3 && i % 3 != 0) && all.iter().any(|&i| i > 6),
+        "the case must stop slots mid-dispatch after several dispatches: {all:?}"
+    );
 }

@@ -4,8 +4,8 @@
 
 use std::path::Path;
 
-use irs_uav::backend::gpu::layout::TWINS;
-use irs_uav::backend::gpu::{CHANNEL_GAIN_WGSL, PHASE_MM_WGSL};
+use irs_uav::backend::gpu::layout::{SLOT_FRESH, TWINS};
+use irs_uav::backend::gpu::{CHANNEL_GAIN_WGSL, PHASE_MM_WGSL, RESIDENT_TIERS};
 use wgpu::naga;
 use wgpu::naga::valid::{Capabilities, ValidationFlags, Validator};
 
@@ -61,7 +61,7 @@ fn entry_points_are_the_ones_the_host_dispatches() {
         (
             "phase_mm.wgsl",
             PHASE_MM_WGSL,
-            &["start", "iterate", "finish"][..],
+            &["start", "iterate", "finish", "iterate_resident"][..],
         ),
     ] {
         let (module, _) = parse(file, source);
@@ -126,4 +126,47 @@ fn every_shader_struct_has_a_host_twin() {
             }
         }
     }
+}
+
+/// The value of a module-scope `const` that is a plain u32 literal.
+fn u32_constant(module: &naga::Module, name: &str) -> u32 {
+    let (_, constant) = module
+        .constants
+        .iter()
+        .find(|(_, c)| c.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("no const {name}"));
+    match module.global_expressions[constant.init] {
+        naga::Expression::Literal(naga::Literal::U32(v)) => v,
+        ref other => panic!("const {name} is not a u32 literal: {other:?}"),
+    }
+}
+
+/// The host compiles `iterate_resident` once per tier from a rewritten copy of the shader:
+/// every copy validates, has the tier's sizes, and keeps the host's slot-state encoding.
+#[test]
+fn every_resident_tier_validates_with_its_sizes() {
+    let (module, _) = parse("phase_mm.wgsl", PHASE_MM_WGSL);
+    assert_eq!(u32_constant(&module, "FRESH"), SLOT_FRESH);
+    for tier in RESIDENT_TIERS {
+        let source = tier.source();
+        let (module, _) = parse(&format!("phase_mm.wgsl for {tier:?}"), &source);
+        assert_eq!(u32_constant(&module, "WORKGROUP_SIZE"), tier.workgroup_size);
+        assert_eq!(u32_constant(&module, "RESIDENT"), tier.resident);
+        let entry = module
+            .entry_points
+            .iter()
+            .find(|e| e.name == "iterate_resident")
+            .expect("iterate_resident");
+        assert_eq!(
+            entry.workgroup_size,
+            [tier.workgroup_size, 1, 1],
+            "{tier:?}"
+        );
+    }
+    assert!(
+        RESIDENT_TIERS
+            .windows(2)
+            .all(|w| w[0].capacity() < w[1].capacity()),
+        "tiers grow, so the first that holds an array is the smallest"
+    );
 }

@@ -104,6 +104,9 @@ pub struct SlotState {
     pub current: u32,
 }
 
+/// `SlotState::done` of a slot `iterate_resident` is to start (`FRESH` in the shader).
+pub const SLOT_FRESH: u32 = 2;
+
 /// A host struct and the shader struct it mirrors.
 #[derive(Clone, Copy, Debug)]
 pub struct Twin {

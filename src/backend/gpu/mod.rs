@@ -46,7 +46,7 @@ use super::{Kernels, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::{Error, Result};
 use crate::model::{Gains, Links};
 
-pub use phase_mm::PhaseProfile;
+pub use phase_mm::{PhaseKernel, PhaseProfile, RESIDENT_TIERS, ResidentTier};
 
 /// `shaders/channel_gain.wgsl`.
 pub const CHANNEL_GAIN_WGSL: &str = include_str!("../../../shaders/channel_gain.wgsl");
@@ -148,13 +148,38 @@ struct DeviceLimits {
     /// The largest buffer (the readback staging buffer holds several bindings' worth).
     buffer_bytes: u64,
     workgroups_per_dimension: u32,
+    invocations_per_workgroup: u32,
+    workgroup_storage_bytes: u32,
 }
 
 /// A compute pipeline per entry point, all sharing one bind group layout per shader.
 #[derive(Clone)]
 struct Stage {
     layout: wgpu::BindGroupLayout,
+    pipeline_layout: wgpu::PipelineLayout,
     pipelines: Vec<(&'static str, wgpu::ComputePipeline)>,
+}
+
+/// A shader module with bounds checks on and naga's forced loop bounds off.
+fn shader_module(device: &wgpu::Device, label: &str, source: &str) -> wgpu::ShaderModule {
+    let descriptor = wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    };
+    // Bounds checks stay on. The forced loop bound (a counter naga adds to every loop
+    // against drivers that assume forward progress) halves lavapipe's throughput.
+    // SAFETY: every loop in both shaders terminates: each runs to a count taken from a
+    // uniform (elements, elements per thread, iterations per dispatch) or halves a
+    // stride to zero; none depends on data that could keep it going.
+    unsafe {
+        device.create_shader_module_trusted(
+            descriptor,
+            wgpu::ShaderRuntimeChecks {
+                force_loop_bounding: false,
+                ..wgpu::ShaderRuntimeChecks::checked()
+            },
+        )
+    }
 }
 
 impl Stage {
@@ -165,24 +190,7 @@ impl Stage {
         bindings: &[(u32, Binding)],
         entry_points: &[&'static str],
     ) -> Stage {
-        let descriptor = wgpu::ShaderModuleDescriptor {
-            label: Some(&format!("irs.{stage}.shader")),
-            source: wgpu::ShaderSource::Wgsl(source.into()),
-        };
-        // Bounds checks stay on. The forced loop bound (a counter naga adds to every loop
-        // against drivers that assume forward progress) halves lavapipe's throughput.
-        // SAFETY: every loop in both shaders terminates: each runs to a count taken from a
-        // uniform (elements, elements per thread, iterations per dispatch) or halves a
-        // stride to zero; none depends on data that could keep it going.
-        let module = unsafe {
-            device.create_shader_module_trusted(
-                descriptor,
-                wgpu::ShaderRuntimeChecks {
-                    force_loop_bounding: false,
-                    ..wgpu::ShaderRuntimeChecks::checked()
-                },
-            )
-        };
+        let module = shader_module(device, &format!("irs.{stage}.shader"), source);
         let entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
             .iter()
             .map(|&(binding, kind)| wgpu::BindGroupLayoutEntry {
@@ -217,18 +225,31 @@ impl Stage {
         let pipelines = entry_points
             .iter()
             .map(|&entry| {
-                let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(&format!("irs.{stage}.{entry}")),
-                    layout: Some(&pipeline_layout),
-                    module: &module,
-                    entry_point: Some(entry),
-                    compilation_options: Default::default(),
-                    cache: None,
-                });
-                (entry, pipeline)
+                let label = format!("irs.{stage}.{entry}");
+                (
+                    entry,
+                    compute_pipeline(device, &label, &pipeline_layout, &module, entry),
+                )
             })
             .collect();
-        Stage { layout, pipelines }
+        Stage {
+            layout,
+            pipeline_layout,
+            pipelines,
+        }
+    }
+
+    /// A pipeline for `entry` of another source with this stage's bindings (a specialized
+    /// copy of the stage's shader).
+    fn specialized(
+        &self,
+        device: &wgpu::Device,
+        label: &str,
+        source: &str,
+        entry: &str,
+    ) -> wgpu::ComputePipeline {
+        let module = shader_module(device, label, source);
+        compute_pipeline(device, label, &self.pipeline_layout, &module, entry)
     }
 
     fn pipeline(&self, entry: &str) -> &wgpu::ComputePipeline {
@@ -239,6 +260,23 @@ impl Stage {
             .expect("entry points are fixed at context creation")
             .1
     }
+}
+
+fn compute_pipeline(
+    device: &wgpu::Device,
+    label: &str,
+    layout: &wgpu::PipelineLayout,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+) -> wgpu::ComputePipeline {
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(label),
+        layout: Some(layout),
+        module,
+        entry_point: Some(entry),
+        compilation_options: Default::default(),
+        cache: None,
+    })
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -338,6 +376,12 @@ struct Context {
     limits: DeviceLimits,
     channel_gain: Stage,
     phase_mm: Stage,
+    /// Which phase kernel runs (the resident one only where a tier fits the array).
+    phase_kernel: PhaseKernel,
+    /// `iterate_resident` pipelines, compiled on first use of each tier.
+    resident: Arc<Mutex<Vec<(ResidentTier, wgpu::ComputePipeline)>>>,
+    /// Element updates per workgroup and phase-update dispatch, if not the kernel's default.
+    updates_per_dispatch: Option<u32>,
     /// Errors wgpu reported outside any call's control (validation, out of memory).
     errors: Arc<Mutex<Vec<String>>>,
     workspace: Mutex<Workspace>,
@@ -385,6 +429,8 @@ impl Context {
                 .min(adapter_limits.max_buffer_size),
             buffer_bytes: adapter_limits.max_buffer_size,
             workgroups_per_dimension: adapter_limits.max_compute_workgroups_per_dimension,
+            invocations_per_workgroup: adapter_limits.max_compute_invocations_per_workgroup,
+            workgroup_storage_bytes: adapter_limits.max_compute_workgroup_storage_size,
         };
         use Binding::{Read, ReadWrite, Uniform};
         let channel_gain = Stage::new(
@@ -418,6 +464,7 @@ impl Context {
             ],
             &["start", "iterate", "finish"],
         );
+        let phase_kernel = PhaseKernel::for_device(info.device_type);
         let context = Context {
             info,
             device,
@@ -425,6 +472,9 @@ impl Context {
             limits,
             channel_gain,
             phase_mm,
+            phase_kernel,
+            resident: Arc::default(),
+            updates_per_dispatch: None,
             errors,
             workspace: Mutex::new(Workspace::new()),
         };
@@ -564,23 +614,52 @@ impl GpuKernels {
     /// The same device and pipelines with their own buffers, as if the device bound at most
     /// `bytes` per storage binding: forces the chunked paths on any adapter (tests).
     pub fn with_binding_limit(&self, bytes: u64) -> GpuKernels {
+        self.derived(|c| c.limits.binding_bytes = bytes.min(c.limits.binding_bytes))
+    }
+
+    /// The same device and pipelines with their own buffers, running `kernel` for the phase
+    /// update whatever the adapter (tests and benchmarks run both kernels on lavapipe).
+    pub fn with_phase_kernel(&self, kernel: PhaseKernel) -> GpuKernels {
+        self.derived(|c| c.phase_kernel = kernel)
+    }
+
+    /// The same device and pipelines with their own buffers, with phase-update dispatches of
+    /// about `updates` element updates per workgroup instead of the defaults: forces slots
+    /// across many dispatches on any adapter (tests).
+    pub fn with_updates_per_dispatch(&self, updates: u32) -> GpuKernels {
+        self.derived(|c| c.updates_per_dispatch = Some(updates.max(1)))
+    }
+
+    fn derived(&self, adjust: impl FnOnce(&mut Context)) -> GpuKernels {
         let c = &self.context;
-        let context = Context {
+        let mut context = Context {
             info: c.info.clone(),
             device: c.device.clone(),
             queue: c.queue.clone(),
-            limits: DeviceLimits {
-                binding_bytes: bytes.min(c.limits.binding_bytes),
-                ..c.limits
-            },
+            limits: c.limits,
             channel_gain: c.channel_gain.clone(),
             phase_mm: c.phase_mm.clone(),
+            phase_kernel: c.phase_kernel,
+            resident: c.resident.clone(),
+            updates_per_dispatch: c.updates_per_dispatch,
             errors: c.errors.clone(),
             workspace: Mutex::new(Workspace::new()),
         };
+        adjust(&mut context);
         GpuKernels {
             context: Arc::new(context),
         }
+    }
+
+    /// The phase kernel this adapter runs (for arrays a resident tier fits).
+    pub fn phase_kernel(&self) -> PhaseKernel {
+        self.context.phase_kernel
+    }
+
+    /// The resident tier a phase update over `elements` elements runs on; `None`: it
+    /// streams (a real GPU, or an array larger than every tier the adapter allows).
+    pub fn resident_tier(&self, elements: usize) -> Option<ResidentTier> {
+        phase_mm::tier(&self.context, elements)
     }
 
     /// The largest storage binding the kernels size their chunks against.
@@ -592,8 +671,9 @@ impl GpuKernels {
         AdapterSummary::of(&self.context.info)
     }
 
-    /// The phase update with the time spent in the `iterate` dispatches measured apart from
-    /// uploads, `start`, `finish` and readback (for the benchmark).
+    /// The phase update with the time spent in the iterate dispatches measured apart from
+    /// uploads, `start`, `finish` and readback (for the benchmark; the resident kernel's
+    /// dispatches also start the slots and write their phases).
     pub fn phase_mm_profiled(
         &self,
         links: &Links,

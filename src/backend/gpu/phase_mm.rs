@@ -1,18 +1,25 @@
 //! Host side of `shaders/phase_mm.wgsl` (CPU twin: `backend/cpu/phase_mm.rs`).
 //!
+//! Two kernels run the same iterations ([`PhaseKernel`]): real GPUs stream every iteration
+//! through storage buffers (`start`, `iterate`, `finish`); CPU adapters such as lavapipe run
+//! `iterate_resident`, which keeps each invocation's elements in private arrays for a whole
+//! dispatch, compiled per [`ResidentTier`] on first use. Arrays larger than the largest tier
+//! the adapter allows stream on any adapter.
+//!
 //! When the responses of all sources fit one binding, a dispatch serves tasks of every device;
 //! otherwise tasks are grouped by device (a dispatch binds one device's response and the
 //! jammer's). Either way they are chunked so that the two iterate buffers and the phases of a
 //! chunk each fit one binding.
 //! Per chunk: one submission of `start`, ⌈max_iterations / iterations_per_dispatch⌉
-//! `iterate` dispatches and `finish`, and one readback; nothing is read between iterations.
-//! Slots that have stopped return at once from the remaining `iterate` dispatches.
+//! `iterate` dispatches and `finish` (resident: the states marked fresh, then at least one
+//! `iterate_resident` dispatch), and one readback; nothing is read between iterations.
+//! Slots that have stopped return at once from the remaining dispatches.
 
 use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::layout::{PhaseParams, PhaseTask as TaskTwin, SlotState, Steering};
+use super::layout::{PhaseParams, PhaseTask as TaskTwin, SLOT_FRESH, SlotState, Steering};
 use super::layout::{radians_to_turns, turns_to_radians};
 use super::responses::{Responses, too_large};
 use super::{Context, Reusable, WORKGROUP_SIZE, bind, bind_range};
@@ -26,6 +33,125 @@ const FINISH_ELEMENTS_PER_THREAD: u32 = 16;
 /// Element updates one workgroup performs per `iterate` dispatch, about: keeps each
 /// dispatch short on any device, while small arrays still run all iterations in one.
 const UPDATES_PER_DISPATCH: u32 = 1 << 22;
+/// The same for `iterate_resident` (CPU adapters, no display watchdog): a dispatch boundary
+/// costs it a park and a reload of the iterate, about two iterations.
+const RESIDENT_UPDATES_PER_DISPATCH: u32 = 1 << 26;
+
+/// Which kernel runs the phase update.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PhaseKernel {
+    /// `start`, `iterate`, `finish`: the iterate and both responses go through storage
+    /// buffers every iteration, a few registers per invocation. For real GPUs.
+    Streaming,
+    /// `iterate_resident`: each invocation holds its elements in private arrays for a whole
+    /// dispatch, which starts the slots and writes their phases too. For CPU adapters, where
+    /// a storage-buffer access is a bounds-checked gather or scatter per lane.
+    Resident,
+}
+
+impl PhaseKernel {
+    /// The kernel for an adapter of this type.
+    pub(super) fn for_device(kind: wgpu::DeviceType) -> PhaseKernel {
+        match kind {
+            wgpu::DeviceType::Cpu => PhaseKernel::Resident,
+            _ => PhaseKernel::Streaming,
+        }
+    }
+}
+
+/// One compiled size of `iterate_resident`: `workgroup_size` invocations holding up to
+/// `resident` elements each.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct ResidentTier {
+    pub workgroup_size: u32,
+    pub resident: u32,
+}
+
+/// The tiers, smallest first; a phase update takes the first that holds its array. Small
+/// arrays get small workgroups (on lavapipe each 8 invocations are one coroutine that every
+/// barrier switches). Private arrays stay at ≤ 1 024 elements: LLVM's compile time grows
+/// steeply beyond (4 096 took over ten minutes on lavapipe).
+pub const RESIDENT_TIERS: [ResidentTier; 6] = [
+    ResidentTier::new(64, 16),
+    ResidentTier::new(256, 16),
+    ResidentTier::new(256, 64),
+    ResidentTier::new(256, 256),
+    ResidentTier::new(256, 1024),
+    ResidentTier::new(1024, 1024),
+];
+
+/// The lines of `shaders/phase_mm.wgsl` a tier rewrites.
+const WORKGROUP_SIZE_LINE: &str = "const WORKGROUP_SIZE: u32 = 256u;";
+const RESIDENT_LINE: &str = "const RESIDENT: u32 = 16u;";
+
+impl ResidentTier {
+    const fn new(workgroup_size: u32, resident: u32) -> ResidentTier {
+        ResidentTier {
+            workgroup_size,
+            resident,
+        }
+    }
+
+    /// The largest array this tier holds.
+    pub fn capacity(&self) -> usize {
+        self.workgroup_size as usize * self.resident as usize
+    }
+
+    /// `shaders/phase_mm.wgsl` with this tier's sizes.
+    pub fn source(&self) -> String {
+        let source = super::PHASE_MM_WGSL;
+        assert!(
+            source.contains(WORKGROUP_SIZE_LINE) && source.contains(RESIDENT_LINE),
+            "shaders/phase_mm.wgsl must declare `{WORKGROUP_SIZE_LINE}` and `{RESIDENT_LINE}`"
+        );
+        source
+            .replace(
+                WORKGROUP_SIZE_LINE,
+                &format!("const WORKGROUP_SIZE: u32 = {}u;", self.workgroup_size),
+            )
+            .replace(
+                RESIDENT_LINE,
+                &format!("const RESIDENT: u32 = {}u;", self.resident),
+            )
+    }
+
+    /// Whether the device can run this tier (invocations, and the reduction's workgroup
+    /// memory: one vec4 per invocation and the slot state).
+    fn fits(&self, limits: &super::DeviceLimits) -> bool {
+        let storage = 16 * self.workgroup_size as u64 + size_of::<SlotState>() as u64;
+        self.workgroup_size <= limits.invocations_per_workgroup
+            && storage <= limits.workgroup_storage_bytes as u64
+    }
+}
+
+/// The resident tier a phase update over `m` elements runs on, if any.
+pub(super) fn tier(context: &Context, m: usize) -> Option<ResidentTier> {
+    if context.phase_kernel != PhaseKernel::Resident {
+        return None;
+    }
+    RESIDENT_TIERS
+        .into_iter()
+        .find(|t| t.capacity() >= m && t.fits(&context.limits))
+}
+
+/// The `iterate_resident` pipeline of a tier, compiled on its first use.
+fn resident_pipeline(context: &Context, tier: ResidentTier) -> wgpu::ComputePipeline {
+    let mut cache = context.resident.lock().unwrap_or_else(|p| p.into_inner());
+    if let Some((_, pipeline)) = cache.iter().find(|(t, _)| *t == tier) {
+        return pipeline.clone();
+    }
+    let label = format!(
+        "irs.phase_mm.iterate_resident.{}x{}",
+        tier.workgroup_size, tier.resident
+    );
+    let pipeline =
+        context
+            .phase_mm
+            .specialized(&context.device, &label, &tier.source(), "iterate_resident");
+    cache.push((tier, pipeline.clone()));
+    pipeline
+}
 
 /// Where the time of a GPU phase update went (the benchmark's device-only figure).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -53,7 +179,10 @@ impl Buffers {
         Buffers {
             params: Reusable::new("irs.phase_mm.params", U::UNIFORM | U::COPY_DST),
             tasks: Reusable::new("irs.phase_mm.tasks", U::STORAGE | U::COPY_DST),
-            states: Reusable::new("irs.phase_mm.states", U::STORAGE | U::COPY_SRC),
+            states: Reusable::new(
+                "irs.phase_mm.states",
+                U::STORAGE | U::COPY_SRC | U::COPY_DST,
+            ),
             u_even: Reusable::new("irs.phase_mm.u_even", U::STORAGE),
             u_odd: Reusable::new("irs.phase_mm.u_odd", U::STORAGE),
             phases: Reusable::new(
@@ -165,8 +294,21 @@ pub(super) fn run(
         .min()
         .unwrap_or(0)
         .min(context.limits.workgroups_per_dimension as u64) as usize;
-    let per_dispatch = (UPDATES_PER_DISPATCH / m as u32).clamp(1, settings.max_iterations.max(1));
-    let dispatches = settings.max_iterations.div_ceil(per_dispatch);
+    let resident = tier(context, m).map(|t| resident_pipeline(context, t));
+    context.failure("phase_mm: compiling iterate_resident")?;
+    let budget = context
+        .updates_per_dispatch
+        .unwrap_or(if resident.is_some() {
+            RESIDENT_UPDATES_PER_DISPATCH
+        } else {
+            UPDATES_PER_DISPATCH
+        });
+    let per_dispatch = (budget / m as u32).clamp(1, settings.max_iterations.max(1));
+    let mut dispatches = settings.max_iterations.div_ceil(per_dispatch);
+    if resident.is_some() {
+        // The resident kernel also starts the slots and writes their phases.
+        dispatches = dispatches.max(1);
+    }
     let finish_workgroups = (m as u32).div_ceil(WORKGROUP_SIZE * FINISH_ELEMENTS_PER_THREAD);
 
     // A stable grouping by device; results go back to the callers' order.
@@ -269,7 +411,7 @@ pub(super) fn run(
             ],
         });
         let stage = &context.phase_mm;
-        let encode = |entry_point: &str, times: u32, grid: (u32, u32)| {
+        let encode = |pipeline: &wgpu::ComputePipeline, times: u32, grid: (u32, u32)| {
             let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("irs.phase_mm.encoder"),
             });
@@ -279,7 +421,7 @@ pub(super) fn run(
                     timestamp_writes: None,
                 });
                 pass.set_bind_group(0, &bind_group, &[]);
-                pass.set_pipeline(stage.pipeline(entry_point));
+                pass.set_pipeline(pipeline);
                 for _ in 0..times {
                     pass.dispatch_workgroups(grid.0, grid.1, 1);
                 }
@@ -287,17 +429,37 @@ pub(super) fn run(
             encoder
         };
         let count32 = count as u32;
-        queue.submit([encode("start", 1, (count32, 1)).finish()]);
+        let (iterate, finish) = match &resident {
+            Some(pipeline) => {
+                let fresh = SlotState {
+                    done: SLOT_FRESH,
+                    ..SlotState::default()
+                };
+                queue.write_buffer(
+                    buffers.states.get(),
+                    0,
+                    bytemuck::cast_slice(&vec![fresh; count]),
+                );
+                // Nothing to finish: the last dispatch wrote the phases.
+                let nothing = device.create_command_encoder(&Default::default());
+                (encode(pipeline, dispatches, (count32, 1)), nothing)
+            }
+            None => {
+                queue.submit([encode(stage.pipeline("start"), 1, (count32, 1)).finish()]);
+                let iterate = encode(stage.pipeline("iterate"), dispatches, (count32, 1));
+                let finish = encode(stage.pipeline("finish"), 1, (finish_workgroups, count32));
+                (iterate, finish)
+            }
+        };
         if let Some(p) = profile.as_deref_mut() {
             context.wait("phase_mm.start")?;
             let t = Instant::now();
-            queue.submit([encode("iterate", dispatches, (count32, 1)).finish()]);
+            queue.submit([iterate.finish()]);
             context.wait("phase_mm.iterate")?;
             p.iterate_s += t.elapsed().as_secs_f64();
         } else {
-            queue.submit([encode("iterate", dispatches, (count32, 1)).finish()]);
+            queue.submit([iterate.finish()]);
         }
-        let finish = encode("finish", 1, (finish_workgroups, count32));
         context.read_back(
             &mut workspace.staging,
             finish,
