@@ -68,15 +68,18 @@ pub struct ResidentTier {
     pub resident: u32,
 }
 
-/// The tiers, smallest first; a phase update takes the first that holds its array. Small
-/// arrays get small workgroups (on lavapipe each 8 invocations are one coroutine that every
-/// barrier switches). Private arrays stay at ≤ 1 024 elements: LLVM's compile time grows
-/// steeply beyond (4 096 took over ten minutes on lavapipe).
+/// The tiers, smallest first; a phase update takes the first that holds its array. Sizes as
+/// measured on lavapipe (llvmpipe, LLVM 15): small arrays get small workgroups (each 8
+/// invocations are one coroutine that every barrier switches); private arrays of 16 or 64
+/// elements compile in about a second and run fastest while small, while 256 and 512 took
+/// 11 s and 37 s to compile and 1 024 about 3 s (then fast only when well filled, so the
+/// tiers above 16 384 elements fill them: 64, 256 and 1 024 invocations of up to 1 024);
+/// 4 096 did not compile within ten minutes.
 pub const RESIDENT_TIERS: [ResidentTier; 6] = [
     ResidentTier::new(64, 16),
     ResidentTier::new(256, 16),
     ResidentTier::new(256, 64),
-    ResidentTier::new(256, 256),
+    ResidentTier::new(64, 1024),
     ResidentTier::new(256, 1024),
     ResidentTier::new(1024, 1024),
 ];
