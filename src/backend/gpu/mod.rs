@@ -20,7 +20,8 @@
 //! - Amplitudes are σ-scaled (g/σ² and the Dinkelbach amplitudes are O(1)–O(10⁹)); the
 //!   source–IRS responses are uploaded divided by their RMS magnitude, and the direct links,
 //!   the cascade amplitudes, the norms and the Gram determinant of λ_max are formed in f64.
-//! - Sums: each invocation adds at most M/256 terms, then a 256-way tree. A gain's relative
+//! - Sums: each invocation adds at most M/W terms, then a W-way tree (W = 256 invocations per
+//!   workgroup; the resident phase kernel's tiers use 64 to 1 024). A gain's relative
 //!   error is then about (|δψ| + |δcos/sin| + log₂(M)·2⁻²⁴)·Σ|terms|/|Σ terms| — 10⁻⁶ for a
 //!   co-phased IRS, larger only where the direct link and the IRS nearly cancel.
 //!
