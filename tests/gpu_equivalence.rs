@@ -358,6 +358,21 @@ fn full_solves_agree_on_the_presets() {
         );
         assert!(e <= EE_RELATIVE, "{preset}: EE differs by {e:.2e}");
         assert!(on_gpu.backend.starts_with("gpu"), "{}", on_gpu.backend);
+        // The GPU kernels are deterministic per task, so recomputing the chosen devices'
+        // phases (what large K·N·M does) reproduces the kept ones exactly.
+        let recomputed = irs_uav::solve(
+            &scenario,
+            &gpu,
+            &SolveOptions {
+                candidate_phase_budget: 0,
+                ..SolveOptions::default()
+            },
+        )
+        .unwrap();
+        assert!(
+            recomputed.design == on_gpu.design,
+            "{preset}: recomputing the chosen phases changed the design"
+        );
     }
 }
 

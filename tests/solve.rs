@@ -259,3 +259,26 @@ fn results_do_not_depend_on_the_thread_count() {
     assert_eq!(a.design, b.design);
     assert_eq!(a.metrics, b.metrics);
 }
+
+/// Above `candidate_phase_budget` the scheduling block keeps only the candidates' ratios and
+/// recomputes the chosen devices' phases: the same tasks, so exactly the same design.
+#[test]
+fn recomputing_the_chosen_phases_gives_the_same_design() {
+    for preset in ["paper-a", "paper-b"] {
+        let s = Scenario::preset(preset).unwrap();
+        let kept = solve(&s, &CpuKernels, &SolveOptions::default()).unwrap();
+        let recomputed = solve(
+            &s,
+            &CpuKernels,
+            &SolveOptions {
+                candidate_phase_budget: 0,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(kept.metrics, recomputed.metrics, "{preset}");
+        assert_eq!(kept.design.schedule, recomputed.design.schedule, "{preset}");
+        assert!(kept.design == recomputed.design, "{preset}: designs differ");
+        assert_eq!(kept.history.len(), recomputed.history.len(), "{preset}");
+    }
+}

@@ -41,6 +41,11 @@ pub struct SolveOptions {
     pub trajectory_attempts: usize,
     /// Called with each iteration's record as soon as it is known (progress on long runs).
     pub on_iteration: Option<fn(&IterationRecord)>,
+    /// The most phase values (K·N·M) the scheduling block keeps for its candidates. Above
+    /// it, the block keeps only their ratios, one device at a time, and recomputes the
+    /// phases of the devices it chooses: the same design, one more phase solve of N slots,
+    /// N·M phases in memory instead of K·N·M (40 GB at K = 5, N = 1 000, M = 2^20).
+    pub candidate_phase_budget: usize,
 }
 
 impl Default for SolveOptions {
@@ -54,6 +59,7 @@ impl Default for SolveOptions {
             initial_trust_radius_m: None,
             trajectory_attempts: 3,
             on_iteration: None,
+            candidate_phase_budget: 1 << 27,
         }
     }
 }
@@ -90,8 +96,22 @@ pub struct Solution {
     pub wall_time_s: f64,
 }
 
-/// `ratios[k][n]` (SINR per watt) and `phases[k][n]` of every device in every slot.
-type Candidates = (Vec<Vec<f64>>, Vec<Vec<Vec<f64>>>);
+/// What the scheduling block judges: `ratios[k][n]` (SINR per watt) of every device in every
+/// slot, and the phases behind them.
+struct Candidates {
+    ratios: Vec<Vec<f64>>,
+    phases: CandidatePhases,
+}
+
+enum CandidatePhases {
+    /// `[k][n]`: optimized for each device in each slot.
+    PerDevice(Vec<Vec<Vec<f64>>>),
+    /// The design's own phases serve every device (fixed phases, or no IRS).
+    Fixed,
+    /// Not kept (K·N·M above [`SolveOptions::candidate_phase_budget`]): the chosen device's
+    /// are recomputed once the schedule is chosen.
+    Recompute,
+}
 
 struct State<'a> {
     scenario: &'a Scenario,
@@ -152,8 +172,29 @@ impl State<'_> {
                         .collect()
                 })
                 .collect();
-            Ok((ratios, vec![phases.clone(); self.links.devices.len()]))
+            Ok(Candidates {
+                ratios,
+                phases: CandidatePhases::Fixed,
+            })
         } else {
+            let k = self.links.devices.len();
+            let kept = k
+                .saturating_mul(positions.len())
+                .saturating_mul(self.links.elements());
+            if kept > self.options.candidate_phase_budget {
+                let ratios = phase::all_device_ratios(
+                    self.kernels,
+                    &self.links,
+                    positions,
+                    &self.design.schedule,
+                    &self.design.irs_phases_rad,
+                    &self.options.phase,
+                )?;
+                return Ok(Candidates {
+                    ratios,
+                    phases: CandidatePhases::Recompute,
+                });
+            }
             let all = phase::optimize_all_devices(
                 self.kernels,
                 &self.links,
@@ -170,7 +211,10 @@ impl State<'_> {
                 .into_iter()
                 .map(|d| d.into_iter().map(|o| o.phases).collect())
                 .collect();
-            Ok((ratios, phases))
+            Ok(Candidates {
+                ratios,
+                phases: CandidatePhases::PerDevice(phases),
+            })
         }
     }
 
@@ -207,7 +251,7 @@ impl State<'_> {
     }
 
     fn schedule_block(&mut self) -> Result<bool> {
-        let (ratios, phases) = self.candidate_ratios(&self.design.trajectory)?;
+        let Candidates { ratios, phases } = self.candidate_ratios(&self.design.trajectory)?;
         let (_, levels) = self.allocate(&self.design.schedule, &self.served_ratios());
         let n = self.design.schedule.len();
         let budget = n as f64 * self.scenario.avg_power_w();
@@ -249,11 +293,23 @@ impl State<'_> {
             .map(|(i, &k)| ratios[k][i])
             .collect();
         let (power_w, _) = self.allocate(&schedule, &served);
-        let irs_phases_rad = schedule
-            .iter()
-            .enumerate()
-            .map(|(i, &k)| phases[k][i].clone())
-            .collect();
+        let irs_phases_rad = match phases {
+            CandidatePhases::PerDevice(mut phases) => schedule
+                .iter()
+                .enumerate()
+                .map(|(i, &k)| std::mem::take(&mut phases[k][i]))
+                .collect(),
+            CandidatePhases::Fixed => self.design.irs_phases_rad.clone(),
+            CandidatePhases::Recompute => phase::chosen_device_phases(
+                self.kernels,
+                &self.links,
+                &self.design.trajectory[1..],
+                &schedule,
+                &self.design.schedule,
+                &self.design.irs_phases_rad,
+                &self.options.phase,
+            )?,
+        };
         let design = Design {
             schedule,
             power_w,
