@@ -28,8 +28,9 @@ pub fn optimize(
     kernels.phase_mm(links, &tasks, settings)
 }
 
-/// The phase task of device `dev` in slot `i` as the scheduling block poses it: from the
-/// slot's current phases if `dev` is the one it serves, else from co-phasing.
+/// The phase task of device `dev` at a slot's `position` as the scheduling block poses it:
+/// from the slot's `current_phases` if `dev` is the `current` device it serves, else from
+/// co-phasing.
 fn candidate_task(
     position: [f64; 3],
     dev: usize,
