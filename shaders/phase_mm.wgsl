@@ -250,6 +250,22 @@ fn judged(state: SlotState, task: PhaseTask, total: vec4<f32>) -> SlotState {
     return s;
 }
 
+// The slot's state, the same in every invocation of the workgroup.
+fn shared_load(lid: u32, slot: u32) -> SlotState {
+    if lid == 0u {
+        shared_state = states[slot];
+    }
+    return workgroupUniformLoad(&shared_state);
+}
+
+// `next`, formed by invocation 0, handed to every invocation of the workgroup.
+fn broadcast(lid: u32, next: SlotState) -> SlotState {
+    if lid == 0u {
+        shared_state = next;
+    }
+    return workgroupUniformLoad(&shared_state);
+}
+
 // arg u_i − arg a_u[i] in fixed-point turns, wrapping modulo one turn.
 fn phase_turns(task: PhaseTask, u: vec2<f32>, i: u32) -> u32 {
     return turns_of(u) - steering_turns(task.steering, i, params.elements_z);
@@ -288,10 +304,7 @@ fn iterate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index
     let task = tasks[slot];
     let m = params.elements;
     let base = slot * m;
-    if lid == 0u {
-        shared_state = states[slot];
-    }
-    var state = workgroupUniformLoad(&shared_state);
+    var state = shared_load(lid, slot);
     for (var step = 0u; step < params.iterations_per_dispatch; step++) {
         if state.done != RUNNING {
             break;
@@ -309,11 +322,7 @@ fn iterate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index
             store_u(next_buffer, base + i, next);
             sums += vec4<f32>(mul(x_k, next), mul(x_j, next));
         }
-        let total = workgroup_sum(lid, sums);
-        if lid == 0u {
-            shared_state = judged(state, task, total);
-        }
-        state = workgroupUniformLoad(&shared_state);
+        state = broadcast(lid, judged(state, task, workgroup_sum(lid, sums)));
     }
     if lid == 0u {
         states[slot] = state;
@@ -346,10 +355,7 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
     let task = tasks[slot];
     let m = params.elements;
     let base = slot * m;
-    if lid == 0u {
-        shared_state = states[slot];
-    }
-    var state = workgroupUniformLoad(&shared_state);
+    var state = shared_load(lid, slot);
     if state.done == DONE {
         return;
     }
@@ -377,11 +383,7 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
         }
     }
     if fresh {
-        let total = workgroup_sum(lid, sums);
-        if lid == 0u {
-            shared_state = started(task, total);
-        }
-        state = workgroupUniformLoad(&shared_state);
+        state = broadcast(lid, started(task, workgroup_sum(lid, sums)));
     }
     for (var step = 0u; step < params.iterations_per_dispatch; step++) {
         if state.done != RUNNING {
@@ -396,11 +398,7 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
         } else {
             part = resident_pass(&u_1, &u_0, &x_k, &x_j, count, lambda, b_k, state.s_j);
         }
-        let total = workgroup_sum(lid, part);
-        if lid == 0u {
-            shared_state = judged(state, task, total);
-        }
-        state = workgroupUniformLoad(&shared_state);
+        state = broadcast(lid, judged(state, task, workgroup_sum(lid, part)));
     }
     // A stopped slot writes its phases; a running one parks its iterate for the next dispatch.
     for (var t = 0u; t < count; t++) {

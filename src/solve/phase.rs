@@ -28,24 +28,27 @@ pub fn optimize(
     kernels.phase_mm(links, &tasks, settings)
 }
 
-/// The phase task of device `dev` at a slot's `position` as the scheduling block poses it:
-/// from the slot's `current_phases` if `dev` is the `current` device it serves, else from
-/// co-phasing.
-fn candidate_task(
-    position: [f64; 3],
-    dev: usize,
-    current: usize,
-    current_phases: &[f64],
-) -> PhaseTask {
-    PhaseTask {
-        position,
-        device: dev,
-        init: if current == dev {
-            current_phases.to_vec()
-        } else {
-            Vec::new()
-        },
-    }
+/// The scheduling block's phase tasks for device `devices[n]` in each slot n: from the
+/// slot's current phases if that is the device it serves now, else from co-phasing.
+fn device_tasks(
+    positions: &[[f64; 3]],
+    devices: &[usize],
+    current: &[usize],
+    current_phases: &[Vec<f64>],
+) -> Vec<PhaseTask> {
+    positions
+        .iter()
+        .enumerate()
+        .map(|(i, q)| PhaseTask {
+            position: *q,
+            device: devices[i],
+            init: if current[i] == devices[i] {
+                current_phases[i].clone()
+            } else {
+                Vec::new()
+            },
+        })
+        .collect()
 }
 
 /// The phases optimized for every device in every slot: `result[k][n]`. This is what the
@@ -60,12 +63,9 @@ pub fn optimize_all_devices(
 ) -> Result<Vec<Vec<PhaseOutcome>>> {
     let k = links.devices.len();
     let n = positions.len();
-    let mut tasks = Vec::with_capacity(k * n);
-    for dev in 0..k {
-        for (i, q) in positions.iter().enumerate() {
-            tasks.push(candidate_task(*q, dev, current[i], &current_phases[i]));
-        }
-    }
+    let tasks: Vec<PhaseTask> = (0..k)
+        .flat_map(|dev| device_tasks(positions, &vec![dev; n], current, current_phases))
+        .collect();
     let mut out = kernels.phase_mm(links, &tasks, settings)?.into_iter();
     Ok((0..k).map(|_| out.by_ref().take(n).collect()).collect())
 }
@@ -80,13 +80,10 @@ pub fn all_device_ratios(
     current_phases: &[Vec<f64>],
     settings: &PhaseSettings,
 ) -> Result<Vec<Vec<f64>>> {
+    let n = positions.len();
     (0..links.devices.len())
         .map(|dev| {
-            let tasks: Vec<PhaseTask> = positions
-                .iter()
-                .enumerate()
-                .map(|(i, q)| candidate_task(*q, dev, current[i], &current_phases[i]))
-                .collect();
+            let tasks = device_tasks(positions, &vec![dev; n], current, current_phases);
             Ok(kernels
                 .phase_mm(links, &tasks, settings)?
                 .into_iter()
@@ -107,11 +104,7 @@ pub fn chosen_device_phases(
     current_phases: &[Vec<f64>],
     settings: &PhaseSettings,
 ) -> Result<Vec<Vec<f64>>> {
-    let tasks: Vec<PhaseTask> = positions
-        .iter()
-        .enumerate()
-        .map(|(i, q)| candidate_task(*q, chosen[i], current[i], &current_phases[i]))
-        .collect();
+    let tasks = device_tasks(positions, chosen, current, current_phases);
     Ok(kernels
         .phase_mm(links, &tasks, settings)?
         .into_iter()
