@@ -652,11 +652,6 @@ impl GpuKernels {
         }
     }
 
-    /// The phase kernel this adapter runs (for arrays a resident tier fits).
-    pub fn phase_kernel(&self) -> PhaseKernel {
-        self.context.phase_kernel
-    }
-
     /// The resident tier a phase update over `elements` elements runs on; `None`: it
     /// streams (a real GPU, or an array larger than every tier the adapter allows).
     pub fn resident_tier(&self, elements: usize) -> Option<ResidentTier> {

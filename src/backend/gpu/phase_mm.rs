@@ -38,8 +38,7 @@ const UPDATES_PER_DISPATCH: u32 = 1 << 22;
 const RESIDENT_UPDATES_PER_DISPATCH: u32 = 1 << 26;
 
 /// Which kernel runs the phase update.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PhaseKernel {
     /// `start`, `iterate`, `finish`: the iterate and both responses go through storage
     /// buffers every iteration, a few registers per invocation. For real GPUs.
@@ -62,7 +61,7 @@ impl PhaseKernel {
 
 /// One compiled size of `iterate_resident`: `workgroup_size` invocations holding up to
 /// `resident` elements each.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ResidentTier {
     pub workgroup_size: u32,
     pub resident: u32,
