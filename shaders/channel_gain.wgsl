@@ -2,8 +2,8 @@
 // jammer, all slots at once. Host side: `src/backend/gpu/channel_gain.rs`; the structs below
 // mirror `src/backend/gpu/layout.rs` field by field (tests/shaders.rs checks sizes and offsets).
 //
-// Units: every amplitude is divided by σ on the host, so `gains` holds g/σ² (O(1) numbers in
-// f32). The source–IRS responses are uploaded once per scenario divided by their RMS
+// Units: per slot and source the host scales the amplitudes so that the largest possible
+// channel |h_xu| + alpha·M is 1, so `gains` holds g·scale² ≤ 1 (never overflowing f32). The source–IRS responses are uploaded once per scenario divided by their RMS
 // magnitude (`source_irs`, unit-free); `SourceLink.alpha` carries the amplitudes back.
 // The IRS–UAV steering vector a(q[n]) is generated here from the geometry, with its phase in
 // 32-bit fixed-point turns so that no large argument ever reaches cos/sin (see `Steering`).
@@ -58,9 +58,10 @@ struct GainSlot {
     phased_elements: u32,
 }
 
-// Twin: layout::SourceLink. Per slot and source: the direct link h_xu/σ and the cascade
-// amplitude alpha = rms|h_xr| · (√ρ/D_ru) / σ, so that conj(h_xr[i]) h_ru[i] / σ =
-// alpha · conj(a_s[i]) a_u[i] with the uploaded a_s = h_xr / rms|h_xr|.
+// Twin: layout::SourceLink. Per slot and source, both times the host's scale: the direct
+// link h_xu and the cascade amplitude alpha = rms|h_xr| · (√ρ/D_ru), so that
+// conj(h_xr[i]) h_ru[i] · scale = alpha · conj(a_s[i]) a_u[i] with the uploaded
+// a_s = h_xr / rms|h_xr|.
 struct SourceLink {
     direct: vec2<f32>,
     alpha: f32,
@@ -77,7 +78,7 @@ struct SourceLink {
 // [slot][workgroup][source slot of all groups]: complex partial sums.
 @group(0) @binding(4) var<storage, read_write> partials: array<vec2<f32>>;
 @group(0) @binding(5) var<storage, read> links: array<SourceLink>;
-// g/σ² per [slot][source].
+// g·scale² per [slot][source].
 @group(0) @binding(6) var<storage, read_write> gains: array<f32>;
 
 var<workgroup> partial: array<vec4<f32>, WORKGROUP_SIZE>;

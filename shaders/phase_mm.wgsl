@@ -63,7 +63,8 @@ struct Steering {
     step_z_lo: u32,
 }
 
-// Twin: layout::PhaseTask. Everything σ-scaled and with the device at 1 W.
+// Twin: layout::PhaseTask. The device at 1 W; the numerator's amplitudes scaled so that the
+// largest possible is 1, the denominator's so that its largest value (noise included) is 1.
 struct PhaseTask {
     steering: Steering,
     // 1: start from `phases`, 0: co-phase with the direct link.
@@ -79,6 +80,9 @@ struct PhaseTask {
     gram_det: f32,
     // Where this task's a_k starts in `device_irs`.
     device_offset: u32,
+    // σ² in the denominator's scale, in (0, 1].
+    noise: f32,
+    _pad: u32,
 }
 
 // Twin: layout::SlotState. Carried across `iterate` dispatches.
@@ -158,8 +162,8 @@ fn lambda_max(norm_j: f32, norm_k: f32, gram_det: f32, eta: f32) -> f32 {
     return 0.5 * trace + sqrt(max(0.25 * trace * trace - det, 0.0));
 }
 
-fn ratio_of(s_k: vec2<f32>, s_j: vec2<f32>) -> f32 {
-    return norm_sqr(s_k) / (norm_sqr(s_j) + 1.0);
+fn ratio_of(s_k: vec2<f32>, s_j: vec2<f32>, noise: f32) -> f32 {
+    return norm_sqr(s_k) / (norm_sqr(s_j) + noise);
 }
 
 fn load_u(current: u32, index: u32) -> vec2<f32> {
@@ -197,7 +201,9 @@ fn start_iterate(task: PhaseTask, a_k: vec2<f32>, index: u32, i: u32) -> vec2<f3
     if task.has_init != 0u {
         return unit_from_turns(phases[index] + steering_turns(task.steering, i, params.elements_z));
     }
-    let toward_direct = task.c_k / max(length(task.c_k), 1e-30);
+    // A direct link too weak for f32 next to the cascade leaves any common phase optimal.
+    let c = length(task.c_k);
+    let toward_direct = select(vec2<f32>(1.0, 0.0), task.c_k / c, c > 0.0);
     let r = length(a_k);
     return select(toward_direct, mul(toward_direct, a_k / r), r > 0.0);
 }
@@ -207,7 +213,7 @@ fn started(task: PhaseTask, total: vec4<f32>) -> SlotState {
     var state: SlotState;
     state.s_k = task.c_k + total.xy;
     state.s_j = task.c_j + total.zw;
-    state.ratio = ratio_of(state.s_k, state.s_j);
+    state.ratio = ratio_of(state.s_k, state.s_j, task.noise);
     state.iterations = 0u;
     state.done = select(RUNNING, DONE, !(state.ratio > 0.0) || params.max_iterations == 0u);
     state.current = 0u;
@@ -230,7 +236,7 @@ fn judged(state: SlotState, task: PhaseTask, total: vec4<f32>) -> SlotState {
     var s = state;
     let nk = task.c_k + total.xy;
     let nj = task.c_j + total.zw;
-    let new_ratio = ratio_of(nk, nj);
+    let new_ratio = ratio_of(nk, nj, task.noise);
     s.iterations += 1u;
     if new_ratio < state.ratio {
         s.done = DONE; // rounding at a fixed point; keep the better iterate

@@ -38,9 +38,12 @@ pub enum GpuChoice {
     Hardware,
 }
 
+/// What `irs-uav bench` measures, and for how long.
 #[derive(Clone, Debug)]
 pub struct BenchOptions {
+    /// IRS sizes M to run (each shaped as square as M allows; default [`ELEMENTS`]).
     pub elements: Vec<usize>,
+    /// Slot counts N to run (default [`SLOTS`]).
     pub slots: Vec<usize>,
     /// MM iterations per slot of the phase benchmark.
     pub iterations: u32,
@@ -50,6 +53,7 @@ pub struct BenchOptions {
     pub cpu_max_element_slots: u64,
     /// Each measurement repeats until it has taken this long (at least once).
     pub min_time_s: f64,
+    /// Which GPU, if any, gets a column.
     pub gpu: GpuChoice,
     /// The GPU phase kernel; `None`: the adapter's own.
     pub phase_kernel: Option<PhaseKernel>,
@@ -90,17 +94,24 @@ pub struct Measurement {
     pub seconds: f64,
     /// Element-slot updates of one call.
     pub updates: f64,
+    /// Element-slot updates per second, `updates / seconds`.
     pub updates_per_s: f64,
 }
 
+/// One kernel at one size (M, N), with a measurement per backend column.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchRow {
     /// `channel_gain` or `phase_mm`.
     pub kernel: &'static str,
+    /// IRS elements M.
     pub elements: usize,
+    /// Slots N.
     pub slots: usize,
+    /// CPU kernels on a one-thread rayon pool (`None`: not run, see `note`).
     pub cpu_one_thread: Option<Measurement>,
+    /// CPU kernels on the global rayon pool, all threads (`None`: not run).
     pub cpu_all_threads: Option<Measurement>,
+    /// GPU kernels, upload and readback included (`None`: no GPU or not run).
     pub gpu: Option<Measurement>,
     /// Phase update only: the `iterate` dispatches alone, updates per second.
     pub gpu_iterate_updates_per_s: Option<f64>,
@@ -128,21 +139,33 @@ impl BenchRow {
     }
 }
 
+/// The host the benchmark ran on.
 #[derive(Clone, Debug, Serialize)]
 pub struct Machine {
+    /// CPU model name from `/proc/cpuinfo` (the architecture where that is unavailable).
     pub cpu: String,
+    /// Hardware threads available to the process.
     pub threads: usize,
+    /// Total memory from `/proc/meminfo`, in GiB (0 where unavailable).
     pub memory_gib: f64,
 }
 
+/// Everything one benchmark run measured, as printed by [`table`] or saved as JSON.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchReport {
+    /// The host.
     pub machine: Machine,
+    /// Description of the CPU columns (thread counts).
     pub cpu_backend: String,
+    /// Name of the GPU kernels that ran, if any.
     pub gpu_backend: Option<String>,
+    /// The GPU adapter's identity and limits, if a GPU ran.
     pub adapter: Option<AdapterSummary>,
+    /// Why there is no GPU column, if there is none.
     pub gpu_unavailable: Option<String>,
+    /// MM iterations per slot of the phase benchmark.
     pub iterations: u32,
+    /// One row per kernel and size, in run order.
     pub rows: Vec<BenchRow>,
 }
 
@@ -223,8 +246,37 @@ fn measurement(seconds: f64, updates: f64) -> Measurement {
     }
 }
 
+/// Refuses sizes outside what a solve accepts, before anything is allocated.
+fn check_sizes(options: &BenchOptions) -> Result<()> {
+    use crate::scenario::{MAX_ELEMENTS, MAX_SLOTS};
+    if let Some(&m) = options
+        .elements
+        .iter()
+        .find(|&&m| !(1..=MAX_ELEMENTS).contains(&m))
+    {
+        return Err(Error::invalid(
+            "--elements",
+            m,
+            format!("IRS sizes M in [1, {MAX_ELEMENTS}] (2^24)"),
+        ));
+    }
+    if let Some(&n) = options
+        .slots
+        .iter()
+        .find(|&&n| !(1..=MAX_SLOTS).contains(&n))
+    {
+        return Err(Error::invalid(
+            "--slots",
+            n,
+            format!("slot counts N in [1, {MAX_SLOTS}]"),
+        ));
+    }
+    Ok(())
+}
+
 /// Runs the benchmark; `progress` is told about each cell before it runs.
 pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<BenchReport> {
+    check_sizes(options)?;
     let one_thread = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
@@ -252,6 +304,7 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
     let mut rng = rand::rngs::StdRng::seed_from_u64(1);
     for &n in &options.slots {
         for &m in &options.elements {
+            // Both factors are checked above, so this product is at most 2^24 · 10^6.
             let work = (m as u64) * (n as u64);
             let skipped = |kernel| {
                 let note = format!(

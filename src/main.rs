@@ -24,9 +24,10 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Optimize trajectory, IRS phases, powers and schedule; print a summary and write
-    /// DIR/solution.json and DIR/trajectory.csv.
+    /// DIR/solution.json, DIR/trajectory.csv and the pictures (trajectory, slots).
     Solve(SolveArgs),
-    /// Print a scenario (a preset or a file, with overrides) as TOML.
+    /// Print a scenario (a preset or a file, with overrides) as TOML, or with --fields the
+    /// reference of every field.
     Scenario(ScenarioArgs),
     /// List the adapters wgpu sees (WGPU_BACKEND restricts them), with backend and type.
     Devices(DevicesArgs),
@@ -72,8 +73,12 @@ struct ScenarioArgs {
     /// A preset name or a TOML file.
     #[arg(value_name = "PRESET|FILE.toml", default_value = "paper-a")]
     scenario: String,
+    /// Override one scenario field (as for solve).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    /// Print every field's unit, allowed range and meaning (Markdown) instead.
+    #[arg(long)]
+    fields: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -133,19 +138,19 @@ struct BenchArgs {
     #[arg(long, value_enum, default_value = "gpu")]
     backend: BackendArg,
     /// IRS sizes M (default 150,1024,16384,262144,1048576).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     elements: Option<Vec<usize>>,
     /// Slot counts N (default 40,1000).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     slots: Option<Vec<usize>>,
     /// MM iterations per slot in the phase benchmark.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     iterations: Option<u32>,
     /// Skip cells with M·N above this.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     max_element_slots: Option<u64>,
     /// Skip the CPU columns of cells with M·N above this.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     cpu_max_element_slots: Option<u64>,
     /// The GPU phase kernel (default: the adapter's own, resident on CPU adapters such as
     /// lavapipe and streaming on real GPUs).
@@ -164,34 +169,78 @@ struct SolveArgs {
     #[arg(long, value_enum, default_value = "none")]
     baseline: BaselineArg,
     /// Seed of the random phases of --baseline random-phases.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     seed: u64,
     /// Compute backend for the data-parallel kernels.
     #[arg(long, value_enum, default_value = "cpu")]
     backend: BackendArg,
-    /// Directory for solution.json and trajectory.csv.
+    /// Directory for solution.json, trajectory.csv and the pictures (trajectory.png/svg,
+    /// slots.png/svg).
     #[arg(long, value_name = "DIR", default_value = "out")]
     out: PathBuf,
+    /// Do not draw trajectory.png/svg and slots.png/svg.
+    #[arg(long)]
+    no_plots: bool,
     /// Relative EE change below which the alternation stops.
-    #[arg(long, default_value_t = 1e-4)]
+    #[arg(long, default_value_t = 1e-4, allow_negative_numbers = true)]
     tolerance: f64,
     /// Cap on alternating iterations.
-    #[arg(long, default_value_t = 60)]
+    #[arg(long, default_value_t = 60, allow_negative_numbers = true)]
     max_iterations: usize,
 }
 
-fn load(spec: &str, overrides: &[String]) -> irs_uav::Result<Scenario> {
-    let base = if spec.ends_with(".toml") || std::path::Path::new(spec).is_file() {
-        let text = std::fs::read_to_string(spec).map_err(|e| Error::InvalidParameter {
+/// The scenario named by `--scenario` with the `--set` overrides applied, not yet validated
+/// (the caller applies its own flags first and validates the result once).
+fn load_unchecked(spec: &str, overrides: &[String]) -> irs_uav::Result<Scenario> {
+    let path = std::path::Path::new(spec);
+    let base = if path.is_dir() {
+        return Err(Error::InvalidParameter {
+            name: "--scenario".into(),
+            value: spec.to_string(),
+            allowed: "a preset (paper-a, paper-b) or a TOML file, not a directory".into(),
+        });
+    } else if path.is_file() {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::InvalidParameter {
             name: "--scenario".into(),
             value: format!("{spec} ({e})"),
             allowed: "a preset (paper-a, paper-b) or a readable TOML file".into(),
         })?;
-        Scenario::from_toml_str(&text)?
-    } else {
+        Scenario::parse_toml(&text).map_err(|e| match e {
+            Error::Parse(message) => Error::Parse(format!("{spec}: {message}")),
+            other => other,
+        })?
+    } else if irs_uav::scenario::PRESETS.contains(&spec) {
         Scenario::preset(spec)?
+    } else {
+        return Err(Error::InvalidParameter {
+            name: "--scenario".into(),
+            value: spec.to_string(),
+            allowed: format!(
+                "a preset ({}) or an existing TOML file; no file of that name exists",
+                irs_uav::scenario::PRESETS.join(", ")
+            ),
+        });
     };
-    base.with_overrides(overrides)
+    base.apply_overrides(overrides)
+}
+
+fn load(spec: &str, overrides: &[String]) -> irs_uav::Result<Scenario> {
+    let scenario = load_unchecked(spec, overrides)?;
+    scenario.validate()?;
+    Ok(scenario)
+}
+
+/// Fails before any work when `dir` cannot be created or written.
+fn check_writable(dir: &std::path::Path) -> irs_uav::Result<()> {
+    let io = |e: std::io::Error| Error::InvalidParameter {
+        name: "--out".into(),
+        value: format!("{} ({e})", dir.display()),
+        allowed: "a directory that can be created and written".into(),
+    };
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let probe = dir.join(".irs-uav-write-test");
+    std::fs::write(&probe, b"").map_err(io)?;
+    std::fs::remove_file(&probe).map_err(io)
 }
 
 /// Progress of a solve on a terminal: one line per alternating iteration.
@@ -204,11 +253,70 @@ fn print_iteration(r: &IterationRecord) {
     );
 }
 
-fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
-    let mut scenario = load(&args.source.scenario, &args.source.set)?;
+/// The summary of a solve on stdout: what was solved, the figures, and every file written.
+fn print_summary(
+    args: &SolveArgs,
+    scenario: &Scenario,
+    solution: &irs_uav::Solution,
+    written: &[PathBuf],
+) {
+    let m = &solution.metrics;
+    let mut name = args.source.scenario.clone();
+    for set in &args.source.set {
+        name.push_str(&format!(" --set {set}"));
+    }
     if args.no_irs {
+        name.push_str(" --no-irs");
+    }
+    let baseline = serde_json::to_value(solution.baseline)
+        .map(|v| match v {
+            serde_json::Value::String(s) => s,
+            other => other.to_string(),
+        })
+        .unwrap_or_default();
+    println!("scenario           {name}");
+    println!("baseline           {baseline}");
+    println!("backend            {}", solution.backend);
+    println!(
+        "size               N = {} slots, K = {} devices, M = {} IRS elements",
+        scenario.slots(),
+        scenario.devices(),
+        scenario.elements()
+    );
+    println!(
+        "energy efficiency  {:.4} kbit/J",
+        m.energy_efficiency_bits_per_j / 1e3
+    );
+    println!("throughput         {:.4} Mbit", m.throughput_bits / 1e6);
+    println!("energy             {:.2} J", m.energy_j);
+    println!(
+        "flight length      {:.2} m",
+        solution.design.flight_length_m()
+    );
+    println!("iterations         {}", solution.history.len() - 1);
+    println!("wall time          {:.3} s", solution.wall_time_s);
+    println!("status             {:?}", solution.status);
+    for (i, path) in written.iter().enumerate() {
+        let label = if i == 0 { "wrote" } else { "" };
+        println!("{label:<18} {}", path.display());
+    }
+}
+
+fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
+    let mut scenario = load_unchecked(&args.source.scenario, &args.source.set)?;
+    if args.no_irs {
+        if let BaselineArg::RandomPhases = args.baseline {
+            return Err(Error::InvalidParameter {
+                name: "--baseline".into(),
+                value: "random-phases with --no-irs".into(),
+                allowed: "a baseline that applies without an IRS (none, straight): \
+                          there are no phases to randomize"
+                    .into(),
+            });
+        }
         scenario = scenario.without_irs();
     }
+    scenario.validate()?;
     if !(args.tolerance.is_finite() && args.tolerance >= 0.0) {
         return Err(Error::InvalidParameter {
             name: "--tolerance".into(),
@@ -216,6 +324,7 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
             allowed: ">= 0".into(),
         });
     }
+    check_writable(&args.out)?;
     let kernels = backend::create(args.backend.kind())?;
     let options = SolveOptions {
         tolerance: args.tolerance,
@@ -230,27 +339,11 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
         ..SolveOptions::default()
     };
     let solution = irs_uav::solve(&scenario, kernels.as_ref(), &options)?;
-    output::write_solution(&args.out, &solution)?;
-    let m = &solution.metrics;
-    println!("backend            {}", solution.backend);
-    println!("IRS elements       {}", scenario.elements());
-    println!(
-        "energy efficiency  {:.4} kbit/J",
-        m.energy_efficiency_bits_per_j / 1e3
-    );
-    println!("throughput         {:.4} Mbit", m.throughput_bits / 1e6);
-    println!("energy             {:.2} J", m.energy_j);
-    println!(
-        "flight length      {:.2} m",
-        solution.design.flight_length_m()
-    );
-    println!("iterations         {}", solution.history.len() - 1);
-    println!("wall time          {:.3} s", solution.wall_time_s);
-    println!("status             {:?}", solution.status);
-    println!(
-        "wrote              {}",
-        args.out.join("solution.json").display()
-    );
+    let mut written = output::write_solution(&args.out, &solution)?;
+    if !args.no_plots {
+        written.extend(output::plots::write_solve_plots(&args.out, &solution)?);
+    }
+    print_summary(args, &scenario, &solution, &written);
     Ok(match solution.status {
         Status::Failed(msg) => {
             eprintln!("error: solver failed: {msg} (best feasible design written)");
@@ -351,6 +444,7 @@ fn run_reproduce(args: &ReproduceArgs) -> irs_uav::Result<ExitCode> {
         Some(name) => vec![Figure::parse(name)?],
         None => Figure::ALL.to_vec(),
     };
+    check_writable(&args.out)?;
     let kernels = backend::create(args.backend.kind())?;
     eprintln!("backend: {}", kernels.name());
     let started = std::time::Instant::now();
@@ -375,10 +469,37 @@ fn run_reproduce(args: &ReproduceArgs) -> irs_uav::Result<ExitCode> {
     })
 }
 
+/// The Vulkan loader and Mesa print `error: XDG_RUNTIME_DIR is invalid or not set` (twice)
+/// when it is unset, as on servers and in containers; they only need a private directory.
+/// Pointing it at one keeps real errors visible and that noise out.
+#[cfg(unix)]
+fn quiet_vulkan_loader() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
+        return;
+    }
+    let dir = std::env::temp_dir().join("irs-uav-runtime");
+    let made = std::fs::create_dir_all(&dir).is_ok() && {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).is_ok()
+    };
+    if made {
+        // SAFETY: called first thing in `main`, before any other thread exists.
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+    }
+}
+
+#[cfg(not(unix))]
+fn quiet_vulkan_loader() {}
+
 fn main() -> ExitCode {
+    quiet_vulkan_loader();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Solve(args) => run_solve(args),
+        Command::Scenario(args) if args.fields => {
+            print!("{}", irs_uav::scenario::rules::fields_markdown());
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Scenario(args) => load(&args.scenario, &args.set).map(|s| {
             print!("{}", s.to_toml_string());
             ExitCode::SUCCESS

@@ -13,8 +13,8 @@
 //! - the energy efficiency of a full `irs_uav::solve`: 0.1 % (the design path may differ in
 //!   accept/reject decisions taken on near-equal candidates).
 //!
-//! Without an adapter the tests print a notice and pass, unless IRS_UAV_REQUIRE_GPU=1, when
-//! they fail. On a machine without a GPU, Mesa's lavapipe (`mesa-vulkan-drivers`) is one.
+//! Without an adapter the tests are reported as ignored (this file has its own harness,
+//! libtest-mimic), unless IRS_UAV_REQUIRE_GPU=1, when they fail. On a machine without a GPU, Mesa's lavapipe (`mesa-vulkan-drivers`) is one.
 
 use std::io::Write;
 
@@ -32,22 +32,23 @@ const PHASE_SINR_DB: f64 = 0.01;
 const RATIO_RELATIVE: f64 = 1e-3;
 const EE_RELATIVE: f64 = 1e-3;
 
-fn gpu() -> Option<GpuKernels> {
+/// The adapter, or why there is none. With IRS_UAV_REQUIRE_GPU=1 a missing adapter fails
+/// the run instead of marking the tests ignored.
+fn gpu() -> Result<GpuKernels, String> {
     match GpuKernels::new() {
         Ok(kernels) => {
             eprintln!("GPU backend: {}", kernels.name());
-            Some(kernels)
+            Ok(kernels)
         }
         Err(e) => {
             if std::env::var("IRS_UAV_REQUIRE_GPU").is_ok_and(|v| v == "1") {
                 panic!("IRS_UAV_REQUIRE_GPU=1 but the GPU backend is unavailable: {e}");
             }
-            // Straight to stderr, past the test harness's capture: a skip must be seen.
             let _ = writeln!(
                 std::io::stderr(),
-                "NOTICE: skipping GPU equivalence test, no adapter: {e}"
+                "NOTICE: no GPU adapter ({e}); the GPU equivalence tests are ignored"
             );
-            None
+            Err(e.to_string())
         }
     }
 }
@@ -201,17 +202,15 @@ fn mixed_phases(
         .collect()
 }
 
-#[test]
-fn presets_agree_slot_by_slot() {
-    let Some(gpu) = gpu() else { return };
+fn presets_agree_slot_by_slot(gpu: &GpuKernels) {
     let mut rng = StdRng::seed_from_u64(3);
     for preset in irs_uav::scenario::PRESETS {
         let scenario = Scenario::preset(preset).unwrap();
         let (links, positions, tasks) = preset_case(&scenario, &mut rng);
         let phases = mixed_phases(&links, &tasks, &positions, &mut rng);
-        let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, &gpu).unwrap();
+        let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, gpu).unwrap();
         eprintln!("{preset}: worst SINR error {sinr:.2e}");
-        for (kernel, kernels) in &phase_kernels(&gpu) {
+        for (kernel, kernels) in &phase_kernels(gpu) {
             let settings = PhaseSettings::default();
             let (gap_db, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, kernels)
                 .unwrap_or_else(|e| panic!("{preset}, {kernel} kernel: {e}"));
@@ -220,6 +219,74 @@ fn presets_agree_slot_by_slot() {
                  reported-ratio error {ratio:.2e}"
             );
         }
+    }
+}
+
+/// The edges of the scenario ranges that stress f32: noise and ρ at both ends, the jammer
+/// at its strongest and weakest, powers at both ends. Same tolerances as on the presets;
+/// where f32 cannot resolve a slot (deep jammer nulls, `f32_range`), the backend computes it
+/// in f64 and the comparison holds all the same. Then full solves at the two hardest edges.
+fn range_edges_agree(gpu: &GpuKernels) {
+    let mut rng = StdRng::seed_from_u64(11);
+    let edges = [
+        "noise_dbm=-250",
+        "noise_dbm=100",
+        "ref_gain_db=30",
+        "ref_gain_db=-250",
+        "jammer_power_dbm=100",
+        "jammer_power_dbm=-200",
+        "max_power_dbm=100",
+        "avg_power_dbm=-100",
+    ];
+    for preset in irs_uav::scenario::PRESETS {
+        for edge in edges {
+            let scenario = Scenario::preset(preset)
+                .unwrap()
+                .with_overrides(&[edge])
+                .unwrap();
+            let (links, positions, tasks) = preset_case(&scenario, &mut rng);
+            let phases = mixed_phases(&links, &tasks, &positions, &mut rng);
+            let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, gpu)
+                .unwrap_or_else(|e| panic!("{preset}, {edge}: {e}"));
+            let (gap_db, ratio) =
+                compare_phases(&links, &tasks, &PhaseSettings::default(), &CpuKernels, gpu)
+                    .unwrap_or_else(|e| panic!("{preset}, {edge}: {e}"));
+            eprintln!(
+                "{preset}, {edge}: SINR error {sinr:.2e}, phase gap {gap_db:.2e} dB, ratio \
+                 error {ratio:.2e}"
+            );
+        }
+    }
+    // The f64 fallback is taken exactly where f32 cannot resolve the slots: never on the
+    // paper's presets, always with 250 dB of noise margin below a 30 dBm jammer.
+    let fallbacks = |overrides: &[&str]| {
+        let scenario = Scenario::preset("paper-b")
+            .unwrap()
+            .with_overrides(overrides)
+            .unwrap();
+        let before = gpu.f64_fallbacks();
+        let links = Links::new(&scenario);
+        let positions = Design::straight_line(&scenario)[1..].to_vec();
+        let phases = vec![Vec::new(); positions.len()];
+        gpu.channel_gains(&links, &positions, &phases).unwrap();
+        gpu.f64_fallbacks() - before
+    };
+    assert_eq!(fallbacks(&[]), 0, "the preset runs in f32");
+    assert_eq!(fallbacks(&["noise_dbm=-250"]), 40, "every slot falls back");
+    for (preset, edge) in [("paper-b", "ref_gain_db=30"), ("paper-a", "noise_dbm=-250")] {
+        let scenario = Scenario::preset(preset)
+            .unwrap()
+            .with_overrides(&[edge])
+            .unwrap();
+        let options = SolveOptions::default();
+        let a = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
+        let b = irs_uav::solve(&scenario, gpu, &options).unwrap();
+        let e = relative(
+            a.metrics.energy_efficiency_bits_per_j,
+            b.metrics.energy_efficiency_bits_per_j,
+        );
+        eprintln!("{preset}, {edge}: full-solve EE relative difference {e:.2e}");
+        assert!(e <= EE_RELATIVE, "{preset}, {edge}: EE differs by {e:.2e}");
     }
 }
 
@@ -291,9 +358,7 @@ fn random_case(seed: u64) -> Case {
     (links, positions, tasks, phases)
 }
 
-#[test]
-fn random_scenarios_agree() {
-    let Some(gpu) = gpu() else { return };
+fn random_scenarios_agree(gpu: &GpuKernels) {
     let (mut worst_sinr, mut worst_db, mut worst_ratio) = (0.0f64, 0.0f64, 0.0f64);
     let seeds = 0u64..24;
     for seed in seeds.clone() {
@@ -306,7 +371,7 @@ fn random_scenarios_agree() {
             positions.len(),
             links.devices.len()
         );
-        let sinr = compare_gains(&links, &positions, &random, &CpuKernels, &gpu)
+        let sinr = compare_gains(&links, &positions, &random, &CpuKernels, gpu)
             .unwrap_or_else(|e| panic!("{context}, random phases: {e}"));
         let optimized: Vec<Vec<f64>> = CpuKernels
             .phase_mm(&links, &tasks, &PhaseSettings::default())
@@ -314,11 +379,11 @@ fn random_scenarios_agree() {
             .into_iter()
             .map(|o| o.phases)
             .collect();
-        let sinr_opt = compare_gains(&links, &positions, &optimized, &CpuKernels, &gpu)
+        let sinr_opt = compare_gains(&links, &positions, &optimized, &CpuKernels, gpu)
             .unwrap_or_else(|e| panic!("{context}, optimized phases: {e}"));
         eprintln!("{context}: SINR error {sinr:.1e} (random), {sinr_opt:.1e} (optimized)");
         worst_sinr = worst_sinr.max(sinr).max(sinr_opt);
-        for (kernel, kernels) in &phase_kernels(&gpu) {
+        for (kernel, kernels) in &phase_kernels(gpu) {
             let (gap, ratio) = compare_phases(
                 &links,
                 &tasks,
@@ -339,14 +404,12 @@ fn random_scenarios_agree() {
     );
 }
 
-#[test]
-fn full_solves_agree_on_the_presets() {
-    let Some(gpu) = gpu() else { return };
+fn full_solves_agree_on_the_presets(gpu: &GpuKernels) {
     for preset in irs_uav::scenario::PRESETS {
         let scenario = Scenario::preset(preset).unwrap();
         let options = SolveOptions::default();
         let cpu = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
-        let on_gpu = irs_uav::solve(&scenario, &gpu, &options).unwrap();
+        let on_gpu = irs_uav::solve(&scenario, gpu, &options).unwrap();
         let a = cpu.metrics.energy_efficiency_bits_per_j;
         let b = on_gpu.metrics.energy_efficiency_bits_per_j;
         let e = relative(a, b);
@@ -362,7 +425,7 @@ fn full_solves_agree_on_the_presets() {
         // phases (what large K·N·M does) reproduces the kept ones exactly.
         let recomputed = irs_uav::solve(
             &scenario,
-            &gpu,
+            gpu,
             &SolveOptions {
                 candidate_phase_budget: 0,
                 ..SolveOptions::default()
@@ -378,9 +441,7 @@ fn full_solves_agree_on_the_presets() {
 
 /// The comparisons above can fail: the same GPU kernels fed a slightly wrong input (the UAV
 /// an eighth of a wavelength off in x, the jammer–IRS response scaled by 1 %) are caught.
-#[test]
-fn a_perturbed_kernel_input_fails_the_comparisons() {
-    let Some(gpu) = gpu() else { return };
+fn a_perturbed_kernel_input_fails_the_comparisons(gpu: &GpuKernels) {
     let scenario = Scenario::preset("paper-b").unwrap();
     let mut rng = StdRng::seed_from_u64(5);
     let (links, positions, tasks) = preset_case(&scenario, &mut rng);
@@ -434,7 +495,7 @@ fn a_perturbed_kernel_input_fails_the_comparisons() {
     }
 
     let shifted = Perturbed {
-        inner: &gpu,
+        inner: gpu,
         shift_m: scenario.wavelength_m / 8.0,
         jammer_scale: 1.0,
     };
@@ -443,7 +504,7 @@ fn a_perturbed_kernel_input_fails_the_comparisons() {
     eprintln!("λ/8 shift caught by the SINR comparison: {err}");
 
     let scaled = Perturbed {
-        inner: &gpu,
+        inner: gpu,
         shift_m: 0.0,
         jammer_scale: 1.01,
     };
@@ -458,15 +519,13 @@ fn a_perturbed_kernel_input_fails_the_comparisons() {
     eprintln!("1 % jammer response error caught by the phase comparison: {err}");
 
     // And the unperturbed kernels pass the same comparisons.
-    compare_gains(&links, &positions, &phases, &CpuKernels, &gpu).unwrap();
-    compare_phases(&links, &tasks, &PhaseSettings::default(), &CpuKernels, &gpu).unwrap();
+    compare_gains(&links, &positions, &phases, &CpuKernels, gpu).unwrap();
+    compare_phases(&links, &tasks, &PhaseSettings::default(), &CpuKernels, gpu).unwrap();
 }
 
 /// M = 2^20 elements: more than one slot per binding on lavapipe (128 MiB), so the phase
 /// update is chunked over slots; a few iterations only, to keep the test short.
-#[test]
-fn a_million_elements_run_chunked_and_agree() {
-    let Some(gpu) = gpu() else { return };
+fn a_million_elements_run_chunked_and_agree(gpu: &GpuKernels) {
     let mut scenario = Scenario::preset("paper-b").unwrap();
     scenario.irs_elements_x = 1024;
     scenario.irs_elements_z = 1024;
@@ -487,10 +546,10 @@ fn a_million_elements_run_chunked_and_agree() {
         max_iterations: 3,
         tolerance: 1e-7,
     };
-    let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, &gpu).unwrap();
+    let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, gpu).unwrap();
     let mut rng = StdRng::seed_from_u64(11);
     let phases = random_phases(&mut rng, positions.len(), links.elements());
-    let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, &gpu).unwrap();
+    let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, gpu).unwrap();
     eprintln!(
         "M = 2^20, N = {}: SINR error {sinr:.2e}, phase gap {gap:.2e} dB, ratio {ratio:.2e}",
         positions.len()
@@ -501,9 +560,7 @@ fn a_million_elements_run_chunked_and_agree() {
 /// split the channel gains into two element chunks and four slot chunks, and the phase
 /// update into per-device dispatches (the 11 responses no longer share one binding) of a
 /// few slots each.
-#[test]
-fn small_bindings_force_every_chunked_path() {
-    let Some(gpu) = gpu() else { return };
+fn small_bindings_force_every_chunked_path(gpu: &GpuKernels) {
     let small = gpu.with_binding_limit(512 * 1024);
     let mut scenario = Scenario::preset("paper-a").unwrap();
     scenario.irs_elements_x = 128;
@@ -536,7 +593,7 @@ fn small_bindings_force_every_chunked_path() {
         tolerance: 1e-7,
     };
     let phases = random_phases(&mut rng, positions.len(), links.elements());
-    for (what, kernels) in [("default bindings", &gpu), ("512 KiB bindings", &small)] {
+    for (what, kernels) in [("default bindings", gpu), ("512 KiB bindings", &small)] {
         let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, kernels)
             .unwrap_or_else(|e| panic!("{what}: {e}"));
         eprintln!(
@@ -555,9 +612,7 @@ fn small_bindings_force_every_chunked_path() {
 /// dispatch, each runs three iterations per dispatch, so the streaming kernel resumes from
 /// its stored state and the resident one parks and reloads its iterate (from either buffer)
 /// up to 16 times; some slots stop mid-way and must sit out the remaining dispatches.
-#[test]
-fn slots_resume_across_dispatches() {
-    let Some(gpu) = gpu() else { return };
+fn slots_resume_across_dispatches(gpu: &GpuKernels) {
     let mut scenario = Scenario::preset("paper-a").unwrap();
     scenario.irs_elements_x = 40;
     scenario.irs_elements_z = 25;
@@ -601,4 +656,55 @@ fn slots_resume_across_dispatches() {
         all.iter().any(|&i| i > 3 && i % 3 != 0) && all.iter().any(|&i| i > 6),
         "the case must stop slots mid-dispatch after several dispatches: {all:?}"
     );
+}
+
+/// One test, run against the adapter.
+type GpuTest = fn(&GpuKernels);
+
+/// A harness of its own (libtest-mimic), so that with no adapter every test is reported as
+/// ignored rather than passed.
+fn main() {
+    let args = libtest_mimic::Arguments::from_args();
+    let tests: Vec<(&str, GpuTest)> = vec![
+        ("presets_agree_slot_by_slot", presets_agree_slot_by_slot),
+        ("range_edges_agree", range_edges_agree),
+        ("random_scenarios_agree", random_scenarios_agree),
+        (
+            "full_solves_agree_on_the_presets",
+            full_solves_agree_on_the_presets,
+        ),
+        (
+            "a_perturbed_kernel_input_fails_the_comparisons",
+            a_perturbed_kernel_input_fails_the_comparisons,
+        ),
+        (
+            "a_million_elements_run_chunked_and_agree",
+            a_million_elements_run_chunked_and_agree,
+        ),
+        (
+            "small_bindings_force_every_chunked_path",
+            small_bindings_force_every_chunked_path,
+        ),
+        (
+            "slots_resume_across_dispatches",
+            slots_resume_across_dispatches,
+        ),
+    ];
+    let kernels = std::sync::Arc::new(gpu());
+    let trials = tests
+        .into_iter()
+        .map(|(name, test)| {
+            let kernels = kernels.clone();
+            let missing = kernels.is_err();
+            libtest_mimic::Trial::test(name, move || match kernels.as_ref() {
+                Ok(gpu) => {
+                    test(gpu);
+                    Ok(())
+                }
+                Err(e) => Err(format!("no adapter: {e}").into()),
+            })
+            .with_ignored_flag(missing)
+        })
+        .collect();
+    libtest_mimic::run(&args, trials).exit();
 }

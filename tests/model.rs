@@ -1,4 +1,4 @@
-//! The exact model against values computed by hand from MODEL.md.
+//! The exact model against values computed by hand from docs/model.md.
 
 use approx::assert_relative_eq;
 use irs_uav::Scenario;
@@ -8,7 +8,7 @@ use irs_uav::scenario::Propulsion;
 
 #[test]
 fn hover_power_is_168_48_w() {
-    // P(0) = P0 + P_i = 79.8563 + 88.6279 (MODEL.md: "Hover power is 168.48 W").
+    // P(0) = P0 + P_i = 79.8563 + 88.6279 (docs/model.md: hover power 168.48 W).
     let p = propulsion::power_w(&Propulsion::default(), 0.0);
     assert_relative_eq!(p, 168.4842, epsilon = 1e-9);
     assert_eq!(format!("{p:.2}"), "168.48");

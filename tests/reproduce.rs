@@ -89,11 +89,12 @@ fn a_failing_point_is_reported_and_the_others_finish() {
     assert_eq!(csv.lines().filter(|l| l.contains("failed")).count(), 1);
     let mut results = reproduce::Results::new();
     results.insert(Figure::Fig2, res);
-    let text = report::report(&results);
+    let text = report::report(&results, "gpu (f32, test adapter)");
     assert!(
         text.contains("## Failed points") && text.contains("slot_s"),
         "{text}"
     );
+    assert!(text.contains("Backend: gpu (f32, test adapter)"), "{text}");
 }
 
 #[test]

@@ -103,7 +103,7 @@ fn every_validation_error_names_its_field() {
         ("flight_time_s / slot_s", |s| s.slot_s = 0.3),
         ("flight_time_s / slot_s", |s| s.slot_s = 30.0), // N = 0
         ("flight_time_s / slot_s", |s| s.slot_s = 1e-6), // N too large
-        ("irs_elements_x * irs_elements_z", |s| {
+        ("irs_elements_x", |s| {
             s.irs_elements_x = u32::MAX;
             s.irs_elements_z = u32::MAX;
         }),
@@ -135,6 +135,36 @@ fn every_validation_error_names_its_field() {
         }),
         ("jammer_position", |s| s.jammer_position = s.irs_position),
         ("propulsion.air_density", |s| s.propulsion.air_density = 0.0),
+        // Ranges that keep the f64 model finite, and relations between fields.
+        ("noise_dbm", |s| s.noise_dbm = 1e308),
+        ("noise_dbm", |s| s.noise_dbm = -251.0),
+        ("ref_gain_db", |s| s.ref_gain_db = 800.0),
+        ("wavelength_m", |s| s.wavelength_m = 1e-310),
+        ("irs_spacing_m", |s| s.irs_spacing_m = 1e308),
+        ("max_power_dbm", |s| s.max_power_dbm = 639.0),
+        ("bandwidth_hz", |s| s.bandwidth_hz = 1e308),
+        ("max_speed_mps", |s| s.max_speed_mps = 1e-300),
+        ("start.x", |s| s.start[0] = 1e308),
+        ("device_positions[3].x", |s| s.device_positions[3][0] = -2e6),
+        ("propulsion.blade_profile_w", |s| {
+            s.propulsion.blade_profile_w = 1e308
+        }),
+        ("avg_power_dbm", |s| s.avg_power_dbm = s.max_power_dbm + 0.1),
+        ("device_positions", |s| {
+            s.device_positions = vec![[200.0, 100.0, 0.0]; 1025]
+        }),
+        ("N * M (slots times IRS elements)", |s| {
+            // N = 40 000, M = 2^14: 6.6e8 phase values
+            s.slot_s = 5e-4;
+            s.irs_elements_x = 1 << 7;
+            s.irs_elements_z = 1 << 7;
+        }),
+        ("(K + 1) * M (devices and jammer times IRS elements)", |s| {
+            s.slot_s = 20.0;
+            s.irs_elements_x = 1 << 12;
+            s.irs_elements_z = 1 << 12;
+            s.device_positions = vec![[200.0, 100.0, 0.0]; 16];
+        }),
         ("propulsion.tip_speed_mps", |s| {
             s.propulsion.tip_speed_mps = -3.0
         }),
@@ -152,4 +182,86 @@ fn every_validation_error_names_its_field() {
     s.irs_spacing_m = 0.0;
     s.irs_position[2] = 100.0;
     s.validate().unwrap();
+    // ... but it is written to solution.json, so it must still be a number (the fuzz test
+    // found NaN accepted here).
+    s.irs_spacing_m = f64::NAN;
+    assert_eq!(invalid(&s).0, "irs_spacing_m");
+}
+
+/// `docs/scenario-fields.md` is the table that validation reads, word for word.
+#[test]
+fn field_reference_is_the_validation_table() {
+    let generated = irs_uav::scenario::rules::fields_markdown();
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/scenario-fields.md");
+    let doc = std::fs::read_to_string(path).unwrap();
+    assert!(
+        doc.contains(&generated),
+        "docs/scenario-fields.md is stale: regenerate its table with \
+         `irs-uav scenario --fields`"
+    );
+    // Every field of the scenario has a rule.
+    let text = Scenario::preset("paper-a").unwrap().to_toml_string();
+    let table: toml::Table = toml::from_str(&text).unwrap();
+    for (key, value) in &table {
+        let keys: Vec<String> = match value.as_table() {
+            Some(sub) => sub.keys().map(|k| format!("{key}.{k}")).collect(),
+            None => vec![key.clone()],
+        };
+        for k in keys {
+            assert!(
+                irs_uav::scenario::RULES.iter().any(|r| r.key == k),
+                "no rule for {k}"
+            );
+        }
+    }
+}
+
+/// Each rule's bounds are accepted and a step past them is refused with the field named.
+#[test]
+fn every_rule_admits_its_bounds_and_refuses_beyond() {
+    use irs_uav::scenario::rules::Field;
+    let base = Scenario::preset("paper-a").unwrap();
+    for rule in irs_uav::scenario::RULES {
+        let value = |v: f64| match rule.field {
+            Field::Number(_) => format!("{v:e}"),
+            Field::Count(_) => format!("{}", v as i64),
+            // Only x moves, so the altitude and distance relations still hold.
+            Field::Point(get) => {
+                let p = get(&base);
+                format!("[{v:e}, {:e}, {:e}]", p[1], p[2])
+            }
+            Field::Points(get) => {
+                let p = get(&base)[0];
+                format!("[[{v:e}, {:e}, {:e}]]", p[1], p[2])
+            }
+        };
+        let beyond = [
+            rule.min - 1e-3 * rule.min.abs().max(1.0),
+            rule.max + 1e-3 * rule.max.abs().max(1.0),
+        ];
+        for v in beyond {
+            if matches!(rule.field, Field::Count(_)) && v < 0.0 {
+                continue; // a negative count is a type error (tested elsewhere)
+            }
+            let err = base
+                .with_overrides(&[format!("{}={}", rule.key, value(v))])
+                .unwrap_err();
+            assert!(
+                err.to_string().contains(rule.key),
+                "{}={v}: {err}",
+                rule.key
+            );
+        }
+        for v in [rule.min, rule.max] {
+            // At a bound the field itself is fine; another check may still refuse the
+            // scenario (e.g. N too large), but never by naming this field's range.
+            if let Err(e) = base.with_overrides(&[format!("{}={}", rule.key, value(v))]) {
+                assert!(
+                    !e.to_string().contains(&rule.allowed()),
+                    "{} at its bound {v}: {e}",
+                    rule.key
+                );
+            }
+        }
+    }
 }

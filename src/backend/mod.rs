@@ -12,7 +12,9 @@ use crate::model::{Gains, Links};
 /// One phase sub-problem: the slot's UAV position, the device to serve, and a start.
 #[derive(Clone, Debug)]
 pub struct PhaseTask {
+    /// The UAV's position in the slot (its end waypoint), in m.
     pub position: [f64; 3],
+    /// Index of the device whose SINR the phases maximize.
     pub device: usize,
     /// Starting phases (M entries), or empty to start from co-phasing with the direct link.
     pub init: Vec<f64>,
@@ -21,6 +23,7 @@ pub struct PhaseTask {
 /// Stopping rule of the per-slot Dinkelbach-MM iterations.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PhaseSettings {
+    /// Most Dinkelbach-MM iterations per slot (default 400).
     pub max_iterations: u32,
     /// Stop a slot once an iteration raises its SINR by less than this fraction.
     pub tolerance: f64,
@@ -38,9 +41,11 @@ impl Default for PhaseSettings {
 /// Result of one phase sub-problem.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PhaseOutcome {
+    /// The optimized phases θ_i in rad, one per IRS element (empty without an IRS).
     pub phases: Vec<f64>,
     /// g_k / (p_j g_j + σ²): the SINR per watt of device power.
     pub ratio: f64,
+    /// MM iterations run, counting a last one discarded because rounding lowered the SINR.
     pub iterations: u32,
 }
 
@@ -49,7 +54,7 @@ pub trait Kernels: Send + Sync {
     /// Human-readable name of the backend and adapter.
     fn name(&self) -> String;
 
-    /// g_k[n] for every device and g_j[n] for the jammer, the UAV at `positions[n]` with
+    /// `g_k[n]` for every device and `g_j[n]` for the jammer, the UAV at `positions[n]` with
     /// phases `phases[n]`.
     fn channel_gains(
         &self,

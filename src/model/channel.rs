@@ -1,4 +1,4 @@
-//! Line-of-sight channels, the IRS cascade, gains and SINR (MODEL.md, "Channels").
+//! Line-of-sight channels, the IRS cascade, gains and SINR (docs/model.md, "Channels").
 
 use num_complex::Complex64;
 
@@ -8,7 +8,9 @@ use crate::scenario::Scenario;
 /// Who transmits toward the UAV.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Source {
+    /// Device `k` (index into the scenario's device list).
     Device(usize),
+    /// The jammer.
     Jammer,
 }
 
@@ -16,27 +18,37 @@ pub enum Source {
 /// device–IRS and jammer–IRS responses (computed once per scenario), noise and jammer power.
 #[derive(Clone, Debug)]
 pub struct Links {
+    /// ρ, the linear channel power gain at 1 m.
     pub ref_gain: f64,
+    /// Carrier wavelength λ, in m.
     pub wavelength_m: f64,
+    /// The IRS array (reference point, size, spacing).
     pub irs: IrsArray,
+    /// Device positions q_k, in m.
     pub devices: Vec<[f64; 3]>,
+    /// Jammer position q_j, in m.
     pub jammer: [f64; 3],
     /// h_kr for each device k: √ρ / D_k · a(q_k), M entries.
     pub device_irs: Vec<Vec<Complex64>>,
     /// h_jr: √ρ / D_j · a(q_j).
     pub jammer_irs: Vec<Complex64>,
+    /// Noise power σ² at the UAV, in W.
     pub noise_w: f64,
+    /// Jammer transmit power p_j, in W.
     pub jammer_power_w: f64,
 }
 
-/// Gains of all slots: `device[k][n]` = g_k[n], `jammer[n]` = g_j[n].
+/// Gains of all slots: `device[k][n]` = `g_k[n]`, `jammer[n]` = `g_j[n]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Gains {
+    /// `g_k[n] = |h_k[n]|²`, the linear power gain, indexed by device then slot.
     pub device: Vec<Vec<f64>>,
+    /// `g_j[n]`, the jammer's linear power gain per slot.
     pub jammer: Vec<f64>,
 }
 
 impl Links {
+    /// Builds the links of `scenario`, computing the source–IRS responses once.
     pub fn new(scenario: &Scenario) -> Links {
         let irs = IrsArray {
             position: scenario.irs_position,
@@ -68,10 +80,12 @@ impl Links {
         }
     }
 
+    /// Number of IRS elements M (0 without an IRS).
     pub fn elements(&self) -> usize {
         self.irs.elements()
     }
 
+    /// The position of `source`, in m.
     pub fn position(&self, source: Source) -> &[f64; 3] {
         match source {
             Source::Device(k) => &self.devices[k],
@@ -106,15 +120,16 @@ impl Links {
         out.iter_mut().for_each(|x| *x *= amplitude);
     }
 
-    /// The per-element cascade b[i] = conj(h_xr[i]) · h_ru[i]; the cascaded term is
-    /// Σ_i e^{jθ_i} b[i].
+    /// The per-element cascade `b[i] = conj(h_xr[i]) · h_ru[i]`; the cascaded term is
+    /// `Σ_i e^{jθ_i} b[i]`.
     pub fn cascade(&self, source: Source, irs_uav: &[Complex64], out: &mut [Complex64]) {
         for ((o, h_xr), h_ru) in out.iter_mut().zip(self.source_irs(source)).zip(irs_uav) {
             *o = h_xr.conj() * h_ru;
         }
     }
 
-    /// The total channel h_xu + Σ_i conj(h_xr[i]) e^{jθ_i} h_ru[i], given h_ru.
+    /// The total channel `h_xu + Σ_i conj(h_xr[i]) e^{jθ_i} h_ru[i]`, given h_ru; phases
+    /// missing from `phases` (e.g. an empty vector) drop their elements' reflected paths.
     pub fn total_channel(
         &self,
         source: Source,

@@ -7,20 +7,27 @@ pub use crate::scenario::distance;
 /// The IRS: a uniform planar array in the x–z plane, element i = i_x · M_z + i_z.
 #[derive(Clone, Debug)]
 pub struct IrsArray {
+    /// Reference point q_r (element (0, 0), a corner of the array), in m.
     pub position: [f64; 3],
+    /// Elements along x, M_x.
     pub elements_x: usize,
+    /// Elements along z, M_z.
     pub elements_z: usize,
+    /// Element spacing d, in m.
     pub spacing_m: f64,
+    /// Carrier wavelength λ, in m.
     pub wavelength_m: f64,
 }
 
 impl IrsArray {
+    /// Number of elements M = M_x · M_z (0 means no IRS).
     pub fn elements(&self) -> usize {
         self.elements_x * self.elements_z
     }
 
-    /// Distance to `p` and the steering vector a(p) (MODEL.md, "Geometry of the IRS"):
-    /// a(p)[i] = exp(−j2πD/λ) · exp(−j2πd(i_x φ_x + i_z φ_z)/λ).
+    /// Distance to `p` and the steering vector a(p) (docs/model.md, "Element indexing and the far-field response"):
+    /// `a(p)[i] = exp(−j2πD/λ) · exp(−j2πd(i_x φ_x + i_z φ_z)/λ)`, written into `out`
+    /// (M entries); returns D = ‖p − q_r‖ in m.
     pub fn response(&self, p: &[f64; 3], out: &mut [Complex64]) -> f64 {
         debug_assert_eq!(out.len(), self.elements());
         let r = &self.position;

@@ -19,23 +19,32 @@ pub struct Design {
     pub irs_phases_rad: Vec<Vec<f64>>,
 }
 
+/// The figures of merit of a design, always from the exact f64 model.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
+    /// Energy efficiency EE = `throughput_bits / energy_j`, in bit/J (the CLI prints kbit/J).
     pub energy_efficiency_bits_per_j: f64,
+    /// Bits collected over the whole flight, `Σ_n Δt B log2(1 + SINR[n])`.
     pub throughput_bits: f64,
+    /// Propulsion energy of the flight, `Δt Σ_n P(v[n])`, in J (communication energy is
+    /// not counted).
     pub energy_j: f64,
 }
 
 /// Metrics plus the per-slot figures they come from.
 #[derive(Clone, Debug)]
 pub struct Evaluation {
+    /// EE, throughput and energy of the design.
     pub metrics: Metrics,
+    /// SINR of the device served in each of the N slots (linear, not dB).
     pub sinr: Vec<f64>,
+    /// Bits collected in each of the N slots.
     pub slot_bits: Vec<f64>,
 }
 
 impl Design {
-    /// Straight flight from start to end at constant speed, no device scheduled power yet.
+    /// The N+1 waypoints of the straight flight from start to end at constant speed (the
+    /// driver's initial trajectory).
     pub fn straight_line(scenario: &Scenario) -> Vec<[f64; 3]> {
         let n = scenario.slots();
         (0..=n)
@@ -48,7 +57,8 @@ impl Design {
             .collect()
     }
 
-    /// Horizontal flight length Σ ‖q[n] − q[n−1]‖ in m.
+    /// Flight length `Σ_n ‖q[n] − q[n−1]‖` in m (3-D distances; horizontal, since every
+    /// waypoint is at the altitude).
     pub fn flight_length_m(&self) -> f64 {
         self.trajectory
             .windows(2)

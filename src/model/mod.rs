@@ -1,6 +1,7 @@
-//! The exact f64 physics of MODEL.md: the single source of truth for every reported figure.
+//! The exact f64 physics of the model (`docs/model.md`): the single source of truth for every reported figure.
 
 pub mod channel;
+pub mod feasibility;
 pub mod geometry;
 pub mod metrics;
 pub mod propulsion;

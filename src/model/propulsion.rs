@@ -1,4 +1,4 @@
-//! Rotary-wing propulsion power P(v) and flight energy (MODEL.md; Zeng, Xu and Zhang 2019).
+//! Rotary-wing propulsion power P(v) and flight energy (docs/model.md; Zeng, Xu and Zhang 2019).
 
 use crate::scenario::Propulsion;
 
@@ -23,7 +23,7 @@ pub fn power_w(p: &Propulsion, speed_mps: f64) -> f64 {
         + parasite_coefficient(p) * v2 * speed_mps
 }
 
-/// Speeds of the N slots of a trajectory of N+1 waypoints: v[n] = ‖q[n] − q[n−1]‖/Δt.
+/// Speeds of the N slots of a trajectory of N+1 waypoints, `v[n] = ‖q[n] − q[n−1]‖/Δt`, in m/s.
 pub fn speeds_mps(trajectory: &[[f64; 3]], slot_s: f64) -> Vec<f64> {
     trajectory
         .windows(2)
@@ -31,7 +31,7 @@ pub fn speeds_mps(trajectory: &[[f64; 3]], slot_s: f64) -> Vec<f64> {
         .collect()
 }
 
-/// E = Δt Σ_n P(v[n]) in J.
+/// Propulsion energy of the flight, `E = Δt Σ_n P(v[n])`, in J.
 pub fn flight_energy_j(p: &Propulsion, trajectory: &[[f64; 3]], slot_s: f64) -> f64 {
     speeds_mps(trajectory, slot_s)
         .into_iter()

@@ -1,6 +1,8 @@
 //! What a solve writes: `solution.json` (the interface other tools read) and
 //! `trajectory.csv`.
 
+pub mod plots;
+
 use std::path::Path;
 
 use serde_json::json;
@@ -68,10 +70,36 @@ pub fn write_atomic(path: &Path, contents: &str) -> Result<()> {
     std::fs::rename(&tmp, path).map_err(io)
 }
 
-/// Writes `solution.json` and `trajectory.csv` into `dir`.
-pub fn write_solution(dir: &Path, solution: &Solution) -> Result<()> {
-    let text = serde_json::to_string_pretty(&solution_json(solution))
-        .expect("a solution always serializes");
-    write_atomic(&dir.join("solution.json"), &text)?;
-    write_atomic(&dir.join("trajectory.csv"), &trajectory_csv(solution))
+/// The path of the first `null` in `value` (serde_json writes NaN and inf as null; a
+/// solution file never holds one).
+pub fn first_null(value: &serde_json::Value) -> Option<String> {
+    use serde_json::Value;
+    match value {
+        Value::Null => Some(String::new()),
+        Value::Array(items) => items
+            .iter()
+            .enumerate()
+            .find_map(|(i, v)| first_null(v).map(|p| format!("[{i}]{p}"))),
+        Value::Object(map) => map
+            .iter()
+            .find_map(|(k, v)| first_null(v).map(|p| format!(".{k}{p}"))),
+        _ => None,
+    }
+}
+
+/// Writes `solution.json` and `trajectory.csv` into `dir`; returns their paths.
+pub fn write_solution(dir: &Path, solution: &Solution) -> Result<Vec<std::path::PathBuf>> {
+    let value = solution_json(solution);
+    if let Some(path) = first_null(&value) {
+        return Err(Error::NotFinite {
+            stage: "solution.json",
+            what: format!("`{path}` is not a finite number"),
+        });
+    }
+    let text = serde_json::to_string_pretty(&value).expect("a solution always serializes");
+    let json = dir.join("solution.json");
+    let csv = dir.join("trajectory.csv");
+    write_atomic(&json, &text)?;
+    write_atomic(&csv, &trajectory_csv(solution))?;
+    Ok(vec![json, csv])
 }

@@ -1,5 +1,5 @@
 //! `irs-uav reproduce`: every numerical result of the paper recomputed on the scenario of
-//! MODEL.md, as sweeps of full solves.
+//! the model document (`docs/model.md`), as sweeps of full solves.
 //!
 //! Each sweep point is one solve. Points run in parallel (rayon) and each result is appended
 //! to `OUT/.cache/<sweep>.jsonl` as soon as it is known, so an interrupted run resumes where
@@ -28,15 +28,21 @@ use crate::solve::{SolveOptions, Status, solve};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Figure {
+    /// Fig. 2: the optimized trajectories of both setups, with and without the IRS.
     Fig2,
+    /// Fig. 3: EE against the jammer power p_j (20 to 40 dBm).
     Fig3,
+    /// Fig. 4: EE against the number of IRS elements M (30 to 400).
     Fig4,
+    /// Fig. 5: EE against the average device power p̄ (10 to 30 dBm).
     Fig5,
 }
 
 impl Figure {
+    /// Every figure, in run order.
     pub const ALL: [Figure; 4] = [Figure::Fig2, Figure::Fig3, Figure::Fig4, Figure::Fig5];
 
+    /// The figure's name (`fig2` … `fig5`), as `--only` takes it and the cache files use it.
     pub fn name(self) -> &'static str {
         match self {
             Figure::Fig2 => "fig2",
@@ -46,6 +52,7 @@ impl Figure {
         }
     }
 
+    /// The figure called `name` (see [`Figure::name`]); any other name is invalid input.
     pub fn parse(name: &str) -> Result<Figure> {
         Figure::ALL
             .into_iter()
@@ -63,18 +70,25 @@ impl Figure {
 /// point.
 #[derive(Clone, Debug)]
 pub struct Point {
+    /// The jammer setup: `'a'` (remote, `paper-a`) or `'b'` (local, `paper-b`).
     pub setup: char,
+    /// Whether the scenario has its IRS (false: the "w/o IRS" benchmark).
     pub irs: bool,
+    /// The x-axis value: p_j in dBm (Fig. 3), M (Fig. 4; 0 without IRS), p̄ in dBm (Fig. 5),
+    /// 0 for Fig. 2.
     pub x: f64,
+    /// The point's scenario, or the message of the error that prevented building it.
     pub scenario: std::result::Result<Scenario, String>,
 }
 
 impl Point {
+    /// The point's identity in the cache, `<setup>-<curve>-<x>` (e.g. `a-irs-22.5`).
     pub fn key(&self) -> String {
         format!("{}-{}-{}", self.setup, curve_name(self.irs), self.x)
     }
 }
 
+/// The curve's name in keys and CSV files: `irs` or `no-irs`.
 pub fn curve_name(irs: bool) -> &'static str {
     if irs { "irs" } else { "no-irs" }
 }
@@ -82,20 +96,32 @@ pub fn curve_name(irs: bool) -> &'static str {
 /// What one point produced (or why it failed).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PointResult {
+    /// The point's [`Point::key`].
     pub key: String,
+    /// The jammer setup, `'a'` or `'b'`.
     pub setup: char,
+    /// Whether the scenario had its IRS.
     pub irs: bool,
+    /// The x-axis value (see [`Point::x`]).
     pub x: f64,
+    /// Why the point failed (scenario, solver error or a "failed" status), `None` if it did not.
     pub error: Option<String>,
+    /// EE of the solution, in bit/J (NaN if the solve returned an error).
     pub energy_efficiency_bits_per_j: f64,
+    /// Throughput of the solution, in bits (NaN on error).
     pub throughput_bits: f64,
+    /// Propulsion energy of the solution, in J (NaN on error).
     pub energy_j: f64,
+    /// Length of the optimized trajectory, in m (NaN on error).
     pub flight_length_m: f64,
+    /// The N+1 waypoints of the solution, in m (empty on error).
     pub trajectory: Vec<[f64; 3]>,
+    /// EE after each iteration, in bit/J, starting with the initial design.
     pub history_ee: Vec<f64>,
 }
 
 impl PointResult {
+    /// True if the point has no error.
     pub fn ok(&self) -> bool {
         self.error.is_none()
     }
@@ -113,7 +139,7 @@ fn variant(setup: char, irs: bool, overrides: &[String]) -> std::result::Result<
     Ok(if irs { s } else { s.without_irs() })
 }
 
-/// The sweep points of a figure (MODEL.md's errata fix the ranges).
+/// The sweep points of a figure (the ranges of `docs/model.md`, "The paper's scenario").
 pub fn points(figure: Figure) -> Vec<Point> {
     let mut out = Vec::new();
     let four = |x: f64, overrides: Vec<String>, out: &mut Vec<Point>| {
@@ -174,9 +200,13 @@ pub fn points(figure: Figure) -> Vec<Point> {
 /// How a sweep runs.
 #[derive(Clone, Debug)]
 pub struct RunOptions {
+    /// Output directory for the CSV, PNG, SVG files, `REPORT.md` and `.cache/`.
     pub out: PathBuf,
+    /// Reuse the successful points already in `OUT/.cache/` instead of solving them again.
     pub resume: bool,
+    /// Options of every point's solve.
     pub solve: SolveOptions,
+    /// Show a progress bar on the terminal.
     pub progress: bool,
     /// Stop after this many new points (a stand-in for an interruption, for tests).
     pub stop_after: Option<usize>,
@@ -288,7 +318,13 @@ pub fn run_sweep(
         Some(n) => todo.into_iter().take(n).collect(),
         None => todo,
     };
-    let complete = done.len() + todo.len() == points.len();
+    // Only the cache lines of this sweep's points count: stale keys from another point set
+    // must not make a finished sweep look incomplete, or an unfinished one complete.
+    let cached = points
+        .iter()
+        .filter(|p| done.contains_key(&p.key()))
+        .count();
+    let complete = cached + todo.len() == points.len();
     let bar = if options.progress {
         let bar = ProgressBar::new(todo.len() as u64);
         bar.set_style(
@@ -373,7 +409,7 @@ pub fn reproduce_points(
             results.insert(figure, res);
         }
     }
-    let text = report::report(&results);
+    let text = report::report(&results, &kernels.name());
     write_atomic(&options.out.join("REPORT.md"), &text)?;
     Ok((results, failed))
 }

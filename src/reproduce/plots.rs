@@ -114,6 +114,21 @@ fn line_chart<DB: DrawingBackend>(
     Ok(())
 }
 
+/// Registers the embedded DejaVu Sans as plotters' "sans-serif" once per process, so that
+/// drawing text needs no system font library (plotters' `ab_glyph` path).
+fn register_fonts() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // The font is a valid TrueType file shipped inside the `dejavu` crate, so this
+        // cannot fail at run time; a failure would show as missing text, not a crash.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+    });
+}
+
 fn finish(tmp: PathBuf, path: PathBuf) -> Result<()> {
     std::fs::rename(&tmp, &path).map_err(|source| Error::Io {
         path: path.display().to_string(),
@@ -133,6 +148,7 @@ fn plot_error(path: &Path, e: impl std::fmt::Display) -> Error {
 macro_rules! render_both {
     ($stem:expr, $size:expr, |$area:ident| $body:expr) => {{
         let stem: &Path = $stem;
+        register_fonts();
         if let Some(dir) = stem.parent() {
             std::fs::create_dir_all(dir).map_err(|source| Error::Io {
                 path: dir.display().to_string(),
@@ -182,6 +198,8 @@ fn four_curves(res: &[PointResult], value: impl Fn(&PointResult) -> f64) -> Vec<
     out
 }
 
+/// Fig. 3: throughput (Mbit), energy (J) and EE (kbit/J) against p_j, three panels, written
+/// to `stem`.png and `stem`.svg.
 pub fn fig3(res: &[PointResult], stem: &Path) -> Result<()> {
     let thr = four_curves(res, |r| r.throughput_bits / 1e6);
     let energy = four_curves(res, |r| r.energy_j);
@@ -219,6 +237,8 @@ pub fn fig3(res: &[PointResult], stem: &Path) -> Result<()> {
     })
 }
 
+/// Fig. 4: EE (kbit/J) against M for both setups, the "w/o IRS" results as dashed
+/// reference levels, written to `stem`.png and `stem`.svg.
 pub fn fig4(res: &[PointResult], stem: &Path) -> Result<()> {
     let mut series = Vec::new();
     let (m0, m1) = res
@@ -256,6 +276,7 @@ pub fn fig4(res: &[PointResult], stem: &Path) -> Result<()> {
     ))
 }
 
+/// Fig. 5: EE (kbit/J) against p̄, written to `stem`.png and `stem`.svg.
 pub fn fig5(res: &[PointResult], stem: &Path) -> Result<()> {
     let series = four_curves(res, |r| r.energy_efficiency_bits_per_j / 1e3);
     render_both!(stem, SIZE, |root| line_chart(
@@ -268,6 +289,8 @@ pub fn fig5(res: &[PointResult], stem: &Path) -> Result<()> {
     ))
 }
 
+/// EE (kbit/J) against iteration for each successful Fig. 2 solve, written to `stem`.png and
+/// `stem`.svg.
 pub fn convergence(res: &[PointResult], stem: &Path) -> Result<()> {
     let series: Vec<Series> = res
         .iter()
@@ -371,6 +394,8 @@ fn draw_trajectories<DB: DrawingBackend>(
     Ok(())
 }
 
+/// Fig. 2: the optimized trajectories (x–y plane) with the devices, jammers and IRS, written
+/// to `stem`.png and `stem`.svg.
 pub fn trajectories(res: &[PointResult], stem: &Path) -> Result<()> {
     render_both!(stem, SIZE, |root| draw_trajectories(&root, res))
 }

@@ -191,11 +191,13 @@ fn increasing(curve: &[(f64, f64)]) -> bool {
 }
 
 /// REPORT.md: every table and claim for the figures present in `results`.
-pub fn report(results: &Results) -> String {
-    let mut out = String::from(
-        "# Reproduction report\n\nRecomputed by `irs-uav reproduce` on the scenario of \
-         `shared/MODEL.md` (CPU backend unless stated). EE in kbit/J. Each claim of the paper \
-         is checked against the numbers below; a mismatch is stated plainly.\n\n",
+pub fn report(results: &Results, backend: &str) -> String {
+    let mut out = format!(
+        "# Reproduction report\n\nRecomputed by `irs-uav reproduce` on the paper's scenario \
+         (`docs/model.md`). Backend: {backend} (points resumed from an earlier run's cache \
+         were solved by that run); every figure is evaluated on the exact f64 model. EE in \
+         kbit/J. Each claim of the paper is checked against the numbers below; a mismatch is \
+         stated plainly.\n\n",
     );
     if let Some(res) = results.get(&Figure::Fig2) {
         out.push_str("## Fig. 2: trajectories\n\n![trajectories](fig2_trajectories.png)\n\n");

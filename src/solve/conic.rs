@@ -13,11 +13,14 @@ use crate::error::{Error, Result};
 /// An affine expression c + Σ a_i x_i.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Affine {
+    /// The constant c.
     pub constant: f64,
+    /// The terms as (variable index i, coefficient a_i); an index may repeat (the entries add).
     pub terms: Vec<(usize, f64)>,
 }
 
 impl Affine {
+    /// The constant expression `c`.
     pub fn constant(c: f64) -> Affine {
         Affine {
             constant: c,
@@ -25,6 +28,7 @@ impl Affine {
         }
     }
 
+    /// The single term `a · x_i`.
     pub fn var(i: usize, a: f64) -> Affine {
         Affine {
             constant: 0.0,
@@ -32,6 +36,7 @@ impl Affine {
         }
     }
 
+    /// Adds the term `a · x_i` in place (a zero coefficient is skipped).
     pub fn add(&mut self, i: usize, a: f64) -> &mut Affine {
         if a != 0.0 {
             self.terms.push((i, a));
@@ -39,6 +44,7 @@ impl Affine {
         self
     }
 
+    /// Builder form of [`Affine::add`]: the expression plus `a · x_i`.
     pub fn with(mut self, i: usize, a: f64) -> Affine {
         self.add(i, a);
         self
@@ -56,6 +62,7 @@ pub struct ConicProblem {
 }
 
 impl ConicProblem {
+    /// An empty problem over `vars` variables (zero objective, no constraints).
     pub fn new(vars: usize) -> ConicProblem {
         ConicProblem {
             vars,
@@ -66,12 +73,14 @@ impl ConicProblem {
         }
     }
 
+    /// Appends one variable and returns its index.
     pub fn add_var(&mut self) -> usize {
         self.vars += 1;
         self.linear.push(0.0);
         self.vars - 1
     }
 
+    /// Adds `c · x_i` to the objective.
     pub fn add_linear(&mut self, i: usize, c: f64) {
         self.linear[i] += c;
     }
@@ -81,6 +90,7 @@ impl ConicProblem {
         self.quadratic.push((i, i, 2.0 * c));
     }
 
+    /// Constrains the affine `rows`, in order, to lie in `cone` (one row per cone dimension).
     pub fn add_cone(&mut self, cone: SupportedConeT<f64>, rows: Vec<Affine>) {
         debug_assert_eq!(cone_dim(&cone), rows.len());
         self.cones.push(cone);

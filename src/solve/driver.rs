@@ -11,6 +11,7 @@ use super::trajectory::{self, DinkelbachSettings};
 use super::{phase, power, schedule};
 use crate::backend::{Kernels, PhaseSettings};
 use crate::error::{Error, Result};
+use crate::model::feasibility;
 use crate::model::metrics::{self, Design, Evaluation, Metrics};
 use crate::model::{Gains, Links};
 use crate::scenario::Scenario;
@@ -24,16 +25,25 @@ pub enum Baseline {
     /// Straight flight at constant speed; phases, powers and schedule optimized.
     StraightLine,
     /// Optimized trajectory, powers and schedule with fixed random IRS phases.
-    RandomPhases { seed: u64 },
+    RandomPhases {
+        /// Seed of the generator that draws the phases, uniformly in `[0, 2π)`.
+        seed: u64,
+    },
 }
 
+/// Settings of [`solve`]; [`SolveOptions::default`] gives the values of `docs/model.md`.
 #[derive(Clone, Debug)]
 pub struct SolveOptions {
-    /// Stop when the relative EE change of an iteration falls below this.
+    /// Converged after two consecutive iterations whose relative EE change is at most this
+    /// (default 1e-4).
     pub tolerance: f64,
+    /// Most iterations of the alternating loop, not counting the initial design (default 60).
     pub max_iterations: usize,
+    /// Stopping rule of the per-slot Dinkelbach-MM phase iterations.
     pub phase: PhaseSettings,
+    /// Dinkelbach steps of the trajectory block's SCA sub-problem.
     pub dinkelbach: DinkelbachSettings,
+    /// The full method, or one of the baselines it is compared with.
     pub baseline: Baseline,
     /// Trust-region radius of the first trajectory step (default: one slot at V_max).
     pub initial_trust_radius_m: Option<f64>,
@@ -64,35 +74,55 @@ impl Default for SolveOptions {
     }
 }
 
+/// The state of the design after one iteration of the alternating loop.
 #[derive(Clone, Debug, Serialize)]
 pub struct IterationRecord {
+    /// Iteration number; 0 is the initial design (straight line, first schedule).
     pub iteration: usize,
+    /// EE of the kept design, in bit/J, from the backend's gains (f32 on the GPU; only
+    /// [`Solution::metrics`] is recomputed in f64).
     pub energy_efficiency_bits_per_j: f64,
+    /// Throughput of the kept design, in bits.
     pub throughput_bits: f64,
+    /// Propulsion energy of the kept design, in J.
     pub energy_j: f64,
+    /// Trust-region radius for the next trajectory step, in m.
     pub trust_radius_m: f64,
     /// The blocks whose result was kept this iteration.
     pub accepted: Vec<&'static str>,
 }
 
+/// How the alternating loop ended.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", content = "message", rename_all = "kebab-case")]
 pub enum Status {
+    /// Two consecutive iterations changed the EE by at most the tolerance.
     Converged,
+    /// [`SolveOptions::max_iterations`] ran out first.
     IterationLimit,
     /// A sub-problem failed for good; the design is the best feasible one found before.
     Failed(String),
 }
 
+/// The result of [`solve`]: the best design found and how it was reached.
 #[derive(Clone, Debug)]
 pub struct Solution {
+    /// The scenario that was solved.
     pub scenario: Scenario,
+    /// The returned design, checked feasible.
     pub design: Design,
+    /// EE, throughput and energy of `design`, recomputed on the exact f64 model.
     pub metrics: Metrics,
+    /// One record per iteration, starting with the initial design (`history[0]`), so
+    /// `history.len() - 1` iterations ran.
     pub history: Vec<IterationRecord>,
+    /// How the loop ended.
     pub status: Status,
+    /// Name of the kernels that ran ([`Kernels::name`]).
     pub backend: String,
+    /// The baseline that was solved ([`Baseline::None`] for the full method).
     pub baseline: Baseline,
+    /// Wall-clock time of the solve, in s.
     pub wall_time_s: f64,
 }
 
@@ -143,7 +173,9 @@ impl State<'_> {
     /// Keeps `design` if its EE is not below the current one.
     fn offer(&mut self, design: Design) -> Result<bool> {
         let (eval, gains) = self.evaluate(&design)?;
-        if eval.metrics.energy_efficiency_bits_per_j >= self.ee() {
+        // A non-finite EE (NaN compares false anyway) is never kept.
+        let ee = eval.metrics.energy_efficiency_bits_per_j;
+        if ee.is_finite() && ee >= self.ee() {
             (self.design, self.eval, self.gains) = (design, eval, gains);
             Ok(true)
         } else {
@@ -252,6 +284,16 @@ impl State<'_> {
 
     fn schedule_block(&mut self) -> Result<bool> {
         let Candidates { ratios, phases } = self.candidate_ratios(&self.design.trajectory)?;
+        let bad = ratios.iter().enumerate().find_map(|(k, r)| {
+            let n = r.iter().position(|v| !(v.is_finite() && *v >= 0.0))?;
+            Some((k, n, r[n]))
+        });
+        if let Some((k, n, v)) = bad {
+            return Err(Error::NotFinite {
+                stage: "schedule",
+                what: format!("SINR per watt of device {k} in slot {n} = {v}"),
+            });
+        }
         let (_, levels) = self.allocate(&self.design.schedule, &self.served_ratios());
         let n = self.design.schedule.len();
         let budget = n as f64 * self.scenario.avg_power_w();
@@ -419,7 +461,8 @@ impl State<'_> {
     }
 }
 
-/// Runs the alternating optimization on a validated scenario.
+/// Validates `scenario`, then runs the alternating optimization on `kernels` from the straight
+/// line and returns the best feasible design, its exact metrics and the iteration history.
 pub fn solve(
     scenario: &Scenario,
     kernels: &dyn Kernels,
@@ -472,7 +515,13 @@ pub fn solve(
         design: placeholder,
         links,
     };
-    state.schedule_block()?;
+    // Until this first design is kept, the schedule is a placeholder that names no device.
+    if !state.schedule_block()? {
+        return Err(Error::NotFinite {
+            stage: "initial design",
+            what: "no device has a finite rate on the straight line".into(),
+        });
+    }
     let mut radius = options
         .initial_trust_radius_m
         .unwrap_or(scenario.max_step_m());
@@ -524,9 +573,19 @@ pub fn solve(
             quiet = 0;
         }
     }
+    feasibility::check(scenario, &state.design)?;
+    // What is reported comes from the exact f64 model, whatever precision the backend
+    // computed in (on the CPU backend this is the same evaluation again).
+    let exact_gains = crate::backend::cpu::channel_gain::channel_gains(
+        &state.links,
+        &state.design.trajectory[1..],
+        &state.design.irs_phases_rad,
+    );
+    let exact = metrics::evaluate(scenario, &state.links, &state.design, &exact_gains);
+    feasibility::check_metrics(&exact.metrics)?;
     Ok(Solution {
         scenario: scenario.clone(),
-        metrics: state.eval.metrics,
+        metrics: exact.metrics,
         design: state.design,
         history,
         status,

@@ -9,7 +9,9 @@
 /// bind, i.e. every slot runs at p_max).
 #[derive(Clone, Debug, PartialEq)]
 pub struct WaterFilling {
+    /// p_n in W, one per entry of the input ratios (0 where the ratio is 0).
     pub powers: Vec<f64>,
+    /// The water level μ in W, or `None` when every useful slot runs at p_max.
     pub level: Option<f64>,
 }
 
@@ -82,7 +84,8 @@ pub fn allocate(
 }
 
 /// The power device k would use in a slot it is not scheduled in, were it given that slot:
-/// its water level when its budget binds, otherwise what its budget has left (capped).
+/// μ − 1/r at its water level μ when its budget binds, otherwise what its budget has left,
+/// both clamped to `[0, p_max]` (W).
 pub fn candidate_power(
     ratio: f64,
     level: Option<f64>,

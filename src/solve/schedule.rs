@@ -1,8 +1,8 @@
 //! Scheduling block: the paper's LP relaxation (its problem (14)) and its closed form.
 //!
-//! With powers and phases fixed, max Σ_n Σ_k u_k[n] R_k[n] s.t. Σ_k u_k[n] ≤ 1,
-//! 0 ≤ u_k[n] ≤ 1 separates over slots, and each slot's LP is maximized at a vertex: the
-//! device of largest R_k[n]. The driver uses that closed form; [`lp_relaxation`] solves the
+//! With powers and phases fixed, `max Σ_n Σ_k u_k[n] R_k[n]` s.t. `Σ_k u_k[n] ≤ 1`,
+//! `0 ≤ u_k[n] ≤ 1` separates over slots, and each slot's LP is maximized at a vertex: the
+//! device of largest `R_k[n]`. The driver uses that closed form; [`lp_relaxation`] solves the
 //! LP as the paper states it (clarabel), and the tests show that both agree and that the LP
 //! optimum is integral.
 //!
@@ -36,7 +36,7 @@ pub fn best_device(rates: &[Vec<f64>]) -> Vec<usize> {
         .collect()
 }
 
-/// Solves the relaxed LP with clarabel; returns u[k][n] in [0, 1].
+/// Solves the relaxed LP with clarabel; returns `u[k][n]` in `[0, 1]`.
 pub fn lp_relaxation(rates: &[Vec<f64>]) -> Result<Vec<Vec<f64>>> {
     let k = rates.len();
     let n = rates.first().map_or(0, Vec::len);

@@ -26,9 +26,9 @@
 //!   λ_max(A_j) Σ_i ‖q − q0‖²/(d_i,min d_i0)², since |1/d − 1/d0| ≤ ‖q − q0‖/(d d0) and the
 //!   trust region keeps d ≥ d_i,min. The linear term takes sign-directed slacks as above
 //!   (ξ ≥ 1/d: ξ^{−2} ≤ F̃, F̃ the tangent of the convex F, a lower bound).
-//! * **Energy.** ϑ1 follows MODEL.md's erratum; e ≥ ϑ1^{1/2} is equivalent to
+//! * **Energy.** ϑ1 follows the erratum in docs/model.md; e ≥ ϑ1^{1/2} is equivalent to
 //!   1/e² ≤ e² + v²/v0², whose right side is replaced by its tangent L0. The speed enters through v̂ ≥ ‖Δq‖/Δt (tight, since the v² and v³ terms grow with
-//!   v) and ŵ ≥ v̂³; all cones are second-order cones. the induced term uses ‖Δq‖ directly, as it falls with v.
+//!   v) and ŵ ≥ v̂³; all cones are second-order cones. The induced term uses ‖Δq‖ directly, as it falls with v.
 //!
 //! Every bound is tight at the expansion point, so the point is feasible and the surrogate EE
 //! there equals the exact EE; the surrogate never exceeds the frozen-phase EE. Because the
@@ -48,7 +48,10 @@ use crate::scenario::Scenario;
 /// Dinkelbach iterations per proposal, and its stopping tolerance relative to the throughput.
 #[derive(Clone, Copy, Debug)]
 pub struct DinkelbachSettings {
+    /// Dinkelbach steps (conic solves) per trajectory proposal (default 1; must be ≥ 1).
     pub max_iterations: usize,
+    /// Stop once the surrogate gap R̃ − λẼ is at most this fraction of the current
+    /// throughput (default 1e-5).
     pub tolerance: f64,
 }
 
@@ -64,8 +67,11 @@ impl Default for DinkelbachSettings {
 /// A proposed trajectory and what the surrogate predicts for it.
 #[derive(Clone, Debug)]
 pub struct Proposal {
+    /// The N+1 proposed waypoints in m, endpoints fixed, at the altitude.
     pub trajectory: Vec<[f64; 3]>,
+    /// The surrogate's EE R̃/Ẽ at the proposal, in bit/J (frozen phases; not the exact EE).
     pub surrogate_ee: f64,
+    /// Dinkelbach steps (conic solves) that were run.
     pub dinkelbach_iterations: usize,
 }
 
@@ -434,7 +440,8 @@ pub fn propose(
     let mut lambda = throughput0 / energy0;
     let mut best: Option<(Vec<f64>, f64)> = None;
     let mut iterations = 0;
-    for _ in 0..settings.max_iterations {
+    // At least one iteration, whatever the settings: the proposal is its result.
+    for _ in 0..settings.max_iterations.max(1) {
         iterations += 1;
         let mut prob = b.prob.clone();
         for &(i, a) in &rate_terms {

@@ -1,4 +1,4 @@
-//! CPU twin of `shaders/channel_gain.wgsl`: g_k[n] and g_j[n] for all slots.
+//! CPU twin of `shaders/channel_gain.wgsl`: `g_k[n]` and `g_j[n]` for all slots.
 
 use num_complex::Complex64;
 use rayon::prelude::*;
@@ -21,6 +21,9 @@ fn slot_gains(links: &Links, position: &[f64; 3], phases: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// Gains `g_k[n]` of every device and `g_j[n]` of the jammer, the UAV at `positions[n]` with
+/// the IRS phases `phases[n]` in rad (an empty vector leaves out the reflected paths); slots
+/// run in parallel on rayon.
 pub fn channel_gains(links: &Links, positions: &[[f64; 3]], phases: &[Vec<f64>]) -> Gains {
     assert_eq!(positions.len(), phases.len(), "one phase vector per slot");
     let per_slot: Vec<Vec<f64>> = positions

@@ -4,11 +4,11 @@
 //! With v_i = e^{jθ_i}, everything scaled by 1/σ and the device power set to 1 W (the optimal
 //! phases do not depend on it), the slot's signal and jamming amplitudes are
 //! s_k = c_k + x_kᵀv and s_j = c_j + x_jᵀv, with c the direct links and x_i the cascades
-//! conj(h_xr[i]) h_ru[i] (times √p_j for the jammer). Dinkelbach with η = (|s_j|² + 1)/|s_k|²
+//! `conj(h_xr[i]) h_ru[i]` (times √p_j for the jammer). Dinkelbach with η = (|s_j|² + 1)/|s_k|²
 //! minimizes |s_j|² + 1 − η|s_k|² = vᴴΦv + 2Re(vᴴβ) + const, Φ = x̄_j x_jᵀ − η x̄_k x_kᵀ.
 //! Majorizing vᴴΦv by λ_max(Φ)‖v‖² − 2Re(vᴴ(λ_max I − Φ)ṽ) + const leaves
 //! max Re(vᴴω) with ω = (λ_max I − Φ)ṽ − β, which simplifies to
-//! ω = λ_max ṽ + η x̄_k s_k − x̄_j s_j, maximized by v_i = e^{+j arg ω_i} (MODEL.md errata).
+//! ω = λ_max ṽ + η x̄_k s_k − x̄_j s_j, maximized by v_i = e^{+j arg ω_i} (docs/model.md, "Errata and corrections").
 //! Φ has rank two, so λ_max is the largest eigenvalue of diag(1, −η)·Gram([x̄_j, x̄_k]):
 //! O(M) per iteration. Each iteration cannot lower the SINR (MM on the Dinkelbach function,
 //! which is zero at ṽ).
@@ -115,6 +115,7 @@ pub fn solve_slot(links: &Links, task: &PhaseTask, settings: &PhaseSettings) -> 
     }
 }
 
+/// Solves every task with [`solve_slot`], in parallel on rayon; outcomes in task order.
 pub fn phase_mm(links: &Links, tasks: &[PhaseTask], settings: &PhaseSettings) -> Vec<PhaseOutcome> {
     tasks
         .par_iter()

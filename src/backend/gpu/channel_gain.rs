@@ -1,7 +1,8 @@
 //! Host side of `shaders/channel_gain.wgsl` (CPU twin: `backend/cpu/channel_gain.rs`).
 //!
 //! Per slot the host forms, in f64, the steering phase of a(q[n]) in fixed-point turns, and
-//! per slot and source the direct link h_xu/σ and the cascade amplitude; the phases go up
+//! per slot and source the direct link h_xu and the cascade amplitude, scaled so that the
+//! largest possible channel is 1 (f32 range); the phases go up
 //! as fixed-point turns. Slots are chunked so that the phases, partial sums and links each
 //! fit one binding; elements are chunked as the responses are ([`ElementChunk`]).
 
@@ -106,13 +107,19 @@ pub(super) fn run(
         ));
     }
 
-    let sigma = links.noise_w.sqrt();
     let mut gains = vec![vec![0.0; n]; sources];
+    // Per slot and source, the amplitudes are sent scaled so that the largest possible
+    // channel |h| + α M is 1 (α: the cascade's amplitude per element, responses at RMS 1):
+    // f32 then never overflows, whatever ρ and the distances, and a gain comes back as
+    // g_scaled / scale² in f64. σ plays no part (g/σ² alone reaches 1e80 in range).
+    let mut scales = Vec::new();
+    let m_f64 = m as f64;
     for first in (0..n).step_by(slots_per_chunk) {
         let count = slots_per_chunk.min(n - first);
         let slot_range = first..first + count;
         // f64 on the host: steering phases, direct links and cascade amplitudes.
         let mut slots = Vec::with_capacity(count);
+        scales.clear();
         let mut source_links = Vec::with_capacity(count * sources);
         for (q, theta) in positions[slot_range.clone()]
             .iter()
@@ -123,12 +130,17 @@ pub(super) fn run(
                 steering,
                 phased_elements: theta.len().min(m) as u32,
             });
-            let irs_uav = links.ref_gain.sqrt() / dist / sigma;
+            let irs_uav = links.ref_gain.sqrt() / dist;
             for s in 0..sources {
-                let direct = links.direct(source(links, s), q) / sigma;
+                let direct = links.direct(source(links, s), q);
+                let alpha = rms[s] * irs_uav;
+                let largest = direct.norm() + alpha * m_f64;
+                let scale = if largest > 0.0 { 1.0 / largest } else { 1.0 };
+                let direct = direct * scale;
+                scales.push(scale);
                 source_links.push(SourceLink {
                     direct: [direct.re as f32, direct.im as f32],
-                    alpha: (rms[s] * irs_uav) as f32,
+                    alpha: (alpha * scale) as f32,
                     _pad: 0,
                 });
             }
@@ -235,10 +247,9 @@ pub(super) fn run(
                 &[(buffers.gains.get(), gain_bytes)],
                 |parts| {
                     let scaled = super::words::<f32>(parts[0]);
-                    for (i, g) in scaled.iter().enumerate() {
+                    for (i, (g, scale)) in scaled.iter().zip(&scales).enumerate() {
                         let (slot, s) = (i / sources, i % sources);
-                        // g/σ² back to watts per watt.
-                        gains[s][first + slot] = *g as f64 * links.noise_w;
+                        gains[s][first + slot] = *g as f64 / (scale * scale);
                     }
                 },
             )?;

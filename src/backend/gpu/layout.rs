@@ -16,30 +16,47 @@ use crate::model::geometry::{IrsArray, distance};
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
 pub struct GainParams {
+    /// Slots in this chunk.
     pub slots: u32,
+    /// Sources K + 1: the devices, then the jammer.
     pub sources: u32,
+    /// Source groups of eight (the z extent of the `cascade_sums` grid).
     pub groups: u32,
+    /// Elements along z, M_z (to split a flat element index into i_x, i_z).
     pub elements_z: u32,
+    /// First IRS element of this element chunk.
     pub element_offset: u32,
+    /// Elements in this element chunk.
     pub chunk_elements: u32,
+    /// Elements each invocation adds up in `cascade_sums`.
     pub elements_per_thread: u32,
+    /// Element workgroups of the whole array (partial sums per slot and source).
     pub total_workgroups: u32,
+    /// The first element workgroup of this chunk.
     pub workgroup_offset: u32,
+    /// Padding to a multiple of 16 bytes (uniform layout).
     pub _pad0: u32,
+    /// Padding.
     pub _pad1: u32,
+    /// Padding.
     pub _pad2: u32,
 }
 
 /// Twin of `Steering` in `shaders/channel_gain.wgsl` and `shaders/phase_mm.wgsl`: the phase
-/// of the IRS–UAV steering vector a(q)[i] in fixed-point turns (2^-32 of a turn),
+/// of the IRS–UAV steering vector `a(q)[i]` in fixed-point turns (2^-32 of a turn),
 /// `origin + i_x · step_x + i_z · step_z` modulo one turn, the steps as 64-bit fractions.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
 pub struct Steering {
+    /// Phase of element (0, 0), frac(−D/λ), in 2^-32 turns.
     pub origin: u32,
+    /// High word of the per-i_x step frac(−d φ_x/λ), in 2^-32 turns.
     pub step_x_hi: u32,
+    /// Low word of the per-i_x step (the next 32 bits of the fraction).
     pub step_x_lo: u32,
+    /// High word of the per-i_z step frac(−d φ_z/λ), in 2^-32 turns.
     pub step_z_hi: u32,
+    /// Low word of the per-i_z step.
     pub step_z_lo: u32,
 }
 
@@ -47,6 +64,7 @@ pub struct Steering {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
 pub struct GainSlot {
+    /// The IRS–UAV steering phases of the slot's UAV position.
     pub steering: Steering,
     /// Elements that have a phase in this slot; the others reflect nothing (the CPU zips the
     /// phases with the elements).
@@ -57,8 +75,11 @@ pub struct GainSlot {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct SourceLink {
+    /// The direct link h_xu of one slot and source, times the slot's scale, as (re, im).
     pub direct: [f32; 2],
+    /// The cascade amplitude rms|h_xr| · √ρ/D_ru, times the same scale.
     pub alpha: f32,
+    /// Padding to 16 bytes.
     pub _pad: u32,
 }
 
@@ -66,13 +87,21 @@ pub struct SourceLink {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct PhaseParams {
+    /// IRS elements M.
     pub elements: u32,
+    /// Elements along z, M_z.
     pub elements_z: u32,
+    /// Tasks in this chunk (all of one device).
     pub tasks: u32,
+    /// Most MM iterations per slot ([`PhaseSettings::max_iterations`](crate::backend::PhaseSettings::max_iterations)).
     pub max_iterations: u32,
+    /// MM iterations each `iterate` dispatch runs.
     pub iterations_per_dispatch: u32,
+    /// Stop a slot once an iteration raises its ratio by at most this fraction.
     pub tolerance: f32,
+    /// Elements each invocation handles in `finish`.
     pub elements_per_thread: u32,
+    /// Where the jammer's response a_j starts in `jammer_irs`.
     pub jammer_offset: u32,
 }
 
@@ -80,27 +109,48 @@ pub struct PhaseParams {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct PhaseTask {
+    /// The IRS–UAV steering phases of the task's UAV position.
     pub steering: Steering,
+    /// 1: start from the uploaded phases; 0: co-phase with the direct link.
     pub has_init: u32,
+    /// The device's direct link (device at 1 W), scaled so that |h_k| + α_k M is 1, as (re, im).
     pub c_k: [f32; 2],
+    /// The jammer's direct link times √p_j, scaled so that (|h_j| + α_j M)² + σ² is 1.
     pub c_j: [f32; 2],
+    /// The device's cascade amplitude, in the numerator's scale.
     pub alpha_k: f32,
+    /// The jammer's cascade amplitude, in the denominator's scale.
     pub alpha_j: f32,
+    /// ‖x_k‖², formed on the host in f64.
     pub norm_k: f32,
+    /// ‖x_j‖², formed on the host in f64.
     pub norm_j: f32,
+    /// The Gram determinant ‖x_j‖²‖x_k‖² − |x_jᵀ x̄_k|² (host f64; in f32 it cancels when
+    /// the jammer and device directions align).
     pub gram_det: f32,
+    /// Where this task's device response a_k starts in `device_irs`.
     pub device_offset: u32,
+    /// σ² in the denominator's scale, in (0, 1].
+    pub noise: f32,
+    /// Padding to a multiple of 8 bytes.
+    pub _pad: u32,
 }
 
 /// Twin of `SlotState` in `shaders/phase_mm.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct SlotState {
+    /// The signal amplitude s_k = c_k + x_kᵀv at the current iterate (scaled), as (re, im).
     pub s_k: [f32; 2],
+    /// The jamming amplitude s_j = c_j + x_jᵀv at the current iterate (scaled).
     pub s_j: [f32; 2],
+    /// |s_k|² / (|s_j|² + noise) at the current iterate, in the task's scale.
     pub ratio: f32,
+    /// MM iterations run so far.
     pub iterations: u32,
+    /// 0: running, 1: done, [`SLOT_FRESH`]: to be started by `iterate_resident`.
     pub done: u32,
+    /// Which ping-pong buffer holds the current iterate (0: `u_even`, 1: `u_odd`).
     pub current: u32,
 }
 
@@ -114,6 +164,7 @@ pub struct Twin {
     pub shader: &'static str,
     /// Name of the struct in the shader (and on the host).
     pub name: &'static str,
+    /// `size_of` the host struct, in bytes.
     pub size: usize,
     /// (field, byte offset) in declaration order.
     pub fields: &'static [(&'static str, usize)],
@@ -210,6 +261,8 @@ pub const TWINS: &[Twin] = &[
             norm_j,
             gram_det,
             device_offset,
+            noise,
+            _pad,
         }
     ),
     twin!(
@@ -248,7 +301,7 @@ fn fraction_64(cycles: f64) -> (u32, u32) {
 }
 
 impl Steering {
-    /// The phase of a(uav) of `irs` (MODEL.md, "Geometry of the IRS"), reduced on the host
+    /// The phase of a(uav) of `irs` (docs/model.md, "Element indexing and the far-field response"), reduced on the host
     /// in f64: exp(−j2π(D + d(i_x φ_x + i_z φ_z))/λ). Also returns D.
     pub fn toward(irs: &IrsArray, uav: &[f64; 3]) -> (Steering, f64) {
         let r = &irs.position;

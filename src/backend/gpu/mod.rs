@@ -17,9 +17,14 @@
 //!   f32 argument of 10⁴ rad alone is off by up to 5·10⁻⁴ rad. What remains is cos/sin
 //!   itself, which Vulkan bounds only by 2⁻¹¹ absolute on [−π, π] (lavapipe and NVIDIA
 //!   are near 10⁻⁷–10⁻⁶). The phases θ go the same way (f64 → turns, ≤ 7·10⁻¹⁰ rad).
-//! - Amplitudes are σ-scaled (g/σ² and the Dinkelbach amplitudes are O(1)–O(10⁹)); the
-//!   source–IRS responses are uploaded divided by their RMS magnitude, and the direct links,
-//!   the cascade amplitudes, the norms and the Gram determinant of λ_max are formed in f64.
+//! - Amplitudes are scaled, never sent in absolute units or σ-scaled: the scenario's ranges
+//!   admit g/σ² up to 1e80 and amplitudes from 1e-20 up, far outside f32's 1e-38 to 3e38.
+//!   The channel gains scale each slot's and source's amplitudes so that the largest
+//!   possible channel |h| + α M is 1; the phase update scales the numerator so and its
+//!   denominator so that (|h_j| + α_j M)² + σ² is 1 (the noise term is then in (0, 1]), and
+//!   the host undoes both in f64. The source–IRS responses are uploaded divided by their
+//!   RMS magnitude, and the direct links, the cascade amplitudes, the norms and the Gram
+//!   determinant of λ_max are formed in f64.
 //! - Sums: each invocation adds at most M/W terms, then a W-way tree (W = 256 invocations per
 //!   workgroup; the resident phase kernel's tiers use 64 to 1 024). A gain's relative
 //!   error is then about (|δψ| + |δcos/sin| + log₂(M)·2⁻²⁴)·Σ|terms|/|Σ terms| — 10⁻⁶ for a
@@ -29,8 +34,8 @@
 //! `docs/gpu-bench.md`.
 //!
 //! # Resources
-//! One [`Context`] per process (instance, adapter, device, queue, pipelines), built on first
-//! use; buffers live in a [`Workspace`] and grow, never shrink. The responses of a scenario
+//! One `Context` per process (instance, adapter, device, queue, pipelines), built on first
+//! use; buffers live in a `Workspace` and grow, never shrink. The responses of a scenario
 //! are uploaded once and kept while the [`Links`] content is the same. Every resource is
 //! labelled `irs.<stage>.<resource>`. Work is chunked over slots and (for the channel
 //! gains) over elements so that no binding exceeds `max_storage_buffer_binding_size` and
@@ -65,10 +70,15 @@ const INSTALL_HINT: &str = "install a Vulkan driver: on Debian/Ubuntu `apt-get i
 /// One adapter as wgpu reports it.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct AdapterSummary {
+    /// The adapter's name (e.g. `NVIDIA H100 80GB HBM3`, `llvmpipe (LLVM 15.0.7, 256 bits)`).
     pub name: String,
+    /// The graphics API wgpu drives it through (`Vulkan`, `Metal`, `Dx12`, `Gl`).
     pub backend: String,
+    /// wgpu's device type (`DiscreteGpu`, `IntegratedGpu`, `Cpu`, ...).
     pub device_type: String,
+    /// The driver's name.
     pub driver: String,
+    /// The driver's version details.
     pub driver_info: String,
     /// A CPU (software) implementation such as lavapipe or llvmpipe.
     pub software: bool,
@@ -390,6 +400,14 @@ struct Context {
 
 impl Context {
     fn new() -> std::result::Result<Context, String> {
+        if let Ok(requested) = std::env::var("WGPU_BACKEND")
+            && wgpu::Backends::from_comma_list(&requested).is_empty()
+        {
+            return Err(format!(
+                "WGPU_BACKEND={requested} names no wgpu backend; use a comma-separated list \
+                 of vulkan, metal, dx12 and gl, or unset it"
+            ));
+        }
         let instance = instance();
         let adapter = enumerate(&instance).into_iter().next().ok_or_else(|| {
             let requested = std::env::var("WGPU_BACKEND")
@@ -586,6 +604,9 @@ fn context() -> Result<Arc<Context>> {
 #[derive(Clone)]
 pub struct GpuKernels {
     context: Arc<Context>,
+    /// Slots computed on the host in f64 because f32 could not resolve them
+    /// ([`f32_range`]).
+    f64_slots: Arc<std::sync::atomic::AtomicUsize>,
 }
 
 impl GpuKernels {
@@ -593,6 +614,7 @@ impl GpuKernels {
     pub fn new() -> Result<GpuKernels> {
         Ok(GpuKernels {
             context: context()?,
+            f64_slots: Default::default(),
         })
     }
 
@@ -648,6 +670,7 @@ impl GpuKernels {
         };
         adjust(&mut context);
         GpuKernels {
+            f64_slots: Default::default(),
             context: Arc::new(context),
         }
     }
@@ -663,6 +686,7 @@ impl GpuKernels {
         self.context.limits.binding_bytes
     }
 
+    /// The adapter these kernels run on.
     pub fn adapter(&self) -> AdapterSummary {
         AdapterSummary::of(&self.context.info)
     }
@@ -679,6 +703,19 @@ impl GpuKernels {
         let mut profile = PhaseProfile::default();
         let outcomes = phase_mm::run(&self.context, links, tasks, settings, Some(&mut profile))?;
         Ok((outcomes, profile))
+    }
+}
+
+impl GpuKernels {
+    /// How many slot computations (gains or phase tasks) this backend has run on the host
+    /// in f64 because f32 could not resolve them ([`f32_range`]).
+    pub fn f64_fallbacks(&self) -> usize {
+        self.f64_slots.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    fn count_f64(&self, slots: usize) {
+        self.f64_slots
+            .fetch_add(slots, std::sync::atomic::Ordering::Relaxed);
     }
 }
 
@@ -708,7 +745,29 @@ impl Kernels for GpuKernels {
         positions: &[[f64; 3]],
         phases: &[Vec<f64>],
     ) -> Result<Gains> {
-        channel_gain::run(&self.context, links, positions, phases)
+        let exact = f32_range::slots_needing_f64(links, positions);
+        if exact.is_empty() {
+            return channel_gain::run(&self.context, links, positions, phases);
+        }
+        self.count_f64(exact.len());
+        let (device, host) = f32_range::split(positions.len(), &exact);
+        let pick = |idx: &[usize]| -> (Vec<[f64; 3]>, Vec<Vec<f64>>) {
+            let q = idx.iter().map(|&i| positions[i]).collect();
+            let t = idx
+                .iter()
+                .map(|&i| phases.get(i).cloned().unwrap_or_default())
+                .collect();
+            (q, t)
+        };
+        let (q_dev, t_dev) = pick(&device);
+        let (q_host, t_host) = pick(&host);
+        let on_device = channel_gain::run(&self.context, links, &q_dev, &t_dev)?;
+        let on_host = crate::backend::cpu::channel_gain::channel_gains(links, &q_host, &t_host);
+        Ok(f32_range::merge_gains(
+            positions.len(),
+            (&device, on_device),
+            (&host, on_host),
+        ))
     }
 
     fn phase_mm(
@@ -717,6 +776,91 @@ impl Kernels for GpuKernels {
         tasks: &[PhaseTask],
         settings: &PhaseSettings,
     ) -> Result<Vec<PhaseOutcome>> {
-        phase_mm::run(&self.context, links, tasks, settings, None)
+        let positions: Vec<[f64; 3]> = tasks.iter().map(|t| t.position).collect();
+        let exact = f32_range::slots_needing_f64(links, &positions);
+        if exact.is_empty() {
+            return phase_mm::run(&self.context, links, tasks, settings, None);
+        }
+        self.count_f64(exact.len());
+        let (device, host) = f32_range::split(tasks.len(), &exact);
+        let pick =
+            |idx: &[usize]| -> Vec<PhaseTask> { idx.iter().map(|&i| tasks[i].clone()).collect() };
+        let on_device = phase_mm::run(&self.context, links, &pick(&device), settings, None)?;
+        let on_host = crate::backend::cpu::phase_mm::phase_mm(links, &pick(&host), settings);
+        let mut out: Vec<Option<PhaseOutcome>> = vec![None; tasks.len()];
+        for (idx, results) in [(&device, on_device), (&host, on_host)] {
+            for (&i, r) in idx.iter().zip(results) {
+                out[i] = Some(r);
+            }
+        }
+        Ok(out
+            .into_iter()
+            .map(|o| o.expect("every task is on one side"))
+            .collect())
+    }
+}
+
+/// Where f32 on the device cannot give the f64 model's answer, and the split of a call
+/// between the device and the host's f64 kernels.
+///
+/// Both kernels scale each slot so that its largest possible amplitude is 1 (see the module
+/// docs), which keeps every number within f32's range. What scaling cannot fix is depth: a
+/// jammer nulled by the IRS leaves a denominator p_j g_j + σ² far below its largest
+/// possible value, and f32 sums of M terms resolve that value only to about 1e-7 in
+/// amplitude, 1e-14 in power. Once σ² is below [`F32_NOISE_FLOOR`](f32_range::F32_NOISE_FLOOR) of the largest possible
+/// p_j g_j, the optimum can null the jammer deeper than f32 resolves (setup (b) with
+/// ρ = 30 dB: the f32 phases lose 6 % of the EE), so such slots run on the host in f64.
+/// At the paper's scenario the margin is 3e-5 (setup (b)) and no slot falls back.
+pub mod f32_range {
+    use crate::model::channel::Source;
+    use crate::model::{Gains, Links};
+
+    /// The smallest σ² / (largest possible p_j g_j + σ²) a slot may have on the device.
+    pub const F32_NOISE_FLOOR: f64 = 1e-10;
+
+    /// The slots (indices into `positions`) whose noise term is below [`F32_NOISE_FLOOR`].
+    pub fn slots_needing_f64(links: &Links, positions: &[[f64; 3]]) -> Vec<usize> {
+        let m = links.elements();
+        if m == 0 {
+            return Vec::new(); // no IRS: both backends compute in f64 on the host
+        }
+        let rms_j = (links.jammer_irs.iter().map(|z| z.norm_sqr()).sum::<f64>() / m as f64).sqrt();
+        let jam = links.jammer_power_w.sqrt();
+        positions
+            .iter()
+            .enumerate()
+            .filter(|(_, q)| {
+                let dist = crate::scenario::distance(&links.irs.position, q);
+                let cascade = rms_j * links.ref_gain.sqrt() / dist * m as f64;
+                let largest = jam * (links.direct(Source::Jammer, q).norm() + cascade);
+                links.noise_w < F32_NOISE_FLOOR * (largest * largest + links.noise_w)
+            })
+            .map(|(i, _)| i)
+            .collect()
+    }
+
+    /// (device indices, host indices) of `0..len`, given the sorted host indices.
+    pub fn split(len: usize, host: &[usize]) -> (Vec<usize>, Vec<usize>) {
+        let mut on_host = vec![false; len];
+        host.iter().for_each(|&i| on_host[i] = true);
+        ((0..len).filter(|&i| !on_host[i]).collect(), host.to_vec())
+    }
+
+    /// The gains of all `len` slots from the two parts.
+    pub fn merge_gains(len: usize, a: (&[usize], Gains), b: (&[usize], Gains)) -> Gains {
+        let devices = a.1.device.len();
+        let mut out = Gains {
+            device: vec![vec![0.0; len]; devices],
+            jammer: vec![0.0; len],
+        };
+        for (idx, part) in [a, b] {
+            for (j, &i) in idx.iter().enumerate() {
+                out.jammer[i] = part.jammer[j];
+                for k in 0..devices {
+                    out.device[k][i] = part.device[k][j];
+                }
+            }
+        }
+        out
     }
 }

@@ -63,7 +63,10 @@ impl PhaseKernel {
 /// `resident` elements each.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ResidentTier {
+    /// Invocations per workgroup (one workgroup per slot).
     pub workgroup_size: u32,
+    /// Elements each invocation holds in private memory; the tier holds up to
+    /// `workgroup_size · resident` elements.
     pub resident: u32,
 }
 
@@ -209,22 +212,36 @@ fn direct_only(links: &Links, task: &PhaseTask) -> PhaseOutcome {
     }
 }
 
-/// The shader's view of one task: σ-scaled amplitudes, device at 1 W, all formed in f64.
-fn task_twin(links: &Links, responses: &Responses, task: &PhaseTask) -> TaskTwin {
-    let sigma = links.noise_w.sqrt();
-    let jam = links.jammer_power_w.sqrt() / sigma;
+/// The shader's view of one task, all formed in f64, and the factor that turns the ratio
+/// the shader reports back into g_k / (p_j g_j + σ²).
+///
+/// f32 holds only about 1e-38 to 3e38, while the scenario's ranges admit amplitudes from
+/// 1e-20 to 1e20 and noise from −250 to 100 dBm, so nothing is sent in absolute units (nor
+/// σ-scaled: g/σ² reaches 1e80). The numerator (device at 1 W) is scaled by t so that its
+/// largest possible amplitude |h_k| + α_k M is 1, the denominator by u so that
+/// (|h_j| + α_j M)² + σ² is 1: every amplitude the shader sees is at most 1 and its noise term
+/// u²σ² is in (0, 1]. The ratio is then (t/u)² times the true one, and the MM iterates are
+/// unchanged, since Dinkelbach's surrogate only scales by u² (with η scaled by (u/t)²).
+fn task_twin(links: &Links, responses: &Responses, task: &PhaseTask) -> (TaskTwin, f64) {
+    let jam = links.jammer_power_w.sqrt();
     let k = task.device;
     let jammer = responses.sources - 1;
+    let m = responses.elements as f64;
     let (steering, dist) = Steering::toward(&links.irs, &task.position);
     let irs_uav = links.ref_gain.sqrt() / dist;
-    let c_k = links.direct(Source::Device(k), &task.position) / sigma;
-    let c_j = links.direct(Source::Jammer, &task.position) * jam;
-    let alpha_k = responses.rms[k] * irs_uav / sigma;
-    let alpha_j = responses.rms[jammer] * irs_uav * jam;
+    let h_k = links.direct(Source::Device(k), &task.position);
+    let h_j = links.direct(Source::Jammer, &task.position) * jam;
+    let cascade_k = responses.rms[k] * irs_uav;
+    let cascade_j = responses.rms[jammer] * irs_uav * jam;
+    let unit = |largest: f64| if largest > 0.0 { 1.0 / largest } else { 1.0 };
+    let t = unit(h_k.norm() + cascade_k * m);
+    let u = unit(((h_j.norm() + cascade_j * m).powi(2) + links.noise_w).sqrt());
+    let (c_k, c_j) = (h_k * t, h_j * u);
+    let (alpha_k, alpha_j) = (cascade_k * t, cascade_j * u);
     let norm_k = alpha_k * alpha_k * responses.norm[k];
     let norm_j = alpha_j * alpha_j * responses.norm[jammer];
     let cross = alpha_j * alpha_k * responses.cross[k];
-    TaskTwin {
+    let twin = TaskTwin {
         steering,
         has_init: (task.init.len() == responses.elements) as u32,
         c_k: [c_k.re as f32, c_k.im as f32],
@@ -235,7 +252,10 @@ fn task_twin(links: &Links, responses: &Responses, task: &PhaseTask) -> TaskTwin
         norm_j: norm_j as f32,
         gram_det: (norm_j * norm_k - cross.norm_sqr()).max(0.0) as f32,
         device_offset: 0,
-    }
+        noise: (links.noise_w * u * u) as f32,
+        _pad: 0,
+    };
+    (twin, (u / t).powi(2))
 }
 
 pub(super) fn run(
@@ -270,10 +290,8 @@ pub(super) fn run(
     let mut workspace = context.workspace.lock().unwrap_or_else(|p| p.into_inner());
     let workspace = &mut *workspace;
     let responses = Responses::of(&mut workspace.responses, links)?;
-    let mut twins: Vec<TaskTwin> = tasks
-        .iter()
-        .map(|t| task_twin(links, responses, t))
-        .collect();
+    let (mut twins, ratio_scale): (Vec<TaskTwin>, Vec<f64>) =
+        tasks.iter().map(|t| task_twin(links, responses, t)).unzip();
     let jammer = responses.sources - 1;
     let irs = responses.by_source(context, links)?;
     let shared = irs.shared();
@@ -475,9 +493,10 @@ pub(super) fn run(
                 let done: Vec<PhaseOutcome> = turns
                     .par_chunks(m)
                     .zip(states.par_iter())
-                    .map(|(turns, state)| PhaseOutcome {
+                    .zip(chunk.par_iter())
+                    .map(|((turns, state), &i)| PhaseOutcome {
                         phases: turns.iter().map(|&t| turns_to_radians(t)).collect(),
-                        ratio: state.ratio as f64,
+                        ratio: state.ratio as f64 * ratio_scale[i],
                         iterations: state.iterations,
                     })
                     .collect();

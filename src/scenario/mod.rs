@@ -1,0 +1,310 @@
+//! The scenario: every quantity of the model (`docs/model.md`), the paper's two presets,
+//! TOML in and out, command-line overrides and validation ([`rules`]).
+//!
+//! Units are in the field names; powers are given in dBm and gains in dB as in the paper,
+//! and converted once by the accessors (`noise_w`, `ref_gain`, ...).
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+pub mod rules;
+
+pub use rules::{
+    MAX_DEVICES, MAX_ELEMENTS, MAX_PHASE_VALUES, MAX_RESPONSE_VALUES, MAX_SLOTS, RULES,
+};
+
+/// Rotary-wing propulsion parameters (Zeng, Xu and Zhang 2019).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Propulsion {
+    /// Blade profile power P_0 in hover, W.
+    pub blade_profile_w: f64,
+    /// Induced power P_i in hover, W.
+    pub induced_w: f64,
+    /// Rotor blade tip speed U_tip, m/s.
+    pub tip_speed_mps: f64,
+    /// Mean rotor induced velocity in hover v_0, m/s.
+    pub induced_velocity_mps: f64,
+    /// Fuselage drag ratio d_0 (dimensionless).
+    pub fuselage_drag_ratio: f64,
+    /// Air density ρ_air, kg/m³.
+    pub air_density: f64,
+    /// Rotor solidity s (dimensionless).
+    pub rotor_solidity: f64,
+    /// Rotor disc area A, m².
+    pub rotor_disc_area_m2: f64,
+}
+
+impl Default for Propulsion {
+    fn default() -> Self {
+        Propulsion {
+            blade_profile_w: 79.8563,
+            induced_w: 88.6279,
+            tip_speed_mps: 120.0,
+            induced_velocity_mps: 4.03,
+            fuselage_drag_ratio: 0.6,
+            air_density: 1.225,
+            rotor_solidity: 0.05,
+            rotor_disc_area_m2: 0.503,
+        }
+    }
+}
+
+/// One problem instance. Field names are the keys of the TOML file and of
+/// `solution.json`'s `scenario` object.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// UAV start point q_0 (x, y, z) in m; z equals `altitude_m`.
+    pub start: [f64; 3],
+    /// UAV end point q_N (x, y, z) in m; z equals `altitude_m`.
+    pub end: [f64; 3],
+    /// Fixed flight height H, m.
+    pub altitude_m: f64,
+    /// Speed limit V_max, m/s.
+    pub max_speed_mps: f64,
+    /// Mission time T, s (a whole number of slots).
+    pub flight_time_s: f64,
+    /// Slot length Δt, s.
+    pub slot_s: f64,
+    /// Position of the IRS reference element (x, y, z), m.
+    pub irs_position: [f64; 3],
+    /// IRS elements along x, M_x (0: no IRS).
+    pub irs_elements_x: u32,
+    /// IRS elements along z, M_z (0: no IRS).
+    pub irs_elements_z: u32,
+    /// Element spacing d, m.
+    pub irs_spacing_m: f64,
+    /// Carrier wavelength λ, m.
+    pub wavelength_m: f64,
+    /// Bandwidth B, Hz.
+    pub bandwidth_hz: f64,
+    /// Noise power σ² at the UAV, dBm.
+    pub noise_dbm: f64,
+    /// Channel power gain ρ at the reference distance of 1 m, dB.
+    pub ref_gain_db: f64,
+    /// Ground devices (x, y, z), m; K = their number.
+    pub device_positions: Vec<[f64; 3]>,
+    /// Average power budget p̄ of each device over the N slots, dBm.
+    pub avg_power_dbm: f64,
+    /// Peak power p_max of a device in one slot, dBm.
+    pub max_power_dbm: f64,
+    /// Jammer position (x, y, z), m.
+    pub jammer_position: [f64; 3],
+    /// Jammer transmit power p_J, dBm.
+    pub jammer_power_dbm: f64,
+    /// Rotary-wing propulsion constants.
+    pub propulsion: Propulsion,
+}
+
+/// The paper's two jammer placements.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Setup {
+    /// Setup (a): the jammer is remote from the devices.
+    RemoteJammer,
+    /// Setup (b): the jammer is among the devices, next to the IRS.
+    LocalJammer,
+}
+
+/// Names accepted by [`Scenario::preset`].
+pub const PRESETS: [&str; 2] = ["paper-a", "paper-b"];
+
+/// Power in W of a level in dBm.
+pub fn dbm_to_w(dbm: f64) -> f64 {
+    10f64.powf((dbm - 30.0) / 10.0)
+}
+
+/// Power ratio of a level in dB.
+pub fn db_to_linear(db: f64) -> f64 {
+    10f64.powf(db / 10.0)
+}
+
+impl Scenario {
+    /// The scenario of `docs/model.md` ("The paper's scenario") for one of the paper's setups.
+    pub fn paper(setup: Setup) -> Scenario {
+        let device_positions = (0..5)
+            .map(|k| {
+                let phi = 2.0 * std::f64::consts::PI * (k as f64 + 0.5) / 5.0;
+                [200.0 + 10.0 * phi.cos(), 100.0 + 10.0 * phi.sin(), 0.0]
+            })
+            .collect();
+        Scenario {
+            start: [0.0, 0.0, 100.0],
+            end: [400.0, 200.0, 100.0],
+            altitude_m: 100.0,
+            max_speed_mps: 60.0,
+            flight_time_s: 20.0,
+            slot_s: 0.5,
+            irs_position: [205.0, 100.0, 3.0],
+            irs_elements_x: 15,
+            irs_elements_z: 10,
+            irs_spacing_m: 0.1,
+            wavelength_m: 0.2,
+            bandwidth_hz: 1e6,
+            noise_dbm: -80.0,
+            ref_gain_db: -30.0,
+            device_positions,
+            avg_power_dbm: 20.0,
+            max_power_dbm: 26.0,
+            jammer_position: match setup {
+                Setup::RemoteJammer => [250.0, 50.0, 0.0],
+                Setup::LocalJammer => [210.0, 100.0, 0.0],
+            },
+            jammer_power_dbm: 30.0,
+            propulsion: Propulsion::default(),
+        }
+    }
+
+    /// A built-in preset by name (`paper-a`, `paper-b`).
+    pub fn preset(name: &str) -> Result<Scenario> {
+        match name {
+            "paper-a" => Ok(Scenario::paper(Setup::RemoteJammer)),
+            "paper-b" => Ok(Scenario::paper(Setup::LocalJammer)),
+            _ => Err(Error::UnknownPreset {
+                name: name.to_string(),
+                known: PRESETS.join(", "),
+            }),
+        }
+    }
+
+    /// Parses and validates a scenario from TOML text.
+    pub fn from_toml_str(text: &str) -> Result<Scenario> {
+        let scenario = Scenario::parse_toml(text)?;
+        scenario.validate()?;
+        Ok(scenario)
+    }
+
+    /// Parses a scenario from TOML text without validating it (for callers that change it
+    /// further, e.g. with flags, and validate the result once).
+    pub fn parse_toml(text: &str) -> Result<Scenario> {
+        toml::from_str(text).map_err(|e| Error::Parse(e.to_string()))
+    }
+
+    /// The scenario as TOML text (what `irs-uav scenario` prints and reads back).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).expect("a scenario always serializes to TOML")
+    }
+
+    /// Applies `key=value` overrides, where the key is a field name (dotted for
+    /// `propulsion.*`) and the value is TOML (`20`, `[250, 50, 0]`). Validates the result.
+    pub fn with_overrides<S: AsRef<str>>(&self, overrides: &[S]) -> Result<Scenario> {
+        let scenario = self.apply_overrides(overrides)?;
+        scenario.validate()?;
+        Ok(scenario)
+    }
+
+    /// [`Scenario::with_overrides`] without the validation of the result.
+    pub fn apply_overrides<S: AsRef<str>>(&self, overrides: &[S]) -> Result<Scenario> {
+        let mut table = toml::Table::try_from(self).map_err(|e| Error::Parse(e.to_string()))?;
+        for item in overrides {
+            let (key, value) = parse_override(item.as_ref())?;
+            let mut slot: &mut toml::Table = &mut table;
+            let mut parts = key.split('.').peekable();
+            while let Some(part) = parts.next() {
+                if parts.peek().is_none() {
+                    if !slot.contains_key(part) {
+                        return Err(Error::Parse(format!("unknown scenario key `{key}`")));
+                    }
+                    slot.insert(part.to_string(), value.clone());
+                } else {
+                    slot = slot
+                        .get_mut(part)
+                        .and_then(toml::Value::as_table_mut)
+                        .ok_or_else(|| Error::Parse(format!("unknown scenario key `{key}`")))?;
+                }
+            }
+        }
+        toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| Error::Parse(e.to_string()))
+    }
+
+    /// Number of slots N = T / Δt (validated to be an integer).
+    pub fn slots(&self) -> usize {
+        (self.flight_time_s / self.slot_s).round() as usize
+    }
+
+    /// Number of IRS elements M = M_x · M_z (0: no IRS).
+    pub fn elements(&self) -> usize {
+        self.irs_elements_x as usize * self.irs_elements_z as usize
+    }
+
+    /// Number of devices K.
+    pub fn devices(&self) -> usize {
+        self.device_positions.len()
+    }
+
+    /// Noise power σ² in W.
+    pub fn noise_w(&self) -> f64 {
+        dbm_to_w(self.noise_dbm)
+    }
+
+    /// Reference channel gain ρ (linear).
+    pub fn ref_gain(&self) -> f64 {
+        db_to_linear(self.ref_gain_db)
+    }
+
+    /// Average power budget p̄ in W.
+    pub fn avg_power_w(&self) -> f64 {
+        dbm_to_w(self.avg_power_dbm)
+    }
+
+    /// Peak device power p_max in W.
+    pub fn max_power_w(&self) -> f64 {
+        dbm_to_w(self.max_power_dbm)
+    }
+
+    /// Jammer power p_J in W.
+    pub fn jammer_power_w(&self) -> f64 {
+        dbm_to_w(self.jammer_power_dbm)
+    }
+
+    /// Longest distance the UAV may fly in one slot.
+    pub fn max_step_m(&self) -> f64 {
+        self.max_speed_mps * self.slot_s
+    }
+
+    /// The same scenario without an IRS (the paper's "w/o IRS" benchmark).
+    pub fn without_irs(&self) -> Scenario {
+        Scenario {
+            irs_elements_x: 0,
+            irs_elements_z: 0,
+            ..self.clone()
+        }
+    }
+
+    /// Checks every field against its range in [`rules::RULES`], then the sizes and the
+    /// relations between fields; the error names the field, its value and what is allowed.
+    pub fn validate(&self) -> Result<()> {
+        rules::validate(self)
+    }
+}
+
+/// Splits `key=value` and parses the value as one TOML value; anything after it (another
+/// line, another key) is an error rather than silently dropped.
+fn parse_override(item: &str) -> Result<(&str, toml::Value)> {
+    let (key, value) = item
+        .split_once('=')
+        .ok_or_else(|| Error::Parse(format!("override `{item}` is not of the form key=value")))?;
+    let key = key.trim();
+    if value.contains(['\n', '\r']) {
+        return Err(Error::Parse(format!(
+            "value of `{key}` spans several lines; give one TOML value per --set"
+        )));
+    }
+    let mut parsed = toml::from_str::<toml::Table>(&format!("v = {}", value.trim()))
+        .map_err(|e| Error::Parse(format!("value of `{key}`: {e}")))?;
+    match (parsed.remove("v"), parsed.is_empty()) {
+        (Some(v), true) => Ok((key, v)),
+        _ => Err(Error::Parse(format!(
+            "value of `{key}` is not one TOML value: `{}`",
+            value.trim()
+        ))),
+    }
+}
+
+/// Euclidean distance in m.
+pub fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}

@@ -1,0 +1,550 @@
+//! What a valid scenario is: one table of per-field ranges ([`RULES`]) that drives the
+//! validation, its error messages and the field reference (`irs-uav scenario --fields`,
+//! `docs/scenario-fields.md`), followed by the checks that relate several fields.
+//!
+//! The ranges are physical (a UAV, radio links, a rotor) and wide, but chosen so that every
+//! quantity of the f64 model stays finite: distances are at least 1e-6 m (no node at the
+//! flight height or on the IRS) and at most 4e6 m, so with ρ ≤ 30 dB, p ≤ 100 dBm,
+//! σ² ≥ −250 dBm and M ≤ 2^24 every gain is below 1e45 and every SINR below 1e80; energies
+//! stay below 1e22 J and throughputs below 1e27 bits. The sizes (N, M, K and their products)
+//! are capped so that a solve's arrays fit in memory instead of aborting an allocation.
+
+use super::{Scenario, distance};
+use crate::error::{Error, Result};
+
+/// Largest IRS the solver accepts (2^24 elements); beyond it the per-slot vectors no longer
+/// fit a GPU binding and the f64 host copies reach gigabytes.
+pub const MAX_ELEMENTS: usize = 1 << 24;
+/// Largest number of slots the solver accepts.
+pub const MAX_SLOTS: usize = 1_000_000;
+/// Largest number of devices the solver accepts.
+pub const MAX_DEVICES: usize = 1024;
+/// Most IRS phases a design may hold (N·M): 2^28 values are 2 GiB per copy in f64, and a
+/// solve keeps a few copies.
+pub const MAX_PHASE_VALUES: usize = 1 << 28;
+/// Most source–IRS response entries ((K + 1)·M complex numbers, 16 bytes each: 4 GiB).
+pub const MAX_RESPONSE_VALUES: usize = 1 << 28;
+
+/// Where a rule reads its field.
+#[derive(Clone, Copy)]
+pub enum Field {
+    /// One number.
+    Number(fn(&Scenario) -> f64),
+    /// A point: each coordinate obeys the range (names `key.x`, `key.y`, `key.z`).
+    Point(fn(&Scenario) -> [f64; 3]),
+    /// A list of points (names `key[i].x`, ...).
+    Points(fn(&Scenario) -> Vec<[f64; 3]>),
+    /// A count (an integer field).
+    Count(fn(&Scenario) -> u32),
+}
+
+/// The range of one scenario field.
+#[derive(Clone, Copy)]
+pub struct Rule {
+    /// The TOML key (dotted for `propulsion.*`), also the `--set` key.
+    pub key: &'static str,
+    /// The unit, as written in the reference ("" for a pure number).
+    pub unit: &'static str,
+    /// Smallest allowed value (inclusive).
+    pub min: f64,
+    /// Largest allowed value (inclusive).
+    pub max: f64,
+    /// Checked only when the scenario has an IRS (M > 0).
+    pub irs_only: bool,
+    /// What the field means, for the reference.
+    pub doc: &'static str,
+    /// How to read the field.
+    pub field: Field,
+}
+
+/// Coordinates are within 1 000 km of the origin.
+const COORDINATE_M: f64 = 1e6;
+
+macro_rules! rule {
+    ($key:literal, $unit:literal, $min:expr, $max:expr, $doc:literal, $field:expr) => {
+        Rule {
+            key: $key,
+            unit: $unit,
+            min: $min,
+            max: $max,
+            irs_only: false,
+            doc: $doc,
+            field: $field,
+        }
+    };
+}
+
+/// Every field's range, in the order of the scenario file.
+pub const RULES: &[Rule] = &[
+    rule!(
+        "start",
+        "m",
+        -COORDINATE_M,
+        COORDINATE_M,
+        "UAV start point q_0 (x, y, z); z must equal altitude_m",
+        Field::Point(|s| s.start)
+    ),
+    rule!(
+        "end",
+        "m",
+        -COORDINATE_M,
+        COORDINATE_M,
+        "UAV end point q_N; z must equal altitude_m",
+        Field::Point(|s| s.end)
+    ),
+    rule!(
+        "altitude_m",
+        "m",
+        0.1,
+        1e5,
+        "fixed flight height H",
+        Field::Number(|s| s.altitude_m)
+    ),
+    rule!(
+        "max_speed_mps",
+        "m/s",
+        0.01,
+        1e3,
+        "speed limit V_max",
+        Field::Number(|s| s.max_speed_mps)
+    ),
+    rule!(
+        "flight_time_s",
+        "s",
+        1e-3,
+        1e7,
+        "mission time T; T / slot_s must be a whole number N",
+        Field::Number(|s| s.flight_time_s)
+    ),
+    rule!(
+        "slot_s",
+        "s",
+        1e-6,
+        1e4,
+        "slot length Δt",
+        Field::Number(|s| s.slot_s)
+    ),
+    rule!(
+        "irs_position",
+        "m",
+        -COORDINATE_M,
+        COORDINATE_M,
+        "IRS reference element (x, y, z)",
+        Field::Point(|s| s.irs_position)
+    ),
+    rule!(
+        "irs_elements_x",
+        "",
+        0.0,
+        MAX_ELEMENTS as f64,
+        "IRS elements along x, M_x (0: no IRS)",
+        Field::Count(|s| s.irs_elements_x)
+    ),
+    rule!(
+        "irs_elements_z",
+        "",
+        0.0,
+        MAX_ELEMENTS as f64,
+        "IRS elements along z, M_z (0: no IRS)",
+        Field::Count(|s| s.irs_elements_z)
+    ),
+    Rule {
+        irs_only: true,
+        ..rule!(
+            "irs_spacing_m",
+            "m",
+            1e-6,
+            100.0,
+            "element spacing d (checked only with an IRS)",
+            Field::Number(|s| s.irs_spacing_m)
+        )
+    },
+    rule!(
+        "wavelength_m",
+        "m",
+        1e-5,
+        1e4,
+        "carrier wavelength λ",
+        Field::Number(|s| s.wavelength_m)
+    ),
+    rule!(
+        "bandwidth_hz",
+        "Hz",
+        1.0,
+        1e13,
+        "bandwidth B",
+        Field::Number(|s| s.bandwidth_hz)
+    ),
+    rule!(
+        "noise_dbm",
+        "dBm",
+        -250.0,
+        100.0,
+        "noise power σ²",
+        Field::Number(|s| s.noise_dbm)
+    ),
+    rule!(
+        "ref_gain_db",
+        "dB",
+        -250.0,
+        30.0,
+        "channel power gain ρ at 1 m",
+        Field::Number(|s| s.ref_gain_db)
+    ),
+    rule!(
+        "device_positions",
+        "m",
+        -COORDINATE_M,
+        COORDINATE_M,
+        "ground devices (x, y, z), 1 to 1024 of them",
+        Field::Points(|s| s.device_positions.clone())
+    ),
+    rule!(
+        "avg_power_dbm",
+        "dBm",
+        -100.0,
+        100.0,
+        "average power budget p̄ of each device (at most max_power_dbm)",
+        Field::Number(|s| s.avg_power_dbm)
+    ),
+    rule!(
+        "max_power_dbm",
+        "dBm",
+        -100.0,
+        100.0,
+        "peak power p_max of a device in a slot",
+        Field::Number(|s| s.max_power_dbm)
+    ),
+    rule!(
+        "jammer_position",
+        "m",
+        -COORDINATE_M,
+        COORDINATE_M,
+        "jammer (x, y, z)",
+        Field::Point(|s| s.jammer_position)
+    ),
+    rule!(
+        "jammer_power_dbm",
+        "dBm",
+        -200.0,
+        100.0,
+        "jammer power p_J",
+        Field::Number(|s| s.jammer_power_dbm)
+    ),
+    rule!(
+        "propulsion.blade_profile_w",
+        "W",
+        1e-3,
+        1e7,
+        "blade profile power P_0",
+        Field::Number(|s| s.propulsion.blade_profile_w)
+    ),
+    rule!(
+        "propulsion.induced_w",
+        "W",
+        1e-3,
+        1e7,
+        "induced power in hover P_i",
+        Field::Number(|s| s.propulsion.induced_w)
+    ),
+    rule!(
+        "propulsion.tip_speed_mps",
+        "m/s",
+        1.0,
+        1e4,
+        "rotor blade tip speed U_tip",
+        Field::Number(|s| s.propulsion.tip_speed_mps)
+    ),
+    rule!(
+        "propulsion.induced_velocity_mps",
+        "m/s",
+        1e-3,
+        1e3,
+        "mean rotor induced velocity in hover v_0",
+        Field::Number(|s| s.propulsion.induced_velocity_mps)
+    ),
+    rule!(
+        "propulsion.fuselage_drag_ratio",
+        "",
+        1e-6,
+        100.0,
+        "fuselage drag ratio d_0",
+        Field::Number(|s| s.propulsion.fuselage_drag_ratio)
+    ),
+    rule!(
+        "propulsion.air_density",
+        "kg/m³",
+        1e-6,
+        100.0,
+        "air density ρ_air",
+        Field::Number(|s| s.propulsion.air_density)
+    ),
+    rule!(
+        "propulsion.rotor_solidity",
+        "",
+        1e-6,
+        10.0,
+        "rotor solidity s",
+        Field::Number(|s| s.propulsion.rotor_solidity)
+    ),
+    rule!(
+        "propulsion.rotor_disc_area_m2",
+        "m²",
+        1e-6,
+        1e4,
+        "rotor disc area A",
+        Field::Number(|s| s.propulsion.rotor_disc_area_m2)
+    ),
+];
+
+/// `1e-6`, `0.1`, `100`, `1000000`, `1e308`: a number as the reference and the messages
+/// write it (plain where that is short, exponent form otherwise).
+pub fn compact(v: f64) -> String {
+    let whole = v.fract() == 0.0 && v.abs() < 1e9;
+    if v == 0.0 || whole || (1e-3..=1e6).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+impl Rule {
+    /// The allowed range in words, e.g. `0.1 ≤ x ≤ 1e5 m`.
+    pub fn allowed(&self) -> String {
+        let unit = if self.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", self.unit)
+        };
+        let what = match self.field {
+            Field::Point(_) | Field::Points(_) => "each coordinate",
+            Field::Count(_) => "an integer",
+            Field::Number(_) => "a number",
+        };
+        format!(
+            "{what} in [{}, {}]{unit}",
+            compact(self.min),
+            compact(self.max)
+        )
+    }
+
+    fn check_number(&self, name: &str, v: f64) -> Result<()> {
+        if v.is_finite() && v >= self.min && v <= self.max {
+            Ok(())
+        } else {
+            Err(Error::invalid(name, compact(v), self.allowed()))
+        }
+    }
+
+    fn check_point(&self, name: &str, p: &[f64; 3]) -> Result<()> {
+        for (axis, v) in ["x", "y", "z"].iter().zip(p) {
+            self.check_number(&format!("{name}.{axis}"), *v)?;
+        }
+        Ok(())
+    }
+
+    /// Checks this rule's field of `s`; the error names the field (and coordinate).
+    pub fn check(&self, s: &Scenario) -> Result<()> {
+        if self.irs_only && s.elements() == 0 {
+            // Unused without an IRS, but still written to solution.json: finite at least.
+            return match self.field {
+                Field::Number(get) if !get(s).is_finite() => Err(Error::invalid(
+                    self.key,
+                    compact(get(s)),
+                    "a finite number (unused without an IRS)",
+                )),
+                _ => Ok(()),
+            };
+        }
+        match self.field {
+            Field::Number(get) => self.check_number(self.key, get(s)),
+            Field::Count(get) => self.check_number(self.key, get(s) as f64),
+            Field::Point(get) => self.check_point(self.key, &get(s)),
+            Field::Points(get) => get(s)
+                .iter()
+                .enumerate()
+                .try_for_each(|(i, p)| self.check_point(&format!("{}[{i}]", self.key), p)),
+        }
+    }
+}
+
+/// The field reference as a Markdown table (`irs-uav scenario --fields`).
+pub fn fields_markdown() -> String {
+    let mut out = String::from("| key | unit | allowed | meaning |\n|---|---|---|---|\n");
+    for r in RULES {
+        let allowed = match r.unit {
+            "" => r.allowed(),
+            unit => r.allowed().replace(&format!(" {unit}"), ""),
+        };
+        out.push_str(&format!(
+            "| `{}` | {} | {} | {} |\n",
+            r.key,
+            if r.unit.is_empty() { "–" } else { r.unit },
+            allowed,
+            r.doc
+        ));
+    }
+    out.push_str(&format!(
+        "\nAlso: N = flight_time_s / slot_s is a whole number in [1, {MAX_SLOTS}]; \
+         M = irs_elements_x · irs_elements_z ≤ 2^24; K = devices in [1, {MAX_DEVICES}]; \
+         N·M ≤ 2^28 phase values and (K + 1)·M ≤ 2^28 response entries; \
+         avg_power_dbm ≤ max_power_dbm; start and end within N · max_speed_mps · slot_s \
+         of each other; no device, jammer or IRS at the flight height, and no device or \
+         jammer on the IRS (every distance of the model stays positive).\n"
+    ));
+    out
+}
+
+/// Every check of a scenario, in order: field ranges, sizes, then relations.
+pub fn validate(s: &Scenario) -> Result<()> {
+    for rule in RULES {
+        rule.check(s)?;
+    }
+    check_sizes(s)?;
+    check_powers(s)?;
+    check_flight(s)?;
+    check_distances(s)
+}
+
+fn check_sizes(s: &Scenario) -> Result<()> {
+    let ratio = s.flight_time_s / s.slot_s;
+    let slots = ratio.round();
+    if (ratio - slots).abs() > 1e-9 * ratio.max(1.0) || slots < 1.0 {
+        return Err(Error::invalid(
+            "flight_time_s / slot_s",
+            ratio,
+            "a whole number of slots N >= 1",
+        ));
+    }
+    if slots > MAX_SLOTS as f64 {
+        return Err(Error::invalid(
+            "flight_time_s / slot_s",
+            slots,
+            format!("N <= {MAX_SLOTS}"),
+        ));
+    }
+    let m = match (s.irs_elements_x as usize).checked_mul(s.irs_elements_z as usize) {
+        Some(m) if m <= MAX_ELEMENTS => m,
+        _ => {
+            return Err(Error::invalid(
+                "irs_elements_x * irs_elements_z",
+                format!("{} * {}", s.irs_elements_x, s.irs_elements_z),
+                format!("M <= {MAX_ELEMENTS} (2^24)"),
+            ));
+        }
+    };
+    let k = s.device_positions.len();
+    if !(1..=MAX_DEVICES).contains(&k) {
+        return Err(Error::invalid(
+            "device_positions",
+            format!("{k} devices"),
+            format!("1 to {MAX_DEVICES} devices"),
+        ));
+    }
+    let n = slots as usize;
+    if n.saturating_mul(m) > MAX_PHASE_VALUES {
+        return Err(Error::invalid(
+            "N * M (slots times IRS elements)",
+            format!("{n} * {m}"),
+            format!("<= 2^28 = {MAX_PHASE_VALUES} phase values (memory of a design)"),
+        ));
+    }
+    if (k + 1).saturating_mul(m) > MAX_RESPONSE_VALUES {
+        return Err(Error::invalid(
+            "(K + 1) * M (devices and jammer times IRS elements)",
+            format!("{} * {m}", k + 1),
+            format!("<= 2^28 = {MAX_RESPONSE_VALUES} response entries"),
+        ));
+    }
+    Ok(())
+}
+
+fn check_powers(s: &Scenario) -> Result<()> {
+    if s.avg_power_dbm > s.max_power_dbm {
+        return Err(Error::invalid(
+            "avg_power_dbm",
+            s.avg_power_dbm,
+            format!(
+                "<= max_power_dbm ({}): the average cannot exceed the peak",
+                s.max_power_dbm
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn check_flight(s: &Scenario) -> Result<()> {
+    for (name, p) in [("start", &s.start), ("end", &s.end)] {
+        if (p[2] - s.altitude_m).abs() > 1e-9 * s.altitude_m.max(1.0) {
+            return Err(Error::invalid(
+                format!("{name}.z"),
+                p[2],
+                format!(
+                    "= altitude_m ({}), the UAV flies at a fixed height",
+                    s.altitude_m
+                ),
+            ));
+        }
+    }
+    let reach = s.slots() as f64 * s.max_step_m();
+    let span = distance(&s.start, &s.end);
+    if span > reach * (1.0 + 1e-12) {
+        return Err(Error::invalid(
+            "end",
+            format!("{:?} ({span:.3} m from start)", s.end),
+            format!(
+                "within N * max_speed_mps * slot_s = {reach:.3} m of start {:?}",
+                s.start
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Every distance of the model must stay positive: the UAV can be anywhere at its altitude,
+/// so the ground nodes and the IRS must not sit at that height, and the devices and the
+/// jammer must not sit on the IRS.
+fn check_distances(s: &Scenario) -> Result<()> {
+    let off_flight_plane = |name: &str, p: &[f64; 3]| -> Result<()> {
+        if (p[2] - s.altitude_m).abs() < 1e-6 {
+            Err(Error::invalid(
+                format!("{name}.z"),
+                p[2],
+                format!(
+                    "!= altitude_m ({}): the UAV could reach this point, a zero distance",
+                    s.altitude_m
+                ),
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    off_flight_plane("jammer_position", &s.jammer_position)?;
+    for (k, p) in s.device_positions.iter().enumerate() {
+        off_flight_plane(&format!("device_positions[{k}]"), p)?;
+    }
+    if s.elements() == 0 {
+        return Ok(());
+    }
+    off_flight_plane("irs_position", &s.irs_position)?;
+    let mut near_irs = vec![("jammer_position".to_string(), s.jammer_position)];
+    near_irs.extend(
+        s.device_positions
+            .iter()
+            .enumerate()
+            .map(|(k, p)| (format!("device_positions[{k}]"), *p)),
+    );
+    for (name, p) in near_irs {
+        if distance(&p, &s.irs_position) < 1e-6 {
+            return Err(Error::invalid(
+                name,
+                format!("{p:?}"),
+                format!(
+                    "a point away from irs_position {:?} (a zero distance)",
+                    s.irs_position
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
