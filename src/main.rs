@@ -469,30 +469,9 @@ fn run_reproduce(args: &ReproduceArgs) -> irs_uav::Result<ExitCode> {
     })
 }
 
-/// The Vulkan loader and Mesa print `error: XDG_RUNTIME_DIR is invalid or not set` (twice)
-/// when it is unset, as on servers and in containers; they only need a private directory.
-/// Pointing it at one keeps real errors visible and that noise out.
-#[cfg(unix)]
-fn quiet_vulkan_loader() {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
-        return;
-    }
-    let dir = std::env::temp_dir().join("irs-uav-runtime");
-    let made = std::fs::create_dir_all(&dir).is_ok() && {
-        use std::os::unix::fs::PermissionsExt;
-        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).is_ok()
-    };
-    if made {
-        // SAFETY: called first thing in `main`, before any other thread exists.
-        unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
-    }
-}
-
-#[cfg(not(unix))]
-fn quiet_vulkan_loader() {}
-
 fn main() -> ExitCode {
-    quiet_vulkan_loader();
+    // SAFETY: first thing in `main`, before any other thread exists.
+    unsafe { backend::gpu::quiet_vulkan_loader() };
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Solve(args) => run_solve(args),

@@ -232,7 +232,7 @@ fn range_edges_agree(gpu: &GpuKernels) {
         "noise_dbm=-250",
         "noise_dbm=100",
         "ref_gain_db=30",
-        "ref_gain_db=-250",
+        "ref_gain_db=-200",
         "jammer_power_dbm=100",
         "jammer_power_dbm=-200",
         "max_power_dbm=100",
@@ -664,6 +664,8 @@ type GpuTest = fn(&GpuKernels);
 /// A harness of its own (libtest-mimic), so that with no adapter every test is reported as
 /// ignored rather than passed.
 fn main() {
+    // SAFETY: first thing in `main`, before the harness starts its threads.
+    unsafe { irs_uav::backend::gpu::quiet_vulkan_loader() };
     let args = libtest_mimic::Arguments::from_args();
     let tests: Vec<(&str, GpuTest)> = vec![
         ("presets_agree_slot_by_slot", presets_agree_slot_by_slot),

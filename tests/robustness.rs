@@ -30,15 +30,12 @@ fn run(args: &[&str]) -> (Option<i32>, String) {
     (out.status.code(), stderr)
 }
 
-/// Every reproducer of the robustness report: (arguments, exit code, text the error names).
-#[test]
-fn every_reported_bad_input_gets_a_clear_error() {
-    let out = temp_dir("bad");
-    let out = out.to_str().unwrap();
-    let file = temp_dir("file");
-    std::fs::write(&file, "not a scenario").unwrap();
-    let file = file.to_str().unwrap();
-    let cases: Vec<(Vec<&str>, i32, &str)> = vec![
+/// Arguments, the exit code they must give and a text the error must contain.
+type BadInput<'a> = (Vec<&'a str>, i32, &'a str);
+
+/// Every reproducer of the robustness report (`file` is an existing non-scenario file).
+fn bad_inputs(file: &str) -> Vec<BadInput<'_>> {
+    vec![
         // Non-finite models (were: index out of bounds in the metrics).
         (vec!["solve", "--set", "noise_dbm=1e308"], 2, "noise_dbm"),
         (vec!["solve", "--set", "noise_dbm=3112"], 2, "noise_dbm"),
@@ -146,8 +143,16 @@ fn every_reported_bad_input_gets_a_clear_error() {
             2,
             "--out",
         ),
-    ];
-    for (args, code, needle) in cases {
+    ]
+}
+
+#[test]
+fn every_reported_bad_input_gets_a_clear_error() {
+    let out = temp_dir("bad");
+    let out = out.to_str().unwrap();
+    let file = temp_dir("file");
+    std::fs::write(&file, "not a scenario").unwrap();
+    for (args, code, needle) in bad_inputs(file.to_str().unwrap()) {
         let mut full = args.clone();
         if args[0] == "solve" && !args.contains(&"--out") {
             full.extend(["--out", out]);

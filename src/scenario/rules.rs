@@ -186,9 +186,9 @@ pub const RULES: &[Rule] = &[
     rule!(
         "ref_gain_db",
         "dB",
-        -250.0,
+        -200.0,
         30.0,
-        "channel power gain ρ at 1 m",
+        "channel power gain ρ at 1 m (free space: (λ/4π)², −122 dB at λ = 10 µm)",
         Field::Number(|s| s.ref_gain_db)
     ),
     rule!(
@@ -258,8 +258,8 @@ pub const RULES: &[Rule] = &[
     rule!(
         "propulsion.induced_velocity_mps",
         "m/s",
-        1e-3,
-        1e3,
+        0.5,
+        100.0,
         "mean rotor induced velocity in hover v_0",
         Field::Number(|s| s.propulsion.induced_velocity_mps)
     ),

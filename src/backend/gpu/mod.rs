@@ -130,6 +130,49 @@ fn backends() -> wgpu::Backends {
     wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY)
 }
 
+/// Points XDG_RUNTIME_DIR at a private directory when it is unset.
+///
+/// The Vulkan loader and Mesa print `error: XDG_RUNTIME_DIR is invalid or not set` (twice)
+/// when it is unset, as on servers and in containers; they only need a private directory.
+/// This keeps that noise out and real errors visible. Does nothing when the variable is set
+/// or the directory cannot be made private.
+///
+/// # Safety
+/// It sets an environment variable: call it before any other thread exists (first thing in
+/// `main`), as [`std::env::set_var`] requires.
+#[cfg(unix)]
+pub unsafe fn quiet_vulkan_loader() {
+    use std::os::unix::fs::PermissionsExt;
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
+        return;
+    }
+    let dir = std::env::temp_dir().join("irs-uav-runtime");
+    let private = std::fs::create_dir_all(&dir).is_ok()
+        && std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).is_ok();
+    if private {
+        // SAFETY: the caller guarantees that no other thread exists.
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+    }
+}
+
+/// Does nothing: only Unix desktops' Vulkan loaders read XDG_RUNTIME_DIR.
+///
+/// # Safety
+/// None needed; unsafe only to match the Unix version.
+#[cfg(not(unix))]
+pub unsafe fn quiet_vulkan_loader() {}
+
+/// A WGPU_BACKEND that names no API is an error of its own, not "no adapter found".
+fn check_backend_env() -> std::result::Result<(), String> {
+    match std::env::var("WGPU_BACKEND") {
+        Ok(requested) if wgpu::Backends::from_comma_list(&requested).is_empty() => Err(format!(
+            "WGPU_BACKEND={requested} names no wgpu backend; use a comma-separated list of \
+             vulkan, metal, dx12 and gl, or unset it"
+        )),
+        _ => Ok(()),
+    }
+}
+
 /// The instance, honouring WGPU_BACKEND (and WGPU_DEBUG, WGPU_VALIDATION, ...).
 fn instance() -> wgpu::Instance {
     let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
@@ -400,14 +443,7 @@ struct Context {
 
 impl Context {
     fn new() -> std::result::Result<Context, String> {
-        if let Ok(requested) = std::env::var("WGPU_BACKEND")
-            && wgpu::Backends::from_comma_list(&requested).is_empty()
-        {
-            return Err(format!(
-                "WGPU_BACKEND={requested} names no wgpu backend; use a comma-separated list \
-                 of vulkan, metal, dx12 and gl, or unset it"
-            ));
-        }
+        check_backend_env()?;
         let instance = instance();
         let adapter = enumerate(&instance).into_iter().next().ok_or_else(|| {
             let requested = std::env::var("WGPU_BACKEND")
