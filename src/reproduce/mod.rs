@@ -188,7 +188,9 @@ pub fn points(figure: Figure) -> Vec<Point> {
             }
         }
         Figure::Fig5 => {
-            for i in 0..=10 {
+            // 10 to 26 dBm = p_max: a budget above the peak is refused as input, and it would
+            // be the same problem as p̄ = p_max (N p̄ ≥ N p_max cannot bind).
+            for i in 0..=8 {
                 let p = 10.0 + 2.0 * i as f64;
                 four(p, vec![format!("avg_power_dbm={p}")], &mut out);
             }
