@@ -3,7 +3,10 @@
 // loop and the inner products are split over the workgroup and reduced in shared memory.
 // Host side: `src/backend/gpu/phase_mm.rs`; the structs mirror `src/backend/gpu/layout.rs`.
 //
-// Frame. The CPU iterates v_i = e^{jθ_i} with cascades x_k[i] = conj(h_kr[i]) h_ru[i] / σ.
+// Frame. The CPU iterates v_i = e^{jθ_i} with cascades x_k[i] = conj(h_kr[i]) h_ru[i] / σ (in
+// f64). Here the numerator's and the denominator's amplitudes come each scaled so that their
+// largest possible value is 1 (host: `task_twin`), with the noise term `task.noise` in place of
+// the CPU's 1; the iterates are the same, since the Dinkelbach surrogate only scales.
 // Here every element is rotated by the UAV's steering phase, u_i = a_u[i] v_i, so that
 // x_k[i] v_i = alpha_k conj(a_k[i]) u_i with a_k the uploaded (slot-independent) response:
 // in this frame x_k[i] = alpha_k conj(a_k[i]) and x_j[i] = alpha_j conj(a_j[i]), and the

@@ -526,3 +526,73 @@ fn ten_thousand_fuzzed_scenarios() {
         eprintln!("  exit 1, {count}×: {kind}");
     }
 }
+
+/// CPU kernels that start returning NaN ratios after `healthy` phase calls: a stand-in for
+/// any block meeting a number f64 cannot hold.
+struct Faulty {
+    healthy: usize,
+    calls: std::sync::atomic::AtomicUsize,
+}
+
+impl irs_uav::Kernels for Faulty {
+    fn name(&self) -> String {
+        "faulty".into()
+    }
+
+    fn channel_gains(
+        &self,
+        links: &irs_uav::model::Links,
+        positions: &[[f64; 3]],
+        phases: &[Vec<f64>],
+    ) -> irs_uav::Result<irs_uav::model::Gains> {
+        CpuKernels.channel_gains(links, positions, phases)
+    }
+
+    fn phase_mm(
+        &self,
+        links: &irs_uav::model::Links,
+        tasks: &[irs_uav::backend::PhaseTask],
+        settings: &irs_uav::backend::PhaseSettings,
+    ) -> irs_uav::Result<Vec<irs_uav::backend::PhaseOutcome>> {
+        let mut out = CpuKernels.phase_mm(links, tasks, settings)?;
+        let call = self
+            .calls
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        if call >= self.healthy {
+            out.iter_mut().for_each(|o| o.ratio = f64::NAN);
+        }
+        Ok(out)
+    }
+}
+
+/// A non-finite number in the first schedule is an input error (nothing to report); later,
+/// it ends the solve as failed with the best feasible design found so far, never a panic.
+#[test]
+fn non_finite_candidates_give_an_error_or_the_best_design() {
+    let s = Scenario::preset("paper-a").unwrap();
+    let options = SolveOptions::default();
+    let first = Faulty {
+        healthy: 0,
+        calls: Default::default(),
+    };
+    match irs_uav::solve(&s, &first, &options) {
+        Err(e @ Error::NotFinite { .. }) => assert!(e.is_invalid_input(), "{e}"),
+        other => panic!("expected NotFinite, got {other:?}"),
+    }
+    let later = Faulty {
+        healthy: 3,
+        calls: Default::default(),
+    };
+    let solution = irs_uav::solve(&s, &later, &options).unwrap();
+    match &solution.status {
+        irs_uav::solve::Status::Failed(message) => {
+            assert!(message.contains("not finite"), "{message}")
+        }
+        other => panic!("expected a failed status, got {other:?}"),
+    }
+    assert!(
+        solution.history.len() >= 2,
+        "the first iterations were kept"
+    );
+    assert_feasible(&s, &solution);
+}

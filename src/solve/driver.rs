@@ -443,6 +443,50 @@ impl State<'_> {
         Ok((false, failed))
     }
 
+    /// One iteration of the alternating loop: power, schedule, phases, then the trajectory
+    /// (unless the baseline fixes it). Returns the blocks kept and, when a block failed for
+    /// good, its error; the design is then the best kept so far. A block that meets a
+    /// non-finite number counts as such a failure, so the design found is not lost.
+    fn iterate(&mut self, radius: &mut f64) -> Result<(Vec<&'static str>, Option<Error>)> {
+        let mut accepted = Vec::new();
+        for name in ["power", "schedule", "phases"] {
+            let kept = match name {
+                "power" => self.power_block(),
+                "schedule" => self.schedule_block(),
+                _ => self.phase_block(),
+            };
+            match kept {
+                Ok(true) => accepted.push(name),
+                Ok(false) => {}
+                Err(e @ Error::NotFinite { .. }) => return Ok((accepted, Some(e))),
+                Err(e) => return Err(e),
+            }
+        }
+        if self.options.baseline == Baseline::StraightLine {
+            return Ok((accepted, None));
+        }
+        let (kept, failure) = self.trajectory_block(radius)?;
+        if kept {
+            accepted.push("trajectory");
+        }
+        Ok((accepted, failure))
+    }
+
+    /// The design's metrics on the exact f64 model, whatever precision the backend computed
+    /// in (on the CPU backend this is the same evaluation again), after checking that the
+    /// design is feasible and its metrics finite.
+    fn exact_metrics(&self) -> Result<Metrics> {
+        feasibility::check(self.scenario, &self.design)?;
+        let exact_gains = crate::backend::cpu::channel_gain::channel_gains(
+            &self.links,
+            &self.design.trajectory[1..],
+            &self.design.irs_phases_rad,
+        );
+        let exact = metrics::evaluate(self.scenario, &self.links, &self.design, &exact_gains);
+        feasibility::check_metrics(&exact.metrics)?;
+        Ok(exact.metrics)
+    }
+
     fn record(
         &self,
         iteration: usize,
@@ -461,6 +505,58 @@ impl State<'_> {
     }
 }
 
+impl<'a> State<'a> {
+    /// The state before the first schedule: the straight line, nobody scheduled (so the
+    /// schedule block judges every device at p_max), the baseline's fixed phases if any.
+    fn start(scenario: &'a Scenario, kernels: &'a dyn Kernels, options: &'a SolveOptions) -> Self {
+        let links = Links::new(scenario);
+        let n = scenario.slots();
+        let k = scenario.devices();
+        let m = links.elements();
+        let trajectory = Design::straight_line(scenario);
+        let irs_phases_rad = match options.baseline {
+            Baseline::RandomPhases { seed } => {
+                let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+                (0..n)
+                    .map(|_| {
+                        (0..m)
+                            .map(|_| rng.gen_range(0.0..std::f64::consts::TAU))
+                            .collect()
+                    })
+                    .collect()
+            }
+            _ => vec![Vec::new(); n],
+        };
+        // Start: no one scheduled yet, so the schedule block judges every device with p_max.
+        let placeholder = Design {
+            trajectory,
+            schedule: vec![usize::MAX; n],
+            power_w: vec![vec![0.0; n]; k],
+            irs_phases_rad,
+        };
+        State {
+            scenario,
+            kernels,
+            options,
+            eval: Evaluation {
+                metrics: Metrics {
+                    energy_efficiency_bits_per_j: f64::NEG_INFINITY,
+                    throughput_bits: 0.0,
+                    energy_j: 0.0,
+                },
+                sinr: Vec::new(),
+                slot_bits: Vec::new(),
+            },
+            gains: Gains {
+                device: vec![vec![0.0; n]; k],
+                jammer: vec![0.0; n],
+            },
+            design: placeholder,
+            links,
+        }
+    }
+}
+
 /// Validates `scenario`, then runs the alternating optimization on `kernels` from the straight
 /// line and returns the best feasible design, its exact metrics and the iteration history.
 pub fn solve(
@@ -470,51 +566,7 @@ pub fn solve(
 ) -> Result<Solution> {
     scenario.validate()?;
     let started = Instant::now();
-    let links = Links::new(scenario);
-    let n = scenario.slots();
-    let k = scenario.devices();
-    let m = links.elements();
-    let trajectory = Design::straight_line(scenario);
-    let irs_phases_rad = match options.baseline {
-        Baseline::RandomPhases { seed } => {
-            let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-            (0..n)
-                .map(|_| {
-                    (0..m)
-                        .map(|_| rng.gen_range(0.0..std::f64::consts::TAU))
-                        .collect()
-                })
-                .collect()
-        }
-        _ => vec![Vec::new(); n],
-    };
-    // Start: no one scheduled yet, so the schedule block judges every device with p_max.
-    let placeholder = Design {
-        trajectory,
-        schedule: vec![usize::MAX; n],
-        power_w: vec![vec![0.0; n]; k],
-        irs_phases_rad,
-    };
-    let mut state = State {
-        scenario,
-        kernels,
-        options,
-        eval: Evaluation {
-            metrics: Metrics {
-                energy_efficiency_bits_per_j: f64::NEG_INFINITY,
-                throughput_bits: 0.0,
-                energy_j: 0.0,
-            },
-            sinr: Vec::new(),
-            slot_bits: Vec::new(),
-        },
-        gains: Gains {
-            device: vec![vec![0.0; n]; k],
-            jammer: vec![0.0; n],
-        },
-        design: placeholder,
-        links,
-    };
+    let mut state = State::start(scenario, kernels, options);
     // Until this first design is kept, the schedule is a placeholder that names no device.
     if !state.schedule_block()? {
         return Err(Error::NotFinite {
@@ -536,27 +588,12 @@ pub fn solve(
     let mut quiet = 0; // consecutive iterations below the tolerance
     for iteration in 1..=options.max_iterations {
         let before = state.ee();
-        let mut accepted = Vec::new();
-        if state.power_block()? {
-            accepted.push("power");
-        }
-        if state.schedule_block()? {
-            accepted.push("schedule");
-        }
-        if state.phase_block()? {
-            accepted.push("phases");
-        }
-        if options.baseline != Baseline::StraightLine {
-            let (kept, failure) = state.trajectory_block(&mut radius)?;
-            if kept {
-                accepted.push("trajectory");
-            }
-            if let Some(e) = failure {
-                history.push(state.record(iteration, radius, accepted));
-                report(history.last());
-                status = Status::Failed(e.to_string());
-                break;
-            }
+        let (accepted, failure) = state.iterate(&mut radius)?;
+        if let Some(e) = failure {
+            history.push(state.record(iteration, radius, accepted));
+            report(history.last());
+            status = Status::Failed(e.to_string());
+            break;
         }
         history.push(state.record(iteration, radius, accepted));
         report(history.last());
@@ -573,19 +610,10 @@ pub fn solve(
             quiet = 0;
         }
     }
-    feasibility::check(scenario, &state.design)?;
-    // What is reported comes from the exact f64 model, whatever precision the backend
-    // computed in (on the CPU backend this is the same evaluation again).
-    let exact_gains = crate::backend::cpu::channel_gain::channel_gains(
-        &state.links,
-        &state.design.trajectory[1..],
-        &state.design.irs_phases_rad,
-    );
-    let exact = metrics::evaluate(scenario, &state.links, &state.design, &exact_gains);
-    feasibility::check_metrics(&exact.metrics)?;
+    let metrics = state.exact_metrics()?;
     Ok(Solution {
         scenario: scenario.clone(),
-        metrics: exact.metrics,
+        metrics,
         design: state.design,
         history,
         status,
