@@ -32,6 +32,7 @@
 pub mod backend;
 pub mod bench;
 pub mod error;
+pub mod evaluate;
 pub mod model;
 pub mod output;
 pub mod reproduce;

@@ -26,6 +26,9 @@ enum Command {
     /// Optimize trajectory, IRS phases, powers and schedule; print a summary and write
     /// DIR/solution.json, DIR/trajectory.csv and the pictures (trajectory, slots).
     Solve(SolveArgs),
+    /// Recompute the metrics of a given design (a solution.json) exactly, under its own
+    /// scenario or another one, without optimizing; write DIR/solution.json and pictures.
+    Evaluate(EvaluateArgs),
     /// Print a scenario (a preset or a file, with overrides) as TOML, or with --fields the
     /// reference of every field.
     Scenario(ScenarioArgs),
@@ -66,6 +69,27 @@ struct ScenarioSource {
     /// --set propulsion.air_density=1.2 (values are TOML).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+}
+
+#[derive(Args)]
+struct EvaluateArgs {
+    /// The design to evaluate: a solution.json written by `irs-uav solve`.
+    #[arg(long, value_name = "FILE")]
+    design: PathBuf,
+    /// The scenario to evaluate it under (a preset or a TOML file); default: the one stored
+    /// in the design file.
+    #[arg(long = "scenario", value_name = "PRESET|FILE.toml")]
+    scenario: Option<String>,
+    /// Override one field of that scenario (as for solve).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Directory for solution.json (design unchanged, metrics, scenario and status
+    /// recomputed), trajectory.csv and the pictures.
+    #[arg(long, value_name = "DIR", default_value = "evaluated")]
+    out: PathBuf,
+    /// Do not draw trajectory.png/svg and slots.png/svg.
+    #[arg(long)]
+    no_plots: bool,
 }
 
 #[derive(Args)]
@@ -255,19 +279,12 @@ fn print_iteration(r: &IterationRecord) {
 
 /// The summary of a solve on stdout: what was solved, the figures, and every file written.
 fn print_summary(
-    args: &SolveArgs,
+    name: &str,
     scenario: &Scenario,
     solution: &irs_uav::Solution,
     written: &[PathBuf],
 ) {
     let m = &solution.metrics;
-    let mut name = args.source.scenario.clone();
-    for set in &args.source.set {
-        name.push_str(&format!(" --set {set}"));
-    }
-    if args.no_irs {
-        name.push_str(" --no-irs");
-    }
     let baseline = serde_json::to_value(solution.baseline)
         .map(|v| match v {
             serde_json::Value::String(s) => s,
@@ -343,7 +360,14 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
     if !args.no_plots {
         written.extend(output::plots::write_solve_plots(&args.out, &solution)?);
     }
-    print_summary(args, &scenario, &solution, &written);
+    let mut name = args.source.scenario.clone();
+    for set in &args.source.set {
+        name.push_str(&format!(" --set {set}"));
+    }
+    if args.no_irs {
+        name.push_str(" --no-irs");
+    }
+    print_summary(&name, &scenario, &solution, &written);
     Ok(match solution.status {
         Status::Failed(msg) => {
             eprintln!("error: solver failed: {msg} (best feasible design written)");
@@ -351,6 +375,30 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
         }
         _ => ExitCode::SUCCESS,
     })
+}
+
+fn run_evaluate(args: &EvaluateArgs) -> irs_uav::Result<ExitCode> {
+    let file = irs_uav::evaluate::read_design(&args.design)?;
+    let scenario = match &args.scenario {
+        Some(spec) => load_unchecked(spec, &args.set)?,
+        None => file.scenario.apply_overrides(&args.set)?,
+    };
+    check_writable(&args.out)?;
+    let solution = irs_uav::evaluate::evaluate(&scenario, file.design, file.baseline)?;
+    let mut written = output::write_solution(&args.out, &solution)?;
+    if !args.no_plots {
+        written.extend(output::plots::write_solve_plots(&args.out, &solution)?);
+    }
+    let mut name = format!(
+        "{} under {}",
+        args.design.display(),
+        args.scenario.as_deref().unwrap_or("its own scenario")
+    );
+    for set in &args.set {
+        name.push_str(&format!(" --set {set}"));
+    }
+    print_summary(&name, &scenario, &solution, &written);
+    Ok(ExitCode::SUCCESS)
 }
 
 fn run_devices(args: &DevicesArgs) -> irs_uav::Result<ExitCode> {
@@ -483,6 +531,7 @@ fn main() -> ExitCode {
             print!("{}", s.to_toml_string());
             ExitCode::SUCCESS
         }),
+        Command::Evaluate(args) => run_evaluate(args),
         Command::Devices(args) => run_devices(args),
         Command::Bench(args) => run_bench(args),
         Command::Reproduce(args) => run_reproduce(args),

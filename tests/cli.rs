@@ -194,9 +194,96 @@ fn every_command_has_help() {
         vec!["--help"],
         vec!["solve", "--help"],
         vec!["scenario", "--help"],
+        vec!["evaluate", "--help"],
+        vec!["reproduce", "--help"],
+        vec!["bench", "--help"],
+        vec!["devices", "--help"],
     ] {
         let out = irs_uav().args(&args).output().unwrap();
         assert!(out.status.success(), "{args:?}");
         assert!(String::from_utf8_lossy(&out.stdout).contains("Usage"));
     }
+}
+
+/// `evaluate` keeps the design, recomputes the metrics exactly, and refuses a design the
+/// scenario does not allow.
+#[test]
+fn evaluate_rescores_a_design_without_changing_it() {
+    let solved = temp_dir("eval-solve");
+    let out = irs_uav()
+        .args(["solve", "--scenario", "paper-a", "--no-plots", "--out"])
+        .arg(&solved)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let design = solved.join("solution.json");
+    let read = |path: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+    };
+    let original = read(&design);
+    for (set, same_metrics) in [(None, true), (Some("jammer_power_dbm=35"), false)] {
+        let dir = temp_dir("eval");
+        let mut cmd = irs_uav();
+        cmd.args(["evaluate", "--no-plots", "--design"])
+            .arg(&design);
+        if let Some(set) = set {
+            cmd.args(["--set", set]);
+        }
+        let out = cmd.arg("--out").arg(&dir).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let evaluated = read(&dir.join("solution.json"));
+        for key in ["trajectory", "schedule", "power_w", "irs_phases_rad"] {
+            assert_eq!(evaluated[key], original[key], "{key} changed");
+        }
+        assert_eq!(evaluated["status"]["kind"], "evaluated");
+        // Same design and scenario, same f64 model: the same metrics to the last bit.
+        assert_eq!(
+            evaluated["metrics"] == original["metrics"],
+            same_metrics,
+            "{set:?}"
+        );
+        // Recomputed from the design with the library's exact model.
+        let scenario: irs_uav::Scenario =
+            serde_json::from_value(evaluated["scenario"].clone()).unwrap();
+        let d: irs_uav::Design = serde_json::from_value(serde_json::json!({
+            "trajectory": evaluated["trajectory"],
+            "schedule": evaluated["schedule"],
+            "power_w": evaluated["power_w"],
+            "irs_phases_rad": evaluated["irs_phases_rad"],
+        }))
+        .unwrap();
+        let links = irs_uav::model::Links::new(&scenario);
+        let gains = irs_uav::backend::cpu::channel_gain::channel_gains(
+            &links,
+            &d.trajectory[1..],
+            &d.irs_phases_rad,
+        );
+        let ee = irs_uav::model::metrics::evaluate(&scenario, &links, &d, &gains)
+            .metrics
+            .energy_efficiency_bits_per_j;
+        let reported = evaluated["metrics"]["energy_efficiency_bits_per_j"]
+            .as_f64()
+            .unwrap();
+        assert!((ee - reported).abs() <= 1e-12 * ee, "{ee} vs {reported}");
+    }
+    // A slower UAV (22.5 m/s still reaches the end) cannot fly this design, which reaches
+    // 24 m/s: refused, naming the broken constraint.
+    let out = irs_uav()
+        .args(["evaluate", "--set", "max_speed_mps=22.5", "--design"])
+        .arg(&design)
+        .arg("--out")
+        .arg(temp_dir("eval-slow"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("max_speed_mps"), "{stderr}");
 }

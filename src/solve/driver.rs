@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::trajectory::{self, DinkelbachSettings};
 use super::{phase, power, schedule};
@@ -17,7 +17,7 @@ use crate::model::{Gains, Links};
 use crate::scenario::Scenario;
 
 /// The designs users compare the full method with.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Baseline {
     /// The full alternating optimization.
@@ -102,6 +102,8 @@ pub enum Status {
     IterationLimit,
     /// A sub-problem failed for good; the design is the best feasible one found before.
     Failed(String),
+    /// The design was given (`irs-uav evaluate`), not optimized: only its metrics are new.
+    Evaluated,
 }
 
 /// The result of [`solve`]: the best design found and how it was reached.

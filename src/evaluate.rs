@@ -1,0 +1,99 @@
+//! Re-scoring a given design: its trajectory, schedule, powers and phases, read from a
+//! `solution.json`, evaluated exactly (f64) under a scenario, the file's own or another one,
+//! without optimizing anything (`irs-uav evaluate`).
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::backend::cpu::channel_gain;
+use crate::error::{Error, Result};
+use crate::model::{Design, Links, feasibility, metrics};
+use crate::scenario::Scenario;
+use crate::solve::{Baseline, IterationRecord, Solution, Status};
+
+/// The parts of a `solution.json` that a re-evaluation reads.
+#[derive(Deserialize)]
+struct SolutionFile {
+    scenario: Scenario,
+    trajectory: Vec<[f64; 3]>,
+    schedule: Vec<usize>,
+    power_w: Vec<Vec<f64>>,
+    irs_phases_rad: Vec<Vec<f64>>,
+    #[serde(default = "no_baseline")]
+    baseline: Baseline,
+}
+
+fn no_baseline() -> Baseline {
+    Baseline::None
+}
+
+/// A design read from a solution file, with the scenario it was solved for.
+#[derive(Clone, Debug)]
+pub struct DesignFile {
+    /// The scenario stored in the file (not validated: the caller may change it first).
+    pub scenario: Scenario,
+    /// The trajectory, schedule, powers and phases.
+    pub design: Design,
+    /// The baseline the design was solved as.
+    pub baseline: Baseline,
+}
+
+/// Reads the design and its scenario from `path` (a `solution.json`).
+pub fn read_design(path: &Path) -> Result<DesignFile> {
+    let invalid = |why: String| Error::InvalidParameter {
+        name: "--design".into(),
+        value: path.display().to_string(),
+        allowed: why,
+    };
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| invalid(format!("a readable solution.json ({e})")))?;
+    let file: SolutionFile = serde_json::from_str(&text)
+        .map_err(|e| invalid(format!("a solution.json written by irs-uav solve ({e})")))?;
+    Ok(DesignFile {
+        scenario: file.scenario,
+        design: Design {
+            trajectory: file.trajectory,
+            schedule: file.schedule,
+            power_w: file.power_w,
+            irs_phases_rad: file.irs_phases_rad,
+        },
+        baseline: file.baseline,
+    })
+}
+
+/// Evaluates `design` under `scenario` on the exact f64 model. The scenario is validated,
+/// and the design must fit it (N, K and M) and satisfy every one of its constraints; the
+/// error names the first that does not hold.
+pub fn evaluate(scenario: &Scenario, design: Design, baseline: Baseline) -> Result<Solution> {
+    let started = std::time::Instant::now();
+    scenario.validate()?;
+    feasibility::check(scenario, &design).map_err(|e| Error::InvalidParameter {
+        name: "--design".into(),
+        value: "the given design".into(),
+        allowed: format!("a design feasible for this scenario ({e})"),
+    })?;
+    let links = Links::new(scenario);
+    let gains =
+        channel_gain::channel_gains(&links, &design.trajectory[1..], &design.irs_phases_rad);
+    let eval = metrics::evaluate(scenario, &links, &design, &gains);
+    feasibility::check_metrics(&eval.metrics)?;
+    let m = eval.metrics;
+    Ok(Solution {
+        scenario: scenario.clone(),
+        history: vec![IterationRecord {
+            iteration: 0,
+            energy_efficiency_bits_per_j: m.energy_efficiency_bits_per_j,
+            throughput_bits: m.throughput_bits,
+            energy_j: m.energy_j,
+            trust_radius_m: 0.0,
+            accepted: vec!["evaluated"],
+        }],
+        design,
+        metrics: m,
+        status: Status::Evaluated,
+        backend: "cpu (f64 evaluation)".into(),
+        baseline,
+        wall_time_s: started.elapsed().as_secs_f64(),
+    })
+}
