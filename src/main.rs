@@ -322,16 +322,16 @@ fn print_summary(
 fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
     let mut scenario = load_unchecked(&args.source.scenario, &args.source.set)?;
     if args.no_irs {
-        if let BaselineArg::RandomPhases = args.baseline {
-            return Err(Error::InvalidParameter {
-                name: "--baseline".into(),
-                value: "random-phases with --no-irs".into(),
-                allowed: "a baseline that applies without an IRS (none, straight): \
-                          there are no phases to randomize"
-                    .into(),
-            });
-        }
         scenario = scenario.without_irs();
+    }
+    if matches!(args.baseline, BaselineArg::RandomPhases) && scenario.elements() == 0 {
+        return Err(Error::InvalidParameter {
+            name: "--baseline".into(),
+            value: "random-phases without an IRS (--no-irs or M = 0)".into(),
+            allowed: "a baseline that applies without an IRS (none, straight): there are \
+                      no phases to randomize"
+                .into(),
+        });
     }
     scenario.validate()?;
     if !(args.tolerance.is_finite() && args.tolerance >= 0.0) {

@@ -102,7 +102,18 @@ fn bad_inputs(file: &str) -> Vec<BadInput<'_>> {
             2,
             "slot_s",
         ),
-        // Contradictory flags; validation after the flags.
+        // Contradictory flags, or a flag the scenario contradicts; validation after them.
+        (
+            vec![
+                "solve",
+                "--set",
+                "irs_elements_x=0",
+                "--baseline",
+                "random-phases",
+            ],
+            2,
+            "--baseline",
+        ),
         (
             vec!["solve", "--no-irs", "--baseline", "random-phases"],
             2,
