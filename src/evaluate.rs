@@ -19,7 +19,12 @@ struct SolutionFile {
     trajectory: Vec<[f64; 3]>,
     schedule: Vec<usize>,
     power_w: Vec<Vec<f64>>,
-    irs_phases_rad: Vec<Vec<f64>>,
+    /// Inline phases, or
+    #[serde(default)]
+    irs_phases_rad: Option<Vec<Vec<f64>>>,
+    /// the NPY file holding them, relative to the solution file.
+    #[serde(default)]
+    irs_phases_file: Option<String>,
     #[serde(default = "no_baseline")]
     baseline: Baseline,
 }
@@ -39,7 +44,8 @@ pub struct DesignFile {
     pub baseline: Baseline,
 }
 
-/// Reads the design and its scenario from `path` (a `solution.json`).
+/// Reads the design and its scenario from `path` (a `solution.json`, with its phases inline
+/// or in the `irs_phases.npy` it names).
 pub fn read_design(path: &Path) -> Result<DesignFile> {
     let invalid = |why: String| Error::InvalidParameter {
         name: "--design".into(),
@@ -50,13 +56,25 @@ pub fn read_design(path: &Path) -> Result<DesignFile> {
         .map_err(|e| invalid(format!("a readable solution.json ({e})")))?;
     let file: SolutionFile = serde_json::from_str(&text)
         .map_err(|e| invalid(format!("a solution.json written by irs-uav solve ({e})")))?;
+    let irs_phases_rad = match (file.irs_phases_rad, file.irs_phases_file) {
+        (Some(phases), None) => phases,
+        (None, Some(name)) => {
+            let dir = path.parent().unwrap_or(Path::new("."));
+            crate::output::read_phases_npy(&dir.join(name))?
+        }
+        _ => {
+            return Err(invalid(
+                "a solution.json with exactly one of irs_phases_rad and irs_phases_file".into(),
+            ));
+        }
+    };
     Ok(DesignFile {
         scenario: file.scenario,
         design: Design {
             trajectory: file.trajectory,
             schedule: file.schedule,
             power_w: file.power_w,
-            irs_phases_rad: file.irs_phases_rad,
+            irs_phases_rad,
         },
         baseline: file.baseline,
     })

@@ -287,3 +287,59 @@ fn evaluate_rescores_a_design_without_changing_it() {
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("max_speed_mps"), "{stderr}");
 }
+
+/// Above the inline limit the phases go to irs_phases.npy (float64, N × M, as numpy.load reads
+/// it) and solution.json names it; both forms read back to the same design, also through
+/// `evaluate`.
+#[test]
+fn large_phase_arrays_go_to_npy_and_read_back() {
+    use irs_uav::output;
+    let s = irs_uav::Scenario::preset("paper-a").unwrap();
+    let options = irs_uav::SolveOptions {
+        max_iterations: 2,
+        ..Default::default()
+    };
+    let solution = irs_uav::solve(&s, &irs_uav::backend::cpu::CpuKernels, &options).unwrap();
+    let inline = temp_dir("npy-inline");
+    let npy = temp_dir("npy-file");
+    // 40 × 150 = 6 000 phase values: inline by default, in the NPY file above a limit of 100.
+    let written = output::write_solution(&inline, &solution).unwrap();
+    assert_eq!(written.len(), 2);
+    let written = output::write_solution_inline_up_to(&npy, &solution, 100).unwrap();
+    assert!(
+        written.contains(&npy.join(output::PHASES_NPY)),
+        "{written:?}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(npy.join("solution.json")).unwrap()).unwrap();
+    assert_eq!(json["irs_phases_file"], output::PHASES_NPY);
+    assert!(json.get("irs_phases_rad").is_none());
+    // The NPY header numpy expects: magic, version, little-endian float64, C order, N × M.
+    let bytes = std::fs::read(npy.join(output::PHASES_NPY)).unwrap();
+    assert_eq!(&bytes[..6], b"\x93NUMPY");
+    let header = String::from_utf8_lossy(&bytes[10..128]);
+    assert!(header.contains("'descr': '<f8'"), "{header}");
+    assert!(header.contains("'fortran_order': False"), "{header}");
+    let compact: String = header.chars().filter(|c| *c != ' ').collect();
+    assert!(compact.contains("'shape':(40,150,)"), "{header}");
+    let a = irs_uav::evaluate::read_design(&inline.join("solution.json")).unwrap();
+    let b = irs_uav::evaluate::read_design(&npy.join("solution.json")).unwrap();
+    assert_eq!(a.design, b.design, "the NPY form loses nothing");
+    assert_eq!(b.design, solution.design);
+    // An inline solve into the same directory removes the stale phases file.
+    output::write_solution(&npy, &solution).unwrap();
+    assert!(!npy.join(output::PHASES_NPY).exists());
+    output::write_solution_inline_up_to(&npy, &solution, 100).unwrap();
+    let out = irs_uav()
+        .args(["evaluate", "--no-plots", "--design"])
+        .arg(npy.join("solution.json"))
+        .arg("--out")
+        .arg(temp_dir("npy-eval"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

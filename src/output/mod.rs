@@ -1,5 +1,5 @@
-//! What a solve writes: `solution.json` (the interface other tools read) and
-//! `trajectory.csv`.
+//! What a solve writes: `solution.json` (the interface other tools read), `irs_phases.npy`
+//! when the phases are too many for JSON, `trajectory.csv` and the pictures ([`plots`]).
 
 pub mod plots;
 
@@ -10,8 +10,24 @@ use serde_json::json;
 use crate::error::{Error, Result};
 use crate::solve::Solution;
 
-/// The solution file's JSON value.
+/// Above this many phase values (N·M), `solution.json` names [`PHASES_NPY`] in
+/// `irs_phases_file` instead of holding `irs_phases_rad` (a 10^6-value JSON array is about
+/// 20 MB of text; N = 1 000 slots of M = 40 000 phases would be 1 GB).
+pub const INLINE_PHASE_VALUES: usize = 1_000_000;
+
+/// The phases file written beside `solution.json` above [`INLINE_PHASE_VALUES`]: float64,
+/// N × M, row-major, as `numpy.load` reads it.
+pub const PHASES_NPY: &str = "irs_phases.npy";
+
+/// The solution file's JSON value, with the phases inline (`irs_phases_rad`).
 pub fn solution_json(solution: &Solution) -> serde_json::Value {
+    let mut value = solution_json_without_phases(solution);
+    value["irs_phases_rad"] = json!(solution.design.irs_phases_rad);
+    value
+}
+
+/// Everything of the solution file but the phases.
+fn solution_json_without_phases(solution: &Solution) -> serde_json::Value {
     let d = &solution.design;
     json!({
         "scenario": solution.scenario,
@@ -21,12 +37,65 @@ pub fn solution_json(solution: &Solution) -> serde_json::Value {
         "trajectory": d.trajectory,
         "schedule": d.schedule,
         "power_w": d.power_w,
-        "irs_phases_rad": d.irs_phases_rad,
         "metrics": solution.metrics,
         "flight_length_m": d.flight_length_m(),
-        "iterations": solution.history.len() - 1,
+        "iterations": solution.history.len().saturating_sub(1),
         "wall_time_s": solution.wall_time_s,
         "history": solution.history,
+    })
+}
+
+/// Writes the phases (N rows of M) as a float64 NPY file, whole (temporary name, renamed).
+pub fn write_phases_npy(path: &Path, phases: &[Vec<f64>]) -> Result<()> {
+    use npyz::WriterBuilder;
+    let io = |source| Error::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let m = phases.first().map_or(0, Vec::len);
+    let tmp = path.with_extension("tmp.npy");
+    {
+        let file = std::fs::File::create(&tmp).map_err(io)?;
+        let mut out = std::io::BufWriter::new(file);
+        let mut writer = npyz::WriteOptions::new()
+            .default_dtype()
+            .shape(&[phases.len() as u64, m as u64])
+            .writer(&mut out)
+            .begin_nd()
+            .map_err(io)?;
+        for row in phases {
+            writer.extend(row.iter().copied()).map_err(io)?;
+        }
+        writer.finish().map_err(io)?;
+        std::io::Write::flush(&mut out).map_err(io)?;
+    }
+    std::fs::rename(&tmp, path).map_err(io)
+}
+
+/// Reads an N × M float64 NPY file of phases, as [`write_phases_npy`] writes it.
+pub fn read_phases_npy(path: &Path) -> Result<Vec<Vec<f64>>> {
+    let invalid = |why: String| Error::InvalidParameter {
+        name: "irs_phases_file".into(),
+        value: path.display().to_string(),
+        allowed: why,
+    };
+    let bytes = std::fs::read(path).map_err(|e| invalid(format!("a readable NPY file ({e})")))?;
+    let npy = npyz::NpyFile::new(&bytes[..]).map_err(|e| invalid(format!("an NPY file ({e})")))?;
+    let shape = npy.shape().to_vec();
+    let [n, m] = shape[..] else {
+        return Err(invalid(format!("an N × M array, not shape {shape:?}")));
+    };
+    let values: Vec<f64> = npy
+        .into_vec()
+        .map_err(|e| invalid(format!("float64 values ({e})")))?;
+    let m = m as usize;
+    if values.len() != n as usize * m {
+        return Err(invalid(format!("{n} × {m} values, not {}", values.len())));
+    }
+    Ok(if m == 0 {
+        vec![Vec::new(); n as usize]
+    } else {
+        values.chunks(m).map(<[f64]>::to_vec).collect()
     })
 }
 
@@ -87,9 +156,37 @@ pub fn first_null(value: &serde_json::Value) -> Option<String> {
     }
 }
 
-/// Writes `solution.json` and `trajectory.csv` into `dir`; returns their paths.
+/// Writes `solution.json` and `trajectory.csv` into `dir`, and `irs_phases.npy` above
+/// [`INLINE_PHASE_VALUES`]; returns their paths.
 pub fn write_solution(dir: &Path, solution: &Solution) -> Result<Vec<std::path::PathBuf>> {
-    let value = solution_json(solution);
+    write_solution_inline_up_to(dir, solution, INLINE_PHASE_VALUES)
+}
+
+/// [`write_solution`] with another limit on the phases held inline.
+pub fn write_solution_inline_up_to(
+    dir: &Path,
+    solution: &Solution,
+    inline_phase_values: usize,
+) -> Result<Vec<std::path::PathBuf>> {
+    let phases = &solution.design.irs_phases_rad;
+    let values: usize = phases.iter().map(Vec::len).sum();
+    let npy = dir.join(PHASES_NPY);
+    let mut written = Vec::new();
+    let value = if values > inline_phase_values {
+        if let Some(d) = npy.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(d).map_err(|source| Error::Io {
+                path: d.display().to_string(),
+                source,
+            })?;
+        }
+        write_phases_npy(&npy, phases)?;
+        written.push(npy.clone());
+        let mut value = solution_json_without_phases(solution);
+        value["irs_phases_file"] = json!(PHASES_NPY);
+        value
+    } else {
+        solution_json(solution)
+    };
     if let Some(path) = first_null(&value) {
         return Err(Error::NotFinite {
             stage: "solution.json",
@@ -101,5 +198,10 @@ pub fn write_solution(dir: &Path, solution: &Solution) -> Result<Vec<std::path::
     let csv = dir.join("trajectory.csv");
     write_atomic(&json, &text)?;
     write_atomic(&csv, &trajectory_csv(solution))?;
-    Ok(vec![json, csv])
+    if written.is_empty() && npy.exists() {
+        // A phases file of an earlier, larger solve would contradict this solution.json.
+        let _ = std::fs::remove_file(&npy);
+    }
+    written.splice(0..0, [json, csv]);
+    Ok(written)
 }
