@@ -22,9 +22,12 @@ use crate::error::{Error, Result};
 use crate::model::Links;
 use crate::scenario::Scenario;
 
-/// The IRS sizes of the benchmark.
+/// The IRS sizes of the default run: up to 2^14 (at M = 2^18 the first run on lavapipe spends
+/// about 140 s compiling the resident phase kernel's largest tier).
+pub const DEFAULT_ELEMENTS: [usize; 3] = [150, 1_024, 16_384];
+/// The IRS sizes of the full run (`--full`): the paper's 150 up to 2^20.
 pub const ELEMENTS: [usize; 5] = [150, 1_024, 16_384, 262_144, 1_048_576];
-/// The slot counts of the benchmark.
+/// The slot counts the benchmark runs by default (the paper's 40, and 1 000).
 pub const SLOTS: [usize; 2] = [40, 1_000];
 
 /// Which GPU the benchmark uses, as `--backend` elsewhere.
@@ -41,7 +44,8 @@ pub enum GpuChoice {
 /// What `irs-uav bench` measures, and for how long.
 #[derive(Clone, Debug)]
 pub struct BenchOptions {
-    /// IRS sizes M to run (each shaped as square as M allows; default [`ELEMENTS`]).
+    /// IRS sizes M to run (each shaped as square as M allows; default
+    /// [`DEFAULT_ELEMENTS`], [`ELEMENTS`] with `--full`).
     pub elements: Vec<usize>,
     /// Slot counts N to run (default [`SLOTS`]).
     pub slots: Vec<usize>,
@@ -59,15 +63,17 @@ pub struct BenchOptions {
     pub phase_kernel: Option<PhaseKernel>,
 }
 
+/// The default run, well under a minute on 2 cores: M up to 2^14 ([`DEFAULT_ELEMENTS`]),
+/// N = 40 and 1 000, ten iterations, each measurement at least 0.2 s.
 impl Default for BenchOptions {
     fn default() -> Self {
         BenchOptions {
-            elements: ELEMENTS.to_vec(),
+            elements: DEFAULT_ELEMENTS.to_vec(),
             slots: SLOTS.to_vec(),
             iterations: 10,
-            max_element_slots: 1 << 30,
-            cpu_max_element_slots: 1 << 30,
-            min_time_s: 0.5,
+            max_element_slots: 1 << 24,
+            cpu_max_element_slots: 1 << 24,
+            min_time_s: 0.2,
             gpu: GpuChoice::Any,
             phase_kernel: None,
         }
@@ -75,6 +81,18 @@ impl Default for BenchOptions {
 }
 
 impl BenchOptions {
+    /// The whole matrix (`--full`): M up to 2^20 with N up to 1 000 (M·N ≤ 2^30), each
+    /// measurement at least 0.5 s; many minutes and several GB on a CPU adapter.
+    pub fn full() -> Self {
+        BenchOptions {
+            elements: ELEMENTS.to_vec(),
+            max_element_slots: 1 << 30,
+            cpu_max_element_slots: 1 << 30,
+            min_time_s: 0.5,
+            ..BenchOptions::default()
+        }
+    }
+
     /// A run of a few seconds: M·N ≤ 2^22, three iterations, single measurements.
     pub fn quick() -> Self {
         BenchOptions {

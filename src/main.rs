@@ -156,12 +156,16 @@ struct BenchArgs {
     #[arg(long)]
     json: bool,
     /// A few seconds: M·N ≤ 2^22, 3 iterations, single measurements.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "full")]
     quick: bool,
+    /// The whole matrix, M up to 2^20 with N up to 1 000 (M·N ≤ 2^30): many minutes and
+    /// several GB on a CPU adapter. The default stops at M = 16 384 (under a minute).
+    #[arg(long)]
+    full: bool,
     /// Which GPU to compare with (cpu: CPU columns only).
     #[arg(long, value_enum, default_value = "gpu")]
     backend: BackendArg,
-    /// IRS sizes M (default 150,1024,16384,262144,1048576).
+    /// IRS sizes M (default 150,1024,16384; with --full up to 1048576).
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     elements: Option<Vec<usize>>,
     /// Slot counts N (default 40,1000).
@@ -447,6 +451,8 @@ fn run_bench(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
     use irs_uav::bench::{self, BenchOptions, GpuChoice};
     let mut options = if args.quick {
         BenchOptions::quick()
+    } else if args.full {
+        BenchOptions::full()
     } else {
         BenchOptions::default()
     };
@@ -474,7 +480,43 @@ fn run_bench(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
         PhaseKernelArg::Streaming => irs_uav::backend::gpu::PhaseKernel::Streaming,
         PhaseKernelArg::Resident => irs_uav::backend::gpu::PhaseKernel::Resident,
     });
-    let report = bench::run(&options, |cell| eprintln!("bench: {cell}"))?;
+    let cells = options
+        .slots
+        .iter()
+        .flat_map(|&n| {
+            options
+                .elements
+                .iter()
+                .map(move |&m| (m as u64).saturating_mul(n as u64))
+        })
+        .filter(|&work| work <= options.max_element_slots)
+        .count() as u64
+        * 2;
+    // A bar on a terminal (the cell running, its position, the time left), lines otherwise.
+    let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
+        let bar = indicatif::ProgressBar::new(cells);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "bench [{bar:30}] {pos}/{len} eta {eta} {wide_msg}",
+            )
+            .expect("a valid template")
+            .progress_chars("=> "),
+        );
+        bar
+    });
+    let mut started = 0;
+    let report = bench::run(&options, |cell| match &bar {
+        Some(bar) => {
+            bar.set_position(started);
+            bar.set_message(cell.to_string());
+            started += 1;
+        }
+        None => eprintln!("bench: {cell}"),
+    });
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    let report = report?;
     if args.json {
         println!(
             "{}",
