@@ -10,16 +10,14 @@
 
 use std::path::{Path, PathBuf};
 
-use num_complex::Complex64;
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-use rayon::prelude::*;
 
+use crate::backend::cpu::channel_gain;
 use crate::error::{Error, Result};
 use crate::model::Links;
-use crate::model::channel::Source;
 use crate::scenario::Scenario;
 use crate::solve::Solution;
 
@@ -154,7 +152,8 @@ impl SlotSeries {
     }
 }
 
-/// The exact f64 SINR of the scheduled device in each of `drawn` slots (0 where none is).
+/// The exact f64 SINR of the scheduled device in each of `drawn` slots (0 where none is),
+/// from the f64 channel-gain kernel the solver reports with.
 fn slot_sinr(
     solution: &Solution,
     drawn: &[usize],
@@ -163,24 +162,19 @@ fn slot_sinr(
 ) -> Vec<f64> {
     let d = &solution.design;
     let links = Links::new(&solution.scenario);
-    drawn
-        .par_iter()
-        .zip(device)
+    let positions: Vec<[f64; 3]> = drawn.iter().map(|&n| d.trajectory[n + 1]).collect();
+    let phases: Vec<Vec<f64>> = drawn
+        .iter()
+        .map(|&n| d.irs_phases_rad.get(n).cloned().unwrap_or_default())
+        .collect();
+    let gains = channel_gain::channel_gains(&links, &positions, &phases);
+    device
+        .iter()
         .zip(power_w)
-        .map(|((&n, k), &p)| {
-            let Some(k) = *k else { return 0.0 };
-            let q = d.trajectory[n + 1];
-            let phases = d.irs_phases_rad.get(n).map_or(&[][..], Vec::as_slice);
-            // `Links::gain` twice, sharing the IRS–UAV response.
-            let mut irs_uav = vec![Complex64::new(0.0, 0.0); links.elements()];
-            links.irs_uav(&q, &mut irs_uav);
-            let g_k = links
-                .total_channel(Source::Device(k), &q, &irs_uav, phases)
-                .norm_sqr();
-            let g_j = links
-                .total_channel(Source::Jammer, &q, &irs_uav, phases)
-                .norm_sqr();
-            links.sinr(p, g_k, g_j)
+        .enumerate()
+        .map(|(i, (k, &p))| match *k {
+            Some(k) => links.sinr(p, gains.device[k][i], gains.jammer[i]),
+            None => 0.0,
         })
         .collect()
 }
@@ -313,8 +307,9 @@ trait Figure {
 }
 
 /// Registers the embedded DejaVu Sans as plotters' "sans-serif" once per process, so that
-/// drawing text needs no system font library (plotters' `ab_glyph` path).
-fn register_fonts() {
+/// drawing text needs no system font library (plotters' `ab_glyph` path). Every figure of
+/// the crate (these and `reproduce`'s) calls it before drawing.
+pub(crate) fn register_fonts() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         // A valid TrueType file shipped inside the `dejavu` crate: this cannot fail at run
@@ -327,7 +322,8 @@ fn register_fonts() {
     });
 }
 
-fn plot_error(path: &Path, e: impl std::fmt::Display) -> Error {
+/// A drawing error on `path`.
+pub(crate) fn plot_error(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Plot {
         path: path.display().to_string(),
         message: e.to_string(),

@@ -9,6 +9,7 @@ use plotters::prelude::*;
 use super::PointResult;
 use super::report::curve;
 use crate::error::{Error, Result};
+use crate::output::plots::{plot_error, register_fonts};
 use crate::scenario::Scenario;
 
 /// Pixel size of single-panel figures.
@@ -114,33 +115,11 @@ fn line_chart<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Registers the embedded DejaVu Sans as plotters' "sans-serif" once per process, so that
-/// drawing text needs no system font library (plotters' `ab_glyph` path).
-fn register_fonts() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    ONCE.call_once(|| {
-        // The font is a valid TrueType file shipped inside the `dejavu` crate, so this
-        // cannot fail at run time; a failure would show as missing text, not a crash.
-        let _ = plotters::style::register_font(
-            "sans-serif",
-            FontStyle::Normal,
-            dejavu::sans::regular(),
-        );
-    });
-}
-
 fn finish(tmp: PathBuf, path: PathBuf) -> Result<()> {
     std::fs::rename(&tmp, &path).map_err(|source| Error::Io {
         path: path.display().to_string(),
         source,
     })
-}
-
-fn plot_error(path: &Path, e: impl std::fmt::Display) -> Error {
-    Error::Plot {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
 }
 
 /// Draws the body once into `<stem>.png` and once into `<stem>.svg` (the drawing code is
