@@ -8,7 +8,7 @@ use serde::Deserialize;
 
 use crate::backend::cpu::channel_gain;
 use crate::error::{Error, Result};
-use crate::model::{Design, Links, feasibility, metrics};
+use crate::model::{Design, Links, Metrics, feasibility, metrics};
 use crate::scenario::Scenario;
 use crate::solve::{Baseline, IterationRecord, Solution, Status};
 
@@ -80,6 +80,16 @@ pub fn read_design(path: &Path) -> Result<DesignFile> {
     })
 }
 
+/// EE, throughput and energy of `design` on the exact f64 model (the CPU channel-gain
+/// kernel), checked finite: what every reported figure comes from, whatever backend
+/// produced the design.
+pub fn exact_metrics(scenario: &Scenario, links: &Links, design: &Design) -> Result<Metrics> {
+    let gains = channel_gain::channel_gains(links, &design.trajectory[1..], &design.irs_phases_rad);
+    let eval = metrics::evaluate(scenario, links, design, &gains);
+    feasibility::check_metrics(&eval.metrics)?;
+    Ok(eval.metrics)
+}
+
 /// Evaluates `design` under `scenario` on the exact f64 model. The scenario is validated,
 /// and the design must fit it (N, K and M) and satisfy every one of its constraints; the
 /// error names the first that does not hold.
@@ -91,12 +101,7 @@ pub fn evaluate(scenario: &Scenario, design: Design, baseline: Baseline) -> Resu
         value: "the given design".into(),
         allowed: format!("a design feasible for this scenario ({e})"),
     })?;
-    let links = Links::new(scenario);
-    let gains =
-        channel_gain::channel_gains(&links, &design.trajectory[1..], &design.irs_phases_rad);
-    let eval = metrics::evaluate(scenario, &links, &design, &gains);
-    feasibility::check_metrics(&eval.metrics)?;
-    let m = eval.metrics;
+    let m = exact_metrics(scenario, &Links::new(scenario), &design)?;
     Ok(Solution {
         scenario: scenario.clone(),
         history: vec![IterationRecord {

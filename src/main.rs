@@ -281,6 +281,28 @@ fn print_iteration(r: &IterationRecord) {
     );
 }
 
+/// solution.json, trajectory.csv (and irs_phases.npy when large) and, unless `no_plots`, the
+/// pictures; returns every path written.
+fn write_outputs(
+    dir: &std::path::Path,
+    solution: &irs_uav::Solution,
+    no_plots: bool,
+) -> irs_uav::Result<Vec<PathBuf>> {
+    let mut written = output::write_solution(dir, solution)?;
+    if !no_plots {
+        written.extend(output::plots::write_solve_plots(dir, solution)?);
+    }
+    Ok(written)
+}
+
+/// `name` followed by its `--set` overrides, as the summary names what was solved.
+fn with_sets(mut name: String, sets: &[String]) -> String {
+    for set in sets {
+        name.push_str(&format!(" --set {set}"));
+    }
+    name
+}
+
 /// The summary of a solve on stdout: what was solved, the figures, and every file written.
 fn print_summary(
     name: &str,
@@ -360,14 +382,8 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
         ..SolveOptions::default()
     };
     let solution = irs_uav::solve(&scenario, kernels.as_ref(), &options)?;
-    let mut written = output::write_solution(&args.out, &solution)?;
-    if !args.no_plots {
-        written.extend(output::plots::write_solve_plots(&args.out, &solution)?);
-    }
-    let mut name = args.source.scenario.clone();
-    for set in &args.source.set {
-        name.push_str(&format!(" --set {set}"));
-    }
+    let written = write_outputs(&args.out, &solution, args.no_plots)?;
+    let mut name = with_sets(args.source.scenario.clone(), &args.source.set);
     if args.no_irs {
         name.push_str(" --no-irs");
     }
@@ -389,19 +405,13 @@ fn run_evaluate(args: &EvaluateArgs) -> irs_uav::Result<ExitCode> {
     };
     check_writable(&args.out)?;
     let solution = irs_uav::evaluate::evaluate(&scenario, file.design, file.baseline)?;
-    let mut written = output::write_solution(&args.out, &solution)?;
-    if !args.no_plots {
-        written.extend(output::plots::write_solve_plots(&args.out, &solution)?);
-    }
-    let mut name = format!(
+    let written = write_outputs(&args.out, &solution, args.no_plots)?;
+    let name = format!(
         "{} under {}",
         args.design.display(),
         args.scenario.as_deref().unwrap_or("its own scenario")
     );
-    for set in &args.set {
-        name.push_str(&format!(" --set {set}"));
-    }
-    print_summary(&name, &scenario, &solution, &written);
+    print_summary(&with_sets(name, &args.set), &scenario, &solution, &written);
     Ok(ExitCode::SUCCESS)
 }
 

@@ -479,14 +479,7 @@ impl State<'_> {
     /// design is feasible and its metrics finite.
     fn exact_metrics(&self) -> Result<Metrics> {
         feasibility::check(self.scenario, &self.design)?;
-        let exact_gains = crate::backend::cpu::channel_gain::channel_gains(
-            &self.links,
-            &self.design.trajectory[1..],
-            &self.design.irs_phases_rad,
-        );
-        let exact = metrics::evaluate(self.scenario, &self.links, &self.design, &exact_gains);
-        feasibility::check_metrics(&exact.metrics)?;
-        Ok(exact.metrics)
+        crate::evaluate::exact_metrics(self.scenario, &self.links, &self.design)
     }
 
     fn record(
