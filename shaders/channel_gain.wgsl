@@ -6,7 +6,8 @@
 // channel |h_xu| + alpha·M is 1, so `gains` holds g·scale² ≤ 1 (never overflowing f32). The source–IRS responses are uploaded once per scenario divided by their RMS
 // magnitude (`source_irs`, unit-free); `SourceLink.alpha` carries the amplitudes back.
 // The IRS–UAV steering vector a(q[n]) is generated here from the geometry, with its phase in
-// 32-bit fixed-point turns so that no large argument ever reaches cos/sin (see `Steering`).
+// 32-bit fixed-point turns so that no large argument ever reaches cos/sin (see `Steering`);
+// in the near field each element adds its exact-distance correction (see `NearField`).
 //
 // Two passes: `cascade_sums` (grid: element workgroups × slots × source groups) writes one
 // partial sum Σ_i conj(a_s[i]) e^{jθ_i} a_u[i] per workgroup and source; `finish_gains` adds a slot's
@@ -35,9 +36,11 @@ struct GainParams {
     // this chunk.
     total_workgroups: u32,
     workgroup_offset: u32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
+    // 1: exact per-element distances (`NearField`); 0: the plane wave alone.
+    near_field: u32,
+    // Element spacing d / λ.
+    spacing_wavelengths: f32,
+    _pad: u32,
 }
 
 // Twin: layout::Steering. The phase of a(q)[i] = exp(−j2π(D + d(i_x φ_x + i_z φ_z))/λ) in
@@ -51,9 +54,51 @@ struct Steering {
     step_z_lo: u32,
 }
 
+// Twin: layout::NearField. For the exact distance d_i = D + ℓ_i + c_i of element i, where
+// ℓ_i = u·Δ_i is the plane wave's path difference (in `Steering`) and
+// c_i = |Δ_i × u|² / (d_i + D + ℓ_i) ≥ 0 its correction, Δ_i = (i_x d, 0, i_z d): the unit
+// vector u from the reference element to the node, and D in wavelengths.
+struct NearField {
+    u_x: f32,
+    u_y: f32,
+    u_z: f32,
+    dist_wavelengths: f32,
+}
+
+// Element i's exact-distance terms: the phase correction −c_i/λ in fixed-point turns and the
+// amplitude D / d_i. Only c_i/λ, a small number of wavelengths, is formed in f32, as sums of
+// non-negative squares over sums of non-negative lengths (no cancellation); its fractional
+// part then joins the fixed-point steering phase (host twin: `NearField::correction`).
+struct Exact {
+    turns: u32,
+    amplitude: f32,
+}
+
+fn near_field_terms(nf: NearField, i: u32, elements_z: u32, spacing: f32) -> Exact {
+    let i_x = i / elements_z;
+    let i_z = i - i_x * elements_z;
+    let dx = f32(i_x) * spacing;
+    let dz = f32(i_z) * spacing;
+    let u = vec3<f32>(nf.u_x, nf.u_y, nf.u_z);
+    let dist = nf.dist_wavelengths;
+    let along = u.x * dx + u.z * dz;
+    let px = dz * u.y;
+    let py = dz * u.x - dx * u.z;
+    let pz = dx * u.y;
+    let perp = px * px + py * py + pz * pz;
+    let d_i = sqrt(max(dist * dist + 2.0 * dist * along + (dx * dx + dz * dz), 0.0));
+    let c = perp / (d_i + dist + along);
+    let frac = c - round(c);
+    var out: Exact;
+    out.turns = bitcast<u32>(i32(clamp(round(-frac * 4294967296.0), -2147483648.0, 2147483520.0)));
+    out.amplitude = dist / d_i;
+    return out;
+}
+
 // Twin: layout::GainSlot.
 struct GainSlot {
     steering: Steering,
+    near: NearField,
     // Elements with a phase in this slot; the others reflect nothing (as the CPU's zip).
     phased_elements: u32,
 }
@@ -153,8 +198,16 @@ fn cascade_sums(
             break;
         }
         // e^{jθ_i} a_u[i] as one rotation: both phases are turns, their sum wraps exactly.
-        let rotated = unit_from_turns(theta[slot * params.chunk_elements + local]
-            + steering_turns(geometry.steering, i, params.elements_z));
+        var turns = theta[slot * params.chunk_elements + local]
+            + steering_turns(geometry.steering, i, params.elements_z);
+        var amplitude = 1.0;
+        if params.near_field != 0u {
+            let exact = near_field_terms(geometry.near, i, params.elements_z,
+                                         params.spacing_wavelengths);
+            turns += exact.turns;
+            amplitude = exact.amplitude;
+        }
+        let rotated = amplitude * unit_from_turns(turns);
         let base = (group * params.chunk_elements + local) * 4u;
         for (var p = 0u; p < 4u; p++) {
             cascaded[p] += conj_mul2(source_irs[base + p], rotated);

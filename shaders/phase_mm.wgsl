@@ -7,11 +7,13 @@
 // f64). Here the numerator's and the denominator's amplitudes come each scaled so that their
 // largest possible value is 1 (host: `task_twin`), with the noise term `task.noise` in place of
 // the CPU's 1; the iterates are the same, since the Dinkelbach surrogate only scales.
-// Here every element is rotated by the UAV's steering phase, u_i = a_u[i] v_i, so that
-// x_k[i] v_i = alpha_k conj(a_k[i]) u_i with a_k the uploaded (slot-independent) response:
-// in this frame x_k[i] = alpha_k conj(a_k[i]) and x_j[i] = alpha_j conj(a_j[i]), and the
+// Here every element is rotated by the UAV's steering phase, u_i = a_u[i] v_i / |a_u[i]|, so
+// that x_k[i] v_i = alpha_k r_i conj(a_k[i]) u_i with a_k the uploaded (slot-independent)
+// response and r_i = |a_u[i]| (1 in the far field, D / d_i in the near field, recomputed
+// from the geometry wherever it is needed): in this frame x_k[i] = alpha_k r_i conj(a_k[i])
+// and x_j[i] = alpha_j r_i conj(a_j[i]), and the
 // update ω = λ_max u + η x̄_k s_k − x̄_j s_j, u_i = ω_i / |ω_i| is the CPU's, element by element
-// (|a_u[i]| = 1 commutes with the normalization). No trigonometry inside the iterations;
+// (the positive r_i commutes with the normalization). No trigonometry inside the iterations;
 // a_u enters only at `start` (given phases) and `finish` (θ_i = arg u_i − arg a_u[i]).
 //
 // Two kernels, the same iterations:
@@ -55,6 +57,12 @@ struct PhaseParams {
     elements_per_thread: u32,
     // Where a_j starts in `jammer_irs`.
     jammer_offset: u32,
+    // 1: exact per-element distances (`NearField`); 0: the plane wave alone.
+    near_field: u32,
+    // Element spacing d / λ.
+    spacing_wavelengths: f32,
+    _pad0: u32,
+    _pad1: u32,
 }
 
 // Twin: layout::Steering (see shaders/channel_gain.wgsl).
@@ -66,10 +74,52 @@ struct Steering {
     step_z_lo: u32,
 }
 
+// Twin: layout::NearField (see shaders/channel_gain.wgsl). For the exact distance d_i = D + ℓ_i + c_i of element i, where
+// ℓ_i = u·Δ_i is the plane wave's path difference (in `Steering`) and
+// c_i = |Δ_i × u|² / (d_i + D + ℓ_i) ≥ 0 its correction, Δ_i = (i_x d, 0, i_z d): the unit
+// vector u from the reference element to the node, and D in wavelengths.
+struct NearField {
+    u_x: f32,
+    u_y: f32,
+    u_z: f32,
+    dist_wavelengths: f32,
+}
+
+// Element i's exact-distance terms: the phase correction −c_i/λ in fixed-point turns and the
+// amplitude D / d_i. Only c_i/λ, a small number of wavelengths, is formed in f32, as sums of
+// non-negative squares over sums of non-negative lengths (no cancellation); its fractional
+// part then joins the fixed-point steering phase (host twin: `NearField::correction`).
+struct Exact {
+    turns: u32,
+    amplitude: f32,
+}
+
+fn near_field_terms(nf: NearField, i: u32, elements_z: u32, spacing: f32) -> Exact {
+    let i_x = i / elements_z;
+    let i_z = i - i_x * elements_z;
+    let dx = f32(i_x) * spacing;
+    let dz = f32(i_z) * spacing;
+    let u = vec3<f32>(nf.u_x, nf.u_y, nf.u_z);
+    let dist = nf.dist_wavelengths;
+    let along = u.x * dx + u.z * dz;
+    let px = dz * u.y;
+    let py = dz * u.x - dx * u.z;
+    let pz = dx * u.y;
+    let perp = px * px + py * py + pz * pz;
+    let d_i = sqrt(max(dist * dist + 2.0 * dist * along + (dx * dx + dz * dz), 0.0));
+    let c = perp / (d_i + dist + along);
+    let frac = c - round(c);
+    var out: Exact;
+    out.turns = bitcast<u32>(i32(clamp(round(-frac * 4294967296.0), -2147483648.0, 2147483520.0)));
+    out.amplitude = dist / d_i;
+    return out;
+}
+
 // Twin: layout::PhaseTask. The device at 1 W; the numerator's amplitudes scaled so that the
 // largest possible is 1, the denominator's so that its largest value (noise included) is 1.
 struct PhaseTask {
     steering: Steering,
+    near: NearField,
     // 1: start from `phases`, 0: co-phase with the direct link.
     has_init: u32,
     c_k: vec2<f32>,
@@ -198,11 +248,25 @@ fn workgroup_sum(lid: u32, value: vec4<f32>) -> vec4<f32> {
     return total;
 }
 
+// Element i of the UAV's response beyond the plane wave: the exact-distance terms in the
+// near field, none (0 turns, amplitude 1) in the far field.
+fn element_terms(task: PhaseTask, i: u32) -> Exact {
+    if params.near_field != 0u {
+        return near_field_terms(task.near, i, params.elements_z, params.spacing_wavelengths);
+    }
+    return Exact(0u, 1.0);
+}
+
+// The phase of a_u[i] in fixed-point turns, given its `element_terms`.
+fn uav_turns(task: PhaseTask, i: u32, exact: Exact) -> u32 {
+    return steering_turns(task.steering, i, params.elements_z) + exact.turns;
+}
+
 // The start iterate of element i (at `index` in `phases`): the given phases, or co-phasing
 // every cascade with the direct link, u_i = e^{j arg c_k} a_k[i] / |a_k[i]|.
-fn start_iterate(task: PhaseTask, a_k: vec2<f32>, index: u32, i: u32) -> vec2<f32> {
+fn start_iterate(task: PhaseTask, a_k: vec2<f32>, index: u32, i: u32, exact: Exact) -> vec2<f32> {
     if task.has_init != 0u {
-        return unit_from_turns(phases[index] + steering_turns(task.steering, i, params.elements_z));
+        return unit_from_turns(phases[index] + uav_turns(task, i, exact));
     }
     // A direct link too weak for f32 next to the cascade leaves any common phase optimal.
     let c = length(task.c_k);
@@ -277,7 +341,7 @@ fn broadcast(lid: u32, next: SlotState) -> SlotState {
 
 // arg u_i − arg a_u[i] in fixed-point turns, wrapping modulo one turn.
 fn phase_turns(task: PhaseTask, u: vec2<f32>, i: u32) -> u32 {
-    return turns_of(u) - steering_turns(task.steering, i, params.elements_z);
+    return turns_of(u) - uav_turns(task, i, element_terms(task, i));
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -292,10 +356,11 @@ fn start(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) 
     var sums = vec4<f32>(0.0);
     for (var i = lid; i < m; i += WORKGROUP_SIZE) {
         let a_k = device_irs[task.device_offset + i];
-        let u = start_iterate(task, a_k, base + i, i);
+        let exact = element_terms(task, i);
+        let u = start_iterate(task, a_k, base + i, i, exact);
         u_even[base + i] = u;
-        let x_k = task.alpha_k * conj(a_k);
-        let x_j = task.alpha_j * conj(jammer_irs[params.jammer_offset + i]);
+        let x_k = task.alpha_k * exact.amplitude * conj(a_k);
+        let x_j = task.alpha_j * exact.amplitude * conj(jammer_irs[params.jammer_offset + i]);
         sums += vec4<f32>(mul(x_k, u), mul(x_j, u));
     }
     let total = workgroup_sum(lid, sums);
@@ -324,8 +389,9 @@ fn iterate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index
         let next_buffer = 1u - state.current;
         var sums = vec4<f32>(0.0);
         for (var i = lid; i < m; i += WORKGROUP_SIZE) {
-            let x_k = task.alpha_k * conj(device_irs[task.device_offset + i]);
-            let x_j = task.alpha_j * conj(jammer_irs[params.jammer_offset + i]);
+            let amplitude = element_terms(task, i).amplitude;
+            let x_k = task.alpha_k * amplitude * conj(device_irs[task.device_offset + i]);
+            let x_j = task.alpha_j * amplitude * conj(jammer_irs[params.jammer_offset + i]);
             let next = mm_update(load_u(state.current, base + i), x_k, x_j, lambda, b_k,
                                  state.s_j);
             store_u(next_buffer, base + i, next);
@@ -380,10 +446,11 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
     for (var t = 0u; t < count; t++) {
         let i = lid + t * WORKGROUP_SIZE;
         let a_k = device_irs[task.device_offset + i];
-        x_k[t] = task.alpha_k * conj(a_k);
-        x_j[t] = task.alpha_j * conj(jammer_irs[params.jammer_offset + i]);
+        let exact = element_terms(task, i);
+        x_k[t] = task.alpha_k * exact.amplitude * conj(a_k);
+        x_j[t] = task.alpha_j * exact.amplitude * conj(jammer_irs[params.jammer_offset + i]);
         if fresh {
-            u_0[t] = start_iterate(task, a_k, base + i, i);
+            u_0[t] = start_iterate(task, a_k, base + i, i, exact);
             sums += vec4<f32>(mul(x_k[t], u_0[t]), mul(x_j[t], u_0[t]));
         } else if state.current == 0u {
             u_0[t] = u_even[base + i];

@@ -209,7 +209,8 @@ fn field_reference_is_the_validation_table() {
         };
         for k in keys {
             assert!(
-                irs_uav::scenario::RULES.iter().any(|r| r.key == k),
+                irs_uav::scenario::RULES.iter().any(|r| r.key == k)
+                    || irs_uav::scenario::rules::CHOICES.iter().any(|c| c.key == k),
                 "no rule for {k}"
             );
         }

@@ -119,6 +119,10 @@ fn every_shader_struct_has_a_host_twin() {
         let (module, _) = parse(file, source);
         for (_, ty) in module.types.iter() {
             if let (naga::TypeInner::Struct { .. }, Some(name)) = (&ty.inner, &ty.name) {
+                // A function's return value, never in a buffer: nothing on the host to match.
+                if name == "Exact" {
+                    continue;
+                }
                 assert!(
                     TWINS.iter().any(|t| t.shader == file && t.name == name),
                     "{file}::{name} has no host twin in backend::gpu::layout::TWINS"

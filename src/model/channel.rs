@@ -50,13 +50,7 @@ pub struct Gains {
 impl Links {
     /// Builds the links of `scenario`, computing the source–IRS responses once.
     pub fn new(scenario: &Scenario) -> Links {
-        let irs = IrsArray {
-            position: scenario.irs_position,
-            elements_x: scenario.irs_elements_x as usize,
-            elements_z: scenario.irs_elements_z as usize,
-            spacing_m: scenario.irs_spacing_m,
-            wavelength_m: scenario.wavelength_m,
-        };
+        let irs = IrsArray::of(scenario);
         let ref_gain = scenario.ref_gain();
         let to_irs = |p: &[f64; 3]| {
             let mut h = vec![Complex64::new(0.0, 0.0); irs.elements()];

@@ -78,6 +78,9 @@ pub struct Scenario {
     pub irs_spacing_m: f64,
     /// Carrier wavelength λ, m.
     pub wavelength_m: f64,
+    /// How the IRS links are modelled: the paper's plane wave or exact per-element distances.
+    #[serde(default)]
+    pub irs_channel: IrsChannel,
     /// Bandwidth B, Hz.
     pub bandwidth_hz: f64,
     /// Noise power σ² at the UAV, dBm.
@@ -96,6 +99,28 @@ pub struct Scenario {
     pub jammer_power_dbm: f64,
     /// Rotary-wing propulsion constants.
     pub propulsion: Propulsion,
+}
+
+/// The model of every link between an IRS element and a node (docs/model.md, "Near field").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IrsChannel {
+    /// The paper's plane wave: one distance per node, a linear phase across the array.
+    #[default]
+    FarField,
+    /// The exact spherical wave: each element's own distance to the node, in amplitude and
+    /// phase.
+    NearField,
+}
+
+impl IrsChannel {
+    /// The TOML spelling (`far-field`, `near-field`).
+    pub fn name(self) -> &'static str {
+        match self {
+            IrsChannel::FarField => "far-field",
+            IrsChannel::NearField => "near-field",
+        }
+    }
 }
 
 /// The paper's two jammer placements.
@@ -141,6 +166,7 @@ impl Scenario {
             irs_elements_z: 10,
             irs_spacing_m: 0.1,
             wavelength_m: 0.2,
+            irs_channel: IrsChannel::FarField,
             bandwidth_hz: 1e6,
             noise_dbm: -80.0,
             ref_gain_db: -30.0,
@@ -293,13 +319,25 @@ fn parse_override(item: &str) -> Result<(&str, toml::Value)> {
             "value of `{key}` spans several lines; give one TOML value per --set"
         )));
     }
-    let mut parsed = toml::from_str::<toml::Table>(&format!("v = {}", value.trim()))
+    let value = value.trim();
+    // A bare word (`irs_channel=near-field`) is a string: TOML would want it quoted.
+    let bare_word = !value.is_empty()
+        && value.starts_with(|c: char| c.is_ascii_alphabetic())
+        && value
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+        && !matches!(value, "true" | "false" | "inf" | "nan");
+    let text = if bare_word {
+        format!("v = \"{value}\"")
+    } else {
+        format!("v = {value}")
+    };
+    let mut parsed = toml::from_str::<toml::Table>(&text)
         .map_err(|e| Error::Parse(format!("value of `{key}`: {e}")))?;
     match (parsed.remove("v"), parsed.is_empty()) {
         (Some(v), true) => Ok((key, v)),
         _ => Err(Error::Parse(format!(
-            "value of `{key}` is not one TOML value: `{}`",
-            value.trim()
+            "value of `{key}` is not one TOML value: `{value}`"
         ))),
     }
 }

@@ -368,9 +368,37 @@ impl Rule {
     }
 }
 
+/// A scenario field that takes one of a few names (checked when the TOML is read).
+#[derive(Clone, Copy)]
+pub struct Choice {
+    /// The TOML key, also the `--set` key.
+    pub key: &'static str,
+    /// The accepted values, the default first.
+    pub values: &'static [&'static str],
+    /// What the field means, for the reference.
+    pub doc: &'static str,
+}
+
+/// Every field that is a choice of names, in the order of the scenario file.
+pub const CHOICES: &[Choice] = &[Choice {
+    key: "irs_channel",
+    values: &["far-field", "near-field"],
+    doc: "IRS links: the paper's plane wave (far-field, the default) or each element's \
+          exact distance to the node (near-field)",
+}];
+
 /// The field reference as a Markdown table (`irs-uav scenario --fields`).
 pub fn fields_markdown() -> String {
     let mut out = String::from("| key | unit | allowed | meaning |\n|---|---|---|---|\n");
+    for c in CHOICES {
+        let values: Vec<String> = c.values.iter().map(|v| format!("`\"{v}\"`")).collect();
+        out.push_str(&format!(
+            "| `{}` | – | {} | {} |\n",
+            c.key,
+            values.join(" or "),
+            c.doc
+        ));
+    }
     for r in RULES {
         let allowed = match r.unit {
             "" => r.allowed(),
@@ -390,7 +418,9 @@ pub fn fields_markdown() -> String {
          N·M ≤ 2^28 phase values and (K + 1)·M ≤ 2^28 response entries; \
          avg_power_dbm ≤ max_power_dbm; start and end within N · max_speed_mps · slot_s \
          of each other; no device, jammer or IRS at the flight height, and no device or \
-         jammer on the IRS (every distance of the model stays positive).\n"
+         jammer on the IRS (every distance of the model stays positive); with \
+         `irs_channel = \"near-field\"`, no node on the array's rectangle and the array \
+         clear of the flight height.\n"
     ));
     out
 }
@@ -534,17 +564,49 @@ fn check_distances(s: &Scenario) -> Result<()> {
             .enumerate()
             .map(|(k, p)| (format!("device_positions[{k}]"), *p)),
     );
+    let near_field = s.irs_channel == super::IrsChannel::NearField;
+    if near_field {
+        check_array_clear_of_flight(s)?;
+    }
     for (name, p) in near_irs {
-        if distance(&p, &s.irs_position) < 1e-6 {
+        let gap = if near_field {
+            crate::model::geometry::IrsArray::of(s).distance_to_array(&p)
+        } else {
+            distance(&p, &s.irs_position)
+        };
+        if gap < 1e-6 {
             return Err(Error::invalid(
                 name,
                 format!("{p:?}"),
-                format!(
-                    "a point away from irs_position {:?} (a zero distance)",
-                    s.irs_position
-                ),
+                if near_field {
+                    "a point off the IRS's rectangle (a zero distance to an element)".to_string()
+                } else {
+                    format!(
+                        "a point away from irs_position {:?} (a zero distance)",
+                        s.irs_position
+                    )
+                },
             ));
         }
+    }
+    Ok(())
+}
+
+/// In the exact model every element is a node of its own: the array, which hangs down from
+/// irs_position.z by (M_z − 1)·d, must stay clear of the flight height.
+fn check_array_clear_of_flight(s: &Scenario) -> Result<()> {
+    let top = s.irs_position[2];
+    let bottom = top - (s.irs_elements_z.saturating_sub(1)) as f64 * s.irs_spacing_m;
+    if s.altitude_m > bottom - 1e-6 && s.altitude_m < top + 1e-6 {
+        return Err(Error::invalid(
+            "irs_elements_z",
+            s.irs_elements_z,
+            format!(
+                "an array clear of altitude_m ({}): with irs_channel = \"near-field\" its \
+                 elements span z from {bottom} to {top} m, and the UAV could reach one",
+                s.altitude_m
+            ),
+        ));
     }
     Ok(())
 }

@@ -8,11 +8,12 @@
 
 use rayon::prelude::*;
 
-use super::layout::{GainParams, GainSlot, SourceLink, Steering, radians_to_turns};
+use super::layout::{GainParams, GainSlot, NearField, SourceLink, Steering, radians_to_turns};
 use super::responses::{ELEMENTS_PER_THREAD, Responses, SOURCES_PER_GROUP, source};
 use super::{Context, Reusable, bind, grid};
 use crate::error::{Error, Result};
 use crate::model::{Gains, Links};
+use crate::scenario::IrsChannel;
 
 /// Invocations per workgroup of the `finish_gains` entry point.
 const GAINS_WORKGROUP_SIZE: u32 = 64;
@@ -109,7 +110,8 @@ pub(super) fn run(
 
     let mut gains = vec![vec![0.0; n]; sources];
     // Per slot and source, the amplitudes are sent scaled so that the largest possible
-    // channel |h| + α M is 1 (α: the cascade's amplitude per element, responses at RMS 1):
+    // channel |h| + α r M is 1 (α: the cascade's amplitude per element, responses at RMS 1;
+    // r bounds the near field's per-element D / d_i, 1 in the far field):
     // f32 then never overflows, whatever ρ and the distances, and a gain comes back as
     // g_scaled / scale² in f64. σ plays no part (g/σ² alone reaches 1e80 in range).
     let mut scales = Vec::new();
@@ -128,13 +130,16 @@ pub(super) fn run(
             let (steering, dist) = Steering::toward(&links.irs, q);
             slots.push(GainSlot {
                 steering,
+                near: NearField::toward(&links.irs, q),
                 phased_elements: theta.len().min(m) as u32,
             });
+            // The shader's per-element amplitudes D / d_i reach at most this.
             let irs_uav = links.ref_gain.sqrt() / dist;
+            let bound = links.irs.amplitude_bound(q);
             for s in 0..sources {
                 let direct = links.direct(source(links, s), q);
                 let alpha = rms[s] * irs_uav;
-                let largest = direct.norm() + alpha * m_f64;
+                let largest = direct.norm() + alpha * bound * m_f64;
                 let scale = if largest > 0.0 { 1.0 / largest } else { 1.0 };
                 let direct = direct * scale;
                 scales.push(scale);
@@ -197,6 +202,8 @@ pub(super) fn run(
                 elements_per_thread: ELEMENTS_PER_THREAD,
                 total_workgroups,
                 workgroup_offset: chunk.workgroup_offset,
+                near_field: (links.irs.channel == IrsChannel::NearField) as u32,
+                spacing_wavelengths: (links.irs.spacing_m / links.irs.wavelength_m) as f32,
                 ..GainParams::default()
             };
             queue.write_buffer(buffers.params.get(), 0, bytemuck::bytes_of(&params));

@@ -14,7 +14,7 @@ use crate::model::geometry::{IrsArray, distance};
 
 /// Twin of `GainParams` in `shaders/channel_gain.wgsl`.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GainParams {
     /// Slots in this chunk.
     pub slots: u32,
@@ -34,12 +34,12 @@ pub struct GainParams {
     pub total_workgroups: u32,
     /// The first element workgroup of this chunk.
     pub workgroup_offset: u32,
+    /// 1: exact per-element distances ([`NearField`]); 0: the plane wave alone.
+    pub near_field: u32,
+    /// Element spacing d / λ, in wavelengths (used in the near field).
+    pub spacing_wavelengths: f32,
     /// Padding to a multiple of 16 bytes (uniform layout).
-    pub _pad0: u32,
-    /// Padding.
-    pub _pad1: u32,
-    /// Padding.
-    pub _pad2: u32,
+    pub _pad: u32,
 }
 
 /// Twin of `Steering` in `shaders/channel_gain.wgsl` and `shaders/phase_mm.wgsl`: the phase
@@ -60,12 +60,38 @@ pub struct Steering {
     pub step_z_lo: u32,
 }
 
+/// Twin of `NearField` in `shaders/channel_gain.wgsl` and `shaders/phase_mm.wgsl`: what the
+/// shaders need, besides [`Steering`], for the exact distance of every element to the UAV.
+///
+/// Element i sits at q_r − Δ_i, Δ_i = (i_x d, 0, i_z d). With w = q − q_r, D = ‖w‖,
+/// u = w / D and ℓ_i = u·Δ_i (the plane wave's path difference, which [`Steering`] holds
+/// exactly), the exact distance is d_i = D + ℓ_i + c_i with
+/// c_i = ‖Δ_i × u‖² / (d_i + D + ℓ_i) ≥ 0 (from (d_i − D)(d_i + D) = 2w·Δ_i + ‖Δ_i‖²). Every
+/// term of c_i is a sum of non-negative squares over a sum of non-negative lengths, so f32
+/// computes it to a few units of its relative precision 2^-24: no large phase is ever formed
+/// in f32, only the small correction c_i/λ, in wavelengths, which the shaders add to the
+/// fixed-point steering phase ([`NearField::correction`] is their twin, for tests).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct NearField {
+    /// x of u = (q − q_r) / D, the unit vector from the reference element to the node.
+    pub u_x: f32,
+    /// y of u.
+    pub u_y: f32,
+    /// z of u.
+    pub u_z: f32,
+    /// D / λ, the reference distance in wavelengths.
+    pub dist_wavelengths: f32,
+}
+
 /// Twin of `GainSlot` in `shaders/channel_gain.wgsl`.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GainSlot {
     /// The IRS–UAV steering phases of the slot's UAV position.
     pub steering: Steering,
+    /// The exact-distance terms of the same position (unused in the far field).
+    pub near: NearField,
     /// Elements that have a phase in this slot; the others reflect nothing (the CPU zips the
     /// phases with the elements).
     pub phased_elements: u32,
@@ -103,6 +129,14 @@ pub struct PhaseParams {
     pub elements_per_thread: u32,
     /// Where the jammer's response a_j starts in `jammer_irs`.
     pub jammer_offset: u32,
+    /// 1: exact per-element distances ([`NearField`]); 0: the plane wave alone.
+    pub near_field: u32,
+    /// Element spacing d / λ, in wavelengths (used in the near field).
+    pub spacing_wavelengths: f32,
+    /// Padding to a multiple of 16 bytes (uniform layout).
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
 }
 
 /// Twin of `PhaseTask` in `shaders/phase_mm.wgsl`.
@@ -111,6 +145,8 @@ pub struct PhaseParams {
 pub struct PhaseTask {
     /// The IRS–UAV steering phases of the task's UAV position.
     pub steering: Steering,
+    /// The exact-distance terms of the same position (unused in the far field).
+    pub near: NearField,
     /// 1: start from the uploaded phases; 0: co-phase with the direct link.
     pub has_init: u32,
     /// The device's direct link (device at 1 W), scaled so that |h_k| + α_k M is 1, as (re, im).
@@ -195,9 +231,9 @@ pub const TWINS: &[Twin] = &[
             elements_per_thread,
             total_workgroups,
             workgroup_offset,
-            _pad0,
-            _pad1,
-            _pad2,
+            near_field,
+            spacing_wavelengths,
+            _pad,
         }
     ),
     twin!(
@@ -212,8 +248,18 @@ pub const TWINS: &[Twin] = &[
     ),
     twin!(
         "channel_gain.wgsl",
+        NearField {
+            u_x,
+            u_y,
+            u_z,
+            dist_wavelengths
+        }
+    ),
+    twin!(
+        "channel_gain.wgsl",
         GainSlot {
             steering,
+            near,
             phased_elements
         }
     ),
@@ -236,6 +282,10 @@ pub const TWINS: &[Twin] = &[
             tolerance,
             elements_per_thread,
             jammer_offset,
+            near_field,
+            spacing_wavelengths,
+            _pad0,
+            _pad1,
         }
     ),
     twin!(
@@ -250,8 +300,18 @@ pub const TWINS: &[Twin] = &[
     ),
     twin!(
         "phase_mm.wgsl",
+        NearField {
+            u_x,
+            u_y,
+            u_z,
+            dist_wavelengths
+        }
+    ),
+    twin!(
+        "phase_mm.wgsl",
         PhaseTask {
             steering,
+            near,
             has_init,
             c_k,
             c_j,
@@ -336,6 +396,45 @@ impl Steering {
     }
 }
 
+impl NearField {
+    /// The terms for a node at `p` (f64 on the host, rounded once to f32).
+    pub fn toward(irs: &IrsArray, p: &[f64; 3]) -> NearField {
+        let r = &irs.position;
+        let dist = distance(p, r);
+        let u = |a: usize| ((p[a] - r[a]) / dist) as f32;
+        NearField {
+            u_x: u(0),
+            u_y: u(1),
+            u_z: u(2),
+            dist_wavelengths: (dist / irs.wavelength_m) as f32,
+        }
+    }
+
+    /// The shaders' `near_field_terms`, in the same f32 operations: element i's phase
+    /// correction −c_i/λ in fixed-point turns (to add to [`Steering::turns`]) and its
+    /// amplitude D / d_i; `spacing` is d / λ.
+    pub fn correction(&self, i: u32, elements_z: u32, spacing: f32) -> (u32, f32) {
+        let i_x = i / elements_z;
+        let i_z = i - i_x * elements_z;
+        let dx = i_x as f32 * spacing;
+        let dz = i_z as f32 * spacing;
+        let (ux, uy, uz) = (self.u_x, self.u_y, self.u_z);
+        let dist = self.dist_wavelengths;
+        let along = ux * dx + uz * dz;
+        let (px, py, pz) = (dz * uy, dz * ux - dx * uz, dx * uy);
+        let perp = px * px + py * py + pz * pz;
+        let d_i = (dist * dist + 2.0 * dist * along + (dx * dx + dz * dz))
+            .max(0.0)
+            .sqrt();
+        let c = perp / (d_i + dist + along);
+        let frac = c - c.round_ties_even();
+        let turns = (-frac * TURN as f32)
+            .round_ties_even()
+            .clamp(-2_147_483_648.0, 2_147_483_520.0) as i32 as u32;
+        (turns, dist / d_i)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -361,6 +460,7 @@ mod tests {
             elements_z: 8,
             spacing_m: 0.1,
             wavelength_m: 0.2,
+            channel: crate::scenario::IrsChannel::FarField,
         };
         let uav = [123.4, 56.7, 100.0];
         let (steering, dist) = Steering::toward(&irs, &uav);

@@ -867,7 +867,8 @@ pub mod f32_range {
             .enumerate()
             .filter(|(_, q)| {
                 let dist = crate::scenario::distance(&links.irs.position, q);
-                let cascade = rms_j * links.ref_gain.sqrt() / dist * m as f64;
+                let bound = links.irs.amplitude_bound(q);
+                let cascade = rms_j * links.ref_gain.sqrt() / dist * bound * m as f64;
                 let largest = jam * (links.direct(Source::Jammer, q).norm() + cascade);
                 links.noise_w < F32_NOISE_FLOOR * (largest * largest + links.noise_w)
             })

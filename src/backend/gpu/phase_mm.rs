@@ -17,9 +17,12 @@
 
 use std::time::Instant;
 
+use num_complex::Complex64;
 use rayon::prelude::*;
 
-use super::layout::{PhaseParams, PhaseTask as TaskTwin, SLOT_FRESH, SlotState, Steering};
+use super::layout::{
+    NearField, PhaseParams, PhaseTask as TaskTwin, SLOT_FRESH, SlotState, Steering,
+};
 use super::layout::{radians_to_turns, turns_to_radians};
 use super::responses::{Responses, too_large};
 use super::{Context, Reusable, WORKGROUP_SIZE, bind, bind_range};
@@ -27,6 +30,7 @@ use crate::backend::{PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::{Error, Result};
 use crate::model::Links;
 use crate::model::channel::Source;
+use crate::scenario::IrsChannel;
 
 /// Elements per invocation in `finish`.
 const FINISH_ELEMENTS_PER_THREAD: u32 = 16;
@@ -233,16 +237,27 @@ fn task_twin(links: &Links, responses: &Responses, task: &PhaseTask) -> (TaskTwi
     let h_j = links.direct(Source::Jammer, &task.position) * jam;
     let cascade_k = responses.rms[k] * irs_uav;
     let cascade_j = responses.rms[jammer] * irs_uav * jam;
+    // The shader's per-element amplitudes D / d_i reach at most this (1 in the far field).
+    let bound = links.irs.amplitude_bound(&task.position);
     let unit = |largest: f64| if largest > 0.0 { 1.0 / largest } else { 1.0 };
-    let t = unit(h_k.norm() + cascade_k * m);
-    let u = unit(((h_j.norm() + cascade_j * m).powi(2) + links.noise_w).sqrt());
+    let t = unit(h_k.norm() + cascade_k * bound * m);
+    let u = unit(((h_j.norm() + cascade_j * bound * m).powi(2) + links.noise_w).sqrt());
     let (c_k, c_j) = (h_k * t, h_j * u);
     let (alpha_k, alpha_j) = (cascade_k * t, cascade_j * u);
-    let norm_k = alpha_k * alpha_k * responses.norm[k];
-    let norm_j = alpha_j * alpha_j * responses.norm[jammer];
-    let cross = alpha_j * alpha_k * responses.cross[k];
+    let (gram_k, gram_j, gram_cross) = match links.irs.channel {
+        IrsChannel::FarField => (
+            responses.norm[k],
+            responses.norm[jammer],
+            responses.cross[k],
+        ),
+        IrsChannel::NearField => near_field_gram(links, responses, k, &task.position),
+    };
+    let norm_k = alpha_k * alpha_k * gram_k;
+    let norm_j = alpha_j * alpha_j * gram_j;
+    let cross = alpha_j * alpha_k * gram_cross;
     let twin = TaskTwin {
         steering,
+        near: NearField::toward(&links.irs, &task.position),
         has_init: (task.init.len() == responses.elements) as u32,
         c_k: [c_k.re as f32, c_k.im as f32],
         c_j: [c_j.re as f32, c_j.im as f32],
@@ -256,6 +271,35 @@ fn task_twin(links: &Links, responses: &Responses, task: &PhaseTask) -> (TaskTwi
         _pad: 0,
     };
     (twin, (u / t).powi(2))
+}
+
+/// The Gram entries Σ r_i²|a_k[i]|², Σ r_i²|a_j[i]|² and Σ r_i² conj(a_j[i]) a_k[i] of the
+/// uploaded responses weighted by the UAV's per-element amplitudes r_i = D / d_i (the phases of
+/// a_u cancel in all three), in f64: O(M) per task, no square root or trigonometry.
+fn near_field_gram(
+    links: &Links,
+    responses: &Responses,
+    k: usize,
+    uav: &[f64; 3],
+) -> (f64, f64, Complex64) {
+    let irs = &links.irs;
+    let dist_sq = crate::scenario::distance(uav, &irs.position).powi(2);
+    let (r_k, r_j) = (responses.rms[k], responses.rms[responses.sources - 1]);
+    let device = links.source_irs(Source::Device(k));
+    let mut sums = (0.0, 0.0, Complex64::new(0.0, 0.0));
+    for (i, (h_k, h_j)) in device
+        .iter()
+        .zip(links.source_irs(Source::Jammer))
+        .enumerate()
+    {
+        let e = irs.element(i / irs.elements_z, i % irs.elements_z);
+        let weight = dist_sq / crate::scenario::distance(uav, &e).powi(2);
+        let (a_k, a_j) = (h_k / r_k, h_j / r_j);
+        sums.0 += weight * a_k.norm_sqr();
+        sums.1 += weight * a_j.norm_sqr();
+        sums.2 += weight * a_j.conj() * a_k;
+    }
+    sums
 }
 
 pub(super) fn run(
@@ -395,6 +439,9 @@ pub(super) fn run(
             } else {
                 0
             },
+            near_field: (links.irs.channel == IrsChannel::NearField) as u32,
+            spacing_wavelengths: (links.irs.spacing_m / links.irs.wavelength_m) as f32,
+            ..PhaseParams::default()
         };
         queue.write_buffer(
             buffers
