@@ -106,8 +106,13 @@ fn near_field_terms(nf: NearField, i: u32, elements_z: u32, spacing: f32) -> Exa
     let py = dz * u.x - dx * u.z;
     let pz = dx * u.y;
     let perp = px * px + py * py + pz * pz;
-    let d_i = sqrt(max(dist * dist + 2.0 * dist * along + (dx * dx + dz * dz), 0.0));
-    let c = perp / (d_i + dist + along);
+    // ‖w + Δ_i‖ by components: an error of 2^-24 (D + ‖Δ_i‖), not (D + ‖Δ_i‖)² / d_i.
+    let w = dist * u + vec3<f32>(dx, 0.0, dz);
+    let d_i = length(w);
+    // Where D + ℓ_i < 0 (the node between the reference and element i along the array's
+    // plane) the denominator would cancel, and d_i − (D + ℓ_i) is a sum of positives instead.
+    let s = dist + along;
+    let c = select(perp / (d_i + s), d_i - s, s < 0.0);
     let frac = c - round(c);
     var out: Exact;
     out.turns = bitcast<u32>(i32(clamp(round(-frac * 4294967296.0), -2147483648.0, 2147483520.0)));

@@ -23,6 +23,7 @@ use irs_uav::backend::gpu::{GpuKernels, PhaseKernel};
 use irs_uav::backend::{Kernels, PhaseSettings, PhaseTask};
 use irs_uav::model::channel::Source;
 use irs_uav::model::{Design, Links};
+use irs_uav::scenario::IrsChannel;
 use irs_uav::{Scenario, SolveOptions};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -31,6 +32,17 @@ const SINR_RELATIVE: f64 = 1e-3;
 const PHASE_SINR_DB: f64 = 0.01;
 const RATIO_RELATIVE: f64 = 1e-3;
 const EE_RELATIVE: f64 = 1e-3;
+
+/// Both IRS channel models: every comparison below runs in each.
+const CHANNELS: [IrsChannel; 2] = [IrsChannel::FarField, IrsChannel::NearField];
+
+/// `preset` in the channel model `channel`.
+fn preset_in(preset: &str, channel: IrsChannel) -> Scenario {
+    Scenario {
+        irs_channel: channel,
+        ..Scenario::preset(preset).unwrap()
+    }
+}
 
 /// The adapter, or why there is none. With IRS_UAV_REQUIRE_GPU=1 a missing adapter fails
 /// the run instead of marking the tests ignored.
@@ -204,8 +216,12 @@ fn mixed_phases(
 
 fn presets_agree_slot_by_slot(gpu: &GpuKernels) {
     let mut rng = StdRng::seed_from_u64(3);
-    for preset in irs_uav::scenario::PRESETS {
-        let scenario = Scenario::preset(preset).unwrap();
+    for (preset, channel) in irs_uav::scenario::PRESETS
+        .iter()
+        .flat_map(|p| CHANNELS.map(|c| (p, c)))
+    {
+        let scenario = preset_in(preset, channel);
+        let preset = format!("{preset} ({})", channel.name());
         let (links, positions, tasks) = preset_case(&scenario, &mut rng);
         let phases = mixed_phases(&links, &tasks, &positions, &mut rng);
         let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, gpu).unwrap();
@@ -294,9 +310,9 @@ fn range_edges_agree(gpu: &GpuKernels) {
 /// Links, UAV positions, phase tasks and phases of one random scenario.
 type Case = (Links, Vec<[f64; 3]>, Vec<PhaseTask>, Vec<Vec<f64>>);
 
-fn random_case(seed: u64) -> Case {
+fn random_case(seed: u64, channel: IrsChannel) -> Case {
     let mut rng = StdRng::seed_from_u64(seed);
-    let mut scenario = Scenario::preset("paper-a").unwrap();
+    let mut scenario = preset_in("paper-a", channel);
     // 1..4096, log-uniform, and both ends exactly.
     let m_target = match seed {
         0 => 4096,
@@ -361,10 +377,11 @@ fn random_case(seed: u64) -> Case {
 fn random_scenarios_agree(gpu: &GpuKernels) {
     let (mut worst_sinr, mut worst_db, mut worst_ratio) = (0.0f64, 0.0f64, 0.0f64);
     let seeds = 0u64..24;
-    for seed in seeds.clone() {
-        let (links, positions, tasks, random) = random_case(seed);
+    for (seed, channel) in seeds.clone().flat_map(|s| CHANNELS.map(|c| (s, c))) {
+        let (links, positions, tasks, random) = random_case(seed, channel);
         let context = format!(
-            "seed {seed}: M = {} ({} × {}), N = {}, K = {}",
+            "seed {seed}, {}: M = {} ({} × {}), N = {}, K = {}",
+            channel.name(),
             links.elements(),
             links.irs.elements_x,
             links.irs.elements_z,
@@ -398,15 +415,19 @@ fn random_scenarios_agree(gpu: &GpuKernels) {
         }
     }
     eprintln!(
-        "{} random scenarios: worst SINR error {worst_sinr:.2e}, worst phase SINR gap \
+        "{} random scenarios, each in both channel models: worst SINR error {worst_sinr:.2e}, worst phase SINR gap \
          {worst_db:.2e} dB, worst reported-ratio error {worst_ratio:.2e}",
         seeds.end - seeds.start
     );
 }
 
 fn full_solves_agree_on_the_presets(gpu: &GpuKernels) {
-    for preset in irs_uav::scenario::PRESETS {
-        let scenario = Scenario::preset(preset).unwrap();
+    for (preset, channel) in irs_uav::scenario::PRESETS
+        .iter()
+        .flat_map(|p| CHANNELS.map(|c| (p, c)))
+    {
+        let scenario = preset_in(preset, channel);
+        let preset = format!("{preset} ({})", channel.name());
         let options = SolveOptions::default();
         let cpu = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
         let on_gpu = irs_uav::solve(&scenario, gpu, &options).unwrap();

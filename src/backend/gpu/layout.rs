@@ -423,10 +423,10 @@ impl NearField {
         let along = ux * dx + uz * dz;
         let (px, py, pz) = (dz * uy, dz * ux - dx * uz, dx * uy);
         let perp = px * px + py * py + pz * pz;
-        let d_i = (dist * dist + 2.0 * dist * along + (dx * dx + dz * dz))
-            .max(0.0)
-            .sqrt();
-        let c = perp / (d_i + dist + along);
+        let w = [dist * ux + dx, dist * uy, dist * uz + dz];
+        let d_i = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        let s = dist + along;
+        let c = if s < 0.0 { d_i - s } else { perp / (d_i + s) };
         let frac = c - c.round_ties_even();
         let turns = (-frac * TURN as f32)
             .round_ties_even()
@@ -478,5 +478,80 @@ mod tests {
             );
             assert!((exact - fixed).norm() < 1e-8, "element ({ix}, {iz})");
         }
+    }
+
+    /// The f32 near-field terms against each element's exact f64 distance, for arrays from
+    /// the paper's 15 × 10 to 2^20 elements and nodes from 1 m to 10 km (docs/model.md,
+    /// "Near field", states the bound): the phase error stays within
+    /// 2^-30 turn + 4 · 2^-24 · (c_i + ‖Δ_i‖²/D)/λ turns (measured: 1.9 · 2^-24 · …), the
+    /// amplitude's relative error within 4 · 2^-24 · (D + ‖Δ_i‖)/d_i (measured: 2.4 · …).
+    #[test]
+    fn near_field_terms_stay_within_their_f32_bound() {
+        use crate::scenario::IrsChannel;
+        let shapes = [(15usize, 10usize), (240, 10), (1 << 17, 8), (1024, 1024)];
+        let nodes = [
+            [123.4, 56.7, 100.0],
+            [190.0, 100.0, 0.0],
+            [210.0, 100.0, 0.0],
+            [205.5, 101.0, 2.5],
+            [9000.0, -4000.0, 100.0],
+            [-1e4, 3e3, 50.0],
+        ];
+        let mut worst_ratio: f64 = 0.0;
+        let mut worst_amplitude: f64 = 0.0;
+        for &(mx, mz) in &shapes {
+            let irs = IrsArray {
+                position: [205.0, 100.0, 3.0],
+                elements_x: mx,
+                elements_z: mz,
+                spacing_m: 0.1,
+                wavelength_m: 0.2,
+                channel: IrsChannel::NearField,
+            };
+            let spacing = (irs.spacing_m / irs.wavelength_m) as f32;
+            for p in &nodes {
+                let (steering, dist) = Steering::toward(&irs, p);
+                let near = NearField::toward(&irs, p);
+                let m = mx * mz;
+                let samples = (0..997)
+                    .map(|s| (s * 7919 + 13) % m)
+                    .chain([0, m - 1, mz - 1]);
+                for i in samples {
+                    let (ix, iz) = (i / mz, i % mz);
+                    let d_i = distance(p, &irs.element(ix, iz));
+                    let (correction, amplitude) = near.correction(i as u32, mz as u32, spacing);
+                    let turns = steering.turns(i as u32, mz as u32).wrapping_add(correction);
+                    let got = turns_to_radians(turns) / TAU;
+                    let want = (-d_i / irs.wavelength_m).rem_euclid(1.0);
+                    let err = (got - want).rem_euclid(1.0);
+                    let err = err.min(1.0 - err);
+                    // c_i = d_i − D − ℓ_i, in f64 (where its cancellation costs nothing).
+                    let delta = [ix as f64 * irs.spacing_m, 0.0, iz as f64 * irs.spacing_m];
+                    let along: f64 = (0..3)
+                        .map(|a| (p[a] - irs.position[a]) / dist * delta[a])
+                        .sum();
+                    let delta_sq: f64 = delta.iter().map(|x| x * x).sum();
+                    let c = d_i - dist - along;
+                    let scale = (c + delta_sq / dist) / irs.wavelength_m;
+                    let bound = 2f64.powi(-30) + 4.0 * 2f64.powi(-24) * scale;
+                    let excess = (err - 2f64.powi(-30)).max(0.0);
+                    worst_ratio = worst_ratio.max(excess / (2f64.powi(-24) * scale));
+                    assert!(
+                        err <= bound,
+                        "M = {mx} x {mz}, node {p:?}, element ({ix}, {iz}): phase off by {err} turn > {bound}"
+                    );
+                    let amp_err = (amplitude as f64 - dist / d_i).abs() / (dist / d_i);
+                    let amp_scale = (dist + delta_sq.sqrt()) / d_i;
+                    worst_amplitude = worst_amplitude.max(amp_err / (2f64.powi(-24) * amp_scale));
+                    assert!(
+                        amp_err <= 4.0 * 2f64.powi(-24) * amp_scale,
+                        "M = {mx} x {mz}, node {p:?}, element ({ix}, {iz}): amplitude off by {amp_err}"
+                    );
+                }
+            }
+        }
+        eprintln!(
+            "worst phase error / (2^-24 (c + |Δ|²/D)/λ): {worst_ratio:.3}; amplitude {worst_amplitude:.2e}"
+        );
     }
 }
