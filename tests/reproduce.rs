@@ -169,7 +169,9 @@ fn every_plot_is_a_valid_png_and_svg_of_the_stated_size() {
     plots::fig3(&sweep, &out.join("f3")).unwrap();
     plots::fig4(&sweep, &out.join("f4")).unwrap();
     plots::fig5(&sweep, &out.join("f5")).unwrap();
+    plots::exact_model(&sweep, &out.join("x"), "exact model", "x").unwrap();
     for (stem, size) in [
+        ("x", plots::SIZE),
         ("t", plots::SIZE),
         ("c", plots::SIZE),
         ("f3", plots::WIDE),
@@ -191,5 +193,47 @@ fn every_plot_is_a_valid_png_and_svg_of_the_stated_size() {
             svg.contains("<text"),
             "{stem}.svg has its title and axis labels"
         );
+    }
+}
+
+/// Every IRS point of a paper sweep is solved in both channel models, and every result
+/// carries its design's EE in the exact model: a near-field point's is its own EE, a point
+/// without IRS has the same EE in both models, and a far-field design scores differently.
+#[test]
+fn sweep_points_carry_their_exact_model_score() {
+    use irs_uav::scenario::IrsChannel;
+    let pts: Vec<Point> = reduced(Figure::Fig3).into_iter().take(6).collect();
+    let keys: Vec<String> = pts.iter().map(Point::key).collect();
+    assert_eq!(
+        keys,
+        [
+            "a-irs-20",
+            "a-no-irs-20",
+            "a-irs-near-field-20",
+            "b-irs-20",
+            "b-no-irs-20",
+            "b-irs-near-field-20"
+        ]
+    );
+    let out = temp_dir("exact");
+    let (res, complete) =
+        reproduce::run_sweep("fig3", &pts, &CpuKernels, &options(&out, false, None)).unwrap();
+    assert!(complete);
+    for r in res.into_iter().map(Option::unwrap) {
+        assert!(r.ok(), "{}: {:?}", r.key, r.error);
+        let (ee, exact) = (r.energy_efficiency_bits_per_j, r.exact_ee_bits_per_j);
+        if !r.irs || r.channel == IrsChannel::NearField {
+            assert!(
+                (ee - exact).abs() <= 1e-12 * ee,
+                "{}: {ee} vs {exact}",
+                r.key
+            );
+        } else {
+            assert!(
+                exact < 0.99 * ee,
+                "{}: far-field {ee}, exact {exact}",
+                r.key
+            );
+        }
     }
 }

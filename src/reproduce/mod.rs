@@ -20,8 +20,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::backend::Kernels;
 use crate::error::{Error, Result};
+use crate::model::Links;
 use crate::output::write_atomic;
-use crate::scenario::Scenario;
+use crate::scenario::{IrsChannel, Scenario};
 use crate::solve::{SolveOptions, Status, solve};
 
 /// The paper's figures (the convergence plot rides on the Fig. 2 solves).
@@ -36,11 +37,20 @@ pub enum Figure {
     Fig4,
     /// Fig. 5: EE against the average device power p̄ (10 to 30 dBm).
     Fig5,
+    /// Beyond the paper: EE against M up to 2 400 in the far-field and the exact
+    /// (near-field) IRS model.
+    NearField,
 }
 
 impl Figure {
     /// Every figure, in run order.
-    pub const ALL: [Figure; 4] = [Figure::Fig2, Figure::Fig3, Figure::Fig4, Figure::Fig5];
+    pub const ALL: [Figure; 5] = [
+        Figure::Fig2,
+        Figure::Fig3,
+        Figure::Fig4,
+        Figure::Fig5,
+        Figure::NearField,
+    ];
 
     /// The figure's name (`fig2` … `fig5`), as `--only` takes it and the cache files use it.
     pub fn name(self) -> &'static str {
@@ -49,6 +59,7 @@ impl Figure {
             Figure::Fig3 => "fig3",
             Figure::Fig4 => "fig4",
             Figure::Fig5 => "fig5",
+            Figure::NearField => "nearfield",
         }
     }
 
@@ -60,12 +71,13 @@ impl Figure {
             .ok_or_else(|| Error::InvalidParameter {
                 name: "--only".into(),
                 value: name.into(),
-                allowed: "fig2, fig3, fig4 or fig5".into(),
+                allowed: "fig2, fig3, fig4, fig5 or nearfield".into(),
             })
     }
 }
 
-/// One solve of a sweep: which curve (setup, IRS or not) and where on the x axis. A
+/// One solve of a sweep: which curve (setup, IRS or not, channel model) and where on the x
+/// axis. A
 /// scenario that failed to build is kept as its error message, and reported as a failed
 /// point.
 #[derive(Clone, Debug)]
@@ -74,23 +86,40 @@ pub struct Point {
     pub setup: char,
     /// Whether the scenario has its IRS (false: the "w/o IRS" benchmark).
     pub irs: bool,
-    /// The x-axis value: p_j in dBm (Fig. 3), M (Fig. 4; 0 without IRS), p̄ in dBm (Fig. 5),
-    /// 0 for Fig. 2.
+    /// The IRS channel model the point is solved in.
+    pub channel: IrsChannel,
+    /// The x-axis value: p_j in dBm (Fig. 3), M (Fig. 4 and the near-field sweep; 0 without
+    /// IRS), p̄ in dBm (Fig. 5), 0 for Fig. 2.
     pub x: f64,
     /// The point's scenario, or the message of the error that prevented building it.
     pub scenario: std::result::Result<Scenario, String>,
 }
 
 impl Point {
-    /// The point's identity in the cache, `<setup>-<curve>-<x>` (e.g. `a-irs-22.5`).
+    /// The point's identity in the cache, `<setup>-<curve>-<x>` (e.g. `a-irs-22.5`,
+    /// `b-irs-near-field-600`).
     pub fn key(&self) -> String {
-        format!("{}-{}-{}", self.setup, curve_name(self.irs), self.x)
+        format!(
+            "{}-{}-{}",
+            self.setup,
+            curve_key(self.irs, self.channel),
+            self.x
+        )
     }
 }
 
 /// The curve's name in keys and CSV files: `irs` or `no-irs`.
 pub fn curve_name(irs: bool) -> &'static str {
     if irs { "irs" } else { "no-irs" }
+}
+
+/// The curve's name with its channel model: `irs`, `no-irs` (the far-field names, as in the
+/// paper's figures) or `irs-near-field`.
+pub fn curve_key(irs: bool, channel: IrsChannel) -> &'static str {
+    match (irs, channel) {
+        (true, IrsChannel::NearField) => "irs-near-field",
+        (irs, _) => curve_name(irs),
+    }
 }
 
 /// What one point produced (or why it failed).
@@ -102,6 +131,8 @@ pub struct PointResult {
     pub setup: char,
     /// Whether the scenario had its IRS.
     pub irs: bool,
+    /// The IRS channel model the point was solved in.
+    pub channel: IrsChannel,
     /// The x-axis value (see [`Point::x`]).
     pub x: f64,
     /// Why the point failed (scenario, solver error or a "failed" status), `None` if it did not.
@@ -112,6 +143,10 @@ pub struct PointResult {
     pub throughput_bits: f64,
     /// Propulsion energy of the solution, in J (NaN on error).
     pub energy_j: f64,
+    /// EE of the same design evaluated in the exact (near-field) model, in bit/J: what a
+    /// far-field design is really worth (equal to the EE for near-field points and without
+    /// an IRS; NaN on error).
+    pub exact_ee_bits_per_j: f64,
     /// Length of the optimized trajectory, in m (NaN on error).
     pub flight_length_m: f64,
     /// The N+1 waypoints of the solution, in m (empty on error).
@@ -124,6 +159,11 @@ impl PointResult {
     /// True if the point has no error.
     pub fn ok(&self) -> bool {
         self.error.is_none()
+    }
+
+    /// The curve's name with its channel model (see [`curve_key`]).
+    pub fn curve(&self) -> &'static str {
+        curve_key(self.irs, self.channel)
     }
 }
 
@@ -139,23 +179,42 @@ fn variant(setup: char, irs: bool, overrides: &[String]) -> std::result::Result<
     Ok(if irs { s } else { s.without_irs() })
 }
 
+/// The point of `setup` with an IRS, solved in `channel`.
+fn irs_point(setup: char, channel: IrsChannel, x: f64, overrides: &[String]) -> Point {
+    let mut overrides = overrides.to_vec();
+    overrides.push(format!("irs_channel=\"{}\"", channel.name()));
+    Point {
+        setup,
+        irs: true,
+        channel,
+        x,
+        scenario: variant(setup, true, &overrides),
+    }
+}
+
 /// The sweep points of a figure (the ranges of `docs/model.md`, "The paper's scenario").
+/// Figs. 3–5 solve every IRS point in both channel models; the near-field sweep has no
+/// w/o-IRS curve (it does not depend on M, and Fig. 4 has it).
 pub fn points(figure: Figure) -> Vec<Point> {
     let mut out = Vec::new();
     let four = |x: f64, overrides: Vec<String>, out: &mut Vec<Point>| {
         for setup in ['a', 'b'] {
-            for irs in [true, false] {
-                out.push(Point {
-                    setup,
-                    irs,
-                    x,
-                    scenario: variant(setup, irs, &overrides),
-                });
-            }
+            out.push(irs_point(setup, IrsChannel::FarField, x, &overrides));
+            out.push(Point {
+                setup,
+                irs: false,
+                channel: IrsChannel::FarField,
+                x,
+                scenario: variant(setup, false, &overrides),
+            });
+            out.push(irs_point(setup, IrsChannel::NearField, x, &overrides));
         }
     };
     match figure {
-        Figure::Fig2 => four(0.0, Vec::new(), &mut out),
+        Figure::Fig2 => {
+            four(0.0, Vec::new(), &mut out);
+            out.retain(|p| p.channel == IrsChannel::FarField);
+        }
         Figure::Fig3 => {
             for i in 0..=8 {
                 let pj = 20.0 + 2.5 * i as f64;
@@ -164,27 +223,31 @@ pub fn points(figure: Figure) -> Vec<Point> {
         }
         Figure::Fig4 => {
             for mx in [3u32, 5, 10, 15, 20, 30, 40] {
+                let size = [format!("irs_elements_x={mx}"), "irs_elements_z=10".into()];
                 for setup in ['a', 'b'] {
-                    let m = mx * 10;
-                    out.push(Point {
-                        setup,
-                        irs: true,
-                        x: m as f64,
-                        scenario: variant(
-                            setup,
-                            true,
-                            &[format!("irs_elements_x={mx}"), "irs_elements_z=10".into()],
-                        ),
-                    });
+                    for channel in [IrsChannel::FarField, IrsChannel::NearField] {
+                        out.push(irs_point(setup, channel, (mx * 10) as f64, &size));
+                    }
                 }
             }
             for setup in ['a', 'b'] {
                 out.push(Point {
                     setup,
                     irs: false,
+                    channel: IrsChannel::FarField,
                     x: 0.0,
                     scenario: variant(setup, false, &[]),
                 });
+            }
+        }
+        Figure::NearField => {
+            for mx in NEAR_FIELD_SWEEP_MX {
+                let size = [format!("irs_elements_x={mx}"), "irs_elements_z=10".into()];
+                for setup in ['a', 'b'] {
+                    for channel in [IrsChannel::FarField, IrsChannel::NearField] {
+                        out.push(irs_point(setup, channel, (mx * 10) as f64, &size));
+                    }
+                }
             }
         }
         Figure::Fig5 => {
@@ -198,6 +261,10 @@ pub fn points(figure: Figure) -> Vec<Point> {
     }
     out
 }
+
+/// M_x of the near-field sweep (M_z = 10): M = 150 (the paper's array) to 2 400, where the
+/// array is 24 m wide and the UAV at 100 m is well inside its far-field distance.
+pub const NEAR_FIELD_SWEEP_MX: [u32; 4] = [15, 60, 120, 240];
 
 /// How a sweep runs.
 #[derive(Clone, Debug)]
@@ -219,11 +286,13 @@ fn solve_point(point: &Point, kernels: &dyn Kernels, options: &SolveOptions) -> 
         key: point.key(),
         setup: point.setup,
         irs: point.irs,
+        channel: point.channel,
         x: point.x,
         error: None,
         energy_efficiency_bits_per_j: f64::NAN,
         throughput_bits: f64::NAN,
         energy_j: f64::NAN,
+        exact_ee_bits_per_j: f64::NAN,
         flight_length_m: f64::NAN,
         trajectory: Vec::new(),
         history_ee: Vec::new(),
@@ -241,6 +310,10 @@ fn solve_point(point: &Point, kernels: &dyn Kernels, options: &SolveOptions) -> 
             result.energy_efficiency_bits_per_j = sol.metrics.energy_efficiency_bits_per_j;
             result.throughput_bits = sol.metrics.throughput_bits;
             result.energy_j = sol.metrics.energy_j;
+            match exact_model_ee(&sol.scenario, &sol.design) {
+                Ok(ee) => result.exact_ee_bits_per_j = ee,
+                Err(e) => result.error = Some(format!("exact-model evaluation: {e}")),
+            }
             result.flight_length_m = sol.design.flight_length_m();
             result.history_ee = sol
                 .history
@@ -252,6 +325,16 @@ fn solve_point(point: &Point, kernels: &dyn Kernels, options: &SolveOptions) -> 
         Err(msg) => result.error = Some(msg),
     }
     result
+}
+
+/// EE of `design` in the exact (near-field) version of `scenario`, on the f64 model.
+fn exact_model_ee(scenario: &Scenario, design: &crate::model::Design) -> Result<f64> {
+    let exact = Scenario {
+        irs_channel: IrsChannel::NearField,
+        ..scenario.clone()
+    };
+    let links = Links::new(&exact);
+    Ok(crate::evaluate::exact_metrics(&exact, &links, design)?.energy_efficiency_bits_per_j)
 }
 
 fn cache_path(out: &Path, sweep: &str) -> PathBuf {
@@ -416,7 +499,16 @@ pub fn reproduce_points(
     Ok((results, failed))
 }
 
+/// The far-field points of a sweep: what the paper's figures show.
+pub fn far_field(res: &[PointResult]) -> Vec<PointResult> {
+    res.iter()
+        .filter(|r| r.channel == IrsChannel::FarField)
+        .cloned()
+        .collect()
+}
+
 fn write_figure(figure: Figure, res: &[PointResult], out: &Path) -> Result<()> {
+    let far = far_field(res);
     match figure {
         Figure::Fig2 => {
             write_atomic(
@@ -432,21 +524,51 @@ fn write_figure(figure: Figure, res: &[PointResult], out: &Path) -> Result<()> {
                 &out.join("fig3_jammer_power.csv"),
                 &report::sweep_csv(res, "jammer_power_dbm"),
             )?;
-            plots::fig3(res, &out.join("fig3_jammer_power"))?;
+            plots::fig3(&far, &out.join("fig3_jammer_power"))?;
+            plots::exact_model(
+                res,
+                &out.join("fig3_jammer_power_exact"),
+                "Fig. 3(c) in the exact (near-field) IRS model",
+                "jammer power p_j (dBm)",
+            )?;
         }
         Figure::Fig4 => {
             write_atomic(
                 &out.join("fig4_elements.csv"),
                 &report::sweep_csv(res, "elements"),
             )?;
-            plots::fig4(res, &out.join("fig4_elements"))?;
+            plots::fig4(&far, &out.join("fig4_elements"))?;
+            plots::exact_model(
+                res,
+                &out.join("fig4_elements_exact"),
+                "Fig. 4 in the exact (near-field) IRS model",
+                "IRS elements M",
+            )?;
         }
         Figure::Fig5 => {
             write_atomic(
                 &out.join("fig5_avg_power.csv"),
                 &report::sweep_csv(res, "avg_power_dbm"),
             )?;
-            plots::fig5(res, &out.join("fig5_avg_power"))?;
+            plots::fig5(&far, &out.join("fig5_avg_power"))?;
+            plots::exact_model(
+                res,
+                &out.join("fig5_avg_power_exact"),
+                "Fig. 5 in the exact (near-field) IRS model",
+                "average device power p̄ (dBm)",
+            )?;
+        }
+        Figure::NearField => {
+            write_atomic(
+                &out.join("nearfield_elements.csv"),
+                &report::sweep_csv(res, "elements"),
+            )?;
+            plots::exact_model(
+                res,
+                &out.join("nearfield_elements"),
+                "EE versus M (M_z = 10) in the far-field and the exact IRS model",
+                "IRS elements M",
+            )?;
         }
     }
     Ok(())

@@ -268,6 +268,80 @@ pub fn fig5(res: &[PointResult], stem: &Path) -> Result<()> {
     ))
 }
 
+/// A sweep in both IRS channel models, EE (kbit/J) against its x, per setup: the far-field
+/// design as the far-field model scores it, the same design in the exact model (dashed), the
+/// design optimized on the exact model, and w/o IRS where the sweep has it at several x.
+/// Written to `stem`.png and `stem`.svg.
+pub fn exact_model(res: &[PointResult], stem: &Path, title: &str, x_label: &str) -> Result<()> {
+    use crate::scenario::IrsChannel::{FarField, NearField};
+    let pick = |setup: char, irs: bool, channel, value: &dyn Fn(&PointResult) -> f64| {
+        let mut points: Vec<(f64, f64)> = res
+            .iter()
+            .filter(|r| r.setup == setup && r.irs == irs && r.channel == channel && r.ok())
+            .map(|r| (r.x, value(r) / 1e3))
+            .collect();
+        points.sort_by(|a, b| a.0.total_cmp(&b.0));
+        points
+    };
+    let mut series = Vec::new();
+    for setup in ['a', 'b'] {
+        let (far_color, _) = style(setup, true);
+        let exact_color = if setup == 'a' {
+            RGBColor(0, 150, 70)
+        } else {
+            RGBColor(225, 130, 0)
+        };
+        let ee = |r: &PointResult| r.energy_efficiency_bits_per_j;
+        let exact_ee = |r: &PointResult| r.exact_ee_bits_per_j;
+        series.push(Series {
+            name: format!("setup ({setup}), far-field design, far-field model"),
+            color: far_color,
+            points: pick(setup, true, FarField, &ee),
+            dashed: false,
+        });
+        series.push(Series {
+            name: format!("setup ({setup}), far-field design, exact model"),
+            color: far_color,
+            points: pick(setup, true, FarField, &exact_ee),
+            dashed: true,
+        });
+        series.push(Series {
+            name: format!("setup ({setup}), optimized on the exact model"),
+            color: exact_color,
+            points: pick(setup, true, NearField, &ee),
+            dashed: false,
+        });
+        let without = pick(setup, false, FarField, &ee);
+        if without.len() > 1 {
+            series.push(Series {
+                name: format!("setup ({setup}), w/o IRS"),
+                color: style(setup, false).0,
+                points: without,
+                dashed: false,
+            });
+        }
+    }
+    // The legend goes where the curves are low: right of falling ones, left of rising ones.
+    let falling = series[0]
+        .points
+        .first()
+        .zip(series[0].points.last())
+        .is_some_and(|(a, b)| b.1 < a.1);
+    let legend = if falling {
+        SeriesLabelPosition::UpperRight
+    } else {
+        SeriesLabelPosition::UpperLeft
+    };
+    render_both!(stem, SIZE, |root| line_chart(
+        &root,
+        title,
+        x_label,
+        "EE (kbit/J)",
+        &series,
+        legend.clone()
+    ))
+}
+
 /// EE (kbit/J) against iteration for each successful Fig. 2 solve, written to `stem`.png and
 /// `stem`.svg.
 pub fn convergence(res: &[PointResult], stem: &Path) -> Result<()> {

@@ -3,12 +3,18 @@
 use std::fmt::Write;
 
 use super::{Figure, PointResult, Results, curve_name};
+use crate::scenario::IrsChannel;
 
 fn label(r: &PointResult) -> String {
     format!(
-        "setup ({}) {}",
+        "setup ({}) {}{}",
         r.setup,
-        if r.irs { "with IRS" } else { "w/o IRS" }
+        if r.irs { "with IRS" } else { "w/o IRS" },
+        if r.irs && r.channel == IrsChannel::NearField {
+            ", exact model"
+        } else {
+            ""
+        }
     )
 }
 
@@ -44,7 +50,8 @@ pub fn convergence_csv(res: &[PointResult]) -> String {
 /// One row per sweep point; failed points keep their row, with the error.
 pub fn sweep_csv(res: &[PointResult], x_name: &str) -> String {
     let mut out = format!(
-        "setup,curve,{x_name},ee_bits_per_j,throughput_bits,energy_j,flight_length_m,status\n"
+        "setup,curve,{x_name},ee_bits_per_j,throughput_bits,energy_j,flight_length_m,\
+         exact_model_ee_bits_per_j,status\n"
     );
     for r in res {
         let status = match &r.error {
@@ -53,24 +60,35 @@ pub fn sweep_csv(res: &[PointResult], x_name: &str) -> String {
         };
         let _ = writeln!(
             out,
-            "{},{},{},{:.6},{:.6},{:.6},{:.6},{status}",
+            "{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{status}",
             r.setup,
-            curve_name(r.irs),
+            r.curve(),
             r.x,
             r.energy_efficiency_bits_per_j,
             r.throughput_bits,
             r.energy_j,
-            r.flight_length_m
+            r.flight_length_m,
+            r.exact_ee_bits_per_j
         );
     }
     out
 }
 
-/// The (x, EE) points of one curve, in x order, failures left out.
+/// The (x, EE) points of one far-field curve, in x order, failures left out.
 pub fn curve(res: &[PointResult], setup: char, irs: bool) -> Vec<(f64, f64)> {
+    curve_in(res, setup, irs, IrsChannel::FarField)
+}
+
+/// The (x, EE) points of one curve solved in `channel`, in x order, failures left out.
+pub fn curve_in(
+    res: &[PointResult],
+    setup: char,
+    irs: bool,
+    channel: IrsChannel,
+) -> Vec<(f64, f64)> {
     let mut pts: Vec<(f64, f64)> = res
         .iter()
-        .filter(|r| r.setup == setup && r.irs == irs && r.ok())
+        .filter(|r| r.setup == setup && r.irs == irs && r.channel == channel && r.ok())
         .map(|r| (r.x, r.energy_efficiency_bits_per_j))
         .collect();
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -78,8 +96,18 @@ pub fn curve(res: &[PointResult], setup: char, irs: bool) -> Vec<(f64, f64)> {
 }
 
 fn find(res: &[PointResult], setup: char, irs: bool, x: f64) -> Option<&PointResult> {
+    find_in(res, setup, irs, IrsChannel::FarField, x)
+}
+
+fn find_in(
+    res: &[PointResult],
+    setup: char,
+    irs: bool,
+    channel: IrsChannel,
+    x: f64,
+) -> Option<&PointResult> {
     res.iter()
-        .find(|r| r.setup == setup && r.irs == irs && r.x == x && r.ok())
+        .find(|r| r.setup == setup && r.irs == irs && r.channel == channel && r.x == x && r.ok())
 }
 
 /// The x at which a curve first reaches `target` (linear interpolation), if it does.
@@ -120,7 +148,7 @@ fn sweep_table(out: &mut String, res: &[PointResult], x_label: &str) {
         out,
         "| {x_label} | design | EE (kbit/J) | throughput (Mbit) | energy (J) | status |\n|---|---|---|---|---|---|"
     );
-    for r in res {
+    for r in res.iter().filter(|r| r.channel == IrsChannel::FarField) {
         let _ = writeln!(
             out,
             "| {} | {} | {} | {:.3} | {:.1} | {} |",
@@ -184,6 +212,106 @@ fn orderings(out: &mut String, res: &[PointResult], what: &str) {
             verdict(yes == total && total > 0)
         );
     }
+}
+
+/// The w/o-IRS point of `setup` at `x`, or its only one (Fig. 4 has one reference level).
+fn without_irs(res: &[PointResult], setup: char, x: f64) -> Option<&PointResult> {
+    let all: Vec<&PointResult> = res
+        .iter()
+        .filter(|r| r.setup == setup && !r.irs && r.ok())
+        .collect();
+    match all.as_slice() {
+        [only] => Some(*only),
+        _ => all.into_iter().find(|r| r.x == x),
+    }
+}
+
+fn percent_range(values: &[f64]) -> String {
+    let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if values.is_empty() {
+        "no points".into()
+    } else if (hi - lo).abs() < 0.05 {
+        format!("{lo:.1} %")
+    } else {
+        format!("{lo:.1} % to {hi:.1} %")
+    }
+}
+
+/// The sweep in the exact (near-field) model: a table of the far-field design in both
+/// models and of the design optimized on the exact model, and the paper's orderings
+/// re-checked with the exact model's designs.
+fn exact_section(out: &mut String, res: &[PointResult], x_label: &str, what: &str, image: &str) {
+    use IrsChannel::{FarField, NearField};
+    let _ = writeln!(
+        out,
+        "### In the exact (near-field) IRS model\n\n![{image}]({image}.png)\n\n\
+         Per setup: the far-field design as the far-field model scores it, the same design \
+         evaluated in the exact model (`irs-uav evaluate --set irs_channel=near-field`), and \
+         the design optimized on the exact model (`--set irs_channel=near-field`). Without an \
+         IRS the two models are the same. EE in kbit/J.\n\n\
+         | {x_label} | setup | far-field design, far-field model | far-field design, exact model | optimized on the exact model | w/o IRS |\n|---|---|---|---|---|---|"
+    );
+    let x: Vec<f64> = xs(&res.iter().filter(|r| r.irs).cloned().collect::<Vec<_>>());
+    let cell = |v: Option<f64>| v.map_or("–".to_string(), kbit);
+    let mut loss = vec![Vec::new(), Vec::new()];
+    let mut recovered = loss.clone();
+    let mut overstated = loss.clone();
+    for &xv in &x {
+        for (i, setup) in ['a', 'b'].into_iter().enumerate() {
+            let far = find_in(res, setup, true, FarField, xv);
+            let near = find_in(res, setup, true, NearField, xv);
+            let _ = writeln!(
+                out,
+                "| {xv} | ({setup}) | {} | {} | {} | {} |",
+                cell(far.map(|r| r.energy_efficiency_bits_per_j)),
+                cell(far.map(|r| r.exact_ee_bits_per_j)),
+                cell(near.map(|r| r.energy_efficiency_bits_per_j)),
+                cell(without_irs(res, setup, xv).map(|r| r.energy_efficiency_bits_per_j)),
+            );
+            if let (Some(f), Some(n)) = (far, near) {
+                loss[i]
+                    .push(100.0 * (1.0 - f.exact_ee_bits_per_j / f.energy_efficiency_bits_per_j));
+                recovered[i]
+                    .push(100.0 * (n.energy_efficiency_bits_per_j / f.exact_ee_bits_per_j - 1.0));
+                overstated[i].push(
+                    100.0 * (f.energy_efficiency_bits_per_j / n.energy_efficiency_bits_per_j - 1.0),
+                );
+            }
+        }
+    }
+    out.push('\n');
+    for (i, setup) in ['a', 'b'].into_iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "- Setup ({setup}): the far-field design is worth {} less in the exact model than \
+             the far-field model says; the design optimized on the exact model is {} above \
+             it there; the far-field model's EE is {} above the exact model's optimum.",
+            percent_range(&loss[i]),
+            percent_range(&recovered[i]),
+            percent_range(&overstated[i])
+        );
+    }
+    let exact_ee =
+        |s, x| find_in(res, s, true, NearField, x).map(|r| r.energy_efficiency_bits_per_j);
+    let without = |s, x| without_irs(res, s, x).map(|r| r.energy_efficiency_bits_per_j);
+    for setup in ['a', 'b'] {
+        let (yes, total) = count(&x, |x| Some(exact_ee(setup, x)? > without(setup, x)?));
+        if total > 0 {
+            let _ = writeln!(
+                out,
+                "- Exact model: with IRS beats w/o IRS in setup ({setup}) at every {what}: {} ({yes} of {total} points)",
+                verdict(yes == total)
+            );
+        }
+    }
+    let (yes, total) = count(&x, |x| Some(exact_ee('b', x)? > exact_ee('a', x)?));
+    let _ = writeln!(
+        out,
+        "- Exact model: with IRS, setup (b) beats setup (a) at every {what}: {} ({yes} of {total} points)",
+        verdict(yes == total && total > 0)
+    );
+    out.push('\n');
 }
 
 fn increasing(curve: &[(f64, f64)]) -> bool {
@@ -270,6 +398,7 @@ pub fn report(results: &Results, backend: &str) -> String {
             );
         }
         out.push('\n');
+        exact_section(&mut out, res, "p_j (dBm)", "p_j", "fig3_jammer_power_exact");
     }
     if let Some(res) = results.get(&Figure::Fig4) {
         out.push_str(
@@ -319,6 +448,7 @@ pub fn report(results: &Results, backend: &str) -> String {
             );
         }
         out.push('\n');
+        exact_section(&mut out, res, "M", "M", "fig4_elements_exact");
     }
     if let Some(res) = results.get(&Figure::Fig5) {
         out.push_str("## Fig. 5: versus average device power p̄\n\n![fig5](fig5_avg_power.png)\n\n");
@@ -384,6 +514,29 @@ pub fn report(results: &Results, backend: &str) -> String {
             );
         }
         out.push('\n');
+        exact_section(&mut out, res, "p̄ (dBm)", "p̄", "fig5_avg_power_exact");
+    }
+    if let Some(res) = results.get(&Figure::NearField) {
+        out.push_str(
+            "## Beyond the paper: large arrays in the exact model\n\n\
+             M = M_x · 10 elements at d = 0.1 m, λ = 0.2 m; an array of M_x = 240 is 23.9 m \
+             wide, so its far-field distance 2D²/λ is about 5.7 km and the UAV at 100 m is deep \
+             in its near field.\n\n",
+        );
+        for (setup, channel, name) in [
+            ('a', IrsChannel::FarField, "far-field model"),
+            ('b', IrsChannel::FarField, "far-field model"),
+            ('a', IrsChannel::NearField, "exact model"),
+            ('b', IrsChannel::NearField, "exact model"),
+        ] {
+            let _ = writeln!(
+                out,
+                "- EE grows with M in setup ({setup}), {name}: {}",
+                verdict(increasing(&curve_in(res, setup, true, channel)))
+            );
+        }
+        out.push('\n');
+        exact_section(&mut out, res, "M", "M", "nearfield_elements");
     }
     let failed: Vec<String> = results
         .values()
