@@ -45,7 +45,8 @@ struct ReproduceArgs {
     /// Directory for the figures, their CSV files and REPORT.md.
     #[arg(long, value_name = "DIR", default_value = "results")]
     out: PathBuf,
-    /// Run one figure only: fig2 (trajectories and convergence), fig3, fig4 or fig5.
+    /// Run one figure only: fig2 (trajectories and convergence), fig3, fig4, fig5 or
+    /// nearfield (M up to 2 400 in both IRS models).
     #[arg(long, value_name = "FIGURE")]
     only: Option<String>,
     /// Keep the points an earlier, interrupted run already solved.

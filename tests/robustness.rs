@@ -60,6 +60,37 @@ fn bad_inputs(file: &str) -> Vec<BadInput<'_>> {
             2,
             "jammer_position.y",
         ),
+        // The IRS channel model: a name from the list, and in the exact model no element
+        // the UAV or a device could touch.
+        (
+            vec!["solve", "--set", "irs_channel=sideways"],
+            2,
+            "expected `far-field` or `near-field`",
+        ),
+        (
+            vec![
+                "solve",
+                "--set",
+                "irs_channel=near-field",
+                "--set",
+                "irs_position=[205, 100, 150]",
+                "--set",
+                "irs_elements_z=1000",
+            ],
+            2,
+            "irs_elements_z",
+        ),
+        (
+            vec![
+                "solve",
+                "--set",
+                "irs_channel=near-field",
+                "--set",
+                "device_positions=[[204, 100, 2.5]]",
+            ],
+            2,
+            "off the IRS's rectangle",
+        ),
         // Odd results (were: exit 0 with EE = 0, null in solution.json, a too-fast hover).
         (
             vec!["solve", "--set", "max_power_dbm=639"],

@@ -62,7 +62,7 @@ impl IrsArray {
         distance(p, &[x, r[1], z])
     }
 
-    /// The largest |a(p)[i]| = D / d_i over the elements: 1 in the far field, at most
+    /// The largest `|a(p)[i]| = D / d_i` over the elements: 1 in the far field, at most
     /// D / [`distance_to_array`](Self::distance_to_array) in the near field.
     pub fn amplitude_bound(&self, p: &[f64; 3]) -> f64 {
         match self.channel {

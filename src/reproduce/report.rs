@@ -314,6 +314,122 @@ fn exact_section(out: &mut String, res: &[PointResult], x_label: &str, what: &st
     out.push('\n');
 }
 
+/// The exact model in brief: the paper's default point in both models, and the paper's
+/// orderings counted over every point of Figs. 3–5 with the exact model's designs.
+fn exact_summary(out: &mut String, results: &Results) {
+    use IrsChannel::{FarField, NearField};
+    let sweeps: Vec<&Vec<PointResult>> = [Figure::Fig3, Figure::Fig4, Figure::Fig5]
+        .iter()
+        .filter_map(|f| results.get(f))
+        .collect();
+    if sweeps.is_empty() {
+        return;
+    }
+    out.push_str(
+        "## The exact (near-field) IRS model in brief\n\n\
+         The paper models every IRS link as a plane wave; the tool also solves the exact \
+         model (`irs_channel = \"near-field\"`, docs/model.md), where each element has its own \
+         distance to the node. The devices sit 7–15 m and setup (b)'s jammer 5.8 m from the \
+         1.4 m × 0.9 m array, inside its far-field distance (about 32 m).\n\n",
+    );
+    if let Some(fig3) = results.get(&Figure::Fig3) {
+        let _ = writeln!(
+            out,
+            "At the paper's default point (p_j = 30 dBm, M = 150), EE in kbit/J:\n\n\
+             | setup | far-field design, far-field model | far-field design, exact model | optimized on the exact model | w/o IRS |\n|---|---|---|---|---|"
+        );
+        let mut with_irs = [(0.0, 0.0); 2];
+        for (i, setup) in ['a', 'b'].into_iter().enumerate() {
+            let far = find_in(fig3, setup, true, FarField, 30.0);
+            let near = find_in(fig3, setup, true, NearField, 30.0);
+            let cell = |v: Option<f64>| v.map_or("–".to_string(), kbit);
+            let _ = writeln!(
+                out,
+                "| ({setup}) | {} | {} | {} | {} |",
+                cell(far.map(|r| r.energy_efficiency_bits_per_j)),
+                cell(far.map(|r| r.exact_ee_bits_per_j)),
+                cell(near.map(|r| r.energy_efficiency_bits_per_j)),
+                cell(find(fig3, setup, false, 30.0).map(|r| r.energy_efficiency_bits_per_j)),
+            );
+            with_irs[i] = (
+                far.map_or(f64::NAN, |r| r.energy_efficiency_bits_per_j),
+                near.map_or(f64::NAN, |r| r.energy_efficiency_bits_per_j),
+            );
+        }
+        let _ = writeln!(
+            out,
+            "\n- Setup (b) over setup (a), with IRS: {:.2}× in the far-field model, {:.2}× in \
+             the exact model.",
+            with_irs[1].0 / with_irs[0].0,
+            with_irs[1].1 / with_irs[0].1
+        );
+    }
+    let tally = |claim: &dyn Fn(&[PointResult], f64) -> Option<bool>| {
+        sweeps.iter().fold((0, 0), |(yes, total), res| {
+            let (y, t) = count(&xs(res), |x| claim(res, x));
+            (yes + y, total + t)
+        })
+    };
+    let exact_ee = |res: &[PointResult], s, x| {
+        find_in(res, s, true, NearField, x).map(|r| r.energy_efficiency_bits_per_j)
+    };
+    let far_ee =
+        |res: &[PointResult], s, x| find(res, s, true, x).map(|r| r.energy_efficiency_bits_per_j);
+    let without =
+        |res: &[PointResult], s, x| without_irs(res, s, x).map(|r| r.energy_efficiency_bits_per_j);
+    let (mut irs_pays, mut far_design_holds) = (true, true);
+    for setup in ['a', 'b'] {
+        let (yes, total) =
+            tally(&|res, x| Some(exact_ee(res, setup, x)? > without(res, setup, x)?));
+        irs_pays &= yes == total && total > 0;
+        let _ = writeln!(
+            out,
+            "- With IRS beats w/o IRS in setup ({setup}), exact model, Figs. 3–5: {} ({yes} of {total} points).",
+            verdict(yes == total && total > 0)
+        );
+        let (yes, total) = tally(&|res, x| {
+            let far = find(res, setup, true, x)?;
+            Some(far.exact_ee_bits_per_j > 0.9 * far.energy_efficiency_bits_per_j)
+        });
+        far_design_holds &= yes == total && total > 0;
+        let _ = writeln!(
+            out,
+            "- The far-field design keeps at least 90 % of its predicted EE in the exact model, setup ({setup}): {} ({yes} of {total} points).",
+            verdict(yes == total && total > 0)
+        );
+    }
+    let (yes, total) = tally(&|res, x| Some(exact_ee(res, 'b', x)? > exact_ee(res, 'a', x)?));
+    let (far_yes, far_total) = tally(&|res, x| Some(far_ee(res, 'b', x)? > far_ee(res, 'a', x)?));
+    let b_leads = yes == total && total > 0;
+    let _ = writeln!(
+        out,
+        "- With IRS, setup (b) beats setup (a): exact model {} ({yes} of {total} points), far-field model {far_yes} of {far_total}.\n",
+        verdict(b_leads)
+    );
+    let _ = writeln!(
+        out,
+        "In plain words: {} {} {} Each figure's section below has the numbers.\n",
+        if irs_pays {
+            "the IRS still pays in the exact model, in both setups and at every point;"
+        } else {
+            "in the exact model the IRS does not pay at every point (see the counts above);"
+        },
+        if b_leads {
+            "setup (b) keeps its lead over setup (a) at every point;"
+        } else {
+            "setup (b) does not lead setup (a) at every point;"
+        },
+        if far_design_holds {
+            "and a far-field design keeps at least 90 % of its EE when scored exactly."
+        } else {
+            "but a far-field design does not carry over: scored exactly it loses much of its \
+             EE, most in setup (b), where the jammer cancellation it was designed for does not \
+             happen in the spherical wave from a jammer 5.8 m away. Only designs optimized on the \
+             exact model keep the paper's conclusions."
+        }
+    );
+}
+
 fn increasing(curve: &[(f64, f64)]) -> bool {
     curve.windows(2).all(|w| w[1].1 >= w[0].1)
 }
@@ -327,6 +443,7 @@ pub fn report(results: &Results, backend: &str) -> String {
          kbit/J. Each claim of the paper is checked against the numbers below; a mismatch is \
          stated plainly.\n\n",
     );
+    exact_summary(&mut out, results);
     if let Some(res) = results.get(&Figure::Fig2) {
         out.push_str("## Fig. 2: trajectories\n\n![trajectories](fig2_trajectories.png)\n\n");
         out.push_str("| design | EE (kbit/J) | flight length (m) | max distance from the straight line (m) | iterations |\n|---|---|---|---|---|\n");
