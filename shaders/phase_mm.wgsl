@@ -41,6 +41,8 @@ const DONE: u32 = 1u;
 // Set by the host: `iterate_resident` starts the slot (the streaming `start` ignores it).
 const FRESH: u32 = 2u;
 const TAU_OVER_2_POW_32: f32 = 1.4629180792671596e-9;
+// The smallest curvature factor (CPU: `MIN_CURVATURE`).
+const MIN_CURVATURE: f32 = 0.015625;
 const TURNS_PER_RADIAN_2_POW_32: f32 = 683565275.5764316;
 
 // Twin: layout::PhaseParams.
@@ -61,8 +63,9 @@ struct PhaseParams {
     near_field: u32,
     // Element spacing d / λ.
     spacing_wavelengths: f32,
-    _pad0: u32,
-    _pad1: u32,
+    // 1: adapt the curvature factor (PhaseMethod::Adaptive); 0: plain MM (factor 1).
+    adaptive: u32,
+    _pad: u32,
 }
 
 // Twin: layout::Steering (see shaders/channel_gain.wgsl).
@@ -153,6 +156,9 @@ struct SlotState {
     done: u32,
     // Which of `u_even`/`u_odd` holds the current iterate.
     current: u32,
+    // The step's curvature is curvature · λ_max: 1 is the MM step (CPU: `Curvature`).
+    curvature: f32,
+    _pad: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: PhaseParams;
@@ -289,6 +295,7 @@ fn started(task: PhaseTask, total: vec4<f32>) -> SlotState {
     state.iterations = 0u;
     state.done = select(RUNNING, DONE, !(state.ratio > 0.0) || params.max_iterations == 0u);
     state.current = 0u;
+    state.curvature = 1.0;
     return state;
 }
 
@@ -303,7 +310,9 @@ fn mm_update(v: vec2<f32>, x_k: vec2<f32>, x_j: vec2<f32>, lambda: f32, b_k: vec
 
 // The state after an iteration whose new iterate has the workgroup sums `total`: taken if it
 // does not lower the ratio (`current` then names the new iterate), and stopped once the gain
-// is within the tolerance or the iterations are used up.
+// is within the tolerance or the iterations are used up. Adaptive: a taken step halves the
+// curvature factor (down to MIN_CURVATURE), a step not taken quadruples it (up to 1) and the
+// slot runs on; at factor 1 (MM's own step) a step not taken ends the slot.
 fn judged(state: SlotState, task: PhaseTask, total: vec4<f32>) -> SlotState {
     var s = state;
     let nk = task.c_k + total.xy;
@@ -311,8 +320,15 @@ fn judged(state: SlotState, task: PhaseTask, total: vec4<f32>) -> SlotState {
     let new_ratio = ratio_of(nk, nj, task.noise);
     s.iterations += 1u;
     if new_ratio < state.ratio {
-        s.done = DONE; // rounding at a fixed point; keep the better iterate
+        if params.adaptive != 0u && state.curvature < 1.0 {
+            s.curvature = min(4.0 * state.curvature, 1.0); // a bolder step overshot
+        } else {
+            s.done = DONE; // rounding at a fixed point; keep the better iterate
+        }
     } else {
+        if params.adaptive != 0u {
+            s.curvature = max(0.5 * state.curvature, MIN_CURVATURE);
+        }
         let gain = new_ratio - state.ratio;
         s.s_k = nk;
         s.s_j = nj;
@@ -389,7 +405,7 @@ fn iterate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index
             break;
         }
         let eta = 1.0 / state.ratio;
-        let lambda = lambda_max(task.norm_j, task.norm_k, task.gram_det, eta);
+        let lambda = state.curvature * lambda_max(task.norm_j, task.norm_k, task.gram_det, eta);
         let b_k = eta * state.s_k;
         let next_buffer = 1u - state.current;
         var sums = vec4<f32>(0.0);
@@ -471,7 +487,7 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
             break;
         }
         let eta = 1.0 / state.ratio;
-        let lambda = lambda_max(task.norm_j, task.norm_k, task.gram_det, eta);
+        let lambda = state.curvature * lambda_max(task.norm_j, task.norm_k, task.gram_det, eta);
         let b_k = eta * state.s_k;
         var part: vec4<f32>;
         if state.current == 0u {

@@ -317,6 +317,7 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
     let settings = PhaseSettings {
         max_iterations: options.iterations,
         tolerance: -1.0,
+        ..PhaseSettings::default()
     };
     let mut rows = Vec::new();
     let mut rng = rand::rngs::StdRng::seed_from_u64(1);

@@ -216,6 +216,25 @@ struct SolveArgs {
     /// Cap on alternating iterations.
     #[arg(long, default_value_t = 60, allow_negative_numbers = true)]
     max_iterations: usize,
+    /// The phase step: plain (the paper's MM step) or adaptive (the same closed-form step
+    /// with an adaptive curvature: fewer iterations on large arrays).
+    #[arg(long, value_enum, default_value = "plain")]
+    phase_method: PhaseMethodArg,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum PhaseMethodArg {
+    Adaptive,
+    Plain,
+}
+
+impl PhaseMethodArg {
+    fn method(self) -> irs_uav::backend::PhaseMethod {
+        match self {
+            PhaseMethodArg::Adaptive => irs_uav::backend::PhaseMethod::Adaptive,
+            PhaseMethodArg::Plain => irs_uav::backend::PhaseMethod::Plain,
+        }
+    }
 }
 
 /// The scenario named by `--scenario` with the `--set` overrides applied, not yet validated
@@ -380,6 +399,10 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
         },
         on_iteration: std::io::IsTerminal::is_terminal(&std::io::stderr())
             .then_some(print_iteration as fn(&IterationRecord)),
+        phase: irs_uav::backend::PhaseSettings {
+            method: args.phase_method.method(),
+            ..Default::default()
+        },
         ..SolveOptions::default()
     };
     let solution = irs_uav::solve(&scenario, kernels.as_ref(), &options)?;

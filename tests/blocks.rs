@@ -9,7 +9,7 @@ use clarabel::solver::{
 };
 use irs_uav::Scenario;
 use irs_uav::backend::cpu::phase_mm::{lambda_max, solve_slot};
-use irs_uav::backend::{PhaseSettings, PhaseTask};
+use irs_uav::backend::{PhaseMethod, PhaseSettings, PhaseTask};
 use irs_uav::model::channel::{Links, Source};
 use irs_uav::solve::{power, schedule};
 use num_complex::Complex64;
@@ -213,7 +213,10 @@ fn lambda_max_matches_dense_eigen_solver() {
 
 #[test]
 fn phase_iterations_never_lower_the_sinr() {
-    for preset in ["paper-a", "paper-b"] {
+    for (preset, method) in ["paper-a", "paper-b"]
+        .into_iter()
+        .flat_map(|p| [PhaseMethod::Plain, PhaseMethod::Adaptive].map(|m| (p, m)))
+    {
         let s = Scenario::preset(preset).unwrap();
         let links = Links::new(&s);
         for q in [
@@ -233,8 +236,9 @@ fn phase_iterations_never_lower_the_sinr() {
                             init: theta.clone(),
                         },
                         &PhaseSettings {
-                            max_iterations: 1,
+                            max_iterations: 3,
                             tolerance: 0.0,
+                            method,
                         },
                     );
                     let exact = sinr_of(&links, &q, k, &out.phases);
@@ -244,7 +248,7 @@ fn phase_iterations_never_lower_the_sinr() {
                     );
                     assert!(
                         exact >= prev * (1.0 - 1e-12),
-                        "{preset} {q:?} k={k}: {exact} < {prev}"
+                        "{preset} {method:?} {q:?} k={k}: {exact} < {prev}"
                     );
                     prev = exact;
                     theta = out.phases;
@@ -260,7 +264,9 @@ fn no_jammer_gives_the_co_phasing_optimum() {
     s.jammer_power_dbm = -300.0; // 1e-33 W: no jammer to speak of
     let links = Links::new(&s);
     let q = [180.0, 90.0, 100.0];
-    for k in 0..5 {
+    for (k, method) in
+        (0..5).flat_map(|k| [PhaseMethod::Plain, PhaseMethod::Adaptive].map(|m| (k, m)))
+    {
         let run = |init: Vec<f64>| {
             solve_slot(
                 &links,
@@ -269,7 +275,10 @@ fn no_jammer_gives_the_co_phasing_optimum() {
                     device: k,
                     init,
                 },
-                &PhaseSettings::default(),
+                &PhaseSettings {
+                    method,
+                    ..PhaseSettings::default()
+                },
             )
         };
         // From co-phasing the MM stays there; from an arbitrary start it climbs to it and
@@ -342,7 +351,10 @@ fn phases_match_exhaustive_search_for_small_irs() {
     let db = |x: f64| 10.0 * x.log10();
     let mut r = rng(5);
     for (mx, mz, steps) in [(1, 1, 360), (1, 2, 90), (3, 1, 48), (2, 2, 24)] {
-        for preset in ["paper-a", "paper-b"] {
+        for (preset, method) in ["paper-a", "paper-b"]
+            .into_iter()
+            .flat_map(|p| [PhaseMethod::Plain, PhaseMethod::Adaptive].map(|m| (p, m)))
+        {
             let s = small_irs(mx, mz, preset);
             let links = Links::new(&s);
             for _ in 0..3 {
@@ -358,16 +370,66 @@ fn phases_match_exhaustive_search_for_small_irs() {
                     &PhaseSettings {
                         max_iterations: 5000,
                         tolerance: 1e-12,
+                        method,
                     },
                 );
                 let oracle = exhaustive(&links, &q, k, (mx * mz) as usize, steps);
                 let gap = db(oracle) - db(ours.ratio);
                 assert!(
                     gap.abs() <= 0.05,
-                    "M = {}, {preset}, q = {q:?}: MM {:.4} dB vs search {:.4} dB",
+                    "M = {}, {preset}, {method:?}, q = {q:?}: MM {:.4} dB vs search {:.4} dB",
                     mx * mz,
                     db(ours.ratio),
                     db(oracle)
+                );
+            }
+        }
+    }
+}
+
+/// The adaptive step never ends below plain MM from the same start at the same cap, on every
+/// slot of both presets' straight lines (M = 150 and 2 400, the scheduled device of each
+/// slot in turn). Measured: at M = 2 400 in setup (a) it is 0.4 dB above after 50 iterations.
+#[test]
+fn adaptive_phases_never_end_below_plain_mm() {
+    use irs_uav::model::Design;
+    let db = |x: f64| 10.0 * x.log10();
+    for (preset, mx) in [
+        ("paper-a", 15),
+        ("paper-b", 15),
+        ("paper-a", 240),
+        ("paper-b", 240),
+    ] {
+        let mut s = Scenario::preset(preset).unwrap();
+        s.irs_elements_x = mx;
+        let links = Links::new(&s);
+        let line = Design::straight_line(&s);
+        for (n, q) in line[1..]
+            .iter()
+            .enumerate()
+            .step_by(if mx > 15 { 4 } else { 1 })
+        {
+            for cap in [10, 50, 400] {
+                let run = |method| {
+                    let task = PhaseTask {
+                        position: *q,
+                        device: n % 5,
+                        init: Vec::new(),
+                    };
+                    let settings = PhaseSettings {
+                        max_iterations: cap,
+                        method,
+                        ..PhaseSettings::default()
+                    };
+                    solve_slot(&links, &task, &settings).ratio
+                };
+                let (plain, adaptive) = (run(PhaseMethod::Plain), run(PhaseMethod::Adaptive));
+                assert!(
+                    db(adaptive) >= db(plain) - 1e-6,
+                    "{preset}, M = {}, slot {n}, cap {cap}: adaptive {:.6} dB < plain {:.6} dB",
+                    mx * 10,
+                    db(adaptive),
+                    db(plain)
                 );
             }
         }

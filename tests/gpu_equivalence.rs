@@ -566,6 +566,7 @@ fn a_million_elements_run_chunked_and_agree(gpu: &GpuKernels) {
     let settings = PhaseSettings {
         max_iterations: 3,
         tolerance: 1e-7,
+        ..PhaseSettings::default()
     };
     let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, gpu).unwrap();
     let mut rng = StdRng::seed_from_u64(11);
@@ -612,6 +613,7 @@ fn small_bindings_force_every_chunked_path(gpu: &GpuKernels) {
     let settings = PhaseSettings {
         max_iterations: 50,
         tolerance: 1e-7,
+        ..PhaseSettings::default()
     };
     let phases = random_phases(&mut rng, positions.len(), links.elements());
     for (what, kernels) in [("default bindings", gpu), ("512 KiB bindings", &small)] {
@@ -659,6 +661,7 @@ fn slots_resume_across_dispatches(gpu: &GpuKernels) {
     let settings = PhaseSettings {
         max_iterations: 48,
         tolerance: 1e-6,
+        ..PhaseSettings::default()
     };
     let many = gpu.with_updates_per_dispatch(3 * m);
     let mut iterations = Vec::new();
@@ -677,6 +680,69 @@ fn slots_resume_across_dispatches(gpu: &GpuKernels) {
         all.iter().any(|&i| i > 3 && i % 3 != 0) && all.iter().any(|&i| i > 6),
         "the case must stop slots mid-dispatch after several dispatches: {all:?}"
     );
+}
+
+/// The adaptive step on both backends, at the paper's M and at M = 2 400 on both presets'
+/// straight lines (every fourth slot, the scheduled device of each): the GPU's phases are
+/// never more than 0.01 dB below plain MM's on the CPU at the same cap (50). Against the
+/// CPU's adaptive phases the gap is only reported: the bolder steps make the f32 and f64
+/// paths part on slow tails, where either may stop higher.
+fn adaptive_phases_hold_on_the_gpu(gpu: &GpuKernels) {
+    use irs_uav::backend::PhaseMethod;
+    // dB of a over b, signed.
+    let above = |a: f64, b: f64| 10.0 * (a / b).log10();
+    for (preset, mx) in [
+        ("paper-a", 15),
+        ("paper-b", 15),
+        ("paper-a", 240),
+        ("paper-b", 240),
+    ] {
+        let scenario = Scenario {
+            irs_elements_x: mx,
+            ..Scenario::preset(preset).unwrap()
+        };
+        let links = Links::new(&scenario);
+        let tasks: Vec<PhaseTask> = Design::straight_line(&scenario)[1..]
+            .iter()
+            .enumerate()
+            .step_by(4)
+            .map(|(n, q)| PhaseTask {
+                position: *q,
+                device: n % 5,
+                init: Vec::new(),
+            })
+            .collect();
+        let settings = |method| PhaseSettings {
+            max_iterations: 50,
+            method,
+            ..PhaseSettings::default()
+        };
+        let adaptive = settings(PhaseMethod::Adaptive);
+        let on_gpu = gpu.phase_mm(&links, &tasks, &adaptive).unwrap();
+        let on_cpu = CpuKernels.phase_mm(&links, &tasks, &adaptive).unwrap();
+        let plain = CpuKernels
+            .phase_mm(&links, &tasks, &settings(PhaseMethod::Plain))
+            .unwrap();
+        let (mut vs_plain, mut vs_cpu) = (f64::INFINITY, f64::INFINITY);
+        for (n, task) in tasks.iter().enumerate() {
+            let gpu_sinr = exact_ratio(&links, task, &on_gpu[n].phases);
+            let plain_sinr = exact_ratio(&links, task, &plain[n].phases);
+            let cpu_sinr = exact_ratio(&links, task, &on_cpu[n].phases);
+            vs_plain = vs_plain.min(above(gpu_sinr, plain_sinr));
+            vs_cpu = vs_cpu.min(above(gpu_sinr, cpu_sinr));
+            assert!(
+                above(gpu_sinr, plain_sinr) >= -PHASE_SINR_DB,
+                "{preset}, M = {}, task {n}: the GPU's adaptive phases are {:.4} dB below plain MM",
+                mx * 10,
+                -above(gpu_sinr, plain_sinr)
+            );
+        }
+        eprintln!(
+            "{preset}, M = {}: GPU adaptive phases at worst {vs_plain:+.2e} dB over plain MM, \
+             {vs_cpu:+.2e} dB over the CPU's adaptive phases",
+            mx * 10
+        );
+    }
 }
 
 /// One test, run against the adapter.
@@ -711,6 +777,10 @@ fn main() {
         (
             "slots_resume_across_dispatches",
             slots_resume_across_dispatches,
+        ),
+        (
+            "adaptive_phases_hold_on_the_gpu",
+            adaptive_phases_hold_on_the_gpu,
         ),
     ];
     let kernels = std::sync::Arc::new(gpu());

@@ -20,13 +20,30 @@ pub struct PhaseTask {
     pub init: Vec<f64>,
 }
 
+/// The step of the per-slot phase iterations (docs/model.md, "Phases").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PhaseMethod {
+    /// The paper's MM step (the default): the surrogate's curvature is λ_max(Φ), a
+    /// majorizer, so every step is monotone. Its steps shrink as M grows.
+    #[default]
+    Plain,
+    /// The same closed-form step with the curvature scaled by an adaptive factor in (0, 1]:
+    /// halved after each step that raises the SINR, quadrupled (up to 1, the MM step) after
+    /// one that would lower it, which is then not taken. Monotone, and at factor 1 it is the
+    /// MM step. Opt-in (`--phase-method adaptive`): much faster on large arrays, but its
+    /// bolder steps make the f32 and f64 paths part on slow tails (docs/model.md).
+    Adaptive,
+}
+
 /// Stopping rule of the per-slot Dinkelbach-MM iterations.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PhaseSettings {
-    /// Most Dinkelbach-MM iterations per slot (default 400).
+    /// Most Dinkelbach-MM iterations per slot (default 400), rejected steps included.
     pub max_iterations: u32,
     /// Stop a slot once an iteration raises its SINR by less than this fraction.
     pub tolerance: f64,
+    /// The step.
+    pub method: PhaseMethod,
 }
 
 impl Default for PhaseSettings {
@@ -34,6 +51,7 @@ impl Default for PhaseSettings {
         PhaseSettings {
             max_iterations: 400,
             tolerance: 1e-7,
+            method: PhaseMethod::default(),
         }
     }
 }

@@ -16,7 +16,7 @@
 use num_complex::Complex64;
 use rayon::prelude::*;
 
-use crate::backend::{PhaseOutcome, PhaseSettings, PhaseTask};
+use crate::backend::{PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::model::Links;
 use crate::model::channel::Source;
 
@@ -26,6 +26,43 @@ pub fn lambda_max(norm_j: f64, norm_k: f64, cross: Complex64, eta: f64) -> f64 {
     let trace = norm_j - eta * norm_k;
     let det = -eta * (norm_j * norm_k - cross.norm_sqr()).max(0.0);
     0.5 * trace + (0.25 * trace * trace - det).sqrt()
+}
+
+/// The curvature factor of [`PhaseMethod::Adaptive`] (the shader's `SlotState::curvature`):
+/// the step uses `scale · λ_max`, starting from 1, the MM step, which never lowers the SINR.
+/// After a step that raises the SINR the factor halves (down to [`MIN_CURVATURE`]); a step
+/// that would lower it is not taken and the factor quadruples (up to 1). Plain MM keeps 1.
+#[derive(Clone, Copy, Debug)]
+pub struct Curvature {
+    /// The factor in [[`MIN_CURVATURE`], 1].
+    pub scale: f64,
+    adaptive: bool,
+}
+
+/// The smallest curvature factor.
+pub const MIN_CURVATURE: f64 = 1.0 / 64.0;
+
+impl Curvature {
+    /// The factor a slot starts with: 1, the MM step.
+    pub fn new(method: PhaseMethod) -> Curvature {
+        Curvature {
+            scale: 1.0,
+            adaptive: method == PhaseMethod::Adaptive,
+        }
+    }
+
+    /// Judges a step by whether it `improved` the SINR (did not lower it); returns whether to
+    /// take it, and adapts the factor.
+    pub fn judge(&mut self, improved: bool) -> bool {
+        if self.adaptive {
+            self.scale = if improved {
+                (self.scale * 0.5).max(MIN_CURVATURE)
+            } else {
+                (self.scale * 4.0).min(1.0)
+            };
+        }
+        improved
+    }
 }
 
 /// One slot's phase sub-problem, solved in place of the shader's workgroup.
@@ -87,9 +124,10 @@ pub fn solve_slot(links: &Links, task: &PhaseTask, settings: &PhaseSettings) -> 
     let mut ratio = ratio_of(s_k, s_j);
     let mut iterations = 0;
     let mut next = v.clone();
+    let mut curvature = Curvature::new(settings.method);
     while iterations < settings.max_iterations && ratio > 0.0 {
         let eta = 1.0 / ratio;
-        let lambda = lambda_max(norm_j, norm_k, cross, eta);
+        let lambda = curvature.scale * lambda_max(norm_j, norm_k, cross, eta);
         for i in 0..m {
             let omega = lambda * v[i] + eta * x_k[i].conj() * s_k - x_j[i].conj() * s_j;
             let r = omega.norm_sqr().sqrt();
@@ -98,8 +136,12 @@ pub fn solve_slot(links: &Links, task: &PhaseTask, settings: &PhaseSettings) -> 
         let (nk, nj) = amplitudes(&next);
         let new_ratio = ratio_of(nk, nj);
         iterations += 1;
-        if new_ratio < ratio {
-            break; // rounding at a fixed point; keep the better iterate
+        let was_mm = curvature.scale >= 1.0;
+        if !curvature.judge(new_ratio >= ratio) {
+            if was_mm {
+                break; // rounding at a fixed point; keep the better iterate
+            }
+            continue; // a bolder step than MM's overshot; the next one is safer
         }
         std::mem::swap(&mut v, &mut next);
         let gain = new_ratio - ratio;

@@ -133,10 +133,10 @@ pub struct PhaseParams {
     pub near_field: u32,
     /// Element spacing d / λ, in wavelengths (used in the near field).
     pub spacing_wavelengths: f32,
+    /// 1: adapt the curvature factor ([`PhaseMethod::Adaptive`](crate::backend::PhaseMethod::Adaptive)); 0: plain MM.
+    pub adaptive: u32,
     /// Padding to a multiple of 16 bytes (uniform layout).
-    pub _pad0: u32,
-    /// Padding.
-    pub _pad1: u32,
+    pub _pad: u32,
 }
 
 /// Twin of `PhaseTask` in `shaders/phase_mm.wgsl`.
@@ -188,6 +188,11 @@ pub struct SlotState {
     pub done: u32,
     /// Which ping-pong buffer holds the current iterate (0: `u_even`, 1: `u_odd`).
     pub current: u32,
+    /// The curvature factor of the next step (CPU twin:
+    /// [`Curvature`](crate::backend::cpu::phase_mm::Curvature)).
+    pub curvature: f32,
+    /// Padding to a multiple of 8 bytes.
+    pub _pad: u32,
 }
 
 /// `SlotState::done` of a slot `iterate_resident` is to start (`FRESH` in the shader).
@@ -284,8 +289,8 @@ pub const TWINS: &[Twin] = &[
             jammer_offset,
             near_field,
             spacing_wavelengths,
-            _pad0,
-            _pad1,
+            adaptive,
+            _pad,
         }
     ),
     twin!(
@@ -333,7 +338,9 @@ pub const TWINS: &[Twin] = &[
             ratio,
             iterations,
             done,
-            current
+            current,
+            curvature,
+            _pad
         }
     ),
 ];

@@ -26,7 +26,7 @@ use super::layout::{
 use super::layout::{radians_to_turns, turns_to_radians};
 use super::responses::{Responses, too_large};
 use super::{Context, Reusable, WORKGROUP_SIZE, bind, bind_range};
-use crate::backend::{PhaseOutcome, PhaseSettings, PhaseTask};
+use crate::backend::{PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::{Error, Result};
 use crate::model::Links;
 use crate::model::channel::Source;
@@ -441,6 +441,7 @@ pub(super) fn run(
             },
             near_field: (links.irs.channel == IrsChannel::NearField) as u32,
             spacing_wavelengths: (links.irs.spacing_m / links.irs.wavelength_m) as f32,
+            adaptive: (settings.method == PhaseMethod::Adaptive) as u32,
             ..PhaseParams::default()
         };
         queue.write_buffer(
