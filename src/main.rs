@@ -36,6 +36,8 @@ enum Command {
     Devices(DevicesArgs),
     /// Time the channel gains and the phase update on the CPU and the GPU, side by side.
     Bench(BenchArgs),
+    /// Phase iterations to convergence of plain MM and the adaptive step, by array size.
+    Convergence(ConvergenceArgs),
     /// Recompute every figure of the paper (CSV, PNG, SVG) and write DIR/REPORT.md.
     Reproduce(ReproduceArgs),
 }
@@ -185,6 +187,75 @@ struct BenchArgs {
     /// lavapipe and streaming on real GPUs).
     #[arg(long, value_enum)]
     phase_kernel: Option<PhaseKernelArg>,
+}
+
+#[derive(Args)]
+struct ConvergenceArgs {
+    /// IRS sizes M (M_z = 10, or 16 for powers of two).
+    #[arg(long, value_delimiter = ',', default_value = "150,600,2400,9600,38400")]
+    elements: Vec<usize>,
+    /// Presets.
+    #[arg(long, value_delimiter = ',', default_value = "paper-a,paper-b")]
+    presets: Vec<String>,
+    /// Every how many slots of the straight line (1: all 40).
+    #[arg(long, default_value_t = 4)]
+    stride: usize,
+    /// Iterations of each method's reference run.
+    #[arg(long, default_value_t = 20000)]
+    reference_iterations: u32,
+    /// Most element updates (M · iterations) per reference run: larger arrays get fewer
+    /// reference iterations.
+    #[arg(long, default_value_t = 400_000_000)]
+    work_limit: u64,
+    /// gpu: also measure the GPU backend; cpu: CPU columns only.
+    #[arg(long, value_enum, default_value = "cpu")]
+    backend: BackendArg,
+    /// Largest M of the GPU columns.
+    #[arg(long, default_value_t = 9600)]
+    gpu_max_elements: usize,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+fn run_convergence(args: &ConvergenceArgs) -> irs_uav::Result<()> {
+    use irs_uav::convergence;
+    for &m in &args.elements {
+        if m == 0 || m > irs_uav::scenario::MAX_ELEMENTS {
+            return Err(Error::InvalidParameter {
+                name: "--elements".into(),
+                value: m.to_string(),
+                allowed: format!("1 to {}", irs_uav::scenario::MAX_ELEMENTS),
+            });
+        }
+    }
+    let gpu: Option<std::sync::Arc<dyn irs_uav::backend::Kernels>> = match args.backend {
+        BackendArg::Cpu => None,
+        other => Some(std::sync::Arc::from(irs_uav::backend::create(
+            other.kind(),
+        )?)),
+    };
+    let options = convergence::Options {
+        elements: args.elements.clone(),
+        presets: args.presets.clone(),
+        stride: args.stride,
+        reference_iterations: args.reference_iterations,
+        work_limit: args.work_limit,
+        gpu,
+        gpu_max_elements: args.gpu_max_elements,
+    };
+    let rows = convergence::run(&options, &mut |r| {
+        eprintln!("{} M = {}: done", r.preset, r.elements)
+    })?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&rows).expect("rows serialize")
+        );
+    } else {
+        print!("{}", convergence::markdown(&rows));
+    }
+    Ok(())
 }
 
 #[derive(Args)]
@@ -610,6 +681,7 @@ fn main() -> ExitCode {
         Command::Evaluate(args) => run_evaluate(args),
         Command::Devices(args) => run_devices(args),
         Command::Bench(args) => run_bench(args),
+        Command::Convergence(args) => run_convergence(args).map(|()| ExitCode::SUCCESS),
         Command::Reproduce(args) => run_reproduce(args),
     };
     match result {

@@ -343,3 +343,39 @@ fn large_phase_arrays_go_to_npy_and_read_back() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// `irs-uav convergence` on one small cell: JSON with both methods' counts, and the adaptive
+/// step never needs more iterations than plain MM there (paper-b, M = 150: 16 against 49 in
+/// the README's table, at 20 000 reference iterations).
+#[test]
+fn convergence_reports_both_methods() {
+    let out = irs_uav()
+        .args([
+            "convergence",
+            "--elements",
+            "150",
+            "--presets",
+            "paper-b",
+            "--reference-iterations",
+            "2000",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let row = &rows[0];
+    assert_eq!(row["elements"], 150);
+    let plain = row["cpu"][0]["iterations"]
+        .as_u64()
+        .expect("plain converges");
+    let adaptive = row["cpu"][1]["iterations"]
+        .as_u64()
+        .expect("adaptive converges");
+    assert!(adaptive <= plain, "adaptive {adaptive} vs plain {plain}");
+    assert!(row["gpu"].is_null(), "no GPU columns with --backend cpu");
+}

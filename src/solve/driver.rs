@@ -378,6 +378,23 @@ impl State<'_> {
         Ok(out.into_iter().map(|o| o.phases).collect())
     }
 
+    /// The phases of a proposed trajectory: per slot the better of a warm start from the
+    /// current phases and a fresh one ([`phase::optimize_either_start`]).
+    fn moved_phases(&self, trajectory: &[[f64; 3]]) -> Result<Vec<Vec<f64>>> {
+        if self.phases_fixed() {
+            return Ok(self.design.irs_phases_rad.clone());
+        }
+        let out = phase::optimize_either_start(
+            self.kernels,
+            &self.links,
+            &trajectory[1..],
+            &self.design.schedule,
+            &self.design.irs_phases_rad,
+            &self.options.phase,
+        )?;
+        Ok(out.into_iter().map(|o| o.phases).collect())
+    }
+
     fn phase_block(&mut self) -> Result<bool> {
         if self.phases_fixed() {
             return Ok(false);
@@ -412,7 +429,7 @@ impl State<'_> {
                         .zip(&self.design.trajectory)
                         .map(|(a, b)| crate::scenario::distance(a, b))
                         .fold(0.0, f64::max);
-                    let irs_phases_rad = self.optimized_phases(&p.trajectory)?;
+                    let irs_phases_rad = self.moved_phases(&p.trajectory)?;
                     let design = Design {
                         trajectory: p.trajectory,
                         irs_phases_rad,

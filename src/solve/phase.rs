@@ -28,6 +28,27 @@ pub fn optimize(
     kernels.phase_mm(links, &tasks, settings)
 }
 
+/// [`optimize`] twice, from `init` and from co-phasing, keeping per slot the better: after
+/// the UAV moves, the old phases can start the iteration on a slow tail that a fresh start
+/// avoids, and a move's gain is judged on its slots' best phases.
+pub fn optimize_either_start(
+    kernels: &dyn Kernels,
+    links: &Links,
+    positions: &[[f64; 3]],
+    devices: &[usize],
+    init: &[Vec<f64>],
+    settings: &PhaseSettings,
+) -> Result<Vec<PhaseOutcome>> {
+    let warm = optimize(kernels, links, positions, devices, init, settings)?;
+    let fresh = vec![Vec::new(); positions.len()];
+    let cold = optimize(kernels, links, positions, devices, &fresh, settings)?;
+    Ok(warm
+        .into_iter()
+        .zip(cold)
+        .map(|(w, c)| if c.ratio > w.ratio { c } else { w })
+        .collect())
+}
+
 /// The scheduling block's phase tasks for device `devices[n]` in each slot n: from the
 /// slot's current phases if that is the device it serves now, else from co-phasing.
 fn device_tasks(

@@ -67,6 +67,17 @@ impl Curvature {
 
 /// One slot's phase sub-problem, solved in place of the shader's workgroup.
 pub fn solve_slot(links: &Links, task: &PhaseTask, settings: &PhaseSettings) -> PhaseOutcome {
+    solve_slot_traced(links, task, settings, None)
+}
+
+/// [`solve_slot`], pushing the ratio kept after each iteration onto `trace` (for studies of
+/// the convergence, `irs-uav convergence`).
+pub fn solve_slot_traced(
+    links: &Links,
+    task: &PhaseTask,
+    settings: &PhaseSettings,
+    mut trace: Option<&mut Vec<f64>>,
+) -> PhaseOutcome {
     let m = links.elements();
     let sigma = links.noise_w.sqrt();
     let jam = links.jammer_power_w.sqrt() / sigma;
@@ -138,10 +149,16 @@ pub fn solve_slot(links: &Links, task: &PhaseTask, settings: &PhaseSettings) -> 
         iterations += 1;
         let was_mm = curvature.scale >= 1.0;
         if !curvature.judge(new_ratio >= ratio) {
+            if let Some(t) = trace.as_deref_mut() {
+                t.push(ratio);
+            }
             if was_mm {
                 break; // rounding at a fixed point; keep the better iterate
             }
             continue; // a bolder step than MM's overshot; the next one is safer
+        }
+        if let Some(t) = trace.as_deref_mut() {
+            t.push(new_ratio);
         }
         std::mem::swap(&mut v, &mut next);
         let gain = new_ratio - ratio;
