@@ -1,4 +1,5 @@
-//! One full `solve` at the paper's scale (N = 40, M = 150, K = 5) on the CPU backend.
+//! Full solves on the CPU backend: at the paper's scale (N = 40, M = 150, K = 5), and of
+//! setup (a) with larger arrays and more slots.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use irs_uav::backend::cpu::CpuKernels;
@@ -20,5 +21,19 @@ fn full_solve(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, full_solve);
+/// Full solves of setup (a) at larger arrays and more slots (`irs-uav bench --solve` times
+/// the whole matrix once, on both backends).
+fn large_solves(c: &mut Criterion) {
+    let mut group = c.benchmark_group("solve_large");
+    group.sample_size(10);
+    for (m, n) in [(600, 40), (9_600, 40), (38_400, 40), (150, 200)] {
+        let s = irs_uav::bench::solves::scenario(m, n).unwrap();
+        group.bench_function(format!("paper-a-M{m}-N{n}"), |b| {
+            b.iter(|| solve(&s, &CpuKernels, &SolveOptions::default()).unwrap())
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, full_solve, large_solves);
 criterion_main!(benches);

@@ -31,7 +31,6 @@
 
 pub mod backend;
 pub mod bench;
-pub mod convergence;
 pub mod error;
 pub mod evaluate;
 pub mod model;

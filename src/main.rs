@@ -158,6 +158,10 @@ struct BenchArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
+    /// Full solves instead of kernels: setup (a) at M = 150 … 38 400 (N = 40) and N = 40 …
+    /// 1 000 (M = 150), on the CPU and the GPU (--elements and --slots replace the sizes).
+    #[arg(long, conflicts_with_all = ["quick", "full"])]
+    solve: bool,
     /// A few seconds: M·N ≤ 2^22, 3 iterations, single measurements.
     #[arg(long, conflicts_with = "full")]
     quick: bool,
@@ -219,7 +223,7 @@ struct ConvergenceArgs {
 }
 
 fn run_convergence(args: &ConvergenceArgs) -> irs_uav::Result<()> {
-    use irs_uav::convergence;
+    use irs_uav::bench::convergence;
     for &m in &args.elements {
         if m == 0 || m > irs_uav::scenario::MAX_ELEMENTS {
             return Err(Error::InvalidParameter {
@@ -552,8 +556,40 @@ fn run_devices(args: &DevicesArgs) -> irs_uav::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// `bench --solve`: full solves on the CPU and, unless `--backend cpu`, the GPU.
+fn run_bench_solves(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
+    use irs_uav::bench::solves;
+    let cpu = irs_uav::backend::cpu::CpuKernels;
+    let gpu = match args.backend {
+        BackendArg::Cpu => None,
+        BackendArg::Gpu => Some(irs_uav::backend::gpu::GpuKernels::new()?),
+        BackendArg::Auto => irs_uav::backend::gpu::GpuKernels::hardware().ok(),
+    };
+    let mut backends: Vec<&dyn irs_uav::backend::Kernels> = vec![&cpu];
+    if let Some(g) = &gpu {
+        backends.push(g);
+    }
+    let elements = args.elements.clone().unwrap_or(solves::ELEMENTS.to_vec());
+    let slots = args.slots.clone().unwrap_or(solves::SLOTS.to_vec());
+    let rows = solves::run(&backends, &elements, &slots, &mut |cell| {
+        eprintln!("bench --solve: {cell}")
+    })?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&rows).expect("rows serialize")
+        );
+    } else {
+        print!("{}", solves::table(&rows));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn run_bench(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
     use irs_uav::bench::{self, BenchOptions, GpuChoice};
+    if args.solve {
+        return run_bench_solves(args);
+    }
     let mut options = if args.quick {
         BenchOptions::quick()
     } else if args.full {

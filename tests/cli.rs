@@ -379,3 +379,38 @@ fn convergence_reports_both_methods() {
     assert!(adaptive <= plain, "adaptive {adaptive} vs plain {plain}");
     assert!(row["gpu"].is_null(), "no GPU columns with --backend cpu");
 }
+
+/// `irs-uav bench --solve` on one cell: a full solve of setup (a) that beats the straight line
+/// it starts from, with its time (speed itself is measured, never asserted).
+#[test]
+fn bench_solve_times_full_solves() {
+    let out = irs_uav()
+        .args([
+            "bench",
+            "--solve",
+            "--backend",
+            "cpu",
+            "--elements",
+            "150",
+            "--slots",
+            "40",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(rows.as_array().unwrap().len(), 1);
+    let row = &rows[0];
+    assert_eq!(
+        (row["elements"].as_u64(), row["slots"].as_u64()),
+        (Some(150), Some(40))
+    );
+    let ee = row["energy_efficiency_bits_per_j"].as_f64().unwrap();
+    assert!(ee > row["straight_line_bits_per_j"].as_f64().unwrap());
+    assert!(row["seconds"].as_f64().unwrap() > 0.0);
+}

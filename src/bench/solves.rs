@@ -1,0 +1,125 @@
+//! `irs-uav bench --solve`: full solves of setup (a) by array size (N = 40) and by slot count
+//! (M = 150), on each backend, with their EE, iterations, status and wall time.
+//!
+//! Sizes: M = M_x · 10 for the array sweep; N = T / 0.5 s with T = N / 2 s for the slot
+//! sweep (the flight stays 447 m, so longer missions fly slower). Every cell is one solve with
+//! the default options.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::backend::Kernels;
+use crate::error::Result;
+use crate::scenario::Scenario;
+use crate::solve::{SolveOptions, Status, solve};
+
+/// The array sizes of the default run (N = 40).
+pub const ELEMENTS: [usize; 5] = [150, 600, 2_400, 9_600, 38_400];
+/// The slot counts of the default run (M = 150).
+pub const SLOTS: [usize; 3] = [40, 200, 1_000];
+
+/// One full solve.
+#[derive(Clone, Debug, Serialize)]
+pub struct SolveRow {
+    /// The backend's name.
+    pub backend: String,
+    /// IRS elements M.
+    pub elements: usize,
+    /// Slots N.
+    pub slots: usize,
+    /// EE of the solution, bit/J.
+    pub energy_efficiency_bits_per_j: f64,
+    /// EE of the straight line the solve starts from, bit/J.
+    pub straight_line_bits_per_j: f64,
+    /// Alternating iterations run.
+    pub iterations: usize,
+    /// `converged`, `max-iterations`, …
+    pub status: String,
+    /// Wall time of the solve, s.
+    pub seconds: f64,
+}
+
+/// Setup (a) with M elements (M_z = 10) and N slots.
+pub fn scenario(m: usize, n: usize) -> Result<Scenario> {
+    let base = Scenario::preset("paper-a")?;
+    let (mx, mz) = if m.is_multiple_of(10) {
+        (m / 10, 10)
+    } else {
+        (m, 1)
+    };
+    base.with_overrides(&[
+        format!("irs_elements_x={mx}"),
+        format!("irs_elements_z={mz}"),
+        format!("flight_time_s={}", n as f64 * base.slot_s),
+    ])
+}
+
+/// Solves one cell on `kernels`.
+pub fn row(kernels: &dyn Kernels, m: usize, n: usize) -> Result<SolveRow> {
+    let s = scenario(m, n)?;
+    let started = Instant::now();
+    let sol = solve(&s, kernels, &SolveOptions::default())?;
+    let seconds = started.elapsed().as_secs_f64();
+    Ok(SolveRow {
+        backend: kernels.name(),
+        elements: m,
+        slots: n,
+        energy_efficiency_bits_per_j: sol.metrics.energy_efficiency_bits_per_j,
+        straight_line_bits_per_j: sol.history[0].energy_efficiency_bits_per_j,
+        iterations: sol.history.len() - 1,
+        status: match &sol.status {
+            Status::Converged => "converged".to_string(),
+            Status::IterationLimit => "iteration limit".to_string(),
+            Status::Failed(why) => format!("failed: {why}"),
+            Status::Evaluated => "evaluated".to_string(),
+        },
+        seconds,
+    })
+}
+
+/// Every cell: the array sweep at N = 40, then the slot sweep at M = 150, on each backend
+/// in turn; `progress` is told each cell before it runs.
+pub fn run(
+    backends: &[&dyn Kernels],
+    elements: &[usize],
+    slots: &[usize],
+    progress: &mut dyn FnMut(&str),
+) -> Result<Vec<SolveRow>> {
+    let cells: Vec<(usize, usize)> = elements
+        .iter()
+        .map(|&m| (m, 40))
+        .chain(slots.iter().filter(|&&n| n != 40).map(|&n| (150, n)))
+        .collect();
+    let mut rows = Vec::new();
+    for kernels in backends {
+        for &(m, n) in &cells {
+            progress(&format!("{}: M = {m}, N = {n}", kernels.name()));
+            rows.push(row(*kernels, m, n)?);
+        }
+    }
+    Ok(rows)
+}
+
+/// The rows as a Markdown table.
+pub fn table(rows: &[SolveRow]) -> String {
+    let mut out = String::from(
+        "| backend | M | N | straight line (kbit/J) | solve (kbit/J) | gain | iterations | status | wall time (s) |\n\
+         |---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        out.push_str(&format!(
+            "| {} | {} | {} | {:.4} | {:.4} | {:+.3} % | {} | {} | {:.2} |\n",
+            r.backend,
+            r.elements,
+            r.slots,
+            r.straight_line_bits_per_j / 1e3,
+            r.energy_efficiency_bits_per_j / 1e3,
+            100.0 * (r.energy_efficiency_bits_per_j / r.straight_line_bits_per_j - 1.0),
+            r.iterations,
+            r.status,
+            r.seconds
+        ));
+    }
+    out
+}
