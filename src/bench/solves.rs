@@ -30,7 +30,8 @@ pub struct SolveRow {
     pub slots: usize,
     /// EE of the solution, bit/J.
     pub energy_efficiency_bits_per_j: f64,
-    /// EE of the straight line the solve starts from, bit/J.
+    /// EE of the initial design the solve starts from (the straight line, co-phased IRS,
+    /// first schedule and powers), bit/J.
     pub straight_line_bits_per_j: f64,
     /// Alternating iterations run.
     pub iterations: usize,
@@ -104,7 +105,7 @@ pub fn run(
 /// The rows as a Markdown table.
 pub fn table(rows: &[SolveRow]) -> String {
     let mut out = String::from(
-        "| backend | M | N | straight line (kbit/J) | solve (kbit/J) | gain | iterations | status | wall time (s) |\n\
+        "| backend | M | N | initial design (kbit/J) | solve (kbit/J) | gain | iterations | status | wall time (s) |\n\
          |---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
