@@ -98,8 +98,12 @@ fn line_chart<DB: DrawingBackend>(
                 color.stroke_width(2),
             ))?
         };
+        // A dashed curve gets a dashed swatch: two strokes with a gap, instead of one.
+        let (stop, restart) = if s.dashed { (8, 12) } else { (10, 10) };
         anno.label(s.name.clone()).legend(move |(x, y)| {
-            PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            EmptyElement::at((x, y))
+                + PathElement::new(vec![(0, 0), (stop, 0)], color.stroke_width(2))
+                + PathElement::new(vec![(restart, 0), (20, 0)], color.stroke_width(2))
         });
         if !s.dashed {
             chart.draw_series(s.points.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
