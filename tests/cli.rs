@@ -378,6 +378,28 @@ fn convergence_reports_both_methods() {
         .expect("adaptive converges");
     assert!(adaptive <= plain, "adaptive {adaptive} vs plain {plain}");
     assert!(row["gpu"].is_null(), "no GPU columns with --backend cpu");
+    // Degenerate counts are clamped, not a panic.
+    let out = irs_uav()
+        .args([
+            "convergence",
+            "--elements",
+            "150",
+            "--presets",
+            "paper-a",
+            "--reference-iterations",
+            "0",
+            "--stride",
+            "0",
+            "--work-limit",
+            "0",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// `irs-uav bench --solve` on one cell: a full solve of setup (a) that beats the straight line

@@ -179,8 +179,10 @@ pub fn row(preset: &str, m: usize, options: &Options) -> Result<Row> {
             init: Vec::new(),
         })
         .collect();
-    let reference =
-        (options.work_limit / m as u64).clamp(50, options.reference_iterations as u64) as u32;
+    // At least 50 reference iterations (or all that were asked for, if fewer), at most
+    // `reference_iterations`, within the work limit in between.
+    let most = options.reference_iterations.max(1) as u64;
+    let reference = (options.work_limit / m as u64).clamp(most.min(50), most) as u32;
     // Per slot: the traces of both methods over the reference run.
     let traces: Vec<[Vec<f64>; 2]> = tasks
         .par_iter()
