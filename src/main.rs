@@ -222,6 +222,29 @@ struct ConvergenceArgs {
     json: bool,
 }
 
+/// The GPU a measurement compares with the CPU, as `bench`'s `--backend` reads: none (cpu),
+/// the best adapter, software ones included, or an error (gpu), a real GPU or none (auto).
+fn compared_gpu(backend: BackendArg) -> irs_uav::Result<Option<irs_uav::backend::gpu::GpuKernels>> {
+    use irs_uav::backend::gpu::GpuKernels;
+    Ok(match backend {
+        BackendArg::Cpu => None,
+        BackendArg::Gpu => Some(GpuKernels::new()?),
+        BackendArg::Auto => GpuKernels::hardware().ok(),
+    })
+}
+
+/// `value` as pretty JSON with `--json`, else the Markdown `table`.
+fn print_json_or_table<T: serde::Serialize>(json: bool, value: &T, table: impl FnOnce() -> String) {
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(value).expect("the results serialize")
+        );
+    } else {
+        print!("{}", table());
+    }
+}
+
 fn run_convergence(args: &ConvergenceArgs) -> irs_uav::Result<()> {
     use irs_uav::bench::convergence;
     for &m in &args.elements {
@@ -233,12 +256,8 @@ fn run_convergence(args: &ConvergenceArgs) -> irs_uav::Result<()> {
             });
         }
     }
-    let gpu: Option<std::sync::Arc<dyn irs_uav::backend::Kernels>> = match args.backend {
-        BackendArg::Cpu => None,
-        other => Some(std::sync::Arc::from(irs_uav::backend::create(
-            other.kind(),
-        )?)),
-    };
+    let gpu = compared_gpu(args.backend)?
+        .map(|g| std::sync::Arc::new(g) as std::sync::Arc<dyn irs_uav::backend::Kernels>);
     let options = convergence::Options {
         elements: args.elements.clone(),
         presets: args.presets.clone(),
@@ -251,14 +270,7 @@ fn run_convergence(args: &ConvergenceArgs) -> irs_uav::Result<()> {
     let rows = convergence::run(&options, &mut |r| {
         eprintln!("{} M = {}: done", r.preset, r.elements)
     })?;
-    if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&rows).expect("rows serialize")
-        );
-    } else {
-        print!("{}", convergence::markdown(&rows));
-    }
+    print_json_or_table(args.json, &rows, || convergence::markdown(&rows));
     Ok(())
 }
 
@@ -560,11 +572,7 @@ fn run_devices(args: &DevicesArgs) -> irs_uav::Result<ExitCode> {
 fn run_bench_solves(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
     use irs_uav::bench::solves;
     let cpu = irs_uav::backend::cpu::CpuKernels;
-    let gpu = match args.backend {
-        BackendArg::Cpu => None,
-        BackendArg::Gpu => Some(irs_uav::backend::gpu::GpuKernels::new()?),
-        BackendArg::Auto => irs_uav::backend::gpu::GpuKernels::hardware().ok(),
-    };
+    let gpu = compared_gpu(args.backend)?;
     let mut backends: Vec<&dyn irs_uav::backend::Kernels> = vec![&cpu];
     if let Some(g) = &gpu {
         backends.push(g);
@@ -574,14 +582,7 @@ fn run_bench_solves(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
     let rows = solves::run(&backends, &elements, &slots, &mut |cell| {
         eprintln!("bench --solve: {cell}")
     })?;
-    if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&rows).expect("rows serialize")
-        );
-    } else {
-        print!("{}", solves::table(&rows));
-    }
+    print_json_or_table(args.json, &rows, || solves::table(&rows));
     Ok(ExitCode::SUCCESS)
 }
 
@@ -658,14 +659,7 @@ fn run_bench(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
         bar.finish_and_clear();
     }
     let report = report?;
-    if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&report).expect("the report serializes")
-        );
-    } else {
-        print!("{}", bench::table(&report));
-    }
+    print_json_or_table(args.json, &report, || bench::table(&report));
     Ok(ExitCode::SUCCESS)
 }
 

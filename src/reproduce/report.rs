@@ -238,6 +238,21 @@ fn percent_range(values: &[f64]) -> String {
     }
 }
 
+/// The four EE cells (kbit/J) of one setup at one x: the far-field design in the far-field
+/// and in the exact model, the design optimized on the exact model, and w/o IRS.
+fn model_cells(res: &[PointResult], setup: char, x: f64) -> String {
+    let far = find_in(res, setup, true, IrsChannel::FarField, x);
+    let near = find_in(res, setup, true, IrsChannel::NearField, x);
+    [
+        far.map(|r| r.energy_efficiency_bits_per_j),
+        far.map(|r| r.exact_ee_bits_per_j),
+        near.map(|r| r.energy_efficiency_bits_per_j),
+        without_irs(res, setup, x).map(|r| r.energy_efficiency_bits_per_j),
+    ]
+    .map(|v| v.map_or("–".to_string(), kbit))
+    .join(" | ")
+}
+
 /// The sweep in the exact (near-field) model: a table of the far-field design in both
 /// models and of the design optimized on the exact model, and the paper's orderings
 /// re-checked with the exact model's designs.
@@ -253,7 +268,6 @@ fn exact_section(out: &mut String, res: &[PointResult], x_label: &str, what: &st
          | {x_label} | setup | far-field design, far-field model | far-field design, exact model | optimized on the exact model | w/o IRS |\n|---|---|---|---|---|---|"
     );
     let x: Vec<f64> = xs(&res.iter().filter(|r| r.irs).cloned().collect::<Vec<_>>());
-    let cell = |v: Option<f64>| v.map_or("–".to_string(), kbit);
     let mut loss = vec![Vec::new(), Vec::new()];
     let mut recovered = loss.clone();
     let mut overstated = loss.clone();
@@ -263,11 +277,8 @@ fn exact_section(out: &mut String, res: &[PointResult], x_label: &str, what: &st
             let near = find_in(res, setup, true, NearField, xv);
             let _ = writeln!(
                 out,
-                "| {xv} | ({setup}) | {} | {} | {} | {} |",
-                cell(far.map(|r| r.energy_efficiency_bits_per_j)),
-                cell(far.map(|r| r.exact_ee_bits_per_j)),
-                cell(near.map(|r| r.energy_efficiency_bits_per_j)),
-                cell(without_irs(res, setup, xv).map(|r| r.energy_efficiency_bits_per_j)),
+                "| {xv} | ({setup}) | {} |",
+                model_cells(res, setup, xv)
             );
             if let (Some(f), Some(n)) = (far, near) {
                 loss[i]
@@ -342,15 +353,7 @@ fn exact_summary(out: &mut String, results: &Results) {
         for (i, setup) in ['a', 'b'].into_iter().enumerate() {
             let far = find_in(fig3, setup, true, FarField, 30.0);
             let near = find_in(fig3, setup, true, NearField, 30.0);
-            let cell = |v: Option<f64>| v.map_or("–".to_string(), kbit);
-            let _ = writeln!(
-                out,
-                "| ({setup}) | {} | {} | {} | {} |",
-                cell(far.map(|r| r.energy_efficiency_bits_per_j)),
-                cell(far.map(|r| r.exact_ee_bits_per_j)),
-                cell(near.map(|r| r.energy_efficiency_bits_per_j)),
-                cell(find(fig3, setup, false, 30.0).map(|r| r.energy_efficiency_bits_per_j)),
-            );
+            let _ = writeln!(out, "| ({setup}) | {} |", model_cells(fig3, setup, 30.0));
             with_irs[i] = (
                 far.map_or(f64::NAN, |r| r.energy_efficiency_bits_per_j),
                 near.map_or(f64::NAN, |r| r.energy_efficiency_bits_per_j),

@@ -363,28 +363,19 @@ impl State<'_> {
         self.offer(design)
     }
 
-    fn optimized_phases(&self, trajectory: &[[f64; 3]]) -> Result<Vec<Vec<f64>>> {
+    /// The phases of `trajectory` for the current schedule, warm-started from the current
+    /// phases; with `or_fresh` (a proposed trajectory), per slot the better of that and a
+    /// fresh start from co-phasing ([`phase::optimize_either_start`]).
+    fn optimized_phases(&self, trajectory: &[[f64; 3]], or_fresh: bool) -> Result<Vec<Vec<f64>>> {
         if self.phases_fixed() {
             return Ok(self.design.irs_phases_rad.clone());
         }
-        let out = phase::optimize(
-            self.kernels,
-            &self.links,
-            &trajectory[1..],
-            &self.design.schedule,
-            &self.design.irs_phases_rad,
-            &self.options.phase,
-        )?;
-        Ok(out.into_iter().map(|o| o.phases).collect())
-    }
-
-    /// The phases of a proposed trajectory: per slot the better of a warm start from the
-    /// current phases and a fresh one ([`phase::optimize_either_start`]).
-    fn moved_phases(&self, trajectory: &[[f64; 3]]) -> Result<Vec<Vec<f64>>> {
-        if self.phases_fixed() {
-            return Ok(self.design.irs_phases_rad.clone());
-        }
-        let out = phase::optimize_either_start(
+        let optimize = if or_fresh {
+            phase::optimize_either_start
+        } else {
+            phase::optimize
+        };
+        let out = optimize(
             self.kernels,
             &self.links,
             &trajectory[1..],
@@ -399,7 +390,7 @@ impl State<'_> {
         if self.phases_fixed() {
             return Ok(false);
         }
-        let irs_phases_rad = self.optimized_phases(&self.design.trajectory)?;
+        let irs_phases_rad = self.optimized_phases(&self.design.trajectory, false)?;
         let design = Design {
             irs_phases_rad,
             ..self.design.clone()
@@ -429,7 +420,7 @@ impl State<'_> {
                         .zip(&self.design.trajectory)
                         .map(|(a, b)| crate::scenario::distance(a, b))
                         .fold(0.0, f64::max);
-                    let irs_phases_rad = self.moved_phases(&p.trajectory)?;
+                    let irs_phases_rad = self.optimized_phases(&p.trajectory, true)?;
                     let design = Design {
                         trajectory: p.trajectory,
                         irs_phases_rad,
