@@ -1,16 +1,27 @@
-//! Every shader under `shaders/` parses and validates with naga, and every host struct that
-//! mirrors a shader struct has the shader's size and field offsets. No adapter needed: this
+//! Every shader under `shaders/` parses and validates with naga (each kernel after
+//! `common.wgsl`, as the host compiles it), and every host struct that mirrors a shader
+//! struct has the shader's size and field offsets. No adapter needed: this
 //! catches shader breakage in plain `cargo test`.
 
 use std::path::Path;
 
 use irs_uav::backend::gpu::layout::{SLOT_FRESH, TWINS};
-use irs_uav::backend::gpu::{CHANNEL_GAIN_WGSL, PHASE_MM_WGSL, RESIDENT_TIERS};
+use irs_uav::backend::gpu::{CHANNEL_GAIN_WGSL, COMMON_WGSL, PHASE_MM_WGSL, RESIDENT_TIERS};
 use wgpu::naga;
 use wgpu::naga::valid::{Capabilities, ValidationFlags, Validator};
 
 fn shader_dir() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders")
+}
+
+/// The source the host compiles for `file`: `common.wgsl` alone, or a kernel after it.
+fn compiled_source(file: &str) -> String {
+    let text = std::fs::read_to_string(shader_dir().join(file)).expect("readable shader");
+    if file == "common.wgsl" {
+        text
+    } else {
+        COMMON_WGSL.to_string() + &text
+    }
 }
 
 fn parse(name: &str, source: &str) -> (naga::Module, naga::valid::ModuleInfo) {
@@ -28,14 +39,14 @@ fn every_shader_parses_and_validates() {
     for entry in std::fs::read_dir(shader_dir()).expect("shaders/ exists") {
         let path = entry.expect("readable entry").path();
         if path.extension().is_some_and(|e| e == "wgsl") {
-            let source = std::fs::read_to_string(&path).expect("readable shader");
-            parse(&path.display().to_string(), &source);
+            let file = path.file_name().unwrap().to_string_lossy().into_owned();
+            parse(&path.display().to_string(), &compiled_source(&file));
             seen += 1;
         }
     }
     assert!(
-        seen >= 2,
-        "expected the two kernels under shaders/, found {seen}"
+        seen >= 3,
+        "expected common.wgsl and the two kernels under shaders/, found {seen}"
     );
 }
 
@@ -45,8 +56,7 @@ fn the_crate_embeds_the_files_under_shaders() {
         ("channel_gain.wgsl", CHANNEL_GAIN_WGSL),
         ("phase_mm.wgsl", PHASE_MM_WGSL),
     ] {
-        let on_disk = std::fs::read_to_string(shader_dir().join(file)).expect("readable");
-        assert_eq!(on_disk, embedded, "{file}");
+        assert_eq!(compiled_source(file), embedded, "{file}");
     }
 }
 
@@ -83,8 +93,7 @@ fn entry_points_are_the_ones_the_host_dispatches() {
 fn host_structs_match_their_shader_twins() {
     assert!(!TWINS.is_empty());
     for twin in TWINS {
-        let source = std::fs::read_to_string(shader_dir().join(twin.shader)).expect("readable");
-        let (module, _) = parse(twin.shader, &source);
+        let (module, _) = parse(twin.shader, &compiled_source(twin.shader));
         let (_, ty) = module
             .types
             .iter()
@@ -124,7 +133,9 @@ fn every_shader_struct_has_a_host_twin() {
                     continue;
                 }
                 assert!(
-                    TWINS.iter().any(|t| t.shader == file && t.name == name),
+                    TWINS
+                        .iter()
+                        .any(|t| (t.shader == file || t.shader == "common.wgsl") && t.name == name),
                     "{file}::{name} has no host twin in backend::gpu::layout::TWINS"
                 );
             }

@@ -42,7 +42,7 @@ pub struct GainParams {
     pub _pad: u32,
 }
 
-/// Twin of `Steering` in `shaders/channel_gain.wgsl` and `shaders/phase_mm.wgsl`: the phase
+/// Twin of `Steering` in `shaders/common.wgsl`: the phase
 /// of the IRS–UAV steering vector `a(q)[i]` in fixed-point turns (2^-32 of a turn),
 /// `origin + i_x · step_x + i_z · step_z` modulo one turn, the steps as 64-bit fractions.
 #[repr(C)]
@@ -60,7 +60,7 @@ pub struct Steering {
     pub step_z_lo: u32,
 }
 
-/// Twin of `NearField` in `shaders/channel_gain.wgsl` and `shaders/phase_mm.wgsl`: what the
+/// Twin of `NearField` in `shaders/common.wgsl`: what the
 /// shaders need, besides [`Steering`], for the exact distance of every element to the UAV.
 ///
 /// Element i sits at q_r − Δ_i, Δ_i = (i_x d, 0, i_z d). With w = q − q_r, D = ‖w‖,
@@ -242,7 +242,7 @@ pub const TWINS: &[Twin] = &[
         }
     ),
     twin!(
-        "channel_gain.wgsl",
+        "common.wgsl",
         Steering {
             origin,
             step_x_hi,
@@ -252,7 +252,7 @@ pub const TWINS: &[Twin] = &[
         }
     ),
     twin!(
-        "channel_gain.wgsl",
+        "common.wgsl",
         NearField {
             u_x,
             u_y,
@@ -291,25 +291,6 @@ pub const TWINS: &[Twin] = &[
             spacing_wavelengths,
             adaptive,
             _pad,
-        }
-    ),
-    twin!(
-        "phase_mm.wgsl",
-        Steering {
-            origin,
-            step_x_hi,
-            step_x_lo,
-            step_z_hi,
-            step_z_lo
-        }
-    ),
-    twin!(
-        "phase_mm.wgsl",
-        NearField {
-            u_x,
-            u_y,
-            u_z,
-            dist_wavelengths
         }
     ),
     twin!(

@@ -54,10 +54,18 @@ use crate::model::{Gains, Links};
 
 pub use phase_mm::{PhaseKernel, PhaseProfile, RESIDENT_TIERS, ResidentTier};
 
-/// `shaders/channel_gain.wgsl`.
-pub const CHANNEL_GAIN_WGSL: &str = include_str!("../../../shaders/channel_gain.wgsl");
-/// `shaders/phase_mm.wgsl`.
-pub const PHASE_MM_WGSL: &str = include_str!("../../../shaders/phase_mm.wgsl");
+/// `shaders/common.wgsl`: the steering and near-field code both kernels share.
+pub const COMMON_WGSL: &str = include_str!("../../../shaders/common.wgsl");
+/// `shaders/channel_gain.wgsl`, after [`COMMON_WGSL`].
+pub const CHANNEL_GAIN_WGSL: &str = concat!(
+    include_str!("../../../shaders/common.wgsl"),
+    include_str!("../../../shaders/channel_gain.wgsl")
+);
+/// `shaders/phase_mm.wgsl`, after [`COMMON_WGSL`].
+pub const PHASE_MM_WGSL: &str = concat!(
+    include_str!("../../../shaders/common.wgsl"),
+    include_str!("../../../shaders/phase_mm.wgsl")
+);
 
 /// Invocations per workgroup of the element loops (`WORKGROUP_SIZE` in both shaders).
 const WORKGROUP_SIZE: u32 = 256;
