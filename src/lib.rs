@@ -31,6 +31,7 @@
 
 pub mod backend;
 pub mod bench;
+pub mod check;
 pub mod error;
 pub mod evaluate;
 pub mod model;

@@ -29,6 +29,10 @@ enum Command {
     /// Recompute the metrics of a given design (a solution.json) exactly, under its own
     /// scenario or another one, without optimizing; write DIR/solution.json and pictures.
     Evaluate(EvaluateArgs),
+    /// Check a design (a solution.json) for local optimality: try every single-slot
+    /// reassignment, two-slot swap and small waypoint move, re-optimizing phases and powers,
+    /// and report the best improvement found and a bound on the schedule-and-power block.
+    Check(CheckArgs),
     /// Print a scenario (a preset or a file, with overrides) as TOML, or with --fields the
     /// reference of every field.
     Scenario(ScenarioArgs),
@@ -93,6 +97,23 @@ struct EvaluateArgs {
     /// Do not draw trajectory.png/svg and slots.png/svg.
     #[arg(long)]
     no_plots: bool,
+}
+
+#[derive(Args)]
+struct CheckArgs {
+    /// The design to check: a solution.json written by `irs-uav solve`.
+    #[arg(long, value_name = "FILE")]
+    design: PathBuf,
+    /// Lengths of the waypoint moves, in m (each in eight horizontal directions).
+    #[arg(long, value_delimiter = ',', default_value = "0.5,2")]
+    steps_m: Vec<f64>,
+    /// Exit with status 1 if a move improves the EE by more than this fraction
+    /// (e.g. 0.001 for 0.1 %).
+    #[arg(long, value_name = "FRACTION")]
+    fail_above: Option<f64>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -526,6 +547,39 @@ fn run_evaluate(args: &EvaluateArgs) -> irs_uav::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn run_check(args: &CheckArgs) -> irs_uav::Result<ExitCode> {
+    use irs_uav::check;
+    if let Some(&bad) = args.steps_m.iter().find(|s| !(s.is_finite() && **s > 0.0)) {
+        return Err(Error::InvalidParameter {
+            name: "--steps-m".into(),
+            value: bad.to_string(),
+            allowed: "positive lengths in m".into(),
+        });
+    }
+    let file = irs_uav::evaluate::read_design(&args.design)?;
+    let settings = check::CheckSettings {
+        steps_m: args.steps_m.clone(),
+        ..check::CheckSettings::default()
+    };
+    let report = check::check(
+        &file.scenario,
+        &file.design,
+        &irs_uav::backend::cpu::CpuKernels,
+        &settings,
+    )?;
+    print_json_or_table(args.json, &report, || check::markdown(&report));
+    Ok(match args.fail_above {
+        Some(limit) if report.best_improvement > limit => {
+            eprintln!(
+                "a move improves the EE by {:.4} %, above --fail-above {limit}",
+                100.0 * report.best_improvement
+            );
+            ExitCode::from(1)
+        }
+        _ => ExitCode::SUCCESS,
+    })
+}
+
 fn run_devices(args: &DevicesArgs) -> irs_uav::Result<ExitCode> {
     let adapters = backend::gpu::adapters();
     if args.json {
@@ -709,6 +763,7 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }),
         Command::Evaluate(args) => run_evaluate(args),
+        Command::Check(args) => run_check(args),
         Command::Devices(args) => run_devices(args),
         Command::Bench(args) => run_bench(args),
         Command::Convergence(args) => run_convergence(args).map(|()| ExitCode::SUCCESS),

@@ -159,7 +159,7 @@ fn schedule_refinement_never_loses_and_spreads_budget() {
         let wf = power::water_fill(&ratios[0], 40.0 * 0.1, 0.398);
         wf.powers.iter().map(|p| (1.0 + 10.0 * p).log2()).sum()
     };
-    let after = schedule::refine(&mut sched, &ratios, 40.0 * 0.1, 0.398, 50);
+    let after = schedule::improve(&mut sched, &ratios, 40.0 * 0.1, 0.398);
     assert!(after > before);
     let optimum = 40.0 * (1.0f64 + 10.0 * 0.398).log2();
     assert!(

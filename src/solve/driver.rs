@@ -8,6 +8,7 @@ use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use super::trajectory::{self, DinkelbachSettings};
+use super::waypoints::{self, Local};
 use super::{phase, power, schedule};
 use crate::backend::{Kernels, PhaseSettings};
 use crate::error::{Error, Result};
@@ -15,6 +16,15 @@ use crate::model::feasibility;
 use crate::model::metrics::{self, Design, Evaluation, Metrics};
 use crate::model::{Gains, Links};
 use crate::scenario::Scenario;
+
+/// Coordinate-descent rounds of the schedule block's dual prices.
+const DUAL_ROUNDS: usize = 50;
+/// The longest multiple of an SCA step [`State::extrapolate`] tries.
+const MAX_EXTRAPOLATION: f64 = 16.0;
+/// First step of the waypoint pattern search, in m.
+const INITIAL_WAYPOINT_STEP_M: f64 = 2.0;
+/// The waypoint pattern search stops once its step falls below this, in m.
+const MIN_WAYPOINT_STEP_M: f64 = 1.0 / 16.0;
 
 /// The designs users compare the full method with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -320,15 +330,21 @@ impl State<'_> {
                     .collect()
             })
             .collect();
-        // The paper's LP (closed form) with candidate powers, then single-slot moves; the
-        // current schedule, refined the same way, competes with it.
+        // The paper's LP (closed form) with candidate powers, then reassignments and swaps
+        // to a local optimum of the joint block; the current schedule, improved the same
+        // way, competes with it.
         let p_max = self.scenario.max_power_w();
         let mut schedule = schedule::best_device(&rates);
-        let best = schedule::refine(&mut schedule, &ratios, budget, p_max, 50);
+        let best = schedule::improve(&mut schedule, &ratios, budget, p_max);
+        let mut starts = vec![schedule::dual_bound(&ratios, budget, p_max, DUAL_ROUNDS).schedule];
         if self.design.schedule.iter().all(|&k| k < ratios.len()) {
-            let mut current = self.design.schedule.clone();
-            if schedule::refine(&mut current, &ratios, budget, p_max, 50) > best {
-                schedule = current;
+            starts.push(self.design.schedule.clone());
+        }
+        let mut best = best;
+        for mut start in starts {
+            let value = schedule::improve(&mut start, &ratios, budget, p_max);
+            if value > best {
+                (schedule, best) = (start, value);
             }
         }
         let served: Vec<f64> = schedule
@@ -398,6 +414,47 @@ impl State<'_> {
         self.offer(design)
     }
 
+    /// After a kept SCA step from `start`, steps 2, 4, 8, … times as long in the same
+    /// direction, each kept while the exact EE (phases re-optimized) rises and the speeds
+    /// stay within V_max. The surrogate's bounds are loose far from its expansion point, so
+    /// its steps are short where the flight is long (N in the hundreds) and the EE keeps
+    /// rising beyond them.
+    fn extrapolate(&mut self, start: &[[f64; 3]]) -> Result<()> {
+        let limit = self.scenario.max_step_m() * (1.0 - 1e-9);
+        let step: Vec<[f64; 3]> = self
+            .design
+            .trajectory
+            .iter()
+            .zip(start)
+            .map(|(q, s)| std::array::from_fn(|a| q[a] - s[a]))
+            .collect();
+        let mut factor = 2.0;
+        while factor <= MAX_EXTRAPOLATION {
+            let trajectory: Vec<[f64; 3]> = start
+                .iter()
+                .zip(&step)
+                .map(|(s, d)| std::array::from_fn(|a| s[a] + factor * d[a]))
+                .collect();
+            let fast = trajectory
+                .windows(2)
+                .any(|w| crate::scenario::distance(&w[0], &w[1]) > limit);
+            if fast {
+                return Ok(());
+            }
+            let irs_phases_rad = self.optimized_phases(&trajectory, true)?;
+            let design = Design {
+                trajectory,
+                irs_phases_rad,
+                ..self.design.clone()
+            };
+            if !self.offer(design)? {
+                return Ok(());
+            }
+            factor *= 2.0;
+        }
+        Ok(())
+    }
+
     /// Returns whether a proposal was kept, and the last solver error if every try failed.
     fn trajectory_block(&mut self, radius: &mut f64) -> Result<(bool, Option<Error>)> {
         let max_radius = self.scenario.slots() as f64 * self.scenario.max_step_m();
@@ -426,10 +483,12 @@ impl State<'_> {
                         irs_phases_rad,
                         ..self.design.clone()
                     };
+                    let start = self.design.trajectory.clone();
                     if self.offer(design)? {
                         if step >= 0.5 * *radius {
                             *radius = (*radius * 2.0).min(max_radius);
                         }
+                        self.extrapolate(&start)?;
                         return Ok((true, None));
                     }
                     // Shrink below the step actually taken: a radius the step did not reach
@@ -453,11 +512,55 @@ impl State<'_> {
         Ok((false, failed))
     }
 
+    /// The waypoint pattern search ([`waypoints`]) at step `step_m`: the best improving
+    /// moves of non-neighbouring waypoints together, else the best one alone. The step
+    /// halves when neither is kept; below [`MIN_WAYPOINT_STEP_M`] the block is skipped.
+    fn waypoint_block(&mut self, step_m: &mut f64) -> Result<bool> {
+        if *step_m < MIN_WAYPOINT_STEP_M {
+            return Ok(false);
+        }
+        let served = self.served_ratios();
+        let local = Local {
+            scenario: self.scenario,
+            design: &self.design,
+            served: &served,
+            energy_j: self.eval.metrics.energy_j,
+            throughput_bits: self.eval.metrics.throughput_bits,
+        };
+        let phases = (!self.phases_fixed()).then_some(&self.options.phase);
+        let candidates = waypoints::candidates(
+            self.kernels,
+            &self.links,
+            &local,
+            *step_m,
+            &waypoints::AXES,
+            phases,
+        )?;
+        let chosen = waypoints::select(&local, self.ee(), candidates);
+        let proposals = match chosen.len() {
+            0 => Vec::new(),
+            1 => vec![local.apply(&chosen)],
+            _ => vec![local.apply(&chosen), local.apply(&chosen[..1])],
+        };
+        for design in proposals {
+            if self.offer(design)? {
+                return Ok(true);
+            }
+        }
+        *step_m *= 0.5;
+        Ok(false)
+    }
+
     /// One iteration of the alternating loop: power, schedule, phases, then the trajectory
-    /// (unless the baseline fixes it). Returns the blocks kept and, when a block failed for
+    /// (unless the baseline fixes it), by its SCA or, where that is rejected, by the
+    /// waypoint pattern search. Returns the blocks kept and, when a block failed for
     /// good, its error; the design is then the best kept so far. A block that meets a
     /// non-finite number counts as such a failure, so the design found is not lost.
-    fn iterate(&mut self, radius: &mut f64) -> Result<(Vec<&'static str>, Option<Error>)> {
+    fn iterate(
+        &mut self,
+        radius: &mut f64,
+        step_m: &mut f64,
+    ) -> Result<(Vec<&'static str>, Option<Error>)> {
         let mut accepted = Vec::new();
         for name in ["power", "schedule", "phases"] {
             let kept = match name {
@@ -478,6 +581,8 @@ impl State<'_> {
         let (kept, failure) = self.trajectory_block(radius)?;
         if kept {
             accepted.push("trajectory");
+        } else if failure.is_none() && self.waypoint_block(step_m)? {
+            accepted.push("waypoints");
         }
         Ok((accepted, failure))
     }
@@ -585,13 +690,14 @@ pub fn solve(
             f(r);
         }
     };
+    let mut step_m = INITIAL_WAYPOINT_STEP_M;
     let mut history = vec![state.record(0, radius, vec!["initial"])];
     report(history.last());
     let mut status = Status::IterationLimit;
     let mut quiet = 0; // consecutive iterations below the tolerance
     for iteration in 1..=options.max_iterations {
         let before = state.ee();
-        let (accepted, failure) = state.iterate(&mut radius)?;
+        let (accepted, failure) = state.iterate(&mut radius, &mut step_m)?;
         if let Some(e) = failure {
             history.push(state.record(iteration, radius, accepted));
             report(history.last());
@@ -602,10 +708,14 @@ pub fn solve(
         report(history.last());
         let after = state.ee();
         // Two quiet iterations in a row: one alone may only mean that the trust region
-        // was too large for this iteration's trajectory step.
+        // was too large for this iteration's trajectory step. Where the SCA stalled, the
+        // waypoint search must also have run down to its smallest step.
+        let searching = options.baseline != Baseline::StraightLine
+            && step_m >= MIN_WAYPOINT_STEP_M
+            && !history[iteration].accepted.contains(&"trajectory");
         if (after - before).abs() <= options.tolerance * before.abs() {
             quiet += 1;
-            if quiet == 2 {
+            if quiet >= 2 && !searching {
                 status = Status::Converged;
                 break;
             }

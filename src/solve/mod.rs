@@ -1,5 +1,6 @@
 //! The four blocks of the alternating optimization (the paper's Algorithm 2), one file each,
-//! and the driver that alternates them.
+//! the waypoint pattern search that takes over where the trajectory's SCA stalls, and the
+//! driver that alternates them.
 
 pub mod conic;
 pub mod driver;
@@ -7,5 +8,6 @@ pub mod phase;
 pub mod power;
 pub mod schedule;
 pub mod trajectory;
+pub mod waypoints;
 
 pub use driver::{Baseline, IterationRecord, Solution, SolveOptions, Status, solve};

@@ -11,8 +11,23 @@
 //!
 //! With the powers fixed, as the paper has them, the LP cannot see that a device's power
 //! depends on how many slots it gets: every device judged at its one-more-slot power wins
-//! too many slots at once. [`refine`] therefore follows the LP with single-slot moves, each
-//! kept only if the exactly water-filled throughput of the two devices involved rises.
+//! too many slots at once. [`improve`] therefore treats schedule and powers jointly: it
+//! follows the LP with single-slot reassignments and two-slot swaps, each kept only if the
+//! exactly water-filled throughput of the devices involved rises, until no such move is
+//! left (a local optimum of the joint block, by construction).
+//!
+//! # Prices
+//! Each device's water-filling has a Lagrange multiplier, its price λ_k = log2(e)/μ_k per
+//! watt (μ_k its water level; 0 when the budget does not bind). With
+//! φ_k(n; λ) = max_{0 ≤ p ≤ p_max} log2(1 + p r_k[n]) − λ p, weak duality gives, for any set
+//! of slots T and any λ ≥ 0, V_k(T) ≤ Σ_{n∈T} φ_k(n; λ) + λ N p̄, with equality at T = S_k
+//! and λ = λ_k. Two consequences:
+//! * a move's exact gain is at most the change of Σ φ at the current prices, so
+//!   [`improve`] evaluates exactly only the moves whose bound is positive (no improving move
+//!   is skipped);
+//! * over all schedules, Σ_n max_k φ_k(n; λ_k) + Σ_k λ_k N p̄ bounds the block's optimum
+//!   for every λ ≥ 0; [`dual_bound`] minimizes it, which certifies how far any schedule can
+//!   be from the best one.
 
 use clarabel::solver::SupportedConeT;
 
@@ -72,64 +87,305 @@ pub fn lp_relaxation(rates: &[Vec<f64>]) -> Result<Vec<Vec<f64>>> {
         .collect())
 }
 
-/// Σ log2(1 + p r) over a device's slots after water-filling its budget over them.
-fn device_bits(ratios: &[f64], slots: &[usize], budget: f64, max_power: f64) -> f64 {
+/// Σ log2(1 + p r) over a device's slots after water-filling its budget over them, and
+/// the budget's price λ = log2(e)/μ (0 when the budget does not bind).
+fn device_value(ratios: &[f64], slots: &[usize], budget: f64, max_power: f64) -> (f64, f64) {
     let own: Vec<f64> = slots.iter().map(|&i| ratios[i]).collect();
     let wf = water_fill(&own, budget, max_power);
-    own.iter()
+    let bits = own
+        .iter()
         .zip(&wf.powers)
         .map(|(r, p)| (1.0 + p * r).log2())
-        .sum()
+        .sum();
+    let price = wf.level.map_or(0.0, |mu| std::f64::consts::LOG2_E / mu);
+    (bits, price)
 }
 
-/// Local search over the schedule: moves one slot to another device whenever that raises
-/// the water-filled throughput (`ratios[k][n]`: SINR per watt). Returns the total in
-/// log2 units (bits per slot-Hz); it never decreases.
-pub fn refine(
-    schedule: &mut [usize],
-    ratios: &[Vec<f64>],
+/// φ(λ) = max_{0 ≤ p ≤ p_max} log2(1 + p r) − λ p, and the power that attains it.
+pub fn priced_slot(ratio: f64, price: f64, max_power: f64) -> (f64, f64) {
+    if ratio <= 0.0 {
+        return (0.0, 0.0);
+    }
+    let p = if price > 0.0 {
+        (std::f64::consts::LOG2_E / price - 1.0 / ratio).clamp(0.0, max_power)
+    } else {
+        max_power
+    };
+    ((1.0 + p * ratio).log2() - price * p, p)
+}
+
+/// The joint schedule-and-power block's state: each device's slots, water-filled bits and
+/// price, and the priced slot values φ_k(n) at those prices.
+struct Block<'a> {
+    ratios: &'a [Vec<f64>],
     budget: f64,
     max_power: f64,
-    max_sweeps: usize,
-) -> f64 {
-    let k = ratios.len();
-    let mut slots: Vec<Vec<usize>> = vec![Vec::new(); k];
-    for (i, &d) in schedule.iter().enumerate() {
-        slots[d].push(i);
+    slots: Vec<Vec<usize>>,
+    bits: Vec<f64>,
+    phi: Vec<Vec<f64>>,
+}
+
+impl<'a> Block<'a> {
+    fn new(schedule: &[usize], ratios: &'a [Vec<f64>], budget: f64, max_power: f64) -> Self {
+        let k = ratios.len();
+        let mut block = Block {
+            ratios,
+            budget,
+            max_power,
+            slots: vec![Vec::new(); k],
+            bits: vec![0.0; k],
+            phi: vec![Vec::new(); k],
+        };
+        for (i, &d) in schedule.iter().enumerate() {
+            block.slots[d].push(i);
+        }
+        for d in 0..k {
+            block.update(d);
+        }
+        block
     }
-    let mut value: Vec<f64> = (0..k)
-        .map(|d| device_bits(&ratios[d], &slots[d], budget, max_power))
-        .collect();
-    for _ in 0..max_sweeps {
-        let mut moved = false;
-        for i in 0..schedule.len() {
-            let from = schedule[i];
-            let without: Vec<usize> = slots[from].iter().copied().filter(|&j| j != i).collect();
-            let from_value = device_bits(&ratios[from], &without, budget, max_power);
-            let mut best: Option<(usize, f64, f64)> = None;
-            for to in (0..k).filter(|&d| d != from) {
-                let mut with = slots[to].clone();
-                with.push(i);
-                let to_value = device_bits(&ratios[to], &with, budget, max_power);
-                let gain = from_value + to_value - value[from] - value[to];
-                if gain > 1e-12 * (value[from] + value[to]).max(1.0)
-                    && best.is_none_or(|(_, g, _)| gain > g)
-                {
-                    best = Some((to, gain, to_value));
-                }
+
+    /// Recomputes device `d`'s bits, price and priced slot values after its slots changed.
+    fn update(&mut self, d: usize) {
+        let (bits, price) =
+            device_value(&self.ratios[d], &self.slots[d], self.budget, self.max_power);
+        self.bits[d] = bits;
+        self.phi[d] = self.ratios[d]
+            .iter()
+            .map(|&r| priced_slot(r, price, self.max_power).0)
+            .collect();
+    }
+
+    fn value_with(&self, d: usize, remove: usize, add: Option<usize>) -> f64 {
+        let mut slots: Vec<usize> = self.slots[d]
+            .iter()
+            .copied()
+            .filter(|&j| j != remove)
+            .collect();
+        slots.extend(add);
+        device_value(&self.ratios[d], &slots, self.budget, self.max_power).0
+    }
+
+    fn total(&self) -> f64 {
+        self.bits.iter().sum()
+    }
+
+    /// Moves slot i from `from` to `to`, or swaps it with slot j of `to`.
+    fn apply(&mut self, schedule: &mut [usize], i: usize, to: usize, swap_with: Option<usize>) {
+        let from = schedule[i];
+        self.slots[from].retain(|&s| s != i);
+        self.slots[to].push(i);
+        schedule[i] = to;
+        if let Some(j) = swap_with {
+            self.slots[to].retain(|&s| s != j);
+            self.slots[from].push(j);
+            schedule[j] = from;
+        }
+        self.update(from);
+        self.update(to);
+    }
+
+    /// The best single reassignment of slot i, if one raises the total by more than `tol`.
+    fn best_reassignment(&self, schedule: &[usize], i: usize, tol: f64) -> Option<(usize, f64)> {
+        let from = schedule[i];
+        let mut best: Option<(usize, f64)> = None;
+        let mut from_value = None;
+        for to in (0..self.ratios.len()).filter(|&d| d != from) {
+            if self.phi[to][i] - self.phi[from][i] <= tol {
+                continue; // the exact gain is at most this bound
             }
-            if let Some((to, _, to_value)) = best {
-                slots[from] = without;
-                slots[to].push(i);
-                value[from] = from_value;
-                value[to] = to_value;
-                schedule[i] = to;
+            let without = *from_value.get_or_insert_with(|| self.value_with(from, i, None));
+            let gain = without + self.value_with(to, usize::MAX, Some(i))
+                - self.bits[from]
+                - self.bits[to];
+            if gain > tol && best.is_none_or(|(_, g)| gain > g) {
+                best = Some((to, gain));
+            }
+        }
+        best
+    }
+
+    /// The exact gain of swapping the devices of slots i and j, when its bound exceeds `tol`.
+    fn swap_gain(&self, schedule: &[usize], i: usize, j: usize, tol: f64) -> Option<f64> {
+        let (a, b) = (schedule[i], schedule[j]);
+        if a == b {
+            return None;
+        }
+        let bound = self.phi[a][j] - self.phi[a][i] + self.phi[b][i] - self.phi[b][j];
+        if bound <= tol {
+            return None;
+        }
+        let gain = self.value_with(a, i, Some(j)) + self.value_with(b, j, Some(i))
+            - self.bits[a]
+            - self.bits[b];
+        (gain > tol).then_some(gain)
+    }
+}
+
+/// Local search of the joint schedule-and-power block: single-slot reassignments and
+/// two-slot swaps, each with both devices' powers re-water-filled (`ratios[k][n]`: SINR per
+/// watt), applied while one raises the throughput. On return no such move raises it by more
+/// than 1e-12 of the total. Returns the total in log2 units (bits per slot-Hz); it never
+/// decreases.
+pub fn improve(schedule: &mut [usize], ratios: &[Vec<f64>], budget: f64, max_power: f64) -> f64 {
+    let mut block = Block::new(schedule, ratios, budget, max_power);
+    let n = schedule.len();
+    loop {
+        let tol = 1e-12 * block.total().max(1.0);
+        let mut moved = false;
+        for i in 0..n {
+            if let Some((to, _)) = block.best_reassignment(schedule, i, tol) {
+                block.apply(schedule, i, to, None);
                 moved = true;
             }
         }
+        for i in 0..n {
+            for j in i + 1..n {
+                if block.swap_gain(schedule, i, j, tol).is_some() {
+                    let to = schedule[j];
+                    block.apply(schedule, i, to, Some(j));
+                    moved = true;
+                }
+            }
+        }
         if !moved {
+            return block.total();
+        }
+    }
+}
+
+/// The best single move of each kind from `schedule` (positive gains only), in log2 units:
+/// what [`improve`] would still find. Used by the local-optimality check.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BestMoves {
+    /// Largest gain of reassigning one slot, with (slot, new device).
+    pub reassignment: Option<(f64, usize, usize)>,
+    /// Largest gain of swapping the devices of two slots, with (slot, slot).
+    pub swap: Option<(f64, usize, usize)>,
+}
+
+/// Scans every single reassignment and every two-slot swap of `schedule` exactly (bounds
+/// skip only moves that cannot beat the best found so far) and returns the best of each.
+pub fn best_moves(
+    schedule: &[usize],
+    ratios: &[Vec<f64>],
+    budget: f64,
+    max_power: f64,
+) -> BestMoves {
+    let block = Block::new(schedule, ratios, budget, max_power);
+    let n = schedule.len();
+    let mut best = BestMoves::default();
+    for i in 0..n {
+        let floor = best.reassignment.map_or(0.0, |b| b.0);
+        if let Some((to, gain)) = block.best_reassignment(schedule, i, floor) {
+            best.reassignment = Some((gain, i, to));
+        }
+    }
+    for i in 0..n {
+        for j in i + 1..n {
+            let floor = best.swap.map_or(0.0, |b| b.0);
+            if let Some(gain) = block.swap_gain(schedule, i, j, floor) {
+                best.swap = Some((gain, i, j));
+            }
+        }
+    }
+    best
+}
+
+/// An upper bound on the joint block's optimum over every schedule: the Lagrangian dual
+/// Σ_n max_k φ_k(n; λ_k) + Σ_k λ_k B at the prices found, in log2 units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DualBound {
+    /// The bound; no schedule with any powers within the budgets does better.
+    pub value: f64,
+    /// The prices λ_k (log2 units per watt) it was evaluated at.
+    pub prices: Vec<f64>,
+    /// The schedule the prices suggest: each slot's device of largest φ_k(n; λ_k).
+    pub schedule: Vec<usize>,
+}
+
+fn dual_value(
+    ratios: &[Vec<f64>],
+    prices: &[f64],
+    budget: f64,
+    max_power: f64,
+) -> (f64, Vec<usize>) {
+    let n = ratios.first().map_or(0, Vec::len);
+    let mut total: f64 = prices.iter().map(|l| l * budget).sum();
+    let mut schedule = vec![0; n];
+    for i in 0..n {
+        let mut best = f64::NEG_INFINITY;
+        for (k, r) in ratios.iter().enumerate() {
+            let v = priced_slot(r[i], prices[k], max_power).0;
+            if v > best {
+                (best, schedule[i]) = (v, k);
+            }
+        }
+        total += best;
+    }
+    (total, schedule)
+}
+
+/// Minimizes the dual bound over the prices by cyclic coordinate descent (the dual is
+/// convex; each coordinate's minimum is found by bisection on its one-sided derivative,
+/// B − Σ of the power the device would use in the slots it wins). Any prices give a valid
+/// bound, so stopping early only loosens it.
+pub fn dual_bound(ratios: &[Vec<f64>], budget: f64, max_power: f64, rounds: usize) -> DualBound {
+    let k = ratios.len();
+    let n = ratios.first().map_or(0, Vec::len);
+    let mut prices = vec![0.0; k];
+    let max_ratio = ratios.iter().flatten().fold(0.0_f64, |a, &r| a.max(r));
+    // At this price no device transmits: φ = 0 everywhere.
+    let ceiling = std::f64::consts::LOG2_E * max_ratio;
+    let mut value = dual_value(ratios, &prices, budget, max_power).0;
+    for _ in 0..rounds {
+        let before = value;
+        for d in 0..k {
+            let others: Vec<f64> = (0..n)
+                .map(|i| {
+                    (0..k)
+                        .filter(|&o| o != d)
+                        .map(|o| priced_slot(ratios[o][i], prices[o], max_power).0)
+                        .fold(0.0, f64::max)
+                })
+                .collect();
+            // Right derivative of the dual in λ_d: B − power in the slots d strictly wins.
+            let slope = |price: f64| {
+                budget
+                    - (0..n)
+                        .map(|i| {
+                            let (v, p) = priced_slot(ratios[d][i], price, max_power);
+                            if v > others[i] { p } else { 0.0 }
+                        })
+                        .sum::<f64>()
+            };
+            let (mut lo, mut hi) = (0.0, ceiling);
+            if slope(0.0) >= 0.0 {
+                prices[d] = 0.0;
+                continue;
+            }
+            for _ in 0..100 {
+                let mid = 0.5 * (lo + hi);
+                if slope(mid) < 0.0 {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
+                if hi - lo <= 1e-15 * hi {
+                    break;
+                }
+            }
+            prices[d] = hi;
+        }
+        value = dual_value(ratios, &prices, budget, max_power).0;
+        if before - value <= 1e-13 * value.abs() {
             break;
         }
     }
-    value.iter().sum()
+    let (value, schedule) = dual_value(ratios, &prices, budget, max_power);
+    DualBound {
+        value,
+        prices,
+        schedule,
+    }
 }

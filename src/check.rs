@@ -1,0 +1,462 @@
+//! The local-optimality check of a design (`irs-uav check`): perturb it in every way a
+//! local move can (phases re-optimized, powers re-water-filled, one slot reassigned, two
+//! slots swapped, one waypoint moved and projected back onto the speed limits) and report
+//! the best improvement found, each move scored exactly (f64) like `irs-uav evaluate`.
+//!
+//! It also bounds the joint schedule-and-power block at the design's trajectory: the
+//! Lagrangian dual of [`schedule::dual_bound`] over the phases optimized for every device in
+//! every slot, so it says how far any schedule could still be from the design's, not only
+//! whether a local move helps.
+
+use serde::Serialize;
+
+use crate::backend::cpu::channel_gain;
+use crate::backend::{Kernels, PhaseSettings};
+use crate::error::Result;
+use crate::model::channel::Source;
+use crate::model::{Design, Links, feasibility};
+use crate::scenario::{Scenario, distance};
+use crate::solve::waypoints::{self, Local, WaypointMove};
+use crate::solve::{phase, power, schedule};
+
+/// What the check tries.
+#[derive(Clone, Debug)]
+pub struct CheckSettings {
+    /// Lengths of the waypoint moves, in m; each waypoint is moved by each length in the
+    /// eight horizontal directions (axes and diagonals).
+    pub steps_m: Vec<f64>,
+    /// The phase solver that re-optimizes phases after a move.
+    pub phase: PhaseSettings,
+}
+
+impl Default for CheckSettings {
+    fn default() -> Self {
+        CheckSettings {
+            steps_m: vec![0.5, 2.0],
+            phase: PhaseSettings::default(),
+        }
+    }
+}
+
+/// The kinds of move the check tries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MoveKind {
+    /// Every slot's phases re-optimized for its device (from its own and from co-phasing).
+    Phases,
+    /// Every device's powers re-water-filled over its slots.
+    Powers,
+    /// One slot given to another device, with phases optimized for it.
+    Reassignment,
+    /// The devices of two slots exchanged, with phases optimized for each.
+    Swap,
+    /// One waypoint moved, projected onto the speed limits, its slot's phases re-optimized.
+    Waypoint,
+}
+
+impl MoveKind {
+    /// A short label for tables.
+    pub fn label(self) -> &'static str {
+        match self {
+            MoveKind::Phases => "re-optimize phases",
+            MoveKind::Powers => "re-water-fill powers",
+            MoveKind::Reassignment => "reassign one slot",
+            MoveKind::Swap => "swap two slots",
+            MoveKind::Waypoint => "move one waypoint",
+        }
+    }
+}
+
+/// The best move of one kind.
+#[derive(Clone, Debug, Serialize)]
+pub struct Move {
+    /// Its kind.
+    pub kind: MoveKind,
+    /// What it changes, or that no move of the kind raises the EE.
+    pub what: String,
+    /// EE of the moved design, exactly, in bit/J (the design's own where none improves).
+    pub energy_efficiency_bits_per_j: f64,
+    /// Relative EE change against the design, `EE' / EE − 1`.
+    pub improvement: f64,
+    /// Moves of this kind that were scored.
+    pub tried: usize,
+}
+
+/// What [`check`] found.
+#[derive(Clone, Debug, Serialize)]
+pub struct CheckReport {
+    /// EE of the design as given, exactly, in bit/J.
+    pub energy_efficiency_bits_per_j: f64,
+    /// The best move of each kind.
+    pub moves: Vec<Move>,
+    /// The largest of their improvements (0 when none improves).
+    pub best_improvement: f64,
+    /// The EE no schedule with any powers can exceed at the design's trajectory, given the
+    /// phases optimized for every device in every slot, in bit/J.
+    pub schedule_bound_bits_per_j: f64,
+    /// `schedule_bound / EE − 1`.
+    pub schedule_gap: f64,
+}
+
+/// The design's state that every move starts from.
+struct Base<'a> {
+    scenario: &'a Scenario,
+    links: Links,
+    design: &'a Design,
+    /// SINR per watt of the served device in each slot, with the design's phases.
+    served: Vec<f64>,
+    energy_j: f64,
+    ee: f64,
+}
+
+impl Base<'_> {
+    /// Bits per log2 unit of one slot: Δt B.
+    fn slot_scale(&self) -> f64 {
+        self.scenario.slot_s * self.scenario.bandwidth_hz
+    }
+
+    fn budget(&self) -> f64 {
+        self.scenario.slots() as f64 * self.scenario.avg_power_w()
+    }
+
+    /// Scores `design` exactly as a move of `kind`.
+    fn score(&self, kind: MoveKind, what: String, design: &Design, tried: usize) -> Result<Move> {
+        feasibility::check(self.scenario, design)?;
+        let m = crate::evaluate::exact_metrics(self.scenario, &self.links, design)?;
+        let ee = m.energy_efficiency_bits_per_j;
+        Ok(Move {
+            kind,
+            what,
+            energy_efficiency_bits_per_j: ee,
+            improvement: ee / self.ee - 1.0,
+            tried,
+        })
+    }
+
+    fn none(&self, kind: MoveKind, tried: usize) -> Move {
+        Move {
+            kind,
+            what: "none raises the EE".into(),
+            energy_efficiency_bits_per_j: self.ee,
+            improvement: 0.0,
+            tried,
+        }
+    }
+
+    /// The design with `schedule` and `phases`, every device's powers water-filled over its
+    /// slots at the ratios `served` (SINR per watt of each slot's device).
+    fn with_schedule(&self, schedule: Vec<usize>, served: &[f64], phases: Vec<Vec<f64>>) -> Design {
+        let (power_w, _) = power::allocate(
+            &schedule,
+            served,
+            self.scenario.devices(),
+            self.scenario.avg_power_w(),
+            self.scenario.max_power_w(),
+        );
+        Design {
+            trajectory: self.design.trajectory.clone(),
+            schedule,
+            power_w,
+            irs_phases_rad: phases,
+        }
+    }
+}
+
+/// Checks `design` (feasible for `scenario`) for local optimality; see the module docs.
+pub fn check(
+    scenario: &Scenario,
+    design: &Design,
+    kernels: &dyn Kernels,
+    settings: &CheckSettings,
+) -> Result<CheckReport> {
+    scenario.validate()?;
+    feasibility::check(scenario, design)?;
+    let links = Links::new(scenario);
+    let positions = &design.trajectory[1..];
+    let gains = channel_gain::channel_gains(&links, positions, &design.irs_phases_rad);
+    let served = (0..scenario.slots())
+        .map(|n| {
+            let k = design.schedule[n];
+            links.sinr(1.0, gains.device[k][n], gains.jammer[n])
+        })
+        .collect();
+    let metrics = crate::evaluate::exact_metrics(scenario, &links, design)?;
+    let base = Base {
+        scenario,
+        links,
+        design,
+        served,
+        energy_j: metrics.energy_j,
+        ee: metrics.energy_efficiency_bits_per_j,
+    };
+    let candidates = candidate_phases(&base, kernels, &settings.phase)?;
+    let mut moves = vec![phase_move(&base, &candidates)?, power_move(&base)?];
+    moves.extend(schedule_moves(&base, &candidates)?);
+    moves.push(waypoint_move(&base, kernels, settings)?);
+    let best_improvement = moves.iter().map(|m| m.improvement).fold(0.0, f64::max);
+    let bound = schedule_bound(&base, &candidates);
+    Ok(CheckReport {
+        energy_efficiency_bits_per_j: base.ee,
+        moves,
+        best_improvement,
+        schedule_bound_bits_per_j: bound,
+        schedule_gap: bound / base.ee - 1.0,
+    })
+}
+
+/// Phases optimized for every device in every slot (`[k][n]`, the better of a start from
+/// the slot's design phases and one from co-phasing), and their ratios. Empty phases where
+/// there is no IRS.
+struct CandidatePhases {
+    phases: Vec<Vec<Vec<f64>>>,
+    ratios: Vec<Vec<f64>>,
+}
+
+/// Phases optimized for `devices[i]` at `positions[i]` (the better of a start from `init[i]`
+/// and one from co-phasing) and their SINR per watt; with no IRS, only the ratios.
+fn optimized(
+    base: &Base,
+    kernels: &dyn Kernels,
+    settings: &PhaseSettings,
+    positions: &[[f64; 3]],
+    devices: &[usize],
+    init: &[Vec<f64>],
+) -> Result<Vec<(Vec<f64>, f64)>> {
+    if base.links.elements() > 0 {
+        let out =
+            phase::optimize_either_start(kernels, &base.links, positions, devices, init, settings)?;
+        return Ok(out.into_iter().map(|o| (o.phases, o.ratio)).collect());
+    }
+    Ok(positions
+        .iter()
+        .zip(devices)
+        .map(|(q, &d)| {
+            let g = base.links.gain(Source::Device(d), q, &[]);
+            let gj = base.links.gain(Source::Jammer, q, &[]);
+            (Vec::new(), base.links.sinr(1.0, g, gj))
+        })
+        .collect())
+}
+
+fn candidate_phases(
+    base: &Base,
+    kernels: &dyn Kernels,
+    settings: &PhaseSettings,
+) -> Result<CandidatePhases> {
+    let design = base.design;
+    let positions = &design.trajectory[1..];
+    let (k, n) = (base.scenario.devices(), positions.len());
+    let devices: Vec<usize> = (0..k).flat_map(|d| std::iter::repeat_n(d, n)).collect();
+    let all_positions: Vec<[f64; 3]> = (0..k).flat_map(|_| positions.iter().copied()).collect();
+    let init: Vec<Vec<f64>> = (0..k)
+        .flat_map(|_| design.irs_phases_rad.iter().cloned())
+        .collect();
+    let out = optimized(base, kernels, settings, &all_positions, &devices, &init)?;
+    let mut out = out.into_iter();
+    let mut phases = Vec::with_capacity(k);
+    let mut ratios = Vec::with_capacity(k);
+    for _ in 0..k {
+        let (p, r): (Vec<_>, Vec<_>) = out.by_ref().take(n).unzip();
+        phases.push(p);
+        ratios.push(r);
+    }
+    Ok(CandidatePhases { phases, ratios })
+}
+
+/// Every slot's phases replaced by its device's re-optimized ones where they are better.
+fn phase_move(base: &Base, candidates: &CandidatePhases) -> Result<Move> {
+    let design = base.design;
+    let mut served = base.served.clone();
+    let mut phases = design.irs_phases_rad.clone();
+    let mut changed = 0;
+    for (n, &k) in design.schedule.iter().enumerate() {
+        // A gain below 1e-9 is rounding in the iterations' stopping rule, not a better design.
+        if candidates.ratios[k][n] > served[n] * (1.0 + 1e-9) {
+            served[n] = candidates.ratios[k][n];
+            phases[n] = candidates.phases[k][n].clone();
+            changed += 1;
+        }
+    }
+    let n = served.len();
+    if changed == 0 {
+        return Ok(base.none(MoveKind::Phases, n));
+    }
+    let moved = base.with_schedule(design.schedule.clone(), &served, phases);
+    let what = format!("{changed} of {n} slots get better phases");
+    base.score(MoveKind::Phases, what, &moved, n)
+}
+
+fn power_move(base: &Base) -> Result<Move> {
+    let design = base.design;
+    let moved = base.with_schedule(
+        design.schedule.clone(),
+        &base.served,
+        design.irs_phases_rad.clone(),
+    );
+    let m = base.score(
+        MoveKind::Powers,
+        "every device re-water-filled".into(),
+        &moved,
+        1,
+    )?;
+    Ok(if m.improvement > 0.0 {
+        m
+    } else {
+        base.none(MoveKind::Powers, 1)
+    })
+}
+
+/// The best single reassignment and the best swap, scanned exhaustively by
+/// [`schedule::best_moves`] at the ratios of the design's own phases (served) and of the
+/// optimized ones (every other device), then scored exactly.
+fn schedule_moves(base: &Base, candidates: &CandidatePhases) -> Result<Vec<Move>> {
+    let design = base.design;
+    let n = design.schedule.len();
+    let k = base.scenario.devices();
+    let mut ratios = candidates.ratios.clone();
+    for (slot, &d) in design.schedule.iter().enumerate() {
+        ratios[d][slot] = base.served[slot];
+    }
+    let best = schedule::best_moves(
+        &design.schedule,
+        &ratios,
+        base.budget(),
+        base.scenario.max_power_w(),
+    );
+    // Slot `slot` handed to device `to`, with its phases and ratio.
+    let hand = |schedule: &mut Vec<usize>,
+                served: &mut Vec<f64>,
+                phases: &mut Vec<Vec<f64>>,
+                slot: usize,
+                to: usize| {
+        schedule[slot] = to;
+        served[slot] = ratios[to][slot];
+        phases[slot] = candidates.phases[to][slot].clone();
+    };
+    let mut moves = Vec::new();
+    let tried = n * k.saturating_sub(1);
+    moves.push(match best.reassignment {
+        None => base.none(MoveKind::Reassignment, tried),
+        Some((_, slot, to)) => {
+            let (mut s, mut r, mut p) = (
+                design.schedule.clone(),
+                base.served.clone(),
+                design.irs_phases_rad.clone(),
+            );
+            let what = format!("slot {slot}: device {} → {to}", s[slot]);
+            hand(&mut s, &mut r, &mut p, slot, to);
+            base.score(
+                MoveKind::Reassignment,
+                what,
+                &base.with_schedule(s, &r, p),
+                tried,
+            )?
+        }
+    });
+    let tried = n * n.saturating_sub(1) / 2;
+    moves.push(match best.swap {
+        None => base.none(MoveKind::Swap, tried),
+        Some((_, i, j)) => {
+            let (mut s, mut r, mut p) = (
+                design.schedule.clone(),
+                base.served.clone(),
+                design.irs_phases_rad.clone(),
+            );
+            let (a, b) = (s[i], s[j]);
+            let what = format!("slots {i} (device {a}) and {j} (device {b})");
+            hand(&mut s, &mut r, &mut p, i, b);
+            hand(&mut s, &mut r, &mut p, j, a);
+            base.score(MoveKind::Swap, what, &base.with_schedule(s, &r, p), tried)?
+        }
+    });
+    Ok(moves)
+}
+
+/// Every interior waypoint moved by each step in eight directions (axes and diagonals),
+/// projected back onto the speed limits of its two slots; the moved slot's phases are
+/// re-optimized (both starts) and its device's powers re-water-filled. The best is scored
+/// exactly.
+fn waypoint_move(base: &Base, kernels: &dyn Kernels, settings: &CheckSettings) -> Result<Move> {
+    let directions: Vec<[f64; 2]> = (0..8)
+        .map(|i| {
+            let a = i as f64 * std::f64::consts::FRAC_PI_4;
+            [a.cos(), a.sin()]
+        })
+        .collect();
+    let local = Local {
+        scenario: base.scenario,
+        design: base.design,
+        served: &base.served,
+        energy_j: base.energy_j,
+        throughput_bits: base.ee * base.energy_j,
+    };
+    let mut tried = 0;
+    let mut best: Option<(f64, WaypointMove)> = None;
+    for &step in &settings.steps_m {
+        let moves = waypoints::candidates(
+            kernels,
+            &base.links,
+            &local,
+            step,
+            &directions,
+            Some(&settings.phase),
+        )?;
+        tried += moves.len();
+        for m in moves {
+            let ee = local.energy_efficiency(&m);
+            if ee > base.ee && best.as_ref().is_none_or(|(b, _)| ee > *b) {
+                best = Some((ee, m));
+            }
+        }
+    }
+    let Some((_, m)) = best else {
+        return Ok(base.none(MoveKind::Waypoint, tried));
+    };
+    let what = format!(
+        "waypoint {} by {:.3} m to ({:.3}, {:.3})",
+        m.waypoint,
+        distance(&m.position, &base.design.trajectory[m.waypoint]),
+        m.position[0],
+        m.position[1]
+    );
+    let moved = local.apply(std::slice::from_ref(&m));
+    base.score(MoveKind::Waypoint, what, &moved, tried)
+}
+
+/// The dual bound of the joint schedule-and-power block at the design's trajectory, as an
+/// EE in bit/J: every device judged with its optimized phases, or the design's own where
+/// those are better.
+fn schedule_bound(base: &Base, candidates: &CandidatePhases) -> f64 {
+    let mut ratios = candidates.ratios.clone();
+    for (slot, &d) in base.design.schedule.iter().enumerate() {
+        ratios[d][slot] = ratios[d][slot].max(base.served[slot]);
+    }
+    let bound = schedule::dual_bound(&ratios, base.budget(), base.scenario.max_power_w(), 200);
+    bound.value * base.slot_scale() / base.energy_j
+}
+
+/// The report as a Markdown table, with the bound below it.
+pub fn markdown(report: &CheckReport) -> String {
+    let kbit = |ee: f64| ee / 1e3;
+    let mut out = format!(
+        "design EE {:.4} kbit/J\n\n| move | tried | best found | EE (kbit/J) | change |\n|---|---:|---|---:|---:|\n",
+        kbit(report.energy_efficiency_bits_per_j)
+    );
+    for m in &report.moves {
+        out += &format!(
+            "| {} | {} | {} | {:.4} | {:+.4} % |\n",
+            m.kind.label(),
+            m.tried,
+            m.what,
+            kbit(m.energy_efficiency_bits_per_j),
+            100.0 * m.improvement
+        );
+    }
+    out += &format!(
+        "\nbest improvement found: {:+.4} %\nschedule-and-power bound at this trajectory: {:.4} kbit/J (the design is within {:.4} % of it)\n",
+        100.0 * report.best_improvement,
+        kbit(report.schedule_bound_bits_per_j),
+        100.0 * report.schedule_gap
+    );
+    out
+}
