@@ -270,8 +270,9 @@ fn phase_move(base: &Base, candidates: &CandidatePhases) -> Result<Move> {
     let mut phases = design.irs_phases_rad.clone();
     let mut changed = 0;
     for (n, &k) in design.schedule.iter().enumerate() {
-        // A gain below 1e-9 is rounding in the iterations' stopping rule, not a better design.
-        if candidates.ratios[k][n] > served[n] * (1.0 + 1e-9) {
+        // A gain below 1e-6 is the phase iterations' stopping rule (1e-7 per step), not a
+        // better design.
+        if candidates.ratios[k][n] > served[n] * (1.0 + 1e-6) {
             served[n] = candidates.ratios[k][n];
             phases[n] = candidates.phases[k][n].clone();
             changed += 1;

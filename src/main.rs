@@ -105,11 +105,16 @@ struct CheckArgs {
     #[arg(long, value_name = "FILE")]
     design: PathBuf,
     /// Lengths of the waypoint moves, in m (each in eight horizontal directions).
-    #[arg(long, value_delimiter = ',', default_value = "0.5,2")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0.5,2",
+        allow_negative_numbers = true
+    )]
     steps_m: Vec<f64>,
     /// Exit with status 1 if a move improves the EE by more than this fraction
     /// (e.g. 0.001 for 0.1 %).
-    #[arg(long, value_name = "FRACTION")]
+    #[arg(long, value_name = "FRACTION", allow_negative_numbers = true)]
     fail_above: Option<f64>,
     /// Print JSON instead of a table.
     #[arg(long)]

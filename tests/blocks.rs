@@ -149,9 +149,9 @@ fn schedule_lp_optimum_is_integral_and_best_device() {
 }
 
 #[test]
-fn schedule_refinement_never_loses_and_spreads_budget() {
+fn schedule_improvement_never_loses_and_spreads_budget() {
     // Five identical devices: one device in every slot would run out of budget; the
-    // refinement spreads the slots until every device can transmit at p_max, the optimum
+    // improvement spreads the slots until every device can transmit at p_max, the optimum
     // (any schedule with at most N p̄ / p_max = 10 slots per device reaches it).
     let ratios = vec![vec![10.0; 40]; 5];
     let mut sched = vec![0; 40];
@@ -433,5 +433,34 @@ fn adaptive_phases_never_end_below_plain_mm() {
                 );
             }
         }
+    }
+}
+
+#[test]
+fn water_filling_stays_within_budget_at_extreme_ratios() {
+    // Ratios over 80 decades, as the scenario's ranges allow: where 1/r dwarfs p_max the
+    // breakpoints 1/r and 1/r + p_max coincide in f64, and the exact walk alone overshot the
+    // budget by up to 50 % (found by the fuzz test); the budget must hold to rounding.
+    let mut r = rng(17);
+    for _ in 0..100_000 {
+        let n = r.gen_range(1..6);
+        let ratios: Vec<f64> = (0..n)
+            .map(|_| {
+                if r.gen_bool(0.2) {
+                    0.0
+                } else {
+                    10f64.powf(r.gen_range(-40.0..40.0))
+                }
+            })
+            .collect();
+        let p_max = 10f64.powf(r.gen_range(-3.0..1.0));
+        let budget = p_max * r.gen_range(0.0..n as f64);
+        let wf = power::water_fill(&ratios, budget, p_max);
+        let spent: f64 = wf.powers.iter().sum();
+        assert!(
+            spent <= budget * (1.0 + 1e-12),
+            "{ratios:?}, p_max {p_max}, budget {budget}: spent {spent}"
+        );
+        assert!(wf.powers.iter().all(|&p| (0.0..=p_max).contains(&p)));
     }
 }

@@ -12,6 +12,23 @@ fn temp_dir(name: &str) -> std::path::PathBuf {
     dir
 }
 
+/// Solves `preset` (default options, no pictures) into a fresh directory named after
+/// `name` and returns its solution.json.
+fn solved_design(name: &str, preset: &str) -> std::path::PathBuf {
+    let dir = temp_dir(name);
+    let out = irs_uav()
+        .args(["solve", "--scenario", preset, "--no-plots", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    dir.join("solution.json")
+}
+
 #[test]
 fn solve_writes_solution_and_trajectory() {
     let dir = temp_dir("solve");
@@ -195,6 +212,8 @@ fn every_command_has_help() {
         vec!["solve", "--help"],
         vec!["scenario", "--help"],
         vec!["evaluate", "--help"],
+        vec!["check", "--help"],
+        vec!["convergence", "--help"],
         vec!["reproduce", "--help"],
         vec!["bench", "--help"],
         vec!["devices", "--help"],
@@ -209,18 +228,7 @@ fn every_command_has_help() {
 /// scenario does not allow.
 #[test]
 fn evaluate_rescores_a_design_without_changing_it() {
-    let solved = temp_dir("eval-solve");
-    let out = irs_uav()
-        .args(["solve", "--scenario", "paper-a", "--no-plots", "--out"])
-        .arg(&solved)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let design = solved.join("solution.json");
+    let design = solved_design("eval-solve", "paper-a");
     let read = |path: &std::path::Path| -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
     };
@@ -435,4 +443,60 @@ fn bench_solve_times_full_solves() {
     let ee = row["energy_efficiency_bits_per_j"].as_f64().unwrap();
     assert!(ee > row["straight_line_bits_per_j"].as_f64().unwrap());
     assert!(row["seconds"].as_f64().unwrap() > 0.0);
+}
+
+/// `check` reads a solution.json, prints the best move of each kind (or JSON with every
+/// field), exits 1 under `--fail-above` when a move beats it, and refuses bad steps.
+#[test]
+fn check_reports_moves_and_honours_fail_above() {
+    let design = solved_design("check-solve", "paper-b");
+    let out = irs_uav()
+        .args(["check", "--json", "--design"])
+        .arg(&design)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let kinds: Vec<&str> = json["moves"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["kind"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        kinds,
+        ["phases", "powers", "reassignment", "swap", "waypoint"]
+    );
+    let best = json["best_improvement"].as_f64().unwrap();
+    assert!((0.0..1e-3).contains(&best), "best improvement {best}");
+    assert!(json["schedule_gap"].as_f64().unwrap() >= 0.0);
+    // A limit below what the check finds fails, one above it passes.
+    for (limit, code) in [(-1.0, 1), (1.0, 0)] {
+        let out = irs_uav()
+            .args(["check", "--fail-above", &limit.to_string(), "--design"])
+            .arg(&design)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(code), "limit {limit}");
+        let table = String::from_utf8_lossy(&out.stdout);
+        assert!(table.contains("swap two slots") && table.contains("schedule-and-power bound"));
+    }
+    for bad in ["0", "-1", "nan"] {
+        let out = irs_uav()
+            .args(["check", "--steps-m", bad, "--design"])
+            .arg(&design)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "--steps-m {bad}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("--steps-m"));
+    }
+    let out = irs_uav()
+        .args(["check", "--design", "/nonexistent/solution.json"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
 }

@@ -17,7 +17,7 @@ use crate::solve::{SolveOptions, Status, solve};
 /// The array sizes of the default run (N = 40).
 pub const ELEMENTS: [usize; 5] = [150, 600, 2_400, 9_600, 38_400];
 /// The slot counts of the default run (M = 150).
-pub const SLOTS: [usize; 3] = [40, 200, 1_000];
+pub const SLOTS: [usize; 5] = [40, 100, 200, 400, 1_000];
 
 /// One full solve.
 #[derive(Clone, Debug, Serialize)]

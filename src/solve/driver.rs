@@ -415,8 +415,8 @@ impl State<'_> {
     }
 
     /// After a kept SCA step from `start`, steps 2, 4, 8, … times as long in the same
-    /// direction, each kept while the exact EE (phases re-optimized) rises and the speeds
-    /// stay within V_max. The surrogate's bounds are loose far from its expansion point, so
+    /// direction, each kept while the exact EE (phases re-optimized, warm from the last kept
+    /// step's) rises and the speeds stay within V_max. The surrogate's bounds are loose far from its expansion point, so
     /// its steps are short where the flight is long (N in the hundreds) and the EE keeps
     /// rising beyond them.
     fn extrapolate(&mut self, start: &[[f64; 3]]) -> Result<()> {
@@ -441,7 +441,7 @@ impl State<'_> {
             if fast {
                 return Ok(());
             }
-            let irs_phases_rad = self.optimized_phases(&trajectory, true)?;
+            let irs_phases_rad = self.optimized_phases(&trajectory, false)?;
             let design = Design {
                 trajectory,
                 irs_phases_rad,

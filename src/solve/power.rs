@@ -3,7 +3,8 @@
 //! For device k with SINR-per-watt r_n in its slots, maximize Σ_n log2(1 + p_n r_n) subject
 //! to Σ_n p_n ≤ N p̄ (its average budget over all N slots) and 0 ≤ p_n ≤ p_max. The KKT
 //! conditions give p_n = clamp(μ − 1/r_n, 0, p_max) for a water level μ set by the budget;
-//! μ is found by bisection (the spent power is continuous and non-decreasing in μ).
+//! the spent power is piecewise linear and non-decreasing in μ, so μ follows exactly from
+//! its sorted breakpoints.
 
 /// The optimal powers of one device and its water level (`None` when the budget does not
 /// bind, i.e. every slot runs at p_max).
@@ -34,15 +35,45 @@ pub fn water_fill(ratios: &[f64], budget: f64, max_power: f64) -> WaterFilling {
             level: None,
         };
     }
-    // Bracket: at lo nothing is spent, at hi every useful slot is at p_max.
-    let (mut lo, mut hi) = (0.0_f64, 0.0_f64);
-    for &r in ratios.iter().filter(|&&r| r > 0.0) {
-        hi = hi.max(max_power + 1.0 / r);
+    // The spent power is piecewise linear in μ: slot n starts at μ = 1/r_n and saturates at
+    // 1/r_n + p_max. Walk the sorted breakpoints to the piece where it meets the budget.
+    let mut breaks: Vec<(f64, f64)> = ratios
+        .iter()
+        .filter(|&&r| r > 0.0)
+        .flat_map(|&r| [(1.0 / r, 1.0), (1.0 / r + max_power, -1.0)])
+        .collect();
+    breaks.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (mut spent, mut slope, mut at) = (0.0, 0.0, breaks[0].0);
+    let mut level = at;
+    for &(b, change) in &breaks {
+        let next = spent + slope * (b - at);
+        if next >= budget {
+            level = at + (budget - spent) / slope;
+            break;
+        }
+        (spent, at) = (next, b);
+        slope += change;
+        level = at;
     }
+    // Where 1/r_n dwarfs p_max (r_n below about 1e-16/p_max), 1/r_n + p_max rounds to 1/r_n and
+    // the walk can overshoot; bisection then finds the level that stays within the budget.
+    let spent: f64 = powers_at(level, ratios, max_power).sum();
+    if spent > budget {
+        level = bisect_level(ratios, budget, max_power, level);
+    }
+    WaterFilling {
+        powers: powers_at(level, ratios, max_power).collect(),
+        level: Some(level),
+    }
+}
+
+/// The highest water level in `[0, hi]` found by bisection whose spent power stays within
+/// the budget.
+fn bisect_level(ratios: &[f64], budget: f64, max_power: f64, hi: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0_f64, hi);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
-        let spent: f64 = powers_at(mid, ratios, max_power).sum();
-        if spent > budget {
+        if powers_at(mid, ratios, max_power).sum::<f64>() > budget {
             hi = mid;
         } else {
             lo = mid;
@@ -51,10 +82,7 @@ pub fn water_fill(ratios: &[f64], budget: f64, max_power: f64) -> WaterFilling {
             break;
         }
     }
-    WaterFilling {
-        powers: powers_at(lo, ratios, max_power).collect(),
-        level: Some(lo),
-    }
+    lo
 }
 
 /// Powers of all devices for a schedule: `ratios[n]` is the SINR per watt of the device

@@ -18,8 +18,9 @@
 //!
 //! # Prices
 //! Each device's water-filling has a Lagrange multiplier, its price λ_k = log2(e)/μ_k per
-//! watt (μ_k its water level; 0 when the budget does not bind). With
-//! φ_k(n; λ) = max_{0 ≤ p ≤ p_max} log2(1 + p r_k[n]) − λ p, weak duality gives, for any set
+//! watt (μ_k its water level; 0 when the budget does not bind). With r_k(n) the SINR per watt
+//! of device k in slot n and
+//! φ_k(n; λ) = max_{0 ≤ p ≤ p_max} log2(1 + p r_k(n)) − λ p, weak duality gives, for any set
 //! of slots T and any λ ≥ 0, V_k(T) ≤ Σ_{n∈T} φ_k(n; λ) + λ N p̄, with equality at T = S_k
 //! and λ = λ_k. Two consequences:
 //! * a move's exact gain is at most the change of Σ φ at the current prices, so
