@@ -687,6 +687,34 @@ fn slots_resume_across_dispatches(gpu: &GpuKernels) {
 /// never more than 0.01 dB below plain MM's on the CPU at the same cap (50). Against the
 /// CPU's adaptive phases the gap is only reported: the bolder steps make the f32 and f64
 /// paths part on slow tails, where either may stop higher.
+/// With b-bit phase shifters the GPU's continuous phases are put on the grid on the host
+/// (f64), as the CPU's are: full solves at b = 1 and 2 give designs on the grid (the
+/// feasibility check includes it) whose EE is within 0.1 % of the CPU's (a borderline
+/// element may round the other way from f32 phases). Measured on lavapipe: all four cells
+/// equal to five digits.
+fn phase_bits_solves_agree_on_the_presets(gpu: &GpuKernels) {
+    for preset in irs_uav::scenario::PRESETS {
+        for bits in [1, 2] {
+            let scenario = Scenario {
+                irs_phase_bits: Some(bits),
+                ..Scenario::preset(preset).unwrap()
+            };
+            let options = irs_uav::SolveOptions::default();
+            let cpu = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
+            let on_gpu = irs_uav::solve(&scenario, gpu, &options).unwrap();
+            irs_uav::model::feasibility::check(&scenario, &on_gpu.design).unwrap();
+            let (a, b) = (
+                cpu.metrics.energy_efficiency_bits_per_j,
+                on_gpu.metrics.energy_efficiency_bits_per_j,
+            );
+            assert!(
+                (a - b).abs() <= 1e-3 * a,
+                "{preset} b = {bits}: CPU {a}, GPU {b}"
+            );
+        }
+    }
+}
+
 fn adaptive_phases_hold_on_the_gpu(gpu: &GpuKernels) {
     use irs_uav::backend::PhaseMethod;
     // dB of a over b, signed.
@@ -781,6 +809,10 @@ fn main() {
         (
             "adaptive_phases_hold_on_the_gpu",
             adaptive_phases_hold_on_the_gpu,
+        ),
+        (
+            "phase_bits_solves_agree_on_the_presets",
+            phase_bits_solves_agree_on_the_presets,
         ),
     ];
     let kernels = std::sync::Arc::new(gpu());

@@ -377,7 +377,10 @@ fn override_item() -> impl Strategy<Value = String> {
             number(r.min, r.max).prop_map(move |v| {
                 let text = match r.field {
                     irs_uav::scenario::rules::Field::Number(_) => toml_number(v),
-                    irs_uav::scenario::rules::Field::Count(_) => format!("{}", v.round() as i64),
+                    irs_uav::scenario::rules::Field::Count(_)
+                    | irs_uav::scenario::rules::Field::OptionalCount(_) => {
+                        format!("{}", v.round() as i64)
+                    }
                     irs_uav::scenario::rules::Field::Point(_) => {
                         format!("[{}, 0.0, {}]", toml_number(v), toml_number(v.abs()))
                     }

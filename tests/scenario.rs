@@ -225,7 +225,7 @@ fn every_rule_admits_its_bounds_and_refuses_beyond() {
     for rule in irs_uav::scenario::RULES {
         let value = |v: f64| match rule.field {
             Field::Number(_) => format!("{v:e}"),
-            Field::Count(_) => format!("{}", v as i64),
+            Field::Count(_) | Field::OptionalCount(_) => format!("{}", v as i64),
             // Only x moves, so the altitude and distance relations still hold.
             Field::Point(get) => {
                 let p = get(&base);
@@ -236,12 +236,17 @@ fn every_rule_admits_its_bounds_and_refuses_beyond() {
                 format!("[[{v:e}, {:e}, {:e}]]", p[1], p[2])
             }
         };
-        let beyond = [
-            rule.min - 1e-3 * rule.min.abs().max(1.0),
-            rule.max + 1e-3 * rule.max.abs().max(1.0),
-        ];
+        let integer = matches!(rule.field, Field::Count(_) | Field::OptionalCount(_));
+        let beyond = if integer {
+            [rule.min - 1.0, rule.max + 1.0]
+        } else {
+            [
+                rule.min - 1e-3 * rule.min.abs().max(1.0),
+                rule.max + 1e-3 * rule.max.abs().max(1.0),
+            ]
+        };
         for v in beyond {
-            if matches!(rule.field, Field::Count(_)) && v < 0.0 {
+            if integer && v < 0.0 {
                 continue; // a negative count is a type error (tested elsewhere)
             }
             let err = base

@@ -36,6 +36,8 @@ pub struct Links {
     pub noise_w: f64,
     /// Jammer transmit power p_j, in W.
     pub jammer_power_w: f64,
+    /// Phase-shifter resolution b in bits (`None`: continuous phases).
+    pub phase_bits: Option<u32>,
 }
 
 /// Gains of all slots: `device[k][n]` = `g_k[n]`, `jammer[n]` = `g_j[n]`.
@@ -71,6 +73,7 @@ impl Links {
             jammer: scenario.jammer_position,
             noise_w: scenario.noise_w(),
             jammer_power_w: scenario.jammer_power_w(),
+            phase_bits: scenario.irs_phase_bits,
         }
     }
 

@@ -1,5 +1,6 @@
 //! Is a design one the scenario allows? Checked before any design is reported: shapes,
-//! endpoints and altitude, speeds, powers and budgets, and finite numbers everywhere.
+//! endpoints and altitude, speeds, powers and budgets, phases on the grid of b-bit phase
+//! shifters, and finite numbers everywhere.
 //!
 //! Tolerances are relative, because the trajectory comes from an interior-point solver whose
 //! constraints hold to about 1e-8 of their scale: [`REL_TOL`] of V_max Δt for a step, of
@@ -22,7 +23,8 @@ pub fn check(scenario: &Scenario, design: &Design) -> Result<()> {
     check_shapes(scenario, design)?;
     check_finite(design)?;
     check_flight(scenario, design)?;
-    check_powers(scenario, design)
+    check_powers(scenario, design)?;
+    check_phase_grid(scenario, design)
 }
 
 /// Metrics that can be reported: finite and not negative.
@@ -135,6 +137,28 @@ fn check_powers(s: &Scenario, d: &Design) -> Result<()> {
         if spent > budget * (1.0 + REL_TOL) {
             return Err(infeasible(format!(
                 "device {k} spends {spent} W·slots, above its budget N p̄ = {budget} W·slots"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// With b-bit phase shifters, every phase is a level 2π l / 2^b (to 1e-9 of a level's width).
+fn check_phase_grid(s: &Scenario, d: &Design) -> Result<()> {
+    let Some(bits) = s.irs_phase_bits else {
+        return Ok(());
+    };
+    let step = std::f64::consts::TAU / f64::from(1u32 << bits);
+    for (slot, phases) in d.irs_phases_rad.iter().enumerate() {
+        if let Some((i, &theta)) = phases
+            .iter()
+            .enumerate()
+            .find(|(_, t)| ((*t / step) - (*t / step).round()).abs() > 1e-9)
+        {
+            return Err(infeasible(format!(
+                "phase {i} of slot {slot} is {theta} rad, not on the {bits}-bit grid \
+                 2π l / {} (irs_phase_bits = {bits})",
+                1u32 << bits
             )));
         }
     }

@@ -40,16 +40,20 @@ pub enum Figure {
     /// Beyond the paper: EE against M up to 2 400 in the far-field and the exact
     /// (near-field) IRS model.
     NearField,
+    /// Beyond the paper: EE against the phase-shifter resolution b = 1 … 8 bits, with the
+    /// continuous phases (x = 0) as the reference.
+    PhaseBits,
 }
 
 impl Figure {
     /// Every figure, in run order.
-    pub const ALL: [Figure; 5] = [
+    pub const ALL: [Figure; 6] = [
         Figure::Fig2,
         Figure::Fig3,
         Figure::Fig4,
         Figure::Fig5,
         Figure::NearField,
+        Figure::PhaseBits,
     ];
 
     /// The figure's name (`fig2` … `fig5`), as `--only` takes it and the cache files use it.
@@ -60,6 +64,7 @@ impl Figure {
             Figure::Fig4 => "fig4",
             Figure::Fig5 => "fig5",
             Figure::NearField => "nearfield",
+            Figure::PhaseBits => "phasebits",
         }
     }
 
@@ -71,7 +76,7 @@ impl Figure {
             .ok_or_else(|| Error::InvalidParameter {
                 name: "--only".into(),
                 value: name.into(),
-                allowed: "fig2, fig3, fig4, fig5 or nearfield".into(),
+                allowed: "fig2, fig3, fig4, fig5, nearfield or phasebits".into(),
             })
     }
 }
@@ -247,6 +252,15 @@ pub fn points(figure: Figure) -> Vec<Point> {
                     for channel in [IrsChannel::FarField, IrsChannel::NearField] {
                         out.push(irs_point(setup, channel, (mx * 10) as f64, &size));
                     }
+                }
+            }
+        }
+        Figure::PhaseBits => {
+            for setup in ['a', 'b'] {
+                out.push(irs_point(setup, IrsChannel::FarField, 0.0, &[]));
+                for bits in 1..=8 {
+                    let b = [format!("irs_phase_bits={bits}")];
+                    out.push(irs_point(setup, IrsChannel::FarField, f64::from(bits), &b));
                 }
             }
         }
@@ -569,6 +583,13 @@ fn write_figure(figure: Figure, res: &[PointResult], out: &Path) -> Result<()> {
                 "EE versus M (M_z = 10) in the far-field and the exact IRS model",
                 "IRS elements M",
             )?;
+        }
+        Figure::PhaseBits => {
+            write_atomic(
+                &out.join("phase_bits.csv"),
+                &report::sweep_csv(res, "irs_phase_bits"),
+            )?;
+            plots::phase_bits(res, &out.join("phase_bits"))?;
         }
     }
     Ok(())

@@ -456,3 +456,44 @@ fn draw_trajectories<DB: DrawingBackend>(
 pub fn trajectories(res: &[PointResult], stem: &Path) -> Result<()> {
     render_both!(stem, SIZE, |root| draw_trajectories(&root, res))
 }
+
+/// EE (kbit/J) against the phase-shifter resolution b for both setups, each with its
+/// continuous-phase EE (the sweep's x = 0 point) as a dashed line, written to `stem`.png and
+/// `stem`.svg.
+pub fn phase_bits(res: &[PointResult], stem: &Path) -> Result<()> {
+    let mut series = Vec::new();
+    for setup in ['a', 'b'] {
+        let (color, name) = style(setup, true);
+        let ok = |r: &&PointResult| r.setup == setup && r.irs && r.ok();
+        let mut points: Vec<(f64, f64)> = res
+            .iter()
+            .filter(ok)
+            .filter(|r| r.x >= 1.0)
+            .map(|r| (r.x, r.energy_efficiency_bits_per_j / 1e3))
+            .collect();
+        points.sort_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some(c) = res.iter().filter(ok).find(|r| r.x == 0.0) {
+            let level = c.energy_efficiency_bits_per_j / 1e3;
+            series.push(Series {
+                name: format!("{name}, continuous phases"),
+                color,
+                points: vec![(1.0, level), (8.0, level)],
+                dashed: true,
+            });
+        }
+        series.push(Series {
+            name: format!("{name}, b-bit phases"),
+            color,
+            points,
+            dashed: false,
+        });
+    }
+    render_both!(stem, SIZE, |root| line_chart(
+        &root,
+        "EE versus the IRS phase-shifter resolution",
+        "phase bits b",
+        "EE (kbit/J)",
+        &series,
+        SeriesLabelPosition::MiddleRight
+    ))
+}

@@ -658,6 +658,9 @@ pub fn report(results: &Results, backend: &str) -> String {
         out.push('\n');
         exact_section(&mut out, res, "M", "M", "nearfield_elements");
     }
+    if let Some(res) = results.get(&Figure::PhaseBits) {
+        phase_bits_section(&mut out, res);
+    }
     let failed: Vec<String> = results
         .values()
         .flatten()
@@ -671,4 +674,54 @@ pub fn report(results: &Results, backend: &str) -> String {
         out.push('\n');
     }
     out
+}
+
+/// The b-bit sweep: EE per b and setup, and its share of the continuous-phase EE.
+fn phase_bits_section(out: &mut String, res: &[PointResult]) {
+    out.push_str(
+        "## Beyond the paper: b-bit phase shifters\n\n![phase bits](phase_bits.png)\n\n\
+         Each element's phase is one of 2^b levels (`irs_phase_bits`): the MM phases rounded \
+         to the grid, then refined element by element (docs/model.md, \"b-bit phase \
+         shifters\").\n\n| b | setup (a) | share of continuous | setup (b) | share of continuous |\n|---|---|---|---|---|\n",
+    );
+    let ee = |setup: char, x: f64| {
+        find_in(res, setup, true, IrsChannel::FarField, x).map(|r| r.energy_efficiency_bits_per_j)
+    };
+    let share = |setup: char, x: f64| match (ee(setup, x), ee(setup, 0.0)) {
+        (Some(v), Some(c)) => format!("{:.1} %", 100.0 * v / c),
+        _ => "–".into(),
+    };
+    let cell = |v: Option<f64>| v.map_or("–".into(), kbit);
+    for bits in 1..=8 {
+        let x = f64::from(bits);
+        let _ = writeln!(
+            out,
+            "| {bits} | {} | {} | {} | {} |",
+            cell(ee('a', x)),
+            share('a', x),
+            cell(ee('b', x)),
+            share('b', x)
+        );
+    }
+    let _ = writeln!(
+        out,
+        "| continuous | {} | 100 % | {} | 100 % |\n",
+        cell(ee('a', 0.0)),
+        cell(ee('b', 0.0))
+    );
+    let _ = writeln!(
+        out,
+        "- EE grows with b in setup (a): {}\n- EE grows with b in setup (b): {}\n",
+        verdict(increasing(&bits_curve(res, 'a'))),
+        verdict(increasing(&bits_curve(res, 'b')))
+    );
+}
+
+fn bits_curve(res: &[PointResult], setup: char) -> Vec<(f64, f64)> {
+    let mut c: Vec<(f64, f64)> = curve_in(res, setup, true, IrsChannel::FarField)
+        .into_iter()
+        .filter(|p| p.0 >= 1.0)
+        .collect();
+    c.sort_by(|a, b| a.0.total_cmp(&b.0));
+    c
 }

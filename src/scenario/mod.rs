@@ -81,6 +81,10 @@ pub struct Scenario {
     /// How the IRS links are modelled: the paper's plane wave or exact per-element distances.
     #[serde(default)]
     pub irs_channel: IrsChannel,
+    /// Resolution of the IRS phase shifters, b bits (phases on the grid 2π l / 2^b);
+    /// absent: continuous phases.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub irs_phase_bits: Option<u32>,
     /// Bandwidth B, Hz.
     pub bandwidth_hz: f64,
     /// Noise power σ² at the UAV, dBm.
@@ -167,6 +171,7 @@ impl Scenario {
             irs_spacing_m: 0.1,
             wavelength_m: 0.2,
             irs_channel: IrsChannel::FarField,
+            irs_phase_bits: None,
             bandwidth_hz: 1e6,
             noise_dbm: -80.0,
             ref_gain_db: -30.0,
@@ -229,7 +234,7 @@ impl Scenario {
             let mut parts = key.split('.').peekable();
             while let Some(part) = parts.next() {
                 if parts.peek().is_none() {
-                    if !slot.contains_key(part) {
+                    if !slot.contains_key(part) && !OPTIONAL_KEYS.contains(&key) {
                         return Err(Error::Parse(format!("unknown scenario key `{key}`")));
                     }
                     slot.insert(part.to_string(), value.clone());
@@ -306,6 +311,9 @@ impl Scenario {
         rules::validate(self)
     }
 }
+
+/// Keys a scenario may leave out (absent from its TOML until set).
+const OPTIONAL_KEYS: &[&str] = &["irs_phase_bits"];
 
 /// Splits `key=value` and parses the value as one TOML value; anything after it (another
 /// line, another key) is an error rather than silently dropped.

@@ -36,6 +36,8 @@ pub enum Field {
     Points(fn(&Scenario) -> Vec<[f64; 3]>),
     /// A count (an integer field).
     Count(fn(&Scenario) -> u32),
+    /// An integer field that may be absent (checked only when present).
+    OptionalCount(fn(&Scenario) -> Option<u32>),
 }
 
 /// The range of one scenario field.
@@ -148,6 +150,17 @@ pub const RULES: &[Rule] = &[
         "IRS elements along z, M_z (0: no IRS)",
         Field::Count(|s| s.irs_elements_z)
     ),
+    Rule {
+        irs_only: true,
+        ..rule!(
+            "irs_phase_bits",
+            "",
+            1.0,
+            8.0,
+            "phase-shifter resolution b: phases on the grid 2π l / 2^b (absent: continuous)",
+            Field::OptionalCount(|s| s.irs_phase_bits)
+        )
+    },
     Rule {
         irs_only: true,
         ..rule!(
@@ -319,6 +332,7 @@ impl Rule {
         let what = match self.field {
             Field::Point(_) | Field::Points(_) => "each coordinate",
             Field::Count(_) => "an integer",
+            Field::OptionalCount(_) => "absent, or an integer",
             Field::Number(_) => "a number",
         };
         format!(
@@ -359,6 +373,10 @@ impl Rule {
         match self.field {
             Field::Number(get) => self.check_number(self.key, get(s)),
             Field::Count(get) => self.check_number(self.key, get(s) as f64),
+            Field::OptionalCount(get) => match get(s) {
+                Some(v) => self.check_number(self.key, v as f64),
+                None => Ok(()),
+            },
             Field::Point(get) => self.check_point(self.key, &get(s)),
             Field::Points(get) => get(s)
                 .iter()

@@ -625,12 +625,17 @@ impl<'a> State<'a> {
         let irs_phases_rad = match options.baseline {
             Baseline::RandomPhases { seed } => {
                 let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+                // With b-bit shifters, uniform on the 2^b levels.
+                let draw = |rng: &mut rand::rngs::StdRng| match scenario.irs_phase_bits {
+                    Some(bits) => {
+                        let levels = 1u32 << bits;
+                        let l = rng.gen_range(0..levels);
+                        std::f64::consts::TAU * l as f64 / levels as f64
+                    }
+                    None => rng.gen_range(0.0..std::f64::consts::TAU),
+                };
                 (0..n)
-                    .map(|_| {
-                        (0..m)
-                            .map(|_| rng.gen_range(0.0..std::f64::consts::TAU))
-                            .collect()
-                    })
+                    .map(|_| (0..m).map(|_| draw(&mut rng)).collect())
                     .collect()
             }
             _ => vec![Vec::new(); n],

@@ -1,9 +1,225 @@
 //! IRS phase block: per slot, the phases that maximize the served device's SINR, computed by
-//! the backend's Dinkelbach-MM kernel for all slots at once.
+//! the backend's Dinkelbach-MM kernel for all slots at once; with b-bit phase shifters
+//! (`irs_phase_bits`), then put on the 2^b grid by [`quantize`] on the host, in f64.
+
+use num_complex::Complex64;
+use rayon::prelude::*;
 
 use crate::backend::{Kernels, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::Result;
 use crate::model::Links;
+use crate::model::channel::Source;
+
+/// Most sweeps of [`quantize`]'s element-wise refinement.
+pub const MAX_REFINE_SWEEPS: usize = 50;
+/// Common rotations of the continuous phases [`quantize`] rounds from.
+pub const ROTATIONS: usize = 4;
+/// [`quantize`] also tries every pair of elements at every pair of levels when one such pass
+/// is at most this many evaluations (M (M − 1)/2 · 4^b: M ≤ 8 up to b = 4, M ≤ 90 at b = 1).
+/// On large arrays each element moves the SINR little and single-element sweeps suffice.
+pub const PAIR_BUDGET: usize = 1 << 14;
+
+/// One slot's SINR as a function of the grid levels: s_k = c_k + Σ x_k,i u_l(i),
+/// s_j likewise, SINR per watt |s_k|² / (p_j |s_j|² + σ²).
+struct Grid<'a> {
+    links: &'a Links,
+    x_k: Vec<Complex64>,
+    x_j: Vec<Complex64>,
+    c_k: Complex64,
+    c_j: Complex64,
+    unit: Vec<Complex64>,
+}
+
+impl Grid<'_> {
+    fn ratio(&self, s: (Complex64, Complex64)) -> f64 {
+        self.links.sinr(1.0, s.0.norm_sqr(), s.1.norm_sqr())
+    }
+
+    fn sums(&self, level: &[usize]) -> (Complex64, Complex64) {
+        let mut s = (self.c_k, self.c_j);
+        for (i, &l) in level.iter().enumerate() {
+            s.0 += self.x_k[i] * self.unit[l];
+            s.1 += self.x_j[i] * self.unit[l];
+        }
+        s
+    }
+
+    /// The sums with element i at level l instead of its own.
+    fn with(
+        &self,
+        s: (Complex64, Complex64),
+        level: &[usize],
+        i: usize,
+        l: usize,
+    ) -> (Complex64, Complex64) {
+        let d = self.unit[l] - self.unit[level[i]];
+        (s.0 + self.x_k[i] * d, s.1 + self.x_j[i] * d)
+    }
+
+    /// Element i's best level with the others held. With u = e^{jφ} the SINR is
+    /// (A + Re(B u)) / (C + Re(D u)), a ratio of sinusoids in φ with one maximum and one
+    /// minimum on the circle, so the best level is a grid neighbour of a stationary point:
+    /// P sin φ + Q cos φ + R = 0 (docs/model.md, "b-bit phase shifters"). O(1) per element
+    /// whatever b.
+    fn best_level(&self, s: (Complex64, Complex64), level: &[usize], i: usize) -> usize {
+        let levels = self.unit.len();
+        let u = self.unit[level[i]];
+        let (rk, rj) = (s.0 - self.x_k[i] * u, s.1 - self.x_j[i] * u);
+        let pj = self.links.jammer_power_w;
+        let a = rk.norm_sqr() + self.x_k[i].norm_sqr();
+        let b = 2.0 * rk.conj() * self.x_k[i];
+        let c = pj * (rj.norm_sqr() + self.x_j[i].norm_sqr()) + self.links.noise_w;
+        let d = 2.0 * pj * rj.conj() * self.x_j[i];
+        // Re(B e^{jφ}) = B.re cos φ − B.im sin φ.
+        let (b1, b2, d1, d2) = (b.re, -b.im, d.re, -d.im);
+        let (p, q, r) = (a * d1 - b1 * c, b2 * c - a * d2, b2 * d1 - b1 * d2);
+        let amplitude = p.hypot(q);
+        let value = |l: usize| self.ratio(self.with(s, level, i, l));
+        let mut best = (value(level[i]), level[i]);
+        let mut consider = |l: usize| {
+            let v = value(l);
+            if v > best.0 {
+                best = (v, l);
+            }
+        };
+        if amplitude > 0.0 && r.abs() <= amplitude {
+            let psi = p.atan2(q); // P sin φ + Q cos φ = amplitude · cos(φ − ψ)
+            let spread = (-r / amplitude).acos();
+            let step = std::f64::consts::TAU / levels as f64;
+            for phi in [psi + spread, psi - spread] {
+                let below = (phi / step).rem_euclid(levels as f64).floor() as usize % levels;
+                consider(below);
+                consider((below + 1) % levels);
+            }
+        } else {
+            (0..levels).for_each(consider); // flat or degenerate: look at every level
+        }
+        best.1
+    }
+
+    /// Element-wise ascent: each element in turn takes its best level, until a sweep
+    /// changes nothing. Returns whether any element changed.
+    fn single_sweeps(&self, level: &mut [usize]) -> bool {
+        let mut any = false;
+        for _ in 0..MAX_REFINE_SWEEPS {
+            let mut s = self.sums(level);
+            let mut changed = false;
+            for i in 0..level.len() {
+                let l = self.best_level(s, level, i);
+                if l != level[i] {
+                    s = self.with(s, level, i, l);
+                    level[i] = l;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+            any = true;
+        }
+        any
+    }
+
+    /// The best change of two elements' levels at once, applied if it raises the SINR.
+    fn best_pair(&self, level: &mut [usize]) -> bool {
+        let s = self.sums(level);
+        let mut best = (self.ratio(s), None);
+        for i in 0..level.len() {
+            for j in i + 1..level.len() {
+                for li in 0..self.unit.len() {
+                    let si = self.with(s, level, i, li);
+                    for lj in 0..self.unit.len() {
+                        let r = self.ratio(self.with(si, level, j, lj));
+                        if r > best.0 {
+                            best = (r, Some((i, li, j, lj)));
+                        }
+                    }
+                }
+            }
+        }
+        match best.1 {
+            Some((i, li, j, lj)) => {
+                (level[i], level[j]) = (li, lj);
+                true
+            }
+            None => false,
+        }
+    }
+}
+
+/// The phases of `task` on the 2^`bits` grid θ = 2π l / 2^b. `phases` (continuous, e.g. the
+/// MM result) are rounded to the nearest level, after each of [`ROTATIONS`] common rotations
+/// across one level (a common rotation leaves the SINR unchanged but not the rounding), then
+/// refined: each element in turn takes the level that maximizes the SINR with the others
+/// held (found in O(1), `Grid::best_level`), sweeps repeating until one changes nothing; on small problems
+/// ([`PAIR_BUDGET`]) the best joint change of two elements follows, and the sweeps again,
+/// until neither helps. A change is made only if it raises the SINR, so the result is never
+/// below the rounded phases. The best rotation's result is returned. O(M) per sweep.
+pub fn quantize(links: &Links, task: &PhaseTask, phases: &[f64], bits: u32) -> PhaseOutcome {
+    let m = links.elements();
+    let levels = 1usize << bits;
+    let step = std::f64::consts::TAU / levels as f64;
+    let mut h_ru = vec![Complex64::new(0.0, 0.0); m];
+    links.irs_uav(&task.position, &mut h_ru);
+    let mut grid = Grid {
+        links,
+        x_k: vec![Complex64::new(0.0, 0.0); m],
+        x_j: vec![Complex64::new(0.0, 0.0); m],
+        c_k: links.direct(Source::Device(task.device), &task.position),
+        c_j: links.direct(Source::Jammer, &task.position),
+        unit: (0..levels)
+            .map(|l| Complex64::from_polar(1.0, l as f64 * step))
+            .collect(),
+    };
+    links.cascade(Source::Device(task.device), &h_ru, &mut grid.x_k);
+    links.cascade(Source::Jammer, &h_ru, &mut grid.x_j);
+    let pairs = m * m.saturating_sub(1) / 2 * levels * levels <= PAIR_BUDGET;
+    let refine = |offset: f64| {
+        let mut level: Vec<usize> = (0..m)
+            .map(|i| {
+                let theta = phases.get(i).copied().unwrap_or(0.0) + offset;
+                (theta / step).round().rem_euclid(levels as f64) as usize % levels
+            })
+            .collect();
+        grid.single_sweeps(&mut level);
+        while pairs && grid.best_pair(&mut level) {
+            grid.single_sweeps(&mut level);
+        }
+        (grid.ratio(grid.sums(&level)), level)
+    };
+    let (ratio, level) = (0..ROTATIONS)
+        .map(|r| refine(step * r as f64 / ROTATIONS as f64))
+        .fold((f64::NEG_INFINITY, Vec::new()), |a, b| {
+            if b.0 > a.0 { b } else { a }
+        });
+    PhaseOutcome {
+        phases: level.iter().map(|&l| l as f64 * step).collect(),
+        ratio,
+        iterations: 0,
+    }
+}
+
+/// The backend's phase kernel on `tasks`, then, with b-bit phase shifters, [`quantize`] of
+/// each result (on the host, in f64, whatever the backend).
+pub fn solve_tasks(
+    kernels: &dyn Kernels,
+    links: &Links,
+    tasks: &[PhaseTask],
+    settings: &PhaseSettings,
+) -> Result<Vec<PhaseOutcome>> {
+    let out = kernels.phase_mm(links, tasks, settings)?;
+    let Some(bits) = links.phase_bits.filter(|_| links.elements() > 0) else {
+        return Ok(out);
+    };
+    Ok(tasks
+        .par_iter()
+        .zip(out.into_par_iter())
+        .map(|(task, o)| PhaseOutcome {
+            iterations: o.iterations,
+            ..quantize(links, task, &o.phases, bits)
+        })
+        .collect())
+}
 
 /// Optimizes the phases of every slot for `devices[n]` at `positions[n]`, starting from
 /// `init[n]` (empty: co-phasing).
@@ -25,7 +241,7 @@ pub fn optimize(
             init: theta.clone(),
         })
         .collect();
-    kernels.phase_mm(links, &tasks, settings)
+    solve_tasks(kernels, links, &tasks, settings)
 }
 
 /// [`optimize`] twice, from `init` and from co-phasing, keeping per slot the better: after
@@ -87,7 +303,7 @@ pub fn optimize_all_devices(
     let tasks: Vec<PhaseTask> = (0..k)
         .flat_map(|dev| device_tasks(positions, &vec![dev; n], current, current_phases))
         .collect();
-    let mut out = kernels.phase_mm(links, &tasks, settings)?.into_iter();
+    let mut out = solve_tasks(kernels, links, &tasks, settings)?.into_iter();
     Ok((0..k).map(|_| out.by_ref().take(n).collect()).collect())
 }
 
@@ -105,8 +321,7 @@ pub fn all_device_ratios(
     (0..links.devices.len())
         .map(|dev| {
             let tasks = device_tasks(positions, &vec![dev; n], current, current_phases);
-            Ok(kernels
-                .phase_mm(links, &tasks, settings)?
+            Ok(solve_tasks(kernels, links, &tasks, settings)?
                 .into_iter()
                 .map(|o| o.ratio)
                 .collect())
@@ -126,9 +341,54 @@ pub fn chosen_device_phases(
     settings: &PhaseSettings,
 ) -> Result<Vec<Vec<f64>>> {
     let tasks = device_tasks(positions, chosen, current, current_phases);
-    Ok(kernels
-        .phase_mm(links, &tasks, settings)?
+    Ok(solve_tasks(kernels, links, &tasks, settings)?
         .into_iter()
         .map(|o| o.phases)
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn best_level_equals_a_scan_of_every_level() {
+        // The closed-form neighbour of the stationary points against all 2^b levels, on
+        // random sums and cascades over six decades, b = 1..8. Planted bug (only the lower
+        // neighbour of each stationary point): fails.
+        let mut rng = rand::rngs::StdRng::seed_from_u64(4);
+        let scenario = crate::Scenario::preset("paper-b").unwrap();
+        let links = Links::new(&scenario);
+        let mut c = |scale: f64| {
+            Complex64::from_polar(
+                scale * 10f64.powf(rng.gen_range(-3.0..3.0)),
+                rng.gen_range(0.0..std::f64::consts::TAU),
+            )
+        };
+        for bits in 1..=8u32 {
+            let levels = 1usize << bits;
+            let step = std::f64::consts::TAU / levels as f64;
+            for _ in 0..500 {
+                let m = 3;
+                let grid = Grid {
+                    links: &links,
+                    x_k: (0..m).map(|_| c(1e-6)).collect(),
+                    x_j: (0..m).map(|_| c(1e-6)).collect(),
+                    c_k: c(1e-6),
+                    c_j: c(1e-6),
+                    unit: (0..levels)
+                        .map(|l| Complex64::from_polar(1.0, l as f64 * step))
+                        .collect(),
+                };
+                let level: Vec<usize> = (0..m).map(|i| (i * 7 + bits as usize) % levels).collect();
+                let s = grid.sums(&level);
+                let ours = grid.best_level(s, &level, 1);
+                let value = |l: usize| grid.ratio(grid.with(s, &level, 1, l));
+                let best = (0..levels).map(value).fold(f64::NEG_INFINITY, f64::max);
+                // Ties and rounding: the chosen level's SINR equals the best to 1e-12.
+                assert!(value(ours) >= best * (1.0 - 1e-12), "b = {bits}");
+            }
+        }
+    }
 }
