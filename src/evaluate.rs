@@ -120,3 +120,93 @@ pub fn evaluate(scenario: &Scenario, design: Design, baseline: Baseline) -> Resu
         wall_time_s: started.elapsed().as_secs_f64(),
     })
 }
+
+/// The spread of a design's EE when the jammer is not where the design assumed
+/// (`irs-uav evaluate --jammer-error-m`).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct JammerErrorReport {
+    /// The radius R of the disc the true jammer is drawn from, in m.
+    pub radius_m: f64,
+    /// How many positions were drawn.
+    pub samples: usize,
+    /// The seed of the draw.
+    pub seed: u64,
+    /// EE with the jammer where the design assumed it, in bit/J.
+    pub nominal_bits_per_j: f64,
+    /// Mean EE over the samples, in bit/J.
+    pub mean_bits_per_j: f64,
+    /// 5th percentile (nearest rank) of the samples' EE, in bit/J.
+    pub p5_bits_per_j: f64,
+    /// Smallest EE drawn, in bit/J.
+    pub min_bits_per_j: f64,
+    /// Largest EE drawn, in bit/J.
+    pub max_bits_per_j: f64,
+    /// Each sample: the jammer position drawn (m) and the design's EE there (bit/J).
+    pub draws: Vec<([f64; 3], f64)>,
+}
+
+/// Evaluates `design` (fixed: trajectory, schedule, powers, phases) with the true jammer
+/// drawn `samples` times uniformly from the horizontal disc of radius `radius_m` around its
+/// assumed position (at its assumed height, z = 0 in the presets), seeded by `seed`; each
+/// draw is scored exactly. A draw whose scenario is invalid (a jammer on the IRS, or at the
+/// flight height) is an error that names it.
+pub fn jammer_error(
+    scenario: &Scenario,
+    design: &Design,
+    radius_m: f64,
+    samples: usize,
+    seed: u64,
+) -> Result<JammerErrorReport> {
+    use rand::{Rng, SeedableRng};
+    use rayon::prelude::*;
+    scenario.validate()?;
+    feasibility::check(scenario, design)?;
+    if !(radius_m.is_finite() && radius_m >= 0.0) || samples == 0 {
+        return Err(Error::InvalidParameter {
+            name: "--jammer-error-m / --samples".into(),
+            value: format!("{radius_m} m, {samples} samples"),
+            allowed: "a finite radius >= 0 m and at least one sample".into(),
+        });
+    }
+    let nominal = exact_metrics(scenario, &Links::new(scenario), design)?;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let centre = scenario.jammer_position;
+    // Uniform on the disc: radius R √u, angle 2π v.
+    let positions: Vec<[f64; 3]> = (0..samples)
+        .map(|_| {
+            let r = radius_m * rng.gen_range(0.0f64..1.0).sqrt();
+            let a = rng.gen_range(0.0..std::f64::consts::TAU);
+            [centre[0] + r * a.cos(), centre[1] + r * a.sin(), centre[2]]
+        })
+        .collect();
+    let draws: Vec<([f64; 3], f64)> = positions
+        .into_par_iter()
+        .map(|p| {
+            let moved = Scenario {
+                jammer_position: p,
+                ..scenario.clone()
+            };
+            moved.validate().map_err(|e| Error::InvalidParameter {
+                name: "--jammer-error-m".into(),
+                value: format!("a jammer drawn at {p:?}"),
+                allowed: format!("jammer positions the scenario allows ({e})"),
+            })?;
+            let m = exact_metrics(&moved, &Links::new(&moved), design)?;
+            Ok((p, m.energy_efficiency_bits_per_j))
+        })
+        .collect::<Result<_>>()?;
+    let mut ee: Vec<f64> = draws.iter().map(|d| d.1).collect();
+    ee.sort_by(f64::total_cmp);
+    let rank = ((0.05 * samples as f64).ceil() as usize).clamp(1, samples) - 1;
+    Ok(JammerErrorReport {
+        radius_m,
+        samples,
+        seed,
+        nominal_bits_per_j: nominal.energy_efficiency_bits_per_j,
+        mean_bits_per_j: ee.iter().sum::<f64>() / samples as f64,
+        p5_bits_per_j: ee[rank],
+        min_bits_per_j: ee[0],
+        max_bits_per_j: ee[samples - 1],
+        draws,
+    })
+}

@@ -97,6 +97,17 @@ struct EvaluateArgs {
     /// Do not draw trajectory.png/svg and slots.png/svg.
     #[arg(long)]
     no_plots: bool,
+    /// Also score the design with the true jammer drawn uniformly within this many metres of
+    /// its assumed position (horizontally): prints the EE's mean, 5th percentile and minimum
+    /// and writes DIR/jammer_error.csv (one row per draw) and DIR/jammer_error.json.
+    #[arg(long, value_name = "R")]
+    jammer_error_m: Option<f64>,
+    /// Draws of the jammer position for --jammer-error-m.
+    #[arg(long, default_value_t = 1000)]
+    samples: usize,
+    /// Seed of the draws.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
 }
 
 #[derive(Args)]
@@ -549,6 +560,42 @@ fn run_evaluate(args: &EvaluateArgs) -> irs_uav::Result<ExitCode> {
         args.scenario.as_deref().unwrap_or("its own scenario")
     );
     print_summary(&with_sets(name, &args.set), &scenario, &solution, &written);
+    if let Some(radius) = args.jammer_error_m {
+        let report = irs_uav::evaluate::jammer_error(
+            &scenario,
+            &solution.design,
+            radius,
+            args.samples,
+            args.seed,
+        )?;
+        let csv: String =
+            std::iter::once("jammer_x_m,jammer_y_m,jammer_z_m,ee_bits_per_j\n".into())
+                .chain(
+                    report
+                        .draws
+                        .iter()
+                        .map(|(p, ee)| format!("{},{},{},{ee}\n", p[0], p[1], p[2])),
+                )
+                .collect();
+        let csv_path = args.out.join("jammer_error.csv");
+        let json_path = args.out.join("jammer_error.json");
+        irs_uav::output::write_atomic(&csv_path, &csv)?;
+        let json = serde_json::to_string_pretty(&report).expect("the report serializes");
+        irs_uav::output::write_atomic(&json_path, &json)?;
+        let kbit = |v: f64| v / 1e3;
+        println!(
+            "jammer error       R = {radius} m, {} draws (seed {}): EE mean {:.4}, 5th percentile {:.4}, min {:.4}, max {:.4} kbit/J (nominal {:.4})",
+            report.samples,
+            report.seed,
+            kbit(report.mean_bits_per_j),
+            kbit(report.p5_bits_per_j),
+            kbit(report.min_bits_per_j),
+            kbit(report.max_bits_per_j),
+            kbit(report.nominal_bits_per_j)
+        );
+        println!("                   {}", csv_path.display());
+        println!("                   {}", json_path.display());
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -500,3 +500,59 @@ fn check_reports_moves_and_honours_fail_above() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// `evaluate --jammer-error-m` prints the distribution and writes one CSV row per draw and
+/// the JSON report; a negative radius is refused with exit 2.
+#[test]
+fn evaluate_reports_the_jammer_error_distribution() {
+    let design = solved_design("jammer-error-solve", "paper-a");
+    let dir = temp_dir("jammer-error");
+    let out = irs_uav()
+        .args([
+            "evaluate",
+            "--no-plots",
+            "--jammer-error-m",
+            "2",
+            "--samples",
+            "25",
+        ])
+        .args(["--seed", "4", "--design"])
+        .arg(&design)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("R = 2 m, 25 draws (seed 4)"), "{stdout}");
+    let csv = std::fs::read_to_string(dir.join("jammer_error.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 26, "header and one row per draw");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("jammer_error.json")).unwrap())
+            .unwrap();
+    for key in [
+        "mean_bits_per_j",
+        "p5_bits_per_j",
+        "min_bits_per_j",
+        "nominal_bits_per_j",
+    ] {
+        assert!(json[key].as_f64().unwrap() > 0.0, "{key}");
+    }
+    let out = irs_uav()
+        .args(["evaluate", "--no-plots", "--jammer-error-m=-1", "--design"])
+        .arg(&design)
+        .arg("--out")
+        .arg(temp_dir("jammer-error-bad"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

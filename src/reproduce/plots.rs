@@ -497,3 +497,45 @@ pub fn phase_bits(res: &[PointResult], stem: &Path) -> Result<()> {
         SeriesLabelPosition::MiddleRight
     ))
 }
+
+/// One curve of [`curves`]: its legend name, the setup whose colour it takes, and whether it
+/// is dashed (a reference or a secondary statistic).
+#[derive(Clone, Debug)]
+pub struct Curve {
+    /// Legend text.
+    pub name: String,
+    /// `'a'` or `'b'`: the colour of that setup's IRS curves.
+    pub setup: char,
+    /// Drawn dashed, without markers.
+    pub dashed: bool,
+    /// The (x, y) points, in x order.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// A titled single-panel line figure of `curves`, written to `stem`.png and `stem`.svg: for
+/// studies beyond the paper's sweeps (the examples use it).
+pub fn curves(
+    stem: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    curves: &[Curve],
+) -> Result<()> {
+    let series: Vec<Series> = curves
+        .iter()
+        .map(|c| Series {
+            name: c.name.clone(),
+            color: style(c.setup, true).0,
+            points: c.points.clone(),
+            dashed: c.dashed,
+        })
+        .collect();
+    render_both!(stem, SIZE, |root| line_chart(
+        &root,
+        title,
+        x_label,
+        y_label,
+        &series,
+        SeriesLabelPosition::UpperRight
+    ))
+}

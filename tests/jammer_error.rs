@@ -1,0 +1,91 @@
+//! A design scored with the jammer away from where it was designed for
+//! (`irs-uav evaluate --jammer-error-m`): the draws, their scores and the statistics.
+
+use irs_uav::backend::cpu::CpuKernels;
+use irs_uav::evaluate::{evaluate, jammer_error};
+use irs_uav::{Scenario, SolveOptions, solve};
+
+fn solved(preset: &str) -> (Scenario, irs_uav::Design) {
+    let scenario = Scenario::preset(preset).unwrap();
+    let solution = solve(&scenario, &CpuKernels, &SolveOptions::default()).unwrap();
+    (scenario, solution.design)
+}
+
+#[test]
+fn zero_radius_gives_the_nominal_ee() {
+    let (scenario, design) = solved("paper-a");
+    let report = jammer_error(&scenario, &design, 0.0, 20, 3).unwrap();
+    for v in [
+        report.mean_bits_per_j,
+        report.p5_bits_per_j,
+        report.min_bits_per_j,
+        report.max_bits_per_j,
+    ] {
+        // The same f64 evaluation, summed over identical draws: equal to rounding.
+        assert!((v - report.nominal_bits_per_j).abs() <= 1e-12 * v);
+    }
+}
+
+#[test]
+fn each_draw_lies_in_the_disc_and_scores_as_evaluate_does() {
+    // Independent recomputation: the scenario with the drawn jammer, through the same
+    // validation and exact evaluation a user gets from `evaluate --set jammer_position=…`.
+    for preset in irs_uav::scenario::PRESETS {
+        let (scenario, design) = solved(preset);
+        let radius = 5.0;
+        let report = jammer_error(&scenario, &design, radius, 30, 7).unwrap();
+        let centre = scenario.jammer_position;
+        for (p, ee) in &report.draws {
+            assert!(irs_uav::scenario::distance(p, &centre) <= radius * (1.0 + 1e-12));
+            assert_eq!(p[2], centre[2], "the draw stays at the jammer's height");
+            let moved = Scenario {
+                jammer_position: *p,
+                ..scenario.clone()
+            };
+            let again = evaluate(&moved, design.clone(), irs_uav::Baseline::None).unwrap();
+            assert_eq!(again.metrics.energy_efficiency_bits_per_j, *ee);
+        }
+        let mut sorted: Vec<f64> = report.draws.iter().map(|d| d.1).collect();
+        sorted.sort_by(f64::total_cmp);
+        // Nearest rank: the ⌈0.05 · 30⌉ = 2nd smallest.
+        assert_eq!(report.p5_bits_per_j, sorted[1]);
+        assert_eq!(report.min_bits_per_j, sorted[0]);
+        assert_eq!(report.max_bits_per_j, sorted[29]);
+        assert!(report.min_bits_per_j <= report.mean_bits_per_j);
+        assert!(report.mean_bits_per_j <= report.max_bits_per_j);
+    }
+}
+
+#[test]
+fn draws_are_uniform_on_the_disc_and_seeded() {
+    // Uniform on a disc of radius R: E[r] = 2R/3 and P(r ≤ R/2) = 1/4. With 4 000 draws the
+    // standard errors are 0.004 R and 0.007; the test allows about four of them.
+    let (scenario, design) = solved("paper-a");
+    let radius = 10.0;
+    let report = jammer_error(&scenario, &design, radius, 4000, 11).unwrap();
+    let r: Vec<f64> = report
+        .draws
+        .iter()
+        .map(|(p, _)| irs_uav::scenario::distance(p, &scenario.jammer_position))
+        .collect();
+    let mean = r.iter().sum::<f64>() / r.len() as f64;
+    assert!(
+        (mean - 2.0 * radius / 3.0).abs() < 0.015 * radius,
+        "mean r {mean}"
+    );
+    let inner = r.iter().filter(|&&x| x <= radius / 2.0).count() as f64 / r.len() as f64;
+    assert!((inner - 0.25).abs() < 0.03, "share within R/2: {inner}");
+    let again = jammer_error(&scenario, &design, radius, 4000, 11).unwrap();
+    assert_eq!(report.draws, again.draws);
+    let other = jammer_error(&scenario, &design, radius, 4000, 12).unwrap();
+    assert_ne!(report.draws, other.draws);
+}
+
+#[test]
+fn bad_radius_or_no_samples_is_invalid_input() {
+    let (scenario, design) = solved("paper-b");
+    for (r, n) in [(-1.0, 10), (f64::NAN, 10), (1.0, 0)] {
+        let err = jammer_error(&scenario, &design, r, n, 1).unwrap_err();
+        assert!(err.is_invalid_input(), "{err}");
+    }
+}
