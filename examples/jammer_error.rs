@@ -10,7 +10,7 @@ use std::path::PathBuf;
 
 use irs_uav::backend::cpu::CpuKernels;
 use irs_uav::evaluate::jammer_error;
-use irs_uav::reproduce::plots::{Curve, curves};
+use irs_uav::reproduce::plots::{Curve, Legend, curves};
 use irs_uav::{Scenario, SolveOptions, solve};
 
 const RADII_M: [f64; 12] = [
@@ -72,12 +72,13 @@ fn main() -> irs_uav::Result<()> {
         path: out.join("jammer_error.csv").display().to_string(),
         source,
     })?;
+    let title =
+        format!("EE when the jammer is up to R from its assumed position ({samples} draws)");
     curves(
         &out.join("jammer_error"),
-        &format!("EE when the jammer is up to R from its assumed position ({samples} draws)"),
-        "jammer position error R (m)",
-        "EE (kbit/J)",
+        [&title, "jammer position error R (m)", "EE (kbit/J)"],
         &figure,
+        Legend::UpperRight,
     )?;
     println!("wrote {}", out.join("jammer_error.png").display());
     Ok(())

@@ -119,6 +119,16 @@ impl Base<'_> {
         self.scenario.slots() as f64 * self.scenario.avg_power_w()
     }
 
+    /// Each device's demand in log2 units.
+    fn demands(&self) -> Vec<f64> {
+        let scale = self.slot_scale();
+        self.scenario
+            .demands_bits()
+            .iter()
+            .map(|d| d / scale)
+            .collect()
+    }
+
     /// Scores `design` exactly as a move of `kind`.
     fn score(&self, kind: MoveKind, what: String, design: &Design, tried: usize) -> Result<Move> {
         feasibility::check(self.scenario, design)?;
@@ -323,6 +333,7 @@ fn schedule_moves(base: &Base, candidates: &CandidatePhases) -> Result<Vec<Move>
         &ratios,
         base.budget(),
         base.scenario.max_power_w(),
+        &base.demands(),
     );
     // Slot `slot` handed to device `to`, with its phases and ratio.
     let hand = |schedule: &mut Vec<usize>,
@@ -403,7 +414,7 @@ fn waypoint_move(base: &Base, kernels: &dyn Kernels, settings: &CheckSettings) -
             Some(&settings.phase),
         )?;
         tried += moves.len();
-        for m in moves {
+        for m in moves.into_iter().filter(|m| local.meets_demand(m)) {
             let ee = local.energy_efficiency(&m);
             if ee > base.ee && best.as_ref().is_none_or(|(b, _)| ee > *b) {
                 best = Some((ee, m));

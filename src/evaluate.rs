@@ -81,12 +81,13 @@ pub fn read_design(path: &Path) -> Result<DesignFile> {
 }
 
 /// EE, throughput and energy of `design` on the exact f64 model (the CPU channel-gain
-/// kernel), checked finite: what every reported figure comes from, whatever backend
-/// produced the design.
+/// kernel), checked finite and, with `min_throughput_bits`, checked to meet every demand:
+/// what every reported figure comes from, whatever backend produced the design.
 pub fn exact_metrics(scenario: &Scenario, links: &Links, design: &Design) -> Result<Metrics> {
     let gains = channel_gain::channel_gains(links, &design.trajectory[1..], &design.irs_phases_rad);
     let eval = metrics::evaluate(scenario, links, design, &gains);
     feasibility::check_metrics(&eval.metrics)?;
+    feasibility::check_demands(scenario, design, &eval.slot_bits)?;
     Ok(eval.metrics)
 }
 
@@ -101,7 +102,14 @@ pub fn evaluate(scenario: &Scenario, design: Design, baseline: Baseline) -> Resu
         value: "the given design".into(),
         allowed: format!("a design feasible for this scenario ({e})"),
     })?;
-    let m = exact_metrics(scenario, &Links::new(scenario), &design)?;
+    let m = exact_metrics(scenario, &Links::new(scenario), &design).map_err(|e| match e {
+        Error::Infeasible { what } => Error::InvalidParameter {
+            name: "--design".into(),
+            value: "the given design".into(),
+            allowed: format!("a design that meets the scenario's demands ({what})"),
+        },
+        e => e,
+    })?;
     Ok(Solution {
         scenario: scenario.clone(),
         history: vec![IterationRecord {

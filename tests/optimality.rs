@@ -146,7 +146,7 @@ fn no_single_move_or_swap_improves_an_improved_schedule() {
                 assert!(throughput(&s, &ratios, budget, p_max) <= ours + tol);
             }
         }
-        let moves = schedule::best_moves(&sched, &ratios, budget, p_max);
+        let moves = schedule::best_moves(&sched, &ratios, budget, p_max, &[]);
         assert_eq!(moves, schedule::BestMoves::default());
     }
 }
@@ -157,7 +157,7 @@ fn best_moves_finds_the_planted_improvement() {
     // is the best reassignment; swapping it with a slot device 1 is worse in is the best swap.
     let ratios = vec![vec![10.0, 10.0, 1.0], vec![1.0, 1.0, 1000.0]];
     let sched = vec![0, 1, 0];
-    let moves = schedule::best_moves(&sched, &ratios, 3.0 * 0.398, 0.398);
+    let moves = schedule::best_moves(&sched, &ratios, 3.0 * 0.398, 0.398, &[]);
     let (gain, slot, to) = moves.reassignment.expect("an improving reassignment");
     assert_eq!((slot, to), (2, 1));
     let direct = throughput(&[0, 1, 1], &ratios, 3.0 * 0.398, 0.398)

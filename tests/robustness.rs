@@ -376,7 +376,8 @@ fn override_item() -> impl Strategy<Value = String> {
             let r = &RULES[i];
             number(r.min, r.max).prop_map(move |v| {
                 let text = match r.field {
-                    irs_uav::scenario::rules::Field::Number(_) => toml_number(v),
+                    irs_uav::scenario::rules::Field::Number(_)
+                    | irs_uav::scenario::rules::Field::OptionalNumbers(_) => toml_number(v),
                     irs_uav::scenario::rules::Field::Count(_)
                     | irs_uav::scenario::rules::Field::OptionalCount(_) => {
                         format!("{}", v.round() as i64)

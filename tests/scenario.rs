@@ -226,6 +226,7 @@ fn every_rule_admits_its_bounds_and_refuses_beyond() {
         let value = |v: f64| match rule.field {
             Field::Number(_) => format!("{v:e}"),
             Field::Count(_) | Field::OptionalCount(_) => format!("{}", v as i64),
+            Field::OptionalNumbers(_) => format!("{v:e}"),
             // Only x moves, so the altitude and distance relations still hold.
             Field::Point(get) => {
                 let p = get(&base);

@@ -164,3 +164,23 @@ fn check_phase_grid(s: &Scenario, d: &Design) -> Result<()> {
     }
     Ok(())
 }
+
+/// With `min_throughput_bits`, every device collects at least its demand (to a relative
+/// 1e-9): `slot_bits[n]` are the bits of slot n, served by `design.schedule[n]`.
+pub fn check_demands(s: &Scenario, d: &Design, slot_bits: &[f64]) -> Result<()> {
+    if s.min_throughput_bits.is_none() {
+        return Ok(());
+    }
+    let mut bits = vec![0.0; s.devices()];
+    for (n, &k) in d.schedule.iter().enumerate() {
+        bits[k] += slot_bits[n];
+    }
+    for (k, (&got, need)) in bits.iter().zip(s.demands_bits()).enumerate() {
+        if got < need * (1.0 - 1e-9) {
+            return Err(infeasible(format!(
+                "device {k} collects {got} bits, below its min_throughput_bits {need}"
+            )));
+        }
+    }
+    Ok(())
+}

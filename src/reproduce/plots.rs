@@ -512,15 +512,23 @@ pub struct Curve {
     pub points: Vec<(f64, f64)>,
 }
 
-/// A titled single-panel line figure of `curves`, written to `stem`.png and `stem`.svg: for
-/// studies beyond the paper's sweeps (the examples use it).
-pub fn curves(
-    stem: &Path,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    curves: &[Curve],
-) -> Result<()> {
+/// Where [`curves`] puts its legend: a corner the curves leave free.
+#[derive(Clone, Copy, Debug)]
+pub enum Legend {
+    /// Upper right.
+    UpperRight,
+    /// Lower left.
+    LowerLeft,
+}
+
+/// A titled single-panel line figure of `curves` (`labels`: title, x axis, y axis), written
+/// to `stem`.png and `stem`.svg: for studies beyond the paper's sweeps (the examples use it).
+pub fn curves(stem: &Path, labels: [&str; 3], curves: &[Curve], legend: Legend) -> Result<()> {
+    let [title, x_label, y_label] = labels;
+    let legend = match legend {
+        Legend::UpperRight => SeriesLabelPosition::UpperRight,
+        Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
+    };
     let series: Vec<Series> = curves
         .iter()
         .map(|c| Series {
@@ -536,6 +544,6 @@ pub fn curves(
         x_label,
         y_label,
         &series,
-        SeriesLabelPosition::UpperRight
+        legend.clone()
     ))
 }

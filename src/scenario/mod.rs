@@ -101,8 +101,22 @@ pub struct Scenario {
     pub jammer_position: [f64; 3],
     /// Jammer transmit power p_J, dBm.
     pub jammer_power_dbm: f64,
+    /// Bits each device must deliver over the flight: one value for every device, or one
+    /// per device; absent: no demand.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_throughput_bits: Option<Demand>,
     /// Rotary-wing propulsion constants.
     pub propulsion: Propulsion,
+}
+
+/// A minimum throughput per device (`min_throughput_bits`), in bits over the flight.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Demand {
+    /// The same demand for every device.
+    Each(f64),
+    /// One demand per device, in device order.
+    PerDevice(Vec<f64>),
 }
 
 /// The model of every link between an IRS element and a node (docs/model.md, "Near field").
@@ -183,6 +197,7 @@ impl Scenario {
                 Setup::LocalJammer => [210.0, 100.0, 0.0],
             },
             jammer_power_dbm: 30.0,
+            min_throughput_bits: None,
             propulsion: Propulsion::default(),
         }
     }
@@ -251,6 +266,16 @@ impl Scenario {
             .map_err(|e: toml::de::Error| Error::Parse(e.to_string()))
     }
 
+    /// Each device's demand in bits (0 where there is none).
+    pub fn demands_bits(&self) -> Vec<f64> {
+        let k = self.devices();
+        match &self.min_throughput_bits {
+            None => vec![0.0; k],
+            Some(Demand::Each(d)) => vec![*d; k],
+            Some(Demand::PerDevice(d)) => d.clone(),
+        }
+    }
+
     /// Number of slots N = T / Δt (validated to be an integer).
     pub fn slots(&self) -> usize {
         (self.flight_time_s / self.slot_s).round() as usize
@@ -313,7 +338,7 @@ impl Scenario {
 }
 
 /// Keys a scenario may leave out (absent from its TOML until set).
-const OPTIONAL_KEYS: &[&str] = &["irs_phase_bits"];
+const OPTIONAL_KEYS: &[&str] = &["irs_phase_bits", "min_throughput_bits"];
 
 /// Splits `key=value` and parses the value as one TOML value; anything after it (another
 /// line, another key) is an error rather than silently dropped.

@@ -38,6 +38,8 @@ pub enum Field {
     Count(fn(&Scenario) -> u32),
     /// An integer field that may be absent (checked only when present).
     OptionalCount(fn(&Scenario) -> Option<u32>),
+    /// Numbers that may be absent, one value or a list (names `key[i]` in a list).
+    OptionalNumbers(fn(&Scenario) -> Option<Vec<f64>>),
 }
 
 /// The range of one scenario field.
@@ -245,6 +247,18 @@ pub const RULES: &[Rule] = &[
         Field::Number(|s| s.jammer_power_dbm)
     ),
     rule!(
+        "min_throughput_bits",
+        "bit",
+        0.0,
+        1e27,
+        "bits each device must deliver over the flight: one value for all, or one per device (absent: none)",
+        Field::OptionalNumbers(|s| match &s.min_throughput_bits {
+            None => None,
+            Some(super::Demand::Each(d)) => Some(vec![*d]),
+            Some(super::Demand::PerDevice(d)) => Some(d.clone()),
+        })
+    ),
+    rule!(
         "propulsion.blade_profile_w",
         "W",
         1e-3,
@@ -333,6 +347,7 @@ impl Rule {
             Field::Point(_) | Field::Points(_) => "each coordinate",
             Field::Count(_) => "an integer",
             Field::OptionalCount(_) => "absent, or an integer",
+            Field::OptionalNumbers(_) => "absent, a number, or one number per device, each",
             Field::Number(_) => "a number",
         };
         format!(
@@ -377,6 +392,11 @@ impl Rule {
                 Some(v) => self.check_number(self.key, v as f64),
                 None => Ok(()),
             },
+            Field::OptionalNumbers(get) => get(s)
+                .unwrap_or_default()
+                .iter()
+                .enumerate()
+                .try_for_each(|(i, &v)| self.check_number(&format!("{}[{i}]", self.key), v)),
             Field::Point(get) => self.check_point(self.key, &get(s)),
             Field::Points(get) => get(s)
                 .iter()
@@ -449,6 +469,7 @@ pub fn validate(s: &Scenario) -> Result<()> {
         rule.check(s)?;
     }
     check_sizes(s)?;
+    check_demands(s)?;
     check_powers(s)?;
     check_flight(s)?;
     check_distances(s)
@@ -502,6 +523,19 @@ fn check_sizes(s: &Scenario) -> Result<()> {
             "(K + 1) * M (devices and jammer times IRS elements)",
             format!("{} * {m}", k + 1),
             format!("<= 2^28 = {MAX_RESPONSE_VALUES} response entries"),
+        ));
+    }
+    Ok(())
+}
+
+fn check_demands(s: &Scenario) -> Result<()> {
+    if let Some(super::Demand::PerDevice(d)) = &s.min_throughput_bits
+        && d.len() != s.devices()
+    {
+        return Err(Error::invalid(
+            "min_throughput_bits",
+            format!("{} values", d.len()),
+            format!("one value, or one per device ({})", s.devices()),
         ));
     }
     Ok(())

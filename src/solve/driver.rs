@@ -182,12 +182,13 @@ impl State<'_> {
         self.eval.metrics.energy_efficiency_bits_per_j
     }
 
-    /// Keeps `design` if its EE is not below the current one.
+    /// Keeps `design` if its EE is not below the current one and it meets every demand.
     fn offer(&mut self, design: Design) -> Result<bool> {
         let (eval, gains) = self.evaluate(&design)?;
         // A non-finite EE (NaN compares false anyway) is never kept.
         let ee = eval.metrics.energy_efficiency_bits_per_j;
-        if ee.is_finite() && ee >= self.ee() {
+        let meets = feasibility::check_demands(self.scenario, &design, &eval.slot_bits).is_ok();
+        if ee.is_finite() && ee >= self.ee() && meets {
             (self.design, self.eval, self.gains) = (design, eval, gains);
             Ok(true)
         } else {
@@ -334,19 +335,49 @@ impl State<'_> {
         // to a local optimum of the joint block; the current schedule, improved the same
         // way, competes with it.
         let p_max = self.scenario.max_power_w();
-        let mut schedule = schedule::best_device(&rates);
-        let best = schedule::improve(&mut schedule, &ratios, budget, p_max);
-        let mut starts = vec![schedule::dual_bound(&ratios, budget, p_max, DUAL_ROUNDS).schedule];
+        let scale = self.scenario.slot_s * self.scenario.bandwidth_hz;
+        let demands: Vec<f64> = self
+            .scenario
+            .demands_bits()
+            .iter()
+            .map(|d| d / scale)
+            .collect();
+        let mut starts = vec![
+            schedule::best_device(&rates),
+            schedule::dual_bound(&ratios, budget, p_max, DUAL_ROUNDS).schedule,
+        ];
         if self.design.schedule.iter().all(|&k| k < ratios.len()) {
             starts.push(self.design.schedule.clone());
         }
-        let mut best = best;
+        let mut best: Option<(Vec<usize>, f64)> = None;
+        let mut short: Option<schedule::Shortfall> = None;
         for mut start in starts {
-            let value = schedule::improve(&mut start, &ratios, budget, p_max);
-            if value > best {
-                (schedule, best) = (start, value);
+            match schedule::improve_with_demands(&mut start, &ratios, budget, p_max, &demands) {
+                Ok(value) if best.as_ref().is_none_or(|b| value > b.1) => {
+                    best = Some((start, value));
+                }
+                Ok(_) => {}
+                Err(s) => short = Some(s),
             }
         }
+        let Some((schedule, _)) = best else {
+            if self.design.schedule.iter().all(|&k| k < ratios.len()) {
+                return Ok(false); // keep the current design, which meets every demand
+            }
+            let s = short.expect("a start failed");
+            let alone = schedule::alone_bits(&ratios, s.device, budget, p_max) * scale;
+            return Err(Error::InvalidParameter {
+                name: format!("min_throughput_bits (device {})", s.device),
+                value: format!("{:e} bits", s.needs * scale),
+                allowed: format!(
+                    "a demand the straight line can meet: device {} collects at most {alone:.4e} \
+                     bits there even with every slot, and {:.4e} bits in the best schedule \
+                     found that meets the other demands",
+                    s.device,
+                    s.has * scale
+                ),
+            });
+        };
         let served: Vec<f64> = schedule
             .iter()
             .enumerate()

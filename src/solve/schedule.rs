@@ -102,6 +102,13 @@ fn device_value(ratios: &[f64], slots: &[usize], budget: f64, max_power: f64) ->
     (bits, price)
 }
 
+/// What device `k` would collect with every slot (its budget water-filled over all of them),
+/// in log2 units: no schedule gives it more.
+pub fn alone_bits(ratios: &[Vec<f64>], k: usize, budget: f64, max_power: f64) -> f64 {
+    let all: Vec<usize> = (0..ratios[k].len()).collect();
+    device_value(&ratios[k], &all, budget, max_power).0
+}
+
 /// φ(λ) = max_{0 ≤ p ≤ p_max} log2(1 + p r) − λ p, and the power that attains it.
 pub fn priced_slot(ratio: f64, price: f64, max_power: f64) -> (f64, f64) {
     if ratio <= 0.0 {
@@ -121,18 +128,27 @@ struct Block<'a> {
     ratios: &'a [Vec<f64>],
     budget: f64,
     max_power: f64,
+    /// Each device's demand in log2 units (empty: none).
+    demands: &'a [f64],
     slots: Vec<Vec<usize>>,
     bits: Vec<f64>,
     phi: Vec<Vec<f64>>,
 }
 
 impl<'a> Block<'a> {
-    fn new(schedule: &[usize], ratios: &'a [Vec<f64>], budget: f64, max_power: f64) -> Self {
+    fn new(
+        schedule: &[usize],
+        ratios: &'a [Vec<f64>],
+        budget: f64,
+        max_power: f64,
+        demands: &'a [f64],
+    ) -> Self {
         let k = ratios.len();
         let mut block = Block {
             ratios,
             budget,
             max_power,
+            demands,
             slots: vec![Vec::new(); k],
             bits: vec![0.0; k],
             phi: vec![Vec::new(); k],
@@ -171,6 +187,57 @@ impl<'a> Block<'a> {
         self.bits.iter().sum()
     }
 
+    /// Whether device `d` meets its demand with `bits` (to a relative 1e-12).
+    fn meets(&self, d: usize, bits: f64) -> bool {
+        self.demands
+            .get(d)
+            .is_none_or(|&need| bits >= need * (1.0 - 1e-12))
+    }
+
+    /// The device furthest below its demand, with what it has and needs.
+    fn shortfall(&self) -> Option<(usize, f64, f64)> {
+        (0..self.bits.len())
+            .filter(|&d| !self.meets(d, self.bits[d]))
+            .map(|d| (d, self.bits[d], self.demands[d]))
+            .max_by(|a, b| (a.2 - a.1).total_cmp(&(b.2 - b.1)))
+    }
+
+    /// How far device `d` is below its demand with `bits` (0 if it meets it).
+    fn deficit(&self, d: usize, bits: f64) -> f64 {
+        self.demands
+            .get(d)
+            .map_or(0.0, |&need| (need - bits).max(0.0))
+    }
+
+    /// One sweep of the repair: each slot moves to the device where that lowers the total
+    /// deficit Σ_k max(D_k − V_k, 0) most (moves between two short devices included).
+    /// Returns whether a slot moved.
+    fn repair_sweep(&mut self, schedule: &mut [usize]) -> bool {
+        let mut moved = false;
+        for i in 0..schedule.len() {
+            let from = schedule[i];
+            let without = self.value_with(from, i, None);
+            let lost = self.deficit(from, without) - self.deficit(from, self.bits[from]);
+            let mut best: Option<(f64, usize)> = None;
+            for to in (0..self.ratios.len()).filter(|&d| d != from) {
+                if self.deficit(to, self.bits[to]) <= 0.0 {
+                    continue; // a device that meets its demand gains nothing here
+                }
+                let with = self.value_with(to, usize::MAX, Some(i));
+                let change = lost + self.deficit(to, with) - self.deficit(to, self.bits[to]);
+                let tol = 1e-12 * self.demands[to];
+                if change < -tol && best.is_none_or(|(c, _)| change < c) {
+                    best = Some((change, to));
+                }
+            }
+            if let Some((_, to)) = best {
+                self.apply(schedule, i, to, None);
+                moved = true;
+            }
+        }
+        moved
+    }
+
     /// Moves slot i from `from` to `to`, or swaps it with slot j of `to`.
     fn apply(&mut self, schedule: &mut [usize], i: usize, to: usize, swap_with: Option<usize>) {
         let from = schedule[i];
@@ -196,6 +263,9 @@ impl<'a> Block<'a> {
                 continue; // the exact gain is at most this bound
             }
             let without = *from_value.get_or_insert_with(|| self.value_with(from, i, None));
+            if !self.meets(from, without) {
+                return None; // losing slot i takes `from` below its demand, whoever gets it
+            }
             let gain = without + self.value_with(to, usize::MAX, Some(i))
                 - self.bits[from]
                 - self.bits[to];
@@ -216,10 +286,12 @@ impl<'a> Block<'a> {
         if bound <= tol {
             return None;
         }
-        let gain = self.value_with(a, i, Some(j)) + self.value_with(b, j, Some(i))
-            - self.bits[a]
-            - self.bits[b];
-        (gain > tol).then_some(gain)
+        let (va, vb) = (
+            self.value_with(a, i, Some(j)),
+            self.value_with(b, j, Some(i)),
+        );
+        let gain = va + vb - self.bits[a] - self.bits[b];
+        (gain > tol && self.meets(a, va) && self.meets(b, vb)).then_some(gain)
     }
 }
 
@@ -229,8 +301,42 @@ impl<'a> Block<'a> {
 /// than 1e-12 of the total. Returns the total in log2 units (bits per slot-Hz); it never
 /// decreases.
 pub fn improve(schedule: &mut [usize], ratios: &[Vec<f64>], budget: f64, max_power: f64) -> f64 {
-    let mut block = Block::new(schedule, ratios, budget, max_power);
+    match improve_with_demands(schedule, ratios, budget, max_power, &[]) {
+        Ok(total) => total,
+        Err(_) => unreachable!("no demands, no shortfall"),
+    }
+}
+
+/// A device that no schedule the repair found lets meet its demand.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shortfall {
+    /// The device.
+    pub device: usize,
+    /// What it collects at best, in log2 units.
+    pub has: f64,
+    /// Its demand, in log2 units.
+    pub needs: f64,
+}
+
+/// [`improve`] under a minimum throughput per device (`demands[k]` in log2 units; empty:
+/// none). First a repair: sweeps of single-slot moves, each to the device where it lowers the
+/// total shortfall Σ_k max(D_k − V_k, 0) most, until every demand is met or a sweep moves
+/// nothing (the shortfall falls strictly, so this ends). Then the same local search, with
+/// only moves that keep every demand met. Fails with the device furthest short if the repair
+/// cannot meet every demand.
+pub fn improve_with_demands(
+    schedule: &mut [usize],
+    ratios: &[Vec<f64>],
+    budget: f64,
+    max_power: f64,
+    demands: &[f64],
+) -> std::result::Result<f64, Shortfall> {
+    let mut block = Block::new(schedule, ratios, budget, max_power, demands);
     let n = schedule.len();
+    while block.shortfall().is_some() && block.repair_sweep(schedule) {}
+    if let Some((device, has, needs)) = block.shortfall() {
+        return Err(Shortfall { device, has, needs });
+    }
     loop {
         let tol = 1e-12 * block.total().max(1.0);
         let mut moved = false;
@@ -250,7 +356,7 @@ pub fn improve(schedule: &mut [usize], ratios: &[Vec<f64>], budget: f64, max_pow
             }
         }
         if !moved {
-            return block.total();
+            return Ok(block.total());
         }
     }
 }
@@ -266,14 +372,16 @@ pub struct BestMoves {
 }
 
 /// Scans every single reassignment and every two-slot swap of `schedule` exactly (bounds
-/// skip only moves that cannot beat the best found so far) and returns the best of each.
+/// skip only moves that cannot beat the best found so far) and returns the best of each
+/// that keeps every demand (`demands[k]`, log2 units; empty: none) met.
 pub fn best_moves(
     schedule: &[usize],
     ratios: &[Vec<f64>],
     budget: f64,
     max_power: f64,
+    demands: &[f64],
 ) -> BestMoves {
-    let block = Block::new(schedule, ratios, budget, max_power);
+    let block = Block::new(schedule, ratios, budget, max_power, demands);
     let n = schedule.len();
     let mut best = BestMoves::default();
     for i in 0..n {

@@ -338,6 +338,9 @@ pub fn propose(
     let mut rate_const = 0.0;
     let mut throughput0 = 0.0; // exact, since every bound is tight at q0
     let mut rate_terms: Vec<(usize, f64)> = Vec::new(); // bits
+    // Each device's share of the rate bound, for its demand: constant and terms, in bits.
+    let mut device_rate: Vec<(f64, Vec<(usize, f64)>)> =
+        vec![(0.0, Vec::new()); scenario.devices()];
     let m = links.elements();
     let mut h_ru = vec![Complex64::new(0.0, 0.0); m];
     for n in 1..=n_slots {
@@ -363,6 +366,10 @@ pub fn propose(
         rate_const += bits_per_slot * ((1.0 + sinr0).log2() + 2.0 * slope);
         rate_terms.push((s, -bits_per_slot * slope));
         rate_terms.push((gamma, -bits_per_slot * slope));
+        let own = &mut device_rate[k];
+        own.0 += bits_per_slot * ((1.0 + sinr0).log2() + 2.0 * slope);
+        own.1.push((s, -bits_per_slot * slope));
+        own.1.push((gamma, -bits_per_slot * slope));
         let active = if m > 0 { 2 } else { 1 };
 
         // s · t ≥ 1, t = 1 + Σ c_i (x_i − 1), c_i = w_i δ0_i / f0
@@ -422,6 +429,20 @@ pub fn propose(
     }
     if rate_terms.is_empty() {
         return Ok(None);
+    }
+    // Demands: each device's rate bound, a lower bound on its bits at frozen phases, covers
+    // its min_throughput_bits (tight at q0, where the design meets them).
+    for (k, need) in scenario.demands_bits().into_iter().enumerate() {
+        if need <= 0.0 {
+            continue;
+        }
+        let (constant, terms) = &device_rate[k];
+        let mut row = Affine::constant((constant - need) / need);
+        for &(i, a) in terms {
+            row.add(i, a / need);
+        }
+        b.prob
+            .add_cone(SupportedConeT::NonnegativeConeT(1), vec![row]);
     }
 
     let energy0 = propulsion::flight_energy_j(prop, q0, dt);

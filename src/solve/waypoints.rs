@@ -95,6 +95,19 @@ impl Local<'_> {
             .sum()
     }
 
+    /// Whether the move's device still meets its demand (`min_throughput_bits`) after it.
+    pub fn meets_demand(&self, m: &WaypointMove) -> bool {
+        let s = self.scenario;
+        let device = self.design.schedule[m.waypoint - 1];
+        let need = s.demands_bits()[device];
+        if need <= 0.0 {
+            return true;
+        }
+        let mut served = self.served.to_vec();
+        served[m.waypoint - 1] = m.ratio;
+        self.device_bits(device, &served) * s.slot_s * s.bandwidth_hz >= need * (1.0 - 1e-9)
+    }
+
     /// The EE after one move alone, its device's powers re-water-filled (bit/J).
     pub fn energy_efficiency(&self, m: &WaypointMove) -> f64 {
         let s = self.scenario;
@@ -209,7 +222,7 @@ pub const AXES: [[f64; 2]; 4] = [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0
 pub fn select(local: &Local, ee: f64, candidates: Vec<WaypointMove>) -> Vec<WaypointMove> {
     let n = local.design.schedule.len();
     let mut best: Vec<Option<(f64, WaypointMove)>> = vec![None; n + 1];
-    for m in candidates {
+    for m in candidates.into_iter().filter(|m| local.meets_demand(m)) {
         let value = local.energy_efficiency(&m);
         let w = m.waypoint;
         if value > ee && best[w].as_ref().is_none_or(|(b, _)| value > *b) {
