@@ -295,6 +295,65 @@ impl State<'_> {
         self.offer(design)
     }
 
+    /// The schedule of the joint block: from the paper's LP (closed form at the candidate
+    /// powers `rates`), the dual prices' suggestion and the current schedule, each repaired to
+    /// the demands and improved to a local optimum ([`schedule::improve_with_demands`]), the
+    /// best. `None` when no start meets the demands on a later trajectory (the current design
+    /// does); on the first, an error that names the device.
+    fn best_schedule(
+        &self,
+        ratios: &[Vec<f64>],
+        rates: &[Vec<f64>],
+        budget: f64,
+    ) -> Result<Option<Vec<usize>>> {
+        let p_max = self.scenario.max_power_w();
+        let scale = self.scenario.slot_s * self.scenario.bandwidth_hz;
+        let demands: Vec<f64> = self
+            .scenario
+            .demands_bits()
+            .iter()
+            .map(|d| d / scale)
+            .collect();
+        let started = self.design.schedule.iter().all(|&k| k < ratios.len());
+        let mut starts = vec![
+            schedule::best_device(rates),
+            schedule::dual_bound(ratios, budget, p_max, DUAL_ROUNDS).schedule,
+        ];
+        if started {
+            starts.push(self.design.schedule.clone());
+        }
+        let mut best: Option<(Vec<usize>, f64)> = None;
+        let mut short: Option<schedule::Shortfall> = None;
+        for mut start in starts {
+            match schedule::improve_with_demands(&mut start, ratios, budget, p_max, &demands) {
+                Ok(value) if best.as_ref().is_none_or(|b| value > b.1) => {
+                    best = Some((start, value));
+                }
+                Ok(_) => {}
+                Err(s) => short = Some(s),
+            }
+        }
+        match (best, short) {
+            (Some((schedule, _)), _) => Ok(Some(schedule)),
+            (None, _) if started => Ok(None),
+            (None, s) => {
+                let s = s.expect("every start failed");
+                let alone = schedule::alone_bits(ratios, s.device, budget, p_max) * scale;
+                Err(Error::InvalidParameter {
+                    name: format!("min_throughput_bits (device {})", s.device),
+                    value: format!("{:e} bits", s.needs * scale),
+                    allowed: format!(
+                        "a demand the straight line can meet: device {} collects at most \
+                         {alone:.4e} bits there even with every slot, and {:.4e} bits in the \
+                         best schedule found that meets the other demands",
+                        s.device,
+                        s.has * scale
+                    ),
+                })
+            }
+        }
+    }
+
     fn schedule_block(&mut self) -> Result<bool> {
         let Candidates { ratios, phases } = self.candidate_ratios(&self.design.trajectory)?;
         let bad = ratios.iter().enumerate().find_map(|(k, r)| {
@@ -331,52 +390,8 @@ impl State<'_> {
                     .collect()
             })
             .collect();
-        // The paper's LP (closed form) with candidate powers, then reassignments and swaps
-        // to a local optimum of the joint block; the current schedule, improved the same
-        // way, competes with it.
-        let p_max = self.scenario.max_power_w();
-        let scale = self.scenario.slot_s * self.scenario.bandwidth_hz;
-        let demands: Vec<f64> = self
-            .scenario
-            .demands_bits()
-            .iter()
-            .map(|d| d / scale)
-            .collect();
-        let mut starts = vec![
-            schedule::best_device(&rates),
-            schedule::dual_bound(&ratios, budget, p_max, DUAL_ROUNDS).schedule,
-        ];
-        if self.design.schedule.iter().all(|&k| k < ratios.len()) {
-            starts.push(self.design.schedule.clone());
-        }
-        let mut best: Option<(Vec<usize>, f64)> = None;
-        let mut short: Option<schedule::Shortfall> = None;
-        for mut start in starts {
-            match schedule::improve_with_demands(&mut start, &ratios, budget, p_max, &demands) {
-                Ok(value) if best.as_ref().is_none_or(|b| value > b.1) => {
-                    best = Some((start, value));
-                }
-                Ok(_) => {}
-                Err(s) => short = Some(s),
-            }
-        }
-        let Some((schedule, _)) = best else {
-            if self.design.schedule.iter().all(|&k| k < ratios.len()) {
-                return Ok(false); // keep the current design, which meets every demand
-            }
-            let s = short.expect("a start failed");
-            let alone = schedule::alone_bits(&ratios, s.device, budget, p_max) * scale;
-            return Err(Error::InvalidParameter {
-                name: format!("min_throughput_bits (device {})", s.device),
-                value: format!("{:e} bits", s.needs * scale),
-                allowed: format!(
-                    "a demand the straight line can meet: device {} collects at most {alone:.4e} \
-                     bits there even with every slot, and {:.4e} bits in the best schedule \
-                     found that meets the other demands",
-                    s.device,
-                    s.has * scale
-                ),
-            });
+        let Some(schedule) = self.best_schedule(&ratios, &rates, budget)? else {
+            return Ok(false); // keep the current design, which meets every demand
         };
         let served: Vec<f64> = schedule
             .iter()
@@ -447,9 +462,9 @@ impl State<'_> {
 
     /// After a kept SCA step from `start`, steps 2, 4, 8, … times as long in the same
     /// direction, each kept while the exact EE (phases re-optimized, warm from the last kept
-    /// step's) rises and the speeds stay within V_max. The surrogate's bounds are loose far from its expansion point, so
-    /// its steps are short where the flight is long (N in the hundreds) and the EE keeps
-    /// rising beyond them.
+    /// step's) rises and the speeds stay within V_max. The surrogate's bounds are loose far
+    /// from its expansion point, so its steps are short where the flight is long (N in the
+    /// hundreds) and the EE keeps rising beyond them.
     fn extrapolate(&mut self, start: &[[f64; 3]]) -> Result<()> {
         let limit = self.scenario.max_step_m() * (1.0 - 1e-9);
         let step: Vec<[f64; 3]> = self
