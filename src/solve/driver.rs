@@ -633,6 +633,21 @@ impl State<'_> {
         Ok((accepted, failure))
     }
 
+    /// Power, schedule and phases once more at the current trajectory; the blocks kept.
+    fn closing_pass(&mut self) -> Result<Vec<&'static str>> {
+        let mut accepted = Vec::new();
+        for (name, kept) in [
+            ("power", self.power_block()?),
+            ("schedule", self.schedule_block()?),
+            ("phases", self.phase_block()?),
+        ] {
+            if kept {
+                accepted.push(name);
+            }
+        }
+        Ok(accepted)
+    }
+
     /// The design's metrics on the exact f64 model, whatever precision the backend computed
     /// in (on the CPU backend this is the same evaluation again), after checking that the
     /// design is feasible and its metrics finite.
@@ -772,6 +787,17 @@ pub fn solve(
             }
         } else {
             quiet = 0;
+        }
+    }
+    if !matches!(status, Status::Failed(_)) {
+        // A closing pass of the blocks at the final trajectory, which the last iteration may
+        // have moved after its schedule: the returned schedule is then a local optimum of the
+        // joint block for the returned trajectory.
+        let before = state.ee();
+        let accepted = state.closing_pass()?;
+        if state.ee() > before {
+            history.push(state.record(history.len(), radius, accepted));
+            report(history.last());
         }
     }
     let metrics = state.exact_metrics()?;
