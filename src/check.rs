@@ -335,50 +335,34 @@ fn schedule_moves(base: &Base, candidates: &CandidatePhases) -> Result<Vec<Move>
         base.scenario.max_power_w(),
         &base.demands(),
     );
-    // Slot `slot` handed to device `to`, with its phases and ratio.
-    let hand = |schedule: &mut Vec<usize>,
-                served: &mut Vec<f64>,
-                phases: &mut Vec<Vec<f64>>,
-                slot: usize,
-                to: usize| {
-        schedule[slot] = to;
-        served[slot] = ratios[to][slot];
-        phases[slot] = candidates.phases[to][slot].clone();
+    // The design with each (slot, device) of `moves` handed over, with the phases and ratio
+    // optimized for that device, and every device re-water-filled.
+    let handed = |moves: &[(usize, usize)]| {
+        let (mut schedule, mut served) = (design.schedule.clone(), base.served.clone());
+        let mut phases = design.irs_phases_rad.clone();
+        for &(slot, to) in moves {
+            schedule[slot] = to;
+            served[slot] = ratios[to][slot];
+            phases[slot] = candidates.phases[to][slot].clone();
+        }
+        base.with_schedule(schedule, &served, phases)
     };
     let mut moves = Vec::new();
     let tried = n * k.saturating_sub(1);
     moves.push(match best.reassignment {
         None => base.none(MoveKind::Reassignment, tried),
         Some((_, slot, to)) => {
-            let (mut s, mut r, mut p) = (
-                design.schedule.clone(),
-                base.served.clone(),
-                design.irs_phases_rad.clone(),
-            );
-            let what = format!("slot {slot}: device {} → {to}", s[slot]);
-            hand(&mut s, &mut r, &mut p, slot, to);
-            base.score(
-                MoveKind::Reassignment,
-                what,
-                &base.with_schedule(s, &r, p),
-                tried,
-            )?
+            let what = format!("slot {slot}: device {} → {to}", design.schedule[slot]);
+            base.score(MoveKind::Reassignment, what, &handed(&[(slot, to)]), tried)?
         }
     });
     let tried = n * n.saturating_sub(1) / 2;
     moves.push(match best.swap {
         None => base.none(MoveKind::Swap, tried),
         Some((_, i, j)) => {
-            let (mut s, mut r, mut p) = (
-                design.schedule.clone(),
-                base.served.clone(),
-                design.irs_phases_rad.clone(),
-            );
-            let (a, b) = (s[i], s[j]);
+            let (a, b) = (design.schedule[i], design.schedule[j]);
             let what = format!("slots {i} (device {a}) and {j} (device {b})");
-            hand(&mut s, &mut r, &mut p, i, b);
-            hand(&mut s, &mut r, &mut p, j, a);
-            base.score(MoveKind::Swap, what, &base.with_schedule(s, &r, p), tried)?
+            base.score(MoveKind::Swap, what, &handed(&[(i, b), (j, a)]), tried)?
         }
     });
     Ok(moves)
