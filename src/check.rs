@@ -13,7 +13,6 @@ use serde::Serialize;
 use crate::backend::cpu::channel_gain;
 use crate::backend::{Kernels, PhaseSettings};
 use crate::error::Result;
-use crate::model::channel::Source;
 use crate::model::{Design, Links, feasibility};
 use crate::scenario::{Scenario, distance};
 use crate::solve::waypoints::{self, Local, WaypointMove};
@@ -119,16 +118,6 @@ impl Base<'_> {
         self.scenario.slots() as f64 * self.scenario.avg_power_w()
     }
 
-    /// Each device's demand in log2 units.
-    fn demands(&self) -> Vec<f64> {
-        let scale = self.slot_scale();
-        self.scenario
-            .demands_bits()
-            .iter()
-            .map(|d| d / scale)
-            .collect()
-    }
-
     /// Scores `design` exactly as a move of `kind`.
     fn score(&self, kind: MoveKind, what: String, design: &Design, tried: usize) -> Result<Move> {
         feasibility::check(self.scenario, design)?;
@@ -222,32 +211,6 @@ struct CandidatePhases {
     ratios: Vec<Vec<f64>>,
 }
 
-/// Phases optimized for `devices[i]` at `positions[i]` (the better of a start from `init[i]`
-/// and one from co-phasing) and their SINR per watt; with no IRS, only the ratios.
-fn optimized(
-    base: &Base,
-    kernels: &dyn Kernels,
-    settings: &PhaseSettings,
-    positions: &[[f64; 3]],
-    devices: &[usize],
-    init: &[Vec<f64>],
-) -> Result<Vec<(Vec<f64>, f64)>> {
-    if base.links.elements() > 0 {
-        let out =
-            phase::optimize_either_start(kernels, &base.links, positions, devices, init, settings)?;
-        return Ok(out.into_iter().map(|o| (o.phases, o.ratio)).collect());
-    }
-    Ok(positions
-        .iter()
-        .zip(devices)
-        .map(|(q, &d)| {
-            let g = base.links.gain(Source::Device(d), q, &[]);
-            let gj = base.links.gain(Source::Jammer, q, &[]);
-            (Vec::new(), base.links.sinr(1.0, g, gj))
-        })
-        .collect())
-}
-
 fn candidate_phases(
     base: &Base,
     kernels: &dyn Kernels,
@@ -261,7 +224,14 @@ fn candidate_phases(
     let init: Vec<Vec<f64>> = (0..k)
         .flat_map(|_| design.irs_phases_rad.iter().cloned())
         .collect();
-    let out = optimized(base, kernels, settings, &all_positions, &devices, &init)?;
+    let out = phase::optimized_or_fixed(
+        kernels,
+        &base.links,
+        &all_positions,
+        &devices,
+        &init,
+        Some(settings),
+    )?;
     let mut out = out.into_iter();
     let mut phases = Vec::with_capacity(k);
     let mut ratios = Vec::with_capacity(k);
@@ -333,7 +303,7 @@ fn schedule_moves(base: &Base, candidates: &CandidatePhases) -> Result<Vec<Move>
         &ratios,
         base.budget(),
         base.scenario.max_power_w(),
-        &base.demands(),
+        &base.scenario.demands_log2(),
     );
     // The design with each (slot, device) of `moves` handed over, with the phases and ratio
     // optimized for that device, and every device re-water-filled.

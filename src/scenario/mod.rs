@@ -276,6 +276,13 @@ impl Scenario {
         }
     }
 
+    /// Each device's demand in log2 units (bits per slot-Hz, what the schedule block sums):
+    /// bits / (Δt B).
+    pub fn demands_log2(&self) -> Vec<f64> {
+        let scale = self.slot_s * self.bandwidth_hz;
+        self.demands_bits().iter().map(|d| d / scale).collect()
+    }
+
     /// Number of slots N = T / Δt (validated to be an integer).
     pub fn slots(&self) -> usize {
         (self.flight_time_s / self.slot_s).round() as usize

@@ -308,12 +308,7 @@ impl State<'_> {
     ) -> Result<Option<Vec<usize>>> {
         let p_max = self.scenario.max_power_w();
         let scale = self.scenario.slot_s * self.scenario.bandwidth_hz;
-        let demands: Vec<f64> = self
-            .scenario
-            .demands_bits()
-            .iter()
-            .map(|d| d / scale)
-            .collect();
+        let demands = self.scenario.demands_log2();
         let started = self.design.schedule.iter().all(|&k| k < ratios.len());
         let mut starts = vec![
             schedule::best_device(rates),

@@ -265,6 +265,30 @@ pub fn optimize_either_start(
         .collect())
 }
 
+/// Phases and SINR per watt of `devices[i]` at `positions[i]`: with `settings`,
+/// [`optimize_either_start`] from `init[i]`; without (fixed phases), or with no IRS, the
+/// phases `init[i]` kept and the ratio they give.
+pub fn optimized_or_fixed(
+    kernels: &dyn Kernels,
+    links: &Links,
+    positions: &[[f64; 3]],
+    devices: &[usize],
+    init: &[Vec<f64>],
+    settings: Option<&PhaseSettings>,
+) -> Result<Vec<(Vec<f64>, f64)>> {
+    if let Some(settings) = settings.filter(|_| links.elements() > 0) {
+        let out = optimize_either_start(kernels, links, positions, devices, init, settings)?;
+        return Ok(out.into_iter().map(|o| (o.phases, o.ratio)).collect());
+    }
+    let gains = kernels.channel_gains(links, positions, init)?;
+    Ok((0..positions.len())
+        .map(|i| {
+            let r = links.sinr(1.0, gains.device[devices[i]][i], gains.jammer[i]);
+            (init[i].clone(), r)
+        })
+        .collect())
+}
+
 /// The scheduling block's phase tasks for device `devices[n]` in each slot n: from the
 /// slot's current phases if that is the device it serves now, else from co-phasing.
 fn device_tasks(

@@ -88,9 +88,10 @@ pub fn lp_relaxation(rates: &[Vec<f64>]) -> Result<Vec<Vec<f64>>> {
         .collect())
 }
 
-/// Σ log2(1 + p r) over a device's slots after water-filling its budget over them, and
-/// the budget's price λ = log2(e)/μ (0 when the budget does not bind).
-fn device_value(ratios: &[f64], slots: &[usize], budget: f64, max_power: f64) -> (f64, f64) {
+/// Σ log2(1 + p r) over a device's slots (`ratios[i]` for each i in `slots`) after
+/// water-filling its budget over them, and the budget's price λ = log2(e)/μ (0 when the
+/// budget does not bind).
+pub fn device_value(ratios: &[f64], slots: &[usize], budget: f64, max_power: f64) -> (f64, f64) {
     let own: Vec<f64> = slots.iter().map(|&i| ratios[i]).collect();
     let wf = water_fill(&own, budget, max_power);
     let bits = own

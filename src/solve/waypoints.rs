@@ -10,7 +10,7 @@
 //! the best improving move of each waypoint, at most one of any two neighbours (so every
 //! slot's speed involves at most one moved waypoint, and the moves stay feasible together).
 
-use super::{phase, power};
+use super::{phase, power, schedule};
 use crate::backend::{Kernels, PhaseSettings};
 use crate::error::Result;
 use crate::model::{Design, Links, propulsion};
@@ -81,31 +81,26 @@ pub struct Local<'a> {
 }
 
 impl Local<'_> {
+    /// Device `device`'s water-filled bits (log2 units) at the served ratios `served`.
     fn device_bits(&self, device: usize, served: &[f64]) -> f64 {
-        let schedule = &self.design.schedule;
-        let own: Vec<f64> = (0..served.len())
-            .filter(|&i| schedule[i] == device)
-            .map(|i| served[i])
+        let slots: Vec<usize> = (0..served.len())
+            .filter(|&i| self.design.schedule[i] == device)
             .collect();
         let budget = self.scenario.slots() as f64 * self.scenario.avg_power_w();
-        let wf = power::water_fill(&own, budget, self.scenario.max_power_w());
-        own.iter()
-            .zip(&wf.powers)
-            .map(|(r, p)| (1.0 + p * r).log2())
-            .sum()
+        schedule::device_value(served, &slots, budget, self.scenario.max_power_w()).0
     }
 
     /// Whether the move's device still meets its demand (`min_throughput_bits`) after it.
     pub fn meets_demand(&self, m: &WaypointMove) -> bool {
         let s = self.scenario;
         let device = self.design.schedule[m.waypoint - 1];
-        let need = s.demands_bits()[device];
+        let need = s.demands_log2()[device];
         if need <= 0.0 {
             return true;
         }
         let mut served = self.served.to_vec();
         served[m.waypoint - 1] = m.ratio;
-        self.device_bits(device, &served) * s.slot_s * s.bandwidth_hz >= need * (1.0 - 1e-9)
+        self.device_bits(device, &served) >= need * (1.0 - 1e-9)
     }
 
     /// The EE after one move alone, its device's powers re-water-filled (bit/J).
@@ -185,23 +180,7 @@ pub fn candidates(
         .iter()
         .map(|m| design.irs_phases_rad[m.0 - 1].clone())
         .collect();
-    let outcomes: Vec<(Vec<f64>, f64)> = match phases {
-        Some(settings) if links.elements() > 0 => {
-            phase::optimize_either_start(kernels, links, &positions, &devices, &init, settings)?
-                .into_iter()
-                .map(|o| (o.phases, o.ratio))
-                .collect()
-        }
-        _ => {
-            let gains = kernels.channel_gains(links, &positions, &init)?;
-            (0..positions.len())
-                .map(|i| {
-                    let r = links.sinr(1.0, gains.device[devices[i]][i], gains.jammer[i]);
-                    (init[i].clone(), r)
-                })
-                .collect()
-        }
-    };
+    let outcomes = phase::optimized_or_fixed(kernels, links, &positions, &devices, &init, phases)?;
     Ok(moved
         .into_iter()
         .zip(outcomes)
