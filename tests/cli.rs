@@ -6,6 +6,17 @@ fn irs_uav() -> Command {
     Command::new(env!("CARGO_BIN_EXE_irs-uav"))
 }
 
+/// Runs `cmd` and returns its output, failing the test with its stderr if it did not exit 0.
+fn run_ok(cmd: &mut Command) -> std::process::Output {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 fn temp_dir(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("irs-uav-cli-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -16,15 +27,10 @@ fn temp_dir(name: &str) -> std::path::PathBuf {
 /// `name` and returns its solution.json.
 fn solved_design(name: &str, preset: &str) -> std::path::PathBuf {
     let dir = temp_dir(name);
-    let out = irs_uav()
-        .args(["solve", "--scenario", preset, "--no-plots", "--out"])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    run_ok(
+        irs_uav()
+            .args(["solve", "--scenario", preset, "--no-plots", "--out"])
+            .arg(&dir),
     );
     dir.join("solution.json")
 }
@@ -32,22 +38,17 @@ fn solved_design(name: &str, preset: &str) -> std::path::PathBuf {
 #[test]
 fn solve_writes_solution_and_trajectory() {
     let dir = temp_dir("solve");
-    let out = irs_uav()
-        .args([
-            "solve",
-            "--scenario",
-            "paper-b",
-            "--max-iterations",
-            "3",
-            "--out",
-        ])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = run_ok(
+        irs_uav()
+            .args([
+                "solve",
+                "--scenario",
+                "paper-b",
+                "--max-iterations",
+                "3",
+                "--out",
+            ])
+            .arg(&dir),
     );
     let stdout = String::from_utf8_lossy(&out.stdout);
     for label in [
@@ -124,12 +125,11 @@ fn solve_writes_solution_and_trajectory() {
 #[test]
 fn no_irs_solution_has_empty_phase_rows() {
     let dir = temp_dir("noirs");
-    let out = irs_uav()
-        .args(["solve", "--no-irs", "--max-iterations", "2", "--out"])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(out.status.success());
+    run_ok(
+        irs_uav()
+            .args(["solve", "--no-irs", "--max-iterations", "2", "--out"])
+            .arg(&dir),
+    );
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("solution.json")).unwrap()).unwrap();
     assert_eq!(json["scenario"]["irs_elements_x"], 0);
@@ -177,11 +177,7 @@ fn invalid_input_exits_2_with_the_field_named() {
 
 #[test]
 fn scenario_prints_a_preset_that_reads_back() {
-    let out = irs_uav()
-        .args(["scenario", "paper-b", "--set", "jammer_power_dbm=35"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
+    let out = run_ok(irs_uav().args(["scenario", "paper-b", "--set", "jammer_power_dbm=35"]));
     let text = String::from_utf8(out.stdout).unwrap();
     let s = irs_uav::Scenario::from_toml_str(&text).unwrap();
     assert_eq!(s.jammer_power_dbm, 35.0);
@@ -191,17 +187,12 @@ fn scenario_prints_a_preset_that_reads_back() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("b.toml");
     std::fs::write(&path, &text).unwrap();
-    let out = irs_uav()
-        .args(["solve", "--max-iterations", "1", "--scenario"])
-        .arg(&path)
-        .arg("--out")
-        .arg(dir.join("out"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    run_ok(
+        irs_uav()
+            .args(["solve", "--max-iterations", "1", "--scenario"])
+            .arg(&path)
+            .arg("--out")
+            .arg(dir.join("out")),
     );
 }
 
@@ -241,12 +232,7 @@ fn evaluate_rescores_a_design_without_changing_it() {
         if let Some(set) = set {
             cmd.args(["--set", set]);
         }
-        let out = cmd.arg("--out").arg(&dir).output().unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        run_ok(cmd.arg("--out").arg(&dir));
         let evaluated = read(&dir.join("solution.json"));
         for key in ["trajectory", "schedule", "power_w", "irs_phases_rad"] {
             assert_eq!(evaluated[key], original[key], "{key} changed");
@@ -338,17 +324,12 @@ fn large_phase_arrays_go_to_npy_and_read_back() {
     output::write_solution(&npy, &solution).unwrap();
     assert!(!npy.join(output::PHASES_NPY).exists());
     output::write_solution_inline_up_to(&npy, &solution, 100).unwrap();
-    let out = irs_uav()
-        .args(["evaluate", "--no-plots", "--design"])
-        .arg(npy.join("solution.json"))
-        .arg("--out")
-        .arg(temp_dir("npy-eval"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    run_ok(
+        irs_uav()
+            .args(["evaluate", "--no-plots", "--design"])
+            .arg(npy.join("solution.json"))
+            .arg("--out")
+            .arg(temp_dir("npy-eval")),
     );
 }
 
@@ -357,24 +338,16 @@ fn large_phase_arrays_go_to_npy_and_read_back() {
 /// the README's table, at 20 000 reference iterations).
 #[test]
 fn convergence_reports_both_methods() {
-    let out = irs_uav()
-        .args([
-            "convergence",
-            "--elements",
-            "150",
-            "--presets",
-            "paper-b",
-            "--reference-iterations",
-            "2000",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = run_ok(irs_uav().args([
+        "convergence",
+        "--elements",
+        "150",
+        "--presets",
+        "paper-b",
+        "--reference-iterations",
+        "2000",
+        "--json",
+    ]));
     let rows: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let row = &rows[0];
     assert_eq!(row["elements"], 150);
@@ -387,52 +360,36 @@ fn convergence_reports_both_methods() {
     assert!(adaptive <= plain, "adaptive {adaptive} vs plain {plain}");
     assert!(row["gpu"].is_null(), "no GPU columns with --backend cpu");
     // Degenerate counts are clamped, not a panic.
-    let out = irs_uav()
-        .args([
-            "convergence",
-            "--elements",
-            "150",
-            "--presets",
-            "paper-a",
-            "--reference-iterations",
-            "0",
-            "--stride",
-            "0",
-            "--work-limit",
-            "0",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_ok(irs_uav().args([
+        "convergence",
+        "--elements",
+        "150",
+        "--presets",
+        "paper-a",
+        "--reference-iterations",
+        "0",
+        "--stride",
+        "0",
+        "--work-limit",
+        "0",
+    ]));
 }
 
 /// `irs-uav bench --solve` on one cell: a full solve of setup (a) that beats the straight line
 /// it starts from, with its time (speed itself is measured, never asserted).
 #[test]
 fn bench_solve_times_full_solves() {
-    let out = irs_uav()
-        .args([
-            "bench",
-            "--solve",
-            "--backend",
-            "cpu",
-            "--elements",
-            "150",
-            "--slots",
-            "40",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = run_ok(irs_uav().args([
+        "bench",
+        "--solve",
+        "--backend",
+        "cpu",
+        "--elements",
+        "150",
+        "--slots",
+        "40",
+        "--json",
+    ]));
     let rows: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(rows.as_array().unwrap().len(), 1);
     let row = &rows[0];
@@ -450,16 +407,7 @@ fn bench_solve_times_full_solves() {
 #[test]
 fn check_reports_moves_and_honours_fail_above() {
     let design = solved_design("check-solve", "paper-b");
-    let out = irs_uav()
-        .args(["check", "--json", "--design"])
-        .arg(&design)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = run_ok(irs_uav().args(["check", "--json", "--design"]).arg(&design));
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let kinds: Vec<&str> = json["moves"]
         .as_array()
@@ -507,25 +455,20 @@ fn check_reports_moves_and_honours_fail_above() {
 fn evaluate_reports_the_jammer_error_distribution() {
     let design = solved_design("jammer-error-solve", "paper-a");
     let dir = temp_dir("jammer-error");
-    let out = irs_uav()
-        .args([
-            "evaluate",
-            "--no-plots",
-            "--jammer-error-m",
-            "2",
-            "--samples",
-            "25",
-        ])
-        .args(["--seed", "4", "--design"])
-        .arg(&design)
-        .arg("--out")
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = run_ok(
+        irs_uav()
+            .args([
+                "evaluate",
+                "--no-plots",
+                "--jammer-error-m",
+                "2",
+                "--samples",
+                "25",
+            ])
+            .args(["--seed", "4", "--design"])
+            .arg(&design)
+            .arg("--out")
+            .arg(&dir),
     );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("R = 2 m, 25 draws (seed 4)"), "{stdout}");

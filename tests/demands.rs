@@ -6,52 +6,25 @@
 #![allow(clippy::needless_range_loop)]
 
 use irs_uav::backend::cpu::CpuKernels;
-use irs_uav::solve::{power, schedule};
+use irs_uav::solve::schedule;
 use irs_uav::{Error, Scenario, SolveOptions, solve};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
-/// Each device's water-filled bits (log2 units) under a schedule.
-fn per_device(sched: &[usize], ratios: &[Vec<f64>], budget: f64, p_max: f64) -> Vec<f64> {
-    (0..ratios.len())
-        .map(|k| {
-            let own: Vec<f64> = (0..sched.len())
-                .filter(|&n| sched[n] == k)
-                .map(|n| ratios[k][n])
-                .collect();
-            let wf = power::water_fill(&own, budget, p_max);
-            own.iter()
-                .zip(&wf.powers)
-                .map(|(r, p)| (1.0 + p * r).log2())
-                .sum::<f64>()
-        })
-        .collect()
-}
+mod common;
+use common::{device_bits, every_assignment};
 
 /// The best total over all K^N schedules that meet every demand, if any does.
 fn exhaustive(ratios: &[Vec<f64>], budget: f64, p_max: f64, demands: &[f64]) -> Option<f64> {
-    let (k, n) = (ratios.len(), ratios[0].len());
-    let mut sched = vec![0; n];
     let mut best: Option<f64> = None;
-    loop {
-        let bits = per_device(&sched, ratios, budget, p_max);
+    every_assignment(ratios.len(), ratios[0].len(), |sched| {
+        let bits = device_bits(sched, ratios, budget, p_max);
         if bits.iter().zip(demands).all(|(b, d)| *b >= *d) {
             let total: f64 = bits.iter().sum();
             best = Some(best.map_or(total, |b: f64| b.max(total)));
         }
-        let mut i = 0;
-        while i < n {
-            sched[i] += 1;
-            if sched[i] < k {
-                break;
-            }
-            sched[i] = 0;
-            i += 1;
-        }
-        if i == n {
-            return best;
-        }
-    }
+    });
+    best
 }
 
 #[test]
@@ -87,7 +60,7 @@ fn demands_in_the_block_match_exhaustive_search() {
         let ours = schedule::improve_with_demands(&mut sched, &ratios, budget, p_max, &demands);
         let best = exhaustive(&ratios, budget, p_max, &demands);
         if let Ok(total) = ours {
-            let bits = per_device(&sched, &ratios, budget, p_max);
+            let bits = device_bits(&sched, &ratios, budget, p_max);
             for (b, d) in bits.iter().zip(&demands) {
                 assert!(*b >= d * (1.0 - 1e-12), "a demand is not met: {b} < {d}");
             }

@@ -7,49 +7,21 @@
 use irs_uav::Scenario;
 use irs_uav::backend::cpu::CpuKernels;
 use irs_uav::check::{self, CheckSettings, MoveKind};
-use irs_uav::solve::{power, schedule};
+use irs_uav::solve::schedule;
 use irs_uav::{SolveOptions, solve};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
-/// The water-filled throughput of a schedule (log2 units), device by device.
-fn throughput(sched: &[usize], ratios: &[Vec<f64>], budget: f64, p_max: f64) -> f64 {
-    (0..ratios.len())
-        .map(|k| {
-            let own: Vec<f64> = (0..sched.len())
-                .filter(|&n| sched[n] == k)
-                .map(|n| ratios[k][n])
-                .collect();
-            let wf = power::water_fill(&own, budget, p_max);
-            own.iter()
-                .zip(&wf.powers)
-                .map(|(r, p)| (1.0 + p * r).log2())
-                .sum::<f64>()
-        })
-        .sum()
-}
+mod common;
+use common::{every_assignment, throughput};
 
 /// The best of all K^N schedules, each with its powers water-filled.
 fn exhaustive(ratios: &[Vec<f64>], budget: f64, p_max: f64) -> f64 {
-    let (k, n) = (ratios.len(), ratios[0].len());
-    let mut sched = vec![0; n];
     let mut best = f64::NEG_INFINITY;
-    loop {
-        best = best.max(throughput(&sched, ratios, budget, p_max));
-        // next schedule in base k
-        let mut i = 0;
-        while i < n {
-            sched[i] += 1;
-            if sched[i] < k {
-                break;
-            }
-            sched[i] = 0;
-            i += 1;
-        }
-        if i == n {
-            return best;
-        }
-    }
+    every_assignment(ratios.len(), ratios[0].len(), |sched| {
+        best = best.max(throughput(sched, ratios, budget, p_max));
+    });
+    best
 }
 
 /// Random small blocks: K ≤ 3 devices, N ≤ 8 slots, ratios over four decades, budgets from

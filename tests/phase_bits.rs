@@ -11,6 +11,9 @@ use irs_uav::{SolveOptions, solve};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
+mod common;
+use common::every_assignment;
+
 fn sinr(links: &Links, task: &PhaseTask, phases: &[f64]) -> f64 {
     let g = links.gain(Source::Device(task.device), &task.position, phases);
     let gj = links.gain(Source::Jammer, &task.position, phases);
@@ -47,27 +50,14 @@ fn small_case(rng: &mut StdRng, bits: u32) -> (Links, PhaseTask) {
 
 /// The best SINR over all 2^(b M) phase vectors on the grid.
 fn exhaustive(links: &Links, task: &PhaseTask, bits: u32) -> f64 {
-    let m = links.elements();
     let levels = 1usize << bits;
     let step = std::f64::consts::TAU / levels as f64;
-    let mut digits = vec![0usize; m];
     let mut best = 0.0_f64;
-    loop {
+    every_assignment(levels, links.elements(), |digits| {
         let phases: Vec<f64> = digits.iter().map(|&l| l as f64 * step).collect();
         best = best.max(sinr(links, task, &phases));
-        let mut i = 0;
-        while i < m {
-            digits[i] += 1;
-            if digits[i] < levels {
-                break;
-            }
-            digits[i] = 0;
-            i += 1;
-        }
-        if i == m {
-            return best;
-        }
-    }
+    });
+    best
 }
 
 #[test]
