@@ -97,17 +97,18 @@ pub fn exact_metrics(scenario: &Scenario, links: &Links, design: &Design) -> Res
 pub fn evaluate(scenario: &Scenario, design: Design, baseline: Baseline) -> Result<Solution> {
     let started = std::time::Instant::now();
     scenario.validate()?;
-    feasibility::check(scenario, &design).map_err(|e| Error::InvalidParameter {
+    let refused = |allowed: String| Error::InvalidParameter {
         name: "--design".into(),
         value: "the given design".into(),
-        allowed: format!("a design feasible for this scenario ({e})"),
-    })?;
+        allowed,
+    };
+    feasibility::check(scenario, &design)
+        .map_err(|e| refused(format!("a design feasible for this scenario ({e})")))?;
+    // The demands need the gains, so exact_metrics checks them.
     let m = exact_metrics(scenario, &Links::new(scenario), &design).map_err(|e| match e {
-        Error::Infeasible { what } => Error::InvalidParameter {
-            name: "--design".into(),
-            value: "the given design".into(),
-            allowed: format!("a design that meets the scenario's demands ({what})"),
-        },
+        Error::Infeasible { what } => refused(format!(
+            "a design that meets the scenario's demands ({what})"
+        )),
         e => e,
     })?;
     Ok(Solution {
