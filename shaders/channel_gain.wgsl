@@ -1,4 +1,4 @@
-// GPU twin of `src/backend/cpu/channel_gain.rs`: g_k[n] for every device and g_j[n] for the
+// GPU twin of `src/backend/cpu/channel_gain.rs`: g_k[n] for every device and g_j[n] for each
 // jammer, all slots at once. Host side: `src/backend/gpu/channel_gain.rs`; the structs below
 // mirror `src/backend/gpu/layout.rs` field by field (tests/shaders.rs checks sizes and offsets).
 // The host compiles it after `shaders/common.wgsl` (`Steering`, `NearField` and their functions).
@@ -22,7 +22,7 @@ const SOURCES_PER_GROUP: u32 = 8u;
 struct GainParams {
     // Slots in this chunk.
     slots: u32,
-    // K + 1: the devices, then the jammer.
+    // K + J: the devices, then the jammers.
     sources: u32,
     // Source groups of SOURCES_PER_GROUP (the z extent of the `cascade_sums` grid).
     groups: u32,

@@ -1,5 +1,5 @@
 // GPU twin of `src/backend/cpu/phase_mm.rs`: per slot, Dinkelbach on the SINR ratio with the
-// closed-form MM update and the rank-two λ_max. One workgroup per slot (task); the element
+// closed-form MM update and the λ_max of the rank-(1 + J) matrix, for J jammers. One workgroup per slot (task); the element
 // loop and the inner products are split over the workgroup and reduced in shared memory.
 // Host side: `src/backend/gpu/phase_mm.rs`; the structs mirror `src/backend/gpu/layout.rs`.
 // The host compiles it after `shaders/common.wgsl` (`Steering`, `NearField` and their functions).
@@ -12,8 +12,8 @@
 // that x_k[i] v_i = alpha_k r_i conj(a_k[i]) u_i with a_k the uploaded (slot-independent)
 // response and r_i = |a_u[i]| (1 in the far field, D / d_i in the near field, recomputed
 // from the geometry wherever it is needed): in this frame x_k[i] = alpha_k r_i conj(a_k[i])
-// and x_j[i] = alpha_j r_i conj(a_j[i]), and the
-// update ω = λ_max u + η x̄_k s_k − x̄_j s_j, u_i = ω_i / |ω_i| is the CPU's, element by element
+// and x_j[i] = alpha_j r_i conj(a_j[i]) for each jammer j, and the
+// update ω = λ_max u + η x̄_k s_k − Σ_j x̄_j s_j, u_i = ω_i / |ω_i| is the CPU's, element by element
 // (the positive r_i commutes with the normalization). No trigonometry inside the iterations;
 // a_u enters only at `start` (given phases) and `finish` (θ_i = arg u_i − arg a_u[i]).
 //
@@ -35,6 +35,16 @@
 // tier (`ResidentTier` in `src/backend/gpu/phase_mm.rs`); as written they are the streaming kernel's.
 const WORKGROUP_SIZE: u32 = 256u;
 const RESIDENT: u32 = 16u;
+// The host compiles every kernel with this line rewritten to the scenario's jammers J.
+const JAMMERS: u32 = 1u;
+// The jammer entries of the structs shared with the host (`layout::MAX_JAMMERS`).
+const MAX_JAMMERS: u32 = 4u;
+// The amplitudes a slot tracks: [0] the device's s_k (or x_k), then each jammer's s_j (x_j).
+const SUMS: u32 = JAMMERS + 1u;
+alias Sums = array<vec2<f32>, SUMS>;
+// λ_max's bisection (several jammers) returns this much above the bracket's upper end, so
+// that f32 rounding of the secular equation cannot leave it below the true λ_max.
+const LAMBDA_MARGIN: f32 = 1e-5;
 
 // SlotState::done.
 const RUNNING: u32 = 0u;
@@ -57,7 +67,7 @@ struct PhaseParams {
     tolerance: f32,
     // Elements each invocation handles in `finish`.
     elements_per_thread: u32,
-    // Where a_j starts in `jammer_irs`.
+    // Where a_j of jammer 0 starts in `jammer_irs`; jammer j's starts `jammer_stride` later.
     jammer_offset: u32,
     // 1: exact per-element distances (`NearField`); 0: the plane wave alone.
     near_field: u32,
@@ -65,7 +75,7 @@ struct PhaseParams {
     spacing_wavelengths: f32,
     // 1: adapt the curvature factor (PhaseMethod::Adaptive); 0: plain MM (factor 1).
     adaptive: u32,
-    _pad: u32,
+    jammer_stride: u32,
 }
 
 // Twin: layout::PhaseTask. The device at 1 W; the numerator's amplitudes scaled so that the
@@ -76,25 +86,26 @@ struct PhaseTask {
     // 1: start from `phases`, 0: co-phase with the direct link.
     has_init: u32,
     c_k: vec2<f32>,
-    c_j: vec2<f32>,
+    // Each jammer's direct link (entries past J unused).
+    c_j: array<vec2<f32>, MAX_JAMMERS>,
     alpha_k: f32,
-    alpha_j: f32,
-    // ‖x_k‖², ‖x_j‖² and the Gram determinant ‖x_j‖²‖x_k‖² − |x_jᵀ x̄_k|², formed on the host
-    // in f64 (in f32 the determinant cancels when the jammer and device directions align).
-    norm_k: f32,
-    norm_j: f32,
-    gram_det: f32,
     // Where this task's a_k starts in `device_irs`.
     device_offset: u32,
     // σ² in the denominator's scale, in (0, 1].
     noise: f32,
-    _pad: u32,
+    // λ_max's data, formed on the host in f64 (CPU: `Spectrum`): ‖x_k‖² outside the jammers'
+    // span, the eigenvalues of Σ_j x̄_j x_jᵀ (largest first) and the device's weight on each
+    // eigenvector (in f32 these cancel when the jammer and device directions align).
+    rest: f32,
+    alpha_j: vec4<f32>,
+    eigenvalues: vec4<f32>,
+    weights: vec4<f32>,
 }
 
 // Twin: layout::SlotState. Carried across `iterate` dispatches.
 struct SlotState {
     s_k: vec2<f32>,
-    s_j: vec2<f32>,
+    s_j: array<vec2<f32>, MAX_JAMMERS>,
     ratio: f32,
     iterations: u32,
     // RUNNING, DONE or FRESH.
@@ -109,7 +120,7 @@ struct SlotState {
 @group(0) @binding(0) var<uniform> params: PhaseParams;
 @group(0) @binding(1) var<storage, read> tasks: array<PhaseTask>;
 // a_s of the sources, M entries each from `device_offset` and `jammer_offset` (all sources
-// in one buffer when they fit one binding, else one device and the jammer per chunk).
+// in one buffer when they fit one binding, else one device and the jammers per chunk).
 @group(0) @binding(2) var<storage, read> device_irs: array<vec2<f32>>;
 @group(0) @binding(3) var<storage, read> jammer_irs: array<vec2<f32>>;
 @group(0) @binding(4) var<storage, read_write> states: array<SlotState>;
@@ -119,7 +130,7 @@ struct SlotState {
 // Start phases in, optimized phases out, as fixed-point turns [task][element].
 @group(0) @binding(7) var<storage, read_write> phases: array<u32>;
 
-var<workgroup> partial: array<vec4<f32>, WORKGROUP_SIZE>;
+var<workgroup> partial: array<Sums, WORKGROUP_SIZE>;
 var<workgroup> shared_state: SlotState;
 
 // arg z in fixed-point turns.
@@ -140,15 +151,102 @@ fn norm_sqr(a: vec2<f32>) -> f32 {
     return dot(a, a);
 }
 
-// Largest eigenvalue of x̄_j x_jᵀ − η x̄_k x_kᵀ (CPU: `lambda_max`).
-fn lambda_max(norm_j: f32, norm_k: f32, gram_det: f32, eta: f32) -> f32 {
-    let trace = norm_j - eta * norm_k;
-    let det = -eta * max(gram_det, 0.0);
-    return 0.5 * trace + sqrt(max(0.25 * trace * trace - det, 0.0));
+// Largest eigenvalue of Σ_j x̄_j x_jᵀ − η x̄_k x_kᵀ (CPU: `Spectrum::lambda_max`): the
+// closed form for one jammer, else the largest root of the secular equation
+// 1 + η (Σ_j w_j / (λ − α_j) + rest / λ) = 0 by bisection on [max(α_2, 0), α_1].
+fn lambda_max(task: PhaseTask, eta: f32) -> f32 {
+    let top = task.eigenvalues[0];
+    if !(top > 0.0) {
+        return 0.0;
+    }
+    if JAMMERS == 1u {
+        let trace = top - eta * (task.weights[0] + task.rest);
+        return 0.5 * trace + sqrt(max(0.25 * trace * trace + eta * top * task.rest, 0.0));
+    }
+    if !(task.weights[0] > 0.0) {
+        return top;
+    }
+    var lo = max(task.eigenvalues[1], 0.0);
+    var hi = top;
+    for (var step = 0u; step < 48u; step++) {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        var poles = task.rest / mid;
+        for (var j = 0u; j < JAMMERS; j++) {
+            poles += task.weights[j] / (mid - task.eigenvalues[j]);
+        }
+        if 1.0 + eta * poles > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    return hi * (1.0 + LAMBDA_MARGIN);
 }
 
-fn ratio_of(s_k: vec2<f32>, s_j: vec2<f32>, noise: f32) -> f32 {
-    return norm_sqr(s_k) / (norm_sqr(s_j) + noise);
+// |s_k|² / (Σ_j |s_j|² + noise).
+fn ratio_of(s: Sums, noise: f32) -> f32 {
+    var jamming = noise;
+    for (var j = 1u; j < SUMS; j++) {
+        jamming += norm_sqr(s[j]);
+    }
+    return norm_sqr(s[0]) / jamming;
+}
+
+// The amplitudes: the direct links plus the workgroup's cascaded sums.
+fn with_direct(task: PhaseTask, total: Sums) -> Sums {
+    var s = total;
+    s[0] += task.c_k;
+    for (var j = 0u; j < JAMMERS; j++) {
+        s[j + 1u] += task.c_j[j];
+    }
+    return s;
+}
+
+fn state_sums(state: SlotState) -> Sums {
+    var s: Sums;
+    s[0] = state.s_k;
+    for (var j = 0u; j < JAMMERS; j++) {
+        s[j + 1u] = state.s_j[j];
+    }
+    return s;
+}
+
+fn set_sums(state: ptr<function, SlotState>, s: Sums) {
+    (*state).s_k = s[0];
+    for (var j = 0u; j < JAMMERS; j++) {
+        (*state).s_j[j] = s[j + 1u];
+    }
+}
+
+// Element i's cascades in the slot's frame: [0] the device's, then each jammer's.
+fn cascades(task: PhaseTask, a_k: vec2<f32>, i: u32, amplitude: f32) -> Sums {
+    var x: Sums;
+    x[0] = task.alpha_k * amplitude * conj(a_k);
+    for (var j = 0u; j < JAMMERS; j++) {
+        let a_j = jammer_irs[params.jammer_offset + j * params.jammer_stride + i];
+        x[j + 1u] = task.alpha_j[j] * amplitude * conj(a_j);
+    }
+    return x;
+}
+
+// sums + x u, entry by entry.
+fn add_products(sums: Sums, x: Sums, u: vec2<f32>) -> Sums {
+    var out = sums;
+    for (var s = 0u; s < SUMS; s++) {
+        out[s] += mul(x[s], u);
+    }
+    return out;
+}
+
+fn zero_sums() -> Sums {
+    var s: Sums;
+    for (var i = 0u; i < SUMS; i++) {
+        s[i] = vec2<f32>(0.0);
+    }
+    return s;
 }
 
 fn load_u(current: u32, index: u32) -> vec2<f32> {
@@ -166,12 +264,14 @@ fn store_u(current: u32, index: u32, value: vec2<f32>) {
     }
 }
 
-fn workgroup_sum(lid: u32, value: vec4<f32>) -> vec4<f32> {
+fn workgroup_sum(lid: u32, value: Sums) -> Sums {
     partial[lid] = value;
     for (var stride = WORKGROUP_SIZE / 2u; stride > 0u; stride >>= 1u) {
         workgroupBarrier();
         if lid < stride {
-            partial[lid] += partial[lid + stride];
+            for (var s = 0u; s < SUMS; s++) {
+                partial[lid][s] += partial[lid + stride][s];
+            }
         }
     }
     workgroupBarrier();
@@ -207,12 +307,12 @@ fn start_iterate(task: PhaseTask, a_k: vec2<f32>, index: u32, i: u32, exact: Exa
     return select(toward_direct, mul(toward_direct, a_k / r), r > 0.0);
 }
 
-// The state after `start_iterate`, from the workgroup's sums of x_k u and x_j u.
-fn started(task: PhaseTask, total: vec4<f32>) -> SlotState {
+// The state after `start_iterate`, from the workgroup's sums of x_k u and each x_j u.
+fn started(task: PhaseTask, total: Sums) -> SlotState {
     var state: SlotState;
-    state.s_k = task.c_k + total.xy;
-    state.s_j = task.c_j + total.zw;
-    state.ratio = ratio_of(state.s_k, state.s_j, task.noise);
+    let s = with_direct(task, total);
+    set_sums(&state, s);
+    state.ratio = ratio_of(s, task.noise);
     state.iterations = 0u;
     state.done = select(RUNNING, DONE, !(state.ratio > 0.0) || params.max_iterations == 0u);
     state.current = 0u;
@@ -220,13 +320,22 @@ fn started(task: PhaseTask, total: vec4<f32>) -> SlotState {
     return state;
 }
 
-// One element of the MM update: u_i = ω_i / |ω_i|, ω = λ_max v + η x̄_k s_k − x̄_j s_j, with
-// b_k = η s_k and b_j = s_j (a zero ω keeps v).
-fn mm_update(v: vec2<f32>, x_k: vec2<f32>, x_j: vec2<f32>, lambda: f32, b_k: vec2<f32>,
-             b_j: vec2<f32>) -> vec2<f32> {
-    let omega = lambda * v + mul(conj(x_k), b_k) - mul(conj(x_j), b_j);
+// One element of the MM update: u_i = ω_i / |ω_i|, ω = λ_max v + η x̄_k s_k − Σ_j x̄_j s_j,
+// with b[0] = η s_k and b[j] = s_j (a zero ω keeps v).
+fn mm_update(v: vec2<f32>, x: Sums, lambda: f32, b: Sums) -> vec2<f32> {
+    var omega = lambda * v + mul(conj(x[0]), b[0]);
+    for (var j = 1u; j < SUMS; j++) {
+        omega -= mul(conj(x[j]), b[j]);
+    }
     let r = length(omega);
     return select(v, omega / r, r > 0.0);
+}
+
+// The update's coefficients b of a state: η s_k, then each s_j.
+fn coefficients(state: SlotState, eta: f32) -> Sums {
+    var b = state_sums(state);
+    b[0] = eta * b[0];
+    return b;
 }
 
 // The state after an iteration whose new iterate has the workgroup sums `total`: taken if it
@@ -234,11 +343,10 @@ fn mm_update(v: vec2<f32>, x_k: vec2<f32>, x_j: vec2<f32>, lambda: f32, b_k: vec
 // is within the tolerance or the iterations are used up. Adaptive: a taken step halves the
 // curvature factor (down to MIN_CURVATURE), a step not taken quadruples it (up to 1) and the
 // slot runs on; at factor 1 (MM's own step) a step not taken ends the slot.
-fn judged(state: SlotState, task: PhaseTask, total: vec4<f32>) -> SlotState {
+fn judged(state: SlotState, task: PhaseTask, total: Sums) -> SlotState {
     var s = state;
-    let nk = task.c_k + total.xy;
-    let nj = task.c_j + total.zw;
-    let new_ratio = ratio_of(nk, nj, task.noise);
+    let next = with_direct(task, total);
+    let new_ratio = ratio_of(next, task.noise);
     s.iterations += 1u;
     if new_ratio < state.ratio {
         if params.adaptive != 0u && state.curvature < 1.0 {
@@ -251,8 +359,7 @@ fn judged(state: SlotState, task: PhaseTask, total: vec4<f32>) -> SlotState {
             s.curvature = max(0.5 * state.curvature, MIN_CURVATURE);
         }
         let gain = new_ratio - state.ratio;
-        s.s_k = nk;
-        s.s_j = nj;
+        set_sums(&s, next);
         s.ratio = new_ratio;
         s.current = 1u - state.current;
         if gain <= params.tolerance * new_ratio {
@@ -295,15 +402,13 @@ fn start(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) 
     let task = tasks[slot];
     let m = params.elements;
     let base = slot * m;
-    var sums = vec4<f32>(0.0);
+    var sums = zero_sums();
     for (var i = lid; i < m; i += WORKGROUP_SIZE) {
         let a_k = device_irs[task.device_offset + i];
         let exact = element_terms(task, i);
         let u = start_iterate(task, a_k, base + i, i, exact);
         u_even[base + i] = u;
-        let x_k = task.alpha_k * exact.amplitude * conj(a_k);
-        let x_j = task.alpha_j * exact.amplitude * conj(jammer_irs[params.jammer_offset + i]);
-        sums += vec4<f32>(mul(x_k, u), mul(x_j, u));
+        sums = add_products(sums, cascades(task, a_k, i, exact.amplitude), u);
     }
     let total = workgroup_sum(lid, sums);
     if lid == 0u {
@@ -326,18 +431,16 @@ fn iterate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index
             break;
         }
         let eta = 1.0 / state.ratio;
-        let lambda = state.curvature * lambda_max(task.norm_j, task.norm_k, task.gram_det, eta);
-        let b_k = eta * state.s_k;
+        let lambda = state.curvature * lambda_max(task, eta);
+        let b = coefficients(state, eta);
         let next_buffer = 1u - state.current;
-        var sums = vec4<f32>(0.0);
+        var sums = zero_sums();
         for (var i = lid; i < m; i += WORKGROUP_SIZE) {
             let amplitude = element_terms(task, i).amplitude;
-            let x_k = task.alpha_k * amplitude * conj(device_irs[task.device_offset + i]);
-            let x_j = task.alpha_j * amplitude * conj(jammer_irs[params.jammer_offset + i]);
-            let next = mm_update(load_u(state.current, base + i), x_k, x_j, lambda, b_k,
-                                 state.s_j);
+            let x = cascades(task, device_irs[task.device_offset + i], i, amplitude);
+            let next = mm_update(load_u(state.current, base + i), x, lambda, b);
             store_u(next_buffer, base + i, next);
-            sums += vec4<f32>(mul(x_k, next), mul(x_j, next));
+            sums = add_products(sums, x, next);
         }
         state = broadcast(lid, judged(state, task, workgroup_sum(lid, sums)));
     }
@@ -347,17 +450,16 @@ fn iterate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index
 }
 
 // One MM iteration over an invocation's resident elements, from `source` into `dest`; returns
-// its share of the sums of x_k u and x_j u.
+// its share of the sums of x_k u and each x_j u.
 fn resident_pass(source: ptr<function, array<vec2<f32>, RESIDENT>>,
                  dest: ptr<function, array<vec2<f32>, RESIDENT>>,
-                 x_k: ptr<function, array<vec2<f32>, RESIDENT>>,
-                 x_j: ptr<function, array<vec2<f32>, RESIDENT>>,
-                 count: u32, lambda: f32, b_k: vec2<f32>, b_j: vec2<f32>) -> vec4<f32> {
-    var sums = vec4<f32>(0.0);
+                 x: ptr<function, array<Sums, RESIDENT>>,
+                 count: u32, lambda: f32, b: Sums) -> Sums {
+    var sums = zero_sums();
     for (var t = 0u; t < count; t++) {
-        let next = mm_update((*source)[t], (*x_k)[t], (*x_j)[t], lambda, b_k, b_j);
+        let next = mm_update((*source)[t], (*x)[t], lambda, b);
         (*dest)[t] = next;
-        sums += vec4<f32>(mul((*x_k)[t], next), mul((*x_j)[t], next));
+        sums = add_products(sums, (*x)[t], next);
     }
     return sums;
 }
@@ -378,22 +480,20 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
     }
     // Elements lid, lid + WORKGROUP_SIZE, ...; the host keeps m ≤ RESIDENT · WORKGROUP_SIZE.
     let count = min(select(0u, (m - 1u - lid) / WORKGROUP_SIZE + 1u, lid < m), RESIDENT);
-    var x_k: array<vec2<f32>, RESIDENT>;
-    var x_j: array<vec2<f32>, RESIDENT>;
+    var x: array<Sums, RESIDENT>;
     // The two iterates; `state.current` names the one the state describes.
     var u_0: array<vec2<f32>, RESIDENT>;
     var u_1: array<vec2<f32>, RESIDENT>;
     let fresh = state.done == FRESH;
-    var sums = vec4<f32>(0.0);
+    var sums = zero_sums();
     for (var t = 0u; t < count; t++) {
         let i = lid + t * WORKGROUP_SIZE;
         let a_k = device_irs[task.device_offset + i];
         let exact = element_terms(task, i);
-        x_k[t] = task.alpha_k * exact.amplitude * conj(a_k);
-        x_j[t] = task.alpha_j * exact.amplitude * conj(jammer_irs[params.jammer_offset + i]);
+        x[t] = cascades(task, a_k, i, exact.amplitude);
         if fresh {
             u_0[t] = start_iterate(task, a_k, base + i, i, exact);
-            sums += vec4<f32>(mul(x_k[t], u_0[t]), mul(x_j[t], u_0[t]));
+            sums = add_products(sums, x[t], u_0[t]);
         } else if state.current == 0u {
             u_0[t] = u_even[base + i];
         } else {
@@ -408,13 +508,13 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
             break;
         }
         let eta = 1.0 / state.ratio;
-        let lambda = state.curvature * lambda_max(task.norm_j, task.norm_k, task.gram_det, eta);
-        let b_k = eta * state.s_k;
-        var part: vec4<f32>;
+        let lambda = state.curvature * lambda_max(task, eta);
+        let b = coefficients(state, eta);
+        var part: Sums;
         if state.current == 0u {
-            part = resident_pass(&u_0, &u_1, &x_k, &x_j, count, lambda, b_k, state.s_j);
+            part = resident_pass(&u_0, &u_1, &x, count, lambda, b);
         } else {
-            part = resident_pass(&u_1, &u_0, &x_k, &x_j, count, lambda, b_k, state.s_j);
+            part = resident_pass(&u_1, &u_0, &x, count, lambda, b);
         }
         state = broadcast(lid, judged(state, task, workgroup_sum(lid, part)));
     }

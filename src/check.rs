@@ -176,7 +176,7 @@ pub fn check(
     let served = (0..scenario.slots())
         .map(|n| {
             let k = design.schedule[n];
-            links.sinr(1.0, gains.device[k][n], gains.jammer[n])
+            links.sinr(1.0, gains.device[k][n], gains.jamming_w(&links, n))
         })
         .collect();
     let metrics = crate::evaluate::exact_metrics(scenario, &links, design)?;

@@ -9,7 +9,7 @@ use serde::Deserialize;
 use crate::backend::cpu::channel_gain;
 use crate::error::{Error, Result};
 use crate::model::{Design, Links, Metrics, feasibility, metrics};
-use crate::scenario::Scenario;
+use crate::scenario::{Jammer, Scenario};
 use crate::solve::{Baseline, IterationRecord, Solution, Status};
 
 /// The parts of a `solution.json` that a re-evaluation reads.
@@ -150,14 +150,39 @@ pub struct JammerErrorReport {
     pub min_bits_per_j: f64,
     /// Largest EE drawn, in bit/J.
     pub max_bits_per_j: f64,
-    /// Each sample: the jammer position drawn (m) and the design's EE there (bit/J).
-    pub draws: Vec<([f64; 3], f64)>,
+    /// Each sample: the position drawn for each jammer (m) and the design's EE there (bit/J).
+    pub draws: Vec<(Vec<[f64; 3]>, f64)>,
 }
 
-/// Evaluates `design` (fixed: trajectory, schedule, powers, phases) with the true jammer
-/// drawn `samples` times uniformly from the horizontal disc of radius `radius_m` around its
-/// assumed position (at its assumed height, z = 0 in the presets), seeded by `seed`; each
-/// draw is scored exactly. A draw whose scenario is invalid (a jammer on the IRS, or at the
+impl JammerErrorReport {
+    /// The draws as CSV: each jammer's position (`jammer_x_m`, … for one jammer,
+    /// `jammer0_x_m`, `jammer1_x_m`, … for several), then the EE.
+    pub fn csv(&self) -> String {
+        let jammers = self.draws.first().map_or(1, |d| d.0.len());
+        let mut out = String::new();
+        for j in 0..jammers {
+            let name = if jammers == 1 {
+                "jammer".to_string()
+            } else {
+                format!("jammer{j}")
+            };
+            out.push_str(&format!("{name}_x_m,{name}_y_m,{name}_z_m,"));
+        }
+        out.push_str("ee_bits_per_j\n");
+        for (positions, ee) in &self.draws {
+            for p in positions {
+                out.push_str(&format!("{},{},{},", p[0], p[1], p[2]));
+            }
+            out.push_str(&format!("{ee}\n"));
+        }
+        out
+    }
+}
+
+/// Evaluates `design` (fixed: trajectory, schedule, powers, phases) with the true jammers
+/// drawn `samples` times, each jammer independently and uniformly from the horizontal disc
+/// of radius `radius_m` around its assumed position (at its assumed height, z = 0 in the
+/// presets), seeded by `seed`; each draw is scored exactly. A draw whose scenario is invalid (a jammer on the IRS, or at the
 /// flight height) is an error that names it.
 pub fn jammer_error(
     scenario: &Scenario,
@@ -179,25 +204,33 @@ pub fn jammer_error(
     }
     let nominal = exact_metrics(scenario, &Links::new(scenario), design)?;
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-    let centre = scenario.jammer_position;
+    let assumed = scenario.jammer_list();
     // Uniform on the disc: radius R √u, angle 2π v.
-    let positions: Vec<[f64; 3]> = (0..samples)
+    let positions: Vec<Vec<[f64; 3]>> = (0..samples)
         .map(|_| {
-            let r = radius_m * rng.gen_range(0.0f64..1.0).sqrt();
-            let a = rng.gen_range(0.0..std::f64::consts::TAU);
-            [centre[0] + r * a.cos(), centre[1] + r * a.sin(), centre[2]]
+            assumed
+                .iter()
+                .map(|j| {
+                    let c = j.position;
+                    let r = radius_m * rng.gen_range(0.0f64..1.0).sqrt();
+                    let a = rng.gen_range(0.0..std::f64::consts::TAU);
+                    [c[0] + r * a.cos(), c[1] + r * a.sin(), c[2]]
+                })
+                .collect()
         })
         .collect();
-    let draws: Vec<([f64; 3], f64)> = positions
+    let draws: Vec<(Vec<[f64; 3]>, f64)> = positions
         .into_par_iter()
         .map(|p| {
-            let moved = Scenario {
-                jammer_position: p,
-                ..scenario.clone()
-            };
+            let jammers = assumed
+                .iter()
+                .zip(&p)
+                .map(|(j, &position)| Jammer { position, ..*j })
+                .collect();
+            let moved = scenario.with_jammers(jammers);
             moved.validate().map_err(|e| Error::InvalidParameter {
                 name: "--jammer-error-m".into(),
-                value: format!("a jammer drawn at {p:?}"),
+                value: format!("jammers drawn at {p:?}"),
                 allowed: format!("jammer positions the scenario allows ({e})"),
             })?;
             let m = exact_metrics(&moved, &Links::new(&moved), design)?;

@@ -568,15 +568,7 @@ fn run_evaluate(args: &EvaluateArgs) -> irs_uav::Result<ExitCode> {
             args.samples,
             args.seed,
         )?;
-        let csv: String =
-            std::iter::once("jammer_x_m,jammer_y_m,jammer_z_m,ee_bits_per_j\n".into())
-                .chain(
-                    report
-                        .draws
-                        .iter()
-                        .map(|(p, ee)| format!("{},{},{},{ee}\n", p[0], p[1], p[2])),
-                )
-                .collect();
+        let csv = report.csv();
         let csv_path = args.out.join("jammer_error.csv");
         let json_path = args.out.join("jammer_error.json");
         irs_uav::output::write_atomic(&csv_path, &csv)?;

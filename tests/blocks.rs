@@ -181,8 +181,7 @@ fn small_irs(mx: u32, mz: u32, jammer: &str) -> Scenario {
 
 fn sinr_of(links: &Links, q: &[f64; 3], k: usize, theta: &[f64]) -> f64 {
     let g = links.gain(Source::Device(k), q, theta);
-    let gj = links.gain(Source::Jammer, q, theta);
-    links.sinr(1.0, g, gj)
+    links.sinr(1.0, g, links.jamming_w(q, theta))
 }
 
 #[test]
@@ -261,7 +260,7 @@ fn phase_iterations_never_lower_the_sinr() {
 #[test]
 fn no_jammer_gives_the_co_phasing_optimum() {
     let mut s = Scenario::preset("paper-a").unwrap();
-    s.jammer_power_dbm = -300.0; // 1e-33 W: no jammer to speak of
+    s.jammer_power_dbm = Some(-300.0); // 1e-33 W: no jammer to speak of
     let links = Links::new(&s);
     let q = [180.0, 90.0, 100.0];
     for (k, method) in

@@ -180,8 +180,8 @@ fn scenario_prints_a_preset_that_reads_back() {
     let out = run_ok(irs_uav().args(["scenario", "paper-b", "--set", "jammer_power_dbm=35"]));
     let text = String::from_utf8(out.stdout).unwrap();
     let s = irs_uav::Scenario::from_toml_str(&text).unwrap();
-    assert_eq!(s.jammer_power_dbm, 35.0);
-    assert_eq!(s.jammer_position, [210.0, 100.0, 0.0]);
+    assert_eq!(s.jammer_power_dbm, Some(35.0));
+    assert_eq!(s.jammer_position, Some([210.0, 100.0, 0.0]));
     // and a file written from it solves
     let dir = temp_dir("file");
     std::fs::create_dir_all(&dir).unwrap();

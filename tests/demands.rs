@@ -119,8 +119,7 @@ fn solved_designs_meet_every_demand_from_the_design_alone() {
             let q = &d.trajectory[n + 1];
             let theta = &d.irs_phases_rad[n];
             let g = links.gain(irs_uav::model::channel::Source::Device(k), q, theta);
-            let gj = links.gain(irs_uav::model::channel::Source::Jammer, q, theta);
-            let sinr = links.sinr(d.power_w[k][n], g, gj);
+            let sinr = links.sinr(d.power_w[k][n], g, links.jamming_w(q, theta));
             bits[k] += scenario.slot_s * scenario.bandwidth_hz * (1.0 + sinr).log2();
         }
         for (k, (b, need)) in bits.iter().zip(&demand).enumerate() {

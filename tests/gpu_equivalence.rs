@@ -23,7 +23,7 @@ use irs_uav::backend::gpu::{GpuKernels, PhaseKernel};
 use irs_uav::backend::{Kernels, PhaseSettings, PhaseTask};
 use irs_uav::model::channel::Source;
 use irs_uav::model::{Design, Links};
-use irs_uav::scenario::IrsChannel;
+use irs_uav::scenario::{IrsChannel, Jammer};
 use irs_uav::{Scenario, SolveOptions};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -97,8 +97,8 @@ fn compare_gains(
     let mut worst = 0.0f64;
     for n in 0..positions.len() {
         for k in 0..links.devices.len() {
-            let a = links.sinr(1.0, want.device[k][n], want.jammer[n]);
-            let b = links.sinr(1.0, got.device[k][n], got.jammer[n]);
+            let a = links.sinr(1.0, want.device[k][n], want.jamming_w(links, n));
+            let b = links.sinr(1.0, got.device[k][n], got.jamming_w(links, n));
             let e = relative(a, b);
             worst = worst.max(e);
             if e.is_nan() || e > SINR_RELATIVE {
@@ -114,8 +114,7 @@ fn compare_gains(
 /// SINR per watt of `phases` on the exact f64 model.
 fn exact_ratio(links: &Links, task: &PhaseTask, phases: &[f64]) -> f64 {
     let g_k = links.gain(Source::Device(task.device), &task.position, phases);
-    let g_j = links.gain(Source::Jammer, &task.position, phases);
-    links.sinr(1.0, g_k, g_j)
+    links.sinr(1.0, g_k, links.jamming_w(&task.position, phases))
 }
 
 /// Worst (dB gap of the phases' SINR, relative error of the reported ratio).
@@ -310,7 +309,9 @@ fn range_edges_agree(gpu: &GpuKernels) {
 /// Links, UAV positions, phase tasks and phases of one random scenario.
 type Case = (Links, Vec<[f64; 3]>, Vec<PhaseTask>, Vec<Vec<f64>>);
 
-fn random_case(seed: u64, channel: IrsChannel) -> Case {
+/// With `jammers` jammers: the first drawn with the devices, the others after every other
+/// draw of the scenario (so the one-jammer cases are those this test always drew).
+fn random_case_with_jammers(seed: u64, channel: IrsChannel, jammers: usize) -> Case {
     let mut rng = StdRng::seed_from_u64(seed);
     let mut scenario = preset_in("paper-a", channel);
     // 1..4096, log-uniform, and both ends exactly.
@@ -341,9 +342,17 @@ fn random_case(seed: u64, channel: IrsChannel) -> Case {
     scenario.device_positions = (0..rng.gen_range(1..=10))
         .map(|_| ground(&mut rng))
         .collect();
-    scenario.jammer_position = ground(&mut rng);
-    scenario.jammer_power_dbm = rng.gen_range(10.0..40.0);
+    scenario.jammer_position = Some(ground(&mut rng));
+    scenario.jammer_power_dbm = Some(rng.gen_range(10.0..40.0));
     scenario.noise_dbm = rng.gen_range(-100.0..-70.0);
+    let mut listed = scenario.jammer_list();
+    for _ in 1..jammers {
+        listed.push(Jammer {
+            position: ground(&mut rng),
+            power_dbm: rng.gen_range(10.0..40.0),
+        });
+    }
+    scenario.set_jammers(listed);
     let links = Links::new(&scenario);
     let n = rng.gen_range(1..=200);
     let altitude = rng.gen_range(30.0..200.0);
@@ -375,12 +384,44 @@ fn random_case(seed: u64, channel: IrsChannel) -> Case {
 }
 
 fn random_scenarios_agree(gpu: &GpuKernels) {
+    random_cases_agree(gpu, 0..24, 1);
+}
+
+/// Two to four jammers: the rank-(1 + J) phase update (the secular λ_max) and the gains of
+/// every jammer, on both kernels and both channel models, to the tolerances of one jammer.
+fn several_jammers_agree(gpu: &GpuKernels) {
+    for jammers in 2..=irs_uav::scenario::MAX_JAMMERS {
+        random_cases_agree(gpu, 100..108, jammers);
+    }
+    // A full solve: setup (a)'s remote jammer plus setup (b)'s beside the IRS at 27 dBm.
+    let scenario = Scenario::preset("paper-a").unwrap().with_jammers(vec![
+        Jammer {
+            position: [250.0, 50.0, 0.0],
+            power_dbm: 30.0,
+        },
+        Jammer {
+            position: [210.0, 100.0, 0.0],
+            power_dbm: 27.0,
+        },
+    ]);
+    let options = SolveOptions::default();
+    let cpu = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
+    let on_gpu = irs_uav::solve(&scenario, gpu, &options).unwrap();
+    let (a, b) = (
+        cpu.metrics.energy_efficiency_bits_per_j,
+        on_gpu.metrics.energy_efficiency_bits_per_j,
+    );
+    let e = relative(a, b);
+    eprintln!("two jammers, full solve: EE {a:.6e} (cpu) vs {b:.6e} (gpu): relative {e:.2e}");
+    assert!(e <= EE_RELATIVE, "two jammers: EE differs by {e:.2e}");
+}
+
+fn random_cases_agree(gpu: &GpuKernels, seeds: std::ops::Range<u64>, jammers: usize) {
     let (mut worst_sinr, mut worst_db, mut worst_ratio) = (0.0f64, 0.0f64, 0.0f64);
-    let seeds = 0u64..24;
     for (seed, channel) in seeds.clone().flat_map(|s| CHANNELS.map(|c| (s, c))) {
-        let (links, positions, tasks, random) = random_case(seed, channel);
+        let (links, positions, tasks, random) = random_case_with_jammers(seed, channel, jammers);
         let context = format!(
-            "seed {seed}, {}: M = {} ({} × {}), N = {}, K = {}",
+            "seed {seed}, {}: M = {} ({} × {}), N = {}, K = {}, J = {jammers}",
             channel.name(),
             links.elements(),
             links.irs.elements_x,
@@ -415,8 +456,9 @@ fn random_scenarios_agree(gpu: &GpuKernels) {
         }
     }
     eprintln!(
-        "{} random scenarios, each in both channel models: worst SINR error {worst_sinr:.2e}, worst phase SINR gap \
-         {worst_db:.2e} dB, worst reported-ratio error {worst_ratio:.2e}",
+        "{} random scenarios with {jammers} jammer(s), each in both channel models: worst SINR \
+         error {worst_sinr:.2e}, worst phase SINR gap {worst_db:.2e} dB, worst reported-ratio \
+         error {worst_ratio:.2e}",
         seeds.end - seeds.start
     );
 }
@@ -478,6 +520,7 @@ fn a_perturbed_kernel_input_fails_the_comparisons(gpu: &GpuKernels) {
             let mut l = links.clone();
             l.jammer_irs
                 .iter_mut()
+                .flatten()
                 .for_each(|z| *z *= self.jammer_scale);
             l
         }
@@ -583,6 +626,14 @@ fn a_million_elements_run_chunked_and_agree(gpu: &GpuKernels) {
 /// update into per-device dispatches (the 11 responses no longer share one binding) of a
 /// few slots each.
 fn small_bindings_force_every_chunked_path(gpu: &GpuKernels) {
+    for jammers in [1, 3] {
+        small_bindings_with_jammers(gpu, jammers);
+    }
+}
+
+/// K = 10 devices and `jammers` jammers of 8 192 elements (64 KiB each): 512 KiB bindings
+/// hold 8 sources, so the phase update binds one device and the jammers per dispatch.
+fn small_bindings_with_jammers(gpu: &GpuKernels, jammers: usize) {
     let small = gpu.with_binding_limit(512 * 1024);
     let mut scenario = Scenario::preset("paper-a").unwrap();
     scenario.irs_elements_x = 128;
@@ -590,6 +641,14 @@ fn small_bindings_force_every_chunked_path(gpu: &GpuKernels) {
     scenario.device_positions = (0..10)
         .map(|k| [180.0 + 5.0 * k as f64, 90.0 + 3.0 * k as f64, 0.0])
         .collect();
+    scenario.set_jammers(
+        (0..jammers)
+            .map(|j| Jammer {
+                position: [250.0 - 40.0 * j as f64, 50.0 + 30.0 * j as f64, 0.0],
+                power_dbm: 30.0 - 2.0 * j as f64,
+            })
+            .collect(),
+    );
     let links = Links::new(&scenario);
     let mut rng = StdRng::seed_from_u64(17);
     let positions: Vec<[f64; 3]> = (0..100)
@@ -620,7 +679,7 @@ fn small_bindings_force_every_chunked_path(gpu: &GpuKernels) {
         let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, kernels)
             .unwrap_or_else(|e| panic!("{what}: {e}"));
         eprintln!(
-            "{what} ({} bytes): SINR error {sinr:.2e}",
+            "J = {jammers}, {what} ({} bytes): SINR error {sinr:.2e}",
             kernels.binding_limit()
         );
         for (kernel, kernels) in &phase_kernels(kernels) {
@@ -786,6 +845,7 @@ fn main() {
         ("presets_agree_slot_by_slot", presets_agree_slot_by_slot),
         ("range_edges_agree", range_edges_agree),
         ("random_scenarios_agree", random_scenarios_agree),
+        ("several_jammers_agree", several_jammers_agree),
         (
             "full_solves_agree_on_the_presets",
             full_solves_agree_on_the_presets,

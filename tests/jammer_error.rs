@@ -34,12 +34,13 @@ fn each_draw_lies_in_the_disc_and_scores_as_evaluate_does() {
         let (scenario, design) = solved(preset);
         let radius = 5.0;
         let report = jammer_error(&scenario, &design, radius, 30, 7).unwrap();
-        let centre = scenario.jammer_position;
+        let centre = scenario.jammer_position.unwrap();
         for (p, ee) in &report.draws {
+            let p = &p[0];
             assert!(irs_uav::scenario::distance(p, &centre) <= radius * (1.0 + 1e-12));
             assert_eq!(p[2], centre[2], "the draw stays at the jammer's height");
             let moved = Scenario {
-                jammer_position: *p,
+                jammer_position: Some(*p),
                 ..scenario.clone()
             };
             let again = evaluate(&moved, design.clone(), irs_uav::Baseline::None).unwrap();
@@ -66,7 +67,7 @@ fn draws_are_uniform_on_the_disc_and_seeded() {
     let r: Vec<f64> = report
         .draws
         .iter()
-        .map(|(p, _)| irs_uav::scenario::distance(p, &scenario.jammer_position))
+        .map(|(p, _)| irs_uav::scenario::distance(&p[0], &scenario.jammer_position.unwrap()))
         .collect();
     let mean = r.iter().sum::<f64>() / r.len() as f64;
     assert!(

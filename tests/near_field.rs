@@ -32,7 +32,7 @@ fn a_one_element_irs_is_the_same_in_both_models() {
     .enumerate()
     {
         let theta = [0.7 * n as f64 - 1.0];
-        for source in [Source::Device(0), Source::Device(2), Source::Jammer] {
+        for source in [Source::Device(0), Source::Device(2), Source::Jammer(0)] {
             assert_relative_eq!(
                 far.gain(source, uav, &theta),
                 near.gain(source, uav, &theta),
@@ -160,7 +160,7 @@ fn the_paper_scenario_is_in_the_near_field_of_its_devices() {
         let den: f64 = a.iter().map(|x| x.norm_sqr()).sum();
         (num / den).sqrt()
     };
-    let jammer = rms_gap(&far.jammer_irs, &near.jammer_irs);
+    let jammer = rms_gap(&far.jammer_irs[0], &near.jammer_irs[0]);
     assert!(
         jammer > 0.3,
         "jammer–IRS responses differ by only {jammer:.3}"

@@ -157,12 +157,12 @@ fn random_scenario(seed: u64) -> Scenario {
             [centre[0] + r * a.cos(), centre[1] + r * a.sin(), 0.0]
         })
         .collect();
-    s.jammer_position = [
+    s.jammer_position = Some([
         centre[0] + rng.gen_range(-60.0..60.0),
         centre[1] + rng.gen_range(-60.0..60.0),
         0.0,
-    ];
-    s.jammer_power_dbm = rng.gen_range(20.0..35.0);
+    ]);
+    s.jammer_power_dbm = Some(rng.gen_range(20.0..35.0));
     s.irs_position = [
         centre[0] + rng.gen_range(-20.0..20.0),
         centre[1] + 10.0,

@@ -16,8 +16,7 @@ use common::every_assignment;
 
 fn sinr(links: &Links, task: &PhaseTask, phases: &[f64]) -> f64 {
     let g = links.gain(Source::Device(task.device), &task.position, phases);
-    let gj = links.gain(Source::Jammer, &task.position, phases);
-    links.sinr(1.0, g, gj)
+    links.sinr(1.0, g, links.jamming_w(&task.position, phases))
 }
 
 /// A small IRS (M = M_x · M_z ≤ 8) with b bits, random geometry around the paper's, and one
@@ -32,7 +31,7 @@ fn small_case(rng: &mut StdRng, bits: u32) -> (Links, PhaseTask) {
     s.irs_elements_x = rng.gen_range(1..=4);
     s.irs_elements_z = rng.gen_range(1..=2);
     s.irs_phase_bits = Some(bits);
-    s.jammer_power_dbm = rng.gen_range(10.0..40.0);
+    s.jammer_power_dbm = Some(rng.gen_range(10.0..40.0));
     // Strong cascades, so that the phases matter: devices and jammer near the IRS.
     s.ref_gain_db = rng.gen_range(-30.0..0.0);
     let links = Links::new(&s);

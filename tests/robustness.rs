@@ -375,21 +375,35 @@ fn override_item() -> impl Strategy<Value = String> {
         8 => (proptest::sample::select(rules), any::<u64>()).prop_flat_map(|(i, _)| {
             let r = &RULES[i];
             number(r.min, r.max).prop_map(move |v| {
+                use irs_uav::scenario::rules::Field;
                 let text = match r.field {
-                    irs_uav::scenario::rules::Field::Number(_)
-                    | irs_uav::scenario::rules::Field::OptionalNumbers(_) => toml_number(v),
-                    irs_uav::scenario::rules::Field::Count(_)
-                    | irs_uav::scenario::rules::Field::OptionalCount(_) => {
+                    Field::Number(_) | Field::OptionalNumber(_) | Field::OptionalNumbers(_) => {
+                        toml_number(v)
+                    }
+                    Field::Count(_) | Field::OptionalCount(_) => {
                         format!("{}", v.round() as i64)
                     }
-                    irs_uav::scenario::rules::Field::Point(_) => {
+                    Field::Point(_) | Field::OptionalPoint(_) => {
                         format!("[{}, 0.0, {}]", toml_number(v), toml_number(v.abs()))
                     }
-                    irs_uav::scenario::rules::Field::Points(_) => {
-                        format!("[[{}, 1.0, 0.0]]", toml_number(v))
-                    }
+                    Field::Points(_) => format!("[[{}, 1.0, 0.0]]", toml_number(v)),
+                    // Two jammers, the fuzzed value in the first; with the shorthand of the
+                    // base scenario present this is refused ("not both"), never a panic.
+                    Field::ListPoints(_) => format!(
+                        "[{{ position = [{}, 1.0, 0.0], power_dbm = 20.0 }}, \
+                         {{ position = [5.0, 5.0, 0.0], power_dbm = 20.0 }}]",
+                        toml_number(v)
+                    ),
+                    Field::ListNumbers(_) => format!(
+                        "[{{ position = [3.0, 1.0, 0.0], power_dbm = {} }}, \
+                         {{ position = [5.0, 5.0, 0.0], power_dbm = 20.0 }}]",
+                        toml_number(v)
+                    ),
                 };
-                format!("{}={text}", r.key)
+                match r.field {
+                    Field::ListPoints(_) | Field::ListNumbers(_) => format!("jammers={text}"),
+                    _ => format!("{}={text}", r.key),
+                }
             })
         }),
         1 => prop_oneof![

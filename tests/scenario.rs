@@ -1,5 +1,6 @@
 //! Presets, TOML round trips, overrides and every validation error.
 
+use irs_uav::scenario::Jammer;
 use irs_uav::{Error, Scenario};
 
 fn invalid(s: &Scenario) -> (String, String) {
@@ -16,8 +17,8 @@ fn presets_match_model_md() {
     assert_eq!(a.slots(), 40);
     assert_eq!(a.elements(), 150);
     assert_eq!(a.devices(), 5);
-    assert_eq!(a.jammer_position, [250.0, 50.0, 0.0]);
-    assert_eq!(b.jammer_position, [210.0, 100.0, 0.0]);
+    assert_eq!(a.jammer_position, Some([250.0, 50.0, 0.0]));
+    assert_eq!(b.jammer_position, Some([210.0, 100.0, 0.0]));
     // device 0 at φ = π/5
     let phi = std::f64::consts::PI / 5.0;
     assert!((a.device_positions[0][0] - (200.0 + 10.0 * phi.cos())).abs() < 1e-12);
@@ -64,8 +65,8 @@ fn overrides_set_fields_and_validate() {
             "propulsion.air_density = 1.2",
         ])
         .unwrap();
-    assert_eq!(b.jammer_power_dbm, 35.0);
-    assert_eq!(b.jammer_position, [1.0, 2.0, 0.0]);
+    assert_eq!(b.jammer_power_dbm, Some(35.0));
+    assert_eq!(b.jammer_position, Some([1.0, 2.0, 0.0]));
     assert_eq!(b.propulsion.air_density, 1.2);
     assert!(matches!(
         a.with_overrides(&["nope=1"]),
@@ -120,7 +121,7 @@ fn every_validation_error_names_its_field() {
         ("irs_spacing_m", |s| s.irs_spacing_m = 0.0),
         ("bandwidth_hz", |s| s.bandwidth_hz = f64::INFINITY),
         ("noise_dbm", |s| s.noise_dbm = f64::NAN),
-        ("jammer_power_dbm", |s| s.jammer_power_dbm = f64::NAN),
+        ("jammer_power_dbm", |s| s.jammer_power_dbm = Some(f64::NAN)),
         ("device_positions", |s| s.device_positions.clear()),
         ("device_positions[1].y", |s| {
             s.device_positions[1][1] = f64::NAN
@@ -128,12 +129,16 @@ fn every_validation_error_names_its_field() {
         ("device_positions[2].z", |s| {
             s.device_positions[2][2] = 100.0
         }),
-        ("jammer_position.z", |s| s.jammer_position[2] = 100.0),
+        ("jammer_position.z", |s| {
+            s.jammer_position.as_mut().unwrap()[2] = 100.0
+        }),
         ("irs_position.z", |s| s.irs_position[2] = 100.0),
         ("device_positions[0]", |s| {
             s.device_positions[0] = s.irs_position
         }),
-        ("jammer_position", |s| s.jammer_position = s.irs_position),
+        ("jammer_position", |s| {
+            s.jammer_position = Some(s.irs_position)
+        }),
         ("propulsion.air_density", |s| s.propulsion.air_density = 0.0),
         // Ranges that keep the f64 model finite, and relations between fields.
         ("noise_dbm", |s| s.noise_dbm = 1e308),
@@ -159,11 +164,46 @@ fn every_validation_error_names_its_field() {
             s.irs_elements_x = 1 << 7;
             s.irs_elements_z = 1 << 7;
         }),
-        ("(K + 1) * M (devices and jammer times IRS elements)", |s| {
-            s.slot_s = 20.0;
-            s.irs_elements_x = 1 << 12;
-            s.irs_elements_z = 1 << 12;
-            s.device_positions = vec![[200.0, 100.0, 0.0]; 16];
+        (
+            "(K + J) * M (devices and jammers times IRS elements)",
+            |s| {
+                s.slot_s = 20.0;
+                s.irs_elements_x = 1 << 12;
+                s.irs_elements_z = 1 << 12;
+                s.device_positions = vec![[200.0, 100.0, 0.0]; 16];
+            },
+        ),
+        // Jammers: one by the shorthand or several listed, never both, never none.
+        ("jammers", |s| {
+            s.jammers = vec![Jammer {
+                position: [1.0, 2.0, 0.0],
+                power_dbm: 20.0,
+            }]
+        }),
+        ("jammer_power_dbm", |s| s.jammer_power_dbm = None),
+        ("jammer_position", |s| s.jammer_position = None),
+        ("jammer_position", |s| {
+            s.jammer_position = None;
+            s.jammer_power_dbm = None;
+        }),
+        ("jammers", |s| {
+            let one = s.jammer_list()[0];
+            s.set_jammers(vec![one; 5]);
+        }),
+        ("jammers[1].position.z", |s| {
+            let mut two = vec![s.jammer_list()[0]; 2];
+            two[1].position[2] = 100.0;
+            s.set_jammers(two);
+        }),
+        ("jammers[0].position", |s| {
+            let mut two = vec![s.jammer_list()[0]; 2];
+            two[0].position = s.irs_position;
+            s.set_jammers(two);
+        }),
+        ("jammers[1].power_dbm", |s| {
+            let mut two = vec![s.jammer_list()[0]; 2];
+            two[1].power_dbm = f64::NAN;
+            s.set_jammers(two);
         }),
         ("propulsion.tip_speed_mps", |s| {
             s.propulsion.tip_speed_mps = -3.0
@@ -221,22 +261,60 @@ fn field_reference_is_the_validation_table() {
 #[test]
 fn every_rule_admits_its_bounds_and_refuses_beyond() {
     use irs_uav::scenario::rules::Field;
-    let base = Scenario::preset("paper-a").unwrap();
+    let preset = Scenario::preset("paper-a").unwrap();
+    // The list rules (`jammers[].…`) need a scenario that lists its jammers.
+    let listed = preset.with_jammers(vec![
+        Jammer {
+            position: [250.0, 50.0, 0.0],
+            power_dbm: 30.0,
+        },
+        Jammer {
+            position: [150.0, 20.0, 0.0],
+            power_dbm: 25.0,
+        },
+    ]);
     for rule in irs_uav::scenario::RULES {
+        let listed_rule = matches!(rule.field, Field::ListPoints(_) | Field::ListNumbers(_));
+        let base = if listed_rule { &listed } else { &preset };
+        // The override that puts v into the rule's field (the first entry of a list); for
+        // a point only x moves, so the altitude and distance relations still hold.
         let value = |v: f64| match rule.field {
-            Field::Number(_) => format!("{v:e}"),
-            Field::Count(_) | Field::OptionalCount(_) => format!("{}", v as i64),
-            Field::OptionalNumbers(_) => format!("{v:e}"),
-            // Only x moves, so the altitude and distance relations still hold.
+            Field::Number(_) | Field::OptionalNumber(_) | Field::OptionalNumbers(_) => {
+                format!("{}={v:e}", rule.key)
+            }
+            Field::Count(_) | Field::OptionalCount(_) => format!("{}={}", rule.key, v as i64),
             Field::Point(get) => {
-                let p = get(&base);
-                format!("[{v:e}, {:e}, {:e}]", p[1], p[2])
+                let p = get(base);
+                format!("{}=[{v:e}, {:e}, {:e}]", rule.key, p[1], p[2])
+            }
+            Field::OptionalPoint(get) => {
+                let p = get(base).unwrap();
+                format!("{}=[{v:e}, {:e}, {:e}]", rule.key, p[1], p[2])
             }
             Field::Points(get) => {
-                let p = get(&base)[0];
-                format!("[[{v:e}, {:e}, {:e}]]", p[1], p[2])
+                let p = get(base)[0];
+                format!("{}=[[{v:e}, {:e}, {:e}]]", rule.key, p[1], p[2])
+            }
+            Field::ListPoints(_) | Field::ListNumbers(_) => {
+                let mut jammers = base.jammers.clone();
+                match rule.field {
+                    Field::ListPoints(_) => jammers[0].position[0] = v,
+                    _ => jammers[0].power_dbm = v,
+                }
+                let tables: Vec<String> = jammers
+                    .iter()
+                    .map(|j| {
+                        let p = j.position;
+                        format!(
+                            "{{ position = [{:e}, {:e}, {:e}], power_dbm = {:e} }}",
+                            p[0], p[1], p[2], j.power_dbm
+                        )
+                    })
+                    .collect();
+                format!("jammers=[{}]", tables.join(", "))
             }
         };
+        let name = rule.key.replace("[]", "[0]");
         let integer = matches!(rule.field, Field::Count(_) | Field::OptionalCount(_));
         let beyond = if integer {
             [rule.min - 1.0, rule.max + 1.0]
@@ -250,19 +328,13 @@ fn every_rule_admits_its_bounds_and_refuses_beyond() {
             if integer && v < 0.0 {
                 continue; // a negative count is a type error (tested elsewhere)
             }
-            let err = base
-                .with_overrides(&[format!("{}={}", rule.key, value(v))])
-                .unwrap_err();
-            assert!(
-                err.to_string().contains(rule.key),
-                "{}={v}: {err}",
-                rule.key
-            );
+            let err = base.with_overrides(&[value(v)]).unwrap_err();
+            assert!(err.to_string().contains(&name), "{}={v}: {err}", rule.key);
         }
         for v in [rule.min, rule.max] {
             // At a bound the field itself is fine; another check may still refuse the
             // scenario (e.g. N too large), but never by naming this field's range.
-            if let Err(e) = base.with_overrides(&[format!("{}={}", rule.key, value(v))]) {
+            if let Err(e) = base.with_overrides(&[value(v)]) {
                 assert!(
                     !e.to_string().contains(&rule.allowed()),
                     "{} at its bound {v}: {e}",

@@ -105,8 +105,10 @@ fn every_solution_is_feasible_and_its_metrics_recompute() {
                 let theta = &d.irs_phases_rad[slot];
                 let dev = d.schedule[slot];
                 let g = links.gain(Source::Device(dev), q, theta);
-                let gj = links.gain(Source::Jammer, q, theta);
-                slot_bits(s, links.sinr(d.power_w[dev][slot], g, gj))
+                slot_bits(
+                    s,
+                    links.sinr(d.power_w[dev][slot], g, links.jamming_w(q, theta)),
+                )
             })
             .sum();
         let energy = propulsion::flight_energy_j(&s.propulsion, &d.trajectory, s.slot_s);
@@ -189,7 +191,11 @@ fn frozen_model_ee(s: &Scenario, design: &irs_uav::Design, q_new: &[[f64; 3]]) -
         let sinr = links.sinr(
             design.power_w[dev][slot],
             frozen(Source::Device(dev)),
-            frozen(Source::Jammer),
+            links
+                .jammer_sources()
+                .zip(&links.jammer_power_w)
+                .map(|(j, p)| p * frozen(j))
+                .sum(),
         );
         bits += slot_bits(s, sinr);
     }

@@ -72,7 +72,7 @@ pub trait Kernels: Send + Sync {
     /// Human-readable name of the backend and adapter.
     fn name(&self) -> String;
 
-    /// `g_k[n]` for every device and `g_j[n]` for the jammer, the UAV at `positions[n]` with
+    /// `g_k[n]` for every device and `g_j[n]` for every jammer, the UAV at `positions[n]` with
     /// phases `phases[n]`.
     fn channel_gains(
         &self,

@@ -10,12 +10,12 @@ use crate::scenario::Scenario;
 pub enum Source {
     /// Device `k` (index into the scenario's device list).
     Device(usize),
-    /// The jammer.
-    Jammer,
+    /// Jammer `j` (index into the scenario's jammer list).
+    Jammer(usize),
 }
 
 /// Everything about the links that does not depend on the UAV: the geometry, ρ, λ, the
-/// device–IRS and jammer–IRS responses (computed once per scenario), noise and jammer power.
+/// device–IRS and jammer–IRS responses (computed once per scenario), noise and jammer powers.
 #[derive(Clone, Debug)]
 pub struct Links {
     /// ρ, the linear channel power gain at 1 m.
@@ -26,27 +26,38 @@ pub struct Links {
     pub irs: IrsArray,
     /// Device positions q_k, in m.
     pub devices: Vec<[f64; 3]>,
-    /// Jammer position q_j, in m.
-    pub jammer: [f64; 3],
+    /// Jammer positions q_j, in m (J ≥ 1).
+    pub jammers: Vec<[f64; 3]>,
     /// h_kr for each device k: √ρ / D_k · a(q_k), M entries.
     pub device_irs: Vec<Vec<Complex64>>,
-    /// h_jr: √ρ / D_j · a(q_j).
-    pub jammer_irs: Vec<Complex64>,
+    /// h_jr for each jammer j: √ρ / D_j · a(q_j).
+    pub jammer_irs: Vec<Vec<Complex64>>,
     /// Noise power σ² at the UAV, in W.
     pub noise_w: f64,
-    /// Jammer transmit power p_j, in W.
-    pub jammer_power_w: f64,
+    /// Transmit power p_j of each jammer, in W.
+    pub jammer_power_w: Vec<f64>,
     /// Phase-shifter resolution b in bits (`None`: continuous phases).
     pub phase_bits: Option<u32>,
 }
 
-/// Gains of all slots: `device[k][n]` = `g_k[n]`, `jammer[n]` = `g_j[n]`.
+/// Gains of all slots: `device[k][n]` = `g_k[n]`, `jammer[j][n]` = `g_j[n]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Gains {
     /// `g_k[n] = |h_k[n]|²`, the linear power gain, indexed by device then slot.
     pub device: Vec<Vec<f64>>,
-    /// `g_j[n]`, the jammer's linear power gain per slot.
-    pub jammer: Vec<f64>,
+    /// `g_j[n]`, each jammer's linear power gain, indexed by jammer then slot.
+    pub jammer: Vec<Vec<f64>>,
+}
+
+impl Gains {
+    /// The jamming power at the UAV in slot n, Σ_j p_j g_j[n], in W.
+    pub fn jamming_w(&self, links: &Links, n: usize) -> f64 {
+        self.jammer
+            .iter()
+            .zip(&links.jammer_power_w)
+            .map(|(g, p)| p * g[n])
+            .sum()
+    }
 }
 
 impl Links {
@@ -63,18 +74,29 @@ impl Links {
             }
             h
         };
+        let jammers = scenario.jammer_list();
         Links {
             ref_gain,
             wavelength_m: scenario.wavelength_m,
             device_irs: scenario.device_positions.iter().map(to_irs).collect(),
-            jammer_irs: to_irs(&scenario.jammer_position),
+            jammer_irs: jammers.iter().map(|j| to_irs(&j.position)).collect(),
             irs,
             devices: scenario.device_positions.clone(),
-            jammer: scenario.jammer_position,
+            jammers: jammers.iter().map(|j| j.position).collect(),
             noise_w: scenario.noise_w(),
-            jammer_power_w: scenario.jammer_power_w(),
+            jammer_power_w: jammers.iter().map(|j| j.power_w()).collect(),
             phase_bits: scenario.irs_phase_bits,
         }
+    }
+
+    /// Number of jammers J.
+    pub fn jammer_count(&self) -> usize {
+        self.jammers.len()
+    }
+
+    /// The jammers as sources, in order.
+    pub fn jammer_sources(&self) -> impl Iterator<Item = Source> + use<> {
+        (0..self.jammers.len()).map(Source::Jammer)
     }
 
     /// Number of IRS elements M (0 without an IRS).
@@ -86,7 +108,7 @@ impl Links {
     pub fn position(&self, source: Source) -> &[f64; 3] {
         match source {
             Source::Device(k) => &self.devices[k],
-            Source::Jammer => &self.jammer,
+            Source::Jammer(j) => &self.jammers[j],
         }
     }
 
@@ -94,7 +116,7 @@ impl Links {
     pub fn source_irs(&self, source: Source) -> &[Complex64] {
         match source {
             Source::Device(k) => &self.device_irs[k],
-            Source::Jammer => &self.jammer_irs,
+            Source::Jammer(j) => &self.jammer_irs[j],
         }
     }
 
@@ -152,8 +174,16 @@ impl Links {
         self.total_channel(source, uav, &irs_uav, phases).norm_sqr()
     }
 
-    /// SINR = p g_k / (p_j g_j + σ²).
-    pub fn sinr(&self, power_w: f64, device_gain: f64, jammer_gain: f64) -> f64 {
-        power_w * device_gain / (self.jammer_power_w * jammer_gain + self.noise_w)
+    /// The jamming power Σ_j p_j g_j at the UAV at `uav` with `phases`, in W.
+    pub fn jamming_w(&self, uav: &[f64; 3], phases: &[f64]) -> f64 {
+        self.jammer_sources()
+            .zip(&self.jammer_power_w)
+            .map(|(j, p)| p * self.gain(j, uav, phases))
+            .sum()
+    }
+
+    /// SINR = p g_k / (Σ_j p_j g_j + σ²), given the jamming power Σ_j p_j g_j in W.
+    pub fn sinr(&self, power_w: f64, device_gain: f64, jamming_w: f64) -> f64 {
+        power_w * device_gain / (jamming_w + self.noise_w)
     }
 }

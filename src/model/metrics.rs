@@ -78,7 +78,13 @@ pub fn evaluate(scenario: &Scenario, links: &Links, design: &Design, gains: &Gai
         .schedule
         .iter()
         .enumerate()
-        .map(|(n, &k)| links.sinr(design.power_w[k][n], gains.device[k][n], gains.jammer[n]))
+        .map(|(n, &k)| {
+            links.sinr(
+                design.power_w[k][n],
+                gains.device[k][n],
+                gains.jamming_w(links, n),
+            )
+        })
         .collect();
     let slot_bits: Vec<f64> = sinr.iter().map(|&s| slot_bits(scenario, s)).collect();
     let throughput_bits: f64 = slot_bits.iter().sum();

@@ -173,7 +173,7 @@ fn slot_sinr(
         .zip(power_w)
         .enumerate()
         .map(|(i, (k, &p))| match *k {
-            Some(k) => links.sinr(p, gains.device[k][i], gains.jammer[i]),
+            Some(k) => links.sinr(p, gains.device[k][i], gains.jamming_w(&links, i)),
             None => 0.0,
         })
         .collect()
@@ -642,10 +642,12 @@ impl TrajectoryFigure<'_> {
     fn map_window(&self) -> Window {
         let s = self.scenario();
         let traj = self.solution.design.trajectory.iter().map(xy);
+        let jammers: Vec<[f64; 3]> = s.jammer_list().iter().map(|j| j.position).collect();
         let sites = s
             .device_positions
             .iter()
-            .chain([&s.jammer_position, &s.start, &s.end])
+            .chain(&jammers)
+            .chain([&s.start, &s.end])
             .chain((s.elements() > 0).then_some(&s.irs_position))
             .map(xy);
         bounds(traj.chain(sites), 0.08, 5.0)
@@ -754,11 +756,18 @@ impl TrajectoryFigure<'_> {
                 )?;
             }
         }
-        let jammer = xy(&s.jammer_position);
-        if inside(jammer, window) {
-            area.draw(&Cross::new(jammer, 8, RGBColor(200, 0, 0).stroke_width(3)))?;
-            if labelled(jammer) {
-                radial_label(chart, jammer, centre, "jammer", 14.0)?;
+        let jammers = s.jammer_list();
+        for (j, jammer) in jammers.iter().enumerate() {
+            let p = xy(&jammer.position);
+            if inside(p, window) {
+                area.draw(&Cross::new(p, 8, RGBColor(200, 0, 0).stroke_width(3)))?;
+                if labelled(p) {
+                    let name = match jammers.len() {
+                        1 => "jammer".to_string(),
+                        _ => format!("J{j}"),
+                    };
+                    radial_label(chart, p, centre, &name, 14.0)?;
+                }
             }
         }
         let few = s.devices() <= MAX_LABELLED_DEVICES;
@@ -776,7 +785,11 @@ impl TrajectoryFigure<'_> {
 
     fn zoom_title(&self, window: Window) -> String {
         let s = self.scenario();
-        let jammer = if inside(xy(&s.jammer_position), window) {
+        let jammer = if s
+            .jammer_list()
+            .iter()
+            .any(|j| inside(xy(&j.position), window))
+        {
             ", jammer"
         } else {
             ""

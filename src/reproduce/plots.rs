@@ -415,12 +415,18 @@ fn draw_trajectories<DB: DrawingBackend>(
             RGBColor(0, 140, 60),
         ),
         (
-            (a.jammer_position[0], a.jammer_position[1]),
+            (
+                a.jammer_list()[0].position[0],
+                a.jammer_list()[0].position[1],
+            ),
             "jammer (a)",
             RGBColor(0, 90, 200),
         ),
         (
-            (b.jammer_position[0], b.jammer_position[1]),
+            (
+                b.jammer_list()[0].position[0],
+                b.jammer_list()[0].position[1],
+            ),
             "jammer (b)",
             RGBColor(200, 40, 30),
         ),

@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 pub mod rules;
 
 pub use rules::{
-    MAX_DEVICES, MAX_ELEMENTS, MAX_PHASE_VALUES, MAX_RESPONSE_VALUES, MAX_SLOTS, RULES,
+    MAX_DEVICES, MAX_ELEMENTS, MAX_JAMMERS, MAX_PHASE_VALUES, MAX_RESPONSE_VALUES, MAX_SLOTS, RULES,
 };
 
 /// Rotary-wing propulsion parameters (Zeng, Xu and Zhang 2019).
@@ -97,16 +97,40 @@ pub struct Scenario {
     pub avg_power_dbm: f64,
     /// Peak power p_max of a device in one slot, dBm.
     pub max_power_dbm: f64,
-    /// Jammer position (x, y, z), m.
-    pub jammer_position: [f64; 3],
-    /// Jammer transmit power p_J, dBm.
-    pub jammer_power_dbm: f64,
+    /// Position (x, y, z) of the one jammer, m: the shorthand for `jammers` with one entry
+    /// (absent when `jammers` lists them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub jammer_position: Option<[f64; 3]>,
+    /// Transmit power p_J of the one jammer, dBm (with `jammer_position`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub jammer_power_dbm: Option<f64>,
     /// Bits each device must deliver over the flight: one value for every device, or one
     /// per device; absent: no demand.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_throughput_bits: Option<Demand>,
+    /// Several jammers (`[[jammers]]` tables), each transmitting all the time; empty when
+    /// the shorthand `jammer_position` and `jammer_power_dbm` gives the one jammer.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub jammers: Vec<Jammer>,
     /// Rotary-wing propulsion constants.
     pub propulsion: Propulsion,
+}
+
+/// One jammer: a ground node that transmits at a constant power in every slot.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Jammer {
+    /// Position (x, y, z), m.
+    pub position: [f64; 3],
+    /// Transmit power p_J, dBm.
+    pub power_dbm: f64,
+}
+
+impl Jammer {
+    /// Transmit power p_J in W.
+    pub fn power_w(&self) -> f64 {
+        dbm_to_w(self.power_dbm)
+    }
 }
 
 /// A minimum throughput per device (`min_throughput_bits`), in bits over the flight.
@@ -192,12 +216,13 @@ impl Scenario {
             device_positions,
             avg_power_dbm: 20.0,
             max_power_dbm: 26.0,
-            jammer_position: match setup {
+            jammer_position: Some(match setup {
                 Setup::RemoteJammer => [250.0, 50.0, 0.0],
                 Setup::LocalJammer => [210.0, 100.0, 0.0],
-            },
-            jammer_power_dbm: 30.0,
+            }),
+            jammer_power_dbm: Some(30.0),
             min_throughput_bits: None,
+            jammers: Vec::new(),
             propulsion: Propulsion::default(),
         }
     }
@@ -318,9 +343,40 @@ impl Scenario {
         dbm_to_w(self.max_power_dbm)
     }
 
-    /// Jammer power p_J in W.
-    pub fn jammer_power_w(&self) -> f64 {
-        dbm_to_w(self.jammer_power_dbm)
+    /// The jammers J ≥ 1: the `jammers` list, or the one jammer of the shorthand (empty only
+    /// in a scenario that fails validation).
+    pub fn jammer_list(&self) -> Vec<Jammer> {
+        if !self.jammers.is_empty() {
+            return self.jammers.clone();
+        }
+        match (self.jammer_position, self.jammer_power_dbm) {
+            (Some(position), Some(power_dbm)) => vec![Jammer {
+                position,
+                power_dbm,
+            }],
+            _ => Vec::new(),
+        }
+    }
+
+    /// Sets the jammers in the canonical form: one jammer as the shorthand
+    /// (`jammer_position`, `jammer_power_dbm`), several as the `jammers` list.
+    pub fn set_jammers(&mut self, jammers: Vec<Jammer>) {
+        if let [one] = jammers[..] {
+            self.jammer_position = Some(one.position);
+            self.jammer_power_dbm = Some(one.power_dbm);
+            self.jammers = Vec::new();
+        } else {
+            self.jammer_position = None;
+            self.jammer_power_dbm = None;
+            self.jammers = jammers;
+        }
+    }
+
+    /// The scenario with its jammers replaced by `jammers` (in the canonical form).
+    pub fn with_jammers(&self, jammers: Vec<Jammer>) -> Scenario {
+        let mut s = self.clone();
+        s.set_jammers(jammers);
+        s
     }
 
     /// Longest distance the UAV may fly in one slot.
@@ -345,7 +401,13 @@ impl Scenario {
 }
 
 /// Keys a scenario may leave out (absent from its TOML until set).
-const OPTIONAL_KEYS: &[&str] = &["irs_phase_bits", "min_throughput_bits"];
+const OPTIONAL_KEYS: &[&str] = &[
+    "irs_phase_bits",
+    "min_throughput_bits",
+    "jammer_position",
+    "jammer_power_dbm",
+    "jammers",
+];
 
 /// Splits `key=value` and parses the value as one TOML value; anything after it (another
 /// line, another key) is an error rather than silently dropped.

@@ -22,7 +22,9 @@ pub const MAX_DEVICES: usize = 1024;
 /// Most IRS phases a design may hold (N·M): 2^28 values are 2 GiB per copy in f64, and a
 /// solve keeps a few copies.
 pub const MAX_PHASE_VALUES: usize = 1 << 28;
-/// Most source–IRS response entries ((K + 1)·M complex numbers, 16 bytes each: 4 GiB).
+/// Most jammers a scenario may have (the GPU kernels hold one lane per jammer in a vec4).
+pub const MAX_JAMMERS: usize = 4;
+/// Most source–IRS response entries ((K + J)·M complex numbers, 16 bytes each: 4 GiB).
 pub const MAX_RESPONSE_VALUES: usize = 1 << 28;
 
 /// Where a rule reads its field.
@@ -40,6 +42,14 @@ pub enum Field {
     OptionalCount(fn(&Scenario) -> Option<u32>),
     /// Numbers that may be absent, one value or a list (names `key[i]` in a list).
     OptionalNumbers(fn(&Scenario) -> Option<Vec<f64>>),
+    /// A point that may be absent (checked only when present).
+    OptionalPoint(fn(&Scenario) -> Option<[f64; 3]>),
+    /// A number that may be absent (checked only when present).
+    OptionalNumber(fn(&Scenario) -> Option<f64>),
+    /// One point per entry of a list of tables (the key's `[]` becomes `[i]` in names).
+    ListPoints(fn(&Scenario) -> Vec<[f64; 3]>),
+    /// One number per entry of a list of tables (names as [`Field::ListPoints`]).
+    ListNumbers(fn(&Scenario) -> Vec<f64>),
 }
 
 /// The range of one scenario field.
@@ -235,16 +245,32 @@ pub const RULES: &[Rule] = &[
         "m",
         -COORDINATE_M,
         COORDINATE_M,
-        "jammer (x, y, z)",
-        Field::Point(|s| s.jammer_position)
+        "the one jammer (x, y, z), with jammer_power_dbm (absent with [[jammers]])",
+        Field::OptionalPoint(|s| s.jammer_position)
     ),
     rule!(
         "jammer_power_dbm",
         "dBm",
         -200.0,
         100.0,
-        "jammer power p_J",
-        Field::Number(|s| s.jammer_power_dbm)
+        "the one jammer's power p_J (absent with [[jammers]])",
+        Field::OptionalNumber(|s| s.jammer_power_dbm)
+    ),
+    rule!(
+        "jammers[].position",
+        "m",
+        -COORDINATE_M,
+        COORDINATE_M,
+        "several jammers: `[[jammers]]` tables, each with position (x, y, z) and power_dbm",
+        Field::ListPoints(|s| s.jammers.iter().map(|j| j.position).collect())
+    ),
+    rule!(
+        "jammers[].power_dbm",
+        "dBm",
+        -200.0,
+        100.0,
+        "power p_J of each of several jammers",
+        Field::ListNumbers(|s| s.jammers.iter().map(|j| j.power_dbm).collect())
     ),
     rule!(
         "min_throughput_bits",
@@ -344,7 +370,10 @@ impl Rule {
             format!(" {}", self.unit)
         };
         let what = match self.field {
-            Field::Point(_) | Field::Points(_) => "each coordinate",
+            Field::Point(_) | Field::Points(_) | Field::ListPoints(_) => "each coordinate",
+            Field::OptionalPoint(_) => "absent, or each coordinate",
+            Field::OptionalNumber(_) => "absent, or a number",
+            Field::ListNumbers(_) => "each a number",
             Field::Count(_) => "an integer",
             Field::OptionalCount(_) => "absent, or an integer",
             Field::OptionalNumbers(_) => "absent, a number, or one number per device, each",
@@ -398,6 +427,20 @@ impl Rule {
                 .enumerate()
                 .try_for_each(|(i, &v)| self.check_number(&format!("{}[{i}]", self.key), v)),
             Field::Point(get) => self.check_point(self.key, &get(s)),
+            Field::OptionalPoint(get) => match get(s) {
+                Some(p) => self.check_point(self.key, &p),
+                None => Ok(()),
+            },
+            Field::OptionalNumber(get) => match get(s) {
+                Some(v) => self.check_number(self.key, v),
+                None => Ok(()),
+            },
+            Field::ListPoints(get) => get(s).iter().enumerate().try_for_each(|(i, p)| {
+                self.check_point(&self.key.replace("[]", &format!("[{i}]")), p)
+            }),
+            Field::ListNumbers(get) => get(s).iter().enumerate().try_for_each(|(i, &v)| {
+                self.check_number(&self.key.replace("[]", &format!("[{i}]")), v)
+            }),
             Field::Points(get) => get(s)
                 .iter()
                 .enumerate()
@@ -453,7 +496,7 @@ pub fn fields_markdown() -> String {
     out.push_str(&format!(
         "\nAlso: N = flight_time_s / slot_s is a whole number in [1, {MAX_SLOTS}]; \
          M = irs_elements_x · irs_elements_z ≤ 2^24; K = devices in [1, {MAX_DEVICES}]; \
-         N·M ≤ 2^28 phase values and (K + 1)·M ≤ 2^28 response entries; \
+         J = jammers in [1, {MAX_JAMMERS}]; N·M ≤ 2^28 phase values and (K + J)·M ≤ 2^28 response entries; \
          avg_power_dbm ≤ max_power_dbm; start and end within N · max_speed_mps · slot_s \
          of each other; no device, jammer or IRS at the flight height, and no device or \
          jammer on the IRS (every distance of the model stays positive); with \
@@ -465,6 +508,7 @@ pub fn fields_markdown() -> String {
 
 /// Every check of a scenario, in order: field ranges, sizes, then relations.
 pub fn validate(s: &Scenario) -> Result<()> {
+    check_jammers(s)?;
     for rule in RULES {
         rule.check(s)?;
     }
@@ -518,14 +562,51 @@ fn check_sizes(s: &Scenario) -> Result<()> {
             format!("<= 2^28 = {MAX_PHASE_VALUES} phase values (memory of a design)"),
         ));
     }
-    if (k + 1).saturating_mul(m) > MAX_RESPONSE_VALUES {
+    let sources = k + s.jammer_list().len();
+    if sources.saturating_mul(m) > MAX_RESPONSE_VALUES {
         return Err(Error::invalid(
-            "(K + 1) * M (devices and jammer times IRS elements)",
-            format!("{} * {m}", k + 1),
+            "(K + J) * M (devices and jammers times IRS elements)",
+            format!("{sources} * {m}"),
             format!("<= 2^28 = {MAX_RESPONSE_VALUES} response entries"),
         ));
     }
     Ok(())
+}
+
+/// One jammer by the shorthand (`jammer_position` with `jammer_power_dbm`) or 1 to
+/// [`MAX_JAMMERS`] in `[[jammers]]`, not both.
+fn check_jammers(s: &Scenario) -> Result<()> {
+    let shorthand = (s.jammer_position, s.jammer_power_dbm);
+    let both = "one jammer as jammer_position and jammer_power_dbm, or several as [[jammers]] \
+                tables (position, power_dbm), not both";
+    match shorthand {
+        (Some(_), _) | (_, Some(_)) if !s.jammers.is_empty() => Err(Error::invalid(
+            "jammers",
+            format!("{} tables", s.jammers.len()),
+            both,
+        )),
+        (Some(_), None) => Err(Error::invalid(
+            "jammer_power_dbm",
+            "absent",
+            "a power in dBm, to go with jammer_position",
+        )),
+        (None, Some(_)) => Err(Error::invalid(
+            "jammer_position",
+            "absent",
+            "a point (x, y, z) in m, to go with jammer_power_dbm",
+        )),
+        (None, None) if s.jammers.is_empty() => Err(Error::invalid(
+            "jammer_position",
+            "absent (and no [[jammers]])",
+            "at least one jammer: jammer_position and jammer_power_dbm, or [[jammers]]",
+        )),
+        _ if s.jammers.len() > MAX_JAMMERS => Err(Error::invalid(
+            "jammers",
+            format!("{} tables", s.jammers.len()),
+            format!("1 to {MAX_JAMMERS} jammers"),
+        )),
+        _ => Ok(()),
+    }
 }
 
 fn check_demands(s: &Scenario) -> Result<()> {
@@ -601,7 +682,10 @@ fn check_distances(s: &Scenario) -> Result<()> {
             Ok(())
         }
     };
-    off_flight_plane("jammer_position", &s.jammer_position)?;
+    let jammers = jammer_names(s);
+    for (name, p) in &jammers {
+        off_flight_plane(name, p)?;
+    }
     for (k, p) in s.device_positions.iter().enumerate() {
         off_flight_plane(&format!("device_positions[{k}]"), p)?;
     }
@@ -609,7 +693,7 @@ fn check_distances(s: &Scenario) -> Result<()> {
         return Ok(());
     }
     off_flight_plane("irs_position", &s.irs_position)?;
-    let mut near_irs = vec![("jammer_position".to_string(), s.jammer_position)];
+    let mut near_irs = jammers;
     near_irs.extend(
         s.device_positions
             .iter()
@@ -642,6 +726,19 @@ fn check_distances(s: &Scenario) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Each jammer's position with the name of its field.
+fn jammer_names(s: &Scenario) -> Vec<(String, [f64; 3])> {
+    match s.jammer_position {
+        Some(p) if s.jammers.is_empty() => vec![("jammer_position".to_string(), p)],
+        _ => s
+            .jammers
+            .iter()
+            .enumerate()
+            .map(|(i, j)| (format!("jammers[{i}].position"), j.position))
+            .collect(),
+    }
 }
 
 /// In the exact model every element is a node of its own: the array, which hangs down from

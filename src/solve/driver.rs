@@ -212,8 +212,8 @@ impl State<'_> {
                 .iter()
                 .map(|g| {
                     g.iter()
-                        .zip(&gains.jammer)
-                        .map(|(&gk, &gj)| self.links.sinr(1.0, gk, gj))
+                        .enumerate()
+                        .map(|(n, &gk)| self.links.sinr(1.0, gk, gains.jamming_w(&self.links, n)))
                         .collect()
                 })
                 .collect();
@@ -269,7 +269,9 @@ impl State<'_> {
             .iter()
             .enumerate()
             .map(|(n, &k)| match self.gains.device.get(k) {
-                Some(g) => self.links.sinr(1.0, g[n], self.gains.jammer[n]),
+                Some(g) => self
+                    .links
+                    .sinr(1.0, g[n], self.gains.jamming_w(&self.links, n)),
                 None => 0.0, // nobody scheduled yet
             })
             .collect()
@@ -718,7 +720,7 @@ impl<'a> State<'a> {
             },
             gains: Gains {
                 device: vec![vec![0.0; n]; k],
-                jammer: vec![0.0; n],
+                jammer: vec![vec![0.0; n]; links.jammer_count()],
             },
             design: placeholder,
             links,

@@ -9,6 +9,7 @@ use crate::backend::{Kernels, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::Result;
 use crate::model::Links;
 use crate::model::channel::Source;
+use crate::scenario::MAX_JAMMERS;
 
 /// Most sweeps of [`quantize`]'s element-wise refinement.
 pub const MAX_REFINE_SWEEPS: usize = 50;
@@ -19,62 +20,71 @@ pub const ROTATIONS: usize = 4;
 /// On large arrays each element moves the SINR little and single-element sweeps suffice.
 pub const PAIR_BUDGET: usize = 1 << 14;
 
-/// One slot's SINR as a function of the grid levels: s_k = c_k + Σ x_k,i u_l(i),
-/// s_j likewise, SINR per watt |s_k|² / (p_j |s_j|² + σ²).
+/// The amplitudes a grid search tracks: index 0 the device's s_k, then each jammer's s_j
+/// (times √p_j); entries past the scenario's J stay zero.
+type Sums = [Complex64; 1 + MAX_JAMMERS];
+
+/// One slot's SINR as a function of the grid levels: s_k = c_k + Σ x_k,i u_l(i), each
+/// s_j = √p_j (c_j + Σ x_j,i u_l(i)), SINR per watt |s_k|² / (Σ_j |s_j|² + σ²).
 struct Grid<'a> {
     links: &'a Links,
-    x_k: Vec<Complex64>,
-    x_j: Vec<Complex64>,
-    c_k: Complex64,
-    c_j: Complex64,
+    /// Per element: the device's cascade, then each jammer's (times √p_j).
+    x: Vec<Sums>,
+    /// The direct links in the same order.
+    c: Sums,
     unit: Vec<Complex64>,
 }
 
 impl Grid<'_> {
-    fn ratio(&self, s: (Complex64, Complex64)) -> f64 {
-        self.links.sinr(1.0, s.0.norm_sqr(), s.1.norm_sqr())
+    fn ratio(&self, s: &Sums) -> f64 {
+        let jamming: f64 = s[1..].iter().map(|z| z.norm_sqr()).sum();
+        s[0].norm_sqr() / (jamming + self.links.noise_w)
     }
 
-    fn sums(&self, level: &[usize]) -> (Complex64, Complex64) {
-        let mut s = (self.c_k, self.c_j);
-        for (i, &l) in level.iter().enumerate() {
-            s.0 += self.x_k[i] * self.unit[l];
-            s.1 += self.x_j[i] * self.unit[l];
+    fn sums(&self, level: &[usize]) -> Sums {
+        let mut s = self.c;
+        for (x, &l) in self.x.iter().zip(level) {
+            for (s, x) in s.iter_mut().zip(x) {
+                *s += x * self.unit[l];
+            }
         }
         s
     }
 
     /// The sums with element i at level l instead of its own.
-    fn with(
-        &self,
-        s: (Complex64, Complex64),
-        level: &[usize],
-        i: usize,
-        l: usize,
-    ) -> (Complex64, Complex64) {
+    fn with(&self, s: &Sums, level: &[usize], i: usize, l: usize) -> Sums {
         let d = self.unit[l] - self.unit[level[i]];
-        (s.0 + self.x_k[i] * d, s.1 + self.x_j[i] * d)
+        std::array::from_fn(|a| s[a] + self.x[i][a] * d)
     }
 
     /// Element i's best level with the others held. With u = e^{jφ} the SINR is
     /// (A + Re(B u)) / (C + Re(D u)), a ratio of sinusoids in φ with one maximum and one
     /// minimum on the circle, so the best level is a grid neighbour of a stationary point:
-    /// P sin φ + Q cos φ + R = 0 (docs/model.md, "b-bit phase shifters"). O(1) per element
+    /// P sin φ + Q cos φ + R = 0 (docs/model.md, "b-bit phase shifters"). O(J) per element
     /// whatever b.
-    fn best_level(&self, s: (Complex64, Complex64), level: &[usize], i: usize) -> usize {
+    fn best_level(&self, s: &Sums, level: &[usize], i: usize) -> usize {
         let levels = self.unit.len();
         let u = self.unit[level[i]];
-        let (rk, rj) = (s.0 - self.x_k[i] * u, s.1 - self.x_j[i] * u);
-        let pj = self.links.jammer_power_w;
-        let a = rk.norm_sqr() + self.x_k[i].norm_sqr();
-        let b = 2.0 * rk.conj() * self.x_k[i];
-        let c = pj * (rj.norm_sqr() + self.x_j[i].norm_sqr()) + self.links.noise_w;
-        let d = 2.0 * pj * rj.conj() * self.x_j[i];
+        let x = &self.x[i];
+        let rest: Sums = std::array::from_fn(|a| s[a] - x[a] * u);
+        let a = rest[0].norm_sqr() + x[0].norm_sqr();
+        let b = 2.0 * rest[0].conj() * x[0];
+        let c = rest[1..]
+            .iter()
+            .zip(&x[1..])
+            .map(|(r, x)| r.norm_sqr() + x.norm_sqr())
+            .sum::<f64>()
+            + self.links.noise_w;
+        let d: Complex64 = rest[1..]
+            .iter()
+            .zip(&x[1..])
+            .map(|(r, x)| 2.0 * r.conj() * x)
+            .sum();
         // Re(B e^{jφ}) = B.re cos φ − B.im sin φ.
         let (b1, b2, d1, d2) = (b.re, -b.im, d.re, -d.im);
         let (p, q, r) = (a * d1 - b1 * c, b2 * c - a * d2, b2 * d1 - b1 * d2);
         let amplitude = p.hypot(q);
-        let value = |l: usize| self.ratio(self.with(s, level, i, l));
+        let value = |l: usize| self.ratio(&self.with(s, level, i, l));
         let mut best = (value(level[i]), level[i]);
         let mut consider = |l: usize| {
             let v = value(l);
@@ -105,9 +115,9 @@ impl Grid<'_> {
             let mut s = self.sums(level);
             let mut changed = false;
             for i in 0..level.len() {
-                let l = self.best_level(s, level, i);
+                let l = self.best_level(&s, level, i);
                 if l != level[i] {
-                    s = self.with(s, level, i, l);
+                    s = self.with(&s, level, i, l);
                     level[i] = l;
                     changed = true;
                 }
@@ -123,13 +133,13 @@ impl Grid<'_> {
     /// The best change of two elements' levels at once, applied if it raises the SINR.
     fn best_pair(&self, level: &mut [usize]) -> bool {
         let s = self.sums(level);
-        let mut best = (self.ratio(s), None);
+        let mut best = (self.ratio(&s), None);
         for i in 0..level.len() {
             for j in i + 1..level.len() {
                 for li in 0..self.unit.len() {
-                    let si = self.with(s, level, i, li);
+                    let si = self.with(&s, level, i, li);
                     for lj in 0..self.unit.len() {
-                        let r = self.ratio(self.with(si, level, j, lj));
+                        let r = self.ratio(&self.with(&si, level, j, lj));
                         if r > best.0 {
                             best = (r, Some((i, li, j, lj)));
                         }
@@ -147,6 +157,42 @@ impl Grid<'_> {
     }
 }
 
+impl Grid<'_> {
+    /// The grid search of `task`'s slot over `levels` phase levels.
+    fn of<'a>(links: &'a Links, task: &PhaseTask, levels: usize) -> Grid<'a> {
+        let m = links.elements();
+        let step = std::f64::consts::TAU / levels as f64;
+        let mut h_ru = vec![Complex64::new(0.0, 0.0); m];
+        links.irs_uav(&task.position, &mut h_ru);
+        let sources: Vec<(Source, f64)> = std::iter::once((Source::Device(task.device), 1.0))
+            .chain(
+                links
+                    .jammer_sources()
+                    .zip(links.jammer_power_w.iter().map(|p| p.sqrt())),
+            )
+            .collect();
+        let zero = Complex64::new(0.0, 0.0);
+        let mut x = vec![[zero; 1 + MAX_JAMMERS]; m];
+        let mut c = [zero; 1 + MAX_JAMMERS];
+        let mut cascade = vec![zero; m];
+        for (a, &(source, scale)) in sources.iter().enumerate() {
+            c[a] = links.direct(source, &task.position) * scale;
+            links.cascade(source, &h_ru, &mut cascade);
+            for (x, z) in x.iter_mut().zip(&cascade) {
+                x[a] = z * scale;
+            }
+        }
+        Grid {
+            links,
+            x,
+            c,
+            unit: (0..levels)
+                .map(|l| Complex64::from_polar(1.0, l as f64 * step))
+                .collect(),
+        }
+    }
+}
+
 /// The phases of `task` on the 2^`bits` grid θ = 2π l / 2^b. `phases` (continuous, e.g. the
 /// MM result) are rounded to the nearest level, after each of [`ROTATIONS`] common rotations
 /// across one level (a common rotation leaves the SINR unchanged but not the rounding), then
@@ -159,20 +205,7 @@ pub fn quantize(links: &Links, task: &PhaseTask, phases: &[f64], bits: u32) -> P
     let m = links.elements();
     let levels = 1usize << bits;
     let step = std::f64::consts::TAU / levels as f64;
-    let mut h_ru = vec![Complex64::new(0.0, 0.0); m];
-    links.irs_uav(&task.position, &mut h_ru);
-    let mut grid = Grid {
-        links,
-        x_k: vec![Complex64::new(0.0, 0.0); m],
-        x_j: vec![Complex64::new(0.0, 0.0); m],
-        c_k: links.direct(Source::Device(task.device), &task.position),
-        c_j: links.direct(Source::Jammer, &task.position),
-        unit: (0..levels)
-            .map(|l| Complex64::from_polar(1.0, l as f64 * step))
-            .collect(),
-    };
-    links.cascade(Source::Device(task.device), &h_ru, &mut grid.x_k);
-    links.cascade(Source::Jammer, &h_ru, &mut grid.x_j);
+    let grid = Grid::of(links, task, levels);
     let pairs = m * m.saturating_sub(1) / 2 * levels * levels <= PAIR_BUDGET;
     let refine = |offset: f64| {
         let mut level: Vec<usize> = (0..m)
@@ -185,7 +218,7 @@ pub fn quantize(links: &Links, task: &PhaseTask, phases: &[f64], bits: u32) -> P
         while pairs && grid.best_pair(&mut level) {
             grid.single_sweeps(&mut level);
         }
-        (grid.ratio(grid.sums(&level)), level)
+        (grid.ratio(&grid.sums(&level)), level)
     };
     let (ratio, level) = (0..ROTATIONS)
         .map(|r| refine(step * r as f64 / ROTATIONS as f64))
@@ -283,7 +316,7 @@ pub fn optimized_or_fixed(
     let gains = kernels.channel_gains(links, positions, init)?;
     Ok((0..positions.len())
         .map(|i| {
-            let r = links.sinr(1.0, gains.device[devices[i]][i], gains.jammer[i]);
+            let r = links.sinr(1.0, gains.device[devices[i]][i], gains.jamming_w(links, i));
             (init[i].clone(), r)
         })
         .collect())
@@ -393,22 +426,31 @@ mod tests {
         for bits in 1..=8u32 {
             let levels = 1usize << bits;
             let step = std::f64::consts::TAU / levels as f64;
-            for _ in 0..500 {
+            for trial in 0..500 {
                 let m = 3;
+                // One to MAX_JAMMERS jammers; the unused lanes stay zero.
+                let jammers = 1 + trial % MAX_JAMMERS;
+                let mut sums = || -> Sums {
+                    std::array::from_fn(|a| {
+                        if a <= jammers {
+                            c(1e-6)
+                        } else {
+                            Complex64::new(0.0, 0.0)
+                        }
+                    })
+                };
                 let grid = Grid {
                     links: &links,
-                    x_k: (0..m).map(|_| c(1e-6)).collect(),
-                    x_j: (0..m).map(|_| c(1e-6)).collect(),
-                    c_k: c(1e-6),
-                    c_j: c(1e-6),
+                    x: (0..m).map(|_| sums()).collect(),
+                    c: sums(),
                     unit: (0..levels)
                         .map(|l| Complex64::from_polar(1.0, l as f64 * step))
                         .collect(),
                 };
                 let level: Vec<usize> = (0..m).map(|i| (i * 7 + bits as usize) % levels).collect();
                 let s = grid.sums(&level);
-                let ours = grid.best_level(s, &level, 1);
-                let value = |l: usize| grid.ratio(grid.with(s, &level, 1, l));
+                let ours = grid.best_level(&s, &level, 1);
+                let value = |l: usize| grid.ratio(&grid.with(&s, &level, 1, l));
                 let best = (0..levels).map(value).fold(f64::NEG_INFINITY, f64::max);
                 // Ties and rounding: the chosen level's SINR equals the best to 1e-12.
                 assert!(value(ours) >= best * (1.0 - 1e-12), "b = {bits}");

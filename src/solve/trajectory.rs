@@ -355,9 +355,13 @@ pub fn propose(
         if p <= 0.0 || f0 <= 0.0 {
             continue;
         }
-        let jam = Frozen::new(links, Source::Jammer, q, &h_ru, theta);
-        let pj = links.jammer_power_w / noise;
-        let g0 = 1.0 + pj * jam.value();
+        // Each jammer's gain at frozen phases, with p_j / σ².
+        let jams: Vec<(Frozen, f64)> = links
+            .jammer_sources()
+            .zip(&links.jammer_power_w)
+            .map(|(j, &power)| (Frozen::new(links, j, q, &h_ru, theta), power / noise))
+            .collect();
+        let g0 = 1.0 + jams.iter().map(|(f, pj)| pj * f.value()).sum::<f64>();
         let sinr0 = p * f0 / noise / g0;
         let slope = std::f64::consts::LOG2_E * sinr0 / (1.0 + sinr0);
         let s = b.prob.add_var();
@@ -390,29 +394,33 @@ pub fn propose(
         }
         b.product_above(Affine::var(s, 1.0), t, Affine::constant(1.0));
 
-        // γ − 1 − Σ a_i (x_i − 1) ≥ β ‖X − X0‖², and G ≥ σ² (γ ≥ 1/G0).
-        let coeff = jam.scaled_slopes().map(|w| pj * w / g0);
+        // γ − 1 − Σ_j Σ_i a_ji (x_ji − 1) ≥ (Σ_j β_j) ‖X − X0‖², and G ≥ σ² (γ ≥ 1/G0):
+        // the sum over the jammers of each one's upper bound on its gain.
         let mut t = Affine::var(gamma, 1.0);
         t.constant = -1.0;
-        let mut kappa = 0.0;
-        for i in 0..active {
-            let link = &jam.links[i];
-            let dz = (scenario.altitude_m - link.node[2]).abs();
-            let d_min = (link.d0 - trust_radius_m).max(dz).max(1e-9 * link.d0);
-            kappa += 1.0 / (d_min * link.d0).powi(2);
-            if coeff[i] == 0.0 {
-                continue;
+        let mut beta = 0.0;
+        for (jam, pj) in &jams {
+            let coeff = jam.scaled_slopes().map(|w| pj * w / g0);
+            let mut kappa = 0.0;
+            for i in 0..active {
+                let link = &jam.links[i];
+                let dz = (scenario.altitude_m - link.node[2]).abs();
+                let d_min = (link.d0 - trust_radius_m).max(dz).max(1e-9 * link.d0);
+                kappa += 1.0 / (d_min * link.d0).powi(2);
+                if coeff[i] == 0.0 {
+                    continue;
+                }
+                let side = if coeff[i] > 0.0 {
+                    Side::Above
+                } else {
+                    Side::Below
+                };
+                let x = b.slack(n, link, q, side);
+                t.constant += coeff[i];
+                t.add(x, -coeff[i]);
             }
-            let side = if coeff[i] > 0.0 {
-                Side::Above
-            } else {
-                Side::Below
-            };
-            let x = b.slack(n, link, q, side);
-            t.constant += coeff[i];
-            t.add(x, -coeff[i]);
+            beta += pj * jam.lambda_max() * kappa * scale_m * scale_m / g0;
         }
-        let beta = pj * jam.lambda_max() * kappa * scale_m * scale_m / g0;
         let (xi, yi) = Builder::xy(n);
         let root = beta.sqrt();
         b.square_below(

@@ -1,17 +1,18 @@
 //! CPU twin of `shaders/phase_mm.wgsl`: per slot, Dinkelbach on the SINR ratio with the
-//! closed-form MM update (the paper's Algorithm 1).
+//! closed-form MM update (the paper's Algorithm 1), for J ≥ 1 jammers.
 //!
 //! With v_i = e^{jθ_i}, everything scaled by 1/σ and the device power set to 1 W (the optimal
 //! phases do not depend on it), the slot's signal and jamming amplitudes are
-//! s_k = c_k + x_kᵀv and s_j = c_j + x_jᵀv, with c the direct links and x_i the cascades
-//! `conj(h_xr[i]) h_ru[i]` (times √p_j for the jammer). Dinkelbach with η = (|s_j|² + 1)/|s_k|²
-//! minimizes |s_j|² + 1 − η|s_k|² = vᴴΦv + 2Re(vᴴβ) + const, Φ = x̄_j x_jᵀ − η x̄_k x_kᵀ.
-//! Majorizing vᴴΦv by λ_max(Φ)‖v‖² − 2Re(vᴴ(λ_max I − Φ)ṽ) + const leaves
-//! max Re(vᴴω) with ω = (λ_max I − Φ)ṽ − β, which simplifies to
-//! ω = λ_max ṽ + η x̄_k s_k − x̄_j s_j, maximized by v_i = e^{+j arg ω_i} (docs/model.md, "Errata and corrections").
-//! Φ has rank two, so λ_max is the largest eigenvalue of diag(1, −η)·Gram([x̄_j, x̄_k]):
-//! O(M) per iteration. Each iteration cannot lower the SINR (MM on the Dinkelbach function,
-//! which is zero at ṽ).
+//! s_k = c_k + x_kᵀv and s_j = c_j + x_jᵀv for each jammer j, with c the direct links and
+//! x_i the cascades `conj(h_xr[i]) h_ru[i]` (times √p_j for jammer j). Dinkelbach with
+//! η = (Σ_j |s_j|² + 1)/|s_k|² minimizes Σ_j |s_j|² + 1 − η|s_k|² = vᴴΦv + 2Re(vᴴβ) + const,
+//! Φ = Σ_j x̄_j x_jᵀ − η x̄_k x_kᵀ. Majorizing vᴴΦv by
+//! λ_max(Φ)‖v‖² − 2Re(vᴴ(λ_max I − Φ)ṽ) plus a constant leaves max Re(vᴴω) with
+//! ω = (λ_max I − Φ)ṽ − β, which simplifies to
+//! ω = λ_max ṽ + η x̄_k s_k − Σ_j x̄_j s_j, maximized by v_i = e^{+j arg ω_i} (docs/model.md,
+//! "Errata and corrections"). Φ has rank at most 1 + J, so λ_max comes from a (1 + J)-term
+//! secular equation ([`Spectrum`]; closed form for one jammer): O(J M) per iteration. Each
+//! iteration cannot lower the SINR (MM on the Dinkelbach function, which is zero at ṽ).
 
 use num_complex::Complex64;
 use rayon::prelude::*;
@@ -65,9 +66,187 @@ impl Curvature {
     }
 }
 
+/// The jamming side of Φ = Σ_j x̄_j x_jᵀ − η x̄_k x_kᵀ, which has rank at most 1 + J, in
+/// the form its largest eigenvalue needs for any η (docs/model.md, "Several jammers"):
+/// the eigenvalues α_1 ≥ … ≥ α_J of A = Σ_j x̄_j x_jᵀ (those of the J × J Gram matrix
+/// G_ab = x_aᵀ x̄_b), the weights w_i = |u_iᴴ x̄_k|² of the device's cascade on A's unit
+/// eigenvectors u_i, and the rest ‖x_k‖² − Σ w_i outside their span. Built once per slot in
+/// O(J² M); then λ_max(Φ) is the largest root of the secular equation
+/// 1 + η (Σ_i w_i / (λ − α_i) + rest / λ) = 0, which lies in [max(α_2, 0), α_1].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Spectrum {
+    /// α_i, largest first.
+    pub alpha: Vec<f64>,
+    /// w_i, in the order of `alpha`.
+    pub weight: Vec<f64>,
+    /// ‖x_k‖² − Σ_i w_i (clamped at 0).
+    pub rest: f64,
+}
+
+impl Spectrum {
+    /// The spectrum of the jammer cascades `x_j[j]` (M entries each) and the device's `x_k`.
+    pub fn of(x_k: &[Complex64], x_j: &[Vec<Complex64>]) -> Spectrum {
+        let jammers = x_j.len();
+        let norm_k: f64 = x_k.iter().map(|x| x.norm_sqr()).sum();
+        let dot = |a: &[Complex64], b: &[Complex64]| -> Complex64 {
+            a.iter().zip(b).map(|(x, y)| x * y.conj()).sum()
+        };
+        let gram =
+            nalgebra::DMatrix::<Complex64>::from_fn(jammers, jammers, |a, b| dot(&x_j[a], &x_j[b]));
+        let cross = nalgebra::DVector::<Complex64>::from_fn(jammers, |a, _| dot(&x_j[a], x_k));
+        Spectrum::from_gram(&gram, &cross, norm_k)
+    }
+
+    /// The spectrum from the Gram entries G_ab = x_aᵀ x̄_b, c_a = x_aᵀ x̄_k and ‖x_k‖².
+    pub fn from_gram(
+        gram: &nalgebra::DMatrix<Complex64>,
+        cross: &nalgebra::DVector<Complex64>,
+        norm_k: f64,
+    ) -> Spectrum {
+        let eigen = gram.clone().symmetric_eigen();
+        // Eigenvalues within rounding of zero (jammers whose cascades are parallel, or
+        // M < J) carry no direction of A: zero, with no weight.
+        let top = eigen.eigenvalues.iter().cloned().fold(0.0, f64::max);
+        let floor = 1e-12 * top;
+        let mut pairs: Vec<(f64, f64)> = (0..gram.nrows())
+            .map(|i| {
+                let alpha = eigen.eigenvalues[i];
+                if alpha.is_nan() || alpha <= floor {
+                    return (0.0, 0.0);
+                }
+                let v = eigen.eigenvectors.column(i);
+                // u_i = W v_i / √α_i, so u_iᴴ x̄_k = v_iᴴ c / √α_i.
+                let z: Complex64 = v.iter().zip(cross.iter()).map(|(v, c)| v.conj() * c).sum();
+                (alpha, z.norm_sqr() / alpha)
+            })
+            .collect();
+        pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let spent: f64 = pairs.iter().map(|p| p.1).sum();
+        Spectrum {
+            alpha: pairs.iter().map(|p| p.0).collect(),
+            weight: pairs.iter().map(|p| p.1).collect(),
+            rest: (norm_k - spent).max(0.0),
+        }
+    }
+
+    /// λ_max(Σ_j x̄_j x_jᵀ − η x̄_k x_kᵀ), or an upper bound within rounding of it (which
+    /// keeps MM's majorization): for one jammer the closed form of [`lambda_max`]; for
+    /// several, bisection of the secular equation, returning the upper end of the bracket.
+    pub fn lambda_max(&self, eta: f64) -> f64 {
+        let top = self.alpha.first().copied().unwrap_or(0.0);
+        if top.is_nan() || top <= 0.0 {
+            return 0.0;
+        }
+        if self.alpha.len() == 1 {
+            let norm_k = self.weight[0] + self.rest;
+            let trace = top - eta * norm_k;
+            return 0.5 * trace + (0.25 * trace * trace + eta * top * self.rest).sqrt();
+        }
+        if self.weight[0].is_nan() || self.weight[0] <= 0.0 {
+            return top; // the device is blind to A's top direction, an eigenvector of Φ
+        }
+        let secular = |l: f64| {
+            let poles: f64 = self
+                .alpha
+                .iter()
+                .zip(&self.weight)
+                .map(|(a, w)| w / (l - a))
+                .sum();
+            1.0 + eta * (poles + self.rest / l)
+        };
+        let (mut lo, mut hi) = (self.alpha[1].max(0.0), top);
+        for _ in 0..128 {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            if secular(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        hi
+    }
+}
+
 /// One slot's phase sub-problem, solved in place of the shader's workgroup.
 pub fn solve_slot(links: &Links, task: &PhaseTask, settings: &PhaseSettings) -> PhaseOutcome {
     solve_slot_traced(links, task, settings, None)
+}
+
+/// One slot's problem in the σ-scaled frame: the device's direct link and cascades, and each
+/// jammer's, times √p_j.
+struct Slot {
+    c_k: Complex64,
+    c_j: Vec<Complex64>,
+    x_k: Vec<Complex64>,
+    x_j: Vec<Vec<Complex64>>,
+}
+
+impl Slot {
+    fn of(links: &Links, task: &PhaseTask) -> Slot {
+        let m = links.elements();
+        let sigma = links.noise_w.sqrt();
+        let source = Source::Device(task.device);
+        let jam = |j: usize| links.jammer_power_w[j].sqrt() / sigma;
+        let mut h_ru = vec![Complex64::new(0.0, 0.0); m];
+        links.irs_uav(&task.position, &mut h_ru);
+        let mut x_k = vec![Complex64::new(0.0, 0.0); m];
+        links.cascade(source, &h_ru, &mut x_k);
+        x_k.iter_mut().for_each(|x| *x /= sigma);
+        let x_j = (0..links.jammer_count())
+            .map(|j| {
+                let mut x = vec![Complex64::new(0.0, 0.0); m];
+                links.cascade(Source::Jammer(j), &h_ru, &mut x);
+                x.iter_mut().for_each(|x| *x *= jam(j));
+                x
+            })
+            .collect();
+        Slot {
+            c_k: links.direct(source, &task.position) / sigma,
+            c_j: (0..links.jammer_count())
+                .map(|j| links.direct(Source::Jammer(j), &task.position) * jam(j))
+                .collect(),
+            x_k,
+            x_j,
+        }
+    }
+
+    /// s_k and every s_j at the iterate v.
+    fn amplitudes(&self, v: &[Complex64], s_j: &mut [Complex64]) -> Complex64 {
+        for ((s, c), x) in s_j.iter_mut().zip(&self.c_j).zip(&self.x_j) {
+            *s = c + x.iter().zip(v).map(|(x, v)| x * v).sum::<Complex64>();
+        }
+        self.c_k
+            + self
+                .x_k
+                .iter()
+                .zip(v)
+                .map(|(x, v)| x * v)
+                .sum::<Complex64>()
+    }
+
+    /// The start iterate: co-phasing every cascade with the direct link, optimal without a
+    /// jammer: v_i = e^{j(arg c_k − arg x_k,i)} = (c_k/|c_k|)·(x̄_k,i/|x_k,i|), no trigonometry.
+    fn co_phased(&self) -> Vec<Complex64> {
+        let unit_c = self.c_k / self.c_k.norm();
+        self.x_k
+            .iter()
+            .map(|x| {
+                let r = x.norm_sqr().sqrt();
+                if r > 0.0 {
+                    unit_c * x.conj() / r
+                } else {
+                    unit_c
+                }
+            })
+            .collect()
+    }
+}
+
+fn ratio_of(s_k: Complex64, s_j: &[Complex64]) -> f64 {
+    s_k.norm_sqr() / (s_j.iter().map(|s| s.norm_sqr()).sum::<f64>() + 1.0)
 }
 
 /// [`solve_slot`], pushing the ratio kept after each iteration onto `trace` (for studies of
@@ -79,73 +258,45 @@ pub fn solve_slot_traced(
     mut trace: Option<&mut Vec<f64>>,
 ) -> PhaseOutcome {
     let m = links.elements();
-    let sigma = links.noise_w.sqrt();
-    let jam = links.jammer_power_w.sqrt() / sigma;
-    let source = Source::Device(task.device);
-    let c_k = links.direct(source, &task.position) / sigma;
-    let c_j = links.direct(Source::Jammer, &task.position) * jam;
+    let slot = Slot::of(links, task);
+    let mut s_j = vec![Complex64::new(0.0, 0.0); links.jammer_count()];
     if m == 0 {
         return PhaseOutcome {
             phases: Vec::new(),
-            ratio: c_k.norm_sqr() / (c_j.norm_sqr() + 1.0),
+            ratio: ratio_of(slot.amplitudes(&[], &mut s_j), &s_j),
             iterations: 0,
         };
     }
-    let mut h_ru = vec![Complex64::new(0.0, 0.0); m];
-    links.irs_uav(&task.position, &mut h_ru);
-    let mut x_k = vec![Complex64::new(0.0, 0.0); m];
-    let mut x_j = vec![Complex64::new(0.0, 0.0); m];
-    links.cascade(source, &h_ru, &mut x_k);
-    links.cascade(Source::Jammer, &h_ru, &mut x_j);
-    x_k.iter_mut().for_each(|x| *x /= sigma);
-    x_j.iter_mut().for_each(|x| *x *= jam);
-
     let mut v: Vec<Complex64> = if task.init.len() == m {
         task.init
             .iter()
             .map(|&t| Complex64::from_polar(1.0, t))
             .collect()
     } else {
-        // Co-phasing every cascade with the direct link, optimal without a jammer:
-        // v_i = e^{j(arg c_k − arg x_k,i)} = (c_k/|c_k|)·(x̄_k,i/|x_k,i|), no trigonometry.
-        let unit_c = c_k / c_k.norm();
-        x_k.iter()
-            .map(|x| {
-                let r = x.norm_sqr().sqrt();
-                if r > 0.0 {
-                    unit_c * x.conj() / r
-                } else {
-                    unit_c
-                }
-            })
-            .collect()
+        slot.co_phased()
     };
-    let norm_k: f64 = x_k.iter().map(|x| x.norm_sqr()).sum();
-    let norm_j: f64 = x_j.iter().map(|x| x.norm_sqr()).sum();
-    let cross: Complex64 = x_j.iter().zip(&x_k).map(|(a, b)| a * b.conj()).sum();
+    let spectrum = Spectrum::of(&slot.x_k, &slot.x_j);
 
-    let amplitudes = |v: &[Complex64]| -> (Complex64, Complex64) {
-        let s_k = c_k + x_k.iter().zip(v).map(|(x, v)| x * v).sum::<Complex64>();
-        let s_j = c_j + x_j.iter().zip(v).map(|(x, v)| x * v).sum::<Complex64>();
-        (s_k, s_j)
-    };
-    let ratio_of = |s_k: Complex64, s_j: Complex64| s_k.norm_sqr() / (s_j.norm_sqr() + 1.0);
-
-    let (mut s_k, mut s_j) = amplitudes(&v);
-    let mut ratio = ratio_of(s_k, s_j);
+    let mut s_k = slot.amplitudes(&v, &mut s_j);
+    let mut ratio = ratio_of(s_k, &s_j);
     let mut iterations = 0;
     let mut next = v.clone();
+    let mut next_j = s_j.clone();
     let mut curvature = Curvature::new(settings.method);
     while iterations < settings.max_iterations && ratio > 0.0 {
         let eta = 1.0 / ratio;
-        let lambda = curvature.scale * lambda_max(norm_j, norm_k, cross, eta);
+        let lambda = curvature.scale * spectrum.lambda_max(eta);
+        let b_k = eta * s_k;
         for i in 0..m {
-            let omega = lambda * v[i] + eta * x_k[i].conj() * s_k - x_j[i].conj() * s_j;
+            let mut omega = lambda * v[i] + slot.x_k[i].conj() * b_k;
+            for (x, s) in slot.x_j.iter().zip(&s_j) {
+                omega -= x[i].conj() * s;
+            }
             let r = omega.norm_sqr().sqrt();
             next[i] = if r > 0.0 { omega / r } else { v[i] };
         }
-        let (nk, nj) = amplitudes(&next);
-        let new_ratio = ratio_of(nk, nj);
+        let nk = slot.amplitudes(&next, &mut next_j);
+        let new_ratio = ratio_of(nk, &next_j);
         iterations += 1;
         let was_mm = curvature.scale >= 1.0;
         if !curvature.judge(new_ratio >= ratio) {
@@ -161,8 +312,9 @@ pub fn solve_slot_traced(
             t.push(new_ratio);
         }
         std::mem::swap(&mut v, &mut next);
+        std::mem::swap(&mut s_j, &mut next_j);
         let gain = new_ratio - ratio;
-        (s_k, s_j, ratio) = (nk, nj, new_ratio);
+        (s_k, ratio) = (nk, new_ratio);
         if gain <= settings.tolerance * ratio {
             break;
         }

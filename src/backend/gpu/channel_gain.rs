@@ -46,13 +46,12 @@ impl Buffers {
 
 /// No IRS: only the direct links, in f64 on the host (as the CPU backend).
 fn direct_only(links: &Links, positions: &[[f64; 3]]) -> Gains {
-    let sources = links.devices.len() + 1;
+    let k = links.devices.len();
     let gain = |s: usize, q: &[f64; 3]| links.direct(source(links, s), q).norm_sqr();
+    let of = |s: usize| positions.iter().map(|q| gain(s, q)).collect();
     Gains {
-        device: (0..sources - 1)
-            .map(|k| positions.iter().map(|q| gain(k, q)).collect())
-            .collect(),
-        jammer: positions.iter().map(|q| gain(sources - 1, q)).collect(),
+        device: (0..k).map(of).collect(),
+        jammer: (k..k + links.jammer_count()).map(of).collect(),
     }
 }
 
@@ -71,7 +70,7 @@ pub(super) fn run(
     }
     let n = positions.len();
     let m = links.elements();
-    let sources = links.devices.len() + 1;
+    let sources = links.devices.len() + links.jammer_count();
     if m == 0 || n == 0 {
         return Ok(direct_only(links, positions));
     }
@@ -263,7 +262,7 @@ pub(super) fn run(
         }
         context.failure("channel_gain")?;
     }
-    let jammer = gains.pop().expect("K + 1 sources");
+    let jammer = gains.split_off(links.devices.len());
     Ok(Gains {
         device: gains,
         jammer,

@@ -18,7 +18,7 @@ use crate::model::geometry::{IrsArray, distance};
 pub struct GainParams {
     /// Slots in this chunk.
     pub slots: u32,
-    /// Sources K + 1: the devices, then the jammer.
+    /// Sources K + J: the devices, then the jammers.
     pub sources: u32,
     /// Source groups of eight (the z extent of the `cascade_sums` grid).
     pub groups: u32,
@@ -135,9 +135,13 @@ pub struct PhaseParams {
     pub spacing_wavelengths: f32,
     /// 1: adapt the curvature factor ([`PhaseMethod::Adaptive`](crate::backend::PhaseMethod::Adaptive)); 0: plain MM.
     pub adaptive: u32,
-    /// Padding to a multiple of 16 bytes (uniform layout).
-    pub _pad: u32,
+    /// Elements from one jammer's response to the next in `jammer_irs`.
+    pub jammer_stride: u32,
 }
+
+/// Jammer entries of [`PhaseTask`] and [`SlotState`] (`MAX_JAMMERS` in the shader; a
+/// scenario has at most this many, [`crate::scenario::MAX_JAMMERS`]).
+pub const MAX_JAMMERS: usize = 4;
 
 /// Twin of `PhaseTask` in `shaders/phase_mm.wgsl`.
 #[repr(C)]
@@ -151,25 +155,25 @@ pub struct PhaseTask {
     pub has_init: u32,
     /// The device's direct link (device at 1 W), scaled so that |h_k| + α_k M is 1, as (re, im).
     pub c_k: [f32; 2],
-    /// The jammer's direct link times √p_j, scaled so that (|h_j| + α_j M)² + σ² is 1.
-    pub c_j: [f32; 2],
+    /// Each jammer's direct link times √p_j, scaled so that Σ_j (|h_j| + α_j M)² + σ² is 1
+    /// (entries past J zero).
+    pub c_j: [[f32; 2]; MAX_JAMMERS],
     /// The device's cascade amplitude, in the numerator's scale.
     pub alpha_k: f32,
-    /// The jammer's cascade amplitude, in the denominator's scale.
-    pub alpha_j: f32,
-    /// ‖x_k‖², formed on the host in f64.
-    pub norm_k: f32,
-    /// ‖x_j‖², formed on the host in f64.
-    pub norm_j: f32,
-    /// The Gram determinant ‖x_j‖²‖x_k‖² − |x_jᵀ x̄_k|² (host f64; in f32 it cancels when
-    /// the jammer and device directions align).
-    pub gram_det: f32,
     /// Where this task's device response a_k starts in `device_irs`.
     pub device_offset: u32,
     /// σ² in the denominator's scale, in (0, 1].
     pub noise: f32,
-    /// Padding to a multiple of 8 bytes.
-    pub _pad: u32,
+    /// ‖x_k‖² outside the span of the jammers' cascades
+    /// ([`Spectrum::rest`](crate::backend::cpu::phase_mm::Spectrum::rest), host f64).
+    pub rest: f32,
+    /// Each jammer's cascade amplitude, in the denominator's scale.
+    pub alpha_j: [f32; MAX_JAMMERS],
+    /// The eigenvalues of Σ_j x̄_j x_jᵀ, largest first (host f64; in f32 the Gram matrix
+    /// cancels when the jammer and device directions align).
+    pub eigenvalues: [f32; MAX_JAMMERS],
+    /// The device's weight on each eigenvector.
+    pub weights: [f32; MAX_JAMMERS],
 }
 
 /// Twin of `SlotState` in `shaders/phase_mm.wgsl`.
@@ -178,9 +182,9 @@ pub struct PhaseTask {
 pub struct SlotState {
     /// The signal amplitude s_k = c_k + x_kᵀv at the current iterate (scaled), as (re, im).
     pub s_k: [f32; 2],
-    /// The jamming amplitude s_j = c_j + x_jᵀv at the current iterate (scaled).
-    pub s_j: [f32; 2],
-    /// |s_k|² / (|s_j|² + noise) at the current iterate, in the task's scale.
+    /// Each jammer's amplitude s_j = c_j + x_jᵀv at the current iterate (scaled).
+    pub s_j: [[f32; 2]; MAX_JAMMERS],
+    /// |s_k|² / (Σ_j |s_j|² + noise) at the current iterate, in the task's scale.
     pub ratio: f32,
     /// MM iterations run so far.
     pub iterations: u32,
@@ -290,7 +294,7 @@ pub const TWINS: &[Twin] = &[
             near_field,
             spacing_wavelengths,
             adaptive,
-            _pad,
+            jammer_stride,
         }
     ),
     twin!(
@@ -302,13 +306,12 @@ pub const TWINS: &[Twin] = &[
             c_k,
             c_j,
             alpha_k,
-            alpha_j,
-            norm_k,
-            norm_j,
-            gram_det,
             device_offset,
             noise,
-            _pad,
+            rest,
+            alpha_j,
+            eigenvalues,
+            weights,
         }
     ),
     twin!(

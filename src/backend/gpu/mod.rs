@@ -440,8 +440,9 @@ struct Context {
     phase_mm: Stage,
     /// Which phase kernel runs (the resident one only where a tier fits the array).
     phase_kernel: PhaseKernel,
-    /// `iterate_resident` pipelines, compiled on first use of each tier.
-    resident: Arc<Mutex<Vec<(ResidentTier, wgpu::ComputePipeline)>>>,
+    /// The phase kernels compiled on first use (`iterate_resident` of each tier, and every
+    /// kernel for a number of jammers other than one), by label.
+    variants: Arc<Mutex<Vec<(String, wgpu::ComputePipeline)>>>,
     /// Element updates per workgroup and phase-update dispatch, if not the kernel's default.
     updates_per_dispatch: Option<u32>,
     /// Errors wgpu reported outside any call's control (validation, out of memory).
@@ -536,7 +537,7 @@ impl Context {
             channel_gain,
             phase_mm,
             phase_kernel,
-            resident: Arc::default(),
+            variants: Arc::default(),
             updates_per_dispatch: None,
             errors,
             workspace: Mutex::new(Workspace::new()),
@@ -707,7 +708,7 @@ impl GpuKernels {
             channel_gain: c.channel_gain.clone(),
             phase_mm: c.phase_mm.clone(),
             phase_kernel: c.phase_kernel,
-            resident: c.resident.clone(),
+            variants: c.variants.clone(),
             updates_per_dispatch: c.updates_per_dispatch,
             errors: c.errors.clone(),
             workspace: Mutex::new(Workspace::new()),
@@ -719,10 +720,10 @@ impl GpuKernels {
         }
     }
 
-    /// The resident tier a phase update over `elements` elements runs on; `None`: it
+    /// The resident tier a phase update over `elements` elements (one jammer) runs on; `None`: it
     /// streams (a real GPU, or an array larger than every tier the adapter allows).
     pub fn resident_tier(&self, elements: usize) -> Option<ResidentTier> {
-        phase_mm::tier(&self.context, elements)
+        phase_mm::tier(&self.context, elements, 1)
     }
 
     /// The largest storage binding the kernels size their chunks against.
@@ -868,17 +869,25 @@ pub mod f32_range {
         if m == 0 {
             return Vec::new(); // no IRS: both backends compute in f64 on the host
         }
-        let rms_j = (links.jammer_irs.iter().map(|z| z.norm_sqr()).sum::<f64>() / m as f64).sqrt();
-        let jam = links.jammer_power_w.sqrt();
+        let rms_j: Vec<f64> = links
+            .jammer_irs
+            .iter()
+            .map(|h| (h.iter().map(|z| z.norm_sqr()).sum::<f64>() / m as f64).sqrt())
+            .collect();
         positions
             .iter()
             .enumerate()
             .filter(|(_, q)| {
                 let dist = crate::scenario::distance(&links.irs.position, q);
                 let bound = links.irs.amplitude_bound(q);
-                let cascade = rms_j * links.ref_gain.sqrt() / dist * bound * m as f64;
-                let largest = jam * (links.direct(Source::Jammer, q).norm() + cascade);
-                links.noise_w < F32_NOISE_FLOOR * (largest * largest + links.noise_w)
+                let largest_sq: f64 = (0..links.jammer_count())
+                    .map(|j| {
+                        let cascade = rms_j[j] * links.ref_gain.sqrt() / dist * bound * m as f64;
+                        let direct = links.direct(Source::Jammer(j), q).norm();
+                        links.jammer_power_w[j] * (direct + cascade).powi(2)
+                    })
+                    .sum();
+                links.noise_w < F32_NOISE_FLOOR * (largest_sq + links.noise_w)
             })
             .map(|(i, _)| i)
             .collect()
@@ -894,13 +903,16 @@ pub mod f32_range {
     /// The gains of all `len` slots from the two parts.
     pub fn merge_gains(len: usize, a: (&[usize], Gains), b: (&[usize], Gains)) -> Gains {
         let devices = a.1.device.len();
+        let jammers = a.1.jammer.len();
         let mut out = Gains {
             device: vec![vec![0.0; len]; devices],
-            jammer: vec![0.0; len],
+            jammer: vec![vec![0.0; len]; jammers],
         };
         for (idx, part) in [a, b] {
             for (j, &i) in idx.iter().enumerate() {
-                out.jammer[i] = part.jammer[j];
+                for (o, p) in out.jammer.iter_mut().zip(&part.jammer) {
+                    o[i] = p[j];
+                }
                 for k in 0..devices {
                     out.device[k][i] = part.device[k][j];
                 }

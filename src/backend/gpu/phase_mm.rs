@@ -8,7 +8,8 @@
 //!
 //! When the responses of all sources fit one binding, a dispatch serves tasks of every device;
 //! otherwise tasks are grouped by device (a dispatch binds one device's response and the
-//! jammer's). Either way they are chunked so that the two iterate buffers and the phases of a
+//! jammers'). The kernels are compiled for the scenario's number of jammers J (the shader's
+//! `JAMMERS`; J = 1 is compiled with the context, other counts on first use). Either way they are chunked so that the two iterate buffers and the phases of a
 //! chunk each fit one binding.
 //! Per chunk: one submission of `start`, ⌈max_iterations / iterations_per_dispatch⌉
 //! `iterate` dispatches and `finish` (resident: the states marked fresh, then at least one
@@ -21,11 +22,12 @@ use num_complex::Complex64;
 use rayon::prelude::*;
 
 use super::layout::{
-    NearField, PhaseParams, PhaseTask as TaskTwin, SLOT_FRESH, SlotState, Steering,
+    MAX_JAMMERS, NearField, PhaseParams, PhaseTask as TaskTwin, SLOT_FRESH, SlotState, Steering,
 };
 use super::layout::{radians_to_turns, turns_to_radians};
 use super::responses::{Responses, too_large};
 use super::{Context, Reusable, WORKGROUP_SIZE, bind, bind_range};
+use crate::backend::cpu::phase_mm::Spectrum;
 use crate::backend::{PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::{Error, Result};
 use crate::model::Links;
@@ -93,6 +95,17 @@ pub const RESIDENT_TIERS: [ResidentTier; 6] = [
 /// The lines of `shaders/phase_mm.wgsl` a tier rewrites.
 const WORKGROUP_SIZE_LINE: &str = "const WORKGROUP_SIZE: u32 = 256u;";
 const RESIDENT_LINE: &str = "const RESIDENT: u32 = 16u;";
+/// The line of `shaders/phase_mm.wgsl` the number of jammers rewrites.
+const JAMMERS_LINE: &str = "const JAMMERS: u32 = 1u;";
+
+/// `source` (`shaders/phase_mm.wgsl`, possibly a tier's copy) compiled for `jammers` jammers.
+pub fn for_jammers(source: &str, jammers: usize) -> String {
+    assert!(
+        source.contains(JAMMERS_LINE),
+        "shaders/phase_mm.wgsl must declare `{JAMMERS_LINE}`"
+    );
+    source.replace(JAMMERS_LINE, &format!("const JAMMERS: u32 = {jammers}u;"))
+}
 
 impl ResidentTier {
     const fn new(workgroup_size: u32, resident: u32) -> ResidentTier {
@@ -125,40 +138,58 @@ impl ResidentTier {
             )
     }
 
-    /// Whether the device can run this tier (invocations, and the reduction's workgroup
-    /// memory: one vec4 per invocation and the slot state).
-    fn fits(&self, limits: &super::DeviceLimits) -> bool {
-        let storage = 16 * self.workgroup_size as u64 + size_of::<SlotState>() as u64;
+    /// Whether the device can run this tier with `jammers` jammers (invocations, and the
+    /// reduction's workgroup memory: 1 + J complex sums per invocation and the slot state).
+    fn fits(&self, limits: &super::DeviceLimits, jammers: usize) -> bool {
+        let sums = 8 * (1 + jammers) as u64;
+        let storage = sums * self.workgroup_size as u64 + size_of::<SlotState>() as u64;
         self.workgroup_size <= limits.invocations_per_workgroup
             && storage <= limits.workgroup_storage_bytes as u64
     }
 }
 
-/// The resident tier a phase update over `m` elements runs on, if any.
-pub(super) fn tier(context: &Context, m: usize) -> Option<ResidentTier> {
+/// The resident tier a phase update over `m` elements with `jammers` jammers runs on, if any.
+pub(super) fn tier(context: &Context, m: usize, jammers: usize) -> Option<ResidentTier> {
     if context.phase_kernel != PhaseKernel::Resident {
         return None;
     }
     RESIDENT_TIERS
         .into_iter()
-        .find(|t| t.capacity() >= m && t.fits(&context.limits))
+        .find(|t| t.capacity() >= m && t.fits(&context.limits, jammers))
 }
 
-/// The `iterate_resident` pipeline of a tier, compiled on its first use.
-fn resident_pipeline(context: &Context, tier: ResidentTier) -> wgpu::ComputePipeline {
-    let mut cache = context.resident.lock().unwrap_or_else(|p| p.into_inner());
-    if let Some((_, pipeline)) = cache.iter().find(|(t, _)| *t == tier) {
+/// The pipeline of `entry` for `jammers` jammers: the resident kernel of `tier`, or a
+/// streaming kernel (`tier` None). The context compiled the streaming kernels for one
+/// jammer; every other variant is compiled on its first use and kept.
+fn pipeline(
+    context: &Context,
+    tier: Option<ResidentTier>,
+    jammers: usize,
+    entry: &'static str,
+) -> wgpu::ComputePipeline {
+    if tier.is_none() && jammers == 1 {
+        return context.phase_mm.pipeline(entry).clone();
+    }
+    let label = match tier {
+        Some(t) => format!(
+            "irs.phase_mm.{entry}.{}x{}.j{jammers}",
+            t.workgroup_size, t.resident
+        ),
+        None => format!("irs.phase_mm.{entry}.j{jammers}"),
+    };
+    let mut cache = context.variants.lock().unwrap_or_else(|p| p.into_inner());
+    if let Some((_, pipeline)) = cache.iter().find(|(l, _)| *l == label) {
         return pipeline.clone();
     }
-    let label = format!(
-        "irs.phase_mm.iterate_resident.{}x{}",
-        tier.workgroup_size, tier.resident
-    );
-    let pipeline =
-        context
-            .phase_mm
-            .specialized(&context.device, &label, &tier.source(), "iterate_resident");
-    cache.push((tier, pipeline.clone()));
+    let source = match tier {
+        Some(t) => t.source(),
+        None => super::PHASE_MM_WGSL.to_string(),
+    };
+    let source = for_jammers(&source, jammers);
+    let pipeline = context
+        .phase_mm
+        .specialized(&context.device, &label, &source, entry);
+    cache.push((label, pipeline.clone()));
     pipeline
 }
 
@@ -205,101 +236,137 @@ impl Buffers {
 
 /// No IRS: nothing to optimize, the ratio of the direct links (as the CPU backend).
 fn direct_only(links: &Links, task: &PhaseTask) -> PhaseOutcome {
-    let sigma = links.noise_w.sqrt();
-    let jam = links.jammer_power_w.sqrt() / sigma;
-    let c_k = links.direct(Source::Device(task.device), &task.position) / sigma;
-    let c_j = links.direct(Source::Jammer, &task.position) * jam;
+    let g_k = links
+        .direct(Source::Device(task.device), &task.position)
+        .norm_sqr();
+    let jamming: f64 = links
+        .jammer_sources()
+        .zip(&links.jammer_power_w)
+        .map(|(j, p)| p * links.direct(j, &task.position).norm_sqr())
+        .sum();
     PhaseOutcome {
         phases: Vec::new(),
-        ratio: c_k.norm_sqr() / (c_j.norm_sqr() + 1.0),
+        ratio: links.sinr(1.0, g_k, jamming),
         iterations: 0,
     }
 }
 
 /// The shader's view of one task, all formed in f64, and the factor that turns the ratio
-/// the shader reports back into g_k / (p_j g_j + σ²).
+/// the shader reports back into g_k / (Σ_j p_j g_j + σ²).
 ///
 /// f32 holds only about 1e-38 to 3e38, while the scenario's ranges admit amplitudes from
 /// 1e-20 to 1e20 and noise from −250 to 100 dBm, so nothing is sent in absolute units (nor
 /// σ-scaled: g/σ² reaches 1e80). The numerator (device at 1 W) is scaled by t so that its
 /// largest possible amplitude |h_k| + α_k M is 1, the denominator by u so that
-/// (|h_j| + α_j M)² + σ² is 1: every amplitude the shader sees is at most 1 and its noise term
-/// u²σ² is in (0, 1]. The ratio is then (t/u)² times the true one, and the MM iterates are
-/// unchanged, since Dinkelbach's surrogate only scales by u² (with η scaled by (u/t)²).
+/// Σ_j (|h_j| + α_j M)² + σ² is 1 (jammer amplitudes times √p_j): every amplitude the shader
+/// sees is at most 1 and its noise term u²σ² is in (0, 1]. The ratio is then (t/u)² times
+/// the true one, and the MM iterates are unchanged, since Dinkelbach's surrogate only scales
+/// by u² (with η scaled by (u/t)²).
 fn task_twin(links: &Links, responses: &Responses, task: &PhaseTask) -> (TaskTwin, f64) {
-    let jam = links.jammer_power_w.sqrt();
     let k = task.device;
-    let jammer = responses.sources - 1;
+    let devices = responses.devices;
+    let jammers = links.jammer_count();
     let m = responses.elements as f64;
     let (steering, dist) = Steering::toward(&links.irs, &task.position);
     let irs_uav = links.ref_gain.sqrt() / dist;
     let h_k = links.direct(Source::Device(k), &task.position);
-    let h_j = links.direct(Source::Jammer, &task.position) * jam;
     let cascade_k = responses.rms[k] * irs_uav;
-    let cascade_j = responses.rms[jammer] * irs_uav * jam;
+    // Each jammer's direct link and cascade amplitude, times √p_j.
+    let jam: Vec<(Complex64, f64)> = (0..jammers)
+        .map(|j| {
+            let p = links.jammer_power_w[j].sqrt();
+            let h_j = links.direct(Source::Jammer(j), &task.position) * p;
+            (h_j, responses.rms[devices + j] * irs_uav * p)
+        })
+        .collect();
     // The shader's per-element amplitudes D / d_i reach at most this (1 in the far field).
     let bound = links.irs.amplitude_bound(&task.position);
     let unit = |largest: f64| if largest > 0.0 { 1.0 / largest } else { 1.0 };
     let t = unit(h_k.norm() + cascade_k * bound * m);
-    let u = unit(((h_j.norm() + cascade_j * bound * m).powi(2) + links.noise_w).sqrt());
-    let (c_k, c_j) = (h_k * t, h_j * u);
-    let (alpha_k, alpha_j) = (cascade_k * t, cascade_j * u);
+    let jamming_bound: f64 = jam
+        .iter()
+        .map(|(h, c)| (h.norm() + c * bound * m).powi(2))
+        .sum();
+    let u = unit((jamming_bound + links.noise_w).sqrt());
+    let alpha_k = cascade_k * t;
+    let alpha_j: Vec<f64> = jam.iter().map(|(_, c)| c * u).collect();
     let (gram_k, gram_j, gram_cross) = match links.irs.channel {
         IrsChannel::FarField => (
             responses.norm[k],
-            responses.norm[jammer],
-            responses.cross[k],
+            responses.jammer_gram.clone(),
+            responses.cross.iter().map(|c| c[k]).collect(),
         ),
         IrsChannel::NearField => near_field_gram(links, responses, k, &task.position),
     };
-    let norm_k = alpha_k * alpha_k * gram_k;
-    let norm_j = alpha_j * alpha_j * gram_j;
-    let cross = alpha_j * alpha_k * gram_cross;
+    // In the shader's frame x_j = α_j r_i conj(a_j[i]): G_ab = α_a α_b Σ r² conj(a_a) a_b.
+    let gram = nalgebra::DMatrix::from_fn(jammers, jammers, |a, b| {
+        gram_j[a][b] * (alpha_j[a] * alpha_j[b])
+    });
+    let cross = nalgebra::DVector::from_fn(jammers, |a, _| gram_cross[a] * (alpha_j[a] * alpha_k));
+    let spectrum = Spectrum::from_gram(&gram, &cross, alpha_k * alpha_k * gram_k);
+    let lanes = |values: &[f64]| -> [f32; MAX_JAMMERS] {
+        std::array::from_fn(|j| values.get(j).copied().unwrap_or(0.0) as f32)
+    };
+    let c_k = h_k * t;
     let twin = TaskTwin {
         steering,
         near: NearField::toward(&links.irs, &task.position),
         has_init: (task.init.len() == responses.elements) as u32,
         c_k: [c_k.re as f32, c_k.im as f32],
-        c_j: [c_j.re as f32, c_j.im as f32],
+        c_j: std::array::from_fn(|j| match jam.get(j) {
+            Some((h, _)) => [(h.re * u) as f32, (h.im * u) as f32],
+            None => [0.0; 2],
+        }),
         alpha_k: alpha_k as f32,
-        alpha_j: alpha_j as f32,
-        norm_k: norm_k as f32,
-        norm_j: norm_j as f32,
-        gram_det: (norm_j * norm_k - cross.norm_sqr()).max(0.0) as f32,
         device_offset: 0,
         noise: (links.noise_w * u * u) as f32,
-        _pad: 0,
+        rest: spectrum.rest as f32,
+        alpha_j: lanes(&alpha_j),
+        eigenvalues: lanes(&spectrum.alpha),
+        weights: lanes(&spectrum.weight),
     };
     (twin, (u / t).powi(2))
 }
 
-/// The Gram entries Σ r_i²|a_k[i]|², Σ r_i²|a_j[i]|² and Σ r_i² conj(a_j[i]) a_k[i] of the
-/// uploaded responses weighted by the UAV's per-element amplitudes r_i = D / d_i (the phases of
-/// a_u cancel in all three), in f64: O(M) per task, no square root or trigonometry.
+/// The Gram entries of the uploaded responses weighted by the UAV's per-element amplitudes
+/// r_i = D / d_i (the phases of a_u cancel in all of them), in f64: Σ r_i²|a_k[i]|²,
+/// Σ r_i² conj(a_a[i]) a_b[i] for each pair of jammers and Σ r_i² conj(a_j[i]) a_k[i] for
+/// each jammer. O(J² M) per task, no square root or trigonometry.
 fn near_field_gram(
     links: &Links,
     responses: &Responses,
     k: usize,
     uav: &[f64; 3],
-) -> (f64, f64, Complex64) {
+) -> (f64, Vec<Vec<Complex64>>, Vec<Complex64>) {
     let irs = &links.irs;
+    let jammers = links.jammer_count();
     let dist_sq = crate::scenario::distance(uav, &irs.position).powi(2);
-    let (r_k, r_j) = (responses.rms[k], responses.rms[responses.sources - 1]);
+    let r_k = responses.rms[k];
+    let r_j: Vec<f64> = (0..jammers)
+        .map(|j| responses.rms[responses.devices + j])
+        .collect();
     let device = links.source_irs(Source::Device(k));
-    let mut sums = (0.0, 0.0, Complex64::new(0.0, 0.0));
-    for (i, (h_k, h_j)) in device
-        .iter()
-        .zip(links.source_irs(Source::Jammer))
-        .enumerate()
-    {
+    let zero = Complex64::new(0.0, 0.0);
+    let mut norm_k = 0.0;
+    let mut gram = vec![vec![zero; jammers]; jammers];
+    let mut cross = vec![zero; jammers];
+    let mut a_j = vec![zero; jammers];
+    for (i, h_k) in device.iter().enumerate() {
         let e = irs.element(i / irs.elements_z, i % irs.elements_z);
         let weight = dist_sq / crate::scenario::distance(uav, &e).powi(2);
-        let (a_k, a_j) = (h_k / r_k, h_j / r_j);
-        sums.0 += weight * a_k.norm_sqr();
-        sums.1 += weight * a_j.norm_sqr();
-        sums.2 += weight * a_j.conj() * a_k;
+        let a_k = h_k / r_k;
+        for (j, a) in a_j.iter_mut().enumerate() {
+            *a = links.jammer_irs[j][i] / r_j[j];
+        }
+        norm_k += weight * a_k.norm_sqr();
+        for a in 0..jammers {
+            cross[a] += weight * a_j[a].conj() * a_k;
+            for b in 0..jammers {
+                gram[a][b] += weight * a_j[a].conj() * a_j[b];
+            }
+        }
     }
-    sums
+    (norm_k, gram, cross)
 }
 
 pub(super) fn run(
@@ -336,7 +403,8 @@ pub(super) fn run(
     let responses = Responses::of(&mut workspace.responses, links)?;
     let (mut twins, ratio_scale): (Vec<TaskTwin>, Vec<f64>) =
         tasks.iter().map(|t| task_twin(links, responses, t)).unzip();
-    let jammer = responses.sources - 1;
+    let jammers = links.jammer_count();
+    let first_jammer = responses.devices;
     let irs = responses.by_source(context, links)?;
     let shared = irs.shared();
     if shared {
@@ -358,8 +426,15 @@ pub(super) fn run(
         .min()
         .unwrap_or(0)
         .min(context.limits.workgroups_per_dimension as u64) as usize;
-    let resident = tier(context, m).map(|t| resident_pipeline(context, t));
-    context.failure("phase_mm: compiling iterate_resident")?;
+    let resident =
+        tier(context, m, jammers).map(|t| pipeline(context, Some(t), jammers, "iterate_resident"));
+    let streaming = if resident.is_none() {
+        let entries = ["start", "iterate", "finish"];
+        Some(entries.map(|e| pipeline(context, None, jammers, e)))
+    } else {
+        None
+    };
+    context.failure("phase_mm: compiling the kernels")?;
     let budget = context
         .updates_per_dispatch
         .unwrap_or(if resident.is_some() {
@@ -435,14 +510,14 @@ pub(super) fn run(
             tolerance: settings.tolerance as f32,
             elements_per_thread: FINISH_ELEMENTS_PER_THREAD,
             jammer_offset: if shared {
-                irs.locate(jammer).1 as u32
+                irs.locate(first_jammer).1 as u32
             } else {
                 0
             },
+            jammer_stride: irs.padded as u32,
             near_field: (links.irs.channel == IrsChannel::NearField) as u32,
             spacing_wavelengths: (links.irs.spacing_m / links.irs.wavelength_m) as f32,
             adaptive: (settings.method == PhaseMethod::Adaptive) as u32,
-            ..PhaseParams::default()
         };
         queue.write_buffer(
             buffers
@@ -459,7 +534,13 @@ pub(super) fn run(
                 let (buffer, first) = irs.locate(s);
                 bind_range(buffer, 8 * first as u64, iterate_bytes)
             };
-            (slice(dev), slice(jammer))
+            let (buffer, first) = irs.locate(first_jammer);
+            let all_jammers = bind_range(
+                buffer,
+                8 * first as u64,
+                8 * (irs.padded * (jammers - 1)) as u64 + iterate_bytes,
+            );
+            (slice(dev), all_jammers)
         };
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("irs.phase_mm.bind_group"),
@@ -478,7 +559,6 @@ pub(super) fn run(
                 entry(7, bind(buffers.phases.get(), phase_bytes)),
             ],
         });
-        let stage = &context.phase_mm;
         let encode = |pipeline: &wgpu::ComputePipeline, times: u32, grid: (u32, u32)| {
             let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("irs.phase_mm.encoder"),
@@ -513,9 +593,12 @@ pub(super) fn run(
                 (encode(pipeline, dispatches, (count32, 1)), nothing)
             }
             None => {
-                queue.submit([encode(stage.pipeline("start"), 1, (count32, 1)).finish()]);
-                let iterate = encode(stage.pipeline("iterate"), dispatches, (count32, 1));
-                let finish = encode(stage.pipeline("finish"), 1, (finish_workgroups, count32));
+                let [start, iterate, finish] = streaming
+                    .as_ref()
+                    .expect("compiled when no tier holds the array");
+                queue.submit([encode(start, 1, (count32, 1)).finish()]);
+                let iterate = encode(iterate, dispatches, (count32, 1));
+                let finish = encode(finish, 1, (finish_workgroups, count32));
                 (iterate, finish)
             }
         };

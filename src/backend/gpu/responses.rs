@@ -1,6 +1,6 @@
 //! The device–IRS and jammer–IRS responses of one scenario on the device, uploaded once and
 //! kept while the [`Links`] content stays the same, in the two layouts the kernels read:
-//! by source (phase_mm reads one device and the jammer, contiguously) and by element chunk
+//! by source (phase_mm reads one device and the jammers, contiguously) and by element chunk
 //! (channel_gain reads every source of an element together).
 
 use num_complex::Complex64;
@@ -16,12 +16,13 @@ pub(super) const ELEMENTS_PER_THREAD: u32 = 16;
 /// Sources per `cascade_sums` workgroup (`SOURCES_PER_GROUP` in channel_gain.wgsl).
 pub(super) const SOURCES_PER_GROUP: usize = 8;
 
-/// Source s of the kernels: the devices 0..K, then the jammer.
+/// Source s of the kernels: the devices 0..K, then the jammers K..K + J.
 pub(super) fn source(links: &Links, s: usize) -> Source {
-    if s < links.devices.len() {
+    let k = links.devices.len();
+    if s < k {
         Source::Device(s)
     } else {
-        Source::Jammer
+        Source::Jammer(s - k)
     }
 }
 
@@ -36,21 +37,33 @@ pub(super) struct ElementChunk {
     pub buffer: wgpu::Buffer,
 }
 
-/// The responses by source: source s at element offset `padded · (s mod per_buffer)` of
-/// buffer `s / per_buffer`.
+/// The responses by source, the jammers first so that they sit together at the start of
+/// the first buffer: source s has place p (the jammers K + j at j, device k at J + k), at
+/// element offset `padded · (p mod per_buffer)` of buffer `p / per_buffer`.
 pub(super) struct SourceBuffers {
     pub buffers: Vec<wgpu::Buffer>,
     pub per_buffer: usize,
     /// M rounded up to a multiple of 64 elements (512 bytes).
     pub padded: usize,
+    devices: usize,
+    jammers: usize,
 }
 
 impl SourceBuffers {
+    fn place(&self, s: usize) -> usize {
+        if s >= self.devices {
+            s - self.devices
+        } else {
+            s + self.jammers
+        }
+    }
+
     /// The buffer holding source s and the element where it starts.
     pub fn locate(&self, s: usize) -> (&wgpu::Buffer, usize) {
+        let p = self.place(s);
         (
-            &self.buffers[s / self.per_buffer],
-            (s % self.per_buffer) * self.padded,
+            &self.buffers[p / self.per_buffer],
+            (p % self.per_buffer) * self.padded,
         )
     }
 
@@ -63,14 +76,18 @@ impl SourceBuffers {
 pub(super) struct Responses {
     key: u64,
     pub elements: usize,
-    /// K + 1.
+    /// K + J.
     pub sources: usize,
+    /// K, the devices (the sources before the jammers).
+    pub devices: usize,
     /// RMS magnitude of each source's response: the uploaded a_s is h_sr / rms_s.
     pub rms: Vec<f64>,
     /// ‖a_s‖² (f64, from the f64 responses).
     pub norm: Vec<f64>,
-    /// Σ_i conj(a_j[i]) a_k[i] for each device k.
-    pub cross: Vec<Complex64>,
+    /// Σ_i conj(a_a[i]) a_b[i] for each pair of jammers, `[a][b]`.
+    pub jammer_gram: Vec<Vec<Complex64>>,
+    /// Σ_i conj(a_j[i]) a_k[i] for each jammer j and device k, `[j][k]`.
+    pub cross: Vec<Vec<Complex64>>,
     by_source: Option<SourceBuffers>,
     by_element: Option<Vec<ElementChunk>>,
 }
@@ -78,7 +95,7 @@ pub(super) struct Responses {
 /// A 64-bit digest of everything uploaded (array shape and every response value).
 fn key_of(links: &Links) -> u64 {
     let mix = |h: u64, w: u64| (h.rotate_left(5) ^ w).wrapping_mul(0x517c_c1b7_2722_0a95);
-    let per_source: Vec<u64> = (0..=links.devices.len())
+    let per_source: Vec<u64> = (0..links.devices.len() + links.jammer_count())
         .into_par_iter()
         .map(|s| {
             links
@@ -91,6 +108,7 @@ fn key_of(links: &Links) -> u64 {
         links.irs.elements_x as u64,
         links.irs.elements_z as u64,
         links.devices.len() as u64,
+        links.jammer_count() as u64,
     ];
     shape.iter().chain(&per_source).fold(0, |h, &w| mix(h, w))
 }
@@ -107,7 +125,8 @@ impl Responses {
 
     fn new(links: &Links, key: u64) -> Result<Responses> {
         let elements = links.elements();
-        let sources = links.devices.len() + 1;
+        let devices = links.devices.len();
+        let sources = devices + links.jammer_count();
         for s in 0..sources {
             let len = links.source_irs(source(links, s)).len();
             if len != elements {
@@ -135,21 +154,23 @@ impl Responses {
         let norm = (0..sources)
             .map(|s| scaled(s).map(|a| a.norm_sqr()).sum())
             .collect();
-        let jammer = sources - 1;
-        let cross = (0..jammer)
-            .map(|k| {
-                scaled(jammer)
-                    .zip(scaled(k))
-                    .map(|(a_j, a_k)| a_j.conj() * a_k)
-                    .sum()
-            })
+        let pair = |a: usize, b: usize| -> Complex64 {
+            scaled(a).zip(scaled(b)).map(|(x, y)| x.conj() * y).sum()
+        };
+        let jammer_gram = (devices..sources)
+            .map(|a| (devices..sources).map(|b| pair(a, b)).collect())
+            .collect();
+        let cross = (devices..sources)
+            .map(|j| (0..devices).map(|k| pair(j, k)).collect())
             .collect();
         Ok(Responses {
             key,
             elements,
             sources,
+            devices,
             rms,
             norm,
+            jammer_gram,
             cross,
             by_source: None,
             by_element: None,
@@ -172,12 +193,29 @@ impl Responses {
             }
             let per_buffer =
                 ((context.limits.binding_bytes / source_bytes) as usize).clamp(1, self.sources);
+            let jammers = self.sources - self.devices;
+            if per_buffer < jammers {
+                return Err(too_large(
+                    "phase_mm: the IRS responses of all jammers in one binding",
+                    source_bytes * jammers as u64,
+                    context.limits.binding_bytes,
+                ));
+            }
+            // Place p holds the jammers first, then the devices (`SourceBuffers::place`).
+            let source_at = |p: usize| {
+                if p < jammers {
+                    self.devices + p
+                } else {
+                    p - jammers
+                }
+            };
             let buffers = (0..self.sources)
                 .step_by(per_buffer)
                 .map(|first| {
                     let count = per_buffer.min(self.sources - first);
                     let mut data = vec![[0f32; 2]; count * padded];
-                    for (s, out) in (first..first + count).zip(data.chunks_mut(padded)) {
+                    for (p, out) in (first..first + count).zip(data.chunks_mut(padded)) {
+                        let s = source_at(p);
                         let r = self.rms[s];
                         for (o, z) in out.iter_mut().zip(links.source_irs(source(links, s))) {
                             *o = [(z.re / r) as f32, (z.im / r) as f32];
@@ -199,6 +237,8 @@ impl Responses {
                 buffers,
                 per_buffer,
                 padded,
+                devices: self.devices,
+                jammers,
             });
         }
         Ok(self.by_source.as_ref().expect("set above"))
