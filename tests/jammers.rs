@@ -349,3 +349,15 @@ fn jammer_tables_read_and_refuse_as_documented() {
     let two = two_jammers();
     assert_eq!(Scenario::from_toml_str(&two.to_toml_string()).unwrap(), two);
 }
+
+/// The README's example scenario reads, validates and has its two jammers.
+#[test]
+fn the_example_scenario_has_two_jammers() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/scenarios/two-jammers.toml"
+    );
+    let s = Scenario::from_toml_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    assert_eq!(s.jammer_list(), two_jammers().jammer_list());
+    assert_eq!(s, two_jammers());
+}

@@ -5,8 +5,10 @@
 
 use std::path::Path;
 
-use irs_uav::backend::gpu::layout::{SLOT_FRESH, TWINS};
-use irs_uav::backend::gpu::{CHANNEL_GAIN_WGSL, COMMON_WGSL, PHASE_MM_WGSL, RESIDENT_TIERS};
+use irs_uav::backend::gpu::layout::{MAX_JAMMERS, SLOT_FRESH, TWINS};
+use irs_uav::backend::gpu::{
+    CHANNEL_GAIN_WGSL, COMMON_WGSL, PHASE_MM_WGSL, RESIDENT_TIERS, phase_mm_for_jammers,
+};
 use wgpu::naga;
 use wgpu::naga::valid::{Capabilities, ValidationFlags, Validator};
 
@@ -184,4 +186,30 @@ fn every_resident_tier_validates_with_its_sizes() {
             .all(|w| w[0].capacity() < w[1].capacity()),
         "tiers grow, so the first that holds an array is the smallest"
     );
+}
+
+/// The host compiles the phase kernels once per number of jammers J from a rewritten copy:
+/// every J from 1 to the host's `MAX_JAMMERS` validates with its `JAMMERS`, alone and in every
+/// resident tier, and the shader's struct lanes (`MAX_JAMMERS`) are the host's.
+#[test]
+fn every_jammer_count_validates() {
+    let (module, _) = parse("phase_mm.wgsl", PHASE_MM_WGSL);
+    assert_eq!(u32_constant(&module, "MAX_JAMMERS") as usize, MAX_JAMMERS);
+    assert_eq!(
+        u32_constant(&module, "JAMMERS"),
+        1,
+        "as written: one jammer"
+    );
+    for jammers in 1..=MAX_JAMMERS {
+        let source = phase_mm_for_jammers(PHASE_MM_WGSL, jammers);
+        let (module, _) = parse(&format!("phase_mm.wgsl for J = {jammers}"), &source);
+        assert_eq!(u32_constant(&module, "JAMMERS") as usize, jammers);
+        for tier in RESIDENT_TIERS {
+            let source = phase_mm_for_jammers(&tier.source(), jammers);
+            parse(
+                &format!("phase_mm.wgsl for J = {jammers}, {tier:?}"),
+                &source,
+            );
+        }
+    }
 }

@@ -50,7 +50,7 @@ pub struct Gains {
 }
 
 impl Gains {
-    /// The jamming power at the UAV in slot n, Σ_j p_j g_j[n], in W.
+    /// The jamming power at the UAV in slot n, `Σ_j p_j g_j[n]`, in W.
     pub fn jamming_w(&self, links: &Links, n: usize) -> f64 {
         self.jammer
             .iter()

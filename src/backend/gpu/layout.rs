@@ -139,9 +139,9 @@ pub struct PhaseParams {
     pub jammer_stride: u32,
 }
 
-/// Jammer entries of [`PhaseTask`] and [`SlotState`] (`MAX_JAMMERS` in the shader; a
-/// scenario has at most this many, [`crate::scenario::MAX_JAMMERS`]).
-pub const MAX_JAMMERS: usize = 4;
+/// Jammer entries of [`PhaseTask`] and [`SlotState`] (`MAX_JAMMERS` in the shader, checked
+/// by `tests/shaders.rs`): the most a scenario may have.
+pub const MAX_JAMMERS: usize = crate::scenario::MAX_JAMMERS;
 
 /// Twin of `PhaseTask` in `shaders/phase_mm.wgsl`.
 #[repr(C)]

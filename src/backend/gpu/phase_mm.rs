@@ -99,7 +99,7 @@ const RESIDENT_LINE: &str = "const RESIDENT: u32 = 16u;";
 const JAMMERS_LINE: &str = "const JAMMERS: u32 = 1u;";
 
 /// `source` (`shaders/phase_mm.wgsl`, possibly a tier's copy) compiled for `jammers` jammers.
-pub fn for_jammers(source: &str, jammers: usize) -> String {
+pub fn phase_mm_for_jammers(source: &str, jammers: usize) -> String {
     assert!(
         source.contains(JAMMERS_LINE),
         "shaders/phase_mm.wgsl must declare `{JAMMERS_LINE}`"
@@ -185,7 +185,7 @@ fn pipeline(
         Some(t) => t.source(),
         None => super::PHASE_MM_WGSL.to_string(),
     };
-    let source = for_jammers(&source, jammers);
+    let source = phase_mm_for_jammers(&source, jammers);
     let pipeline = context
         .phase_mm
         .specialized(&context.device, &label, &source, entry);
