@@ -253,64 +253,105 @@ fn gain_by_hand(s: &Scenario, source: [f64; 3], uav: [f64; 3], phases: &[f64]) -
     h.norm_sqr()
 }
 
+/// Solves `file` on the CPU through the CLI with `sets`, into `dir`; returns solution.json.
+fn solve_cli(file: &std::path::Path, dir: &std::path::Path, sets: &[&str]) -> serde_json::Value {
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_irs-uav"));
+    cmd.args(["solve", "--backend", "cpu", "--no-plots", "--scenario"])
+        .arg(file)
+        .arg("--out")
+        .arg(dir);
+    for set in sets {
+        cmd.args(["--set", set]);
+    }
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(&std::fs::read_to_string(dir.join("solution.json")).unwrap()).unwrap()
+}
+
 /// An exit-0 solve with two jammers writes both to solution.json's scenario, and its EE
 /// recomputes from solution.json alone with the formulas above (1e-9 relative: the same
-/// f64 arithmetic in another order), the hover-and-fly energy taken from `metrics`' own
-/// propulsion model (tested on its own in tests/model.rs).
+/// f64 arithmetic in another order), the flight energy from the crate's propulsion model
+/// (tested on its own in tests/model.rs). The same with 2-bit phases and a 2 Mbit demand
+/// per device on top: the phases lie on the grid and every device's bits, recomputed the
+/// same way, meet the demand.
 #[test]
-fn two_jammer_solution_recomputes_from_its_json() {
-    let dir = std::env::temp_dir()
+fn two_jammer_solutions_recompute_from_their_json() {
+    let root = std::env::temp_dir()
         .join("irs-uav-tests")
         .join("two-jammers");
-    std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("scenario.toml");
+    std::fs::create_dir_all(&root).unwrap();
+    let file = root.join("scenario.toml");
     std::fs::write(&file, two_jammers().to_toml_string()).unwrap();
     let text = std::fs::read_to_string(&file).unwrap();
     assert!(
         text.contains("[[jammers]]") && !text.contains("jammer_position"),
         "{text}"
     );
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_irs-uav"))
-        .args(["solve", "--backend", "cpu", "--no-plots", "--scenario"])
-        .arg(&file)
-        .arg("--out")
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("solution.json")).unwrap()).unwrap();
-    let s: Scenario = serde_json::from_value(json["scenario"].clone()).unwrap();
-    assert_eq!(s.jammer_list(), two_jammers().jammer_list());
-    let design: irs_uav::model::Design = serde_json::from_value(json.clone()).unwrap();
-    let noise = 10f64.powf((s.noise_dbm - 30.0) / 10.0);
-    let mut bits = 0.0;
-    for (n, &k) in design.schedule.iter().enumerate() {
-        let uav = design.trajectory[n + 1];
-        let theta = &design.irs_phases_rad[n];
-        let g = gain_by_hand(&s, s.device_positions[k], uav, theta);
-        let jamming: f64 = s
-            .jammer_list()
-            .iter()
-            .map(|j| j.power_w() * gain_by_hand(&s, j.position, uav, theta))
-            .sum();
-        let sinr = design.power_w[k][n] * g / (jamming + noise);
-        bits += s.slot_s * s.bandwidth_hz * (1.0 + sinr).log2();
+    let mut plain_ee = f64::NAN;
+    for (name, sets) in [
+        ("plain", &[][..]),
+        (
+            "bits-demand",
+            &["irs_phase_bits=2", "min_throughput_bits=2e6"][..],
+        ),
+    ] {
+        let dir = root.join(name);
+        let json = solve_cli(&file, &dir, sets);
+        let s: Scenario = serde_json::from_value(json["scenario"].clone()).unwrap();
+        assert_eq!(s.jammer_list(), two_jammers().jammer_list());
+        let design: irs_uav::model::Design = serde_json::from_value(json.clone()).unwrap();
+        let noise = 10f64.powf((s.noise_dbm - 30.0) / 10.0);
+        let mut device_bits = vec![0.0; s.devices()];
+        for (n, &k) in design.schedule.iter().enumerate() {
+            let uav = design.trajectory[n + 1];
+            let theta = &design.irs_phases_rad[n];
+            let g = gain_by_hand(&s, s.device_positions[k], uav, theta);
+            let jamming: f64 = s
+                .jammer_list()
+                .iter()
+                .map(|j| j.power_w() * gain_by_hand(&s, j.position, uav, theta))
+                .sum();
+            let sinr = design.power_w[k][n] * g / (jamming + noise);
+            device_bits[k] += s.slot_s * s.bandwidth_hz * (1.0 + sinr).log2();
+        }
+        let bits: f64 = device_bits.iter().sum();
+        let energy = irs_uav::model::propulsion::flight_energy_j(
+            &s.propulsion,
+            &design.trajectory,
+            s.slot_s,
+        );
+        let reported = json["metrics"]["energy_efficiency_bits_per_j"]
+            .as_f64()
+            .unwrap();
+        assert!(
+            (bits / energy - reported).abs() <= 1e-9 * reported,
+            "{name}: {} vs {reported}",
+            bits / energy
+        );
+        if let Some(b) = s.irs_phase_bits {
+            let step = std::f64::consts::TAU / (1u32 << b) as f64;
+            for theta in design.irs_phases_rad.iter().flatten() {
+                let level = theta / step;
+                assert!(
+                    (level - level.round()).abs() < 1e-9,
+                    "{name}: θ = {theta} off the grid"
+                );
+            }
+            for (k, got) in device_bits.iter().enumerate() {
+                assert!(
+                    *got >= 2e6 * (1.0 - 1e-9),
+                    "{name}: device {k} has {got} bits"
+                );
+            }
+            assert!(reported < plain_ee, "{name}: {reported} vs {plain_ee}");
+        } else {
+            plain_ee = reported;
+        }
     }
-    let energy =
-        irs_uav::model::propulsion::flight_energy_j(&s.propulsion, &design.trajectory, s.slot_s);
-    let reported = json["metrics"]["energy_efficiency_bits_per_j"]
-        .as_f64()
-        .unwrap();
-    assert!(
-        (bits / energy - reported).abs() <= 1e-9 * reported,
-        "{} vs {reported}",
-        bits / energy
-    );
     // The second jammer costs EE: the same setup with the first alone does better.
     let alone = irs_uav::solve(
         &Scenario::preset("paper-a").unwrap(),
@@ -318,7 +359,7 @@ fn two_jammer_solution_recomputes_from_its_json() {
         &irs_uav::SolveOptions::default(),
     )
     .unwrap();
-    assert!(alone.metrics.energy_efficiency_bits_per_j > reported);
+    assert!(alone.metrics.energy_efficiency_bits_per_j > plain_ee);
 }
 
 /// TOML in both forms: the shorthand and a one-entry `[[jammers]]` list describe the same
