@@ -19,6 +19,12 @@ pub enum Error {
     /// The scenario text could not be read as TOML of the expected shape.
     #[error("cannot read scenario: {0}")]
     Parse(String),
+    /// A study file (`irs-uav sweep`) that could not be read as TOML of the expected shape.
+    #[error("cannot read study: {0}")]
+    Study(String),
+    /// Shard directories that do not make up one study (`irs-uav merge`).
+    #[error("cannot merge: {0}")]
+    Merge(String),
     /// A name that is not one of the presets.
     #[error("unknown scenario preset `{name}`: known presets are {known}")]
     UnknownPreset {
@@ -109,6 +115,8 @@ impl Error {
             self,
             Error::InvalidParameter { .. }
                 | Error::Parse(_)
+                | Error::Study(_)
+                | Error::Merge(_)
                 | Error::UnknownPreset { .. }
                 | Error::NotFinite { .. }
         )

@@ -39,6 +39,7 @@ pub mod output;
 pub mod reproduce;
 pub mod scenario;
 pub mod solve;
+pub mod study;
 
 pub use backend::{BackendKind, Kernels};
 pub use error::{Error, Result};

@@ -44,6 +44,43 @@ enum Command {
     Convergence(ConvergenceArgs),
     /// Recompute every figure of the paper (CSV, PNG, SVG) and write DIR/REPORT.md.
     Reproduce(ReproduceArgs),
+    /// Run a study file: a grid over scenario keys, several designs and Monte Carlo drops;
+    /// write DIR/sweep.csv (one row per point × design × drop), summary.csv, drops.csv,
+    /// results.json and EE plots with 5th–95th percentile bands.
+    Sweep(SweepArgs),
+    /// Combine the output directories of `sweep --shard` runs into the whole study's
+    /// outputs, as one run would have written them.
+    Merge(MergeArgs),
+}
+
+#[derive(Args)]
+struct SweepArgs {
+    /// The study file (TOML): scenario, set, grid, designs, drops, seed, region, solve.
+    #[arg(value_name = "STUDY.toml")]
+    study: PathBuf,
+    /// Directory for the CSV files, results.json, the plots and .cache/.
+    #[arg(long, value_name = "DIR", default_value = "study")]
+    out: PathBuf,
+    /// Run only share i of n of the solves (1 <= i <= n), the same split on every machine;
+    /// `irs-uav merge` combines the shards' directories.
+    #[arg(long, value_name = "i/n")]
+    shard: Option<irs_uav::study::Shard>,
+    /// Keep the solves an earlier, interrupted run of the same study already did.
+    #[arg(long)]
+    resume: bool,
+    /// Compute backend for the data-parallel kernels.
+    #[arg(long, value_enum, default_value = "cpu")]
+    backend: BackendArg,
+}
+
+#[derive(Args)]
+struct MergeArgs {
+    /// The shards' output directories (each with its results.json).
+    #[arg(value_name = "DIR", required = true)]
+    dirs: Vec<PathBuf>,
+    /// Directory for the merged outputs.
+    #[arg(long, value_name = "DIR", default_value = "study")]
+    out: PathBuf,
 }
 
 #[derive(Args)]
@@ -800,6 +837,58 @@ fn run_reproduce(args: &ReproduceArgs) -> irs_uav::Result<ExitCode> {
     })
 }
 
+fn run_sweep(args: &SweepArgs) -> irs_uav::Result<ExitCode> {
+    use irs_uav::study::{self, Study, StudyOptions};
+    let study = Study::load(&args.study)?;
+    check_writable(&args.out)?;
+    let kernels = backend::create(args.backend.kind())?;
+    let units = study.units().len();
+    let share = args.shard.map_or(String::new(), |s| format!(", shard {s}"));
+    eprintln!(
+        "study {} ({}): {} points x {} designs x {} drops = {units} solves{share}; backend: {}",
+        study.name,
+        study.hash,
+        study.points.len(),
+        study.designs.len(),
+        study.drops.len().max(1),
+        kernels.name()
+    );
+    let started = std::time::Instant::now();
+    let options = StudyOptions {
+        out: args.out.clone(),
+        resume: args.resume,
+        progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        stop_after: None,
+        shard: args.shard,
+    };
+    let (results, _) = study::run(&study, kernels.as_ref(), &options)?;
+    let failed = results.failed();
+    println!(
+        "{} solves in {:.1} s, {failed} failed; wrote {}",
+        results.rows.len(),
+        started.elapsed().as_secs_f64(),
+        args.out.join("sweep.csv").display()
+    );
+    Ok(if failed > 0 {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+fn run_merge(args: &MergeArgs) -> irs_uav::Result<ExitCode> {
+    check_writable(&args.out)?;
+    let (merged, _) = irs_uav::study::merge(&args.dirs, &args.out)?;
+    println!(
+        "merged {} shards: {} solves, {} failed; wrote {}",
+        args.dirs.len(),
+        merged.rows.len(),
+        merged.failed(),
+        args.out.join("sweep.csv").display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
 fn main() -> ExitCode {
     // SAFETY: first thing in `main`, before any other thread exists.
     unsafe { backend::gpu::quiet_vulkan_loader() };
@@ -820,6 +909,8 @@ fn main() -> ExitCode {
         Command::Bench(args) => run_bench(args),
         Command::Convergence(args) => run_convergence(args).map(|()| ExitCode::SUCCESS),
         Command::Reproduce(args) => run_reproduce(args),
+        Command::Sweep(args) => run_sweep(args),
+        Command::Merge(args) => run_merge(args),
     };
     match result {
         Ok(code) => code,

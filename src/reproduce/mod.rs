@@ -1,8 +1,9 @@
 //! `irs-uav reproduce`: every numerical result of the paper recomputed on the scenario of
 //! the model document (`docs/model.md`), as sweeps of full solves.
 //!
-//! Each sweep point is one solve. Points run in parallel (rayon) and each result is appended
-//! to `OUT/.cache/<sweep>.jsonl` as soon as it is known, so an interrupted run resumes where
+//! Each sweep point is one solve. Points run in parallel (rayon) on the machinery `sweep`'s
+//! studies share ([`crate::study::runner`]), and each result is appended to
+//! `OUT/.cache/<sweep>.jsonl` as soon as it is known, so an interrupted run resumes where
 //! it stopped (`--resume`). The CSV, PNG and SVG files of a figure are written whole, by
 //! rename, only once its sweep has finished: a failed rerun never truncates them.
 
@@ -10,12 +11,8 @@ pub mod plots;
 pub mod report;
 
 use std::collections::HashMap;
-use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 
-use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::backend::Kernels;
@@ -24,6 +21,7 @@ use crate::model::Links;
 use crate::output::write_atomic;
 use crate::scenario::{IrsChannel, Scenario};
 use crate::solve::{SolveOptions, Status, solve};
+use crate::study::runner::{self, CacheRun, Cached};
 
 /// The paper's figures (the convergence plot rides on the Fig. 2 solves).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -355,111 +353,39 @@ fn cache_path(out: &Path, sweep: &str) -> PathBuf {
     out.join(".cache").join(format!("{sweep}.jsonl"))
 }
 
-fn read_cache(path: &Path) -> HashMap<String, PointResult> {
-    let Ok(text) = std::fs::read_to_string(path) else {
-        return HashMap::new();
-    };
-    // A line cut short by an interruption does not parse and is simply solved again.
-    text.lines()
-        .filter_map(|l| serde_json::from_str::<PointResult>(l).ok())
-        .filter(PointResult::ok)
-        .map(|r| (r.key.clone(), r))
-        .collect()
+impl Cached for PointResult {
+    fn key(&self) -> &str {
+        &self.key
+    }
+
+    fn error(&self) -> Option<&str> {
+        self.error.as_deref()
+    }
 }
 
-/// Runs the points of one sweep; returns every point's result in the points' order, and
-/// whether the sweep completed (false after `stop_after`).
+fn read_cache(path: &Path) -> HashMap<String, PointResult> {
+    runner::read_cache(path)
+}
+
+/// Runs the points of one sweep on the shared cached runner ([`crate::study::runner`]);
+/// returns every point's result in the points' order, and whether the sweep completed
+/// (false after `stop_after`).
 pub fn run_sweep(
     sweep: &str,
     points: &[Point],
     kernels: &dyn Kernels,
     options: &RunOptions,
 ) -> Result<(Vec<Option<PointResult>>, bool)> {
-    let path = cache_path(&options.out, sweep);
-    let io = |source| Error::Io {
-        path: path.display().to_string(),
-        source,
+    let run = CacheRun {
+        label: sweep.to_string(),
+        cache: cache_path(&options.out, sweep),
+        resume: options.resume,
+        progress: options.progress,
+        stop_after: options.stop_after,
     };
-    std::fs::create_dir_all(path.parent().expect("cache has a parent")).map_err(io)?;
-    let done = if options.resume {
-        read_cache(&path)
-    } else {
-        HashMap::new()
-    };
-    let mut file = std::fs::OpenOptions::new()
-        .create(true)
-        .append(options.resume)
-        .write(true)
-        .truncate(!options.resume)
-        .open(&path)
-        .map_err(io)?;
-    if options.resume {
-        // Rewrite the cache with the good lines only, then append.
-        let mut text = String::new();
-        for p in points {
-            if let Some(r) = done.get(&p.key()) {
-                text.push_str(&serde_json::to_string(r).expect("results serialize"));
-                text.push('\n');
-            }
-        }
-        drop(file);
-        write_atomic(&path, &text)?;
-        file = std::fs::OpenOptions::new()
-            .append(true)
-            .open(&path)
-            .map_err(io)?;
-    }
-    let todo: Vec<&Point> = points
-        .iter()
-        .filter(|p| !done.contains_key(&p.key()))
-        .collect();
-    let todo: Vec<&Point> = match options.stop_after {
-        Some(n) => todo.into_iter().take(n).collect(),
-        None => todo,
-    };
-    // Only the cache lines of this sweep's points count: stale keys from another point set
-    // must not make a finished sweep look incomplete, or an unfinished one complete.
-    let cached = points
-        .iter()
-        .filter(|p| done.contains_key(&p.key()))
-        .count();
-    let complete = cached + todo.len() == points.len();
-    let bar = if options.progress {
-        let bar = ProgressBar::new(todo.len() as u64);
-        bar.set_style(
-            ProgressStyle::with_template("{prefix:>5} [{bar:30}] {pos}/{len} eta {eta} {wide_msg}")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        bar.set_prefix(sweep.to_string());
-        bar
-    } else {
-        ProgressBar::hidden()
-    };
-    let file = Mutex::new(file);
-    let fresh: Vec<PointResult> = todo
-        .par_iter()
-        .map(|p| {
-            bar.set_message(format!("solving {}", p.key()));
-            let r = solve_point(p, kernels, &options.solve);
-            if let Some(e) = &r.error {
-                bar.println(format!("{sweep}: point {} failed: {e}", r.key));
-            }
-            let line = serde_json::to_string(&r).expect("results serialize") + "\n";
-            let mut f = file.lock().expect("no panic while holding the cache");
-            // Best effort: a failed append only costs a re-solve on resume.
-            let _ = f.write_all(line.as_bytes()).and_then(|_| f.flush());
-            bar.inc(1);
-            r
-        })
-        .collect();
-    bar.finish_and_clear();
-    let mut all: HashMap<String, PointResult> = done;
-    all.extend(fresh.into_iter().map(|r| (r.key.clone(), r)));
-    Ok((
-        points.iter().map(|p| all.remove(&p.key())).collect(),
-        complete,
-    ))
+    runner::run_cached(&run, points, Point::key, |p| {
+        solve_point(p, kernels, &options.solve)
+    })
 }
 
 /// Every figure's results, by figure.

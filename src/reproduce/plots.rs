@@ -9,7 +9,7 @@ use plotters::prelude::*;
 use super::PointResult;
 use super::report::curve;
 use crate::error::{Error, Result};
-use crate::output::plots::{plot_error, register_fonts};
+
 use crate::scenario::Scenario;
 
 /// Pixel size of single-panel figures.
@@ -119,7 +119,8 @@ fn line_chart<DB: DrawingBackend>(
     Ok(())
 }
 
-fn finish(tmp: PathBuf, path: PathBuf) -> Result<()> {
+/// Renames a finished temporary picture to its name.
+pub(crate) fn finish(tmp: PathBuf, path: PathBuf) -> Result<()> {
     std::fs::rename(&tmp, &path).map_err(|source| Error::Io {
         path: path.display().to_string(),
         source,
@@ -130,10 +131,10 @@ fn finish(tmp: PathBuf, path: PathBuf) -> Result<()> {
 /// generic over the backend, so a macro instantiates it for both).
 macro_rules! render_both {
     ($stem:expr, $size:expr, |$area:ident| $body:expr) => {{
-        let stem: &Path = $stem;
-        register_fonts();
+        let stem: &std::path::Path = $stem;
+        $crate::output::plots::register_fonts();
         if let Some(dir) = stem.parent() {
-            std::fs::create_dir_all(dir).map_err(|source| Error::Io {
+            std::fs::create_dir_all(dir).map_err(|source| $crate::error::Error::Io {
                 path: dir.display().to_string(),
                 source,
             })?;
@@ -141,23 +142,32 @@ macro_rules! render_both {
         let png = stem.with_extension("png");
         let png_tmp = stem.with_extension("tmp.png");
         {
-            let $area = BitMapBackend::new(&png_tmp, $size).into_drawing_area();
-            $area.fill(&WHITE).map_err(|e| plot_error(&png, e))?;
-            $body.map_err(|e| plot_error(&png, e))?;
-            $area.present().map_err(|e| plot_error(&png, e))?;
+            let $area = plotters::prelude::BitMapBackend::new(&png_tmp, $size).into_drawing_area();
+            $area
+                .fill(&plotters::prelude::WHITE)
+                .map_err(|e| $crate::output::plots::plot_error(&png, e))?;
+            $body.map_err(|e| $crate::output::plots::plot_error(&png, e))?;
+            $area
+                .present()
+                .map_err(|e| $crate::output::plots::plot_error(&png, e))?;
         }
-        finish(png_tmp, png)?;
+        $crate::reproduce::plots::finish(png_tmp, png)?;
         let svg = stem.with_extension("svg");
         let svg_tmp = stem.with_extension("tmp.svg");
         {
-            let $area = SVGBackend::new(&svg_tmp, $size).into_drawing_area();
-            $area.fill(&WHITE).map_err(|e| plot_error(&svg, e))?;
-            $body.map_err(|e| plot_error(&svg, e))?;
-            $area.present().map_err(|e| plot_error(&svg, e))?;
+            let $area = plotters::prelude::SVGBackend::new(&svg_tmp, $size).into_drawing_area();
+            $area
+                .fill(&plotters::prelude::WHITE)
+                .map_err(|e| $crate::output::plots::plot_error(&svg, e))?;
+            $body.map_err(|e| $crate::output::plots::plot_error(&svg, e))?;
+            $area
+                .present()
+                .map_err(|e| $crate::output::plots::plot_error(&svg, e))?;
         }
-        finish(svg_tmp, svg)
+        $crate::reproduce::plots::finish(svg_tmp, svg)
     }};
 }
+pub(crate) use render_both;
 
 fn four_curves(res: &[PointResult], value: impl Fn(&PointResult) -> f64) -> Vec<Series> {
     let mut out = Vec::new();

@@ -1,0 +1,177 @@
+//! The study file (`irs-uav sweep STUDY.toml`): what it may hold, and its resolution into a
+//! [`Study`]: the base scenario with its overrides, the grid, the designs, the drops, each
+//! checked with an error that names the key.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::drops::Region;
+use crate::error::{Error, Result};
+use crate::scenario::{PRESETS, Scenario};
+use crate::solve::Baseline;
+
+/// The study file as written (TOML). Unknown keys are refused.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyFile {
+    /// A label for the plots' titles (default: the file's stem).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// The base scenario: a preset (`paper-a`, `paper-b`) or a scenario TOML file, relative
+    /// to the study file.
+    pub scenario: String,
+    /// Overrides of the base scenario, as `--set` takes them (`jammer_power_dbm = 25`,
+    /// `"propulsion.air_density" = 1.2` or a `[set.propulsion]` table).
+    #[serde(default)]
+    pub set: toml::Table,
+    /// The grid: each key a scenario key, each value the list of its values; the points are
+    /// every combination.
+    #[serde(default)]
+    pub grid: toml::Table,
+    /// The designs solved at every point (default: with and without the IRS).
+    #[serde(default = "default_designs")]
+    pub designs: Vec<DesignKind>,
+    /// Monte Carlo drops: each point is solved with this many random device placements
+    /// (0: the scenario's own devices, once).
+    #[serde(default)]
+    pub drops: usize,
+    /// Seed of the drops (and of the random-phases baseline).
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Where the drops put the devices.
+    #[serde(default)]
+    pub region: Option<Region>,
+    /// Also write each point's `solution.json` under `OUT/solutions/<key>/`.
+    #[serde(default)]
+    pub solutions: bool,
+    /// Settings of every solve.
+    #[serde(default)]
+    pub solve: SolveSettings,
+}
+
+fn default_designs() -> Vec<DesignKind> {
+    vec![DesignKind::Irs, DesignKind::NoIrs]
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+/// The settings of every solve of a study.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SolveSettings {
+    /// Most alternating iterations (default 60).
+    pub max_iterations: usize,
+    /// Relative EE change below which the alternation stops (default 1e-4).
+    pub tolerance: f64,
+}
+
+impl Default for SolveSettings {
+    fn default() -> Self {
+        SolveSettings {
+            max_iterations: 60,
+            tolerance: 1e-4,
+        }
+    }
+}
+
+/// A design a study compares.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DesignKind {
+    /// The full method with the scenario's IRS.
+    Irs,
+    /// The full method without the IRS (M = 0).
+    NoIrs,
+    /// Straight flight at constant speed, the rest optimized.
+    Straight,
+    /// Fixed random IRS phases (seeded by the study's seed), the rest optimized.
+    RandomPhases,
+}
+
+impl DesignKind {
+    /// The name in the study file and the CSV (`irs`, `no-irs`, `straight`,
+    /// `random-phases`).
+    pub fn name(self) -> &'static str {
+        match self {
+            DesignKind::Irs => "irs",
+            DesignKind::NoIrs => "no-irs",
+            DesignKind::Straight => "straight",
+            DesignKind::RandomPhases => "random-phases",
+        }
+    }
+
+    /// The scenario this design is solved on, and the baseline it is solved as.
+    pub fn apply(self, scenario: &Scenario, seed: u64) -> (Scenario, Baseline) {
+        match self {
+            DesignKind::Irs => (scenario.clone(), Baseline::None),
+            DesignKind::NoIrs => (scenario.without_irs(), Baseline::None),
+            DesignKind::Straight => (scenario.clone(), Baseline::StraightLine),
+            DesignKind::RandomPhases => (scenario.clone(), Baseline::RandomPhases { seed }),
+        }
+    }
+}
+
+/// A study error: the key of the study file and what is wrong with it.
+pub(crate) fn invalid(key: impl Into<String>, value: impl ToString, allowed: &str) -> Error {
+    Error::InvalidParameter {
+        name: format!("study: {}", key.into()),
+        value: value.to_string(),
+        allowed: allowed.to_string(),
+    }
+}
+
+/// `table` as `key=value` overrides, nested tables as dotted keys (`propulsion.air_density`).
+pub(crate) fn flatten(table: &toml::Table, prefix: &str, out: &mut Vec<(String, toml::Value)>) {
+    for (k, v) in table {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match v {
+            toml::Value::Table(t) => flatten(t, &key, out),
+            v => out.push((key, v.clone())),
+        }
+    }
+}
+
+/// The override `key=value` as [`Scenario::apply_overrides`] reads it.
+pub(crate) fn override_text(key: &str, value: &toml::Value) -> String {
+    format!("{key}={value}")
+}
+
+/// Reads and parses a study file (not yet resolved).
+pub fn read(path: &Path) -> Result<StudyFile> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::InvalidParameter {
+        name: "STUDY".into(),
+        value: path.display().to_string(),
+        allowed: format!("a readable study TOML file ({e})"),
+    })?;
+    toml::from_str(&text).map_err(|e| Error::Study(format!("{}: {e}", path.display())))
+}
+
+/// The base scenario `spec` names: a preset, or a TOML file relative to `dir`.
+pub fn base_scenario(spec: &str, dir: &Path) -> Result<Scenario> {
+    if PRESETS.contains(&spec) {
+        return Scenario::preset(spec);
+    }
+    let path = dir.join(spec);
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        invalid(
+            "scenario",
+            spec,
+            &format!(
+                "a preset ({}) or a readable scenario TOML file ({}: {e})",
+                PRESETS.join(", "),
+                path.display()
+            ),
+        )
+    })?;
+    Scenario::parse_toml(&text).map_err(|e| match e {
+        Error::Parse(message) => Error::Parse(format!("{}: {message}", path.display())),
+        other => other,
+    })
+}

@@ -1,0 +1,153 @@
+//! A study's pictures: for each numeric swept key, the EE's mean against that key with the
+//! 5th–95th percentile band, one curve per design, over the drops and the other swept keys'
+//! values (`ee_vs_<key>.png|svg`).
+
+use std::path::{Path, PathBuf};
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::file::DesignKind;
+use super::output::Results;
+use super::stats::Band;
+use crate::error::Result;
+use crate::reproduce::plots::{SIZE, render_both};
+
+type DrawResult<DB> =
+    std::result::Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+/// One design's curve: (x, band of the EE in kbit/J) by increasing x.
+struct Curve {
+    design: DesignKind,
+    points: Vec<(f64, Band)>,
+}
+
+fn color(design: DesignKind) -> RGBColor {
+    match design {
+        DesignKind::Irs => RGBColor(0, 90, 200),
+        DesignKind::NoIrs => RGBColor(200, 40, 30),
+        DesignKind::Straight => RGBColor(30, 150, 60),
+        DesignKind::RandomPhases => RGBColor(150, 60, 170),
+    }
+}
+
+/// The curves of key `k`: at each of its values, the band of every successful EE of the
+/// design there (all drops, all values of the other keys).
+fn curves(results: &Results, k: usize) -> Vec<Curve> {
+    let mut xs: Vec<f64> = (0..results.points.len())
+        .filter_map(|p| results.numeric(p, k))
+        .collect();
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    let curve = |design: DesignKind| {
+        let points = xs
+            .iter()
+            .filter_map(|&x| {
+                let ee: Vec<f64> = (0..results.points.len())
+                    .filter(|&p| results.numeric(p, k) == Some(x))
+                    .flat_map(|p| super::output::point_ee(results, p, design))
+                    .map(|v| v / 1e3)
+                    .collect();
+                Band::of(&ee).map(|b| (x, b))
+            })
+            .collect();
+        Curve { design, points }
+    };
+    results.designs.iter().map(|&d| curve(d)).collect()
+}
+
+fn bounds(curves: &[Curve]) -> ((f64, f64), (f64, f64)) {
+    let all = curves.iter().flat_map(|c| c.points.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for (x, b) in all {
+        x0 = x0.min(*x);
+        x1 = x1.max(*x);
+        y0 = y0.min(b.p5);
+        y1 = y1.max(b.p95);
+    }
+    if x0 > x1 {
+        return ((0.0, 1.0), (0.0, 1.0));
+    }
+    let pad = |a: f64, b: f64| {
+        let d = (b - a).abs().max(1e-9 * a.abs().max(1.0)) * 0.06;
+        (a - d, b + d)
+    };
+    (pad(x0, x1), pad(y0, y1))
+}
+
+fn band_chart<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    key: &str,
+    curves: &[Curve],
+) -> DrawResult<DB> {
+    let ((x0, x1), (y0, y1)) = bounds(curves);
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    chart
+        .configure_mesh()
+        .x_desc(key)
+        .y_desc("energy efficiency (kbit/J)")
+        .label_style(("sans-serif", 15))
+        .draw()?;
+    for c in curves {
+        let col = color(c.design);
+        let mut outline: Vec<(f64, f64)> = c.points.iter().map(|(x, b)| (*x, b.p95)).collect();
+        outline.extend(c.points.iter().rev().map(|(x, b)| (*x, b.p5)));
+        chart.draw_series(std::iter::once(Polygon::new(
+            outline,
+            col.mix(0.18).filled(),
+        )))?;
+        let mean: Vec<(f64, f64)> = c.points.iter().map(|(x, b)| (*x, b.mean)).collect();
+        chart
+            .draw_series(LineSeries::new(mean.iter().copied(), col.stroke_width(2)))?
+            .label(format!("{} (mean, 5–95 %)", c.design.name()))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
+        chart.draw_series(mean.iter().map(|&p| Circle::new(p, 3, col.filled())))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()?;
+    Ok(())
+}
+
+/// The file stem of key `key`'s plot: `ee_vs_<key>`, dots made underscores.
+pub fn stem(key: &str) -> String {
+    let safe: String = key
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    format!("ee_vs_{safe}")
+}
+
+/// Draws `ee_vs_<key>.png|svg` in `out` for every swept key whose values are numbers;
+/// returns the paths written.
+pub fn write_all(results: &Results, out: &Path) -> Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    for (k, key) in results.keys.iter().enumerate() {
+        if (0..results.points.len()).any(|p| results.numeric(p, k).is_none()) {
+            continue;
+        }
+        let curves = curves(results, k);
+        let over = match (results.drops.len(), results.keys.len()) {
+            (0, 1) => "one solve per point".to_string(),
+            (0, _) => "over the other swept keys".to_string(),
+            (d, 1) => format!("over {d} drops"),
+            (d, _) => format!("over {d} drops and the other swept keys"),
+        };
+        let title = format!("{}: EE against {key} ({over})", results.name);
+        let path = out.join(stem(key));
+        render_both!(&path, SIZE, |root| band_chart(&root, &title, key, &curves))?;
+        written.push(path.with_extension("png"));
+        written.push(path.with_extension("svg"));
+    }
+    Ok(written)
+}
