@@ -33,7 +33,7 @@ impl Region {
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         match self {
             Region::Disc { center, radius_m } => {
-                if !finite(center) || !(radius_m.is_finite() && *radius_m > 0.0) {
+                if !(finite(center) && radius_m.is_finite() && *radius_m > 0.0) {
                     return Err(invalid(
                         "region",
                         format!("disc at {center:?}, radius {radius_m} m"),
