@@ -1,0 +1,211 @@
+"""irs_uav: the irs-uav solver (energy-efficient IRS-assisted UAV data collection under
+jamming) from Python.
+
+    >>> import irs_uav
+    >>> result = irs_uav.solve("paper-a", jammer_power_dbm=25)
+    >>> result["metrics"]["energy_efficiency_bits_per_j"]      # bit/J
+    >>> result["trajectory"].shape                              # (N + 1, 3), metres
+
+Scenarios are dicts with the keys of the scenario TOML (``irs-uav scenario --fields``);
+``preset(name)`` gives one to edit. Every solve runs in Rust with the GIL released, so
+threads (or Ray, Dask, ...) can run several at once.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any, Dict, Mapping, Optional, Union
+
+import numpy as np
+
+from . import _native
+
+__all__ = ["preset", "scenario", "solve", "evaluate", "sweep", "PRESETS"]
+__version__: str = _native.__version__
+
+#: The built-in scenarios.
+PRESETS = ("paper-a", "paper-b")
+
+ScenarioSpec = Union[str, "os.PathLike[str]", Mapping[str, Any]]
+
+
+def _jsonable(value: Any) -> Any:
+    """NumPy arrays and scalars as plain lists and numbers."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Mapping):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+def _source(spec: ScenarioSpec) -> tuple[str, str]:
+    """The (kind, text) the native side reads a scenario from."""
+    if isinstance(spec, Mapping):
+        return "json", json.dumps(_jsonable(spec))
+    text = os.fspath(spec)
+    if text in PRESETS:
+        return "preset", text
+    if os.path.isfile(text):
+        return "file", text
+    raise ValueError(
+        f"scenario {text!r}: a preset ({', '.join(PRESETS)}), an existing TOML file "
+        "or a dict"
+    )
+
+
+def preset(name: str) -> Dict[str, Any]:
+    """The preset scenario ``name`` (``paper-a``: remote jammer, ``paper-b``: local
+    jammer) as a dict."""
+    return json.loads(_native.preset(name))
+
+
+def scenario(spec: ScenarioSpec, **overrides: Any) -> Dict[str, Any]:
+    """The scenario ``spec`` (a preset name, a TOML path or a dict) with ``overrides``
+    (scenario keys; dotted keys such as ``"propulsion.air_density"`` through ``**{...}``),
+    validated, as a dict."""
+    kind, text = _source(spec)
+    return json.loads(
+        _native.resolve_scenario(kind, text, json.dumps(_jsonable(overrides)))
+    )
+
+
+def _result(raw: Dict[str, Any]) -> Dict[str, Any]:
+    meta = json.loads(raw.pop("meta"))
+    raw.update(meta)
+    return raw
+
+
+def solve(
+    scenario_spec: ScenarioSpec,
+    backend: str = "cpu",
+    *,
+    no_irs: bool = False,
+    baseline: Optional[str] = None,
+    seed: int = 1,
+    max_iterations: int = 60,
+    tolerance: float = 1e-4,
+    **overrides: Any,
+) -> Dict[str, Any]:
+    """Optimizes the trajectory, IRS phases, powers and schedule of a scenario.
+
+    ``scenario_spec`` is a dict, a preset name or a TOML path; ``overrides`` set scenario
+    keys (``jammer_power_dbm=35``). ``backend`` is ``cpu``, ``gpu`` or ``auto``;
+    ``baseline`` is ``None``, ``"straight"`` or ``"random-phases"`` (seeded by ``seed``);
+    ``no_irs`` solves without the IRS.
+
+    Returns a dict: ``trajectory`` (N+1, 3), ``schedule`` (N,), ``power_w`` (K, N),
+    ``irs_phases_rad`` (N, M) and ``history_ee`` as NumPy arrays; ``metrics``
+    (``energy_efficiency_bits_per_j``, ``throughput_bits``, ``energy_j``), ``status``,
+    ``iterations``, ``flight_length_m``, ``wall_time_s``, ``backend``, ``baseline`` and
+    the solved ``scenario``.
+    """
+    resolved = scenario(scenario_spec, **overrides)
+    if no_irs:
+        resolved["irs_elements_x"] = 0
+        resolved["irs_elements_z"] = 0
+    raw = _native.solve(
+        json.dumps(resolved),
+        backend,
+        baseline or "none",
+        int(seed),
+        int(max_iterations),
+        float(tolerance),
+    )
+    return _result(raw)
+
+
+def evaluate(
+    design: Union[Mapping[str, Any], str, "os.PathLike[str]"],
+    scenario_spec: Optional[ScenarioSpec] = None,
+    **overrides: Any,
+) -> Dict[str, Any]:
+    """Recomputes a design's metrics exactly, without optimizing.
+
+    ``design`` is a result of :func:`solve` (or any dict with ``scenario``,
+    ``trajectory``, ``schedule``, ``power_w`` and ``irs_phases_rad``) or the path of a
+    ``solution.json``. It is scored under ``scenario_spec`` (default: the design's own
+    scenario) with ``overrides``. Returns the same dict as :func:`solve`.
+    """
+    scenario_json = None
+    if scenario_spec is not None:
+        scenario_json = json.dumps(scenario(scenario_spec))
+    if isinstance(design, Mapping):
+        keys = ("scenario", "trajectory", "schedule", "power_w", "irs_phases_rad")
+        payload = {k: _jsonable(design[k]) for k in keys}
+        if "baseline" in design:
+            payload["baseline"] = design["baseline"]
+        raw = _native.evaluate(
+            json.dumps(payload), False, scenario_json, json.dumps(_jsonable(overrides))
+        )
+    else:
+        raw = _native.evaluate(
+            os.fspath(design), True, scenario_json, json.dumps(_jsonable(overrides))
+        )
+    return _result(raw)
+
+
+_NUMERIC = (
+    "energy_efficiency_bits_per_j",
+    "throughput_bits",
+    "energy_j",
+    "flight_length_m",
+)
+
+
+def sweep(
+    study: Union[Mapping[str, Any], str, "os.PathLike[str]"],
+    out: Union[str, "os.PathLike[str]"],
+    *,
+    shard: Optional[str] = None,
+    resume: bool = False,
+    backend: str = "cpu",
+) -> Dict[str, Any]:
+    """Runs a study (a study TOML path, or the same as a dict) as ``irs-uav sweep`` does,
+    writing its files into ``out``; ``shard="i/n"`` runs share i of n.
+
+    Returns a dict: ``columns`` (one NumPy array per column of ``sweep.csv``: ``point``,
+    every swept key, ``design``, ``drop`` (-1 without drops), ``status``, the metrics with
+    NaN where a solve failed, ``iterations`` and ``error``), ``keys``, ``designs``,
+    ``drops`` (drops × K × 3 positions), ``study_hash``, ``failed`` and ``results`` (the
+    raw ``results.json``).
+    """
+    if isinstance(study, Mapping):
+        raw = _native.sweep(
+            json.dumps(_jsonable(study)), False, os.fspath(out), shard, resume, backend
+        )
+    else:
+        raw = _native.sweep(os.fspath(study), True, os.fspath(out), shard, resume, backend)
+    results = json.loads(raw)
+    rows = results["rows"]
+    columns: Dict[str, np.ndarray] = {
+        "point": np.array([r["point"] for r in rows], dtype=np.int64),
+    }
+    for k, key in enumerate(results["keys"]):
+        columns[key] = np.array([results["points"][r["point"]][k] for r in rows])
+    columns["design"] = np.array([r["design"] for r in rows], dtype=object)
+    columns["drop"] = np.array(
+        [-1 if r["drop"] is None else r["drop"] for r in rows], dtype=np.int64
+    )
+    columns["status"] = np.array([r["status"] for r in rows], dtype=object)
+    for name in _NUMERIC:
+        columns[name] = np.array(
+            [np.nan if r[name] is None else r[name] for r in rows], dtype=np.float64
+        )
+    columns["iterations"] = np.array(
+        [-1 if r["iterations"] is None else r["iterations"] for r in rows], dtype=np.int64
+    )
+    columns["error"] = np.array([r["error"] or "" for r in rows], dtype=object)
+    return {
+        "columns": columns,
+        "keys": results["keys"],
+        "designs": results["designs"],
+        "drops": np.array(results["drops"], dtype=np.float64),
+        "study_hash": results["study_hash"],
+        "failed": sum(1 for r in rows if r["error"]),
+        "results": results,
+    }

@@ -1,0 +1,191 @@
+"""The Python package against the solver: solve, evaluate, sweep, the GIL released."""
+
+import csv
+import json
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import irs_uav
+
+# Small and quick: N = 10 slots, a few iterations.
+QUICK = dict(slot_s=2, max_iterations=4)
+
+
+def test_preset_is_the_scenario_dict():
+    a = irs_uav.preset("paper-a")
+    b = irs_uav.preset("paper-b")
+    assert a["jammer_position"] == [250.0, 50.0, 0.0]
+    assert b["jammer_position"] == [210.0, 100.0, 0.0]
+    assert len(a["device_positions"]) == 5
+    with pytest.raises(ValueError, match="unknown scenario preset"):
+        irs_uav.preset("paper-z")
+
+
+def test_solve_returns_arrays_and_metrics():
+    r = irs_uav.solve("paper-a", **QUICK)
+    n, k, m = 10, 5, 150
+    assert r["trajectory"].shape == (n + 1, 3)
+    assert r["schedule"].shape == (n,) and r["schedule"].dtype == np.int64
+    assert r["power_w"].shape == (k, n)
+    assert r["irs_phases_rad"].shape == (n, m)
+    assert set(r["metrics"]) == {"energy_efficiency_bits_per_j", "throughput_bits", "energy_j"}
+    ee = r["metrics"]["energy_efficiency_bits_per_j"]
+    assert ee == pytest.approx(r["metrics"]["throughput_bits"] / r["metrics"]["energy_j"])
+    assert r["history_ee"][-1] == pytest.approx(ee)
+    assert r["scenario"]["slot_s"] == 2
+    # The ends are the scenario's, and every step respects the speed limit.
+    np.testing.assert_allclose(r["trajectory"][0], [0, 0, 100])
+    np.testing.assert_allclose(r["trajectory"][-1], [400, 200, 100])
+    steps = np.linalg.norm(np.diff(r["trajectory"], axis=0), axis=1)
+    assert steps.max() <= 60 * 2 * (1 + 1e-9)
+
+
+def test_scenario_dict_path_and_overrides_agree(tmp_path):
+    s = irs_uav.preset("paper-b")
+    s["slot_s"] = 2
+    toml = tmp_path / "b.toml"
+    toml.write_text(
+        "\n".join(
+            f"{k} = {json.dumps(v)}" for k, v in s.items() if not isinstance(v, dict)
+        )
+        + "\n[propulsion]\n"
+        + "\n".join(f"{k} = {v}" for k, v in s["propulsion"].items())
+        + "\n"
+    )
+    by_dict = irs_uav.solve(s, max_iterations=3)
+    by_path = irs_uav.solve(str(toml), max_iterations=3)
+    by_name = irs_uav.solve("paper-b", slot_s=2, max_iterations=3)
+    for r in (by_path, by_name):
+        assert r["metrics"] == by_dict["metrics"]
+    dotted = irs_uav.solve("paper-b", max_iterations=3, slot_s=2, **{"propulsion.air_density": 1.0})
+    assert dotted["scenario"]["propulsion"]["air_density"] == 1.0
+    assert dotted["metrics"] != by_dict["metrics"]
+
+
+def test_irs_beats_no_irs_and_baselines_run():
+    irs = irs_uav.solve("paper-b", **QUICK)
+    no_irs = irs_uav.solve("paper-b", no_irs=True, **QUICK)
+    straight = irs_uav.solve("paper-b", baseline="straight", **QUICK)
+    assert no_irs["irs_phases_rad"].shape == (10, 0)
+    ee = lambda r: r["metrics"]["energy_efficiency_bits_per_j"]  # noqa: E731
+    assert ee(irs) > 2 * ee(no_irs)
+    assert straight["baseline"] == "straight-line"
+
+
+def test_bad_input_raises_value_error():
+    with pytest.raises(ValueError, match="jammer_power_dbm"):
+        irs_uav.solve("paper-a", jammer_power_dbm=500)
+    with pytest.raises(ValueError, match="unknown scenario key"):
+        irs_uav.solve("paper-a", jammer_powr_dbm=20)
+    with pytest.raises(ValueError, match="backend"):
+        irs_uav.solve("paper-a", backend="tpu")
+    with pytest.raises(ValueError, match="a preset"):
+        irs_uav.solve("no-such-file.toml")
+
+
+def test_evaluate_rescores_a_solved_design():
+    r = irs_uav.solve("paper-a", **QUICK)
+    same = irs_uav.evaluate(r)
+    assert same["status"] == "evaluated"
+    assert same["metrics"]["energy_efficiency_bits_per_j"] == pytest.approx(
+        r["metrics"]["energy_efficiency_bits_per_j"], rel=1e-12
+    )
+    louder = irs_uav.evaluate(r, jammer_power_dbm=35)
+    assert (
+        louder["metrics"]["energy_efficiency_bits_per_j"]
+        < r["metrics"]["energy_efficiency_bits_per_j"]
+    )
+    with pytest.raises(ValueError, match="design"):
+        irs_uav.evaluate(r, irs_elements_x=10)  # M = 100, not the design's 150
+
+
+def test_the_gil_is_released_during_a_solve():
+    """A Python thread keeps counting while another thread solves."""
+    done = threading.Event()
+    out = {}
+
+    def work():
+        out["r"] = irs_uav.solve("paper-a", flight_time_s=40, max_iterations=6)
+        done.set()
+
+    t = threading.Thread(target=work)
+    started = time.perf_counter()
+    t.start()
+    ticks = 0
+    while not done.is_set():
+        ticks += 1
+        time.sleep(0.001)
+    t.join()
+    elapsed = time.perf_counter() - started
+    assert elapsed > 0.2, "the solve is long enough to tell"
+    # With the GIL held for the whole solve, the loop would run about once.
+    assert ticks > 0.2 * elapsed / 0.001 * 0.2
+
+
+STUDY = """
+scenario = "paper-a"
+designs = ["irs", "no-irs"]
+drops = 4
+seed = 3
+[set]
+slot_s = 2
+[grid]
+jammer_power_dbm = [20, 30]
+[region]
+shape = "rectangle"
+min = [180.0, 80.0]
+max = [220.0, 120.0]
+[solve]
+max_iterations = 3
+"""
+
+
+def test_sweep_matches_its_csv_and_numpy_percentiles(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(STUDY)
+    res = irs_uav.sweep(path, tmp_path / "out")
+    cols = res["columns"]
+    assert res["failed"] == 0
+    assert len(cols["point"]) == 2 * 2 * 4
+    assert list(cols["jammer_power_dbm"][:8]) == [20] * 8
+    drops = res["drops"]
+    assert drops.shape == (4, 5, 3)
+    assert (drops[..., 0] >= 180).all() and (drops[..., 0] <= 220).all()
+    with open(tmp_path / "out" / "sweep.csv") as f:
+        rows = list(csv.DictReader(f))
+    np.testing.assert_array_equal(
+        [float(r["energy_efficiency_bits_per_j"]) for r in rows],
+        cols["energy_efficiency_bits_per_j"],
+    )
+    with open(tmp_path / "out" / "summary.csv") as f:
+        summary = list(csv.DictReader(f))
+    for s in summary:
+        sel = (cols["point"] == int(s["point"])) & (cols["design"] == s["design"])
+        ee = cols["energy_efficiency_bits_per_j"][sel]
+        assert float(s["ee_mean"]) == pytest.approx(ee.mean(), rel=1e-12)
+        assert float(s["ee_p5"]) == pytest.approx(np.percentile(ee, 5), rel=1e-12)
+        assert float(s["ee_p95"]) == pytest.approx(np.percentile(ee, 95), rel=1e-12)
+    # The same study as a dict gives the same rows.
+    import tomllib
+
+    again = irs_uav.sweep(tomllib.loads(STUDY), tmp_path / "dict")
+    np.testing.assert_array_equal(
+        again["columns"]["energy_efficiency_bits_per_j"], cols["energy_efficiency_bits_per_j"]
+    )
+    assert again["study_hash"] == res["study_hash"]
+
+
+def test_sweep_shards_cover_the_study(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(STUDY)
+    whole = irs_uav.sweep(path, tmp_path / "whole")["columns"]
+    parts = [irs_uav.sweep(path, tmp_path / f"s{i}", shard=f"{i}/3")["columns"] for i in (1, 2, 3)]
+    assert sum(len(p["point"]) for p in parts) == len(whole["point"])
+    ee = np.concatenate([p["energy_efficiency_bits_per_j"] for p in parts])
+    np.testing.assert_array_equal(np.sort(ee), np.sort(whole["energy_efficiency_bits_per_j"]))
+    with pytest.raises(ValueError, match="shard"):
+        irs_uav.sweep(path, tmp_path / "bad", shard="0/3")
