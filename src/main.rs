@@ -844,13 +844,16 @@ fn run_sweep(args: &SweepArgs) -> irs_uav::Result<ExitCode> {
     let kernels = backend::create(args.backend.kind())?;
     let units = study.units().len();
     let share = args.shard.map_or(String::new(), |s| format!(", shard {s}"));
+    let drops = match study.drops.len() {
+        0 => "the scenario's devices".to_string(),
+        n => format!("{n} drops"),
+    };
     eprintln!(
-        "study {} ({}): {} points x {} designs x {} drops = {units} solves{share}; backend: {}",
+        "study {} ({}): {} points x {} designs x {drops} = {units} solves{share}; backend: {}",
         study.name,
         study.hash,
         study.points.len(),
         study.designs.len(),
-        study.drops.len().max(1),
         kernels.name()
     );
     let started = std::time::Instant::now();

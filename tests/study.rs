@@ -485,3 +485,59 @@ fn the_cli_refuses_a_bad_study_and_a_bad_shard_with_exit_2() {
         assert!(String::from_utf8_lossy(&out.stderr).contains("error"));
     }
 }
+
+#[test]
+fn a_study_gives_the_same_numbers_as_reproduce_for_the_same_points() {
+    use irs_uav::reproduce::{self, Figure, RunOptions};
+    let dir = temp_dir("fig3");
+    // The shipped Fig. 3 study, reduced like the figure's points below (N = 10, 3 iterations).
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/studies/fig3_jammer_power.toml"),
+    )
+    .unwrap()
+    .replace(
+        "designs = [\"irs\", \"no-irs\"]",
+        "designs = [\"irs\", \"no-irs\"]\n[set]\nslot_s = 2\n[solve]\nmax_iterations = 3",
+    );
+    let study = Study::load(&write_study(&dir, "fig3.toml", &text)).unwrap();
+    let (rows, _) = study::run(&study, &CpuKernels, &options(&dir.join("s"), false, None)).unwrap();
+
+    let points: Vec<_> = reproduce::points(Figure::Fig3)
+        .into_iter()
+        .filter(|p| p.setup == 'a' && p.channel == irs_uav::scenario::IrsChannel::FarField)
+        .map(|mut p| {
+            p.scenario = p
+                .scenario
+                .and_then(|s| s.with_overrides(&["slot_s=2"]).map_err(|e| e.to_string()));
+            p
+        })
+        .collect();
+    let run = RunOptions {
+        out: dir.join("r"),
+        resume: false,
+        solve: irs_uav::SolveOptions {
+            max_iterations: 3,
+            ..Default::default()
+        },
+        progress: false,
+        stop_after: None,
+    };
+    let (figure, _) = reproduce::run_sweep("fig3", &points, &CpuKernels, &run).unwrap();
+    assert_eq!(figure.len(), 18);
+    for r in figure.into_iter().flatten() {
+        let design = if r.irs { "irs" } else { "no-irs" };
+        let row = rows
+            .rows
+            .iter()
+            .find(|row| {
+                row.design.name() == design && rows.points[row.point][0].as_f64() == Some(r.x)
+            })
+            .unwrap();
+        assert_eq!(
+            row.energy_efficiency_bits_per_j,
+            Some(r.energy_efficiency_bits_per_j),
+            "{}",
+            r.key
+        );
+    }
+}
