@@ -62,7 +62,8 @@ struct SweepArgs {
     #[arg(long, value_name = "DIR", default_value = "study")]
     out: PathBuf,
     /// Run only share i of n of the solves (1 <= i <= n), the same split on every machine;
-    /// `irs-uav merge` combines the shards' directories.
+    /// writes sweep-shard-<i>-of-<n>.csv and results-shard-<i>-of-<n>.json (shards may share
+    /// DIR); `irs-uav merge` combines the shards.
     #[arg(long, value_name = "i/n")]
     shard: Option<irs_uav::study::Shard>,
     /// Keep the solves an earlier, interrupted run of the same study already did.
@@ -75,7 +76,8 @@ struct SweepArgs {
 
 #[derive(Args)]
 struct MergeArgs {
-    /// The shards' output directories (each with its results.json).
+    /// The shards' output directories (each with the results-shard-*.json of one or more
+    /// shards, or a whole run's results.json).
     #[arg(value_name = "DIR", required = true)]
     dirs: Vec<PathBuf>,
     /// Directory for the merged outputs.
@@ -866,11 +868,15 @@ fn run_sweep(args: &SweepArgs) -> irs_uav::Result<ExitCode> {
     };
     let (results, _) = study::run(&study, kernels.as_ref(), &options)?;
     let failed = results.failed();
+    let csv = match args.shard {
+        Some(s) => format!("sweep-{}.csv", s.suffix()),
+        None => "sweep.csv".into(),
+    };
     println!(
         "{} solves in {:.1} s, {failed} failed; wrote {}",
         results.rows.len(),
         started.elapsed().as_secs_f64(),
-        args.out.join("sweep.csv").display()
+        args.out.join(csv).display()
     );
     Ok(if failed > 0 {
         ExitCode::from(1)

@@ -406,7 +406,11 @@ fn three_shards_in_three_processes_merge_into_the_single_run() {
         assert!(h.wait().unwrap().success());
     }
     let rows: Vec<usize> = (1..=3)
-        .map(|i| csv(&shard_dir(i).join("sweep.csv")).1.len())
+        .map(|i| {
+            csv(&shard_dir(i).join(format!("sweep-shard-{i}-of-3.csv")))
+                .1
+                .len()
+        })
         .collect();
     assert_eq!(rows, [4, 4, 4]);
 
@@ -427,6 +431,24 @@ fn three_shards_in_three_processes_merge_into_the_single_run() {
         "ee_vs_jammer_power_dbm.svg",
     ] {
         assert!(read(&single, f) == read(&merged, f), "{f} differs");
+    }
+    // Shards sharing one directory (a volume every machine mounts), merged in place.
+    let shared = dir.join("shared");
+    for i in [3, 1, 2] {
+        let shard = format!("{i}/3");
+        run_ok(&[
+            "sweep",
+            path,
+            "--shard",
+            &shard,
+            "--out",
+            shared.to_str().unwrap(),
+        ]);
+    }
+    let shared_str = shared.to_str().unwrap();
+    run_ok(&["merge", shared_str, "--out", shared_str]);
+    for f in ["sweep.csv", "summary.csv", "results.json"] {
+        assert!(read(&single, f) == read(&shared, f), "{f} differs (shared)");
     }
     // Every solve's solution is there, the same but for its wall time.
     let solutions = std::fs::read_dir(merged.join("solutions")).unwrap().count();

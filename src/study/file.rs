@@ -1,5 +1,5 @@
 //! The study file (`irs-uav sweep STUDY.toml`): what it may hold, and its resolution into a
-//! [`Study`]: the base scenario with its overrides, the grid, the designs, the drops, each
+//! [`Study`](super::Study): the base scenario with its overrides, the grid, the designs, the drops, each
 //! checked with an error that names the key.
 
 use std::path::Path;

@@ -430,10 +430,10 @@ pub fn run(
         .collect();
     let run = runner::CacheRun {
         label: "sweep".into(),
-        cache: options
-            .out
-            .join(".cache")
-            .join(format!("study-{}.jsonl", study.hash)),
+        cache: options.out.join(".cache").join(match options.shard {
+            Some(s) => format!("study-{}-{}.jsonl", study.hash, s.suffix()),
+            None => format!("study-{}.jsonl", study.hash),
+        }),
         resume: options.resume,
         progress: options.progress,
         stop_after: options.stop_after,

@@ -205,9 +205,15 @@ pub fn drops_csv(results: &Results) -> String {
     out
 }
 
-/// Writes the outputs of `results` into `out`: a shard's `sweep.csv`, `drops.csv` and
-/// `results.json`; for the whole study also `summary.csv` and the plots. Returns the paths.
+/// Writes the outputs of `results` into `out`: `sweep.csv`, `drops.csv`, `results.json`,
+/// `summary.csv` and the plots for the whole study; for a shard only
+/// `sweep-shard-<i>-of-<n>.csv`, `drops.csv` and `results-shard-<i>-of-<n>.json`. Returns
+/// the paths.
 pub fn write(results: &Results, out: &Path) -> Result<Vec<PathBuf>> {
+    let name = |stem: &str, ext: &str| match results.shard {
+        Some(s) => format!("{stem}-{}.{ext}", s.suffix()),
+        None => format!("{stem}.{ext}"),
+    };
     let mut written = Vec::new();
     let mut put = |name: &str, text: &str| -> Result<()> {
         let path = out.join(name);
@@ -215,7 +221,7 @@ pub fn write(results: &Results, out: &Path) -> Result<Vec<PathBuf>> {
         written.push(path);
         Ok(())
     };
-    put("sweep.csv", &sweep_csv(results))?;
+    put(&name("sweep", "csv"), &sweep_csv(results))?;
     if !results.drops.is_empty() {
         put("drops.csv", &drops_csv(results))?;
     }
@@ -223,7 +229,7 @@ pub fn write(results: &Results, out: &Path) -> Result<Vec<PathBuf>> {
         stage: "results.json",
         what: e.to_string(),
     })?;
-    put("results.json", &(json + "\n"))?;
+    put(&name("results", "json"), &(json + "\n"))?;
     if results.shard.is_none() {
         put("summary.csv", &summary_csv(results))?;
         written.extend(super::plots::write_all(results, out)?);
@@ -231,15 +237,14 @@ pub fn write(results: &Results, out: &Path) -> Result<Vec<PathBuf>> {
     Ok(written)
 }
 
-/// Reads the `results.json` of a sweep's output directory `dir`.
-pub fn read(dir: &Path) -> Result<Results> {
-    let path = dir.join("results.json");
+/// Reads a `results.json` (or a shard's `results-shard-<i>-of-<n>.json`) written by a sweep.
+pub fn read(path: &Path) -> Result<Results> {
     let bad = |why: String| Error::InvalidParameter {
         name: "merge".into(),
         value: path.display().to_string(),
         allowed: why,
     };
-    let text = std::fs::read_to_string(&path).map_err(|e| {
+    let text = std::fs::read_to_string(path).map_err(|e| {
         bad(format!(
             "the results.json of a finished `irs-uav sweep` ({e})"
         ))

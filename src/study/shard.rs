@@ -50,6 +50,14 @@ impl FromStr for Shard {
     }
 }
 
+impl Shard {
+    /// The suffix of this share's files, `shard-<i>-of-<n>`: shards may share one output
+    /// directory (a volume every machine mounts) without overwriting each other.
+    pub fn suffix(&self) -> String {
+        format!("shard-{}-of-{}", self.index, self.count)
+    }
+}
+
 impl std::fmt::Display for Shard {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{}/{}", self.index, self.count)
@@ -70,12 +78,36 @@ fn listed<'a>(keys: impl Iterator<Item = &'a str>) -> String {
     text
 }
 
-/// Combines the results of the sweep output directories `dirs` (shards of one study, or
-/// whole runs of it) into the whole study's results. Every solve must appear exactly once.
+/// The results files of a sweep output directory: its shards' `results-shard-*.json` if it
+/// has any, else its whole run's `results.json`.
+fn results_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let entries = std::fs::read_dir(dir)
+        .map_err(|e| refused(format!("{}: a sweep output directory ({e})", dir.display())))?;
+    let mut shards: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("results-shard-") && n.ends_with(".json"))
+        })
+        .collect();
+    shards.sort();
+    if shards.is_empty() {
+        shards.push(dir.join("results.json"));
+    }
+    Ok(shards)
+}
+
+/// Combines the results in the sweep output directories `dirs` (each with the results of
+/// one or more shards of one study, or of a whole run of it) into the whole study's
+/// results. Every solve must appear exactly once.
 pub fn combine(dirs: &[PathBuf]) -> Result<Results> {
     let mut parts = Vec::new();
     for dir in dirs {
-        parts.push((dir, output::read(dir)?));
+        for file in results_files(dir)? {
+            let part = output::read(&file)?;
+            parts.push((file, part));
+        }
     }
     let Some((first_dir, first)) = parts.first() else {
         return Err(refused("no sweep output directory given".into()));
@@ -129,7 +161,8 @@ pub fn combine(dirs: &[PathBuf]) -> Result<Results> {
 }
 
 /// `irs-uav merge DIR... --out OUT`: combines the shards ([`combine`]), writes the whole
-/// study's outputs into `out`, as one run would have, and copies the shards' `solutions/`.
+/// study's outputs into `out`, as one run would have, and copies the shards' `solutions/`
+/// (`out` may be the directory the shards share).
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Results, Vec<PathBuf>)> {
     let merged = combine(dirs)?;
     let mut written = output::write(&merged, out)?;
