@@ -863,6 +863,7 @@ fn run_sweep(args: &SweepArgs) -> irs_uav::Result<ExitCode> {
         out: args.out.clone(),
         resume: args.resume,
         progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        log_lines: true,
         stop_after: None,
         shard: args.shard,
     };

@@ -48,6 +48,7 @@ fn options(out: &Path, resume: bool, stop_after: Option<usize>) -> StudyOptions 
         out: out.to_path_buf(),
         resume,
         progress: false,
+        log_lines: false,
         stop_after,
         shard: None,
     }

@@ -250,6 +250,7 @@ fn sweep(
         out: out.into(),
         resume,
         progress: false,
+        log_lines: false,
         stop_after: None,
         shard,
     };

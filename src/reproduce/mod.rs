@@ -381,6 +381,7 @@ pub fn run_sweep(
         cache: cache_path(&options.out, sweep),
         resume: options.resume,
         progress: options.progress,
+        log_lines: false,
         stop_after: options.stop_after,
     };
     runner::run_cached(&run, points, Point::key, |p| {

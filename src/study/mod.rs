@@ -353,6 +353,8 @@ pub struct StudyOptions {
     pub resume: bool,
     /// Show a progress bar on the terminal.
     pub progress: bool,
+    /// Without the bar, print a progress line at every tenth of the solves (batch logs).
+    pub log_lines: bool,
     /// Stop after this many new solves (a stand-in for an interruption, for tests).
     pub stop_after: Option<usize>,
     /// Run only this share of the solves.
@@ -436,6 +438,7 @@ pub fn run(
         }),
         resume: options.resume,
         progress: options.progress,
+        log_lines: options.log_lines,
         stop_after: options.stop_after,
     };
     let (rows, complete) = runner::run_cached(&run, &units, Unit::key, |u| {

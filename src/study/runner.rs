@@ -8,6 +8,7 @@ use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -36,6 +37,9 @@ pub struct CacheRun {
     pub resume: bool,
     /// Show a progress bar on the terminal.
     pub progress: bool,
+    /// Without the bar, print a line to stderr at every tenth of the jobs (for the logs of
+    /// batch jobs, which are not terminals).
+    pub log_lines: bool,
     /// Stop after this many new jobs (a stand-in for an interruption, for tests).
     pub stop_after: Option<usize>,
 }
@@ -99,6 +103,16 @@ fn progress_bar(label: &str, len: usize, shown: bool) -> ProgressBar {
     bar
 }
 
+/// With `log_lines` and no bar, one line on stderr each time another tenth of the `total`
+/// new jobs is done.
+fn log_progress(run: &CacheRun, done: &AtomicUsize, total: usize, key: &str) {
+    let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+    let step = total.div_ceil(10).max(1);
+    if run.log_lines && !run.progress && (n.is_multiple_of(step) || n == total) {
+        eprintln!("{}: {n}/{total} solved (last: {key})", run.label);
+    }
+}
+
 /// Runs `solve` on every job not already in the cache (with `resume`), in parallel, and
 /// appends each result to the cache as it comes. Returns every job's result in the jobs'
 /// order (`None` for the jobs left after `stop_after`), and whether the sweep completed.
@@ -128,6 +142,7 @@ pub fn run_cached<J: Sync, R: Cached>(
     let complete = cached + todo.len() == jobs.len();
     let bar = progress_bar(&run.label, todo.len(), run.progress);
     let file = Mutex::new(file);
+    let done_count = AtomicUsize::new(0);
     let fresh: Vec<(usize, R)> = todo
         .par_iter()
         .map(|&i| {
@@ -141,6 +156,7 @@ pub fn run_cached<J: Sync, R: Cached>(
             // Best effort: a failed append only costs a re-solve on resume.
             let _ = f.write_all(line.as_bytes()).and_then(|_| f.flush());
             bar.inc(1);
+            log_progress(run, &done_count, todo.len(), &keys[i]);
             (i, r)
         })
         .collect();
