@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import json
 import os
-from typing import Any, Dict, Mapping, Optional, Union
+from typing import Any, Dict, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
 from . import _native
 
-__all__ = ["preset", "scenario", "solve", "evaluate", "sweep", "PRESETS"]
+__all__ = ["preset", "scenario", "solve", "evaluate", "sweep", "merge", "PRESETS"]
 __version__: str = _native.__version__
 
 #: The built-in scenarios.
@@ -180,7 +180,21 @@ def sweep(
         )
     else:
         raw = _native.sweep(os.fspath(study), True, os.fspath(out), shard, resume, backend)
-    results = json.loads(raw)
+    return _tidy(json.loads(raw))
+
+
+def merge(
+    dirs: Sequence[Union[str, "os.PathLike[str]"]], out: Union[str, "os.PathLike[str]"]
+) -> Dict[str, Any]:
+    """Merges the shards of one study found in ``dirs`` into ``out``, as ``irs-uav merge``
+    does (refusing shards of different studies, missing or duplicate solves); returns the
+    same dict as :func:`sweep`."""
+    raw = _native.merge([os.fspath(d) for d in dirs], os.fspath(out))
+    return _tidy(json.loads(raw))
+
+
+def _tidy(results: Dict[str, Any]) -> Dict[str, Any]:
+    """A results.json as NumPy columns (see :func:`sweep`)."""
     rows = results["rows"]
     columns: Dict[str, np.ndarray] = {
         "point": np.array([r["point"] for r in rows], dtype=np.int64),

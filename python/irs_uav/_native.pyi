@@ -1,6 +1,6 @@
 """Type hints of the Rust extension (see ``irs_uav/__init__.py`` for the public API)."""
 
-from typing import Any, Dict, Optional
+from typing import Any, Dict, List, Optional
 
 __version__: str
 
@@ -25,3 +25,4 @@ def sweep(
     resume: bool,
     backend: str,
 ) -> str: ...
+def merge(dirs: List[str], out: str) -> str: ...

@@ -264,6 +264,15 @@ fn sweep(
     Ok(serde_json::to_string(&results).expect("results serialize"))
 }
 
+/// Merges the shards in the sweep output directories `dirs` into `out`, as `irs-uav merge`
+/// does; returns the merged results.json text.
+#[pyfunction]
+fn merge(dirs: Vec<String>, out: &str) -> PyResult<String> {
+    let dirs: Vec<std::path::PathBuf> = dirs.into_iter().map(Into::into).collect();
+    let (merged, _) = irs_uav::study::merge(&dirs, Path::new(out)).map_err(py_err)?;
+    Ok(serde_json::to_string(&merged).expect("results serialize"))
+}
+
 /// The Rust side of `irs_uav`.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -272,6 +281,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(merge, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

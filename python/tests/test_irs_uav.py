@@ -189,3 +189,12 @@ def test_sweep_shards_cover_the_study(tmp_path):
     np.testing.assert_array_equal(np.sort(ee), np.sort(whole["energy_efficiency_bits_per_j"]))
     with pytest.raises(ValueError, match="shard"):
         irs_uav.sweep(path, tmp_path / "bad", shard="0/3")
+    merged = irs_uav.merge([tmp_path / f"s{i}" for i in (1, 2, 3)], tmp_path / "merged")
+    assert (tmp_path / "merged" / "sweep.csv").read_text() == (
+        tmp_path / "whole" / "sweep.csv"
+    ).read_text()
+    np.testing.assert_array_equal(
+        merged["columns"]["energy_efficiency_bits_per_j"], whole["energy_efficiency_bits_per_j"]
+    )
+    with pytest.raises(ValueError, match="missing"):
+        irs_uav.merge([tmp_path / "s1", tmp_path / "s2"], tmp_path / "m2")
