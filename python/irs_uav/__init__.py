@@ -64,14 +64,18 @@ def preset(name: str) -> Dict[str, Any]:
     return json.loads(_native.preset(name))
 
 
+def _resolve(spec: ScenarioSpec, overrides: Mapping[str, Any]) -> Dict[str, Any]:
+    kind, text = _source(spec)
+    return json.loads(
+        _native.resolve_scenario(kind, text, json.dumps(_jsonable(dict(overrides))))
+    )
+
+
 def scenario(spec: ScenarioSpec, **overrides: Any) -> Dict[str, Any]:
     """The scenario ``spec`` (a preset name, a TOML path or a dict) with ``overrides``
     (scenario keys; dotted keys such as ``"propulsion.air_density"`` through ``**{...}``),
     validated, as a dict."""
-    kind, text = _source(spec)
-    return json.loads(
-        _native.resolve_scenario(kind, text, json.dumps(_jsonable(overrides)))
-    )
+    return _resolve(spec, overrides)
 
 
 def _result(raw: Dict[str, Any]) -> Dict[str, Any]:
@@ -81,7 +85,7 @@ def _result(raw: Dict[str, Any]) -> Dict[str, Any]:
 
 
 def solve(
-    scenario_spec: ScenarioSpec,
+    scenario: ScenarioSpec,
     backend: str = "cpu",
     *,
     no_irs: bool = False,
@@ -93,7 +97,7 @@ def solve(
 ) -> Dict[str, Any]:
     """Optimizes the trajectory, IRS phases, powers and schedule of a scenario.
 
-    ``scenario_spec`` is a dict, a preset name or a TOML path; ``overrides`` set scenario
+    ``scenario`` is a dict, a preset name or a TOML path; ``overrides`` set scenario
     keys (``jammer_power_dbm=35``). ``backend`` is ``cpu``, ``gpu`` or ``auto``;
     ``baseline`` is ``None``, ``"straight"`` or ``"random-phases"`` (seeded by ``seed``);
     ``no_irs`` solves without the IRS.
@@ -104,7 +108,7 @@ def solve(
     ``iterations``, ``flight_length_m``, ``wall_time_s``, ``backend``, ``baseline`` and
     the solved ``scenario``.
     """
-    resolved = scenario(scenario_spec, **overrides)
+    resolved = _resolve(scenario, overrides)
     if no_irs:
         resolved["irs_elements_x"] = 0
         resolved["irs_elements_z"] = 0
@@ -121,19 +125,19 @@ def solve(
 
 def evaluate(
     design: Union[Mapping[str, Any], str, "os.PathLike[str]"],
-    scenario_spec: Optional[ScenarioSpec] = None,
+    scenario: Optional[ScenarioSpec] = None,
     **overrides: Any,
 ) -> Dict[str, Any]:
     """Recomputes a design's metrics exactly, without optimizing.
 
     ``design`` is a result of :func:`solve` (or any dict with ``scenario``,
     ``trajectory``, ``schedule``, ``power_w`` and ``irs_phases_rad``) or the path of a
-    ``solution.json``. It is scored under ``scenario_spec`` (default: the design's own
+    ``solution.json``. It is scored under ``scenario`` (default: the design's own
     scenario) with ``overrides``. Returns the same dict as :func:`solve`.
     """
     scenario_json = None
-    if scenario_spec is not None:
-        scenario_json = json.dumps(scenario(scenario_spec))
+    if scenario is not None:
+        scenario_json = json.dumps(_resolve(scenario, {}))
     if isinstance(design, Mapping):
         keys = ("scenario", "trajectory", "schedule", "power_w", "irs_phases_rad")
         payload = {k: _jsonable(design[k]) for k in keys}

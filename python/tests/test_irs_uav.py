@@ -58,7 +58,7 @@ def test_scenario_dict_path_and_overrides_agree(tmp_path):
     )
     by_dict = irs_uav.solve(s, max_iterations=3)
     by_path = irs_uav.solve(str(toml), max_iterations=3)
-    by_name = irs_uav.solve("paper-b", slot_s=2, max_iterations=3)
+    by_name = irs_uav.solve(scenario="paper-b", slot_s=2, max_iterations=3)
     for r in (by_path, by_name):
         assert r["metrics"] == by_dict["metrics"]
     dotted = irs_uav.solve("paper-b", max_iterations=3, slot_s=2, **{"propulsion.air_density": 1.0})
@@ -95,6 +95,8 @@ def test_evaluate_rescores_a_solved_design():
         r["metrics"]["energy_efficiency_bits_per_j"], rel=1e-12
     )
     louder = irs_uav.evaluate(r, jammer_power_dbm=35)
+    other = irs_uav.evaluate(r, scenario="paper-a", slot_s=2, jammer_power_dbm=35)
+    assert other["metrics"] == louder["metrics"]
     assert (
         louder["metrics"]["energy_efficiency_bits_per_j"]
         < r["metrics"]["energy_efficiency_bits_per_j"]
