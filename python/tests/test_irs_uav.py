@@ -111,7 +111,9 @@ def test_the_gil_is_released_during_a_solve():
     out = {}
 
     def work():
-        out["r"] = irs_uav.solve("paper-a", flight_time_s=40, max_iterations=6)
+        # Several solves, so that even a fast machine spends a measurable time in Rust.
+        for _ in range(3):
+            out["r"] = irs_uav.solve("paper-a", flight_time_s=40, max_iterations=6)
         done.set()
 
     t = threading.Thread(target=work)
@@ -123,9 +125,10 @@ def test_the_gil_is_released_during_a_solve():
         time.sleep(0.001)
     t.join()
     elapsed = time.perf_counter() - started
-    assert elapsed > 0.2, "the solve is long enough to tell"
-    # With the GIL held for the whole solve, the loop would run about once.
-    assert ticks > 0.2 * elapsed / 0.001 * 0.2
+    assert out["r"]["metrics"]["energy_efficiency_bits_per_j"] > 0
+    # With the GIL held during the solves, the loop would run about once per solve; with
+    # it released, about once per millisecond (asked: a twentieth of that).
+    assert ticks > 10 and ticks > 0.05 * elapsed / 0.001, (ticks, elapsed)
 
 
 STUDY = """
