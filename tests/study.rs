@@ -309,6 +309,21 @@ fn bad_study_files_are_refused_with_the_key_named() {
         ),
         (ok.replace("drops = 2", "drops = 0"), "drops > 0"),
         (
+            ok.replace("drops = 2", "drops = 100000000000"),
+            "at most 10000000 solves",
+        ),
+        (
+            ok.replace(
+                "jammer_power_dbm = [20, 30]",
+                &format!(
+                    "jammer_power_dbm = [{}]\nnoise_dbm = [{}]",
+                    vec!["20"; 4000].join(", "),
+                    vec!["-80"; 4000].join(", ")
+                ),
+            ),
+            "at most 10000000 solves",
+        ),
+        (
             ok.replace("designs = [\"irs\", \"no-irs\"]", "designs = []"),
             "at least one",
         ),

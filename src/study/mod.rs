@@ -198,6 +198,18 @@ impl Study {
             .map_err(|e| invalid("set", sets.join(" "), &e.to_string()))?;
         let (keys, columns) = grid_columns(&file, &base)?;
         check_designs(&file.designs)?;
+        // The size first, before anything of that size is built.
+        let units = (columns.iter().map(Vec::len))
+            .chain([file.designs.len(), file.drops.max(1)])
+            .try_fold(1usize, usize::checked_mul)
+            .filter(|&u| u <= MAX_UNITS);
+        let Some(units) = units else {
+            return Err(invalid(
+                "grid",
+                "points x designs x drops",
+                &format!("at most {MAX_UNITS} solves"),
+            ));
+        };
         let drops = match (&file.region, file.drops) {
             (None, 0) => Vec::new(),
             (Some(region), n) if n > 0 => {
@@ -211,14 +223,10 @@ impl Study {
             return Err(invalid("solve.tolerance", file.solve.tolerance, ">= 0"));
         }
         let points = combinations(&columns);
-        let units = points.len() * file.designs.len() * drops.len().max(1);
-        if units > MAX_UNITS {
-            return Err(invalid(
-                "grid",
-                format!("{units} solves"),
-                &format!("at most {MAX_UNITS} solves"),
-            ));
-        }
+        debug_assert_eq!(
+            units,
+            points.len() * file.designs.len() * drops.len().max(1)
+        );
         let identity = serde_json::json!({
             "format": 1,
             "base": base,
