@@ -375,8 +375,18 @@ fn jammer_tables_read_and_refuse_as_documented() {
             "[propulsion]",
             "[[jammers]]\nposition = [250.0, 50.0, 0.0]\npower_dbm = 30.0\n\n[propulsion]",
         );
+    // One listed jammer reads as the shorthand, so it writes back as the shorthand too.
     let one = Scenario::from_toml_str(&listed).unwrap();
-    assert_eq!(one.jammer_list(), shorthand.jammer_list());
+    assert_eq!(one, shorthand);
+    let set = shorthand
+        .with_overrides(&["jammer_position=[1, 2, 0]", "jammer_power_dbm=20"])
+        .unwrap();
+    let listed_set = Scenario::from_toml_str(&listed)
+        .unwrap()
+        .with_jammers(Vec::new())
+        .with_overrides(&["jammers=[{ position = [1, 2, 0], power_dbm = 20 }]"])
+        .unwrap();
+    assert_eq!(listed_set, set);
     let both = text.replace(
         "[propulsion]",
         "[[jammers]]\nposition = [1.0, 2.0, 0.0]\npower_dbm = 20.0\n\n[propulsion]",

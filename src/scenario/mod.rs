@@ -249,7 +249,21 @@ impl Scenario {
     /// Parses a scenario from TOML text without validating it (for callers that change it
     /// further, e.g. with flags, and validate the result once).
     pub fn parse_toml(text: &str) -> Result<Scenario> {
-        toml::from_str(text).map_err(|e| Error::Parse(e.to_string()))
+        toml::from_str(text)
+            .map(Scenario::canonical)
+            .map_err(|e| Error::Parse(e.to_string()))
+    }
+
+    /// A one-entry `jammers` list as the shorthand (`jammer_position`, `jammer_power_dbm`), so
+    /// that one jammer always reads and writes back one way; anything else as it is (mixed
+    /// forms are left for validation to refuse).
+    fn canonical(mut self) -> Scenario {
+        let shorthand = self.jammer_position.is_some() || self.jammer_power_dbm.is_some();
+        if self.jammers.len() == 1 && !shorthand {
+            let list = std::mem::take(&mut self.jammers);
+            self.set_jammers(list);
+        }
+        self
     }
 
     /// The scenario as TOML text (what `irs-uav scenario` prints and reads back).
@@ -288,6 +302,7 @@ impl Scenario {
         }
         toml::Value::Table(table)
             .try_into()
+            .map(Scenario::canonical)
             .map_err(|e: toml::de::Error| Error::Parse(e.to_string()))
     }
 
