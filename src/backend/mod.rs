@@ -61,7 +61,7 @@ impl Default for PhaseSettings {
 pub struct PhaseOutcome {
     /// The optimized phases θ_i in rad, one per IRS element (empty without an IRS).
     pub phases: Vec<f64>,
-    /// g_k / (p_j g_j + σ²): the SINR per watt of device power.
+    /// g_k / (Σ_j p_j g_j + σ²): the SINR per watt of device power.
     pub ratio: f64,
     /// MM iterations run, counting a last one discarded because rounding lowered the SINR.
     pub iterations: u32,
@@ -81,7 +81,7 @@ pub trait Kernels: Send + Sync {
         phases: &[Vec<f64>],
     ) -> Result<Gains>;
 
-    /// Solves every phase task: maximize g_k / (p_j g_j + σ²) over unit-modulus phases.
+    /// Solves every phase task: maximize g_k / (Σ_j p_j g_j + σ²) over unit-modulus phases.
     fn phase_mm(
         &self,
         links: &Links,

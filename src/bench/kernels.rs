@@ -3,7 +3,7 @@
 //! per second.
 //!
 //! An element-slot update is one IRS element of one slot: a channel-gain call over N slots of
-//! an M-element IRS is M·N of them (each covering all K + 1 sources), and a phase update is
+//! an M-element IRS is M·N of them (each covering all K + J sources), and a phase update is
 //! M per slot and MM iteration actually run. The phase benchmark starts every slot from
 //! co-phasing and disables the gain test (tolerance −1), so every slot runs `iterations`
 //! iterations unless one would lower its ratio. For the GPU the table also gives the rate of

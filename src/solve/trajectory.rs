@@ -6,7 +6,7 @@
 //! served device's gain is g_k = |c1 δ1 + c2 δ2|² = δᵀA_kδ with δ = (1/d_ku, 1/d_ru),
 //! c1 = √ρ e^{−j2πd_ku0/λ}, c2 = d_ru0 · h_krᴴΓh_ru(q0), A_k = Re(c cᴴ) (2 × 2, PSD); the
 //! jammer's gain is δ_jᵀA_jδ_j likewise. With S, G as in the paper,
-//! R = log2(1 + 1/(SG)), p g_k ≥ 1/S, p_j g_j + σ² ≤ G, and:
+//! R = log2(1 + 1/(SG)), p g_k ≥ 1/S, Σ_j p_j g_j + σ² ≤ G, and:
 //!
 //! * **Lemma 1.** log2(1 + 1/(SG)) is jointly convex for S, G > 0 (its Hessian is positive
 //!   definite), so its tangent at (S0, G0) is a global lower bound. The printed slopes

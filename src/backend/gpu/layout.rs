@@ -127,7 +127,7 @@ pub struct PhaseParams {
     pub tolerance: f32,
     /// Elements each invocation handles in `finish`.
     pub elements_per_thread: u32,
-    /// Where the jammer's response a_j starts in `jammer_irs`.
+    /// Where jammer 0's response a_j starts in `jammer_irs` (jammer j's `jammer_stride` later).
     pub jammer_offset: u32,
     /// 1: exact per-element distances ([`NearField`]); 0: the plane wave alone.
     pub near_field: u32,

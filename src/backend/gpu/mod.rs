@@ -850,7 +850,7 @@ impl Kernels for GpuKernels {
 ///
 /// Both kernels scale each slot so that its largest possible amplitude is 1 (see the module
 /// docs), which keeps every number within f32's range. What scaling cannot fix is depth: a
-/// jammer nulled by the IRS leaves a denominator p_j g_j + σ² far below its largest
+/// jammer nulled by the IRS leaves a denominator Σ_j p_j g_j + σ² far below its largest
 /// possible value, and f32 sums of M terms resolve that value only to about 1e-7 in
 /// amplitude, 1e-14 in power. Once σ² is below [`F32_NOISE_FLOOR`](f32_range::F32_NOISE_FLOOR) of the largest possible
 /// p_j g_j, the optimum can null the jammer deeper than f32 resolves (setup (b) with
@@ -860,7 +860,7 @@ pub mod f32_range {
     use crate::model::channel::Source;
     use crate::model::{Gains, Links};
 
-    /// The smallest σ² / (largest possible p_j g_j + σ²) a slot may have on the device.
+    /// The smallest σ² / (largest possible Σ_j p_j g_j + σ²) a slot may have on the device.
     pub const F32_NOISE_FLOOR: f64 = 1e-10;
 
     /// The slots (indices into `positions`) whose noise term is below [`F32_NOISE_FLOOR`].
