@@ -44,13 +44,24 @@ struct Series {
 }
 
 fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
-    let all = series.iter().flat_map(|s| s.points.iter());
+    padded_bounds(
+        series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|&(x, y)| (x, y, y))),
+    )
+}
+
+/// The x and y ranges of points given as (x, lowest y, highest y), each widened by 6 % on
+/// both sides; the unit square when there are none (the reproduce and study charts).
+pub(crate) fn padded_bounds(
+    points: impl Iterator<Item = (f64, f64, f64)>,
+) -> ((f64, f64), (f64, f64)) {
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for &(x, y) in all {
+    for (x, low, high) in points {
         x0 = x0.min(x);
         x1 = x1.max(x);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
+        y0 = y0.min(low);
+        y1 = y1.max(high);
     }
     if x0 > x1 {
         return ((0.0, 1.0), (0.0, 1.0));
@@ -416,6 +427,11 @@ fn draw_trajectories<DB: DrawingBackend>(
             });
         chart.draw_series(pts.iter().map(|&p| Circle::new(p, 2, color.filled())))?;
     }
+    // The presets' one jammer each.
+    let jammer_xy = |s: &Scenario| {
+        let p = s.jammer_list()[0].position;
+        (p[0], p[1])
+    };
     let marks: Vec<((f64, f64), &str, RGBColor)> = vec![
         ((a.start[0], a.start[1]), "start", BLACK),
         ((a.end[0], a.end[1]), "end", BLACK),
@@ -424,22 +440,8 @@ fn draw_trajectories<DB: DrawingBackend>(
             "IRS",
             RGBColor(0, 140, 60),
         ),
-        (
-            (
-                a.jammer_list()[0].position[0],
-                a.jammer_list()[0].position[1],
-            ),
-            "jammer (a)",
-            RGBColor(0, 90, 200),
-        ),
-        (
-            (
-                b.jammer_list()[0].position[0],
-                b.jammer_list()[0].position[1],
-            ),
-            "jammer (b)",
-            RGBColor(200, 40, 30),
-        ),
+        (jammer_xy(&a), "jammer (a)", RGBColor(0, 90, 200)),
+        (jammer_xy(&b), "jammer (b)", RGBColor(200, 40, 30)),
     ];
     for (p, text, color) in marks {
         chart.draw_series(std::iter::once(Cross::new(p, 7, color.stroke_width(3))))?;

@@ -11,7 +11,7 @@ use super::file::DesignKind;
 use super::output::Results;
 use super::stats::Band;
 use crate::error::Result;
-use crate::reproduce::plots::{SIZE, render_both};
+use crate::reproduce::plots::{SIZE, padded_bounds, render_both};
 
 type DrawResult<DB> =
     std::result::Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
@@ -57,22 +57,11 @@ fn curves(results: &Results, k: usize) -> Vec<Curve> {
 }
 
 fn bounds(curves: &[Curve]) -> ((f64, f64), (f64, f64)) {
-    let all = curves.iter().flat_map(|c| c.points.iter());
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for (x, b) in all {
-        x0 = x0.min(*x);
-        x1 = x1.max(*x);
-        y0 = y0.min(b.p5);
-        y1 = y1.max(b.p95);
-    }
-    if x0 > x1 {
-        return ((0.0, 1.0), (0.0, 1.0));
-    }
-    let pad = |a: f64, b: f64| {
-        let d = (b - a).abs().max(1e-9 * a.abs().max(1.0)) * 0.06;
-        (a - d, b + d)
-    };
-    (pad(x0, x1), pad(y0, y1))
+    padded_bounds(
+        curves
+            .iter()
+            .flat_map(|c| c.points.iter().map(|(x, b)| (*x, b.p5, b.p95))),
+    )
 }
 
 fn band_chart<DB: DrawingBackend>(
