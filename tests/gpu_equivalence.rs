@@ -28,6 +28,8 @@ use irs_uav::{Scenario, SolveOptions};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
+mod common;
+
 const SINR_RELATIVE: f64 = 1e-3;
 const PHASE_SINR_DB: f64 = 0.01;
 const RATIO_RELATIVE: f64 = 1e-3;
@@ -394,16 +396,7 @@ fn several_jammers_agree(gpu: &GpuKernels) {
         random_cases_agree(gpu, 100..108, jammers);
     }
     // A full solve: setup (a)'s remote jammer plus setup (b)'s beside the IRS at 27 dBm.
-    let scenario = Scenario::preset("paper-a").unwrap().with_jammers(vec![
-        Jammer {
-            position: [250.0, 50.0, 0.0],
-            power_dbm: 30.0,
-        },
-        Jammer {
-            position: [210.0, 100.0, 0.0],
-            power_dbm: 27.0,
-        },
-    ]);
+    let scenario = common::two_jammers();
     let options = SolveOptions::default();
     let cpu = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
     let on_gpu = irs_uav::solve(&scenario, gpu, &options).unwrap();

@@ -13,20 +13,8 @@ use num_complex::Complex64;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
-/// The paper's setup (a) with its remote jammer plus one beside the IRS (setup (b)'s, at
-/// 27 dBm).
-fn two_jammers() -> Scenario {
-    Scenario::preset("paper-a").unwrap().with_jammers(vec![
-        Jammer {
-            position: [250.0, 50.0, 0.0],
-            power_dbm: 30.0,
-        },
-        Jammer {
-            position: [210.0, 100.0, 0.0],
-            power_dbm: 27.0,
-        },
-    ])
-}
+mod common;
+use common::two_jammers;
 
 fn random_c(rng: &mut StdRng) -> Complex64 {
     Complex64::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0))

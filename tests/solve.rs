@@ -11,6 +11,8 @@ use irs_uav::model::propulsion;
 use irs_uav::solve::trajectory::{self, DinkelbachSettings};
 use irs_uav::{Baseline, Scenario, Solution, SolveOptions, solve};
 
+mod common;
+
 #[derive(Clone, Copy)]
 enum Case {
     Irs,
@@ -206,16 +208,7 @@ fn frozen_model_ee(s: &Scenario, design: &irs_uav::Design, q_new: &[[f64; 3]]) -
 fn trajectory_surrogate_is_tight_and_a_lower_bound() {
     // The presets, and setup (a) with a second jammer beside the IRS (the bound then sums
     // each jammer's).
-    let two = Scenario::preset("paper-a").unwrap().with_jammers(vec![
-        irs_uav::scenario::Jammer {
-            position: [250.0, 50.0, 0.0],
-            power_dbm: 30.0,
-        },
-        irs_uav::scenario::Jammer {
-            position: [210.0, 100.0, 0.0],
-            power_dbm: 27.0,
-        },
-    ]);
+    let two = common::two_jammers();
     let cases = [
         ("paper-a", Scenario::preset("paper-a").unwrap()),
         ("paper-b", Scenario::preset("paper-b").unwrap()),

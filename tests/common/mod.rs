@@ -1,9 +1,26 @@
 //! Oracles shared by the integration tests: exhaustive enumeration and the water-filled
 //! throughput of a schedule, written out plainly (independently of the block searches they
-//! check). Each test binary uses only some of them.
+//! check), and the two-jammer scenario. Each test binary uses only some of them.
 #![allow(dead_code)]
 
+use irs_uav::Scenario;
+use irs_uav::scenario::Jammer;
 use irs_uav::solve::power;
+
+/// The paper's setup (a) with its remote jammer plus a second beside the IRS (setup (b)'s
+/// position, at 27 dBm): `examples/scenarios/two-jammers.toml`.
+pub fn two_jammers() -> Scenario {
+    Scenario::preset("paper-a").unwrap().with_jammers(vec![
+        Jammer {
+            position: [250.0, 50.0, 0.0],
+            power_dbm: 30.0,
+        },
+        Jammer {
+            position: [210.0, 100.0, 0.0],
+            power_dbm: 27.0,
+        },
+    ])
+}
 
 /// Calls `visit` with every vector of `len` digits in `0..base` (base^len of them, in
 /// counting order with digit 0 fastest).
