@@ -8,7 +8,7 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use irs_uav::Scenario;
-use irs_uav::backend::cpu::phase_mm::{lambda_max, solve_slot};
+use irs_uav::backend::cpu::phase_mm::{Spectrum, solve_slot};
 use irs_uav::backend::{PhaseMethod, PhaseSettings, PhaseTask};
 use irs_uav::model::channel::{Links, Source};
 use irs_uav::solve::{power, schedule};
@@ -199,10 +199,8 @@ fn lambda_max_matches_dense_eigen_solver() {
         });
         let eig = phi.symmetric_eigenvalues();
         let dense = eig.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-        let norm_j = xj.iter().map(|x| x.norm_sqr()).sum();
-        let norm_k = xk.iter().map(|x| x.norm_sqr()).sum();
-        let cross = xj.iter().zip(&xk).map(|(a, b)| a * b.conj()).sum();
-        let ours = lambda_max(norm_j, norm_k, cross, eta);
+        // The one-jammer spectrum, whose λ_max is the closed form.
+        let ours = Spectrum::of(&xk, std::slice::from_ref(&xj)).lambda_max(eta);
         assert!(
             (ours - dense).abs() < 1e-9 * dense.abs().max(1.0),
             "{ours} vs {dense}"

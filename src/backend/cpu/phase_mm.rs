@@ -21,14 +21,6 @@ use crate::backend::{PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::model::Links;
 use crate::model::channel::Source;
 
-/// Largest eigenvalue of x̄_j x_jᵀ − η x̄_k x_kᵀ from the Gram entries
-/// ‖x_j‖², ‖x_k‖² and x_jᵀ x̄_k.
-pub fn lambda_max(norm_j: f64, norm_k: f64, cross: Complex64, eta: f64) -> f64 {
-    let trace = norm_j - eta * norm_k;
-    let det = -eta * (norm_j * norm_k - cross.norm_sqr()).max(0.0);
-    0.5 * trace + (0.25 * trace * trace - det).sqrt()
-}
-
 /// The curvature factor of [`PhaseMethod::Adaptive`] (the shader's `SlotState::curvature`):
 /// the step uses `scale · λ_max`, starting from 1, the MM step, which never lowers the SINR.
 /// After a step that raises the SINR the factor halves (down to [`MIN_CURVATURE`]); a step
@@ -130,7 +122,8 @@ impl Spectrum {
     }
 
     /// λ_max(Σ_j x̄_j x_jᵀ − η x̄_k x_kᵀ), or an upper bound within rounding of it (which
-    /// keeps MM's majorization): for one jammer the closed form of [`lambda_max`]; for
+    /// keeps MM's majorization): for one jammer the closed form of the 2 × 2 problem,
+    /// ½τ + √(¼τ² + η α_1 rest) with τ = α_1 − η ‖x_k‖² (docs/model.md, "Phases"); for
     /// several, bisection of the secular equation, returning the upper end of the bracket.
     pub fn lambda_max(&self, eta: f64) -> f64 {
         let top = self.alpha.first().copied().unwrap_or(0.0);
