@@ -388,6 +388,7 @@ struct SolveArgs {
 #[derive(Clone, Copy, ValueEnum)]
 enum PhaseMethodArg {
     Adaptive,
+    Family,
     Plain,
 }
 
@@ -395,6 +396,7 @@ impl PhaseMethodArg {
     fn method(self) -> irs_uav::backend::PhaseMethod {
         match self {
             PhaseMethodArg::Adaptive => irs_uav::backend::PhaseMethod::Adaptive,
+            PhaseMethodArg::Family => irs_uav::backend::PhaseMethod::Family,
             PhaseMethodArg::Plain => irs_uav::backend::PhaseMethod::Plain,
         }
     }

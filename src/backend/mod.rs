@@ -33,6 +33,8 @@ pub enum PhaseMethod {
     /// MM step. Opt-in (`--phase-method adaptive`): much faster on large arrays, but its
     /// bolder steps make the f32 and f64 paths part on slow tails (docs/model.md).
     Adaptive,
+    /// Experimental: search of the stationary family.
+    Family,
 }
 
 /// Stopping rule of the per-slot Dinkelbach-MM iterations.

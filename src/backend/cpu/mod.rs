@@ -1,6 +1,7 @@
 //! f64 reference kernels, one module per shader, with the shader's names.
 
 pub mod channel_gain;
+pub mod phase_family;
 pub mod phase_mm;
 
 use super::{Kernels, PhaseOutcome, PhaseSettings, PhaseTask};

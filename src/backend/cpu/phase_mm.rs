@@ -170,11 +170,11 @@ pub fn solve_slot(links: &Links, task: &PhaseTask, settings: &PhaseSettings) -> 
 
 /// One slot's problem in the σ-scaled frame: the device's direct link and cascades, and each
 /// jammer's, times √p_j.
-struct Slot {
-    c_k: Complex64,
-    c_j: Vec<Complex64>,
-    x_k: Vec<Complex64>,
-    x_j: Vec<Vec<Complex64>>,
+pub(super) struct Slot {
+    pub(super) c_k: Complex64,
+    pub(super) c_j: Vec<Complex64>,
+    pub(super) x_k: Vec<Complex64>,
+    pub(super) x_j: Vec<Vec<Complex64>>,
 }
 
 impl Slot {
@@ -207,7 +207,7 @@ impl Slot {
     }
 
     /// s_k and every s_j at the iterate v.
-    fn amplitudes(&self, v: &[Complex64], s_j: &mut [Complex64]) -> Complex64 {
+    pub(super) fn amplitudes(&self, v: &[Complex64], s_j: &mut [Complex64]) -> Complex64 {
         for ((s, c), x) in s_j.iter_mut().zip(&self.c_j).zip(&self.x_j) {
             *s = c + x.iter().zip(v).map(|(x, v)| x * v).sum::<Complex64>();
         }
@@ -238,7 +238,7 @@ impl Slot {
     }
 }
 
-fn ratio_of(s_k: Complex64, s_j: &[Complex64]) -> f64 {
+pub(super) fn ratio_of(s_k: Complex64, s_j: &[Complex64]) -> f64 {
     s_k.norm_sqr() / (s_j.iter().map(|s| s.norm_sqr()).sum::<f64>() + 1.0)
 }
 
@@ -268,10 +268,18 @@ pub fn solve_slot_traced(
     } else {
         slot.co_phased()
     };
-    let spectrum = Spectrum::of(&slot.x_k, &slot.x_j);
-
     let mut s_k = slot.amplitudes(&v, &mut s_j);
     let mut ratio = ratio_of(s_k, &s_j);
+    if settings.method == PhaseMethod::Family {
+        let iterations =
+            super::phase_family::search(&slot, &mut v, &mut s_j, &mut ratio, settings, trace);
+        return PhaseOutcome {
+            phases: v.iter().map(|z| z.arg()).collect(),
+            ratio,
+            iterations,
+        };
+    }
+    let spectrum = Spectrum::of(&slot.x_k, &slot.x_j);
     let mut iterations = 0;
     let mut next = v.clone();
     let mut next_j = s_j.clone();

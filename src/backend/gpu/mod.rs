@@ -821,6 +821,15 @@ impl Kernels for GpuKernels {
         tasks: &[PhaseTask],
         settings: &PhaseSettings,
     ) -> Result<Vec<PhaseOutcome>> {
+        if settings.method == crate::backend::PhaseMethod::Family {
+            return Err(crate::error::Error::InvalidParameter {
+                name: "--phase-method".into(),
+                value: "family on the GPU backend".into(),
+                allowed: "plain or adaptive on the GPU backend (the family search has no \
+                          kernel yet; use --backend cpu)"
+                    .into(),
+            });
+        }
         let positions: Vec<[f64; 3]> = tasks.iter().map(|t| t.position).collect();
         let exact = f32_range::slots_needing_f64(links, &positions);
         if exact.is_empty() {

@@ -1,0 +1,213 @@
+//! [`PhaseMethod::Family`](crate::backend::PhaseMethod::Family): Gauss–Newton over the
+//! stationary family of one slot's phase problem, CPU only (docs/model.md, "Phases: the
+//! stationary family").
+//!
+//! At a maximum of the SINR R = |s_k|² / (Σ_j |s_j|² + 1) over unit-modulus v, every element
+//! is aligned with its gradient, v_i ∥ x̄_k,i s_k − R Σ_j x̄_j,i s_j. Factoring out s_k gives
+//! every stationary point the form v_i = e^{jφ} u_i(t) with
+//! u_i(t) = normalize(x̄_k,i − Σ_j t_j x̄_j,i), t_j = R s_j / s_k and φ = arg s_k: 2J + 1
+//! real parameters p = (Re t_1, Im t_1, …, Re t_J, Im t_J, φ) whatever M is. The search
+//! climbs R over p. Each iteration evaluates one family point with the Jacobian of every
+//! amplitude in p (one O(J² M) pass), linearizes the amplitudes and maximizes the ratio of
+//! the linearized quadratics exactly (a generalized eigenproblem of size 2J + 2). The step
+//! is damped by Levenberg–Marquardt in the model's own metric, and taken only if the exact
+//! ratio rises, so the iterates are monotone and unit-modulus.
+//!
+//! The damping metric matters. The jammer null is a thin ridge in p. A diagonal damping
+//! holds back the ridge's direction, which is mostly φ, in proportion to |c_j|², and the
+//! search then crawls along the ridge as plain MM does.
+
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
+
+use super::phase_mm::{Slot, ratio_of};
+use crate::backend::PhaseSettings;
+
+/// Most jammers the per-element scratch arrays hold (the scenario's limit).
+const MOST_JAMMERS: usize = crate::scenario::MAX_JAMMERS;
+
+/// One family point: v, every amplitude (device first, then each jammer), their Jacobian in
+/// p, and the ratio.
+struct Point {
+    v: Vec<Complex64>,
+    amps: Vec<Complex64>,
+    jac: Vec<Vec<Complex64>>,
+    ratio: f64,
+}
+
+impl Point {
+    /// The family point at `p`. With g_i = x̄_k,i − Σ_j t_j x̄_j,i and u_i = g_i/|g_i|,
+    /// ∂u_i/∂Re t_j = −i u_i Im(ū_i x̄_j,i)/|g_i| and ∂u_i/∂Im t_j = −i u_i Re(ū_i x̄_j,i)/|g_i|;
+    /// ∂v/∂φ = i v.
+    fn at(slot: &Slot, p: &[f64]) -> Point {
+        let jammers = slot.x_j.len();
+        let d = 2 * jammers + 1;
+        let rot = Complex64::from_polar(1.0, p[d - 1]);
+        let zero = Complex64::new(0.0, 0.0);
+        let i_unit = Complex64::new(0.0, 1.0);
+        let t: Vec<Complex64> = (0..jammers)
+            .map(|j| Complex64::new(p[2 * j], p[2 * j + 1]))
+            .collect();
+        let direct: Vec<Complex64> = std::iter::once(slot.c_k)
+            .chain(slot.c_j.iter().copied())
+            .collect();
+        let mut amps = direct.clone();
+        let mut jac = vec![vec![zero; d]; 1 + jammers];
+        let mut v = vec![zero; slot.x_k.len()];
+        let mut dv = [zero; 2 * MOST_JAMMERS];
+        for (i, vi) in v.iter_mut().enumerate() {
+            let mut g = slot.x_k[i].conj();
+            for (tj, x) in t.iter().zip(&slot.x_j) {
+                g -= tj * x[i].conj();
+            }
+            let r = g.norm_sqr().sqrt();
+            if r <= 0.0 {
+                *vi = rot; // an element blind to the slot: any phase
+                continue;
+            }
+            let u = g / r;
+            *vi = rot * u;
+            let base = i_unit * *vi / r;
+            for (j, x) in slot.x_j.iter().enumerate() {
+                let w = u.conj() * x[i].conj();
+                dv[2 * j] = -base * w.im;
+                dv[2 * j + 1] = -base * w.re;
+            }
+            for (q, (amp, row)) in amps.iter_mut().zip(jac.iter_mut()).enumerate() {
+                let x = if q == 0 {
+                    slot.x_k[i]
+                } else {
+                    slot.x_j[q - 1][i]
+                };
+                *amp += x * *vi;
+                for (entry, dvk) in row.iter_mut().zip(&dv[..2 * jammers]) {
+                    *entry += x * dvk;
+                }
+            }
+        }
+        for ((row, amp), c) in jac.iter_mut().zip(&amps).zip(&direct) {
+            row[d - 1] = i_unit * (amp - c);
+        }
+        let ratio = ratio_of(amps[0], &amps[1..]);
+        Point {
+            v,
+            amps,
+            jac,
+            ratio,
+        }
+    }
+
+    /// The Gauss–Newton step from this point with damping `mu`: with z = (1, Δp) and each
+    /// amplitude linearized as A_q z, the step maximizes |A_k z|² / (1 + Σ_j |A_j z|² +
+    /// μ ΔpᵀMΔp), M the Δp block of every Re(A_qᴴA_q) summed: the top generalized
+    /// eigenvector. None if the damped model has no finite best.
+    fn step(&self, mu: f64) -> Option<Vec<f64>> {
+        let d = self.jac[0].len();
+        let n = d + 1;
+        let gram = |q: usize| -> DMatrix<f64> {
+            let row: Vec<Complex64> = std::iter::once(self.amps[q])
+                .chain(self.jac[q].iter().copied())
+                .collect();
+            DMatrix::from_fn(n, n, |a, b| (row[a].conj() * row[b]).re)
+        };
+        let num = gram(0);
+        let mut den = DMatrix::<f64>::zeros(n, n);
+        den[(0, 0)] = 1.0;
+        for q in 1..self.amps.len() {
+            den += gram(q);
+        }
+        let metric = &num + &den;
+        let floor = 1e-14 * (1..n).map(|a| metric[(a, a)]).fold(0.0, f64::max) + 1e-300;
+        for a in 1..n {
+            for b in 1..n {
+                den[(a, b)] += mu * metric[(a, b)];
+            }
+            den[(a, a)] += floor;
+        }
+        let l_inv = den.cholesky()?.l().try_inverse()?;
+        let sym = &l_inv * &num * l_inv.transpose();
+        let eigen = (0.5 * (&sym + sym.transpose())).symmetric_eigen();
+        let top = eigen.eigenvalues.imax();
+        let y: DVector<f64> = eigen.eigenvectors.column(top).into();
+        let z = l_inv.transpose() * y;
+        let step: Vec<f64> = (1..n).map(|a| z[a] / z[0]).collect();
+        step.iter().all(|x| x.is_finite()).then_some(step)
+    }
+}
+
+/// The family parameters read off an iterate: t_j = R s_j / s_k, φ = arg s_k (exact at a
+/// stationary point, a start anywhere else).
+fn parameters(ratio: f64, s_k: Complex64, s_j: &[Complex64]) -> Vec<f64> {
+    let mut p: Vec<f64> = s_j
+        .iter()
+        .flat_map(|s| {
+            let t = ratio * s / s_k;
+            [t.re, t.im]
+        })
+        .collect();
+    p.push(s_k.arg());
+    p
+}
+
+/// Damping after a taken step is divided by this, after a refused one multiplied by 4.
+const RELAX: f64 = 3.0;
+/// The damping the search starts with.
+const FIRST_DAMPING: f64 = 1e-3;
+/// Beyond this damping no step can gain: the search has converged.
+const MOST_DAMPING: f64 = 1e12;
+
+/// Climbs the family from the iterate `v` (amplitudes `s_k`, `s_j`, ratio `ratio`), for at
+/// most `settings.max_iterations` family evaluations; replaces `v`, `s_j` and `ratio` with
+/// the best point met (never a lower ratio). Stops once a taken step gains less than
+/// `settings.tolerance` of the ratio, or no damping gains. Returns the evaluations used and
+/// pushes the kept ratio after each onto `trace`.
+pub(super) fn search(
+    slot: &Slot,
+    v: &mut [Complex64],
+    s_j: &mut [Complex64],
+    ratio: &mut f64,
+    settings: &PhaseSettings,
+    mut trace: Option<&mut Vec<f64>>,
+) -> u32 {
+    let s_k = slot.amplitudes(v, &mut s_j.to_vec());
+    if ratio.is_nan() || *ratio <= 0.0 || s_k.norm_sqr() == 0.0 || settings.max_iterations == 0 {
+        return 0;
+    }
+    let mut p = parameters(*ratio, s_k, s_j);
+    let mut current = Point::at(slot, &p);
+    let mut evaluations = 1;
+    let mut keep = |point: &Point, v: &mut [Complex64], s_j: &mut [Complex64], ratio: &mut f64| {
+        if point.ratio > *ratio {
+            *ratio = point.ratio;
+            v.copy_from_slice(&point.v);
+            s_j.copy_from_slice(&point.amps[1..]);
+        }
+        if let Some(t) = trace.as_deref_mut() {
+            t.push(*ratio);
+        }
+    };
+    keep(&current, v, s_j, ratio);
+    let mut mu = FIRST_DAMPING;
+    while evaluations < settings.max_iterations && mu <= MOST_DAMPING {
+        let Some(step) = current.step(mu) else {
+            mu *= 4.0;
+            continue;
+        };
+        let trial: Vec<f64> = p.iter().zip(&step).map(|(a, b)| a + b).collect();
+        let next = Point::at(slot, &trial);
+        evaluations += 1;
+        if next.ratio > current.ratio {
+            let gain = next.ratio - current.ratio;
+            (p, current) = (trial, next);
+            mu = (mu / RELAX).max(1e-12);
+            keep(&current, v, s_j, ratio);
+            if gain <= settings.tolerance * current.ratio {
+                break;
+            }
+        } else {
+            mu *= 4.0;
+            keep(&current, v, s_j, ratio);
+        }
+    }
+    evaluations
+}
