@@ -71,6 +71,13 @@ fn water_fill_by_clarabel(ratios: &[f64], budget: f64, p_max: f64) -> Vec<f64> {
     solver.solution.x[..n].to_vec()
 }
 
+/// Every phase method.
+const METHODS: [PhaseMethod; 3] = [
+    PhaseMethod::Plain,
+    PhaseMethod::Adaptive,
+    PhaseMethod::Family,
+];
+
 #[test]
 fn water_filling_matches_clarabel() {
     let mut r = rng(7);
@@ -212,7 +219,7 @@ fn lambda_max_matches_dense_eigen_solver() {
 fn phase_iterations_never_lower_the_sinr() {
     for (preset, method) in ["paper-a", "paper-b"]
         .into_iter()
-        .flat_map(|p| [PhaseMethod::Plain, PhaseMethod::Adaptive].map(|m| (p, m)))
+        .flat_map(|p| METHODS.map(|m| (p, m)))
     {
         let s = Scenario::preset(preset).unwrap();
         let links = Links::new(&s);
@@ -261,9 +268,7 @@ fn no_jammer_gives_the_co_phasing_optimum() {
     s.jammer_power_dbm = Some(-300.0); // 1e-33 W: no jammer to speak of
     let links = Links::new(&s);
     let q = [180.0, 90.0, 100.0];
-    for (k, method) in
-        (0..5).flat_map(|k| [PhaseMethod::Plain, PhaseMethod::Adaptive].map(|m| (k, m)))
-    {
+    for (k, method) in (0..5).flat_map(|k| METHODS.map(|m| (k, m))) {
         let run = |init: Vec<f64>| {
             solve_slot(
                 &links,
@@ -350,7 +355,7 @@ fn phases_match_exhaustive_search_for_small_irs() {
     for (mx, mz, steps) in [(1, 1, 360), (1, 2, 90), (3, 1, 48), (2, 2, 24)] {
         for (preset, method) in ["paper-a", "paper-b"]
             .into_iter()
-            .flat_map(|p| [PhaseMethod::Plain, PhaseMethod::Adaptive].map(|m| (p, m)))
+            .flat_map(|p| METHODS.map(|m| (p, m)))
         {
             let s = small_irs(mx, mz, preset);
             let links = Links::new(&s);
@@ -384,11 +389,12 @@ fn phases_match_exhaustive_search_for_small_irs() {
     }
 }
 
-/// The adaptive step never ends below plain MM from the same start at the same cap, on every
-/// slot of both presets' straight lines (M = 150 and 2 400, the scheduled device of each
-/// slot in turn). Measured: at M = 2 400 in setup (a) it is 0.4 dB above after 50 iterations.
+/// The adaptive step and the family search never end below plain MM from the same start at
+/// the same cap, on every slot of both presets' straight lines (M = 150 and 2 400, the
+/// scheduled device of each slot in turn). Measured: at M = 2 400 in setup (a) after 50
+/// iterations the adaptive step is 0.4 dB above plain MM, the family search 1.4 dB.
 #[test]
-fn adaptive_phases_never_end_below_plain_mm() {
+fn accelerated_phases_never_end_below_plain_mm() {
     use irs_uav::model::Design;
     let db = |x: f64| 10.0 * x.log10();
     for (preset, mx) in [
@@ -413,21 +419,26 @@ fn adaptive_phases_never_end_below_plain_mm() {
                         device: n % 5,
                         init: Vec::new(),
                     };
+                    // No early stop: the methods are compared at the cap itself (with the
+                    // default 1e-7 tolerance, either may stop within 1e-7 of its own limit).
                     let settings = PhaseSettings {
                         max_iterations: cap,
+                        tolerance: 0.0,
                         method,
-                        ..PhaseSettings::default()
                     };
                     solve_slot(&links, &task, &settings).ratio
                 };
-                let (plain, adaptive) = (run(PhaseMethod::Plain), run(PhaseMethod::Adaptive));
-                assert!(
-                    db(adaptive) >= db(plain) - 1e-6,
-                    "{preset}, M = {}, slot {n}, cap {cap}: adaptive {:.6} dB < plain {:.6} dB",
-                    mx * 10,
-                    db(adaptive),
-                    db(plain)
-                );
+                let plain = run(PhaseMethod::Plain);
+                for method in [PhaseMethod::Adaptive, PhaseMethod::Family] {
+                    let ours = run(method);
+                    assert!(
+                        db(ours) >= db(plain) - 1e-6,
+                        "{preset}, M = {}, slot {n}, cap {cap}: {method:?} {:.6} dB < plain {:.6} dB",
+                        mx * 10,
+                        db(ours),
+                        db(plain)
+                    );
+                }
             }
         }
     }

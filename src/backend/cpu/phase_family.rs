@@ -20,8 +20,8 @@
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
-use super::phase_mm::{Slot, ratio_of};
-use crate::backend::PhaseSettings;
+use super::phase_mm::{Curvature, Slot, Spectrum, ratio_of};
+use crate::backend::{PhaseMethod, PhaseSettings};
 
 /// Most jammers the per-element scratch arrays hold (the scenario's limit).
 const MOST_JAMMERS: usize = crate::scenario::MAX_JAMMERS;
@@ -151,63 +151,156 @@ fn parameters(ratio: f64, s_k: Complex64, s_j: &[Complex64]) -> Vec<f64> {
 
 /// Damping after a taken step is divided by this, after a refused one multiplied by 4.
 const RELAX: f64 = 3.0;
-/// The damping the search starts with.
+/// The damping a Gauss–Newton track starts with.
 const FIRST_DAMPING: f64 = 1e-3;
-/// Beyond this damping no step can gain: the search has converged.
+/// Beyond this damping no step can gain: the track is spent.
 const MOST_DAMPING: f64 = 1e12;
+/// MM steps before the family track starts. MM's first step from co-phasing gains the most
+/// (it turns the array toward the jammer's null); one such step keeps the search at or above
+/// plain MM at small caps, where starting the track at once fell 0.07 dB behind at 10
+/// iterations (setup (b), M = 2 400), and more steps slow the large arrays.
+const WARM_UP: u32 = 1;
 
-/// Climbs the family from the iterate `v` (amplitudes `s_k`, `s_j`, ratio `ratio`), for at
-/// most `settings.max_iterations` family evaluations; replaces `v`, `s_j` and `ratio` with
-/// the best point met (never a lower ratio). Stops once a taken step gains less than
-/// `settings.tolerance` of the ratio, or no damping gains. Returns the evaluations used and
-/// pushes the kept ratio after each onto `trace`.
+/// The best iterate met: what the search returns.
+struct Best<'a> {
+    v: &'a mut [Complex64],
+    s_j: &'a mut [Complex64],
+    ratio: &'a mut f64,
+    trace: Option<&'a mut Vec<f64>>,
+}
+
+impl Best<'_> {
+    /// Keeps `v` if it is better; records the kept ratio of one more iteration.
+    fn offer(&mut self, v: &[Complex64], s_j: &[Complex64], ratio: f64) {
+        if ratio > *self.ratio {
+            *self.ratio = ratio;
+            self.v.copy_from_slice(v);
+            self.s_j.copy_from_slice(s_j);
+        }
+        if let Some(t) = self.trace.as_deref_mut() {
+            t.push(*self.ratio);
+        }
+    }
+}
+
+/// A Gauss–Newton track on the family: its parameters, its point, its damping.
+struct Track {
+    p: Vec<f64>,
+    point: Point,
+    mu: f64,
+}
+
+impl Track {
+    /// A track from the family parameters of the iterate `v`.
+    fn from(slot: &Slot, v: &[Complex64], ratio: f64) -> Track {
+        let mut s_j = vec![Complex64::new(0.0, 0.0); slot.x_j.len()];
+        let s_k = slot.amplitudes(v, &mut s_j);
+        let p = parameters(ratio, s_k, &s_j);
+        Track {
+            point: Point::at(slot, &p),
+            p,
+            mu: FIRST_DAMPING,
+        }
+    }
+
+    /// One damped step (one family evaluation, or none if the model has no finite best);
+    /// returns the gain if the exact ratio rose (the step is then taken).
+    fn advance(&mut self, slot: &Slot) -> (bool, Option<f64>) {
+        let Some(step) = self.point.step(self.mu) else {
+            self.mu *= 4.0;
+            return (false, None);
+        };
+        let trial: Vec<f64> = self.p.iter().zip(&step).map(|(a, b)| a + b).collect();
+        let next = Point::at(slot, &trial);
+        if next.ratio > self.point.ratio {
+            let gain = next.ratio - self.point.ratio;
+            (self.p, self.point) = (trial, next);
+            self.mu = (self.mu / RELAX).max(1e-12);
+            (true, Some(gain))
+        } else {
+            self.mu *= 4.0;
+            (true, None)
+        }
+    }
+}
+
+/// Climbs from the iterate `v` (amplitudes `s_j`, ratio `ratio`) for at most
+/// `settings.max_iterations` iterations, each one O(J² M) pass; replaces `v`, `s_j` and
+/// `ratio` with the best point met, so the ratio never drops. After [`WARM_UP`] MM steps, a
+/// Gauss–Newton track on the family starts from the best iterate's parameters and leads:
+/// each refused step (the damping then grows) is followed by an adaptive MM step from the
+/// best iterate ([`Curvature`]), which carries the search where the family's map is far
+/// from linear (small arrays). Stops once a taken step of either kind gains less than
+/// `settings.tolerance` of the ratio, or once an MM step at full curvature gains nothing.
+/// Returns the iterations used; pushes the kept ratio after each onto `trace`.
 pub(super) fn search(
     slot: &Slot,
+    spectrum: &Spectrum,
     v: &mut [Complex64],
     s_j: &mut [Complex64],
     ratio: &mut f64,
     settings: &PhaseSettings,
-    mut trace: Option<&mut Vec<f64>>,
+    trace: Option<&mut Vec<f64>>,
 ) -> u32 {
     let s_k = slot.amplitudes(v, &mut s_j.to_vec());
     if ratio.is_nan() || *ratio <= 0.0 || s_k.norm_sqr() == 0.0 || settings.max_iterations == 0 {
         return 0;
     }
-    let mut p = parameters(*ratio, s_k, s_j);
-    let mut current = Point::at(slot, &p);
-    let mut evaluations = 1;
-    let mut keep = |point: &Point, v: &mut [Complex64], s_j: &mut [Complex64], ratio: &mut f64| {
-        if point.ratio > *ratio {
-            *ratio = point.ratio;
-            v.copy_from_slice(&point.v);
-            s_j.copy_from_slice(&point.amps[1..]);
-        }
-        if let Some(t) = trace.as_deref_mut() {
-            t.push(*ratio);
-        }
+    let mut best = Best {
+        v,
+        s_j,
+        ratio,
+        trace,
     };
-    keep(&current, v, s_j, ratio);
-    let mut mu = FIRST_DAMPING;
-    while evaluations < settings.max_iterations && mu <= MOST_DAMPING {
-        let Some(step) = current.step(mu) else {
-            mu *= 4.0;
-            continue;
-        };
-        let trial: Vec<f64> = p.iter().zip(&step).map(|(a, b)| a + b).collect();
-        let next = Point::at(slot, &trial);
-        evaluations += 1;
-        if next.ratio > current.ratio {
-            let gain = next.ratio - current.ratio;
-            (p, current) = (trial, next);
-            mu = (mu / RELAX).max(1e-12);
-            keep(&current, v, s_j, ratio);
-            if gain <= settings.tolerance * current.ratio {
-                break;
+    let mut track: Option<Track> = None;
+    let mut iterations = 0;
+    let mut curvature = Curvature::new(PhaseMethod::Adaptive);
+    let mut next = best.v.to_vec();
+    let mut next_j = best.s_j.to_vec();
+    while iterations < settings.max_iterations {
+        if iterations >= WARM_UP {
+            let Some(track) = track.as_mut() else {
+                let t = Track::from(slot, best.v, *best.ratio);
+                iterations += 1;
+                best.offer(&t.point.v, &t.point.amps[1..], t.point.ratio);
+                track = Some(t);
+                continue;
+            };
+            if track.mu <= MOST_DAMPING {
+                let (evaluated, gain) = track.advance(slot);
+                if !evaluated {
+                    continue;
+                }
+                iterations += 1;
+                let point = &track.point;
+                best.offer(&point.v, &point.amps[1..], point.ratio);
+                match gain {
+                    Some(g) if g <= settings.tolerance * point.ratio => break,
+                    Some(_) => continue,
+                    None => {}
+                }
+                if iterations >= settings.max_iterations {
+                    break;
+                }
             }
-        } else {
-            mu *= 4.0;
-            keep(&current, v, s_j, ratio);
+        }
+        // An adaptive MM step from the best iterate.
+        let s_k = slot.amplitudes(best.v, &mut next_j);
+        let eta = 1.0 / *best.ratio;
+        let lambda = curvature.scale * spectrum.lambda_max(eta);
+        slot.mm_update(best.v, s_k, best.s_j, eta, lambda, &mut next);
+        let new_ratio = ratio_of(slot.amplitudes(&next, &mut next_j), &next_j);
+        iterations += 1;
+        let was_mm = curvature.scale >= 1.0;
+        let before = *best.ratio;
+        best.offer(&next, &next_j, new_ratio);
+        if !curvature.judge(new_ratio >= before) {
+            if was_mm {
+                break; // MM itself gains nothing: a fixed point
+            }
+        } else if new_ratio - before <= settings.tolerance * before {
+            break;
         }
     }
-    evaluations
+    iterations
 }

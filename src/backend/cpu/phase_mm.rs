@@ -220,6 +220,29 @@ impl Slot {
                 .sum::<Complex64>()
     }
 
+    /// The closed-form MM update from `v` (amplitudes `s_k`, `s_j`) at Dinkelbach weight
+    /// `eta` and curvature `lambda`: next_i = e^{j arg ω_i},
+    /// ω = λ v + η x̄_k s_k − Σ_j x̄_j s_j (an element with ω_i = 0 keeps its phase).
+    pub(super) fn mm_update(
+        &self,
+        v: &[Complex64],
+        s_k: Complex64,
+        s_j: &[Complex64],
+        eta: f64,
+        lambda: f64,
+        next: &mut [Complex64],
+    ) {
+        let b_k = eta * s_k;
+        for (i, out) in next.iter_mut().enumerate() {
+            let mut omega = lambda * v[i] + self.x_k[i].conj() * b_k;
+            for (x, s) in self.x_j.iter().zip(s_j) {
+                omega -= x[i].conj() * s;
+            }
+            let r = omega.norm_sqr().sqrt();
+            *out = if r > 0.0 { omega / r } else { v[i] };
+        }
+    }
+
     /// The start iterate: co-phasing every cascade with the direct link, optimal without a
     /// jammer: v_i = e^{j(arg c_k − arg x_k,i)} = (c_k/|c_k|)·(x̄_k,i/|x_k,i|), no trigonometry.
     fn co_phased(&self) -> Vec<Complex64> {
@@ -270,16 +293,17 @@ pub fn solve_slot_traced(
     };
     let mut s_k = slot.amplitudes(&v, &mut s_j);
     let mut ratio = ratio_of(s_k, &s_j);
+    let spectrum = Spectrum::of(&slot.x_k, &slot.x_j);
     if settings.method == PhaseMethod::Family {
-        let iterations =
-            super::phase_family::search(&slot, &mut v, &mut s_j, &mut ratio, settings, trace);
+        let iterations = super::phase_family::search(
+            &slot, &spectrum, &mut v, &mut s_j, &mut ratio, settings, trace,
+        );
         return PhaseOutcome {
             phases: v.iter().map(|z| z.arg()).collect(),
             ratio,
             iterations,
         };
     }
-    let spectrum = Spectrum::of(&slot.x_k, &slot.x_j);
     let mut iterations = 0;
     let mut next = v.clone();
     let mut next_j = s_j.clone();
@@ -287,15 +311,7 @@ pub fn solve_slot_traced(
     while iterations < settings.max_iterations && ratio > 0.0 {
         let eta = 1.0 / ratio;
         let lambda = curvature.scale * spectrum.lambda_max(eta);
-        let b_k = eta * s_k;
-        for i in 0..m {
-            let mut omega = lambda * v[i] + slot.x_k[i].conj() * b_k;
-            for (x, s) in slot.x_j.iter().zip(&s_j) {
-                omega -= x[i].conj() * s;
-            }
-            let r = omega.norm_sqr().sqrt();
-            next[i] = if r > 0.0 { omega / r } else { v[i] };
-        }
+        slot.mm_update(&v, s_k, &s_j, eta, lambda, &mut next);
         let nk = slot.amplitudes(&next, &mut next_j);
         let new_ratio = ratio_of(nk, &next_j);
         iterations += 1;
