@@ -813,7 +813,6 @@ fn run_reproduce(args: &ReproduceArgs) -> irs_uav::Result<ExitCode> {
     let options = RunOptions {
         out: args.out.clone(),
         resume: args.resume,
-        solve: SolveOptions::default(),
         progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
         stop_after: None,
     };

@@ -90,6 +90,24 @@ fn overrides_set_fields_and_validate() {
     ));
 }
 
+/// `none` clears an optional key (continuous phases again), and only an optional one.
+#[test]
+fn the_value_none_clears_an_optional_key() {
+    let a = Scenario::preset("paper-a").unwrap();
+    let bits = a.with_overrides(&["irs_phase_bits=2"]).unwrap();
+    assert_eq!(bits.irs_phase_bits, Some(2));
+    let cleared = bits.with_overrides(&["irs_phase_bits=none"]).unwrap();
+    assert_eq!(cleared, a);
+    assert_eq!(a.with_overrides(&["irs_phase_bits=\"none\""]).unwrap(), a);
+    match a.with_overrides(&["slot_s=none"]) {
+        Err(Error::InvalidParameter { name, allowed, .. }) => {
+            assert_eq!(name, "slot_s");
+            assert!(allowed.contains("irs_phase_bits"), "{allowed}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
 /// A change that makes a valid scenario invalid.
 type Mutation = fn(&mut Scenario);
 

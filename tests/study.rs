@@ -340,6 +340,27 @@ fn bad_study_files_are_refused_with_the_key_named() {
         ),
         (ok.replace("paper-a", "paper-z"), "a preset"),
         (
+            ok.replace("[grid]\n", "[grid]\nscenario = [\"paper-b\"]\n"),
+            "one of the two",
+        ),
+        (
+            ok.replace("scenario = \"paper-a\"\n", "").replace(
+                "[grid]\n",
+                "[grid]\nscenario = [\"paper-a\", \"paper-a\"]\n",
+            ),
+            "each scenario once",
+        ),
+        (
+            ok.replace("scenario = \"paper-a\"\n", "")
+                .replace("[grid]\n", "[grid]\nscenario = [\"paper-a\", 2]\n"),
+            "a preset",
+        ),
+        (ok.replace("scenario = \"paper-a\"\n", ""), "missing"),
+        (
+            ok.replace("jammer_power_dbm = [20, 30]", "slot_s = [\"none\"]"),
+            "`none` clears only irs_phase_bits",
+        ),
+        (
             ok.replace("max_iterations = 3", "max_iter = 3"),
             "unknown field `max_iter`",
         ),
@@ -524,45 +545,87 @@ fn the_cli_refuses_a_bad_study_and_a_bad_shard_with_exit_2() {
     }
 }
 
-#[test]
-fn a_study_gives_the_same_numbers_as_reproduce_for_the_same_points() {
-    use irs_uav::reproduce::{self, Figure, RunOptions};
-    let dir = temp_dir("fig3");
-    // The shipped Fig. 3 study, reduced like the figure's points below (N = 10, 3 iterations).
-    let text = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/studies/fig3_jammer_power.toml"),
-    )
-    .unwrap()
-    .replace(
-        "designs = [\"irs\", \"no-irs\"]",
-        "designs = [\"irs\", \"no-irs\"]\n[set]\nslot_s = 2\n[solve]\nmax_iterations = 3",
-    );
-    let study = Study::load(&write_study(&dir, "fig3.toml", &text)).unwrap();
-    let (rows, _) = study::run(&study, &CpuKernels, &options(&dir.join("s"), false, None)).unwrap();
+/// The study file at `path` (relative to the crate), resolved as `sweep` resolves it, with
+/// N = 10 slots and 3 iterations to keep the tests quick.
+fn reduced_study(path: &str) -> Study {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
+    let mut file = study::file::read(&path).unwrap();
+    file.set.insert("slot_s".into(), 2.into());
+    file.solve.max_iterations = 3;
+    Study::resolve(file, path.parent().unwrap(), "reduced").unwrap()
+}
 
-    let points: Vec<_> = reproduce::points(Figure::Fig3)
-        .into_iter()
-        .filter(|p| p.setup == 'a' && p.channel == irs_uav::scenario::IrsChannel::FarField)
-        .map(|mut p| {
-            p.scenario = p
-                .scenario
-                .and_then(|s| s.with_overrides(&["slot_s=2"]).map_err(|e| e.to_string()));
-            p
-        })
-        .collect();
+/// `reproduce`'s points of `figure` on its shipped study, reduced as [`reduced_study`].
+fn reproduce_reduced(
+    figure: irs_uav::reproduce::Figure,
+    out: &Path,
+) -> Vec<irs_uav::reproduce::PointResult> {
+    use irs_uav::reproduce::{self, RunOptions};
+    let study = reduced_study(&format!("studies/{}.toml", figure.name()));
     let run = RunOptions {
-        out: dir.join("r"),
+        out: out.to_path_buf(),
         resume: false,
-        solve: irs_uav::SolveOptions {
-            max_iterations: 3,
-            ..Default::default()
-        },
         progress: false,
         stop_after: None,
     };
-    let (figure, _) = reproduce::run_sweep("fig3", &points, &CpuKernels, &run).unwrap();
+    let (points, complete) = reproduce::run_figure(figure, &study, &CpuKernels, &run).unwrap();
+    assert!(complete);
+    points
+}
+
+/// `sweep studies/fig4.toml` (the file `reproduce` ships for Fig. 4) gives `reproduce`'s
+/// points to the last bit: every row is the point of its setup, design and M (M = 0 for
+/// the design without IRS, the same solve at every M).
+#[test]
+fn the_sweep_of_a_shipped_study_is_reproduce_s_figure() {
+    use irs_uav::reproduce::Figure;
+    use irs_uav::study::file::DesignKind;
+    let dir = temp_dir("fig4");
+    let study = reduced_study("studies/fig4.toml");
+    let (rows, _) = study::run(&study, &CpuKernels, &options(&dir.join("s"), false, None)).unwrap();
+    assert_eq!(rows.failed(), 0);
+    let figure = reproduce_reduced(Figure::Fig4, &dir.join("r"));
+    assert_eq!((rows.rows.len(), figure.len()), (42, 30));
+    for row in &rows.rows {
+        let setup = &study.base_name(row.point)["paper-".len()..];
+        let mx = study.value(row.point, "irs_elements_x").unwrap();
+        let m = match row.design {
+            DesignKind::NoIrs => 0,
+            _ => mx.as_integer().unwrap() * 10,
+        };
+        let key = format!("{setup}-{}-{m}", row.design.name());
+        let p = figure.iter().find(|p| p.key == key).expect(&key);
+        assert_eq!(
+            row.energy_efficiency_bits_per_j,
+            Some(p.energy_efficiency_bits_per_j)
+        );
+        assert_eq!(
+            row.exact_ee_bits_per_j,
+            Some(p.exact_ee_bits_per_j),
+            "{key}"
+        );
+        assert_eq!(row.trajectory, p.trajectory, "{key}");
+        assert_eq!(row.history_ee, p.history_ee, "{key}");
+    }
+    let (head, csv_rows) = csv(&dir.join("s/sweep.csv"));
+    assert_eq!(head[1..4], ["irs_elements_x", "scenario", "design"]);
+    assert_eq!(head[head.len() - 2..], ["exact_ee_bits_per_j", "error"]);
+    assert_eq!(csv_rows[5][1..4], ["3", "paper-b", "no-irs"]);
+}
+
+#[test]
+fn a_study_gives_the_same_numbers_as_reproduce_for_the_same_points() {
+    use irs_uav::reproduce::Figure;
+    let dir = temp_dir("fig3");
+    // The example Fig. 3 study (setup (a)) against reproduce's own Fig. 3 study.
+    let study = reduced_study("examples/studies/fig3_jammer_power.toml");
+    let (rows, _) = study::run(&study, &CpuKernels, &options(&dir.join("s"), false, None)).unwrap();
+    let figure: Vec<_> = reproduce_reduced(Figure::Fig3, &dir.join("r"))
+        .into_iter()
+        .filter(|p| p.setup == 'a' && p.channel == irs_uav::scenario::IrsChannel::FarField)
+        .collect();
     assert_eq!(figure.len(), 18);
-    for r in figure.into_iter().flatten() {
+    for r in figure {
         let design = if r.irs { "irs" } else { "no-irs" };
         let row = rows
             .rows

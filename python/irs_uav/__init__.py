@@ -174,7 +174,8 @@ def sweep(
 
     Returns a dict: ``columns`` (one NumPy array per column of ``sweep.csv``: ``point``,
     every swept key, ``design``, ``drop`` (-1 without drops), ``status``, the metrics with
-    NaN where a solve failed, ``iterations`` and ``error``), ``keys``, ``designs``,
+    NaN where a solve failed, ``iterations``, ``exact_ee_bits_per_j`` (the design's EE in
+    the exact IRS model) and ``error``), ``keys``, ``designs``,
     ``drops`` (drops × K × 3 positions), ``study_hash``, ``failed`` and ``results`` (the
     raw ``results.json``).
     """
@@ -216,6 +217,10 @@ def _tidy(results: Dict[str, Any]) -> Dict[str, Any]:
         )
     columns["iterations"] = np.array(
         [-1 if r["iterations"] is None else r["iterations"] for r in rows], dtype=np.int64
+    )
+    exact = [r.get("exact_ee_bits_per_j") for r in rows]
+    columns["exact_ee_bits_per_j"] = np.array(
+        [np.nan if v is None else v for v in exact], dtype=np.float64
     )
     columns["error"] = np.array([r["error"] or "" for r in rows], dtype=object)
     return {

@@ -1,11 +1,14 @@
 //! `irs-uav reproduce`: every numerical result of the paper recomputed on the scenario of
 //! the model document (`docs/model.md`), as sweeps of full solves.
 //!
-//! Each sweep point is one solve. Points run in parallel (rayon) on the machinery `sweep`'s
-//! studies share ([`crate::study::runner`]), and each result is appended to
-//! `OUT/.cache/<sweep>.jsonl` as soon as it is known, so an interrupted run resumes where
-//! it stopped (`--resume`). The CSV, PNG and SVG files of a figure are written whole, by
-//! rename, only once its sweep has finished: a failed rerun never truncates them.
+//! Each figure is a study file the tool ships (`studies/<figure>.toml`, built into the
+//! binary: [`study_text`]), resolved and run by the study machinery ([`crate::study`]):
+//! `irs-uav sweep studies/fig4.toml` solves the same points. Solves run in parallel
+//! (rayon) and each result is appended to `OUT/.cache/<figure>-<study hash>.jsonl` as soon
+//! as it is known, so an interrupted run resumes where it stopped (`--resume`). The study's
+//! rows become the figure's points ([`PointResult`]: setup, curve, x); the CSV, PNG and SVG
+//! files of a figure are written whole, by rename, only once its sweep has finished: a
+//! failed rerun never truncates them.
 
 pub mod plots;
 pub mod report;
@@ -17,11 +20,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::backend::Kernels;
 use crate::error::{Error, Result};
-use crate::model::Links;
 use crate::output::write_atomic;
-use crate::scenario::{IrsChannel, Scenario};
-use crate::solve::{SolveOptions, Status, solve};
-use crate::study::runner::{self, CacheRun, Cached};
+use crate::scenario::IrsChannel;
+use crate::study::file::{DesignKind, StudyFile};
+use crate::study::runner::{self, CacheRun};
+use crate::study::{Row, Study, Unit};
 
 /// The paper's figures (the convergence plot rides on the Fig. 2 solves).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -79,38 +82,6 @@ impl Figure {
     }
 }
 
-/// One solve of a sweep: which curve (setup, IRS or not, channel model) and where on the x
-/// axis. A
-/// scenario that failed to build is kept as its error message, and reported as a failed
-/// point.
-#[derive(Clone, Debug)]
-pub struct Point {
-    /// The jammer setup: `'a'` (remote, `paper-a`) or `'b'` (local, `paper-b`).
-    pub setup: char,
-    /// Whether the scenario has its IRS (false: the "w/o IRS" benchmark).
-    pub irs: bool,
-    /// The IRS channel model the point is solved in.
-    pub channel: IrsChannel,
-    /// The x-axis value: p_j in dBm (Fig. 3), M (Fig. 4 and the near-field sweep; 0 without
-    /// IRS), p̄ in dBm (Fig. 5), 0 for Fig. 2.
-    pub x: f64,
-    /// The point's scenario, or the message of the error that prevented building it.
-    pub scenario: std::result::Result<Scenario, String>,
-}
-
-impl Point {
-    /// The point's identity in the cache, `<setup>-<curve>-<x>` (e.g. `a-irs-22.5`,
-    /// `b-irs-near-field-600`).
-    pub fn key(&self) -> String {
-        format!(
-            "{}-{}-{}",
-            self.setup,
-            curve_key(self.irs, self.channel),
-            self.x
-        )
-    }
-}
-
 /// The curve's name in keys and CSV files: `irs` or `no-irs`.
 pub fn curve_name(irs: bool) -> &'static str {
     if irs { "irs" } else { "no-irs" }
@@ -128,7 +99,8 @@ pub fn curve_key(irs: bool, channel: IrsChannel) -> &'static str {
 /// What one point produced (or why it failed).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PointResult {
-    /// The point's [`Point::key`].
+    /// The point's identity, `<setup>-<curve>-<x>` (e.g. `a-irs-22.5`,
+    /// `b-irs-near-field-600`).
     pub key: String,
     /// The jammer setup, `'a'` or `'b'`.
     pub setup: char,
@@ -136,7 +108,9 @@ pub struct PointResult {
     pub irs: bool,
     /// The IRS channel model the point was solved in.
     pub channel: IrsChannel,
-    /// The x-axis value (see [`Point::x`]).
+    /// The x-axis value: p_j in dBm (Fig. 3), M (Fig. 4 and the near-field sweep; 0
+    /// without IRS), p̄ in dBm (Fig. 5), b (the phase bits; 0 for continuous phases), 0 for
+    /// Fig. 2.
     pub x: f64,
     /// Why the point failed (scenario, solver error or a "failed" status), `None` if it did not.
     pub error: Option<String>,
@@ -170,113 +144,166 @@ impl PointResult {
     }
 }
 
-fn preset(setup: char) -> Scenario {
-    Scenario::preset(if setup == 'a' { "paper-a" } else { "paper-b" })
-        .expect("the paper presets exist")
-}
-
-fn variant(setup: char, irs: bool, overrides: &[String]) -> std::result::Result<Scenario, String> {
-    let s = preset(setup)
-        .with_overrides(overrides)
-        .map_err(|e| e.to_string())?;
-    Ok(if irs { s } else { s.without_irs() })
-}
-
-/// The point of `setup` with an IRS, solved in `channel`.
-fn irs_point(setup: char, channel: IrsChannel, x: f64, overrides: &[String]) -> Point {
-    let mut overrides = overrides.to_vec();
-    overrides.push(format!("irs_channel=\"{}\"", channel.name()));
-    Point {
-        setup,
-        irs: true,
-        channel,
-        x,
-        scenario: variant(setup, true, &overrides),
+/// The text of `figure`'s study file, `studies/<name>.toml`, built into the binary so that
+/// `reproduce` runs from any directory; `irs-uav sweep studies/<name>.toml` runs the same
+/// solves.
+pub fn study_text(figure: Figure) -> &'static str {
+    match figure {
+        Figure::Fig2 => include_str!("../../studies/fig2.toml"),
+        Figure::Fig3 => include_str!("../../studies/fig3.toml"),
+        Figure::Fig4 => include_str!("../../studies/fig4.toml"),
+        Figure::Fig5 => include_str!("../../studies/fig5.toml"),
+        Figure::NearField => include_str!("../../studies/nearfield.toml"),
+        Figure::PhaseBits => include_str!("../../studies/phasebits.toml"),
     }
 }
 
-/// The sweep points of a figure (the ranges of `docs/model.md`, "The paper's scenario").
-/// Figs. 3–5 solve every IRS point in both channel models; the near-field sweep has no
-/// w/o-IRS curve (it does not depend on M, and Fig. 4 has it).
-pub fn points(figure: Figure) -> Vec<Point> {
-    let mut out = Vec::new();
-    let four = |x: f64, overrides: Vec<String>, out: &mut Vec<Point>| {
-        for setup in ['a', 'b'] {
-            out.push(irs_point(setup, IrsChannel::FarField, x, &overrides));
-            out.push(Point {
-                setup,
-                irs: false,
-                channel: IrsChannel::FarField,
-                x,
-                scenario: variant(setup, false, &overrides),
-            });
-            out.push(irs_point(setup, IrsChannel::NearField, x, &overrides));
-        }
+/// `figure`'s study file, parsed (tests reduce it before resolving it).
+pub fn study_file(figure: Figure) -> Result<StudyFile> {
+    crate::study::file::parse(
+        study_text(figure),
+        &format!("studies/{}.toml", figure.name()),
+    )
+}
+
+/// `figure`'s study, resolved (its scenarios are presets: no file is read).
+pub fn study(figure: Figure) -> Result<Study> {
+    Study::resolve(study_file(figure)?, Path::new("."), figure.name())
+}
+
+/// The setup a base scenario stands for: `'a'` for `paper-a`, `'b'` for `paper-b`.
+fn setup_of(base: &str) -> Option<char> {
+    match base {
+        "paper-a" => Some('a'),
+        "paper-b" => Some('b'),
+        _ => None,
+    }
+}
+
+/// The curve a design draws: with the IRS or not, and its channel model.
+fn curve_of(design: DesignKind) -> Option<(bool, IrsChannel)> {
+    match design {
+        DesignKind::Irs => Some((true, IrsChannel::FarField)),
+        DesignKind::NoIrs => Some((false, IrsChannel::FarField)),
+        DesignKind::IrsNearField => Some((true, IrsChannel::NearField)),
+        DesignKind::Straight | DesignKind::RandomPhases => None,
+    }
+}
+
+/// Checks that `study` is one a figure can draw: setups `paper-a`, `paper-b`, the designs
+/// `irs`, `no-irs`, `irs-near-field`, the figure's x key swept, no drops.
+fn check_study(figure: Figure, study: &Study) -> Result<()> {
+    let bad = |key: &str, value: &str, allowed: &str| Error::InvalidParameter {
+        name: format!("reproduce {}: {key}", figure.name()),
+        value: value.into(),
+        allowed: allowed.into(),
     };
-    match figure {
-        Figure::Fig2 => {
-            four(0.0, Vec::new(), &mut out);
-            out.retain(|p| p.channel == IrsChannel::FarField);
+    if let Some((name, _)) = study.bases.iter().find(|(n, _)| setup_of(n).is_none()) {
+        return Err(bad("scenario", name, "paper-a or paper-b"));
+    }
+    if let Some(d) = study.designs.iter().find(|&&d| curve_of(d).is_none()) {
+        return Err(bad("designs", d.name(), "irs, no-irs or irs-near-field"));
+    }
+    if !study.drops.is_empty() {
+        return Err(bad("drops", &study.drops.len().to_string(), "0"));
+    }
+    match figure.x_key() {
+        Some(key) if key != ELEMENTS && !study.keys.iter().any(|k| k == key) => Err(bad(
+            "grid",
+            &study.keys.join(", "),
+            &format!("a grid over {key}"),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// The x column of the figures against M = M_x M_z: not a scenario key, the solved
+/// scenario's element count.
+const ELEMENTS: &str = "elements";
+
+impl Figure {
+    /// The figure's x axis, as its CSV names it: a swept scenario key, `elements` (M, 0
+    /// without IRS) or `None` (Fig. 2, x = 0).
+    pub fn x_key(self) -> Option<&'static str> {
+        match self {
+            Figure::Fig2 => None,
+            Figure::Fig3 => Some("jammer_power_dbm"),
+            Figure::Fig4 | Figure::NearField => Some(ELEMENTS),
+            Figure::Fig5 => Some("avg_power_dbm"),
+            Figure::PhaseBits => Some("irs_phase_bits"),
         }
-        Figure::Fig3 => {
-            for i in 0..=8 {
-                let pj = 20.0 + 2.5 * i as f64;
-                four(pj, vec![format!("jammer_power_dbm={pj}")], &mut out);
+    }
+
+    /// The x value of `row` of `study`: the swept key's value (0 for `none`, the
+    /// continuous phases), or M of the solved scenario.
+    fn x(self, study: &Study, row: &Row) -> f64 {
+        match self.x_key() {
+            None => 0.0,
+            Some(ELEMENTS) => {
+                let unit = Unit {
+                    index: row.index,
+                    point: row.point,
+                    design: row.design,
+                    drop: row.drop,
+                };
+                study
+                    .scenario(&unit)
+                    .map_or(f64::NAN, |(s, _)| s.elements() as f64)
             }
+            Some(key) => match study.value(row.point, key) {
+                Some(toml::Value::Integer(i)) => *i as f64,
+                Some(toml::Value::Float(v)) => *v,
+                _ => 0.0,
+            },
         }
-        Figure::Fig4 => {
-            for mx in [3u32, 5, 10, 15, 20, 30, 40] {
-                let size = [format!("irs_elements_x={mx}"), "irs_elements_z=10".into()];
-                for setup in ['a', 'b'] {
-                    for channel in [IrsChannel::FarField, IrsChannel::NearField] {
-                        out.push(irs_point(setup, channel, (mx * 10) as f64, &size));
-                    }
-                }
-            }
-            for setup in ['a', 'b'] {
-                out.push(Point {
-                    setup,
-                    irs: false,
-                    channel: IrsChannel::FarField,
-                    x: 0.0,
-                    scenario: variant(setup, false, &[]),
-                });
-            }
-        }
-        Figure::NearField => {
-            for mx in NEAR_FIELD_SWEEP_MX {
-                let size = [format!("irs_elements_x={mx}"), "irs_elements_z=10".into()];
-                for setup in ['a', 'b'] {
-                    for channel in [IrsChannel::FarField, IrsChannel::NearField] {
-                        out.push(irs_point(setup, channel, (mx * 10) as f64, &size));
-                    }
-                }
-            }
-        }
-        Figure::PhaseBits => {
-            for setup in ['a', 'b'] {
-                out.push(irs_point(setup, IrsChannel::FarField, 0.0, &[]));
-                for bits in 1..=8 {
-                    let b = [format!("irs_phase_bits={bits}")];
-                    out.push(irs_point(setup, IrsChannel::FarField, f64::from(bits), &b));
-                }
-            }
-        }
-        Figure::Fig5 => {
-            // 10 to 26 dBm = p_max: a budget above the peak is refused as input, and it would
-            // be the same problem as p̄ = p_max (N p̄ ≥ N p_max cannot bind).
-            for i in 0..=8 {
-                let p = 10.0 + 2.0 * i as f64;
-                four(p, vec![format!("avg_power_dbm={p}")], &mut out);
-            }
+    }
+}
+
+/// `row` of `figure`'s `study` as the figure's point (checked by [`check_study`]).
+fn point_result(figure: Figure, study: &Study, row: &Row) -> PointResult {
+    let setup = setup_of(study.base_name(row.point)).unwrap_or('?');
+    let (irs, channel) = curve_of(row.design).unwrap_or((true, IrsChannel::FarField));
+    let x = figure.x(study, row);
+    let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+    PointResult {
+        key: format!("{setup}-{}-{x}", curve_key(irs, channel)),
+        setup,
+        irs,
+        channel,
+        x,
+        error: row.error.clone(),
+        energy_efficiency_bits_per_j: nan(row.energy_efficiency_bits_per_j),
+        throughput_bits: nan(row.throughput_bits),
+        energy_j: nan(row.energy_j),
+        exact_ee_bits_per_j: nan(row.exact_ee_bits_per_j),
+        flight_length_m: nan(row.flight_length_m),
+        trajectory: row.trajectory.clone(),
+        history_ee: row.history_ee.clone(),
+    }
+}
+
+/// The figure's points of `rows`, in the study's order. A point the grid repeats (Fig. 4's
+/// w/o-IRS design, the same solve at every M) is kept once, after the others: it is the
+/// figure's constant reference, not a point of a curve.
+fn point_results<'a>(
+    figure: Figure,
+    study: &Study,
+    rows: impl IntoIterator<Item = &'a Row>,
+) -> Vec<PointResult> {
+    let all: Vec<PointResult> = rows
+        .into_iter()
+        .map(|row| point_result(figure, study, row))
+        .collect();
+    let repeated = |p: &PointResult| all.iter().filter(|q| q.key == p.key).count() > 1;
+    let (mut out, again): (Vec<PointResult>, Vec<PointResult>) =
+        all.iter().cloned().partition(|p| !repeated(p));
+    for p in again {
+        if !out.iter().any(|q| q.key == p.key) {
+            out.push(p);
         }
     }
     out
 }
-
-/// M_x of the near-field sweep (M_z = 10): M = 150 (the paper's array) to 2 400, where the
-/// array is 24 m wide and the UAV at 100 m is well inside its far-field distance.
-pub const NEAR_FIELD_SWEEP_MX: [u32; 4] = [15, 60, 120, 240];
 
 /// How a sweep runs.
 #[derive(Clone, Debug)]
@@ -285,140 +312,96 @@ pub struct RunOptions {
     pub out: PathBuf,
     /// Reuse the successful points already in `OUT/.cache/` instead of solving them again.
     pub resume: bool,
-    /// Options of every point's solve.
-    pub solve: SolveOptions,
     /// Show a progress bar on the terminal.
     pub progress: bool,
-    /// Stop after this many new points (a stand-in for an interruption, for tests).
+    /// Stop after this many new solves (a stand-in for an interruption, for tests).
     pub stop_after: Option<usize>,
 }
 
-fn solve_point(point: &Point, kernels: &dyn Kernels, options: &SolveOptions) -> PointResult {
-    let mut result = PointResult {
-        key: point.key(),
-        setup: point.setup,
-        irs: point.irs,
-        channel: point.channel,
-        x: point.x,
-        error: None,
-        energy_efficiency_bits_per_j: f64::NAN,
-        throughput_bits: f64::NAN,
-        energy_j: f64::NAN,
-        exact_ee_bits_per_j: f64::NAN,
-        flight_length_m: f64::NAN,
-        trajectory: Vec::new(),
-        history_ee: Vec::new(),
-    };
-    let solved = point
-        .scenario
-        .as_ref()
-        .map_err(Clone::clone)
-        .and_then(|s| solve(s, kernels, options).map_err(|e| e.to_string()));
-    match solved {
-        Ok(sol) => {
-            if let Status::Failed(msg) = &sol.status {
-                result.error = Some(format!("solver failed: {msg}"));
-            }
-            result.energy_efficiency_bits_per_j = sol.metrics.energy_efficiency_bits_per_j;
-            result.throughput_bits = sol.metrics.throughput_bits;
-            result.energy_j = sol.metrics.energy_j;
-            match exact_model_ee(&sol.scenario, &sol.design) {
-                Ok(ee) => result.exact_ee_bits_per_j = ee,
-                Err(e) => result.error = Some(format!("exact-model evaluation: {e}")),
-            }
-            result.flight_length_m = sol.design.flight_length_m();
-            result.history_ee = sol
-                .history
-                .iter()
-                .map(|h| h.energy_efficiency_bits_per_j)
-                .collect();
-            result.trajectory = sol.design.trajectory;
-        }
-        Err(msg) => result.error = Some(msg),
-    }
-    result
+/// The cache of `figure`'s `study` in `out`: `.cache/<figure>-<study hash>.jsonl` (a
+/// changed study has another file, so nothing stale is reused).
+pub fn cache_path(out: &Path, figure: Figure, study: &Study) -> PathBuf {
+    out.join(".cache")
+        .join(format!("{}-{}.jsonl", figure.name(), study.hash))
 }
 
-/// EE of `design` in the exact (near-field) version of `scenario`, on the f64 model.
-fn exact_model_ee(scenario: &Scenario, design: &crate::model::Design) -> Result<f64> {
-    let exact = Scenario {
-        irs_channel: IrsChannel::NearField,
-        ..scenario.clone()
-    };
-    let links = Links::new(&exact);
-    Ok(crate::evaluate::exact_metrics(&exact, &links, design)?.energy_efficiency_bits_per_j)
-}
-
-fn cache_path(out: &Path, sweep: &str) -> PathBuf {
-    out.join(".cache").join(format!("{sweep}.jsonl"))
-}
-
-impl Cached for PointResult {
-    fn key(&self) -> &str {
-        &self.key
-    }
-
-    fn error(&self) -> Option<&str> {
-        self.error.as_deref()
+/// With `resume`, says that a cache of the layout before the figures were studies
+/// (`.cache/<figure>.jsonl`) is not read.
+fn note_old_cache(out: &Path, figure: Figure, resume: bool) {
+    let old = out.join(".cache").join(format!("{}.jsonl", figure.name()));
+    if resume && old.exists() {
+        eprintln!(
+            "{}: ignoring {}, a cache of an older irs-uav (its points are solved again)",
+            figure.name(),
+            old.display()
+        );
     }
 }
 
-fn read_cache(path: &Path) -> HashMap<String, PointResult> {
-    runner::read_cache(path)
-}
-
-/// Runs the points of one sweep on the shared cached runner ([`crate::study::runner`]);
-/// returns every point's result in the points' order, and whether the sweep completed
-/// (false after `stop_after`).
-pub fn run_sweep(
-    sweep: &str,
-    points: &[Point],
+/// Runs `figure`'s `study` on the study machinery (every solve cached as it finishes, in
+/// [`cache_path`]); returns the figure's points solved so far, in the study's order, and
+/// whether the sweep completed (false after `stop_after`).
+pub fn run_figure(
+    figure: Figure,
+    study: &Study,
     kernels: &dyn Kernels,
     options: &RunOptions,
-) -> Result<(Vec<Option<PointResult>>, bool)> {
+) -> Result<(Vec<PointResult>, bool)> {
+    check_study(figure, study)?;
+    note_old_cache(&options.out, figure, options.resume);
     let run = CacheRun {
-        label: sweep.to_string(),
-        cache: cache_path(&options.out, sweep),
+        label: figure.name().to_string(),
+        cache: cache_path(&options.out, figure, study),
         resume: options.resume,
         progress: options.progress,
         log_lines: false,
         stop_after: options.stop_after,
     };
-    runner::run_cached(&run, points, Point::key, |p| {
-        solve_point(p, kernels, &options.solve)
-    })
+    let units = study.units();
+    let (rows, complete) = crate::study::solve_units(study, &units, &run, kernels, &options.out)?;
+    Ok((
+        point_results(figure, study, rows.iter().flatten()),
+        complete,
+    ))
+}
+
+/// The figure's points from an earlier run's cache, if it holds every solve of `study`.
+fn cached_figure(figure: Figure, study: &Study, out: &Path) -> Option<Vec<PointResult>> {
+    let cached: HashMap<String, Row> = runner::read_cache(&cache_path(out, figure, study));
+    let rows: Option<Vec<&Row>> = (study.units().iter())
+        .map(|u| cached.get(&u.key()))
+        .collect();
+    rows.map(|rows| point_results(figure, study, rows))
 }
 
 /// Every figure's results, by figure.
 pub type Results = HashMap<Figure, Vec<PointResult>>;
 
-/// Runs the requested figures, writes their CSV/PNG/SVG files, the convergence plot and
-/// `REPORT.md`. Returns the results and the number of failed points.
+/// Runs the requested figures' shipped studies ([`study`]), writes their CSV/PNG/SVG
+/// files, the convergence plot and `REPORT.md`. Returns the results and the number of
+/// failed points.
 pub fn reproduce(
     figures: &[Figure],
     kernels: &dyn Kernels,
     options: &RunOptions,
 ) -> Result<(Results, usize)> {
-    reproduce_points(figures, &points, kernels, options)
+    reproduce_studies(figures, &study, kernels, options)
 }
 
-/// [`reproduce`] with the sweep points of each figure given by `points` (tests use reduced
-/// scenarios).
-pub fn reproduce_points(
+/// [`reproduce`] with each figure's study given by `studies` (tests use reduced ones).
+pub fn reproduce_studies(
     figures: &[Figure],
-    points: &dyn Fn(Figure) -> Vec<Point>,
+    studies: &dyn Fn(Figure) -> Result<Study>,
     kernels: &dyn Kernels,
     options: &RunOptions,
 ) -> Result<(Results, usize)> {
     let mut results = Results::new();
     let mut failed = 0;
     for &figure in figures {
-        let pts = points(figure);
-        let (res, complete) = run_sweep(figure.name(), &pts, kernels, options)?;
+        let (res, complete) = run_figure(figure, &studies(figure)?, kernels, options)?;
         if !complete {
             return Ok((results, failed));
         }
-        let res: Vec<PointResult> = res.into_iter().flatten().collect();
         failed += res.iter().filter(|r| !r.ok()).count();
         write_figure(figure, &res, &options.out)?;
         results.insert(figure, res);
@@ -428,10 +411,7 @@ pub fn reproduce_points(
         if results.contains_key(&figure) {
             continue;
         }
-        let cached = read_cache(&cache_path(&options.out, figure.name()));
-        let pts = points(figure);
-        if pts.iter().all(|p| cached.contains_key(&p.key())) {
-            let res = pts.iter().map(|p| cached[&p.key()].clone()).collect();
+        if let Some(res) = cached_figure(figure, &studies(figure)?, &options.out) {
             results.insert(figure, res);
         }
     }

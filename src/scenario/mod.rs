@@ -279,7 +279,9 @@ impl Scenario {
         Ok(scenario)
     }
 
-    /// [`Scenario::with_overrides`] without the validation of the result.
+    /// [`Scenario::with_overrides`] without the validation of the result. The value `none`
+    /// clears an optional key ([`CLEARABLE_KEYS`]: `irs_phase_bits=none` is continuous
+    /// phases again).
     pub fn apply_overrides<S: AsRef<str>>(&self, overrides: &[S]) -> Result<Scenario> {
         let mut table = toml::Table::try_from(self).map_err(|e| Error::Parse(e.to_string()))?;
         for item in overrides {
@@ -291,7 +293,21 @@ impl Scenario {
                     if !slot.contains_key(part) && !OPTIONAL_KEYS.contains(&key) {
                         return Err(Error::Parse(format!("unknown scenario key `{key}`")));
                     }
-                    slot.insert(part.to_string(), value.clone());
+                    if value.as_str() == Some(NONE) {
+                        if !CLEARABLE_KEYS.contains(&key) {
+                            return Err(Error::invalid(
+                                key,
+                                NONE,
+                                format!(
+                                    "a value (`{NONE}` clears only {})",
+                                    CLEARABLE_KEYS.join(", ")
+                                ),
+                            ));
+                        }
+                        slot.remove(part);
+                    } else {
+                        slot.insert(part.to_string(), value.clone());
+                    }
                 } else {
                     slot = slot
                         .get_mut(part)
@@ -422,6 +438,19 @@ const OPTIONAL_KEYS: &[&str] = &[
     "jammer_position",
     "jammer_power_dbm",
     "jammers",
+];
+
+/// The override value that clears an optional key (`--set irs_phase_bits=none`, or
+/// `"none"` in a study's grid).
+pub const NONE: &str = "none";
+
+/// The optional keys `none` clears: their absence means something (continuous phases, no
+/// demand, the jammers listed in `jammers`).
+pub const CLEARABLE_KEYS: &[&str] = &[
+    "irs_phase_bits",
+    "min_throughput_bits",
+    "jammer_position",
+    "jammer_power_dbm",
 ];
 
 /// Splits `key=value` and parses the value as one TOML value; anything after it (another

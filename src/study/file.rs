@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::drops::Region;
 use crate::error::{Error, Result};
-use crate::scenario::{PRESETS, Scenario};
+use crate::scenario::{IrsChannel, PRESETS, Scenario};
 use crate::solve::Baseline;
 
 /// The study file as written (TOML). Unknown keys are refused.
@@ -19,14 +19,20 @@ pub struct StudyFile {
     #[serde(default)]
     pub name: Option<String>,
     /// The base scenario: a preset (`paper-a`, `paper-b`) or a scenario TOML file, relative
-    /// to the study file.
-    pub scenario: String,
+    /// to the study file. Leave it out to give several in the grid instead
+    /// (`[grid] scenario = ["paper-a", "paper-b"]`); one of the two is required.
+    #[serde(default)]
+    pub scenario: Option<String>,
     /// Overrides of the base scenario, as `--set` takes them (`jammer_power_dbm = 25`,
-    /// `"propulsion.air_density" = 1.2` or a `[set.propulsion]` table).
+    /// `"propulsion.air_density" = 1.2` or a `[set.propulsion]` table); with several base
+    /// scenarios, of each.
     #[serde(default)]
     pub set: toml::Table,
     /// The grid: each key a scenario key, each value the list of its values; the points are
-    /// every combination.
+    /// every combination, the first key (in the file's order) varying slowest. The key
+    /// `scenario` lists base scenarios (presets or files, as the top-level `scenario`), an
+    /// axis like any other; the value `"none"` clears an optional key (`irs_phase_bits =
+    /// ["none", 1, 2]`: continuous phases, then 1 and 2 bits).
     #[serde(default)]
     pub grid: toml::Table,
     /// The designs solved at every point (default: with and without the IRS).
@@ -89,17 +95,30 @@ pub enum DesignKind {
     Straight,
     /// Fixed random IRS phases (seeded by the study's seed), the rest optimized.
     RandomPhases,
+    /// The full method with the IRS, solved in the exact (near-field) channel model
+    /// (`irs_channel = "near-field"`).
+    IrsNearField,
 }
 
 impl DesignKind {
+    /// Every design, in the order of [`DesignKind::name`]'s list.
+    pub const ALL: [DesignKind; 5] = [
+        DesignKind::Irs,
+        DesignKind::NoIrs,
+        DesignKind::Straight,
+        DesignKind::RandomPhases,
+        DesignKind::IrsNearField,
+    ];
+
     /// The name in the study file and the CSV (`irs`, `no-irs`, `straight`,
-    /// `random-phases`).
+    /// `random-phases`, `irs-near-field`).
     pub fn name(self) -> &'static str {
         match self {
             DesignKind::Irs => "irs",
             DesignKind::NoIrs => "no-irs",
             DesignKind::Straight => "straight",
             DesignKind::RandomPhases => "random-phases",
+            DesignKind::IrsNearField => "irs-near-field",
         }
     }
 
@@ -110,6 +129,13 @@ impl DesignKind {
             DesignKind::NoIrs => (scenario.without_irs(), Baseline::None),
             DesignKind::Straight => (scenario.clone(), Baseline::StraightLine),
             DesignKind::RandomPhases => (scenario.clone(), Baseline::RandomPhases { seed }),
+            DesignKind::IrsNearField => (
+                Scenario {
+                    irs_channel: IrsChannel::NearField,
+                    ..scenario.clone()
+                },
+                Baseline::None,
+            ),
         }
     }
 }
@@ -150,7 +176,12 @@ pub fn read(path: &Path) -> Result<StudyFile> {
         value: path.display().to_string(),
         allowed: format!("a readable study TOML file ({e})"),
     })?;
-    toml::from_str(&text).map_err(|e| Error::Study(format!("{}: {e}", path.display())))
+    parse(&text, &path.display().to_string())
+}
+
+/// Parses the text of a study file (not yet resolved); `origin` names it in errors.
+pub fn parse(text: &str, origin: &str) -> Result<StudyFile> {
+    toml::from_str(text).map_err(|e| Error::Study(format!("{origin}: {e}")))
 }
 
 /// The base scenario `spec` names: a preset, or a TOML file relative to `dir`.

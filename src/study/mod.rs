@@ -1,7 +1,8 @@
-//! `irs-uav sweep`: studies beyond the paper's figures. A study file ([`file::StudyFile`])
-//! names a base scenario with overrides, a grid over any scenario keys, the designs to
-//! compare and Monte Carlo drops of the devices ([`drops`]); every point × design × drop is
-//! one solve. The solves run on the machinery `reproduce` uses ([`runner`]): in parallel,
+//! `irs-uav sweep`: studies from a file, the paper's figures among them (`reproduce` runs
+//! the study files it ships, [`crate::reproduce::study_file`]). A study file
+//! ([`file::StudyFile`]) names one base scenario or several, with overrides, a grid over
+//! any scenario keys, the designs to compare and Monte Carlo drops of the devices
+//! ([`drops`]); every point × design × drop is one solve. The solves run on the machinery `reproduce` uses ([`runner`]): in parallel,
 //! cached as they finish (`--resume`), with a progress bar, and the outputs written whole
 //! once every solve is done ([`output`]). `--shard i/n` runs a deterministic share of the
 //! solves and `irs-uav merge` puts the shares back together ([`shard`]).
@@ -20,7 +21,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::backend::Kernels;
 use crate::error::Result;
-use crate::scenario::Scenario;
+use crate::model::{Design, Links};
+use crate::scenario::{IrsChannel, PRESETS, Scenario};
 use crate::solve::{Baseline, SolveOptions, Status, solve};
 pub use drops::Region;
 use file::{DesignKind, SolveSettings, StudyFile, flatten, invalid, override_text};
@@ -29,13 +31,22 @@ pub use shard::{Shard, merge};
 /// Most solves one study may ask for.
 pub const MAX_UNITS: usize = 10_000_000;
 
+/// The grid key that lists base scenarios (`[grid] scenario = ["paper-a", "paper-b"]`)
+/// rather than overriding a scenario key.
+pub const SCENARIO_KEY: &str = "scenario";
+
+/// Version of what decides a study's results ([`Study::hash`]): 2 since the rows carry
+/// the exact-model EE, the trajectory and the EE history (older caches are not reused).
+const IDENTITY_FORMAT: u32 = 2;
+
 /// A study resolved and checked: everything a run needs, nothing left to read.
 #[derive(Clone, Debug)]
 pub struct Study {
     /// The label of the plots' titles.
     pub name: String,
-    /// The base scenario with the study's `set` overrides (each point validates its own).
-    pub base: Scenario,
+    /// The base scenarios by name (the top-level `scenario`, or each of `[grid] scenario`'s
+    /// values), each with the study's `set` overrides (each point validates its own).
+    pub bases: Vec<(String, Scenario)>,
     /// The swept keys, in the order of the grid's columns.
     pub keys: Vec<String>,
     /// Each grid point's values, one per key (one point with no values without a grid).
@@ -104,6 +115,17 @@ pub struct Row {
     pub flight_length_m: Option<f64>,
     /// Alternating iterations.
     pub iterations: Option<usize>,
+    /// EE of the same design in the exact (near-field) IRS model, bit/J: what a far-field
+    /// design is really worth (the EE itself for near-field designs and without an IRS).
+    #[serde(default)]
+    pub exact_ee_bits_per_j: Option<f64>,
+    /// The N+1 waypoints of the design, m (empty without one; not in `sweep.csv`).
+    #[serde(default)]
+    pub trajectory: Vec<[f64; 3]>,
+    /// EE after each iteration, bit/J, starting with the initial design (not in
+    /// `sweep.csv`).
+    #[serde(default)]
+    pub history_ee: Vec<f64>,
 }
 
 impl runner::Cached for Row {
@@ -144,7 +166,51 @@ fn combinations(values: &[Vec<toml::Value>]) -> Vec<Vec<toml::Value>> {
     out
 }
 
-/// The grid's keys and their value lists, each key checked against the base scenario.
+/// The base scenarios: the top-level `scenario`, or each of `[grid] scenario`'s values,
+/// with the `set` overrides.
+fn base_scenarios(
+    file: &StudyFile,
+    dir: &Path,
+    sets: &[String],
+) -> Result<Vec<(String, Scenario)>> {
+    let allowed = format!(
+        "a preset ({}) or a scenario TOML file; several as a list in [grid] scenario",
+        PRESETS.join(", ")
+    );
+    let names: Vec<String> = match (&file.scenario, file.grid.get(SCENARIO_KEY)) {
+        (Some(name), None) => vec![name.clone()],
+        (None, Some(toml::Value::Array(list))) if !list.is_empty() => (list.iter())
+            .map(|v| {
+                v.as_str()
+                    .map(String::from)
+                    .ok_or_else(|| invalid("grid.scenario", v, &allowed))
+            })
+            .collect::<Result<_>>()?,
+        (None, Some(other)) => return Err(invalid("grid.scenario", other, &allowed)),
+        (Some(_), Some(_)) => {
+            return Err(invalid(
+                "scenario",
+                "given at the top level and in [grid]",
+                "one of the two",
+            ));
+        }
+        (None, None) => return Err(invalid("scenario", "missing", &allowed)),
+    };
+    let mut bases: Vec<(String, Scenario)> = Vec::new();
+    for name in names {
+        if bases.iter().any(|(n, _)| *n == name) {
+            return Err(invalid("grid.scenario", name, "each scenario once"));
+        }
+        let base = file::base_scenario(&name, dir)?
+            .apply_overrides(sets)
+            .map_err(|e| invalid(format!("set (on {name})"), sets.join(" "), &e.to_string()))?;
+        bases.push((name, base));
+    }
+    Ok(bases)
+}
+
+/// The grid's keys and their value lists, each key checked against the (first) base
+/// scenario; `scenario`'s values were checked by [`base_scenarios`].
 fn grid_columns(file: &StudyFile, base: &Scenario) -> Result<(Vec<String>, Vec<Vec<toml::Value>>)> {
     let mut flat = Vec::new();
     flatten(&file.grid, "", &mut flat);
@@ -168,8 +234,10 @@ fn grid_columns(file: &StudyFile, base: &Scenario) -> Result<(Vec<String>, Vec<V
                 "no grid over device_positions with drops (the drops place the devices)",
             ));
         }
-        base.apply_overrides(&[override_text(&key, &values[0])])
-            .map_err(|e| invalid(format!("grid.{key}"), &values[0], &e.to_string()))?;
+        if key != SCENARIO_KEY {
+            base.apply_overrides(&[override_text(&key, &values[0])])
+                .map_err(|e| invalid(format!("grid.{key}"), &values[0], &e.to_string()))?;
+        }
         keys.push(key);
         columns.push(values);
     }
@@ -193,10 +261,8 @@ impl Study {
         let mut sets = Vec::new();
         flatten(&file.set, "", &mut sets);
         let sets: Vec<String> = sets.iter().map(|(k, v)| override_text(k, v)).collect();
-        let base = file::base_scenario(&file.scenario, dir)?
-            .apply_overrides(&sets)
-            .map_err(|e| invalid("set", sets.join(" "), &e.to_string()))?;
-        let (keys, columns) = grid_columns(&file, &base)?;
+        let bases = base_scenarios(&file, dir, &sets)?;
+        let (keys, columns) = grid_columns(&file, &bases[0].1)?;
         check_designs(&file.designs)?;
         // The size first, before anything of that size is built.
         let units = (columns.iter().map(Vec::len))
@@ -214,7 +280,15 @@ impl Study {
             (None, 0) => Vec::new(),
             (Some(region), n) if n > 0 => {
                 region.validate()?;
-                drops::draw(region, &base.device_positions, n, file.seed)
+                let devices = &bases[0].1.device_positions;
+                if bases.iter().any(|(_, b)| b.device_positions != *devices) {
+                    return Err(invalid(
+                        "drops",
+                        n,
+                        "base scenarios with the same devices (the drops move them alike)",
+                    ));
+                }
+                drops::draw(region, devices, n, file.seed)
             }
             (None, n) => return Err(invalid("drops", n, "a [region] to drop the devices in")),
             (Some(_), _) => return Err(invalid("region", "given", "drops > 0 to use it")),
@@ -228,8 +302,8 @@ impl Study {
             points.len() * file.designs.len() * drops.len().max(1)
         );
         let identity = serde_json::json!({
-            "format": 1,
-            "base": base,
+            "format": IDENTITY_FORMAT,
+            "bases": bases,
             "keys": keys,
             "points": points,
             "designs": file.designs,
@@ -243,7 +317,7 @@ impl Study {
                 .clone()
                 .unwrap_or_else(|| default_name.to_string()),
             hash: fnv1a(&identity.to_string()),
-            base,
+            bases,
             keys,
             points,
             designs: file.designs,
@@ -314,15 +388,30 @@ impl Study {
         out
     }
 
+    /// The name of the base scenario of grid point `point` (see [`Study::bases`]).
+    pub fn base_name(&self, point: usize) -> &str {
+        (self.keys.iter().zip(&self.points[point]))
+            .find(|(k, _)| *k == SCENARIO_KEY)
+            .and_then(|(_, v)| v.as_str())
+            .unwrap_or(&self.bases[0].0)
+    }
+
+    /// Grid point `point`'s value of the swept key `key`, if `key` is swept.
+    pub fn value(&self, point: usize, key: &str) -> Option<&toml::Value> {
+        let k = self.keys.iter().position(|k| k == key)?;
+        Some(&self.points[point][k])
+    }
+
     /// The scenario and baseline of `unit`, validated; the message says what is wrong.
     pub fn scenario(&self, unit: &Unit) -> std::result::Result<(Scenario, Baseline), String> {
+        let name = self.base_name(unit.point);
+        let base = (self.bases.iter().find(|(n, _)| n == name))
+            .ok_or_else(|| format!("no base scenario `{name}` in the study"))?;
         let sets: Vec<String> = (self.keys.iter().zip(&self.points[unit.point]))
+            .filter(|(k, _)| *k != SCENARIO_KEY)
             .map(|(k, v)| override_text(k, v))
             .collect();
-        let mut s = self
-            .base
-            .apply_overrides(&sets)
-            .map_err(|e| e.to_string())?;
+        let mut s = base.1.apply_overrides(&sets).map_err(|e| e.to_string())?;
         if let Some(d) = unit.drop {
             s.device_positions = self.drops[d].clone();
         }
@@ -340,7 +429,7 @@ fn check_designs(designs: &[DesignKind]) -> Result<()> {
         return Err(invalid(
             "designs",
             "[]",
-            "at least one of irs, no-irs, straight, random-phases",
+            "at least one of irs, no-irs, straight, random-phases, irs-near-field",
         ));
     }
     for (i, d) in designs.iter().enumerate() {
@@ -384,6 +473,9 @@ fn solve_unit(study: &Study, unit: &Unit, kernels: &dyn Kernels, out: &Path) -> 
         energy_j: None,
         flight_length_m: None,
         iterations: None,
+        exact_ee_bits_per_j: None,
+        trajectory: Vec::new(),
+        history_ee: Vec::new(),
     };
     let solved = study.scenario(unit).and_then(|(scenario, baseline)| {
         let options = SolveOptions {
@@ -416,6 +508,14 @@ fn solve_unit(study: &Study, unit: &Unit, kernels: &dyn Kernels, out: &Path) -> 
     row.energy_j = Some(sol.metrics.energy_j);
     row.flight_length_m = Some(sol.design.flight_length_m());
     row.iterations = Some(sol.history.len() - 1);
+    match exact_model_ee(&sol.scenario, &sol.design) {
+        Ok(ee) => row.exact_ee_bits_per_j = Some(ee),
+        Err(e) => row.error = Some(format!("exact-model evaluation: {e}")),
+    }
+    row.history_ee = (sol.history.iter())
+        .map(|h| h.energy_efficiency_bits_per_j)
+        .collect();
+    row.trajectory = sol.design.trajectory.clone();
     if study.solutions {
         let dir = out.join("solutions").join(&row.key);
         if let Err(e) = crate::output::write_solution(&dir, &sol) {
@@ -423,6 +523,32 @@ fn solve_unit(study: &Study, unit: &Unit, kernels: &dyn Kernels, out: &Path) -> 
         }
     }
     row
+}
+
+/// EE of `design` in the exact (near-field) version of `scenario`, on the f64 model.
+fn exact_model_ee(scenario: &Scenario, design: &Design) -> Result<f64> {
+    let exact = Scenario {
+        irs_channel: IrsChannel::NearField,
+        ..scenario.clone()
+    };
+    let links = Links::new(&exact);
+    Ok(crate::evaluate::exact_metrics(&exact, &links, design)?.energy_efficiency_bits_per_j)
+}
+
+/// Solves `units` of `study` on the shared cached runner, as `run` describes (`run.cache`,
+/// resume, progress, `stop_after`); returns their rows in `units`' order (`None` for those
+/// left after `stop_after`) and whether every unit was solved. Solutions, when the study
+/// asks for them, go under `out`.
+pub fn solve_units(
+    study: &Study,
+    units: &[Unit],
+    run: &runner::CacheRun,
+    kernels: &dyn Kernels,
+    out: &Path,
+) -> Result<(Vec<Option<Row>>, bool)> {
+    runner::run_cached(run, units, Unit::key, |u| {
+        solve_unit(study, u, kernels, out)
+    })
 }
 
 /// Runs the study's solves (only `options.shard`'s share, when given), then writes its
@@ -449,9 +575,7 @@ pub fn run(
         log_lines: options.log_lines,
         stop_after: options.stop_after,
     };
-    let (rows, complete) = runner::run_cached(&run, &units, Unit::key, |u| {
-        solve_unit(study, u, kernels, &options.out)
-    })?;
+    let (rows, complete) = solve_units(study, &units, &run, kernels, &options.out)?;
     let results = output::Results::new(study, options.shard, rows.into_iter().flatten().collect());
     if complete {
         output::write(&results, &options.out)?;

@@ -14,8 +14,9 @@ use super::{Row, Shard, Study};
 use crate::error::{Error, Result};
 use crate::output::write_atomic;
 
-/// Version of `results.json`'s layout.
-pub const FORMAT: u32 = 1;
+/// Version of `results.json`'s layout (2: the rows carry the exact-model EE, the
+/// trajectory and the EE history).
+pub const FORMAT: u32 = 2;
 
 /// A study's results: what `results.json` holds, enough to write every other output again
 /// (which is how `merge` works).
@@ -128,6 +129,7 @@ pub fn sweep_csv(results: &Results) -> String {
             "energy_j",
             "flight_length_m",
             "iterations",
+            "exact_ee_bits_per_j",
             "error",
         ]
         .map(String::from),
@@ -148,6 +150,7 @@ pub fn sweep_csv(results: &Results) -> String {
         cells.push(number(r.energy_j));
         cells.push(number(r.flight_length_m));
         cells.push(number(r.iterations));
+        cells.push(number(r.exact_ee_bits_per_j));
         cells.push(field(r.error.as_deref().unwrap_or("")));
         out.push_str(&(cells.join(",") + "\n"));
     }

@@ -28,6 +28,7 @@ fn color(design: DesignKind) -> RGBColor {
         DesignKind::NoIrs => RGBColor(200, 40, 30),
         DesignKind::Straight => RGBColor(30, 150, 60),
         DesignKind::RandomPhases => RGBColor(150, 60, 170),
+        DesignKind::IrsNearField => RGBColor(230, 140, 20),
     }
 }
 
