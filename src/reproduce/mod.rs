@@ -80,6 +80,42 @@ impl Figure {
                 allowed: "fig2, fig3, fig4, fig5, nearfield or phasebits".into(),
             })
     }
+
+    /// The figure's x axis, as its CSV names it: a swept scenario key, `elements` (M, 0
+    /// without IRS) or `None` (Fig. 2, x = 0).
+    pub fn x_key(self) -> Option<&'static str> {
+        match self {
+            Figure::Fig2 => None,
+            Figure::Fig3 => Some("jammer_power_dbm"),
+            Figure::Fig4 | Figure::NearField => Some(ELEMENTS),
+            Figure::Fig5 => Some("avg_power_dbm"),
+            Figure::PhaseBits => Some("irs_phase_bits"),
+        }
+    }
+
+    /// The x value of `row` of `study`: the swept key's value (0 for `none`, the
+    /// continuous phases), or M of the solved scenario.
+    fn x(self, study: &Study, row: &Row) -> f64 {
+        match self.x_key() {
+            None => 0.0,
+            Some(ELEMENTS) => {
+                let unit = Unit {
+                    index: row.index,
+                    point: row.point,
+                    design: row.design,
+                    drop: row.drop,
+                };
+                study
+                    .scenario(&unit)
+                    .map_or(f64::NAN, |(s, _)| s.elements() as f64)
+            }
+            Some(key) => match study.value(row.point, key) {
+                Some(toml::Value::Integer(i)) => *i as f64,
+                Some(toml::Value::Float(v)) => *v,
+                _ => 0.0,
+            },
+        }
+    }
 }
 
 /// The curve's name in keys and CSV files: `irs` or `no-irs`.
@@ -221,44 +257,6 @@ fn check_study(figure: Figure, study: &Study) -> Result<()> {
 /// scenario's element count.
 const ELEMENTS: &str = "elements";
 
-impl Figure {
-    /// The figure's x axis, as its CSV names it: a swept scenario key, `elements` (M, 0
-    /// without IRS) or `None` (Fig. 2, x = 0).
-    pub fn x_key(self) -> Option<&'static str> {
-        match self {
-            Figure::Fig2 => None,
-            Figure::Fig3 => Some("jammer_power_dbm"),
-            Figure::Fig4 | Figure::NearField => Some(ELEMENTS),
-            Figure::Fig5 => Some("avg_power_dbm"),
-            Figure::PhaseBits => Some("irs_phase_bits"),
-        }
-    }
-
-    /// The x value of `row` of `study`: the swept key's value (0 for `none`, the
-    /// continuous phases), or M of the solved scenario.
-    fn x(self, study: &Study, row: &Row) -> f64 {
-        match self.x_key() {
-            None => 0.0,
-            Some(ELEMENTS) => {
-                let unit = Unit {
-                    index: row.index,
-                    point: row.point,
-                    design: row.design,
-                    drop: row.drop,
-                };
-                study
-                    .scenario(&unit)
-                    .map_or(f64::NAN, |(s, _)| s.elements() as f64)
-            }
-            Some(key) => match study.value(row.point, key) {
-                Some(toml::Value::Integer(i)) => *i as f64,
-                Some(toml::Value::Float(v)) => *v,
-                _ => 0.0,
-            },
-        }
-    }
-}
-
 /// `row` of `figure`'s `study` as the figure's point (checked by [`check_study`]).
 fn point_result(figure: Figure, study: &Study, row: &Row) -> PointResult {
     let setup = setup_of(study.base_name(row.point)).unwrap_or('?');
@@ -325,11 +323,11 @@ pub fn cache_path(out: &Path, figure: Figure, study: &Study) -> PathBuf {
         .join(format!("{}-{}.jsonl", figure.name(), study.hash))
 }
 
-/// With `resume`, says that a cache of the layout before the figures were studies
-/// (`.cache/<figure>.jsonl`) is not read.
-fn note_old_cache(out: &Path, figure: Figure, resume: bool) {
+/// With `resume` and no cache of `study` yet, says that a cache of the layout before the
+/// figures were studies (`.cache/<figure>.jsonl`) is not read.
+fn note_old_cache(out: &Path, figure: Figure, study: &Study, resume: bool) {
     let old = out.join(".cache").join(format!("{}.jsonl", figure.name()));
-    if resume && old.exists() {
+    if resume && old.exists() && !cache_path(out, figure, study).exists() {
         eprintln!(
             "{}: ignoring {}, a cache of an older irs-uav (its points are solved again)",
             figure.name(),
@@ -348,7 +346,7 @@ pub fn run_figure(
     options: &RunOptions,
 ) -> Result<(Vec<PointResult>, bool)> {
     check_study(figure, study)?;
-    note_old_cache(&options.out, figure, options.resume);
+    note_old_cache(&options.out, figure, study, options.resume);
     let run = CacheRun {
         label: figure.name().to_string(),
         cache: cache_path(&options.out, figure, study),
