@@ -2,8 +2,8 @@
 //!
 //! For each preset and M (M_z = 10 for decimal sizes, 16 for powers of two) it takes the
 //! straight line's slots (every `stride`-th, the device of each slot in turn, from
-//! co-phasing), runs plain MM and the adaptive step on the CPU for `reference_iterations`,
-//! and takes the best SINR either reached as the slot's converged value. A method's count is
+//! co-phasing), runs plain MM, the adaptive step and the family search on the CPU for
+//! `reference_iterations`, and takes the best SINR any reached as the slot's converged value. A method's count is
 //! the first iteration within 1e-3 dB of it; the row reports the worst slot. The GPU columns
 //! rerun both methods on the GPU at caps 1, 2, 3, 5, 7, 10, 15, 20, 30, 50, 70, 100, … and
 //! report the first cap within 1e-3 dB of the same converged value.
@@ -21,6 +21,13 @@ use crate::scenario::Scenario;
 
 /// Within this of the converged SINR counts as converged, in dB.
 pub const WITHIN_DB: f64 = 1e-3;
+
+/// The methods of the CPU columns: plain MM, the adaptive step, the family search.
+const CPU_METHODS: [PhaseMethod; 3] = [
+    PhaseMethod::Plain,
+    PhaseMethod::Adaptive,
+    PhaseMethod::Family,
+];
 
 /// The caps the GPU columns try, in order.
 const GPU_CAPS: [u32; 22] = [
@@ -75,8 +82,8 @@ pub struct Row {
     pub slots: usize,
     /// Iterations of each reference run.
     pub reference_iterations: u32,
-    /// Plain MM and the adaptive step on the CPU.
-    pub cpu: [Count; 2],
+    /// Plain MM, the adaptive step and the family search on the CPU.
+    pub cpu: [Count; 3],
     /// The same on the GPU, when measured.
     pub gpu: Option<[Count; 2]>,
 }
@@ -184,10 +191,10 @@ pub fn row(preset: &str, m: usize, options: &Options) -> Result<Row> {
     let most = options.reference_iterations.max(1) as u64;
     let reference = (options.work_limit / m as u64).clamp(most.min(50), most) as u32;
     // Per slot: the traces of both methods over the reference run.
-    let traces: Vec<[Vec<f64>; 2]> = tasks
+    let traces: Vec<[Vec<f64>; 3]> = tasks
         .par_iter()
         .map(|task| {
-            [PhaseMethod::Plain, PhaseMethod::Adaptive].map(|method| {
+            CPU_METHODS.map(|method| {
                 let mut trace = Vec::new();
                 solve_slot_traced(&links, task, &settings(method, reference), Some(&mut trace));
                 trace
@@ -203,8 +210,8 @@ pub fn row(preset: &str, m: usize, options: &Options) -> Result<Row> {
                 .fold(f64::NEG_INFINITY, f64::max)
         })
         .collect();
-    let cpu = [0, 1].map(|which| {
-        let method = [PhaseMethod::Plain, PhaseMethod::Adaptive][which];
+    let cpu = [0, 1, 2].map(|which| {
+        let method = CPU_METHODS[which];
         let counts: Vec<Option<u32>> = traces
             .iter()
             .zip(&targets)
@@ -270,8 +277,8 @@ fn cell(c: &Count) -> String {
 /// The rows as a Markdown table.
 pub fn markdown(rows: &[Row]) -> String {
     let mut out = String::from(
-        "| preset | M (M_x × M_z) | slots | reference iterations | plain CPU: iterations | gap at 50 (dB) | time (s) | adaptive CPU: iterations | gap at 50 (dB) | time (s) | plain GPU: iterations | gap at 50 (dB) | time (s) | adaptive GPU: iterations | gap at 50 (dB) | time (s) |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| preset | M (M_x × M_z) | slots | reference iterations | plain CPU: iterations | gap at 50 (dB) | time (s) | adaptive CPU: iterations | gap at 50 (dB) | time (s) | family CPU: iterations | gap at 50 (dB) | time (s) | plain GPU: iterations | gap at 50 (dB) | time (s) | adaptive GPU: iterations | gap at 50 (dB) | time (s) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let gpu = match &r.gpu {
@@ -279,7 +286,7 @@ pub fn markdown(rows: &[Row]) -> String {
             None => "– | – | – | – | – | –".to_string(),
         };
         out.push_str(&format!(
-            "| {} | {} ({} × {}) | {} | {} | {} | {} | {gpu} |\n",
+            "| {} | {} ({} × {}) | {} | {} | {} | {} | {} | {gpu} |\n",
             r.preset,
             r.elements,
             r.elements_x,
@@ -288,6 +295,7 @@ pub fn markdown(rows: &[Row]) -> String {
             r.reference_iterations,
             cell(&r.cpu[0]),
             cell(&r.cpu[1]),
+            cell(&r.cpu[2]),
         ));
     }
     out
