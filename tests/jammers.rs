@@ -5,7 +5,7 @@
 use irs_uav::Scenario;
 use irs_uav::backend::cpu::CpuKernels;
 use irs_uav::backend::cpu::phase_mm::{Spectrum, solve_slot};
-use irs_uav::backend::{Kernels, PhaseSettings, PhaseTask};
+use irs_uav::backend::{Kernels, PhaseMethod, PhaseSettings, PhaseTask};
 use irs_uav::model::Links;
 use irs_uav::model::channel::Source;
 use irs_uav::scenario::{Jammer, MAX_JAMMERS};
@@ -73,6 +73,14 @@ fn sinr(links: &Links, task: &PhaseTask, phases: &[f64]) -> f64 {
 /// jammer's term): the scan finds an element that gains 6.9e-5.
 #[test]
 fn phases_with_several_jammers_ascend_to_a_stationary_point() {
+    for method in [PhaseMethod::Plain, PhaseMethod::Family] {
+        ascend_to_a_stationary_point(method);
+    }
+}
+
+/// The ascent and stationarity checks of
+/// [`phases_with_several_jammers_ascend_to_a_stationary_point`] for one phase method.
+fn ascend_to_a_stationary_point(method: PhaseMethod) {
     let mut rng = StdRng::seed_from_u64(5);
     for jammers in 2..=MAX_JAMMERS {
         let mut s = Scenario::preset("paper-b").unwrap();
@@ -110,18 +118,18 @@ fn phases_with_several_jammers_ascend_to_a_stationary_point() {
                     &PhaseSettings {
                         max_iterations: 5,
                         tolerance: 0.0,
-                        ..PhaseSettings::default()
+                        method,
                     },
                 );
                 let exact = sinr(&links, &task, &step.phases);
                 assert!(
                     (step.ratio - exact).abs() <= 1e-9 * exact,
-                    "J = {jammers}: reported {} vs {exact}",
+                    "{method:?}, J = {jammers}: reported {} vs {exact}",
                     step.ratio
                 );
                 assert!(
                     exact >= previous * (1.0 - 1e-12),
-                    "J = {jammers}: {exact} < {previous}"
+                    "{method:?}, J = {jammers}: {exact} < {previous}"
                 );
                 previous = exact;
                 phases = step.phases;
@@ -136,7 +144,7 @@ fn phases_with_several_jammers_ascend_to_a_stationary_point() {
                     .fold(f64::NEG_INFINITY, f64::max);
                 assert!(
                     best <= previous * (1.0 + 1e-6),
-                    "J = {jammers}: element {i} gains {:.2e}",
+                    "{method:?}, J = {jammers}: element {i} gains {:.2e}",
                     best / previous - 1.0
                 );
             }
@@ -399,4 +407,42 @@ fn the_example_scenario_has_two_jammers() {
     let s = Scenario::from_toml_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     assert_eq!(s.jammer_list(), two_jammers().jammer_list());
     assert_eq!(s, two_jammers());
+}
+
+/// The family search with two jammers at M = 2 400, where its Gauss–Newton track leads (a
+/// 2 × 2 + 1-parameter family): after 50 iterations, on every fourth slot of the straight line,
+/// it is within 1e-3 dB of (or above) plain MM after 2 000, the convergence tool's criterion.
+#[test]
+fn family_search_with_two_jammers_converges_within_fifty_iterations() {
+    use irs_uav::model::Design;
+    let db = |x: f64| 10.0 * x.log10();
+    let mut s = two_jammers();
+    s.irs_elements_x = 240;
+    s.validate().unwrap();
+    let links = Links::new(&s);
+    for (n, q) in Design::straight_line(&s)[1..].iter().enumerate().step_by(4) {
+        let task = PhaseTask {
+            position: *q,
+            device: n % 5,
+            init: Vec::new(),
+        };
+        let run = |method, cap| {
+            let settings = PhaseSettings {
+                max_iterations: cap,
+                tolerance: 0.0,
+                method,
+            };
+            solve_slot(&links, &task, &settings)
+        };
+        let family = run(PhaseMethod::Family, 50);
+        let exact = sinr(&links, &task, &family.phases);
+        assert!((family.ratio - exact).abs() <= 1e-9 * exact);
+        let plain = run(PhaseMethod::Plain, 2000).ratio;
+        assert!(
+            db(family.ratio) >= db(plain) - 1e-3,
+            "slot {n}: family at 50 {:.4} dB, plain at 2 000 {:.4} dB",
+            db(family.ratio),
+            db(plain)
+        );
+    }
 }
