@@ -4,7 +4,7 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use irs_uav::backend::cpu::CpuKernels;
 use irs_uav::backend::gpu::GpuKernels;
-use irs_uav::backend::{Kernels, PhaseSettings};
+use irs_uav::backend::{Kernels, PhaseMethod, PhaseSettings};
 use irs_uav::bench::{phase_tasks, workload};
 
 const SIZES: [(usize, usize); 2] = [(150, 40), (16_384, 40)];
@@ -68,6 +68,19 @@ fn phase_mm(c: &mut Criterion) {
                 |b| b.iter(|| kernels.phase_mm(&links, &tasks, &settings).unwrap()),
             );
         }
+    }
+    // The family search (CPU only): ten iterations per slot, each an O(J² M) pass.
+    let family = PhaseSettings {
+        method: PhaseMethod::Family,
+        ..settings
+    };
+    for (m, n) in SIZES {
+        let (links, positions) = workload(m, n);
+        let tasks = phase_tasks(&links, &positions);
+        group.throughput(Throughput::Elements((m * n * 10) as u64));
+        group.bench_function(BenchmarkId::new("cpu-family", format!("M{m}-N{n}")), |b| {
+            b.iter(|| CpuKernels.phase_mm(&links, &tasks, &family).unwrap())
+        });
     }
     group.finish();
 }

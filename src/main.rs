@@ -260,6 +260,9 @@ struct BenchArgs {
     /// Skip cells with M·N above this.
     #[arg(long, allow_negative_numbers = true)]
     max_element_slots: Option<u64>,
+    /// The phase step of the --solve cells (family: CPU only, with --backend cpu).
+    #[arg(long, value_enum, default_value = "plain", requires = "solve")]
+    phase_method: PhaseMethodArg,
     /// Skip the CPU columns of cells with M·N above this.
     #[arg(long, allow_negative_numbers = true)]
     cpu_max_element_slots: Option<u64>,
@@ -379,8 +382,9 @@ struct SolveArgs {
     /// Cap on alternating iterations.
     #[arg(long, default_value_t = 60, allow_negative_numbers = true)]
     max_iterations: usize,
-    /// The phase step: plain (the paper's MM step) or adaptive (the same closed-form step
-    /// with an adaptive curvature: fewer iterations on large arrays).
+    /// The phase step: plain (the paper's MM step), adaptive (the same closed-form step
+    /// with an adaptive curvature: fewer iterations on large arrays) or family (Gauss–Newton
+    /// over the stationary family: at most tens of iterations at any M; CPU backend only).
     #[arg(long, value_enum, default_value = "plain")]
     phase_method: PhaseMethodArg,
 }
@@ -716,9 +720,21 @@ fn run_bench_solves(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
     if let Some(g) = &gpu {
         backends.push(g);
     }
+    let method = args.phase_method.method();
+    if method == irs_uav::backend::PhaseMethod::Family && gpu.is_some() {
+        return Err(Error::InvalidParameter {
+            name: "--phase-method".into(),
+            value: "family with a GPU column".into(),
+            allowed: "family with --backend cpu (the family search has no GPU kernel yet)".into(),
+        });
+    }
+    let phase = irs_uav::backend::PhaseSettings {
+        method,
+        ..Default::default()
+    };
     let elements = args.elements.clone().unwrap_or(solves::ELEMENTS.to_vec());
     let slots = args.slots.clone().unwrap_or(solves::SLOTS.to_vec());
-    let rows = solves::run(&backends, &elements, &slots, &mut |cell| {
+    let rows = solves::run(&backends, &elements, &slots, phase, &mut |cell| {
         eprintln!("bench --solve: {cell}")
     })?;
     print_json_or_table(args.json, &rows, || solves::table(&rows));

@@ -33,7 +33,13 @@ pub enum PhaseMethod {
     /// MM step. Opt-in (`--phase-method adaptive`): much faster on large arrays, but its
     /// bolder steps make the f32 and f64 paths part on slow tails (docs/model.md).
     Adaptive,
-    /// Experimental: search of the stationary family.
+    /// Gauss–Newton over the 2J + 1 parameters of the stationary family
+    /// v_i = e^{jφ} normalize(x̄_k,i − Σ_j t_j x̄_j,i), with every step checked on the exact
+    /// SINR (monotone, unit modulus, O(J² M) per iteration), each refused step followed by
+    /// an adaptive MM step. Its iteration count does not grow with M: at most 30 to within
+    /// 1e-3 dB on the presets' straight lines from M = 150 to 2^20, where plain MM does not
+    /// get there in 20 000 at M = 2 400 (docs/model.md, "The family search"). CPU backend
+    /// only for now (`--phase-method family`; the GPU backend refuses it).
     Family,
 }
 

@@ -3,13 +3,13 @@
 //!
 //! Sizes: M = M_x · 10 for the array sweep; N = T / 0.5 s with T = N / 2 s for the slot
 //! sweep (the flight stays 447 m, so longer missions fly slower). Every cell is one solve with
-//! the default options.
+//! the default options, but for the phase method.
 
 use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::backend::Kernels;
+use crate::backend::{Kernels, PhaseSettings};
 use crate::error::Result;
 use crate::scenario::Scenario;
 use crate::solve::{SolveOptions, Status, solve};
@@ -56,11 +56,15 @@ pub fn scenario(m: usize, n: usize) -> Result<Scenario> {
     ])
 }
 
-/// Solves one cell on `kernels`.
-pub fn row(kernels: &dyn Kernels, m: usize, n: usize) -> Result<SolveRow> {
+/// Solves one cell on `kernels` with the phase settings `phase`.
+pub fn row(kernels: &dyn Kernels, m: usize, n: usize, phase: PhaseSettings) -> Result<SolveRow> {
     let s = scenario(m, n)?;
+    let options = SolveOptions {
+        phase,
+        ..SolveOptions::default()
+    };
     let started = Instant::now();
-    let sol = solve(&s, kernels, &SolveOptions::default())?;
+    let sol = solve(&s, kernels, &options)?;
     let seconds = started.elapsed().as_secs_f64();
     Ok(SolveRow {
         backend: kernels.name(),
@@ -80,11 +84,12 @@ pub fn row(kernels: &dyn Kernels, m: usize, n: usize) -> Result<SolveRow> {
 }
 
 /// Every cell: the array sweep at N = 40, then the slot sweep at M = 150, on each backend
-/// in turn; `progress` is told each cell before it runs.
+/// in turn, with the phase settings `phase`; `progress` is told each cell before it runs.
 pub fn run(
     backends: &[&dyn Kernels],
     elements: &[usize],
     slots: &[usize],
+    phase: PhaseSettings,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Vec<SolveRow>> {
     let cells: Vec<(usize, usize)> = elements
@@ -96,7 +101,7 @@ pub fn run(
     for kernels in backends {
         for &(m, n) in &cells {
             progress(&format!("{}: M = {m}, N = {n}", kernels.name()));
-            rows.push(row(*kernels, m, n)?);
+            rows.push(row(*kernels, m, n, phase)?);
         }
     }
     Ok(rows)

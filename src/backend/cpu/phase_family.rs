@@ -1,6 +1,6 @@
 //! [`PhaseMethod::Family`](crate::backend::PhaseMethod::Family): Gauss–Newton over the
-//! stationary family of one slot's phase problem, CPU only (docs/model.md, "Phases: the
-//! stationary family").
+//! stationary family of one slot's phase problem, CPU only (docs/model.md, "The family
+//! search").
 //!
 //! At a maximum of the SINR R = |s_k|² / (Σ_j |s_j|² + 1) over unit-modulus v, every element
 //! is aligned with its gradient, v_i ∥ x̄_k,i s_k − R Σ_j x̄_j,i s_j. Factoring out s_k gives
@@ -62,7 +62,7 @@ impl Point {
             }
             let r = g.norm_sqr().sqrt();
             if r <= 0.0 {
-                *vi = rot; // an element blind to the slot: any phase
+                *vi = rot; // a vanishing gradient: any phase will do
                 continue;
             }
             let u = g / r;
@@ -230,8 +230,9 @@ impl Track {
 /// Gauss–Newton track on the family starts from the best iterate's parameters and leads:
 /// each refused step (the damping then grows) is followed by an adaptive MM step from the
 /// best iterate ([`Curvature`]), which carries the search where the family's map is far
-/// from linear (small arrays). Stops once a taken step of either kind gains less than
-/// `settings.tolerance` of the ratio, or once an MM step at full curvature gains nothing.
+/// from linear (small arrays). Stops once a taken Gauss–Newton step at the best iterate, or
+/// an MM step after the warm-up, gains less than `settings.tolerance` of the ratio, or once
+/// an MM step at full curvature gains nothing.
 /// Returns the iterations used; pushes the kept ratio after each onto `trace`.
 pub(super) fn search(
     slot: &Slot,
@@ -274,8 +275,9 @@ pub(super) fn search(
                 iterations += 1;
                 let point = &track.point;
                 best.offer(&point.v, &point.amps[1..], point.ratio);
+                let at_best = point.ratio >= *best.ratio;
                 match gain {
-                    Some(g) if g <= settings.tolerance * point.ratio => break,
+                    Some(g) if g <= settings.tolerance * point.ratio && at_best => break,
                     Some(_) => continue,
                     None => {}
                 }
@@ -298,7 +300,9 @@ pub(super) fn search(
             if was_mm {
                 break; // MM itself gains nothing: a fixed point
             }
-        } else if new_ratio - before <= settings.tolerance * before {
+        } else if new_ratio - before <= settings.tolerance * before && track.is_some() {
+            // A small MM gain ends the search only once the track has run: MM's slow tail
+            // from a warm start is where the family search is needed.
             break;
         }
     }
