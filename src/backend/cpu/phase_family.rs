@@ -1,4 +1,4 @@
-//! [`PhaseMethod::Family`](crate::backend::PhaseMethod::Family): Gauss–Newton over the
+//! [`PhaseMethod::Family`]: Gauss–Newton over the
 //! stationary family of one slot's phase problem, CPU only (docs/model.md, "The family
 //! search").
 //!
