@@ -13,6 +13,7 @@ def solve(
     seed: int,
     max_iterations: int,
     tolerance: float,
+    method: str,
 ) -> Dict[str, Any]: ...
 def evaluate(
     design: str, is_path: bool, scenario_json: Optional[str], overrides_json: str

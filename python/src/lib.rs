@@ -11,6 +11,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use serde::Deserialize;
 
+use irs_uav::backend::{PhaseMethod, PhaseSettings};
 use irs_uav::solve::Status;
 use irs_uav::{BackendKind, Baseline, Design, Error, Scenario, Solution, SolveOptions};
 
@@ -138,9 +139,21 @@ fn baseline(name: &str, seed: u64) -> PyResult<Baseline> {
     }
 }
 
+fn phase_method(name: &str) -> PyResult<PhaseMethod> {
+    match name {
+        "plain" => Ok(PhaseMethod::Plain),
+        "adaptive" => Ok(PhaseMethod::Adaptive),
+        "family" => Ok(PhaseMethod::Family),
+        other => Err(value_err(format!(
+            "phase_method `{other}`: allowed plain, adaptive or family"
+        ))),
+    }
+}
+
 /// Solves the scenario (JSON text), with the GIL released during the solve.
 #[pyfunction]
-#[pyo3(signature = (scenario_json, backend, baseline_name, seed, max_iterations, tolerance))]
+#[pyo3(signature = (scenario_json, backend, baseline_name, seed, max_iterations, tolerance, method))]
+#[allow(clippy::too_many_arguments)]
 fn solve<'py>(
     py: Python<'py>,
     scenario_json: &str,
@@ -149,6 +162,7 @@ fn solve<'py>(
     seed: u64,
     max_iterations: usize,
     tolerance: f64,
+    method: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let scenario: Scenario = serde_json::from_str(scenario_json).map_err(value_err)?;
     scenario.validate().map_err(py_err)?;
@@ -160,6 +174,10 @@ fn solve<'py>(
         max_iterations,
         tolerance,
         baseline: baseline(baseline_name, seed)?,
+        phase: PhaseSettings {
+            method: phase_method(method)?,
+            ..PhaseSettings::default()
+        },
         ..SolveOptions::default()
     };
     let solution = py
