@@ -556,8 +556,24 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
             allowed: ">= 0".into(),
         });
     }
+    if matches!(args.phase_method, PhaseMethodArg::Family)
+        && matches!(args.backend, BackendArg::Gpu)
+    {
+        return Err(Error::InvalidParameter {
+            name: "--phase-method".into(),
+            value: "family with --backend gpu".into(),
+            allowed: "family with --backend cpu or auto, which then uses the CPU (the family \
+                      search has no GPU kernel yet)"
+                .into(),
+        });
+    }
     check_writable(&args.out)?;
-    let kernels = backend::create(args.backend.kind())?;
+    // The family search runs on the CPU only, so `auto` picks the CPU for it.
+    let kind = match (args.phase_method, args.backend) {
+        (PhaseMethodArg::Family, BackendArg::Auto) => BackendKind::Cpu,
+        _ => args.backend.kind(),
+    };
+    let kernels = backend::create(kind)?;
     let options = SolveOptions {
         tolerance: args.tolerance,
         max_iterations: args.max_iterations,

@@ -13,6 +13,7 @@
 //! "Errata and corrections"). Φ has rank at most 1 + J, so λ_max comes from a (1 + J)-term
 //! secular equation ([`Spectrum`]; closed form for one jammer): O(J M) per iteration. Each
 //! iteration cannot lower the SINR (MM on the Dinkelbach function, which is zero at ṽ).
+//! [`PhaseMethod::Family`] hands the slot to [`super::phase_family`] instead.
 
 use num_complex::Complex64;
 use rayon::prelude::*;
