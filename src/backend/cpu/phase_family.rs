@@ -161,20 +161,23 @@ const MOST_DAMPING: f64 = 1e12;
 /// iterations (setup (b), M = 2 400), and more steps slow the large arrays.
 const WARM_UP: u32 = 1;
 
-/// The best iterate met: what the search returns.
+/// The best iterate met, with its amplitudes: what the search returns.
 struct Best<'a> {
     v: &'a mut [Complex64],
+    s_k: Complex64,
     s_j: &'a mut [Complex64],
     ratio: &'a mut f64,
     trace: Option<&'a mut Vec<f64>>,
 }
 
 impl Best<'_> {
-    /// Keeps `v` if it is better; records the kept ratio of one more iteration.
-    fn offer(&mut self, v: &[Complex64], s_j: &[Complex64], ratio: f64) {
+    /// Keeps `v` (amplitudes `s_k`, `s_j`) if it is better; records the kept ratio of one
+    /// more iteration.
+    fn offer(&mut self, v: &[Complex64], s_k: Complex64, s_j: &[Complex64], ratio: f64) {
         if ratio > *self.ratio {
             *self.ratio = ratio;
             self.v.copy_from_slice(v);
+            self.s_k = s_k;
             self.s_j.copy_from_slice(s_j);
         }
         if let Some(t) = self.trace.as_deref_mut() {
@@ -191,11 +194,9 @@ struct Track {
 }
 
 impl Track {
-    /// A track from the family parameters of the iterate `v`.
-    fn from(slot: &Slot, v: &[Complex64], ratio: f64) -> Track {
-        let mut s_j = vec![Complex64::new(0.0, 0.0); slot.x_j.len()];
-        let s_k = slot.amplitudes(v, &mut s_j);
-        let p = parameters(ratio, s_k, &s_j);
+    /// A track from the family parameters of the best iterate.
+    fn from(slot: &Slot, best: &Best) -> Track {
+        let p = parameters(*best.ratio, best.s_k, best.s_j);
         Track {
             point: Point::at(slot, &p),
             p,
@@ -243,12 +244,14 @@ pub(super) fn search(
     settings: &PhaseSettings,
     trace: Option<&mut Vec<f64>>,
 ) -> u32 {
-    let s_k = slot.amplitudes(v, &mut s_j.to_vec());
-    if ratio.is_nan() || *ratio <= 0.0 || s_k.norm_sqr() == 0.0 || settings.max_iterations == 0 {
+    // R > 0 also means s_k ≠ 0, which the family's parameters divide by.
+    if ratio.is_nan() || *ratio <= 0.0 || settings.max_iterations == 0 {
         return 0;
     }
+    let s_k = slot.amplitudes(v, &mut s_j.to_vec());
     let mut best = Best {
         v,
+        s_k,
         s_j,
         ratio,
         trace,
@@ -261,9 +264,10 @@ pub(super) fn search(
     while iterations < settings.max_iterations {
         if iterations >= WARM_UP {
             let Some(track) = track.as_mut() else {
-                let t = Track::from(slot, best.v, *best.ratio);
+                let t = Track::from(slot, &best);
                 iterations += 1;
-                best.offer(&t.point.v, &t.point.amps[1..], t.point.ratio);
+                let point = &t.point;
+                best.offer(&point.v, point.amps[0], &point.amps[1..], point.ratio);
                 track = Some(t);
                 continue;
             };
@@ -274,7 +278,7 @@ pub(super) fn search(
                 }
                 iterations += 1;
                 let point = &track.point;
-                best.offer(&point.v, &point.amps[1..], point.ratio);
+                best.offer(&point.v, point.amps[0], &point.amps[1..], point.ratio);
                 let at_best = point.ratio >= *best.ratio;
                 match gain {
                     Some(g) if g <= settings.tolerance * point.ratio && at_best => break,
@@ -287,15 +291,15 @@ pub(super) fn search(
             }
         }
         // An adaptive MM step from the best iterate.
-        let s_k = slot.amplitudes(best.v, &mut next_j);
         let eta = 1.0 / *best.ratio;
         let lambda = curvature.scale * spectrum.lambda_max(eta);
-        slot.mm_update(best.v, s_k, best.s_j, eta, lambda, &mut next);
-        let new_ratio = ratio_of(slot.amplitudes(&next, &mut next_j), &next_j);
+        slot.mm_update(best.v, best.s_k, best.s_j, eta, lambda, &mut next);
+        let next_k = slot.amplitudes(&next, &mut next_j);
+        let new_ratio = ratio_of(next_k, &next_j);
         iterations += 1;
         let was_mm = curvature.scale >= 1.0;
         let before = *best.ratio;
-        best.offer(&next, &next_j, new_ratio);
+        best.offer(&next, next_k, &next_j, new_ratio);
         if !curvature.judge(new_ratio >= before) {
             if was_mm {
                 break; // MM itself gains nothing: a fixed point
