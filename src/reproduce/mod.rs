@@ -24,7 +24,7 @@ use crate::output::write_atomic;
 use crate::scenario::IrsChannel;
 use crate::study::file::{DesignKind, StudyFile};
 use crate::study::runner::{self, CacheRun};
-use crate::study::{Row, Study, Unit};
+use crate::study::{Row, Study};
 
 /// The paper's figures (the convergence plot rides on the Fig. 2 solves).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -98,17 +98,9 @@ impl Figure {
     fn x(self, study: &Study, row: &Row) -> f64 {
         match self.x_key() {
             None => 0.0,
-            Some(ELEMENTS) => {
-                let unit = Unit {
-                    index: row.index,
-                    point: row.point,
-                    design: row.design,
-                    drop: row.drop,
-                };
-                study
-                    .scenario(&unit)
-                    .map_or(f64::NAN, |(s, _)| s.elements() as f64)
-            }
+            Some(ELEMENTS) => study
+                .scenario(&row.unit())
+                .map_or(f64::NAN, |(s, _)| s.elements() as f64),
             Some(key) => match study.value(row.point, key) {
                 Some(toml::Value::Integer(i)) => *i as f64,
                 Some(toml::Value::Float(v)) => *v,

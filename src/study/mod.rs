@@ -128,6 +128,18 @@ pub struct Row {
     pub history_ee: Vec<f64>,
 }
 
+impl Row {
+    /// The unit this row is the result of.
+    pub fn unit(&self) -> Unit {
+        Unit {
+            index: self.index,
+            point: self.point,
+            design: self.design,
+            drop: self.drop,
+        }
+    }
+}
+
 impl runner::Cached for Row {
     fn key(&self) -> &str {
         &self.key
