@@ -737,12 +737,9 @@ fn run_bench_solves(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
         backends.push(g);
     }
     let method = args.phase_method.method();
-    if method == irs_uav::backend::PhaseMethod::Family && gpu.is_some() {
-        return Err(Error::InvalidParameter {
-            name: "--phase-method".into(),
-            value: "family with a GPU column".into(),
-            allowed: "family with --backend cpu (the family search has no GPU kernel yet)".into(),
-        });
+    // Refused before any cell runs, not at the first cell of the backend that lacks it.
+    if let Some(k) = backends.iter().find(|k| !k.supports(method)) {
+        return Err(irs_uav::backend::unsupported(method, &k.name()));
     }
     let phase = irs_uav::backend::PhaseSettings {
         method,

@@ -75,6 +75,17 @@ pub struct PhaseOutcome {
     pub iterations: u32,
 }
 
+/// The error of a phase method `backend` does not run ([`Kernels::supports`]).
+pub fn unsupported(method: PhaseMethod, backend: &str) -> crate::error::Error {
+    crate::error::Error::InvalidParameter {
+        name: "--phase-method".into(),
+        value: format!("{} on {backend}", format!("{method:?}").to_lowercase()),
+        allowed: "plain or adaptive on the GPU backend (the family search has no kernel \
+                  yet; use --backend cpu, or auto, which then uses the CPU)"
+            .into(),
+    }
+}
+
 /// The kernels a backend provides. Results must not depend on thread count or chunking.
 pub trait Kernels: Send + Sync {
     /// Human-readable name of the backend and adapter.
@@ -88,6 +99,13 @@ pub trait Kernels: Send + Sync {
         positions: &[[f64; 3]],
         phases: &[Vec<f64>],
     ) -> Result<Gains>;
+
+    /// Whether [`Kernels::phase_mm`] runs `method` (all of them unless the backend says
+    /// otherwise); [`unsupported`] is the error of one that does not.
+    fn supports(&self, method: PhaseMethod) -> bool {
+        let _ = method;
+        true
+    }
 
     /// Solves every phase task: maximize g_k / (Σ_j p_j g_j + σ²) over unit-modulus phases.
     fn phase_mm(

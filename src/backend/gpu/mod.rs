@@ -773,6 +773,10 @@ impl std::fmt::Debug for GpuKernels {
 }
 
 impl Kernels for GpuKernels {
+    fn supports(&self, method: crate::backend::PhaseMethod) -> bool {
+        method != crate::backend::PhaseMethod::Family
+    }
+
     fn name(&self) -> String {
         let a = self.adapter();
         format!(
@@ -821,14 +825,11 @@ impl Kernels for GpuKernels {
         tasks: &[PhaseTask],
         settings: &PhaseSettings,
     ) -> Result<Vec<PhaseOutcome>> {
-        if settings.method == crate::backend::PhaseMethod::Family {
-            return Err(crate::error::Error::InvalidParameter {
-                name: "--phase-method".into(),
-                value: "family on the GPU backend".into(),
-                allowed: "plain or adaptive on the GPU backend (the family search has no \
-                          kernel yet; use --backend cpu)"
-                    .into(),
-            });
+        if !self.supports(settings.method) {
+            return Err(crate::backend::unsupported(
+                settings.method,
+                "the GPU backend",
+            ));
         }
         let positions: Vec<[f64; 3]> = tasks.iter().map(|t| t.position).collect();
         let exact = f32_range::slots_needing_f64(links, &positions);
