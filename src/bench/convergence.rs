@@ -5,7 +5,7 @@
 //! co-phasing), runs plain MM, the adaptive step and the family search on the CPU for
 //! `reference_iterations`, and takes the best SINR any reached as the slot's converged value. A method's count is
 //! the first iteration within 1e-3 dB of it; the row reports the worst slot. The GPU columns
-//! rerun both methods on the GPU at caps 1, 2, 3, 5, 7, 10, 15, 20, 30, 50, 70, 100, … and
+//! rerun the three methods on the GPU at caps 1, 2, 3, 5, 7, 10, 15, 20, 30, 50, 70, 100, … and
 //! report the first cap within 1e-3 dB of the same converged value.
 
 use std::time::Instant;
@@ -22,8 +22,8 @@ use crate::scenario::Scenario;
 /// Within this of the converged SINR counts as converged, in dB.
 pub const WITHIN_DB: f64 = 1e-3;
 
-/// The methods of the CPU columns: plain MM, the adaptive step, the family search.
-const CPU_METHODS: [PhaseMethod; 3] = [
+/// The methods of the CPU and GPU columns: plain MM, the adaptive step, the family search.
+const METHODS: [PhaseMethod; 3] = [
     PhaseMethod::Plain,
     PhaseMethod::Adaptive,
     PhaseMethod::Family,
@@ -85,7 +85,7 @@ pub struct Row {
     /// Plain MM, the adaptive step and the family search on the CPU.
     pub cpu: [Count; 3],
     /// The same on the GPU, when measured.
-    pub gpu: Option<[Count; 2]>,
+    pub gpu: Option<[Count; 3]>,
 }
 
 fn shape(m: usize) -> (u32, u32) {
@@ -133,9 +133,9 @@ fn gpu_counts(
     links: &Links,
     tasks: &[PhaseTask],
     targets: &[f64],
-) -> Result<[Count; 2]> {
+) -> Result<[Count; 3]> {
     let mut out = Vec::new();
-    for method in [PhaseMethod::Plain, PhaseMethod::Adaptive] {
+    for method in METHODS {
         let worst_gap = |cap: u32| -> Result<f64> {
             let got = gpu.phase_mm(links, tasks, &settings(method, cap))?;
             Ok(got
@@ -162,7 +162,7 @@ fn gpu_counts(
             seconds: started.elapsed().as_secs_f64(),
         });
     }
-    Ok([out[0].clone(), out[1].clone()])
+    Ok([out[0].clone(), out[1].clone(), out[2].clone()])
 }
 
 /// Measures one preset at one size.
@@ -194,7 +194,7 @@ pub fn row(preset: &str, m: usize, options: &Options) -> Result<Row> {
     let traces: Vec<[Vec<f64>; 3]> = tasks
         .par_iter()
         .map(|task| {
-            CPU_METHODS.map(|method| {
+            METHODS.map(|method| {
                 let mut trace = Vec::new();
                 solve_slot_traced(&links, task, &settings(method, reference), Some(&mut trace));
                 trace
@@ -211,7 +211,7 @@ pub fn row(preset: &str, m: usize, options: &Options) -> Result<Row> {
         })
         .collect();
     let cpu = [0, 1, 2].map(|which| {
-        let method = CPU_METHODS[which];
+        let method = METHODS[which];
         let counts: Vec<Option<u32>> = traces
             .iter()
             .zip(&targets)
@@ -277,13 +277,13 @@ fn cell(c: &Count) -> String {
 /// The rows as a Markdown table.
 pub fn markdown(rows: &[Row]) -> String {
     let mut out = String::from(
-        "| preset | M (M_x × M_z) | slots | reference iterations | plain CPU: iterations | gap at 50 (dB) | time (s) | adaptive CPU: iterations | gap at 50 (dB) | time (s) | family CPU: iterations | gap at 50 (dB) | time (s) | plain GPU: iterations | gap at 50 (dB) | time (s) | adaptive GPU: iterations | gap at 50 (dB) | time (s) |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| preset | M (M_x × M_z) | slots | reference iterations | plain CPU: iterations | gap at 50 (dB) | time (s) | adaptive CPU: iterations | gap at 50 (dB) | time (s) | family CPU: iterations | gap at 50 (dB) | time (s) | plain GPU: iterations | gap at 50 (dB) | time (s) | adaptive GPU: iterations | gap at 50 (dB) | time (s) | family GPU: iterations | gap at 50 (dB) | time (s) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let gpu = match &r.gpu {
-            Some([p, a]) => format!("{} | {}", cell(p), cell(a)),
-            None => "– | – | – | – | – | –".to_string(),
+            Some([p, a, f]) => format!("{} | {} | {}", cell(p), cell(a), cell(f)),
+            None => "– | – | – | – | – | – | – | – | –".to_string(),
         };
         out.push_str(&format!(
             "| {} | {} ({} × {}) | {} | {} | {} | {} | {} | {gpu} |\n",

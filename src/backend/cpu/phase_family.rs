@@ -61,17 +61,19 @@ impl Point {
                 g -= tj * x[i].conj();
             }
             let r = g.norm_sqr().sqrt();
-            if r <= 0.0 {
-                *vi = rot; // a vanishing gradient: any phase will do
-                continue;
-            }
-            let u = g / r;
-            *vi = rot * u;
-            let base = i_unit * *vi / r;
-            for (j, x) in slot.x_j.iter().enumerate() {
-                let w = u.conj() * x[i].conj();
-                dv[2 * j] = -base * w.im;
-                dv[2 * j + 1] = -base * w.re;
+            if r > 0.0 {
+                let u = g / r;
+                *vi = rot * u;
+                let base = i_unit * *vi / r;
+                for (j, x) in slot.x_j.iter().enumerate() {
+                    let w = u.conj() * x[i].conj();
+                    dv[2 * j] = -base * w.im;
+                    dv[2 * j + 1] = -base * w.re;
+                }
+            } else {
+                // A vanishing gradient: any phase will do, and none moves with p.
+                *vi = rot;
+                dv = [zero; 2 * MOST_JAMMERS];
             }
             for (q, (amp, row)) in amps.iter_mut().zip(jac.iter_mut()).enumerate() {
                 let x = if q == 0 {
@@ -99,39 +101,62 @@ impl Point {
 
     /// The Gauss–Newton step from this point with damping `mu`: with z = (1, Δp) and each
     /// amplitude linearized as A_q z, the step maximizes |A_k z|² / (1 + Σ_j |A_j z|² +
-    /// μ ΔpᵀMΔp), M the Δp block of every Re(A_qᴴA_q) summed: the top generalized
-    /// eigenvector. None if the damped model has no finite best.
+    /// μ ΔpᵀMΔp), M the Δp block of every Re(A_qᴴA_q) summed. For real z the numerator is
+    /// (aᵀz)² + (bᵀz)² with a + ib = A_k, rank two, so with D the denominator's matrix the
+    /// best z is D⁻¹(a, b)y, y the top eigenvector of the 2 × 2 matrix (a, b)ᵀD⁻¹(a, b): one
+    /// Cholesky factorization of size 2J + 2 (the shader's `family_step`). None if the damped
+    /// model has no finite best.
     fn step(&self, mu: f64) -> Option<Vec<f64>> {
         let d = self.jac[0].len();
         let n = d + 1;
-        let gram = |q: usize| -> DMatrix<f64> {
-            let row: Vec<Complex64> = std::iter::once(self.amps[q])
-                .chain(self.jac[q].iter().copied())
-                .collect();
-            DMatrix::from_fn(n, n, |a, b| (row[a].conj() * row[b]).re)
+        let row = |q: usize, a: usize| {
+            if a == 0 {
+                self.amps[q]
+            } else {
+                self.jac[q][a - 1]
+            }
         };
-        let num = gram(0);
-        let mut den = DMatrix::<f64>::zeros(n, n);
-        den[(0, 0)] = 1.0;
-        for q in 1..self.amps.len() {
-            den += gram(q);
-        }
-        let metric = &num + &den;
-        let floor = 1e-14 * (1..n).map(|a| metric[(a, a)]).fold(0.0, f64::max) + 1e-300;
+        let gram = |q: usize, a: usize, b: usize| (row(q, a).conj() * row(q, b)).re;
+        let mut den = DMatrix::<f64>::from_fn(n, n, |a, b| {
+            (1..self.amps.len()).map(|q| gram(q, a, b)).sum::<f64>()
+        });
+        den[(0, 0)] += 1.0;
+        let metric = DMatrix::<f64>::from_fn(n, n, |a, b| den[(a, b)] + gram(0, a, b));
+        let floor = STEP_FLOOR * (1..n).map(|a| metric[(a, a)]).fold(0.0, f64::max) + 1e-300;
         for a in 1..n {
             for b in 1..n {
                 den[(a, b)] += mu * metric[(a, b)];
             }
             den[(a, a)] += floor;
         }
-        let l_inv = den.cholesky()?.l().try_inverse()?;
-        let sym = &l_inv * &num * l_inv.transpose();
-        let eigen = (0.5 * (&sym + sym.transpose())).symmetric_eigen();
-        let top = eigen.eigenvalues.imax();
-        let y: DVector<f64> = eigen.eigenvectors.column(top).into();
-        let z = l_inv.transpose() * y;
+        let cholesky = den.cholesky()?;
+        let a = DVector::from_fn(n, |i, _| row(0, i).re);
+        let b = DVector::from_fn(n, |i, _| row(0, i).im);
+        let (wa, wb) = (cholesky.solve(&a), cholesky.solve(&b));
+        let y = top_eigenvector(a.dot(&wa), a.dot(&wb), b.dot(&wb));
+        let z = wa * y[0] + wb * y[1];
         let step: Vec<f64> = (1..n).map(|a| z[a] / z[0]).collect();
         step.iter().all(|x| x.is_finite()).then_some(step)
+    }
+}
+
+/// The damping floor of [`Point::step`], relative to the metric's largest diagonal entry: keeps
+/// the damped matrix positive definite where the metric is singular.
+const STEP_FLOOR: f64 = 1e-14;
+
+/// The unit eigenvector of the largest eigenvalue of the symmetric [[p, q], [q, r]] (the
+/// shader's `top_eigenvector`): of (q, λ − p) and (λ − r, q), both eigenvectors, the longer.
+fn top_eigenvector(p: f64, q: f64, r: f64) -> [f64; 2] {
+    let half = 0.5 * (p - r);
+    let lambda = 0.5 * (p + r) + (half * half + q * q).sqrt();
+    let (u, w) = ([q, lambda - p], [lambda - r, q]);
+    let norm = |v: [f64; 2]| (v[0] * v[0] + v[1] * v[1]).sqrt();
+    let v = if norm(u) >= norm(w) { u } else { w };
+    let length = norm(v);
+    if length > 0.0 {
+        [v[0] / length, v[1] / length]
+    } else {
+        [1.0, 0.0] // q = 0 and p = r: every vector is one
     }
 }
 

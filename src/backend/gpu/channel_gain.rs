@@ -231,7 +231,12 @@ pub(super) fn run(
                     timestamp_writes: None,
                 });
                 pass.set_bind_group(0, &bind_group, &[]);
-                pass.set_pipeline(context.channel_gain.pipeline("cascade_sums"));
+                pass.set_pipeline(
+                    context
+                        .channel_gain
+                        .pipeline("cascade_sums")
+                        .expect("compiled at context creation"),
+                );
                 pass.dispatch_workgroups(chunk.workgroups, count as u32, groups as u32);
                 if c + 1 == chunks.len() {
                     let invocations = (count * sources) as u32;
@@ -239,7 +244,12 @@ pub(super) fn run(
                         invocations.div_ceil(GAINS_WORKGROUP_SIZE),
                         context.limits.workgroups_per_dimension,
                     );
-                    pass.set_pipeline(context.channel_gain.pipeline("finish_gains"));
+                    pass.set_pipeline(
+                        context
+                            .channel_gain
+                            .pipeline("finish_gains")
+                            .expect("compiled at context creation"),
+                    );
                     pass.dispatch_workgroups(x, y, 1);
                 }
             }

@@ -199,6 +199,31 @@ pub struct SlotState {
     pub _pad: u32,
 }
 
+/// Columns of a family point in [`FamilyState`]: the amplitudes, then their derivatives in
+/// each of the 2J + 1 parameters (`MAX_COLUMNS` in the shader).
+pub const MAX_COLUMNS: usize = 2 * MAX_JAMMERS + 2;
+
+/// Twin of `FamilyState` in `shaders/phase_mm.wgsl`: the Gauss–Newton track of one slot's
+/// family search (CPU twin: `Track` in `backend/cpu/phase_family.rs`), carried across
+/// `iterate_family` dispatches. All zero before the first: no track yet.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct FamilyState {
+    /// The track point's amplitudes (column 0: s_k, then each s_j) and their derivatives in
+    /// each parameter (column 1 + a), scaled as [`SlotState`]'s, as (re, im).
+    pub columns: [[[f32; 2]; MAX_JAMMERS + 1]; MAX_COLUMNS],
+    /// The track's parameters (Re t_1, Im t_1, …, φ); entries past 2J + 1 unused.
+    pub p: [f32; MAX_COLUMNS],
+    /// The Levenberg–Marquardt damping.
+    pub damping: f32,
+    /// The ratio at the track's point, in the task's scale.
+    pub ratio: f32,
+    /// 1 once the track has started.
+    pub started: u32,
+    /// 1: the last Gauss–Newton trial was refused, so an MM step comes next.
+    pub refused: u32,
+}
+
 /// `SlotState::done` of a slot `iterate_resident` is to start (`FRESH` in the shader).
 pub const SLOT_FRESH: u32 = 2;
 
@@ -325,6 +350,17 @@ pub const TWINS: &[Twin] = &[
             current,
             curvature,
             _pad
+        }
+    ),
+    twin!(
+        "phase_mm.wgsl",
+        FamilyState {
+            columns,
+            p,
+            damping,
+            ratio,
+            started,
+            refused,
         }
     ),
 ];

@@ -231,8 +231,10 @@ fn shader_module(device: &wgpu::Device, label: &str, source: &str) -> wgpu::Shad
     // Bounds checks stay on. The forced loop bound (a counter naga adds to every loop
     // against drivers that assume forward progress) halves lavapipe's throughput.
     // SAFETY: every loop in both shaders terminates: each runs to a count taken from a
-    // uniform (elements, elements per thread, iterations per dispatch) or halves a
-    // stride to zero; none depends on data that could keep it going.
+    // uniform (elements, elements per thread, iterations per dispatch) or a constant, or
+    // halves a stride to zero, or (the family search's `plan`) multiplies a damping of at
+    // least 1e-12 by 4 until it passes 1e12 or is NaN; none depends on data that could keep
+    // it going.
     unsafe {
         device.create_shader_module_trusted(
             descriptor,
@@ -314,13 +316,12 @@ impl Stage {
         compute_pipeline(device, label, &self.pipeline_layout, &module, entry)
     }
 
-    fn pipeline(&self, entry: &str) -> &wgpu::ComputePipeline {
-        &self
-            .pipelines
+    /// The pipeline of `entry`, if the stage compiled it at context creation.
+    fn pipeline(&self, entry: &str) -> Option<&wgpu::ComputePipeline> {
+        self.pipelines
             .iter()
             .find(|(name, _)| *name == entry)
-            .expect("entry points are fixed at context creation")
-            .1
+            .map(|(_, pipeline)| pipeline)
     }
 }
 
@@ -525,6 +526,7 @@ impl Context {
                 (5, ReadWrite),
                 (6, ReadWrite),
                 (7, ReadWrite),
+                (8, ReadWrite),
             ],
             &["start", "iterate", "finish"],
         );
@@ -774,7 +776,8 @@ impl std::fmt::Debug for GpuKernels {
 
 impl Kernels for GpuKernels {
     fn supports(&self, method: crate::backend::PhaseMethod) -> bool {
-        method != crate::backend::PhaseMethod::Family
+        let _ = method;
+        true
     }
 
     fn name(&self) -> String {

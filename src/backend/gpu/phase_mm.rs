@@ -22,7 +22,8 @@ use num_complex::Complex64;
 use rayon::prelude::*;
 
 use super::layout::{
-    MAX_JAMMERS, NearField, PhaseParams, PhaseTask as TaskTwin, SLOT_FRESH, SlotState, Steering,
+    FamilyState, MAX_JAMMERS, NearField, PhaseParams, PhaseTask as TaskTwin, SLOT_FRESH, SlotState,
+    Steering,
 };
 use super::layout::{radians_to_turns, turns_to_radians};
 use super::responses::{Responses, too_large};
@@ -168,7 +169,9 @@ fn pipeline(
     entry: &'static str,
 ) -> wgpu::ComputePipeline {
     if tier.is_none() && jammers == 1 {
-        return context.phase_mm.pipeline(entry).clone();
+        if let Some(pipeline) = context.phase_mm.pipeline(entry) {
+            return pipeline.clone();
+        }
     }
     let label = match tier {
         Some(t) => format!(
@@ -206,6 +209,7 @@ pub(super) struct Buffers {
     params: Reusable,
     tasks: Reusable,
     states: Reusable,
+    families: Reusable,
     u_even: Reusable,
     u_odd: Reusable,
     phases: Reusable,
@@ -223,6 +227,7 @@ impl Buffers {
                 "irs.phase_mm.states",
                 U::STORAGE | U::COPY_SRC | U::COPY_DST,
             ),
+            families: Reusable::new("irs.phase_mm.families", U::STORAGE | U::COPY_DST),
             u_even: Reusable::new("irs.phase_mm.u_even", U::STORAGE),
             u_odd: Reusable::new("irs.phase_mm.u_odd", U::STORAGE),
             phases: Reusable::new(
@@ -415,10 +420,11 @@ pub(super) fn run(
     let buffers = &mut workspace.phase;
 
     let per_task = [
-        iterate_bytes,                 // u_even, u_odd
-        4 * m as u64,                  // phases
-        size_of::<TaskTwin>() as u64,  // tasks
-        size_of::<SlotState>() as u64, // states
+        iterate_bytes,                   // u_even, u_odd
+        4 * m as u64,                    // phases
+        size_of::<TaskTwin>() as u64,    // tasks
+        size_of::<SlotState>() as u64,   // states
+        size_of::<FamilyState>() as u64, // families
     ];
     let tasks_per_chunk = per_task
         .iter()
@@ -426,10 +432,14 @@ pub(super) fn run(
         .min()
         .unwrap_or(0)
         .min(context.limits.workgroups_per_dimension as u64) as usize;
-    let resident =
-        tier(context, m, jammers).map(|t| pipeline(context, Some(t), jammers, "iterate_resident"));
+    let family = settings.method == PhaseMethod::Family;
+    // The family search has a streaming kernel only.
+    let resident = tier(context, m, jammers)
+        .filter(|_| !family)
+        .map(|t| pipeline(context, Some(t), jammers, "iterate_resident"));
     let streaming = if resident.is_none() {
-        let entries = ["start", "iterate", "finish"];
+        let iterate = if family { "iterate_family" } else { "iterate" };
+        let entries = ["start", iterate, "finish"];
         Some(entries.map(|e| pipeline(context, None, jammers, e)))
     } else {
         None
@@ -471,6 +481,7 @@ pub(super) fn run(
         let chunk_twins: Vec<TaskTwin> = chunk.iter().map(|&i| twins[i]).collect();
         let task_bytes = (count * size_of::<TaskTwin>()) as u64;
         let state_bytes = (count * size_of::<SlotState>()) as u64;
+        let family_bytes = (count * size_of::<FamilyState>()) as u64;
         let u_bytes = count as u64 * iterate_bytes;
         let phase_bytes = (count * m * 4) as u64;
         queue.write_buffer(
@@ -479,6 +490,14 @@ pub(super) fn run(
             bytemuck::cast_slice(&chunk_twins),
         );
         buffers.states.ensure(device, state_bytes, limit);
+        buffers.families.ensure(device, family_bytes, limit);
+        if family {
+            queue.write_buffer(
+                buffers.families.get(),
+                0,
+                bytemuck::cast_slice(&vec![FamilyState::default(); count]),
+            );
+        }
         buffers.u_even.ensure(device, u_bytes, limit);
         buffers.u_odd.ensure(device, u_bytes, limit);
         buffers.phases.ensure(device, phase_bytes, limit);
@@ -557,6 +576,7 @@ pub(super) fn run(
                 entry(5, bind(buffers.u_even.get(), u_bytes)),
                 entry(6, bind(buffers.u_odd.get(), u_bytes)),
                 entry(7, bind(buffers.phases.get(), phase_bytes)),
+                entry(8, bind(buffers.families.get(), family_bytes)),
             ],
         });
         let encode = |pipeline: &wgpu::ComputePipeline, times: u32, grid: (u32, u32)| {
