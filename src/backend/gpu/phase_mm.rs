@@ -160,18 +160,20 @@ pub(super) fn tier(context: &Context, m: usize, jammers: usize) -> Option<Reside
 }
 
 /// The pipeline of `entry` for `jammers` jammers: the resident kernel of `tier`, or a
-/// streaming kernel (`tier` None). The context compiled the streaming kernels for one
-/// jammer; every other variant is compiled on its first use and kept.
+/// streaming kernel (`tier` None). The context compiled plain and adaptive MM's streaming
+/// kernels for one jammer; every other variant (the family search's `iterate_family`
+/// included) is compiled on its first use and kept.
 fn pipeline(
     context: &Context,
     tier: Option<ResidentTier>,
     jammers: usize,
     entry: &'static str,
 ) -> wgpu::ComputePipeline {
-    if tier.is_none() && jammers == 1 {
-        if let Some(pipeline) = context.phase_mm.pipeline(entry) {
-            return pipeline.clone();
-        }
+    if tier.is_none()
+        && jammers == 1
+        && let Some(pipeline) = context.phase_mm.pipeline(entry)
+    {
+        return pipeline.clone();
     }
     let label = match tier {
         Some(t) => format!(
