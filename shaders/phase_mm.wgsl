@@ -570,6 +570,7 @@ fn finish(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index)
 // track: its parameters, damping, ratio and the amplitudes with their Jacobian at its point.
 
 const PARAMS: u32 = 2u * JAMMERS + 1u;
+const TAU: f32 = 6.283185307179586;
 // Columns of a family point: [0] the amplitudes (as `Sums`), [1 + a] their derivatives in p_a.
 const COLUMNS: u32 = PARAMS + 1u;
 alias Columns = array<Sums, COLUMNS>;
@@ -679,7 +680,8 @@ fn family_element(x: Sums, p: array<f32, MAX_COLUMNS>, rot: vec2<f32>,
 // added to the amplitudes and the φ column ∂s_q/∂φ = i (s_q − c_q) formed from them.
 fn family_pass(task: PhaseTask, base: u32, lid: u32, current: u32,
                p: array<f32, MAX_COLUMNS>) -> Columns {
-    let rot = vec2<f32>(cos(p[PARAMS - 1u]), sin(p[PARAMS - 1u]));
+    // Normalized: f32 cos and sin need not give a unit vector, and every u_i carries it.
+    let rot = normalize(vec2<f32>(cos(p[PARAMS - 1u]), sin(p[PARAMS - 1u])));
     var part: Columns;
     for (var a = 0u; a < COLUMNS; a++) {
         part[a] = zero_sums();
@@ -794,7 +796,10 @@ fn family_step(family: FamilyState, noise: f32) -> bool {
     let z0 = dot(w[0], y);
     var finite = true;
     for (var a = 0u; a < PARAMS; a++) {
-        let next = family.p[a] + dot(w[a + 1u], y) / z0;
+        var next = family.p[a] + dot(w[a + 1u], y) / z0;
+        if a == PARAMS - 1u {
+            next -= TAU * round(next / TAU); // φ modulo one turn, as on the CPU
+        }
         // NaN fails both comparisons; ±inf fails the second.
         finite = finite && next == next && abs(next) <= 3.0e38;
         shared_trial[a] = next;

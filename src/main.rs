@@ -260,7 +260,7 @@ struct BenchArgs {
     /// Skip cells with M·N above this.
     #[arg(long, allow_negative_numbers = true)]
     max_element_slots: Option<u64>,
-    /// The phase step of the --solve cells (family: CPU only, with --backend cpu).
+    /// The phase step of the --solve cells.
     #[arg(long, value_enum, default_value = "plain", requires = "solve")]
     phase_method: PhaseMethodArg,
     /// Skip the CPU columns of cells with M·N above this.
@@ -384,7 +384,7 @@ struct SolveArgs {
     max_iterations: usize,
     /// The phase step: plain (the paper's MM step), adaptive (the same closed-form step
     /// with an adaptive curvature: fewer iterations on large arrays) or family (Gauss–Newton
-    /// over the stationary family: at most tens of iterations at any M; CPU backend only).
+    /// over the stationary family: at most tens of iterations at any M).
     #[arg(long, value_enum, default_value = "plain")]
     phase_method: PhaseMethodArg,
 }
@@ -556,24 +556,8 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
             allowed: ">= 0".into(),
         });
     }
-    if matches!(args.phase_method, PhaseMethodArg::Family)
-        && matches!(args.backend, BackendArg::Gpu)
-    {
-        return Err(Error::InvalidParameter {
-            name: "--phase-method".into(),
-            value: "family with --backend gpu".into(),
-            allowed: "family with --backend cpu or auto, which then uses the CPU (the family \
-                      search has no GPU kernel yet)"
-                .into(),
-        });
-    }
     check_writable(&args.out)?;
-    // The family search runs on the CPU only, so `auto` picks the CPU for it.
-    let kind = match (args.phase_method, args.backend) {
-        (PhaseMethodArg::Family, BackendArg::Auto) => BackendKind::Cpu,
-        _ => args.backend.kind(),
-    };
-    let kernels = backend::create(kind)?;
+    let kernels = backend::create(args.backend.kind())?;
     let options = SolveOptions {
         tolerance: args.tolerance,
         max_iterations: args.max_iterations,
@@ -736,13 +720,8 @@ fn run_bench_solves(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
     if let Some(g) = &gpu {
         backends.push(g);
     }
-    let method = args.phase_method.method();
-    // Refused before any cell runs, not at the first cell of the backend that lacks it.
-    if let Some(k) = backends.iter().find(|k| !k.supports(method)) {
-        return Err(irs_uav::backend::unsupported(method, &k.name()));
-    }
     let phase = irs_uav::backend::PhaseSettings {
-        method,
+        method: args.phase_method.method(),
         ..Default::default()
     };
     let elements = args.elements.clone().unwrap_or(solves::ELEMENTS.to_vec());

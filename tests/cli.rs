@@ -158,10 +158,6 @@ fn invalid_input_exits_2_with_the_field_named() {
         ),
         (vec!["solve", "--set", "nope=3"], "nope"),
         (vec!["solve", "--tolerance=-1"], "--tolerance"),
-        (
-            vec!["solve", "--backend", "gpu", "--phase-method", "family"],
-            "--phase-method",
-        ),
         (vec!["bench", "--phase-method", "family"], "--solve"),
         (
             vec!["scenario", "paper-a", "--set", "end=[5000, 0, 100]"],

@@ -825,6 +825,147 @@ fn adaptive_phases_hold_on_the_gpu(gpu: &GpuKernels) {
     }
 }
 
+/// The family search on the GPU (`iterate_family`, f32) against its f64 CPU twin, to the
+/// tolerances of plain MM (0.01 dB on the phases' exact SINR, 1e-3 on the reported ratio):
+/// - every slot and device of both presets' straight lines at M = 150, in both channel
+///   models, the scheduled device warm-started from random phases;
+/// - every fourth slot at M = 2 400 from co-phasing, where the family's Gauss–Newton track
+///   leads (plain MM is 1.4 dB short there after 50 iterations): the GPU's family phases at
+///   cap 50 must also be at most 0.01 dB below plain MM's on the CPU at the same cap;
+/// - two to four jammers on random scenarios (the (2J + 2)-column Jacobian and the
+///   Cholesky of size 2J + 2);
+/// - slots that stop mid-dispatch and resume across dispatches (the track's state in
+///   `families`);
+/// - full solves of setup (a) at M = 150 and 2 400: EE within 0.1 %.
+fn family_search_agrees(gpu: &GpuKernels) {
+    use irs_uav::backend::PhaseMethod;
+    let family = |max_iterations| PhaseSettings {
+        max_iterations,
+        method: PhaseMethod::Family,
+        ..PhaseSettings::default()
+    };
+    let mut rng = StdRng::seed_from_u64(31);
+    for (preset, channel) in irs_uav::scenario::PRESETS
+        .iter()
+        .flat_map(|p| CHANNELS.map(|c| (p, c)))
+    {
+        let scenario = preset_in(preset, channel);
+        let (links, _, tasks) = preset_case(&scenario, &mut rng);
+        let (gap, ratio) = compare_phases(&links, &tasks, &family(400), &CpuKernels, gpu)
+            .unwrap_or_else(|e| panic!("{preset} ({}), M = 150: {e}", channel.name()));
+        eprintln!(
+            "{preset} ({}), M = 150: family phase gap {gap:.2e} dB, ratio {ratio:.2e}",
+            channel.name()
+        );
+        let scenario = Scenario {
+            irs_elements_x: 240,
+            ..scenario
+        };
+        let links = Links::new(&scenario);
+        let tasks: Vec<PhaseTask> = Design::straight_line(&scenario)[1..]
+            .iter()
+            .enumerate()
+            .step_by(4)
+            .map(|(n, q)| PhaseTask {
+                position: *q,
+                device: n % links.devices.len(),
+                init: Vec::new(),
+            })
+            .collect();
+        let context = format!("{preset} ({}), M = 2 400", channel.name());
+        let (gap, ratio) = compare_phases(&links, &tasks, &family(400), &CpuKernels, gpu)
+            .unwrap_or_else(|e| panic!("{context}: {e}"));
+        let at_50 = gpu.phase_mm(&links, &tasks, &family(50)).unwrap();
+        let plain = PhaseSettings {
+            max_iterations: 50,
+            ..PhaseSettings::default()
+        };
+        let plain = CpuKernels.phase_mm(&links, &tasks, &plain).unwrap();
+        let mut over_plain = f64::INFINITY;
+        for (n, task) in tasks.iter().enumerate() {
+            let below = 10.0
+                * (exact_ratio(&links, task, &plain[n].phases)
+                    / exact_ratio(&links, task, &at_50[n].phases))
+                .log10();
+            over_plain = over_plain.min(-below);
+            assert!(
+                below <= PHASE_SINR_DB,
+                "{context}, task {n}: the GPU's family phases at 50 are {below:.4} dB below \
+                 plain MM's"
+            );
+        }
+        eprintln!(
+            "{context}: family phase gap {gap:.2e} dB, ratio {ratio:.2e}; at cap 50 at worst \
+             {over_plain:+.3} dB over plain MM"
+        );
+    }
+    for jammers in 2..=irs_uav::scenario::MAX_JAMMERS {
+        for seed in 100..104 {
+            for channel in CHANNELS {
+                let (links, _, tasks, _) = random_case_with_jammers(seed, channel, jammers);
+                let (gap, ratio) = compare_phases(&links, &tasks, &family(400), &CpuKernels, gpu)
+                    .unwrap_or_else(|e| {
+                        panic!("seed {seed}, {}, J = {jammers}: {e}", channel.name())
+                    });
+                eprintln!(
+                    "seed {seed}, {}, J = {jammers}: family phase gap {gap:.1e} dB, ratio \
+                     {ratio:.1e}",
+                    channel.name()
+                );
+            }
+        }
+    }
+    let mut scenario = Scenario::preset("paper-b").unwrap();
+    scenario.irs_elements_x = 40;
+    scenario.irs_elements_z = 25;
+    let links = Links::new(&scenario);
+    let m = links.elements() as u32;
+    let tasks: Vec<PhaseTask> = Design::straight_line(&scenario)[1..]
+        .iter()
+        .enumerate()
+        .map(|(n, q)| PhaseTask {
+            position: *q,
+            device: n % links.devices.len(),
+            init: Vec::new(),
+        })
+        .collect();
+    let resumed = gpu.with_updates_per_dispatch(3 * m);
+    compare_phases(&links, &tasks, &family(400), &CpuKernels, &resumed)
+        .unwrap_or_else(|e| panic!("three iterations per dispatch: {e}"));
+    let counts: Vec<u32> = resumed
+        .phase_mm(&links, &tasks, &family(400))
+        .unwrap()
+        .iter()
+        .map(|o| o.iterations)
+        .collect();
+    assert!(
+        counts.iter().any(|&i| i > 6 && i % 3 != 0),
+        "the case must stop slots mid-dispatch after several dispatches: {counts:?}"
+    );
+    for mx in [15, 240] {
+        let scenario = Scenario {
+            irs_elements_x: mx,
+            ..Scenario::preset("paper-a").unwrap()
+        };
+        let options = SolveOptions {
+            phase: family(400),
+            ..SolveOptions::default()
+        };
+        let cpu = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
+        let on_gpu = irs_uav::solve(&scenario, gpu, &options).unwrap();
+        let (a, b) = (
+            cpu.metrics.energy_efficiency_bits_per_j,
+            on_gpu.metrics.energy_efficiency_bits_per_j,
+        );
+        let e = relative(a, b);
+        eprintln!(
+            "paper-a, M = {}, family: EE {a:.6e} (cpu) vs {b:.6e} (gpu)",
+            mx * 10
+        );
+        assert!(e <= EE_RELATIVE, "M = {}: EE differs by {e:.2e}", mx * 10);
+    }
+}
+
 /// One test, run against the adapter.
 type GpuTest = fn(&GpuKernels);
 
@@ -867,6 +1008,7 @@ fn main() {
             "phase_bits_solves_agree_on_the_presets",
             phase_bits_solves_agree_on_the_presets,
         ),
+        ("family_search_agrees", family_search_agrees),
     ];
     let kernels = std::sync::Arc::new(gpu());
     let trials = tests

@@ -38,8 +38,8 @@ pub enum PhaseMethod {
     /// SINR (monotone, unit modulus, O(J² M) per iteration), each refused step followed by
     /// an adaptive MM step. Its iteration count does not grow with M: at most 30 to within
     /// 1e-3 dB on the presets' straight lines from M = 150 to 2^20, where plain MM does not
-    /// get there in 20 000 at M = 2 400 (docs/model.md, "The family search"). CPU backend
-    /// only for now (`--phase-method family`; the GPU backend refuses it).
+    /// get there in 20 000 at M = 2 400 (docs/model.md, "The family search"). Opt-in
+    /// (`--phase-method family`), on both backends.
     Family,
 }
 
@@ -75,17 +75,6 @@ pub struct PhaseOutcome {
     pub iterations: u32,
 }
 
-/// The error of a phase method `backend` does not run ([`Kernels::supports`]).
-pub fn unsupported(method: PhaseMethod, backend: &str) -> crate::error::Error {
-    crate::error::Error::InvalidParameter {
-        name: "--phase-method".into(),
-        value: format!("{} on {backend}", format!("{method:?}").to_lowercase()),
-        allowed: "plain or adaptive on the GPU backend (the family search has no kernel \
-                  yet; use --backend cpu, or auto, which then uses the CPU)"
-            .into(),
-    }
-}
-
 /// The kernels a backend provides. Results must not depend on thread count or chunking.
 pub trait Kernels: Send + Sync {
     /// Human-readable name of the backend and adapter.
@@ -99,13 +88,6 @@ pub trait Kernels: Send + Sync {
         positions: &[[f64; 3]],
         phases: &[Vec<f64>],
     ) -> Result<Gains>;
-
-    /// Whether [`Kernels::phase_mm`] runs `method` (all of them unless the backend says
-    /// otherwise); [`unsupported`] is the error of one that does not.
-    fn supports(&self, method: PhaseMethod) -> bool {
-        let _ = method;
-        true
-    }
 
     /// Solves every phase task: maximize g_k / (Σ_j p_j g_j + σ²) over unit-modulus phases.
     fn phase_mm(

@@ -736,12 +736,6 @@ pub fn solve(
     options: &SolveOptions,
 ) -> Result<Solution> {
     scenario.validate()?;
-    if !kernels.supports(options.phase.method) {
-        return Err(crate::backend::unsupported(
-            options.phase.method,
-            &kernels.name(),
-        ));
-    }
     let started = Instant::now();
     let mut state = State::start(scenario, kernels, options);
     // Until this first design is kept, the schedule is a placeholder that names no device.

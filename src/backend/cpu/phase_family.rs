@@ -236,7 +236,12 @@ impl Track {
             self.mu *= 4.0;
             return (false, None);
         };
-        let trial: Vec<f64> = self.p.iter().zip(&step).map(|(a, b)| a + b).collect();
+        let mut trial: Vec<f64> = self.p.iter().zip(&step).map(|(a, b)| a + b).collect();
+        // φ modulo one turn: a far step in φ is the same point, and the shader's f32 keeps
+        // φ's precision only near zero.
+        if let Some(phi) = trial.last_mut() {
+            *phi -= std::f64::consts::TAU * (*phi / std::f64::consts::TAU).round();
+        }
         let next = Point::at(slot, &trial);
         if next.ratio > self.point.ratio {
             let gain = next.ratio - self.point.ratio;

@@ -775,11 +775,6 @@ impl std::fmt::Debug for GpuKernels {
 }
 
 impl Kernels for GpuKernels {
-    fn supports(&self, method: crate::backend::PhaseMethod) -> bool {
-        let _ = method;
-        true
-    }
-
     fn name(&self) -> String {
         let a = self.adapter();
         format!(
@@ -828,12 +823,6 @@ impl Kernels for GpuKernels {
         tasks: &[PhaseTask],
         settings: &PhaseSettings,
     ) -> Result<Vec<PhaseOutcome>> {
-        if !self.supports(settings.method) {
-            return Err(crate::backend::unsupported(
-                settings.method,
-                "the GPU backend",
-            ));
-        }
         let positions: Vec<[f64; 3]> = tasks.iter().map(|t| t.position).collect();
         let exact = f32_range::slots_needing_f64(links, &positions);
         if exact.is_empty() {
