@@ -30,6 +30,9 @@
 //   and a slot that stops writes its phases at once, so storage buffers are touched once per
 //   dispatch, not once per iteration. A slot still running at the end of a dispatch parks its
 //   iterate in `u_even`/`u_odd` for the next one.
+// The family search (PhaseMethod::Family) has a streaming kernel only: `start`, then
+// `iterate_family` in place of `iterate`, then `finish` (its section at the end of the file).
+// On CPU adapters the host compiles `iterate_family` with a workgroup of 8 invocations.
 
 // The host compiles the resident kernel with these two lines rewritten to the sizes of one
 // tier (`ResidentTier` in `src/backend/gpu/phase_mm.rs`); as written they are the streaming kernel's.

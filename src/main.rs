@@ -40,7 +40,8 @@ enum Command {
     Devices(DevicesArgs),
     /// Time the channel gains and the phase update on the CPU and the GPU, side by side.
     Bench(BenchArgs),
-    /// Phase iterations to convergence of plain MM and the adaptive step, by array size.
+    /// Phase iterations to convergence of plain MM, the adaptive step and the family search,
+    /// by array size.
     Convergence(ConvergenceArgs),
     /// Recompute every figure of the paper (CSV, PNG, SVG) and write DIR/REPORT.md.
     Reproduce(ReproduceArgs),
@@ -212,6 +213,15 @@ enum PhaseKernelArg {
     Resident,
 }
 
+impl PhaseKernelArg {
+    fn kernel(self) -> irs_uav::backend::gpu::PhaseKernel {
+        match self {
+            PhaseKernelArg::Streaming => irs_uav::backend::gpu::PhaseKernel::Streaming,
+            PhaseKernelArg::Resident => irs_uav::backend::gpu::PhaseKernel::Resident,
+        }
+    }
+}
+
 impl BackendArg {
     fn kind(self) -> BackendKind {
         match self {
@@ -296,6 +306,11 @@ struct ConvergenceArgs {
     /// Largest M of the GPU columns.
     #[arg(long, default_value_t = 9600)]
     gpu_max_elements: usize,
+    /// The GPU phase kernel of plain MM and the adaptive step (default: the adapter's own;
+    /// streaming lets lavapipe run large M without compiling the resident kernel's large
+    /// tiers, which takes minutes). The family search always streams.
+    #[arg(long, value_enum)]
+    phase_kernel: Option<PhaseKernelArg>,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -335,8 +350,13 @@ fn run_convergence(args: &ConvergenceArgs) -> irs_uav::Result<()> {
             });
         }
     }
-    let gpu = compared_gpu(args.backend)?
-        .map(|g| std::sync::Arc::new(g) as std::sync::Arc<dyn irs_uav::backend::Kernels>);
+    let gpu = compared_gpu(args.backend)?.map(|g| {
+        let g = match args.phase_kernel {
+            Some(kernel) => g.with_phase_kernel(kernel.kernel()),
+            None => g,
+        };
+        std::sync::Arc::new(g) as std::sync::Arc<dyn irs_uav::backend::Kernels>
+    });
     let options = convergence::Options {
         elements: args.elements.clone(),
         presets: args.presets.clone(),
@@ -765,10 +785,7 @@ fn run_bench(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
     if let Some(cap) = args.cpu_max_element_slots {
         options.cpu_max_element_slots = cap;
     }
-    options.phase_kernel = args.phase_kernel.map(|k| match k {
-        PhaseKernelArg::Streaming => irs_uav::backend::gpu::PhaseKernel::Streaming,
-        PhaseKernelArg::Resident => irs_uav::backend::gpu::PhaseKernel::Resident,
-    });
+    options.phase_kernel = args.phase_kernel.map(PhaseKernelArg::kernel);
     let cells = options
         .slots
         .iter()

@@ -836,8 +836,44 @@ fn adaptive_phases_hold_on_the_gpu(gpu: &GpuKernels) {
 ///   Cholesky of size 2J + 2);
 /// - slots that stop mid-dispatch and resume across dispatches (the track's state in
 ///   `families`);
+/// - all of the above with both kinds of phase kernels, so with both of `iterate_family`'s
+///   workgroup sizes (256 invocations beside the streaming kernels, 8 beside the resident
+///   ones, as on CPU adapters);
 /// - full solves of setup (a) at M = 150 and 2 400: EE within 0.1 %.
 fn family_search_agrees(gpu: &GpuKernels) {
+    for (kernel, kernels) in &phase_kernels(gpu) {
+        eprintln!("{kernel} kernels (iterate_family's workgroup follows them):");
+        family_phases_agree(kernels);
+    }
+    for mx in [15, 240] {
+        let scenario = Scenario {
+            irs_elements_x: mx,
+            ..Scenario::preset("paper-a").unwrap()
+        };
+        let options = SolveOptions {
+            phase: PhaseSettings {
+                method: irs_uav::backend::PhaseMethod::Family,
+                ..PhaseSettings::default()
+            },
+            ..SolveOptions::default()
+        };
+        let cpu = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
+        let on_gpu = irs_uav::solve(&scenario, gpu, &options).unwrap();
+        let (a, b) = (
+            cpu.metrics.energy_efficiency_bits_per_j,
+            on_gpu.metrics.energy_efficiency_bits_per_j,
+        );
+        let e = relative(a, b);
+        eprintln!(
+            "paper-a, M = {}, family: EE {a:.6e} (cpu) vs {b:.6e} (gpu)",
+            mx * 10
+        );
+        assert!(e <= EE_RELATIVE, "M = {}: EE differs by {e:.2e}", mx * 10);
+    }
+}
+
+/// [`family_search_agrees`] on one kind of phase kernels.
+fn family_phases_agree(gpu: &GpuKernels) {
     use irs_uav::backend::PhaseMethod;
     let family = |max_iterations| PhaseSettings {
         max_iterations,
@@ -942,28 +978,6 @@ fn family_search_agrees(gpu: &GpuKernels) {
         counts.iter().any(|&i| i > 6 && i % 3 != 0),
         "the case must stop slots mid-dispatch after several dispatches: {counts:?}"
     );
-    for mx in [15, 240] {
-        let scenario = Scenario {
-            irs_elements_x: mx,
-            ..Scenario::preset("paper-a").unwrap()
-        };
-        let options = SolveOptions {
-            phase: family(400),
-            ..SolveOptions::default()
-        };
-        let cpu = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
-        let on_gpu = irs_uav::solve(&scenario, gpu, &options).unwrap();
-        let (a, b) = (
-            cpu.metrics.energy_efficiency_bits_per_j,
-            on_gpu.metrics.energy_efficiency_bits_per_j,
-        );
-        let e = relative(a, b);
-        eprintln!(
-            "paper-a, M = {}, family: EE {a:.6e} (cpu) vs {b:.6e} (gpu)",
-            mx * 10
-        );
-        assert!(e <= EE_RELATIVE, "M = {}: EE differs by {e:.2e}", mx * 10);
-    }
 }
 
 /// One test, run against the adapter.

@@ -103,7 +103,7 @@ def solve(
     ``baseline`` is ``None``, ``"straight"`` or ``"random-phases"`` (seeded by ``seed``);
     ``no_irs`` solves without the IRS. ``phase_method`` is ``"plain"`` (the paper's MM
     step), ``"adaptive"`` or ``"family"`` (Gauss–Newton over the stationary family, tens
-    of iterations at any M; CPU backend only).
+    of iterations at any M; both backends).
 
     Returns a dict: ``trajectory`` (N+1, 3), ``schedule`` (N,), ``power_w`` (K, N),
     ``irs_phases_rad`` (N, M) and ``history_ee`` as NumPy arrays; ``metrics``

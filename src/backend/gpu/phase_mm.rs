@@ -4,13 +4,17 @@
 //! through storage buffers (`start`, `iterate`, `finish`); CPU adapters such as lavapipe run
 //! `iterate_resident`, which keeps each invocation's elements in private arrays for a whole
 //! dispatch, compiled per [`ResidentTier`] on first use. Arrays larger than the largest tier
-//! the adapter allows stream on any adapter.
+//! the adapter allows stream on any adapter. The family search
+//! ([`PhaseMethod::Family`]) streams on every adapter: `iterate_family` in place of
+//! `iterate`, with the Gauss–Newton track of each slot in a [`FamilyState`], in workgroups of
+//! [`FAMILY_CPU_WORKGROUP`] invocations on CPU adapters.
 //!
 //! When the responses of all sources fit one binding, a dispatch serves tasks of every device;
 //! otherwise tasks are grouped by device (a dispatch binds one device's response and the
 //! jammers'). The kernels are compiled for the scenario's number of jammers J (the shader's
-//! `JAMMERS`; J = 1 is compiled with the context, other counts on first use). Either way they are chunked so that the two iterate buffers and the phases of a
-//! chunk each fit one binding.
+//! `JAMMERS`; J = 1 is compiled with the context, other counts and `iterate_family` on
+//! first use). Either way they are chunked so that the two iterate buffers and the phases of
+//! a chunk each fit one binding.
 //! Per chunk: one submission of `start`, ⌈max_iterations / iterations_per_dispatch⌉
 //! `iterate` dispatches and `finish` (resident: the states marked fresh, then at least one
 //! `iterate_resident` dispatch), and one readback; nothing is read between iterations.
@@ -92,6 +96,14 @@ pub const RESIDENT_TIERS: [ResidentTier; 6] = [
     ResidentTier::new(256, 1024),
     ResidentTier::new(1024, 1024),
 ];
+
+/// Invocations per workgroup of the family search's `iterate_family` on CPU adapters (where
+/// the other kernels run resident): one row of lavapipe's 256-bit SIMD, so its many barriers
+/// (2J + 2 workgroup reductions per iteration) switch no coroutine. Full solves of setup (a)
+/// at N = 40 on lavapipe, 2 cores, against the streaming kernels' 256: M = 2 400 in 2.4 s
+/// instead of 12.3 s and M = 9 600 in 3.8 s instead of 7.6 s (16 and 64 invocations lie in
+/// between); the CPU backend takes 3.2 s and 7.6 s.
+const FAMILY_CPU_WORKGROUP: u32 = 8;
 
 /// The lines of `shaders/phase_mm.wgsl` a tier rewrites.
 const WORKGROUP_SIZE_LINE: &str = "const WORKGROUP_SIZE: u32 = 256u;";
@@ -440,9 +452,19 @@ pub(super) fn run(
         .filter(|_| !family)
         .map(|t| pipeline(context, Some(t), jammers, "iterate_resident"));
     let streaming = if resident.is_none() {
-        let iterate = if family { "iterate_family" } else { "iterate" };
-        let entries = ["start", iterate, "finish"];
-        Some(entries.map(|e| pipeline(context, None, jammers, e)))
+        // On CPU adapters `iterate_family` runs FAMILY_CPU_WORKGROUP invocations per
+        // workgroup (compiled as a tier's copy of the shader; it holds nothing resident).
+        let family_tier = (context.phase_kernel == PhaseKernel::Resident)
+            .then_some(ResidentTier::new(FAMILY_CPU_WORKGROUP, 16));
+        Some(if family {
+            [
+                pipeline(context, None, jammers, "start"),
+                pipeline(context, family_tier, jammers, "iterate_family"),
+                pipeline(context, None, jammers, "finish"),
+            ]
+        } else {
+            ["start", "iterate", "finish"].map(|e| pipeline(context, None, jammers, e))
+        })
     } else {
         None
     };
