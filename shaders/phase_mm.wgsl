@@ -588,8 +588,9 @@ const MOST_DAMPING: f32 = 1e12;
 // f32's rounding.
 const STEP_FLOOR: f32 = 1e-6;
 
-// What the next kind of a slot is: an MM step from the best iterate, the track's first point
-// (from the best iterate's parameters), or a Gauss–Newton trial.
+// The kind of a slot's next pass over its elements (WGSL reserves `pass`): an MM step from
+// the best iterate, the track's first point (from the best iterate's parameters), or a
+// Gauss–Newton trial.
 const KIND_MM: u32 = 0u;
 const KIND_TRACK_START: u32 = 1u;
 const KIND_TRIAL: u32 = 2u;
@@ -614,8 +615,8 @@ struct FamilyState {
 @group(0) @binding(8) var<storage, read_write> families: array<FamilyState>;
 
 var<workgroup> shared_family: FamilyState;
-// The next kind (KIND_*) and the parameters it evaluates, set by invocation 0.
-var<workgroup> shared_pass: u32;
+// The next pass's kind (KIND_*) and the parameters it evaluates, set by invocation 0.
+var<workgroup> shared_kind: u32;
 var<workgroup> shared_trial: array<f32, MAX_COLUMNS>;
 
 fn track_columns(family: FamilyState) -> Columns {
@@ -810,8 +811,8 @@ fn family_step(family: FamilyState, noise: f32) -> bool {
     return finite;
 }
 
-// Invocation 0: the slot's next kind, its parameters in `shared_trial` (CPU: the head of
-// `search`'s loop). A trial the damped model cannot give raises the damping and asks again;
+// Invocation 0: the kind of the slot's next pass, its parameters in `shared_trial` (CPU: the
+// head of `search`'s loop). A trial the damped model cannot give raises the damping and asks again;
 // past MOST_DAMPING only MM steps remain.
 fn plan(state: SlotState, noise: f32) -> u32 {
     if state.iterations < WARM_UP {
@@ -836,7 +837,7 @@ fn plan(state: SlotState, noise: f32) -> u32 {
     return KIND_MM;
 }
 
-// The best iterate after a kind into the other buffer that reached `sums` (ratio `ratio`):
+// The best iterate after a pass into the other buffer that reached `sums` (ratio `ratio`):
 // replaced if that is higher (CPU: `Best::offer`).
 fn offered(state: SlotState, sums: Sums, ratio: f32) -> SlotState {
     var s = state;
@@ -926,9 +927,9 @@ fn iterate_family(@builtin(workgroup_id) wg: vec3<u32>,
             break;
         }
         if lid == 0u {
-            shared_pass = plan(state, task.noise);
+            shared_kind = plan(state, task.noise);
         }
-        let kind = workgroupUniformLoad(&shared_pass);
+        let kind = workgroupUniformLoad(&shared_kind);
         if kind == KIND_MM {
             let eta = 1.0 / state.ratio;
             let lambda = state.curvature * lambda_max(task, eta);

@@ -7,7 +7,8 @@ use std::path::Path;
 
 use irs_uav::backend::gpu::layout::{MAX_JAMMERS, SLOT_FRESH, TWINS};
 use irs_uav::backend::gpu::{
-    CHANNEL_GAIN_WGSL, COMMON_WGSL, PHASE_MM_WGSL, RESIDENT_TIERS, phase_mm_for_jammers,
+    CHANNEL_GAIN_WGSL, COMMON_WGSL, FAMILY_CPU_TIER, PHASE_MM_WGSL, RESIDENT_TIERS,
+    phase_mm_for_jammers,
 };
 use wgpu::naga;
 use wgpu::naga::valid::{Capabilities, ValidationFlags, Validator};
@@ -73,7 +74,13 @@ fn entry_points_are_the_ones_the_host_dispatches() {
         (
             "phase_mm.wgsl",
             PHASE_MM_WGSL,
-            &["start", "iterate", "finish", "iterate_resident"][..],
+            &[
+                "start",
+                "iterate",
+                "finish",
+                "iterate_resident",
+                "iterate_family",
+            ][..],
         ),
     ] {
         let (module, _) = parse(file, source);
@@ -189,8 +196,8 @@ fn every_resident_tier_validates_with_its_sizes() {
 }
 
 /// The host compiles the phase kernels once per number of jammers J from a rewritten copy:
-/// every J from 1 to the host's `MAX_JAMMERS` validates with its `JAMMERS`, alone and in every
-/// resident tier, and the shader's struct lanes (`MAX_JAMMERS`) are the host's.
+/// every J from 1 to the host's `MAX_JAMMERS` validates with its `JAMMERS`, alone, in every
+/// resident tier and in the family search's workgroup on CPU adapters, and the shader's struct lanes (`MAX_JAMMERS`) are the host's.
 #[test]
 fn every_jammer_count_validates() {
     let (module, _) = parse("phase_mm.wgsl", PHASE_MM_WGSL);
@@ -204,7 +211,7 @@ fn every_jammer_count_validates() {
         let source = phase_mm_for_jammers(PHASE_MM_WGSL, jammers);
         let (module, _) = parse(&format!("phase_mm.wgsl for J = {jammers}"), &source);
         assert_eq!(u32_constant(&module, "JAMMERS") as usize, jammers);
-        for tier in RESIDENT_TIERS {
+        for tier in RESIDENT_TIERS.into_iter().chain([FAMILY_CPU_TIER]) {
             let source = phase_mm_for_jammers(&tier.source(), jammers);
             parse(
                 &format!("phase_mm.wgsl for J = {jammers}, {tier:?}"),

@@ -52,7 +52,10 @@ use super::{Kernels, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::{Error, Result};
 use crate::model::{Gains, Links};
 
-pub use phase_mm::{PhaseKernel, PhaseProfile, RESIDENT_TIERS, ResidentTier, phase_mm_for_jammers};
+pub use phase_mm::{
+    FAMILY_CPU_TIER, FAMILY_CPU_WORKGROUP, PhaseKernel, PhaseProfile, RESIDENT_TIERS, ResidentTier,
+    phase_mm_for_jammers,
+};
 
 /// `shaders/common.wgsl`: the steering and near-field code both kernels share.
 pub const COMMON_WGSL: &str = include_str!("../../../shaders/common.wgsl");

@@ -103,7 +103,11 @@ pub const RESIDENT_TIERS: [ResidentTier; 6] = [
 /// at N = 40 on lavapipe, 2 cores, against the streaming kernels' 256: M = 2 400 in 2.4 s
 /// instead of 12.3 s and M = 9 600 in 3.8 s instead of 7.6 s (16 and 64 invocations lie in
 /// between); the CPU backend takes 3.2 s and 7.6 s.
-const FAMILY_CPU_WORKGROUP: u32 = 8;
+pub const FAMILY_CPU_WORKGROUP: u32 = 8;
+
+/// The copy of the shader `iterate_family` is compiled from on CPU adapters: a tier's, with
+/// [`FAMILY_CPU_WORKGROUP`] invocations (it holds nothing resident; `RESIDENT` as written).
+pub const FAMILY_CPU_TIER: ResidentTier = ResidentTier::new(FAMILY_CPU_WORKGROUP, 16);
 
 /// The lines of `shaders/phase_mm.wgsl` a tier rewrites.
 const WORKGROUP_SIZE_LINE: &str = "const WORKGROUP_SIZE: u32 = 256u;";
@@ -452,10 +456,8 @@ pub(super) fn run(
         .filter(|_| !family)
         .map(|t| pipeline(context, Some(t), jammers, "iterate_resident"));
     let streaming = if resident.is_none() {
-        // On CPU adapters `iterate_family` runs FAMILY_CPU_WORKGROUP invocations per
-        // workgroup (compiled as a tier's copy of the shader; it holds nothing resident).
-        let family_tier = (context.phase_kernel == PhaseKernel::Resident)
-            .then_some(ResidentTier::new(FAMILY_CPU_WORKGROUP, 16));
+        let family_tier =
+            (context.phase_kernel == PhaseKernel::Resident).then_some(FAMILY_CPU_TIER);
         Some(if family {
             [
                 pipeline(context, None, jammers, "start"),
