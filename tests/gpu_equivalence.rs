@@ -185,6 +185,22 @@ fn preset_case(scenario: &Scenario, rng: &mut StdRng) -> (Links, Vec<[f64; 3]>, 
     (links, positions, tasks)
 }
 
+/// Every `every`-th slot of the straight line, the device of each slot in turn (slot n, device
+/// n mod K), from co-phasing.
+fn line_tasks(scenario: &Scenario, every: usize) -> Vec<PhaseTask> {
+    let devices = scenario.devices();
+    Design::straight_line(scenario)[1..]
+        .iter()
+        .enumerate()
+        .step_by(every)
+        .map(|(n, q)| PhaseTask {
+            position: *q,
+            device: n % devices,
+            init: Vec::new(),
+        })
+        .collect()
+}
+
 fn random_phases(rng: &mut StdRng, n: usize, m: usize) -> Vec<Vec<f64>> {
     (0..n)
         .map(|_| {
@@ -782,16 +798,7 @@ fn adaptive_phases_hold_on_the_gpu(gpu: &GpuKernels) {
             ..Scenario::preset(preset).unwrap()
         };
         let links = Links::new(&scenario);
-        let tasks: Vec<PhaseTask> = Design::straight_line(&scenario)[1..]
-            .iter()
-            .enumerate()
-            .step_by(4)
-            .map(|(n, q)| PhaseTask {
-                position: *q,
-                device: n % 5,
-                init: Vec::new(),
-            })
-            .collect();
+        let tasks: Vec<PhaseTask> = line_tasks(&scenario, 4);
         let settings = |method| PhaseSettings {
             max_iterations: 50,
             method,
@@ -898,16 +905,7 @@ fn family_phases_agree(gpu: &GpuKernels) {
             ..scenario
         };
         let links = Links::new(&scenario);
-        let tasks: Vec<PhaseTask> = Design::straight_line(&scenario)[1..]
-            .iter()
-            .enumerate()
-            .step_by(4)
-            .map(|(n, q)| PhaseTask {
-                position: *q,
-                device: n % links.devices.len(),
-                init: Vec::new(),
-            })
-            .collect();
+        let tasks: Vec<PhaseTask> = line_tasks(&scenario, 4);
         let context = format!("{preset} ({}), M = 2 400", channel.name());
         let (gap, ratio) = compare_phases(&links, &tasks, &family(400), &CpuKernels, gpu)
             .unwrap_or_else(|e| panic!("{context}: {e}"));
@@ -956,15 +954,7 @@ fn family_phases_agree(gpu: &GpuKernels) {
     scenario.irs_elements_z = 25;
     let links = Links::new(&scenario);
     let m = links.elements() as u32;
-    let tasks: Vec<PhaseTask> = Design::straight_line(&scenario)[1..]
-        .iter()
-        .enumerate()
-        .map(|(n, q)| PhaseTask {
-            position: *q,
-            device: n % links.devices.len(),
-            init: Vec::new(),
-        })
-        .collect();
+    let tasks: Vec<PhaseTask> = line_tasks(&scenario, 1);
     let resumed = gpu.with_updates_per_dispatch(3 * m);
     compare_phases(&links, &tasks, &family(400), &CpuKernels, &resumed)
         .unwrap_or_else(|e| panic!("three iterations per dispatch: {e}"));
