@@ -69,21 +69,30 @@ fn phase_mm(c: &mut Criterion) {
             );
         }
     }
-    // The family search (CPU only): ten iterations per slot, each an O(J² M) pass.
+    // The family search on every backend: ten iterations per slot, each an O(J² M) pass.
     let family = PhaseSettings {
         method: PhaseMethod::Family,
         ..settings
     };
-    for (m, n) in SIZES {
-        let (links, positions) = workload(m, n);
-        let tasks = phase_tasks(&links, &positions);
-        group.throughput(Throughput::Elements((m * n * 10) as u64));
-        group.bench_function(BenchmarkId::new("cpu-family", format!("M{m}-N{n}")), |b| {
-            b.iter(|| CpuKernels.phase_mm(&links, &tasks, &family).unwrap())
-        });
+    for kernels in backends() {
+        for (m, n) in SIZES {
+            let (links, positions) = workload(m, n);
+            let tasks = phase_tasks(&links, &positions);
+            group.throughput(Throughput::Elements((m * n * 10) as u64));
+            let name = format!("{}-family", label(kernels.as_ref()));
+            group.bench_function(BenchmarkId::new(name, format!("M{m}-N{n}")), |b| {
+                b.iter(|| kernels.phase_mm(&links, &tasks, &family).unwrap())
+            });
+        }
     }
     group.finish();
 }
 
-criterion_group!(benches, channel_gain, phase_mm);
+// No plots: criterion's plotters backend panics drawing its PDF charts where no font library
+// is linked (this project links none); the figures are in the terminal and target/criterion.
+criterion_group! {
+    name = benches;
+    config = Criterion::default().without_plots();
+    targets = channel_gain, phase_mm
+}
 criterion_main!(benches);

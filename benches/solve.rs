@@ -35,5 +35,11 @@ fn large_solves(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, full_solve, large_solves);
+// No plots: criterion's plotters backend panics drawing its PDF charts where no font library
+// is linked (this project links none); the figures are in the terminal and target/criterion.
+criterion_group! {
+    name = benches;
+    config = Criterion::default().without_plots();
+    targets = full_solve, large_solves
+}
 criterion_main!(benches);
