@@ -306,9 +306,10 @@ struct ConvergenceArgs {
     /// Largest M of the GPU columns.
     #[arg(long, default_value_t = 9600)]
     gpu_max_elements: usize,
-    /// The GPU phase kernel of plain MM and the adaptive step (default: the adapter's own;
-    /// streaming lets lavapipe run large M without compiling the resident kernel's large
-    /// tiers, which takes minutes). The family search always streams.
+    /// The GPU phase kernel (default: the adapter's own; streaming lets lavapipe run large M
+    /// without compiling the resident kernel's large tiers, which takes minutes). The family
+    /// search always streams, in workgroups of 8 beside the resident kernel and of 256
+    /// beside the streaming one.
     #[arg(long, value_enum)]
     phase_kernel: Option<PhaseKernelArg>,
     /// Print JSON instead of a table.
