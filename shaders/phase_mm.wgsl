@@ -571,10 +571,6 @@ fn finish(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index)
 // comes first (WARM_UP) and after every refused Gauss–Newton step. `states` holds the best
 // iterate (its sums, ratio, iterations, curvature and the buffer holding it); `families` the
 // track: its parameters, damping, ratio and the amplitudes with their Jacobian at its point.
-// Family passes store nothing: a family point that becomes the best iterate is only noted
-// (`best_p`, `unwritten`) and written out by `family_store` before the next MM pass, which
-// reads it, or once the slot stops, for `finish`. Most trials are never the final best, so
-// this saves their stores (a third of a pass's memory traffic at J = 1).
 
 const PARAMS: u32 = 2u * JAMMERS + 1u;
 const TAU: f32 = 6.283185307179586;
@@ -598,8 +594,6 @@ const STEP_FLOOR: f32 = 1e-6;
 const KIND_MM: u32 = 0u;
 const KIND_TRACK_START: u32 = 1u;
 const KIND_TRIAL: u32 = 2u;
-// Or'ed into the kind: write the unwritten best iterate out first (`family_store`).
-const KIND_WRITE_BEST: u32 = 4u;
 
 // Twin: layout::FamilyState. Carried across `iterate_family` dispatches; all zero before the
 // first (no track yet).
@@ -616,12 +610,6 @@ struct FamilyState {
     started: u32,
     // 1: the last Gauss–Newton trial was refused, so an MM step comes next.
     refused: u32,
-    // The best iterate's parameters, when it is a family point not yet written out.
-    best_p: array<f32, MAX_COLUMNS>,
-    // 1: the best iterate is the family point at `best_p`, and the buffer `current` does not
-    // hold it yet (`family_store` writes it before the next MM pass and before `finish`).
-    unwritten: u32,
-    _pad: u32,
 }
 
 @group(0) @binding(8) var<storage, read_write> families: array<FamilyState>;
@@ -665,27 +653,15 @@ fn parameters_of(state: SlotState) -> array<f32, MAX_COLUMNS> {
     return p;
 }
 
-// g = x̄_k − Σ_j t_j x̄_j of one element, t_j = (p[2j], p[2j + 1]).
-fn family_gradient(x: Sums, p: array<f32, MAX_COLUMNS>) -> vec2<f32> {
-    var g = conj(x[0]);
-    for (var j = 0u; j < JAMMERS; j++) {
-        g -= mul(vec2<f32>(p[2u * j], p[2u * j + 1u]), conj(x[j + 1u]));
-    }
-    return g;
-}
-
-// The rotation e^{jφ} of the family point at p. Normalized: f32 cos and sin need not give a
-// unit vector, and every u_i carries it.
-fn family_rotation(p: array<f32, MAX_COLUMNS>) -> vec2<f32> {
-    return normalize(vec2<f32>(cos(p[PARAMS - 1u]), sin(p[PARAMS - 1u])));
-}
-
 // Element i of the family point with t_j = (p[2j], p[2j + 1]) and rotation e^{jφ}: u_i, with
 // x_q u_i and x_q ∂u_i/∂p_a added to `columns` (CPU: `Point::at`). With g = x̄_k − Σ_j t_j x̄_j
 // and u = g / |g|: ∂u/∂Re t_j = −i u Im(ū x̄_j) / |g|, ∂u/∂Im t_j = −i u Re(ū x̄_j) / |g|.
 fn family_element(x: Sums, p: array<f32, MAX_COLUMNS>, rot: vec2<f32>,
                   columns: ptr<function, Columns>) -> vec2<f32> {
-    let g = family_gradient(x, p);
+    var g = conj(x[0]);
+    for (var j = 0u; j < JAMMERS; j++) {
+        g -= mul(vec2<f32>(p[2u * j], p[2u * j + 1u]), conj(x[j + 1u]));
+    }
     let r = length(g);
     if !(r > 0.0) {
         // A vanishing gradient: any phase will do, and none moves with p.
@@ -704,11 +680,12 @@ fn family_element(x: Sums, p: array<f32, MAX_COLUMNS>, rot: vec2<f32>,
     return u;
 }
 
-// The family point at `p`: its columns, the direct links added to the amplitudes and the φ
-// column ∂s_q/∂φ = i (s_q − c_q) formed from them. Nothing is stored: a point that becomes the
-// best iterate is written out by `family_store` only once a pass or `finish` needs it.
-fn family_pass(task: PhaseTask, lid: u32, p: array<f32, MAX_COLUMNS>) -> Columns {
-    let rot = family_rotation(p);
+// The family point at `p` into the buffer other than `current`: its columns, the direct links
+// added to the amplitudes and the φ column ∂s_q/∂φ = i (s_q − c_q) formed from them.
+fn family_pass(task: PhaseTask, base: u32, lid: u32, current: u32,
+               p: array<f32, MAX_COLUMNS>) -> Columns {
+    // Normalized: f32 cos and sin need not give a unit vector, and every u_i carries it.
+    let rot = normalize(vec2<f32>(cos(p[PARAMS - 1u]), sin(p[PARAMS - 1u])));
     var part: Columns;
     for (var a = 0u; a < COLUMNS; a++) {
         part[a] = zero_sums();
@@ -716,7 +693,7 @@ fn family_pass(task: PhaseTask, lid: u32, p: array<f32, MAX_COLUMNS>) -> Columns
     for (var i = lid; i < params.elements; i += WORKGROUP_SIZE) {
         let amplitude = element_terms(task, i).amplitude;
         let x = cascades(task, device_irs[task.device_offset + i], i, amplitude);
-        family_element(x, p, rot, &part);
+        store_u(1u - current, base + i, family_element(x, p, rot, &part));
     }
     var total: Columns;
     for (var a = 0u; a < PARAMS; a++) {
@@ -727,19 +704,6 @@ fn family_pass(task: PhaseTask, lid: u32, p: array<f32, MAX_COLUMNS>) -> Columns
     }
     total[0] = with_direct(task, total[0]);
     return total;
-}
-
-// The family point at `p` written into the buffer other than `current`, each u_i formed as
-// `family_element` forms it.
-fn family_store(task: PhaseTask, base: u32, lid: u32, current: u32, p: array<f32, MAX_COLUMNS>) {
-    let rot = family_rotation(p);
-    for (var i = lid; i < params.elements; i += WORKGROUP_SIZE) {
-        let amplitude = element_terms(task, i).amplitude;
-        let x = cascades(task, device_irs[task.device_offset + i], i, amplitude);
-        let g = family_gradient(x, p);
-        let r = length(g);
-        store_u(1u - current, base + i, select(rot, mul(rot, g / r), r > 0.0));
-    }
 }
 
 // Re(conj(A_q[a]) A_q[b]) for amplitude q's row A_q = (s_q, ∂s_q/∂p).
@@ -873,8 +837,8 @@ fn plan(state: SlotState, noise: f32) -> u32 {
     return KIND_MM;
 }
 
-// The best iterate after an MM pass into the other buffer that reached `sums` (ratio
-// `ratio`): replaced if that is higher (CPU: `Best::offer`).
+// The best iterate after a pass into the other buffer that reached `sums` (ratio `ratio`):
+// replaced if that is higher (CPU: `Best::offer`).
 fn offered(state: SlotState, sums: Sums, ratio: f32) -> SlotState {
     var s = state;
     if ratio > state.ratio {
@@ -886,18 +850,12 @@ fn offered(state: SlotState, sums: Sums, ratio: f32) -> SlotState {
 }
 
 // Invocation 0: the state after a family point (the track's first, or a trial) with
-// `columns`. A point better than the best iterate becomes it, unwritten (`best_p`). A trial that raises the track's ratio is taken, and the damping relaxes; one
+// `columns`. A trial that raises the track's ratio is taken, and the damping relaxes; one
 // that does not raises the damping and asks for an MM step. A small gain at the best iterate
 // ends the slot.
 fn judged_point(state: SlotState, task: PhaseTask, kind: u32, columns: Columns) -> SlotState {
     let ratio = ratio_of(columns[0], task.noise);
-    var s = state;
-    if ratio > state.ratio {
-        set_sums(&s, columns[0]);
-        s.ratio = ratio;
-        shared_family.best_p = shared_trial;
-        shared_family.unwritten = 1u;
-    }
+    var s = offered(state, columns[0], ratio);
     s.iterations += 1u;
     if kind == KIND_TRACK_START {
         shared_family.started = 1u;
@@ -951,16 +909,6 @@ fn judged_mm(state: SlotState, task: PhaseTask, total: Sums) -> SlotState {
     return s;
 }
 
-// Every invocation: the unwritten best iterate (the family point at `best_p`) into the buffer
-// other than `state.current`, which then names it.
-fn write_best(task: PhaseTask, base: u32, lid: u32, state: ptr<function, SlotState>) {
-    family_store(task, base, lid, (*state).current, shared_family.best_p);
-    (*state).current = 1u - (*state).current;
-    if lid == 0u {
-        shared_family.unwritten = 0u;
-    }
-}
-
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn iterate_family(@builtin(workgroup_id) wg: vec3<u32>,
                   @builtin(local_invocation_index) lid: u32) {
@@ -979,16 +927,9 @@ fn iterate_family(@builtin(workgroup_id) wg: vec3<u32>,
             break;
         }
         if lid == 0u {
-            let planned = plan(state, task.noise);
-            let write = planned == KIND_MM && shared_family.unwritten != 0u;
-            shared_kind = planned | select(0u, KIND_WRITE_BEST, write);
+            shared_kind = plan(state, task.noise);
         }
-        let planned = workgroupUniformLoad(&shared_kind);
-        if (planned & KIND_WRITE_BEST) != 0u {
-            // The MM step reads the best iterate from its buffer.
-            write_best(task, base, lid, &state);
-        }
-        let kind = planned & ~KIND_WRITE_BEST;
+        let kind = workgroupUniformLoad(&shared_kind);
         if kind == KIND_MM {
             let eta = 1.0 / state.ratio;
             let lambda = state.curvature * lambda_max(task, eta);
@@ -1000,20 +941,13 @@ fn iterate_family(@builtin(workgroup_id) wg: vec3<u32>,
             }
             state = broadcast(lid, next);
         } else {
-            let columns = family_pass(task, lid, shared_trial);
+            let columns = family_pass(task, base, lid, state.current, shared_trial);
             var next: SlotState;
             if lid == 0u {
                 next = judged_point(state, task, kind, columns);
             }
             state = broadcast(lid, next);
         }
-    }
-    // `finish` reads the phases of a stopped slot from its buffer.
-    if lid == 0u {
-        shared_kind = select(0u, 1u, state.done == DONE && shared_family.unwritten != 0u);
-    }
-    if workgroupUniformLoad(&shared_kind) != 0u {
-        write_best(task, base, lid, &state);
     }
     if lid == 0u {
         states[slot] = state;

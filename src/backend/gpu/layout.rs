@@ -222,13 +222,6 @@ pub struct FamilyState {
     pub started: u32,
     /// 1: the last Gauss–Newton trial was refused, so an MM step comes next.
     pub refused: u32,
-    /// The best iterate's parameters while it is a family point not yet written out.
-    pub best_p: [f32; MAX_COLUMNS],
-    /// 1: the best iterate is the family point at `best_p` and its buffer does not hold it
-    /// yet (the shader writes it before the next MM pass and before `finish`).
-    pub unwritten: u32,
-    /// Padding to a multiple of 8 bytes.
-    pub _pad: u32,
 }
 
 /// `SlotState::done` of a slot `iterate_resident` is to start (`FRESH` in the shader).
@@ -368,9 +361,6 @@ pub const TWINS: &[Twin] = &[
             ratio,
             started,
             refused,
-            best_p,
-            unwritten,
-            _pad,
         }
     ),
 ];
