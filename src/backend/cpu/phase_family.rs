@@ -255,7 +255,7 @@ impl Track {
     }
 }
 
-/// Climbs from the iterate `v` (amplitudes `s_j`, ratio `ratio`) for at most
+/// Climbs from the iterate `v` (amplitudes `s_k`, `s_j`, ratio `ratio`) for at most
 /// `settings.max_iterations` iterations, each one O(J² M) pass; replaces `v`, `s_j` and
 /// `ratio` with the best point met, so the ratio never drops. After [`WARM_UP`] MM steps, a
 /// Gauss–Newton track on the family starts from the best iterate's parameters and leads:
@@ -267,8 +267,8 @@ impl Track {
 /// Returns the iterations used; pushes the kept ratio after each onto `trace`.
 pub(super) fn search(
     slot: &Slot,
-    spectrum: &Spectrum,
     v: &mut [Complex64],
+    s_k: Complex64,
     s_j: &mut [Complex64],
     ratio: &mut f64,
     settings: &PhaseSettings,
@@ -278,7 +278,7 @@ pub(super) fn search(
     if ratio.is_nan() || *ratio <= 0.0 || settings.max_iterations == 0 {
         return 0;
     }
-    let s_k = slot.amplitudes(v, &mut s_j.to_vec());
+    let spectrum = Spectrum::of(&slot.x_k, &slot.x_j);
     let mut best = Best {
         v,
         s_k,

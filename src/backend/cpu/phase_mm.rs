@@ -294,17 +294,16 @@ pub fn solve_slot_traced(
     };
     let mut s_k = slot.amplitudes(&v, &mut s_j);
     let mut ratio = ratio_of(s_k, &s_j);
-    let spectrum = Spectrum::of(&slot.x_k, &slot.x_j);
     if settings.method == PhaseMethod::Family {
-        let iterations = super::phase_family::search(
-            &slot, &spectrum, &mut v, &mut s_j, &mut ratio, settings, trace,
-        );
+        let iterations =
+            super::phase_family::search(&slot, &mut v, s_k, &mut s_j, &mut ratio, settings, trace);
         return PhaseOutcome {
             phases: v.iter().map(|z| z.arg()).collect(),
             ratio,
             iterations,
         };
     }
+    let spectrum = Spectrum::of(&slot.x_k, &slot.x_j);
     let mut iterations = 0;
     let mut next = v.clone();
     let mut next_j = s_j.clone();
