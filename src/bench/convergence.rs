@@ -162,7 +162,7 @@ fn gpu_counts(
             seconds: started.elapsed().as_secs_f64(),
         });
     }
-    Ok([out[0].clone(), out[1].clone(), out[2].clone()])
+    Ok(out.try_into().expect("one count per method"))
 }
 
 /// Measures one preset at one size.
