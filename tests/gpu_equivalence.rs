@@ -76,6 +76,17 @@ fn phase_kernels(gpu: &GpuKernels) -> [(&'static str, GpuKernels); 2] {
     ]
 }
 
+/// The energy efficiency of a full solve of `scenario` with `options` on the CPU and on the GPU.
+fn ee_on_both(scenario: &Scenario, gpu: &GpuKernels, options: &SolveOptions) -> (f64, f64) {
+    let ee = |kernels: &dyn Kernels| {
+        irs_uav::solve(scenario, kernels, options)
+            .unwrap()
+            .metrics
+            .energy_efficiency_bits_per_j
+    };
+    (ee(&CpuKernels), ee(gpu))
+}
+
 /// Relative difference, symmetric.
 fn relative(a: f64, b: f64) -> f64 {
     (a - b).abs() / a.abs().max(b.abs()).max(f64::MIN_POSITIVE)
@@ -311,13 +322,8 @@ fn range_edges_agree(gpu: &GpuKernels) {
             .unwrap()
             .with_overrides(&[edge])
             .unwrap();
-        let options = SolveOptions::default();
-        let a = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
-        let b = irs_uav::solve(&scenario, gpu, &options).unwrap();
-        let e = relative(
-            a.metrics.energy_efficiency_bits_per_j,
-            b.metrics.energy_efficiency_bits_per_j,
-        );
+        let (a, b) = ee_on_both(&scenario, gpu, &SolveOptions::default());
+        let e = relative(a, b);
         eprintln!("{preset}, {edge}: full-solve EE relative difference {e:.2e}");
         assert!(e <= EE_RELATIVE, "{preset}, {edge}: EE differs by {e:.2e}");
     }
@@ -412,14 +418,7 @@ fn several_jammers_agree(gpu: &GpuKernels) {
         random_cases_agree(gpu, 100..108, jammers);
     }
     // A full solve: setup (a)'s remote jammer plus setup (b)'s beside the IRS at 27 dBm.
-    let scenario = common::two_jammers();
-    let options = SolveOptions::default();
-    let cpu = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
-    let on_gpu = irs_uav::solve(&scenario, gpu, &options).unwrap();
-    let (a, b) = (
-        cpu.metrics.energy_efficiency_bits_per_j,
-        on_gpu.metrics.energy_efficiency_bits_per_j,
-    );
+    let (a, b) = ee_on_both(&common::two_jammers(), gpu, &SolveOptions::default());
     let e = relative(a, b);
     eprintln!("two jammers, full solve: EE {a:.6e} (cpu) vs {b:.6e} (gpu): relative {e:.2e}");
     assert!(e <= EE_RELATIVE, "two jammers: EE differs by {e:.2e}");
@@ -864,12 +863,7 @@ fn family_search_agrees(gpu: &GpuKernels) {
             },
             ..SolveOptions::default()
         };
-        let cpu = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
-        let on_gpu = irs_uav::solve(&scenario, gpu, &options).unwrap();
-        let (a, b) = (
-            cpu.metrics.energy_efficiency_bits_per_j,
-            on_gpu.metrics.energy_efficiency_bits_per_j,
-        );
+        let (a, b) = ee_on_both(&scenario, gpu, &options);
         let e = relative(a, b);
         eprintln!(
             "paper-a, M = {}, family: EE {a:.6e} (cpu) vs {b:.6e} (gpu)",
