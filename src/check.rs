@@ -359,18 +359,18 @@ fn waypoint_move(base: &Base, kernels: &dyn Kernels, settings: &CheckSettings) -
     let mut tried = 0;
     let mut best: Option<(f64, WaypointMove)> = None;
     for &step in &settings.steps_m {
-        let moves = waypoints::candidates(
+        let found = waypoints::best_moves(
             kernels,
             &base.links,
             &local,
+            base.ee,
             step,
             &directions,
             Some(&settings.phase),
         )?;
-        tried += moves.len();
-        for m in moves.into_iter().filter(|m| local.meets_demand(m)) {
-            let ee = local.energy_efficiency(&m);
-            if ee > base.ee && best.as_ref().is_none_or(|(b, _)| ee > *b) {
+        tried += found.tried;
+        for (ee, m) in found.best.into_iter().flatten() {
+            if best.as_ref().is_none_or(|(b, _)| ee > *b) {
                 best = Some((ee, m));
             }
         }

@@ -43,6 +43,17 @@ pub struct Evaluation {
 }
 
 impl Design {
+    /// This design's trajectory, schedule and powers with `irs_phases_rad` for its phases.
+    /// Its own phases, most of a design at large N·M, are not copied.
+    pub fn with_phases(&self, irs_phases_rad: Vec<Vec<f64>>) -> Design {
+        Design {
+            trajectory: self.trajectory.clone(),
+            schedule: self.schedule.clone(),
+            power_w: self.power_w.clone(),
+            irs_phases_rad,
+        }
+    }
+
     /// The N+1 waypoints of the straight flight from start to end at constant speed (the
     /// driver's initial trajectory).
     pub fn straight_line(scenario: &Scenario) -> Vec<[f64; 3]> {

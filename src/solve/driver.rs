@@ -450,10 +450,7 @@ impl State<'_> {
             return Ok(false);
         }
         let irs_phases_rad = self.optimized_phases(&self.design.trajectory, false)?;
-        let design = Design {
-            irs_phases_rad,
-            ..self.design.clone()
-        };
+        let design = self.design.with_phases(irs_phases_rad);
         self.offer(design)
     }
 
@@ -487,8 +484,7 @@ impl State<'_> {
             let irs_phases_rad = self.optimized_phases(&trajectory, false)?;
             let design = Design {
                 trajectory,
-                irs_phases_rad,
-                ..self.design.clone()
+                ..self.design.with_phases(irs_phases_rad)
             };
             if !self.offer(design)? {
                 return Ok(());
@@ -523,8 +519,7 @@ impl State<'_> {
                     let irs_phases_rad = self.optimized_phases(&p.trajectory, true)?;
                     let design = Design {
                         trajectory: p.trajectory,
-                        irs_phases_rad,
-                        ..self.design.clone()
+                        ..self.design.with_phases(irs_phases_rad)
                     };
                     let start = self.design.trajectory.clone();
                     if self.offer(design)? {
@@ -571,15 +566,16 @@ impl State<'_> {
             throughput_bits: self.eval.metrics.throughput_bits,
         };
         let phases = (!self.phases_fixed()).then_some(&self.options.phase);
-        let candidates = waypoints::candidates(
+        let found = waypoints::best_moves(
             self.kernels,
             &self.links,
             &local,
+            self.ee(),
             *step_m,
             &waypoints::AXES,
             phases,
         )?;
-        let chosen = waypoints::select(&local, self.ee(), candidates);
+        let chosen = waypoints::select(found.best);
         let proposals = match chosen.len() {
             0 => Vec::new(),
             1 => vec![local.apply(&chosen)],

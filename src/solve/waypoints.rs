@@ -147,16 +147,16 @@ impl Local<'_> {
     }
 }
 
-/// Every interior waypoint moved by `step_m` in each of `directions` (unit vectors in the
-/// horizontal plane), projected onto the speed limits; each slot's phases re-optimized at
-/// the moved position (the better of a start from its phases and from co-phasing, or the
-/// design's phases where they are fixed).
-pub fn candidates(
+/// Every interior waypoint moved by `step_m` in `direction` (a unit vector in the horizontal
+/// plane), projected onto the speed limits; each slot's phases re-optimized at the moved
+/// position (the better of a start from its phases and from co-phasing, or the design's
+/// phases where they are fixed).
+fn moves_along(
     kernels: &dyn Kernels,
     links: &Links,
     local: &Local,
     step_m: f64,
-    directions: &[[f64; 2]],
+    direction: [f64; 2],
     phases: Option<&PhaseSettings>,
 ) -> Result<Vec<WaypointMove>> {
     let design = local.design;
@@ -165,13 +165,15 @@ pub fn candidates(
     let mut moved: Vec<(usize, [f64; 3])> = Vec::new();
     for w in 1..n {
         let q = design.trajectory[w];
-        for d in directions {
-            let target = [q[0] + step_m * d[0], q[1] + step_m * d[1], q[2]];
-            let (prev, next) = (&design.trajectory[w - 1], &design.trajectory[w + 1]);
-            let p = project_between(target, prev, next, radius, q);
-            if distance(&p, &q) > 1e-9 * step_m {
-                moved.push((w, p));
-            }
+        let target = [
+            q[0] + step_m * direction[0],
+            q[1] + step_m * direction[1],
+            q[2],
+        ];
+        let (prev, next) = (&design.trajectory[w - 1], &design.trajectory[w + 1]);
+        let p = project_between(target, prev, next, radius, q);
+        if distance(&p, &q) > 1e-9 * step_m {
+            moved.push((w, p));
         }
     }
     let positions: Vec<[f64; 3]> = moved.iter().map(|m| m.1).collect();
@@ -193,24 +195,59 @@ pub fn candidates(
         .collect())
 }
 
+/// What [`best_moves`] found: per waypoint (index = waypoint), its best move and that
+/// move's EE.
+pub struct BestMoves {
+    /// `best[w]`: waypoint w's best move above the EE it was given, if any.
+    pub best: Vec<Option<(f64, WaypointMove)>>,
+    /// How many moves were tried (every projected move that went anywhere).
+    pub tried: usize,
+}
+
+/// Every interior waypoint moved by `step_m` in each of `directions` (unit vectors in the
+/// horizontal plane), projected onto the speed limits, each slot's phases re-optimized at
+/// the moved position; kept per waypoint is the move of highest EE above
+/// `ee` that still meets its device's demand (the first of equals). One direction at a
+/// time, so that besides the kept moves at most N − 1 slots' phases exist at once: at large
+/// N·M those phases are most of a solve's memory.
+pub fn best_moves(
+    kernels: &dyn Kernels,
+    links: &Links,
+    local: &Local,
+    ee: f64,
+    step_m: f64,
+    directions: &[[f64; 2]],
+    phases: Option<&PhaseSettings>,
+) -> Result<BestMoves> {
+    let n = local.design.schedule.len();
+    let mut found = BestMoves {
+        best: vec![None; n + 1],
+        tried: 0,
+    };
+    for &d in directions {
+        let moves = moves_along(kernels, links, local, step_m, d, phases)?;
+        found.tried += moves.len();
+        for m in moves.into_iter().filter(|m| local.meets_demand(m)) {
+            let value = local.energy_efficiency(&m);
+            let best = &mut found.best[m.waypoint];
+            if value > ee && best.as_ref().is_none_or(|(b, _)| value > *b) {
+                *best = Some((value, m));
+            }
+        }
+    }
+    Ok(found)
+}
+
 /// The ±x and ±y unit vectors the search moves along.
 pub const AXES: [[f64; 2]; 4] = [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]];
 
-/// The best improving move of each waypoint, then greedily by gain at most one of any two
-/// neighbours; empty when no move improves on `ee`. The first entry is the best single move.
-pub fn select(local: &Local, ee: f64, candidates: Vec<WaypointMove>) -> Vec<WaypointMove> {
-    let n = local.design.schedule.len();
-    let mut best: Vec<Option<(f64, WaypointMove)>> = vec![None; n + 1];
-    for m in candidates.into_iter().filter(|m| local.meets_demand(m)) {
-        let value = local.energy_efficiency(&m);
-        let w = m.waypoint;
-        if value > ee && best[w].as_ref().is_none_or(|(b, _)| value > *b) {
-            best[w] = Some((value, m));
-        }
-    }
+/// Of the waypoints' best moves ([`best_moves`]), greedily by EE at most one of any two
+/// neighbours; empty when there are none. The first entry is the best single move.
+pub fn select(best: Vec<Option<(f64, WaypointMove)>>) -> Vec<WaypointMove> {
+    let n = best.len();
     let mut ranked: Vec<(f64, WaypointMove)> = best.into_iter().flatten().collect();
     ranked.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let mut taken = vec![false; n + 2];
+    let mut taken = vec![false; n + 1];
     let mut chosen = Vec::new();
     for (_, m) in ranked {
         let w = m.waypoint;
