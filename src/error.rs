@@ -98,6 +98,21 @@ pub enum Error {
         /// The first broken constraint, with the slot, device or value involved.
         what: String,
     },
+    /// A solve that needs more host memory than the machine has available
+    /// ([`crate::solve::memory`]).
+    #[error(
+        "this solve needs about {needed} of memory ({what}), and {available} is available; \
+         lower N (a longer slot_s) or M, run it on a larger machine, or skip this check \
+         (`irs-uav solve --no-memory-check`)"
+    )]
+    OutOfMemory {
+        /// The estimate, e.g. `"34.0 GiB"`.
+        needed: String,
+        /// What the operating system reported as available.
+        available: String,
+        /// Where the estimate comes from (N·M and the bytes per phase value).
+        what: String,
+    },
     /// Drawing a figure.
     #[error("plot {path}: {message}")]
     Plot {
@@ -119,6 +134,7 @@ impl Error {
                 | Error::Merge(_)
                 | Error::UnknownPreset { .. }
                 | Error::NotFinite { .. }
+                | Error::OutOfMemory { .. }
         )
     }
 

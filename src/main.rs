@@ -408,6 +408,10 @@ struct SolveArgs {
     /// over the stationary family: at most tens of iterations at any M).
     #[arg(long, value_enum, default_value = "plain")]
     phase_method: PhaseMethodArg,
+    /// Run even when the solve's memory estimate (about 48 bytes per phase value N·M) is
+    /// above the memory available: by default such a solve is refused before it starts.
+    #[arg(long)]
+    no_memory_check: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -593,6 +597,7 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
             method: args.phase_method.method(),
             ..Default::default()
         },
+        check_memory: !args.no_memory_check,
         ..SolveOptions::default()
     };
     let solution = irs_uav::solve(&scenario, kernels.as_ref(), &options)?;

@@ -500,3 +500,41 @@ fn evaluate_reports_the_jammer_error_distribution() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// A solve whose memory estimate is above what the machine has is refused before it starts:
+/// exit 2, the estimate and the way around it named. M = 2^24, N = 256: 2^32 phase values,
+/// about 199 GiB (not run where that much is available).
+#[test]
+fn a_solve_too_large_for_the_memory_exits_2() {
+    use irs_uav::solve::memory;
+    let dir = temp_dir("memory");
+    let sets = [
+        "irs_elements_x=1048576",
+        "irs_elements_z=16",
+        "slot_s=0.078125",
+    ];
+    let mut scenario = irs_uav::Scenario::preset("paper-a").unwrap();
+    scenario.irs_elements_x = 1 << 20;
+    scenario.irs_elements_z = 16;
+    scenario.slot_s = 0.078125;
+    let needed = memory::needed_bytes(
+        &scenario,
+        irs_uav::SolveOptions::default().candidate_phase_budget,
+    );
+    if memory::available_bytes().is_none_or(|a| a >= needed) {
+        eprintln!("skipped: this machine has {needed} bytes available");
+        return;
+    }
+    let mut cmd = irs_uav();
+    cmd.arg("solve").arg("--out").arg(&dir);
+    for s in sets {
+        cmd.args(["--set", s]);
+    }
+    let out = cmd.output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("199.0 GiB") && stderr.contains("--no-memory-check"),
+        "{stderr}"
+    );
+}

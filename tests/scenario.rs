@@ -177,10 +177,10 @@ fn every_validation_error_names_its_field() {
             s.device_positions = vec![[200.0, 100.0, 0.0]; 1025]
         }),
         ("N * M (slots times IRS elements)", |s| {
-            // N = 40 000, M = 2^14: 6.6e8 phase values
-            s.slot_s = 5e-4;
-            s.irs_elements_x = 1 << 7;
-            s.irs_elements_z = 1 << 7;
+            // N = 400, M = 2^24: 6.7e9 phase values
+            s.slot_s = 0.05;
+            s.irs_elements_x = 1 << 12;
+            s.irs_elements_z = 1 << 12;
         }),
         (
             "(K + J) * M (devices and jammers times IRS elements)",

@@ -297,3 +297,49 @@ fn recomputing_the_chosen_phases_gives_the_same_design() {
         assert_eq!(kept.history.len(), recomputed.history.len(), "{preset}");
     }
 }
+
+/// The memory estimate: linear in N·M at `BYTES_PER_PHASE_VALUE`, the scheduling block's
+/// candidates counted only where it keeps them; a solve above the memory given is refused
+/// with both figures, one at it runs.
+#[test]
+fn a_solve_larger_than_the_memory_is_refused_before_it_starts() {
+    use irs_uav::Error;
+    use irs_uav::solve::memory::{self, BYTES_PER_PHASE_VALUE, BYTES_PER_RESPONSE_VALUE};
+    let budget = SolveOptions::default().candidate_phase_budget;
+    let gib = 1u64 << 30;
+    // paper-a: K = 5, J = 1, N = 40, M = 150; its 5 · 6 000 candidate phases are kept.
+    let small = Scenario::preset("paper-a").unwrap();
+    assert_eq!(
+        memory::needed_bytes(&small, budget),
+        memory::FIXED_BYTES
+            + BYTES_PER_PHASE_VALUE * 6_000
+            + BYTES_PER_RESPONSE_VALUE * 900
+            + 8 * 30_000
+    );
+    // M = 2^20, N = 1 024: 2^30 phase values, and K·N·M above the budget (none kept).
+    let mut large = small.clone();
+    large.irs_elements_x = 1 << 16;
+    large.irs_elements_z = 16;
+    large.slot_s = 20.0 / 1024.0;
+    let needed = memory::needed_bytes(&large, budget);
+    assert_eq!(
+        needed,
+        memory::FIXED_BYTES + BYTES_PER_PHASE_VALUE * gib + BYTES_PER_RESPONSE_VALUE * (6 << 20)
+    );
+    assert!(memory::check(&large, budget, needed).is_ok());
+    let refused = memory::check(&large, budget, needed - 1).unwrap_err();
+    assert!(matches!(refused, Error::OutOfMemory { .. }), "{refused}");
+    let message = refused.to_string();
+    assert!(
+        message.contains("49.4 GiB") && message.contains("1024 · 1048576"),
+        "{message}"
+    );
+    // solve() itself refuses it at once wherever the machine has less (CI: 24 GiB).
+    match memory::available_bytes() {
+        Some(available) if available < needed => {
+            let e = solve(&large, &CpuKernels, &SolveOptions::default()).unwrap_err();
+            assert!(matches!(e, Error::OutOfMemory { .. }), "{e}");
+        }
+        other => eprintln!("solve() not tried: {other:?} bytes available, {needed} needed"),
+    }
+}

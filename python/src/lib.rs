@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use numpy::{PyArray1, PyArray2};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyMemoryError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use serde::Deserialize;
@@ -15,10 +15,12 @@ use irs_uav::backend::{PhaseMethod, PhaseSettings};
 use irs_uav::solve::Status;
 use irs_uav::{BackendKind, Baseline, Design, Error, Scenario, Solution, SolveOptions};
 
-/// An irs-uav error as a Python exception: ValueError for invalid input, RuntimeError
-/// otherwise.
+/// An irs-uav error as a Python exception: ValueError for invalid input, MemoryError for a
+/// solve larger than the memory available, RuntimeError otherwise.
 fn py_err(e: Error) -> PyErr {
-    if e.is_invalid_input() {
+    if matches!(e, Error::OutOfMemory { .. }) {
+        PyMemoryError::new_err(e.to_string())
+    } else if e.is_invalid_input() {
         PyValueError::new_err(e.to_string())
     } else {
         PyRuntimeError::new_err(e.to_string())

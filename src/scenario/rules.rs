@@ -19,9 +19,10 @@ pub const MAX_ELEMENTS: usize = 1 << 24;
 pub const MAX_SLOTS: usize = 1_000_000;
 /// Largest number of devices the solver accepts.
 pub const MAX_DEVICES: usize = 1024;
-/// Most IRS phases a design may hold (N·M): 2^28 values are 2 GiB per copy in f64, and a
-/// solve keeps a few copies.
-pub const MAX_PHASE_VALUES: usize = 1 << 28;
+/// Most IRS phases a design may hold (N·M): 2^32 values are 32 GiB per copy in f64. What a
+/// machine can hold is checked when a solve starts ([`crate::solve::memory`]), against the
+/// memory it has.
+pub const MAX_PHASE_VALUES: usize = 1 << 32;
 /// Most jammers a scenario may have (the GPU kernels hold one lane per jammer in a vec4).
 pub const MAX_JAMMERS: usize = 4;
 /// Most source–IRS response entries ((K + J)·M complex numbers, 16 bytes each: 4 GiB).
@@ -496,7 +497,7 @@ pub fn fields_markdown() -> String {
     out.push_str(&format!(
         "\nAlso: N = flight_time_s / slot_s is a whole number in [1, {MAX_SLOTS}]; \
          M = irs_elements_x · irs_elements_z ≤ 2^24; K = devices in [1, {MAX_DEVICES}]; \
-         J = jammers in [1, {MAX_JAMMERS}]; N·M ≤ 2^28 phase values and (K + J)·M ≤ 2^28 response entries; \
+         J = jammers in [1, {MAX_JAMMERS}]; N·M ≤ 2^32 phase values and (K + J)·M ≤ 2^28 response entries; \
          avg_power_dbm ≤ max_power_dbm; start and end within N · max_speed_mps · slot_s \
          of each other; no device, jammer or IRS at the flight height, and no device or \
          jammer on the IRS (every distance of the model stays positive); with \
@@ -559,7 +560,7 @@ fn check_sizes(s: &Scenario) -> Result<()> {
         return Err(Error::invalid(
             "N * M (slots times IRS elements)",
             format!("{n} * {m}"),
-            format!("<= 2^28 = {MAX_PHASE_VALUES} phase values (memory of a design)"),
+            format!("<= 2^32 = {MAX_PHASE_VALUES} phase values"),
         ));
     }
     let sources = k + s.jammer_list().len();

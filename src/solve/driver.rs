@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use super::trajectory::{self, DinkelbachSettings};
 use super::waypoints::{self, Local};
-use super::{phase, power, schedule};
+use super::{memory, phase, power, schedule};
 use crate::backend::{Kernels, PhaseSettings};
 use crate::error::{Error, Result};
 use crate::model::feasibility;
@@ -66,6 +66,9 @@ pub struct SolveOptions {
     /// phases of the devices it chooses: the same design, one more phase solve of N slots,
     /// N·M phases in memory instead of K·N·M (40 GB at K = 5, N = 1 000, M = 2^20).
     pub candidate_phase_budget: usize,
+    /// Refuse a solve that needs more host memory than is available
+    /// ([`super::memory::check`]) before it starts; off, it runs and may be killed.
+    pub check_memory: bool,
 }
 
 impl Default for SolveOptions {
@@ -80,6 +83,7 @@ impl Default for SolveOptions {
             trajectory_attempts: 3,
             on_iteration: None,
             candidate_phase_budget: 1 << 27,
+            check_memory: true,
         }
     }
 }
@@ -732,6 +736,9 @@ pub fn solve(
     options: &SolveOptions,
 ) -> Result<Solution> {
     scenario.validate()?;
+    if let Some(available) = memory::available_bytes().filter(|_| options.check_memory) {
+        memory::check(scenario, options.candidate_phase_budget, available)?;
+    }
     let started = Instant::now();
     let mut state = State::start(scenario, kernels, options);
     // Until this first design is kept, the schedule is a placeholder that names no device.

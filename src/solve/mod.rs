@@ -4,6 +4,7 @@
 
 pub mod conic;
 pub mod driver;
+pub mod memory;
 pub mod phase;
 pub mod power;
 pub mod schedule;
