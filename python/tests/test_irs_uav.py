@@ -87,6 +87,20 @@ def test_bad_input_raises_value_error():
         irs_uav.solve("no-such-file.toml")
 
 
+def test_a_solve_too_large_for_the_memory_raises_memory_error():
+    # M = 2^24, N = 256: 2^32 phase values, about 199 GiB by the solve's estimate, refused
+    # before it starts (CI machines have far less; skipped where there is that much).
+    try:
+        with open("/proc/meminfo") as f:
+            available_kib = next(int(l.split()[1]) for l in f if l.startswith("MemAvailable"))
+    except (OSError, StopIteration):
+        pytest.skip("cannot read the available memory")
+    if available_kib * 1024 >= 199 * 2**30:
+        pytest.skip("this machine has the memory to run it")
+    with pytest.raises(MemoryError, match="199.0 GiB"):
+        irs_uav.solve("paper-a", irs_elements_x=1 << 20, irs_elements_z=16, slot_s=0.078125)
+
+
 def test_phase_methods_agree_at_the_papers_scale_and_differ_at_large_m():
     # At M = 150 every method converges to the same phases well inside the solve's 1e-4
     # EE tolerance (the CLI gives 5.7360 kbit/J for all three).
