@@ -308,8 +308,8 @@ struct ConvergenceArgs {
     gpu_max_elements: usize,
     /// The GPU phase kernel (default: the adapter's own; streaming lets lavapipe run large M
     /// without compiling the resident kernel's large tiers, which takes minutes). The family
-    /// search always streams, in workgroups of 8 beside the resident kernel and of 256
-    /// beside the streaming one.
+    /// search always streams, in workgroups of 8 beside the resident kernel up to M = 2^16
+    /// and of 256 otherwise.
     #[arg(long, value_enum)]
     phase_kernel: Option<PhaseKernelArg>,
     /// Print JSON instead of a table.

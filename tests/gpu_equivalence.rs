@@ -964,6 +964,36 @@ fn family_phases_agree(gpu: &GpuKernels) {
     );
 }
 
+/// The family search at M = 2^16 and 2^18 (M_z = 16) against the CPU's, on both presets'
+/// straight lines and both kinds of phase kernels, with plain MM's tolerances. On CPU adapters
+/// the first runs in workgroups of 8 and the second in 256 (`FAMILY_CPU_MAX_ELEMENTS`): in
+/// workgroups of 8, M = 2^18 stopped after 2 iterations, 29 dB below the CPU's SINR.
+fn family_search_agrees_at_large_arrays(gpu: &GpuKernels) {
+    use irs_uav::backend::PhaseMethod;
+    let family = PhaseSettings {
+        max_iterations: 400,
+        method: PhaseMethod::Family,
+        ..PhaseSettings::default()
+    };
+    for (kernel, kernels) in &phase_kernels(gpu) {
+        for preset in irs_uav::scenario::PRESETS {
+            for mx in [1 << 12, 1 << 14] {
+                let scenario = Scenario {
+                    irs_elements_x: mx,
+                    irs_elements_z: 16,
+                    ..Scenario::preset(preset).unwrap()
+                };
+                let links = Links::new(&scenario);
+                let tasks = line_tasks(&scenario, 10);
+                let context = format!("{preset}, M = {}, {kernel} kernels", mx * 16);
+                let (gap, ratio) = compare_phases(&links, &tasks, &family, &CpuKernels, kernels)
+                    .unwrap_or_else(|e| panic!("{context}: {e}"));
+                eprintln!("{context}: family phase gap {gap:.2e} dB, ratio {ratio:.2e}");
+            }
+        }
+    }
+}
+
 /// One test, run against the adapter.
 type GpuTest = fn(&GpuKernels);
 
@@ -1007,6 +1037,10 @@ fn main() {
             phase_bits_solves_agree_on_the_presets,
         ),
         ("family_search_agrees", family_search_agrees),
+        (
+            "family_search_agrees_at_large_arrays",
+            family_search_agrees_at_large_arrays,
+        ),
     ];
     let kernels = std::sync::Arc::new(gpu());
     let trials = tests

@@ -137,8 +137,8 @@ fn every_shader_struct_has_a_host_twin() {
         let (module, _) = parse(file, source);
         for (_, ty) in module.types.iter() {
             if let (naga::TypeInner::Struct { .. }, Some(name)) = (&ty.inner, &ty.name) {
-                // A function's return value, never in a buffer: nothing on the host to match.
-                if name == "Exact" {
+                // Function values, never in a buffer: nothing on the host to match.
+                if name == "Exact" || name == "Compensated" {
                     continue;
                 }
                 assert!(

@@ -105,6 +105,15 @@ pub const RESIDENT_TIERS: [ResidentTier; 6] = [
 /// between); the CPU backend takes 3.2 s and 7.6 s.
 pub const FAMILY_CPU_WORKGROUP: u32 = 8;
 
+/// The largest M that runs [`FAMILY_CPU_TIER`]; above it CPU adapters run the streaming
+/// kernel's 256 invocations, as real GPUs do. Measured on lavapipe, straight line of setup
+/// (a), M_z = 16, against the CPU's f64 search: in workgroups of 8 the search agrees at
+/// M = 2^16, ends 6e-4 dB low after 52 iterations at 2^17 (the CPU needs 6), and from 2^18
+/// stops after 2 iterations, 29 dB low (in workgroups of 32 the same from 2^20); in 256 it
+/// agrees up to 2^24. Why the small workgroup fails there is not understood: its sums are
+/// compensated (`BLOCK` in the shader) and agree with its phases.
+pub const FAMILY_CPU_MAX_ELEMENTS: usize = 1 << 16;
+
 /// The copy of the shader `iterate_family` is compiled from on CPU adapters: a tier's, with
 /// [`FAMILY_CPU_WORKGROUP`] invocations (it holds nothing resident; `RESIDENT` as written).
 pub const FAMILY_CPU_TIER: ResidentTier = ResidentTier::new(FAMILY_CPU_WORKGROUP, 16);
@@ -456,8 +465,9 @@ pub(super) fn run(
         .filter(|_| !family)
         .map(|t| pipeline(context, Some(t), jammers, "iterate_resident"));
     let streaming = if resident.is_none() {
-        let family_tier =
-            (context.phase_kernel == PhaseKernel::Resident).then_some(FAMILY_CPU_TIER);
+        let family_tier = (context.phase_kernel == PhaseKernel::Resident
+            && m <= FAMILY_CPU_MAX_ELEMENTS)
+            .then_some(FAMILY_CPU_TIER);
         Some(if family {
             [
                 pipeline(context, None, jammers, "start"),
