@@ -92,7 +92,9 @@ def test_a_solve_too_large_for_the_memory_raises_memory_error():
     # before it starts (CI machines have far less; skipped where there is that much).
     try:
         with open("/proc/meminfo") as f:
-            available_kib = next(int(l.split()[1]) for l in f if l.startswith("MemAvailable"))
+            available_kib = next(
+                int(line.split()[1]) for line in f if line.startswith("MemAvailable")
+            )
     except (OSError, StopIteration):
         pytest.skip("cannot read the available memory")
     if available_kib * 1024 >= 199 * 2**30:
