@@ -503,7 +503,7 @@ fn evaluate_reports_the_jammer_error_distribution() {
 
 /// A solve whose memory estimate is above what the machine has is refused before it starts:
 /// exit 2, the estimate and the way around it named. M = 2^24, N = 256: 2^32 phase values,
-/// about 199 GiB (not run where that much is available).
+/// about 198.5 GiB (not run where that much is available).
 #[test]
 fn a_solve_too_large_for_the_memory_exits_2() {
     use irs_uav::solve::memory;
@@ -534,7 +534,7 @@ fn a_solve_too_large_for_the_memory_exits_2() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(
-        stderr.contains("199.0 GiB") && stderr.contains("--no-memory-check"),
+        stderr.contains("198.5 GiB") && stderr.contains("--no-memory-check"),
         "{stderr}"
     );
 }

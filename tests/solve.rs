@@ -331,7 +331,7 @@ fn a_solve_larger_than_the_memory_is_refused_before_it_starts() {
     assert!(matches!(refused, Error::OutOfMemory { .. }), "{refused}");
     let message = refused.to_string();
     assert!(
-        message.contains("49.4 GiB") && message.contains("1024 · 1048576"),
+        message.contains("48.9 GiB") && message.contains("1024 · 1048576"),
         "{message}"
     );
     // solve() itself refuses it at once wherever the machine has less (CI: 24 GiB).

@@ -88,7 +88,7 @@ def test_bad_input_raises_value_error():
 
 
 def test_a_solve_too_large_for_the_memory_raises_memory_error():
-    # M = 2^24, N = 256: 2^32 phase values, about 199 GiB by the solve's estimate, refused
+    # M = 2^24, N = 256: 2^32 phase values, about 198.5 GiB by the solve's estimate, refused
     # before it starts (CI machines have far less; skipped where there is that much).
     try:
         with open("/proc/meminfo") as f:
@@ -99,7 +99,7 @@ def test_a_solve_too_large_for_the_memory_raises_memory_error():
         pytest.skip("cannot read the available memory")
     if available_kib * 1024 >= 199 * 2**30:
         pytest.skip("this machine has the memory to run it")
-    with pytest.raises(MemoryError, match="199.0 GiB"):
+    with pytest.raises(MemoryError, match="198.5 GiB"):
         irs_uav.solve("paper-a", irs_elements_x=1 << 20, irs_elements_z=16, slot_s=0.078125)
 
 

@@ -15,12 +15,17 @@ pub const BYTES_PER_PHASE_VALUE: u64 = 48;
 /// Host bytes per source–IRS response entry ((K + J)·M): the f64 responses (16 bytes) and
 /// the cascades built from them, with room to spare.
 pub const BYTES_PER_RESPONSE_VALUE: u64 = 64;
-/// What a solve holds whatever its size: the program, a GPU context and its chunked
-/// buffers (at most a few 128 MiB bindings on lavapipe, whose device memory is host
-/// memory), the solvers' workspaces.
-pub const FIXED_BYTES: u64 = 1 << 30;
+/// What a solve holds whatever its size: the program, the solvers' workspaces, a GPU
+/// context and its chunked buffers. Measured (the peaks less 34 or 36 bytes per phase
+/// value): about 0.2 GiB on the CPU and 1.2 GiB on lavapipe, whose device buffers are host
+/// memory; there the 12 bytes per phase value to spare cover the difference from N·M = 2^26.
+/// Small enough that the paper's scenario (0.5 GiB by this estimate, 0.1 GiB measured) is
+/// not refused on a small or busy machine.
+pub const FIXED_BYTES: u64 = 1 << 29;
 
-/// The host memory a solve of `scenario` needs at its peak, in bytes (an upper estimate):
+/// The host memory a solve of `scenario` needs at its peak, in bytes (an estimate: above
+/// every peak measured on the CPU, and on lavapipe from N·M = 2^26; at 2^25 lavapipe's
+/// peak was 0.2 % above it):
 /// the fixed part, the phases, the responses, and the K·N·M candidate phases the scheduling
 /// block keeps where they are at most `candidate_phase_budget`
 /// ([`super::SolveOptions::candidate_phase_budget`]; above it, it keeps none).
