@@ -733,9 +733,9 @@ fn family_pass(task: PhaseTask, base: u32, lid: u32, current: u32,
                p: array<f32, MAX_COLUMNS>) -> Columns {
     // Normalized: f32 cos and sin need not give a unit vector, and every u_i carries it.
     let rot = normalize(vec2<f32>(cos(p[PARAMS - 1u]), sin(p[PARAMS - 1u])));
-    // Summed in blocks, the blocks compensated (see BLOCK).
-    var part: array<Compensated, COLUMNS>;
-    for (var a = 0u; a < COLUMNS; a++) {
+    // Summed in blocks, the blocks compensated (see BLOCK); the φ column needs no sum.
+    var part: array<Compensated, PARAMS>;
+    for (var a = 0u; a < PARAMS; a++) {
         part[a] = zero_compensated();
     }
     var i = lid;

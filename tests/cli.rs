@@ -513,16 +513,17 @@ fn a_solve_too_large_for_the_memory_exits_2() {
         "irs_elements_z=16",
         "slot_s=0.078125",
     ];
-    let mut scenario = irs_uav::Scenario::preset("paper-a").unwrap();
-    scenario.irs_elements_x = 1 << 20;
-    scenario.irs_elements_z = 16;
-    scenario.slot_s = 0.078125;
+    let scenario = irs_uav::Scenario::preset("paper-a")
+        .unwrap()
+        .with_overrides(&sets)
+        .unwrap();
     let needed = memory::needed_bytes(
         &scenario,
         irs_uav::SolveOptions::default().candidate_phase_budget,
     );
-    if memory::available_bytes().is_none_or(|a| a >= needed) {
-        eprintln!("skipped: this machine has {needed} bytes available");
+    let available = memory::available_bytes();
+    if available.is_none_or(|a| a >= needed) {
+        eprintln!("skipped: {available:?} bytes available, {needed} needed");
         return;
     }
     let mut cmd = irs_uav();

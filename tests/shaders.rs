@@ -197,7 +197,8 @@ fn every_resident_tier_validates_with_its_sizes() {
 
 /// The host compiles the phase kernels once per number of jammers J from a rewritten copy:
 /// every J from 1 to the host's `MAX_JAMMERS` validates with its `JAMMERS`, alone, in every
-/// resident tier and in the family search's workgroup on CPU adapters, and the shader's struct lanes (`MAX_JAMMERS`) are the host's.
+/// resident tier and in the family search's workgroup on CPU adapters, and the shader's
+/// struct lanes (`MAX_JAMMERS`) are the host's.
 #[test]
 fn every_jammer_count_validates() {
     let (module, _) = parse("phase_mm.wgsl", PHASE_MM_WGSL);
