@@ -61,7 +61,8 @@ struct SourceLink {
     _pad: u32,
 }
 
-@group(0) @binding(0) var<uniform> params: GainParams;
+// Read-only storage, not a uniform buffer: see `params` in shaders/phase_mm.wgsl.
+@group(0) @binding(0) var<storage, read> params: GainParams;
 @group(0) @binding(1) var<storage, read> slots: array<GainSlot>;
 // Phases θ_i[n] of this chunk in fixed-point turns, slot-major: [slot][element of chunk].
 @group(0) @binding(2) var<storage, read> theta: array<u32>;
@@ -137,7 +138,7 @@ fn cascade_sums(
     let out = ((slot * params.total_workgroups + params.workgroup_offset + w) * params.groups
         + group) * SOURCES_PER_GROUP;
     for (var p = 0u; p < 4u; p++) {
-        // Uniform: `group` is a workgroup id and `params` a uniform.
+        // Uniform: `group` is a workgroup id and `params` read-only storage.
         if 2u * p + group * SOURCES_PER_GROUP < params.sources {
             let total = workgroup_sum(lid, cascaded[p]);
             if lid == 0u {

@@ -120,7 +120,11 @@ struct SlotState {
     _pad: u32,
 }
 
-@group(0) @binding(0) var<uniform> params: PhaseParams;
+// Read-only storage, not a uniform buffer: lavapipe inlines the values of a uniform buffer
+// that loop bounds and branches read, and compiles the kernel again for each new set of
+// values (measured: the 64 × 64 resident tier's first dispatch took 0.4 s with zero params and
+// 7.5 s with a solve's), so every new M, chunk or iteration count paid a compile.
+@group(0) @binding(0) var<storage, read> params: PhaseParams;
 @group(0) @binding(1) var<storage, read> tasks: array<PhaseTask>;
 // a_s of the sources, M entries each from `device_offset` and `jammer_offset` (all sources
 // in one buffer when they fit one binding, else one device and the jammers per chunk).
@@ -505,17 +509,31 @@ fn iterate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index
     }
 }
 
+// An invocation's resident cascades, one array per amplitude: x[q][t] is entry q of element t's
+// `Sums`. Laid out element-major (array<Sums, RESIDENT>) the arrays compile far slower on
+// lavapipe: 153 s instead of 4 s at RESIDENT = 128.
+alias ResidentCascades = array<array<vec2<f32>, RESIDENT>, SUMS>;
+
+fn resident_cascades(x: ptr<function, ResidentCascades>, t: u32) -> Sums {
+    var out: Sums;
+    for (var q = 0u; q < SUMS; q++) {
+        out[q] = (*x)[q][t];
+    }
+    return out;
+}
+
 // One MM iteration over an invocation's resident elements, from `source` into `dest`; returns
 // its share of the sums of x_k u and each x_j u.
 fn resident_pass(source: ptr<function, array<vec2<f32>, RESIDENT>>,
                  dest: ptr<function, array<vec2<f32>, RESIDENT>>,
-                 x: ptr<function, array<Sums, RESIDENT>>,
+                 x: ptr<function, ResidentCascades>,
                  count: u32, lambda: f32, b: Sums) -> Sums {
     var sums = zero_sums();
     for (var t = 0u; t < count; t++) {
-        let next = mm_update((*source)[t], (*x)[t], lambda, b);
+        let x_t = resident_cascades(x, t);
+        let next = mm_update((*source)[t], x_t, lambda, b);
         (*dest)[t] = next;
-        sums = add_products(sums, (*x)[t], next);
+        sums = add_products(sums, x_t, next);
     }
     return sums;
 }
@@ -536,7 +554,7 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
     }
     // Elements lid, lid + WORKGROUP_SIZE, ...; the host keeps m ≤ RESIDENT · WORKGROUP_SIZE.
     let count = min(select(0u, (m - 1u - lid) / WORKGROUP_SIZE + 1u, lid < m), RESIDENT);
-    var x: array<Sums, RESIDENT>;
+    var x: ResidentCascades;
     // The two iterates; `state.current` names the one the state describes.
     var u_0: array<vec2<f32>, RESIDENT>;
     var u_1: array<vec2<f32>, RESIDENT>;
@@ -546,10 +564,13 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
         let i = lid + t * WORKGROUP_SIZE;
         let a_k = device_irs[task.device_offset + i];
         let exact = element_terms(task, i);
-        x[t] = cascades(task, a_k, i, exact.amplitude);
+        let x_t = cascades(task, a_k, i, exact.amplitude);
+        for (var q = 0u; q < SUMS; q++) {
+            x[q][t] = x_t[q];
+        }
         if fresh {
             u_0[t] = start_iterate(task, a_k, base + i, i, exact);
-            sums = add_products(sums, x[t], u_0[t]);
+            sums = add_products(sums, x_t, u_0[t]);
         } else if state.current == 0u {
             u_0[t] = u_even[base + i];
         } else {

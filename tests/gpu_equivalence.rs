@@ -994,6 +994,48 @@ fn family_search_agrees_at_large_arrays(gpu: &GpuKernels) {
     }
 }
 
+/// Every resident tier but the largest (`a_million_elements_run_chunked_and_agree` runs
+/// that one), each filled to its capacity, with one jammer and with two: every private array
+/// of the tier is full. The first iterations of plain MM, as in the other phase comparisons.
+fn every_resident_tier_agrees(gpu: &GpuKernels) {
+    use irs_uav::backend::gpu::RESIDENT_TIERS;
+    let resident = gpu.with_phase_kernel(PhaseKernel::Resident);
+    let settings = PhaseSettings {
+        max_iterations: 20,
+        tolerance: 1e-7,
+        ..PhaseSettings::default()
+    };
+    for tier in &RESIDENT_TIERS[..RESIDENT_TIERS.len() - 1] {
+        let m = tier.capacity();
+        if resident.resident_tier(m) != Some(*tier) {
+            eprintln!("{tier:?}: not run by this adapter (its limits), skipped");
+            continue;
+        }
+        for jammers in [1, 2] {
+            let mut scenario = Scenario::preset("paper-a").unwrap();
+            scenario.irs_elements_z = 16;
+            scenario.irs_elements_x = (m / 16) as u32;
+            let mut listed = scenario.jammer_list();
+            if jammers == 2 {
+                listed.push(Jammer {
+                    position: [150.0, 20.0, 0.0],
+                    power_dbm: 25.0,
+                });
+            }
+            scenario.set_jammers(listed);
+            let links = Links::new(&scenario);
+            let tasks = line_tasks(&scenario, 10);
+            let context = format!(
+                "tier {}x{}, M = {m}, {jammers} jammers",
+                tier.workgroup_size, tier.resident
+            );
+            let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, &resident)
+                .unwrap_or_else(|e| panic!("{context}: {e}"));
+            eprintln!("{context}: phase gap {gap:.2e} dB, ratio {ratio:.2e}");
+        }
+    }
+}
+
 /// One test, run against the adapter.
 type GpuTest = fn(&GpuKernels);
 
@@ -1037,6 +1079,7 @@ fn main() {
             phase_bits_solves_agree_on_the_presets,
         ),
         ("family_search_agrees", family_search_agrees),
+        ("every_resident_tier_agrees", every_resident_tier_agrees),
         (
             "family_search_agrees_at_large_arrays",
             family_search_agrees_at_large_arrays,

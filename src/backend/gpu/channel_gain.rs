@@ -33,7 +33,7 @@ impl Buffers {
     pub fn new() -> Buffers {
         use wgpu::BufferUsages as U;
         Buffers {
-            params: Reusable::new("irs.channel_gain.params", U::UNIFORM | U::COPY_DST),
+            params: Reusable::new("irs.channel_gain.params", U::STORAGE | U::COPY_DST),
             slots: Reusable::new("irs.channel_gain.slots", U::STORAGE | U::COPY_DST),
             theta: Reusable::new("irs.channel_gain.theta", U::STORAGE | U::COPY_DST),
             partials: Reusable::new("irs.channel_gain.partials", U::STORAGE),

@@ -38,7 +38,7 @@ pub struct GainParams {
     pub near_field: u32,
     /// Element spacing d / λ, in wavelengths (used in the near field).
     pub spacing_wavelengths: f32,
-    /// Padding to a multiple of 16 bytes (uniform layout).
+    /// Padding to a multiple of 16 bytes.
     pub _pad: u32,
 }
 

@@ -72,6 +72,9 @@ pub const PHASE_MM_WGSL: &str = concat!(
 
 /// Invocations per workgroup of the element loops (`WORKGROUP_SIZE` in both shaders).
 const WORKGROUP_SIZE: u32 = 256;
+/// Storage buffers the phase kernels bind (`params` included: see its comment in
+/// `shaders/phase_mm.wgsl`).
+const STORAGE_BUFFERS: u32 = 9;
 
 /// What to install when no adapter exists.
 const INSTALL_HINT: &str = "install a Vulkan driver: on Debian/Ubuntu `apt-get install \
@@ -233,8 +236,8 @@ fn shader_module(device: &wgpu::Device, label: &str, source: &str) -> wgpu::Shad
     };
     // Bounds checks stay on. The forced loop bound (a counter naga adds to every loop
     // against drivers that assume forward progress) halves lavapipe's throughput.
-    // SAFETY: every loop in both shaders terminates: each runs to a count taken from a
-    // uniform (elements, elements per thread, iterations per dispatch) or a constant, or
+    // SAFETY: every loop in both shaders terminates: each runs to a count taken from the
+    // params (elements, elements per thread, iterations per dispatch) or a constant, or
     // halves a stride to zero, or (the family search's `plan`) multiplies a damping of at
     // least 1e-12 by 4 until it passes 1e12 or is NaN; none depends on data that could keep
     // it going.
@@ -264,11 +267,6 @@ impl Stage {
                 binding,
                 visibility: wgpu::ShaderStages::COMPUTE,
                 ty: match kind {
-                    Binding::Uniform => wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
                     Binding::Read | Binding::ReadWrite => wgpu::BindingType::Buffer {
                         ty: wgpu::BufferBindingType::Storage {
                             read_only: kind == Binding::Read,
@@ -347,7 +345,6 @@ fn compute_pipeline(
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Binding {
-    Uniform,
     Read,
     ReadWrite,
 }
@@ -475,12 +472,12 @@ impl Context {
             trace: wgpu::Trace::Off,
         }))
         .map_err(|e| format!("adapter {} refused a device: {e}", info.name))?;
-        if adapter_limits.max_storage_buffers_per_shader_stage < 8
+        if adapter_limits.max_storage_buffers_per_shader_stage < STORAGE_BUFFERS
             || adapter_limits.max_compute_invocations_per_workgroup < WORKGROUP_SIZE
         {
             return Err(format!(
-                "adapter {} lacks compute limits the kernels need (8 storage buffers per \
-                 stage, {WORKGROUP_SIZE} invocations per workgroup)",
+                "adapter {} lacks compute limits the kernels need ({STORAGE_BUFFERS} storage \
+                 buffers per stage, {WORKGROUP_SIZE} invocations per workgroup)",
                 info.name
             ));
         }
@@ -500,13 +497,13 @@ impl Context {
             invocations_per_workgroup: adapter_limits.max_compute_invocations_per_workgroup,
             workgroup_storage_bytes: adapter_limits.max_compute_workgroup_storage_size,
         };
-        use Binding::{Read, ReadWrite, Uniform};
+        use Binding::{Read, ReadWrite};
         let channel_gain = Stage::new(
             &device,
             "channel_gain",
             CHANNEL_GAIN_WGSL,
             &[
-                (0, Uniform),
+                (0, Read),
                 (1, Read),
                 (2, Read),
                 (3, Read),
@@ -521,7 +518,7 @@ impl Context {
             "phase_mm",
             PHASE_MM_WGSL,
             &[
-                (0, Uniform),
+                (0, Read),
                 (1, Read),
                 (2, Read),
                 (3, Read),

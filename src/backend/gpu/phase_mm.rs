@@ -82,18 +82,20 @@ pub struct ResidentTier {
 }
 
 /// The tiers, smallest first; a phase update takes the first that holds its array. Sizes as
-/// measured on lavapipe (llvmpipe, LLVM 15): small arrays get small workgroups (each 8
-/// invocations are one coroutine that every barrier switches); private arrays of 16 or 64
-/// elements compile in about a second and run fastest while small, while 256 and 512 took
-/// 11 s and 37 s to compile and 1 024 about 3 s (then fast only when well filled, so the
-/// tiers above 16 384 elements fill them: 64, 256 and 1 024 invocations of up to 1 024);
-/// 4 096 did not compile within ten minutes.
+/// measured on lavapipe (llvmpipe, LLVM 15), 2 cores: small arrays get small workgroups (each
+/// 8 invocations are one coroutine that every barrier switches). A tier compiles on its first
+/// dispatch (then from Mesa's disk cache), in a time that grows faster than its private arrays:
+/// one jammer, 16 elements 1 s, 64 3 s, 128 4 s, 256 12 s (28 s with four jammers), 1 024
+/// 138 s. So the tiers above 16 384 elements hold 256 per invocation, in 256 and 1 024
+/// invocations, and only arrays above 2^18 pay for 1 024. At M = 38 400, N = 40 the 256 × 256
+/// tier updates 1.1e8 elements per second, 64 × 1 024 (the tier there before) 1.3e8 and
+/// 1 024 × 64 8.1e7.
 pub const RESIDENT_TIERS: [ResidentTier; 6] = [
     ResidentTier::new(64, 16),
     ResidentTier::new(256, 16),
     ResidentTier::new(256, 64),
-    ResidentTier::new(64, 1024),
-    ResidentTier::new(256, 1024),
+    ResidentTier::new(256, 256),
+    ResidentTier::new(1024, 256),
     ResidentTier::new(1024, 1024),
 ];
 
@@ -248,7 +250,7 @@ impl Buffers {
     pub fn new() -> Buffers {
         use wgpu::BufferUsages as U;
         Buffers {
-            params: Reusable::new("irs.phase_mm.params", U::UNIFORM | U::COPY_DST),
+            params: Reusable::new("irs.phase_mm.params", U::STORAGE | U::COPY_DST),
             tasks: Reusable::new("irs.phase_mm.tasks", U::STORAGE | U::COPY_DST),
             states: Reusable::new(
                 "irs.phase_mm.states",
