@@ -228,12 +228,30 @@ fn set_sums(state: ptr<function, SlotState>, s: Sums) {
     }
 }
 
+// What the element helpers read of `params`, read once per kernel or pass: a read of the
+// storage buffer inside an element loop is a load per element (measured on lavapipe, the
+// family search's full solve at M = 38 400: 13.4-15.5 s so, 10.0 s with this frame, and
+// 10.7-11.3 s with the params a uniform buffer).
+struct ElementFrame {
+    elements: u32,
+    elements_z: u32,
+    near_field: u32,
+    spacing_wavelengths: f32,
+    jammer_offset: u32,
+    jammer_stride: u32,
+}
+
+fn element_frame() -> ElementFrame {
+    return ElementFrame(params.elements, params.elements_z, params.near_field,
+                        params.spacing_wavelengths, params.jammer_offset, params.jammer_stride);
+}
+
 // Element i's cascades in the slot's frame: [0] the device's, then each jammer's.
-fn cascades(task: PhaseTask, a_k: vec2<f32>, i: u32, amplitude: f32) -> Sums {
+fn cascades(task: PhaseTask, f: ElementFrame, a_k: vec2<f32>, i: u32, amplitude: f32) -> Sums {
     var x: Sums;
     x[0] = task.alpha_k * amplitude * conj(a_k);
     for (var j = 0u; j < JAMMERS; j++) {
-        let a_j = jammer_irs[params.jammer_offset + j * params.jammer_stride + i];
+        let a_j = jammer_irs[f.jammer_offset + j * f.jammer_stride + i];
         x[j + 1u] = task.alpha_j[j] * amplitude * conj(a_j);
     }
     return x;
@@ -327,23 +345,24 @@ fn workgroup_sum(lid: u32, value: Sums) -> Sums {
 
 // Element i of the UAV's response beyond the plane wave: the exact-distance terms in the
 // near field, none (0 turns, amplitude 1) in the far field.
-fn element_terms(task: PhaseTask, i: u32) -> Exact {
-    if params.near_field != 0u {
-        return near_field_terms(task.near, i, params.elements_z, params.spacing_wavelengths);
+fn element_terms(task: PhaseTask, f: ElementFrame, i: u32) -> Exact {
+    if f.near_field != 0u {
+        return near_field_terms(task.near, i, f.elements_z, f.spacing_wavelengths);
     }
     return Exact(0u, 1.0);
 }
 
 // The phase of a_u[i] in fixed-point turns, given its `element_terms`.
-fn uav_turns(task: PhaseTask, i: u32, exact: Exact) -> u32 {
-    return steering_turns(task.steering, i, params.elements_z) + exact.turns;
+fn uav_turns(task: PhaseTask, f: ElementFrame, i: u32, exact: Exact) -> u32 {
+    return steering_turns(task.steering, i, f.elements_z) + exact.turns;
 }
 
 // The start iterate of element i (at `index` in `phases`): the given phases, or co-phasing
 // every cascade with the direct link, u_i = e^{j arg c_k} a_k[i] / |a_k[i]|.
-fn start_iterate(task: PhaseTask, a_k: vec2<f32>, index: u32, i: u32, exact: Exact) -> vec2<f32> {
+fn start_iterate(task: PhaseTask, f: ElementFrame, a_k: vec2<f32>, index: u32, i: u32,
+                 exact: Exact) -> vec2<f32> {
     if task.has_init != 0u {
-        return unit_from_turns(phases[index] + uav_turns(task, i, exact));
+        return unit_from_turns(phases[index] + uav_turns(task, f, i, exact));
     }
     // A direct link too weak for f32 next to the cascade leaves any common phase optimal.
     let c = length(task.c_k);
@@ -434,8 +453,8 @@ fn broadcast(lid: u32, next: SlotState) -> SlotState {
 }
 
 // arg u_i − arg a_u[i] in fixed-point turns, wrapping modulo one turn.
-fn phase_turns(task: PhaseTask, u: vec2<f32>, i: u32) -> u32 {
-    return turns_of(u) - uav_turns(task, i, element_terms(task, i));
+fn phase_turns(task: PhaseTask, f: ElementFrame, u: vec2<f32>, i: u32) -> u32 {
+    return turns_of(u) - uav_turns(task, f, i, element_terms(task, f, i));
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -445,15 +464,16 @@ fn start(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) 
         return;
     }
     let task = tasks[slot];
+    let f = element_frame();
     let m = params.elements;
     let base = slot * m;
     var sums = zero_sums();
     for (var i = lid; i < m; i += WORKGROUP_SIZE) {
         let a_k = device_irs[task.device_offset + i];
-        let exact = element_terms(task, i);
-        let u = start_iterate(task, a_k, base + i, i, exact);
+        let exact = element_terms(task, f, i);
+        let u = start_iterate(task, f, a_k, base + i, i, exact);
         u_even[base + i] = u;
-        sums = add_products(sums, cascades(task, a_k, i, exact.amplitude), u);
+        sums = add_products(sums, cascades(task, f, a_k, i, exact.amplitude), u);
     }
     let total = workgroup_sum(lid, sums);
     if lid == 0u {
@@ -465,16 +485,17 @@ fn start(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) 
 // other one; returns the workgroup's sums of x_k u and each x_j u at the new iterate.
 fn streaming_pass(task: PhaseTask, base: u32, lid: u32, current: u32, lambda: f32,
                   b: Sums) -> Sums {
+    let f = element_frame();
     var sums = zero_compensated();
     var i = lid;
-    while i < params.elements {
+    while i < f.elements {
         var block = zero_sums();
         for (var e = 0u; e < BLOCK; e++) {
-            if i >= params.elements {
+            if i >= f.elements {
                 break;
             }
-            let amplitude = element_terms(task, i).amplitude;
-            let x = cascades(task, device_irs[task.device_offset + i], i, amplitude);
+            let amplitude = element_terms(task, f, i).amplitude;
+            let x = cascades(task, f, device_irs[task.device_offset + i], i, amplitude);
             let next = mm_update(load_u(current, base + i), x, lambda, b);
             store_u(1u - current, base + i, next);
             block = add_products(block, x, next);
@@ -546,6 +567,7 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
         return;
     }
     let task = tasks[slot];
+    let f = element_frame();
     let m = params.elements;
     let base = slot * m;
     var state = shared_load(lid, slot);
@@ -563,13 +585,13 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
     for (var t = 0u; t < count; t++) {
         let i = lid + t * WORKGROUP_SIZE;
         let a_k = device_irs[task.device_offset + i];
-        let exact = element_terms(task, i);
-        let x_t = cascades(task, a_k, i, exact.amplitude);
+        let exact = element_terms(task, f, i);
+        let x_t = cascades(task, f, a_k, i, exact.amplitude);
         for (var q = 0u; q < SUMS; q++) {
             x[q][t] = x_t[q];
         }
         if fresh {
-            u_0[t] = start_iterate(task, a_k, base + i, i, exact);
+            u_0[t] = start_iterate(task, f, a_k, base + i, i, exact);
             sums = add_products(sums, x_t, u_0[t]);
         } else if state.current == 0u {
             u_0[t] = u_even[base + i];
@@ -600,7 +622,7 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
         let i = lid + t * WORKGROUP_SIZE;
         let u = select(u_1[t], u_0[t], state.current == 0u);
         if state.done == DONE {
-            phases[base + i] = phase_turns(task, u, i);
+            phases[base + i] = phase_turns(task, f, u, i);
         } else {
             store_u(state.current, base + i, u);
         }
@@ -617,6 +639,7 @@ fn finish(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index)
         return;
     }
     let task = tasks[slot];
+    let f = element_frame();
     let current = states[slot].current;
     let m = params.elements;
     let first = wg.x * WORKGROUP_SIZE * params.elements_per_thread;
@@ -625,7 +648,7 @@ fn finish(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index)
         if i >= m {
             break;
         }
-        phases[slot * m + i] = phase_turns(task, load_u(current, slot * m + i), i);
+        phases[slot * m + i] = phase_turns(task, f, load_u(current, slot * m + i), i);
     }
 }
 
@@ -759,18 +782,19 @@ fn family_pass(task: PhaseTask, base: u32, lid: u32, current: u32,
     for (var a = 0u; a < PARAMS; a++) {
         part[a] = zero_compensated();
     }
+    let f = element_frame();
     var i = lid;
-    while i < params.elements {
+    while i < f.elements {
         var block: Columns;
         for (var a = 0u; a < COLUMNS; a++) {
             block[a] = zero_sums();
         }
         for (var e = 0u; e < BLOCK; e++) {
-            if i >= params.elements {
+            if i >= f.elements {
                 break;
             }
-            let amplitude = element_terms(task, i).amplitude;
-            let x = cascades(task, device_irs[task.device_offset + i], i, amplitude);
+            let amplitude = element_terms(task, f, i).amplitude;
+            let x = cascades(task, f, device_irs[task.device_offset + i], i, amplitude);
             store_u(1u - current, base + i, family_element(x, p, rot, &block));
             i += WORKGROUP_SIZE;
         }

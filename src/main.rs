@@ -307,7 +307,7 @@ struct ConvergenceArgs {
     #[arg(long, default_value_t = 9600)]
     gpu_max_elements: usize,
     /// The GPU phase kernel (default: the adapter's own; streaming lets lavapipe run large M
-    /// without compiling the resident kernel's large tiers, which takes minutes). The family
+    /// without compiling the resident kernel's largest tier, over two minutes cold). The family
     /// search always streams, in workgroups of 8 beside the resident kernel up to M = 2^16
     /// and of 256 otherwise.
     #[arg(long, value_enum)]

@@ -138,7 +138,7 @@ fn every_shader_struct_has_a_host_twin() {
         for (_, ty) in module.types.iter() {
             if let (naga::TypeInner::Struct { .. }, Some(name)) = (&ty.inner, &ty.name) {
                 // Function values, never in a buffer: nothing on the host to match.
-                if name == "Exact" || name == "Compensated" {
+                if ["Exact", "Compensated", "ElementFrame"].contains(&name.as_str()) {
                     continue;
                 }
                 assert!(
