@@ -465,7 +465,7 @@ fn start(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) 
     }
     let task = tasks[slot];
     let f = element_frame();
-    let m = params.elements;
+    let m = f.elements;
     let base = slot * m;
     var sums = zero_sums();
     for (var i = lid; i < m; i += WORKGROUP_SIZE) {
@@ -568,7 +568,7 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
     }
     let task = tasks[slot];
     let f = element_frame();
-    let m = params.elements;
+    let m = f.elements;
     let base = slot * m;
     var state = shared_load(lid, slot);
     if state.done == DONE {
@@ -641,7 +641,7 @@ fn finish(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index)
     let task = tasks[slot];
     let f = element_frame();
     let current = states[slot].current;
-    let m = params.elements;
+    let m = f.elements;
     let first = wg.x * WORKGROUP_SIZE * params.elements_per_thread;
     for (var t = 0u; t < params.elements_per_thread; t++) {
         let i = first + t * WORKGROUP_SIZE + lid;

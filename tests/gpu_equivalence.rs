@@ -598,7 +598,6 @@ fn a_perturbed_kernel_input_fails_the_comparisons(gpu: &GpuKernels) {
 /// M = 2^20 elements: more than one slot per binding on lavapipe (128 MiB), so the phase
 /// update is chunked over slots; a few iterations only, to keep the test short.
 fn a_million_elements_run_chunked_and_agree(gpu: &GpuKernels) {
-    use irs_uav::backend::gpu::f32_range::slots_needing_f64;
     // Setup (a): in setup (b) at this M every slot is too deep for f32 and runs on the host.
     let mut scenario = Scenario::preset("paper-a").unwrap();
     scenario.irs_elements_x = 1024;
@@ -607,11 +606,6 @@ fn a_million_elements_run_chunked_and_agree(gpu: &GpuKernels) {
     scenario.slot_s = 1.0; // N = 20
     let links = Links::new(&scenario);
     let positions: Vec<[f64; 3]> = Design::straight_line(&scenario)[1..].to_vec();
-    let on_host = slots_needing_f64(&links, &positions);
-    assert!(
-        on_host.is_empty(),
-        "slots {on_host:?} would run on the host, not the device"
-    );
     let fallbacks = gpu.f64_fallbacks();
     let tasks: Vec<PhaseTask> = positions
         .iter()
@@ -634,7 +628,7 @@ fn a_million_elements_run_chunked_and_agree(gpu: &GpuKernels) {
     assert_eq!(
         gpu.f64_fallbacks(),
         fallbacks,
-        "every slot ran on the device"
+        "some slots ran on the host's f64 kernels, not on the device"
     );
     eprintln!(
         "M = 2^20, N = {}: SINR error {sinr:.2e}, phase gap {gap:.2e} dB, ratio {ratio:.2e}",

@@ -736,7 +736,9 @@ pub fn solve(
     options: &SolveOptions,
 ) -> Result<Solution> {
     scenario.validate()?;
-    if let Some(available) = memory::available_bytes().filter(|_| options.check_memory) {
+    if options.check_memory
+        && let Some(available) = memory::available_bytes()
+    {
         memory::check(scenario, options.candidate_phase_budget, available)?;
     }
     let started = Instant::now();

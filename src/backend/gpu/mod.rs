@@ -72,9 +72,35 @@ pub const PHASE_MM_WGSL: &str = concat!(
 
 /// Invocations per workgroup of the element loops (`WORKGROUP_SIZE` in both shaders).
 const WORKGROUP_SIZE: u32 = 256;
-/// Storage buffers the phase kernels bind (`params` included: see its comment in
-/// `shaders/phase_mm.wgsl`).
-const STORAGE_BUFFERS: u32 = 9;
+/// The bindings of `shaders/channel_gain.wgsl`, all storage buffers.
+const CHANNEL_GAIN_BINDINGS: [(u32, Binding); 7] = [
+    (0, Binding::Read),
+    (1, Binding::Read),
+    (2, Binding::Read),
+    (3, Binding::Read),
+    (4, Binding::ReadWrite),
+    (5, Binding::Read),
+    (6, Binding::ReadWrite),
+];
+/// The bindings of `shaders/phase_mm.wgsl`, all storage buffers (`params` included: see its
+/// comment in the shader).
+const PHASE_MM_BINDINGS: [(u32, Binding); 9] = [
+    (0, Binding::Read),
+    (1, Binding::Read),
+    (2, Binding::Read),
+    (3, Binding::Read),
+    (4, Binding::ReadWrite),
+    (5, Binding::ReadWrite),
+    (6, Binding::ReadWrite),
+    (7, Binding::ReadWrite),
+    (8, Binding::ReadWrite),
+];
+/// Storage buffers per shader stage the kernels need.
+const STORAGE_BUFFERS: u32 = if PHASE_MM_BINDINGS.len() > CHANNEL_GAIN_BINDINGS.len() {
+    PHASE_MM_BINDINGS.len() as u32
+} else {
+    CHANNEL_GAIN_BINDINGS.len() as u32
+};
 
 /// What to install when no adapter exists.
 const INSTALL_HINT: &str = "install a Vulkan driver: on Debian/Ubuntu `apt-get install \
@@ -497,37 +523,18 @@ impl Context {
             invocations_per_workgroup: adapter_limits.max_compute_invocations_per_workgroup,
             workgroup_storage_bytes: adapter_limits.max_compute_workgroup_storage_size,
         };
-        use Binding::{Read, ReadWrite};
         let channel_gain = Stage::new(
             &device,
             "channel_gain",
             CHANNEL_GAIN_WGSL,
-            &[
-                (0, Read),
-                (1, Read),
-                (2, Read),
-                (3, Read),
-                (4, ReadWrite),
-                (5, Read),
-                (6, ReadWrite),
-            ],
+            &CHANNEL_GAIN_BINDINGS,
             &["cascade_sums", "finish_gains"],
         );
         let phase_mm = Stage::new(
             &device,
             "phase_mm",
             PHASE_MM_WGSL,
-            &[
-                (0, Read),
-                (1, Read),
-                (2, Read),
-                (3, Read),
-                (4, ReadWrite),
-                (5, ReadWrite),
-                (6, ReadWrite),
-                (7, ReadWrite),
-                (8, ReadWrite),
-            ],
+            &PHASE_MM_BINDINGS,
             &["start", "iterate", "finish"],
         );
         let phase_kernel = PhaseKernel::for_device(info.device_type);
