@@ -559,6 +559,35 @@ fn resident_pass(source: ptr<function, array<vec2<f32>, RESIDENT>>,
     return sums;
 }
 
+// Invocation 0, past a barrier behind every invocation's write of `partial`: their total,
+// added in order (compensated). The resident kernels reduce this way: a tree of barriers
+// costs lavapipe a coroutine switch per 8 invocations at each of its log2(WORKGROUP_SIZE)
+// levels, more than the serial sum.
+fn partial_total() -> Sums {
+    var total = zero_compensated();
+    for (var i = 0u; i < WORKGROUP_SIZE; i++) {
+        total = add_compensated(total, partial[i]);
+    }
+    return compensated_total(total);
+}
+
+// The state after a resident iteration whose invocation shares are `part`: invocation 0 adds
+// them and judges the step, the others wait at one barrier on each side.
+fn judged_resident(lid: u32, state: SlotState, task: PhaseTask, part: Sums) -> SlotState {
+    partial[lid] = part;
+    workgroupBarrier();
+    if lid == 0u {
+        shared_state = judged(state, task, partial_total());
+    }
+    return workgroupUniformLoad(&shared_state);
+}
+
+// How many of the elements lid, lid + WORKGROUP_SIZE, ... an invocation holds; the host keeps
+// m ≤ RESIDENT · WORKGROUP_SIZE.
+fn resident_count(lid: u32, m: u32) -> u32 {
+    return min(select(0u, (m - 1u - lid) / WORKGROUP_SIZE + 1u, lid < m), RESIDENT);
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
                     @builtin(local_invocation_index) lid: u32) {
@@ -574,8 +603,7 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
     if state.done == DONE {
         return;
     }
-    // Elements lid, lid + WORKGROUP_SIZE, ...; the host keeps m ≤ RESIDENT · WORKGROUP_SIZE.
-    let count = min(select(0u, (m - 1u - lid) / WORKGROUP_SIZE + 1u, lid < m), RESIDENT);
+    let count = resident_count(lid, m);
     var x: ResidentCascades;
     // The two iterates; `state.current` names the one the state describes.
     var u_0: array<vec2<f32>, RESIDENT>;
@@ -615,7 +643,7 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
         } else {
             part = resident_pass(&u_1, &u_0, &x, count, lambda, b);
         }
-        state = broadcast(lid, judged(state, task, workgroup_sum(lid, part)));
+        state = judged_resident(lid, state, task, part);
     }
     // A stopped slot writes its phases; a running one parks its iterate for the next dispatch.
     for (var t = 0u; t < count; t++) {
@@ -806,6 +834,13 @@ fn family_pass(task: PhaseTask, base: u32, lid: u32, current: u32,
     for (var a = 0u; a < PARAMS; a++) {
         total[a] = workgroup_sum(lid, compensated_total(part[a]));
     }
+    return point_columns(task, total);
+}
+
+// A family point's columns from the workgroup's sums of the first PARAMS: the direct links
+// added to the amplitudes, and the φ column formed from them.
+fn point_columns(task: PhaseTask, sums: Columns) -> Columns {
+    var total = sums;
     for (var q = 0u; q < SUMS; q++) {
         total[PARAMS][q] = vec2<f32>(-total[0][q].y, total[0][q].x);
     }
@@ -1055,6 +1090,124 @@ fn iterate_family(@builtin(workgroup_id) wg: vec3<u32>,
             }
             state = broadcast(lid, next);
         }
+    }
+    if lid == 0u {
+        states[slot] = state;
+        families[slot] = shared_family;
+    }
+}
+
+// One family point over an invocation's resident elements, its iterate into `dest`; returns
+// the invocation's share of the columns (the φ column unset).
+fn resident_family_pass(dest: ptr<function, array<vec2<f32>, RESIDENT>>,
+                        x: ptr<function, ResidentCascades>, count: u32,
+                        p: array<f32, MAX_COLUMNS>) -> Columns {
+    let rot = normalize(vec2<f32>(cos(p[PARAMS - 1u]), sin(p[PARAMS - 1u])));
+    var part: Columns;
+    for (var a = 0u; a < COLUMNS; a++) {
+        part[a] = zero_sums();
+    }
+    for (var t = 0u; t < count; t++) {
+        (*dest)[t] = family_element(resident_cascades(x, t), p, rot, &part);
+    }
+    return part;
+}
+
+// Invocation 0: the workgroup's columns of a family point from the invocations' shares.
+fn resident_columns(lid: u32, task: PhaseTask, part: Columns) -> Columns {
+    var sums: Columns;
+    for (var a = 0u; a < PARAMS; a++) {
+        partial[lid] = part[a];
+        workgroupBarrier();
+        if lid == 0u {
+            sums[a] = partial_total();
+        }
+        workgroupBarrier();
+    }
+    return point_columns(task, sums);
+}
+
+// `iterate_family` for CPU adapters: each invocation holds its elements' cascades and both
+// iterates in private arrays for the whole dispatch, as `iterate_resident` does. The host
+// runs `start` before the first dispatch and `finish` after the last; a dispatch parks the
+// best iterate in the buffer `state.current` names.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn iterate_family_resident(@builtin(workgroup_id) wg: vec3<u32>,
+                           @builtin(local_invocation_index) lid: u32) {
+    let slot = wg.x;
+    if slot >= params.tasks {
+        return;
+    }
+    let task = tasks[slot];
+    let f = element_frame();
+    let m = f.elements;
+    let base = slot * m;
+    if lid == 0u {
+        shared_family = families[slot];
+    }
+    var state = shared_load(lid, slot);
+    if state.done != RUNNING {
+        return;
+    }
+    let count = resident_count(lid, m);
+    var x: ResidentCascades;
+    var u_0: array<vec2<f32>, RESIDENT>;
+    var u_1: array<vec2<f32>, RESIDENT>;
+    for (var t = 0u; t < count; t++) {
+        let i = lid + t * WORKGROUP_SIZE;
+        let amplitude = element_terms(task, f, i).amplitude;
+        let x_t = cascades(task, f, device_irs[task.device_offset + i], i, amplitude);
+        for (var q = 0u; q < SUMS; q++) {
+            x[q][t] = x_t[q];
+        }
+        if state.current == 0u {
+            u_0[t] = u_even[base + i];
+        } else {
+            u_1[t] = u_odd[base + i];
+        }
+    }
+    for (var step = 0u; step < params.iterations_per_dispatch; step++) {
+        if state.done != RUNNING {
+            break;
+        }
+        if lid == 0u {
+            shared_kind = plan(state, task.noise);
+        }
+        let kind = workgroupUniformLoad(&shared_kind);
+        var next: SlotState;
+        if kind == KIND_MM {
+            let eta = 1.0 / state.ratio;
+            let lambda = state.curvature * lambda_max(task, eta);
+            let b = coefficients(state, eta);
+            var part: Sums;
+            if state.current == 0u {
+                part = resident_pass(&u_0, &u_1, &x, count, lambda, b);
+            } else {
+                part = resident_pass(&u_1, &u_0, &x, count, lambda, b);
+            }
+            partial[lid] = part;
+            workgroupBarrier();
+            if lid == 0u {
+                next = judged_mm(state, task, partial_total());
+            }
+        } else {
+            let p = shared_trial;
+            var part: Columns;
+            if state.current == 0u {
+                part = resident_family_pass(&u_1, &x, count, p);
+            } else {
+                part = resident_family_pass(&u_0, &x, count, p);
+            }
+            let columns = resident_columns(lid, task, part);
+            if lid == 0u {
+                next = judged_point(state, task, kind, columns);
+            }
+        }
+        state = broadcast(lid, next);
+    }
+    for (var t = 0u; t < count; t++) {
+        let i = lid + t * WORKGROUP_SIZE;
+        store_u(state.current, base + i, select(u_1[t], u_0[t], state.current == 0u));
     }
     if lid == 0u {
         states[slot] = state;

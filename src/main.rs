@@ -308,8 +308,8 @@ struct ConvergenceArgs {
     gpu_max_elements: usize,
     /// The GPU phase kernel (default: the adapter's own; streaming lets lavapipe run large M
     /// without compiling the resident kernel's largest tier, over two minutes cold). The family
-    /// search always streams, in workgroups of 8 beside the resident kernel up to M = 2^16
-    /// and of 256 otherwise.
+    /// search follows it: `iterate_family_resident` beside the resident kernel, the streaming
+    /// `iterate_family` otherwise.
     #[arg(long, value_enum)]
     phase_kernel: Option<PhaseKernelArg>,
     /// Print JSON instead of a table.

@@ -849,13 +849,12 @@ fn adaptive_phases_hold_on_the_gpu(gpu: &GpuKernels) {
 ///   Cholesky of size 2J + 2);
 /// - slots that stop mid-dispatch and resume across dispatches (the track's state in
 ///   `families`);
-/// - all of the above with both kinds of phase kernels, so with both of `iterate_family`'s
-///   workgroup sizes (256 invocations beside the streaming kernels, 8 beside the resident
-///   ones, as on CPU adapters);
+/// - all of the above with both kinds of phase kernels: `iterate_family` beside the streaming
+///   kernels, `iterate_family_resident` beside the resident ones (as on CPU adapters);
 /// - full solves of setup (a) at M = 150 and 2 400: EE within 0.1 %.
 fn family_search_agrees(gpu: &GpuKernels) {
     for (kernel, kernels) in &phase_kernels(gpu) {
-        eprintln!("{kernel} kernels (iterate_family's workgroup follows them):");
+        eprintln!("{kernel} kernels (the family kernel follows them):");
         family_phases_agree(kernels);
     }
     for mx in [15, 240] {
@@ -972,9 +971,12 @@ fn family_phases_agree(gpu: &GpuKernels) {
 }
 
 /// The family search at M = 2^16 and 2^18 (M_z = 16) against the CPU's, on both presets'
-/// straight lines and both kinds of phase kernels, with plain MM's tolerances. On CPU adapters
-/// the first runs in workgroups of 8 and the second in 256 (`FAMILY_CPU_MAX_ELEMENTS`): in
-/// workgroups of 8, M = 2^18 stopped after 2 iterations, 29 dB below the CPU's SINR.
+/// straight lines and both kinds of phase kernels, with plain MM's tolerances. Beside the
+/// resident kernel the first runs `iterate_family_resident`'s 256 × 256 tier at its capacity,
+/// the second the streaming `iterate_family` (above `FAMILY_RESIDENT_MAX_ELEMENTS`). The
+/// resident family kernel's 1 024 × 256 tier at M = 2^18 ended 93 dB below the CPU's SINR in
+/// setup (b) (it agreed at 2^17); the streaming kernel in workgroups of 8, which CPU adapters
+/// ran before, stopped after 2 iterations at M = 2^18, 29 dB below.
 fn family_search_agrees_at_large_arrays(gpu: &GpuKernels) {
     use irs_uav::backend::PhaseMethod;
     let family = PhaseSettings {

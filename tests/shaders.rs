@@ -7,8 +7,7 @@ use std::path::Path;
 
 use irs_uav::backend::gpu::layout::{MAX_JAMMERS, SLOT_FRESH, TWINS};
 use irs_uav::backend::gpu::{
-    CHANNEL_GAIN_WGSL, COMMON_WGSL, FAMILY_CPU_TIER, PHASE_MM_WGSL, RESIDENT_TIERS,
-    phase_mm_for_jammers,
+    CHANNEL_GAIN_WGSL, COMMON_WGSL, PHASE_MM_WGSL, RESIDENT_TIERS, phase_mm_for_jammers,
 };
 use wgpu::naga;
 use wgpu::naga::valid::{Capabilities, ValidationFlags, Validator};
@@ -80,6 +79,7 @@ fn entry_points_are_the_ones_the_host_dispatches() {
                 "finish",
                 "iterate_resident",
                 "iterate_family",
+                "iterate_family_resident",
             ][..],
         ),
     ] {
@@ -212,7 +212,7 @@ fn every_jammer_count_validates() {
         let source = phase_mm_for_jammers(PHASE_MM_WGSL, jammers);
         let (module, _) = parse(&format!("phase_mm.wgsl for J = {jammers}"), &source);
         assert_eq!(u32_constant(&module, "JAMMERS") as usize, jammers);
-        for tier in RESIDENT_TIERS.into_iter().chain([FAMILY_CPU_TIER]) {
+        for tier in RESIDENT_TIERS {
             let source = phase_mm_for_jammers(&tier.source(), jammers);
             parse(
                 &format!("phase_mm.wgsl for J = {jammers}, {tier:?}"),

@@ -83,8 +83,10 @@ pub fn row(kernels: &dyn Kernels, m: usize, n: usize, phase: PhaseSettings) -> R
     })
 }
 
-/// Every cell: the array sweep at N = 40, then the slot sweep at M = 150, on each backend
-/// in turn, with the phase settings `phase`; `progress` is told each cell before it runs.
+/// Every cell: the array sweep at N = 40, then the slot sweep at M = 150, with the phase
+/// settings `phase`; `progress` is told each cell before it runs. Each cell runs on every
+/// backend before the next cell, so that a machine whose speed drifts (a shared VM) drifts
+/// alike for the solves a row of the comparison pairs; the rows come back by backend.
 pub fn run(
     backends: &[&dyn Kernels],
     elements: &[usize],
@@ -97,14 +99,14 @@ pub fn run(
         .map(|&m| (m, 40))
         .chain(slots.iter().filter(|&&n| n != 40).map(|&n| (150, n)))
         .collect();
-    let mut rows = Vec::new();
-    for kernels in backends {
-        for &(m, n) in &cells {
+    let mut by_backend: Vec<Vec<SolveRow>> = backends.iter().map(|_| Vec::new()).collect();
+    for &(m, n) in &cells {
+        for (kernels, rows) in backends.iter().zip(&mut by_backend) {
             progress(&format!("{}: M = {m}, N = {n}", kernels.name()));
             rows.push(row(*kernels, m, n, phase)?);
         }
     }
-    Ok(rows)
+    Ok(by_backend.concat())
 }
 
 /// The rows as a Markdown table.

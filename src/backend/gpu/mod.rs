@@ -53,8 +53,8 @@ use crate::error::{Error, Result};
 use crate::model::{Gains, Links};
 
 pub use phase_mm::{
-    FAMILY_CPU_MAX_ELEMENTS, FAMILY_CPU_TIER, FAMILY_CPU_WORKGROUP, PhaseKernel, PhaseProfile,
-    RESIDENT_TIERS, ResidentTier, phase_mm_for_jammers,
+    FAMILY_RESIDENT_MAX_ELEMENTS, PhaseKernel, PhaseProfile, RESIDENT_TIERS, ResidentTier,
+    phase_mm_for_jammers,
 };
 
 /// `shaders/common.wgsl`: the steering and near-field code both kernels share.

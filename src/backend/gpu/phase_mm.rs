@@ -4,10 +4,11 @@
 //! through storage buffers (`start`, `iterate`, `finish`); CPU adapters such as lavapipe run
 //! `iterate_resident`, which keeps each invocation's elements in private arrays for a whole
 //! dispatch, compiled per [`ResidentTier`] on first use. Arrays larger than the largest tier
-//! the adapter allows stream on any adapter. The family search
-//! ([`PhaseMethod::Family`]) streams on every adapter: `iterate_family` in place of
-//! `iterate`, with the Gauss–Newton track of each slot in a [`FamilyState`], in workgroups of
-//! [`FAMILY_CPU_WORKGROUP`] invocations on CPU adapters.
+//! the adapter allows stream on any adapter. The family search ([`PhaseMethod::Family`]) runs
+//! `iterate_family` in place of `iterate`, with the Gauss–Newton track of each slot in a
+//! [`FamilyState`]; CPU adapters run its resident twin `iterate_family_resident` on the same
+//! tiers, between the streaming kernels' `start` and `finish`, up to
+//! [`FAMILY_RESIDENT_MAX_ELEMENTS`].
 //!
 //! When the responses of all sources fit one binding, a dispatch serves tasks of every device;
 //! otherwise tasks are grouped by device (a dispatch binds one device's response and the
@@ -82,43 +83,36 @@ pub struct ResidentTier {
 }
 
 /// The tiers, smallest first; a phase update takes the first that holds its array. Sizes as
-/// measured on lavapipe (llvmpipe, LLVM 15), 2 cores: small arrays get small workgroups (each
-/// 8 invocations are one coroutine that every barrier switches). A tier compiles on its first
-/// dispatch (then from Mesa's disk cache), in a time that grows faster than its private arrays:
-/// one jammer, 16 elements 1 s, 64 3 s, 128 4 s, 256 12 s (28 s with four jammers), 1 024
-/// 138 s. So the tiers above 16 384 elements hold 256 per invocation, in 256 and 1 024
-/// invocations, and only arrays above 2^18 pay for 1 024. At M = 38 400, N = 40 the 256 × 256
-/// tier updates 1.1e8 elements per second, 64 × 1 024 (the tier there before) 1.3e8 and
-/// 1 024 × 64 8.1e7.
+/// measured on lavapipe (llvmpipe, LLVM 15), 2 cores, where each 8 invocations are one
+/// coroutine that every barrier switches, so fewer invocations holding more elements each
+/// run faster, up to what the compile allows. A tier compiles on its first dispatch (then
+/// from Mesa's disk cache), in a time that grows faster than its private arrays: one jammer,
+/// 16 elements 1 s, 64 3 s, 128 4 s, 256 12 s (28 s with four jammers), 512 about 40 s, 1 024
+/// 138 s. Element updates per second, `irs-uav bench --iterations 20` (N = 200), each tier
+/// against the one it replaced, runs alternated: M = 150 and 600 with 16 × 64, 3.3-3.6e7
+/// and 6.7-7.6e7 against 1.8-1.9e7 and 4.8-5.7e7 for 64 × 16 (8 × 128 is some 20 % faster
+/// again, but its cold compile makes a first solve at M = 150 take 5 s instead of 3 s);
+/// M = 2 400 with 64 × 64, 1.8-2.3e8 against 0.8-1.1e8 for 256 × 16; M = 9 600 with
+/// 128 × 128, 1.7-2.2e8 against 1.4-1.6e8 for 256 × 64 (64 × 256 the same as 128 × 128). At
+/// M = 38 400, 128 × 512 beat 256 × 256 by 20 % but compiled in about 40 s, not 12 s, so
+/// the tiers above 16 384 elements hold 256 per invocation, in 256 and 1 024 invocations, and
+/// only arrays above 2^18 pay for 1 024.
 pub const RESIDENT_TIERS: [ResidentTier; 6] = [
-    ResidentTier::new(64, 16),
-    ResidentTier::new(256, 16),
-    ResidentTier::new(256, 64),
+    ResidentTier::new(16, 64),
+    ResidentTier::new(64, 64),
+    ResidentTier::new(128, 128),
     ResidentTier::new(256, 256),
     ResidentTier::new(1024, 256),
     ResidentTier::new(1024, 1024),
 ];
 
-/// Invocations per workgroup of the family search's `iterate_family` on CPU adapters (where
-/// the other kernels run resident): one row of lavapipe's 256-bit SIMD, so its many barriers
-/// (2J + 2 workgroup reductions per iteration) switch no coroutine. Full solves of setup (a)
-/// at N = 40 on lavapipe, 2 cores, against the streaming kernels' 256: M = 2 400 in 2.4 s
-/// instead of 12.3 s and M = 9 600 in 3.8 s instead of 7.6 s (16 and 64 invocations lie in
-/// between); the CPU backend takes 3.2 s and 7.6 s.
-pub const FAMILY_CPU_WORKGROUP: u32 = 8;
-
-/// The largest M that runs [`FAMILY_CPU_TIER`]; above it CPU adapters run the streaming
-/// kernel's 256 invocations, as real GPUs do. Measured on lavapipe, straight line of setup
-/// (a), M_z = 16, against the CPU's f64 search: in workgroups of 8 the search agrees at
-/// M = 2^16, ends 6e-4 dB low after 52 iterations at 2^17 (the CPU needs 6), and from 2^18
-/// stops after 2 iterations, 29 dB low (in workgroups of 32 the same from 2^20); in 256 it
-/// agrees up to 2^24. Why the small workgroup fails there is not understood: its sums are
-/// compensated (`BLOCK` in the shader) and agree with its phases.
-pub const FAMILY_CPU_MAX_ELEMENTS: usize = 1 << 16;
-
-/// The copy of the shader `iterate_family` is compiled from on CPU adapters: a tier's, with
-/// [`FAMILY_CPU_WORKGROUP`] invocations (it holds nothing resident; `RESIDENT` as written).
-pub const FAMILY_CPU_TIER: ResidentTier = ResidentTier::new(FAMILY_CPU_WORKGROUP, 16);
+/// The largest M the family search runs `iterate_family_resident` on (CPU adapters); above it
+/// the streaming `iterate_family` runs, as on real GPUs. On lavapipe, both presets' straight
+/// lines, M_z = 16, against the CPU's f64 search: the resident kernel agrees up to 2^17, but
+/// its 1 024 × 256 tier filled at M = 2^18 ended 93 dB below the CPU in setup (b), its phases
+/// no better than random (setup (a) agreed; plain MM's resident kernel agrees on both).
+/// Why is not understood. The streaming kernel agrees there.
+pub const FAMILY_RESIDENT_MAX_ELEMENTS: usize = 1 << 16;
 
 /// The lines of `shaders/phase_mm.wgsl` a tier rewrites.
 const WORKGROUP_SIZE_LINE: &str = "const WORKGROUP_SIZE: u32 = 256u;";
@@ -167,10 +161,12 @@ impl ResidentTier {
     }
 
     /// Whether the device can run this tier with `jammers` jammers (invocations, and the
-    /// reduction's workgroup memory: 1 + J complex sums per invocation and the slot state).
+    /// workgroup memory: 1 + J complex sums per invocation for the reduction, the slot state,
+    /// and the family search's track, kind and trial parameters).
     fn fits(&self, limits: &super::DeviceLimits, jammers: usize) -> bool {
         let sums = 8 * (1 + jammers) as u64;
-        let storage = sums * self.workgroup_size as u64 + size_of::<SlotState>() as u64;
+        let family = size_of::<FamilyState>() + 4 * (1 + 2 * MAX_JAMMERS + 2);
+        let storage = sums * self.workgroup_size as u64 + (size_of::<SlotState>() + family) as u64;
         self.workgroup_size <= limits.invocations_per_workgroup
             && storage <= limits.workgroup_storage_bytes as u64
     }
@@ -462,18 +458,21 @@ pub(super) fn run(
         .unwrap_or(0)
         .min(context.limits.workgroups_per_dimension as u64) as usize;
     let family = settings.method == PhaseMethod::Family;
-    // The family search has a streaming kernel only.
-    let resident = tier(context, m, jammers)
+    let held = tier(context, m, jammers).filter(|_| !family || m <= FAMILY_RESIDENT_MAX_ELEMENTS);
+    // The family search's resident kernel leaves the start and the phases to the streaming
+    // kernels' `start` and `finish`.
+    let resident = held
         .filter(|_| !family)
         .map(|t| pipeline(context, Some(t), jammers, "iterate_resident"));
     let streaming = if resident.is_none() {
-        let family_tier = (context.phase_kernel == PhaseKernel::Resident
-            && m <= FAMILY_CPU_MAX_ELEMENTS)
-            .then_some(FAMILY_CPU_TIER);
         Some(if family {
+            let iterate = match held {
+                Some(_) => "iterate_family_resident",
+                None => "iterate_family",
+            };
             [
                 pipeline(context, None, jammers, "start"),
-                pipeline(context, family_tier, jammers, "iterate_family"),
+                pipeline(context, held, jammers, iterate),
                 pipeline(context, None, jammers, "finish"),
             ]
         } else {
@@ -483,13 +482,11 @@ pub(super) fn run(
         None
     };
     context.failure("phase_mm: compiling the kernels")?;
-    let budget = context
-        .updates_per_dispatch
-        .unwrap_or(if resident.is_some() {
-            RESIDENT_UPDATES_PER_DISPATCH
-        } else {
-            UPDATES_PER_DISPATCH
-        });
+    let budget = context.updates_per_dispatch.unwrap_or(if held.is_some() {
+        RESIDENT_UPDATES_PER_DISPATCH
+    } else {
+        UPDATES_PER_DISPATCH
+    });
     let per_dispatch = (budget / m as u32).clamp(1, settings.max_iterations.max(1));
     let mut dispatches = settings.max_iterations.div_ceil(per_dispatch);
     if resident.is_some() {
