@@ -1005,14 +1005,22 @@ fn family_search_agrees_at_large_arrays(gpu: &GpuKernels) {
 
 /// Every resident tier but the largest (`a_million_elements_run_chunked_and_agree` runs
 /// that one), each filled to its capacity, with one jammer and with two: every private array
-/// of the tier is full. The first iterations of plain MM, as in the other phase comparisons.
+/// of the tier is full. The first iterations of plain MM, as in the other phase comparisons;
+/// with one jammer, the family search too, to convergence as in `family_search_agrees` (at a
+/// cap of 20 the f32 and f64 searches can stand at different points of their tracks), on
+/// the tiers it runs resident (`FAMILY_RESIDENT_MAX_ELEMENTS`).
 fn every_resident_tier_agrees(gpu: &GpuKernels) {
-    use irs_uav::backend::gpu::RESIDENT_TIERS;
+    use irs_uav::backend::gpu::{FAMILY_RESIDENT_MAX_ELEMENTS, RESIDENT_TIERS};
     let resident = gpu.with_phase_kernel(PhaseKernel::Resident);
     let settings = PhaseSettings {
         max_iterations: 20,
         tolerance: 1e-7,
         ..PhaseSettings::default()
+    };
+    let family = PhaseSettings {
+        max_iterations: 400,
+        method: irs_uav::backend::PhaseMethod::Family,
+        ..settings
     };
     for tier in &RESIDENT_TIERS[..RESIDENT_TIERS.len() - 1] {
         let m = tier.capacity();
@@ -1041,6 +1049,11 @@ fn every_resident_tier_agrees(gpu: &GpuKernels) {
             let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, &resident)
                 .unwrap_or_else(|e| panic!("{context}: {e}"));
             eprintln!("{context}: phase gap {gap:.2e} dB, ratio {ratio:.2e}");
+            if jammers == 1 && m <= FAMILY_RESIDENT_MAX_ELEMENTS {
+                let (gap, ratio) = compare_phases(&links, &tasks, &family, &CpuKernels, &resident)
+                    .unwrap_or_else(|e| panic!("{context}, family: {e}"));
+                eprintln!("{context}: family phase gap {gap:.2e} dB, ratio {ratio:.2e}");
+            }
         }
     }
 }
