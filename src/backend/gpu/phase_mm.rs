@@ -110,8 +110,11 @@ pub const RESIDENT_TIERS: [ResidentTier; 6] = [
 /// the streaming `iterate_family` runs, as on real GPUs. On lavapipe, both presets' straight
 /// lines, M_z = 16, against the CPU's f64 search: the resident kernel agrees up to 2^17, but
 /// its 1 024 × 256 tier filled at M = 2^18 ended 93 dB below the CPU in setup (b), its phases
-/// no better than random (setup (a) agreed; plain MM's resident kernel agrees on both).
-/// Why is not understood. The streaming kernel agrees there.
+/// no better than random (setup (a) agreed; plain MM's resident kernel agrees on both; a
+/// 1 024 × 64 tier agreed at 2^16). Its result there changed with the calls made before it in
+/// the same process (the same slot, one cap, reached the right ratio once and random phases
+/// another time), as if it read memory it had not written; why is not understood. The
+/// streaming kernel agrees there.
 pub const FAMILY_RESIDENT_MAX_ELEMENTS: usize = 1 << 16;
 
 /// The lines of `shaders/phase_mm.wgsl` a tier rewrites.
