@@ -559,6 +559,21 @@ fn resident_pass(source: ptr<function, array<vec2<f32>, RESIDENT>>,
     return sums;
 }
 
+// One MM step of `state` over an invocation's resident elements, from the iterate
+// `state.current` names into the other; returns the invocation's share of the sums.
+fn resident_mm_share(state: SlotState, task: PhaseTask,
+                     u_0: ptr<function, array<vec2<f32>, RESIDENT>>,
+                     u_1: ptr<function, array<vec2<f32>, RESIDENT>>,
+                     x: ptr<function, ResidentCascades>, count: u32) -> Sums {
+    let eta = 1.0 / state.ratio;
+    let lambda = state.curvature * lambda_max(task, eta);
+    let b = coefficients(state, eta);
+    if state.current == 0u {
+        return resident_pass(u_0, u_1, x, count, lambda, b);
+    }
+    return resident_pass(u_1, u_0, x, count, lambda, b);
+}
+
 // Invocation 0, past a barrier behind every invocation's write of `partial`: their total,
 // added in order (compensated). The resident kernels reduce this way: a tree of barriers
 // costs lavapipe a coroutine switch per 8 invocations at each of its log2(WORKGROUP_SIZE)
@@ -634,15 +649,7 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
         if state.done != RUNNING {
             break;
         }
-        let eta = 1.0 / state.ratio;
-        let lambda = state.curvature * lambda_max(task, eta);
-        let b = coefficients(state, eta);
-        var part: Sums;
-        if state.current == 0u {
-            part = resident_pass(&u_0, &u_1, &x, count, lambda, b);
-        } else {
-            part = resident_pass(&u_1, &u_0, &x, count, lambda, b);
-        }
+        let part = resident_mm_share(state, task, &u_0, &u_1, &x, count);
         state = judged_resident(lid, state, task, part);
     }
     // A stopped slot writes its phases; a running one parks its iterate for the next dispatch.
@@ -1176,16 +1183,7 @@ fn iterate_family_resident(@builtin(workgroup_id) wg: vec3<u32>,
         let kind = workgroupUniformLoad(&shared_kind);
         var next: SlotState;
         if kind == KIND_MM {
-            let eta = 1.0 / state.ratio;
-            let lambda = state.curvature * lambda_max(task, eta);
-            let b = coefficients(state, eta);
-            var part: Sums;
-            if state.current == 0u {
-                part = resident_pass(&u_0, &u_1, &x, count, lambda, b);
-            } else {
-                part = resident_pass(&u_1, &u_0, &x, count, lambda, b);
-            }
-            partial[lid] = part;
+            partial[lid] = resident_mm_share(state, task, &u_0, &u_1, &x, count);
             workgroupBarrier();
             if lid == 0u {
                 next = judged_mm(state, task, partial_total());
