@@ -574,14 +574,19 @@ fn resident_mm_share(state: SlotState, task: PhaseTask,
     return resident_pass(u_1, u_0, x, count, lambda, b);
 }
 
-// Invocation 0, past a barrier behind every invocation's write of `partial`: their total,
-// added in order (compensated). The resident kernels reduce this way: a tree of barriers
-// costs lavapipe a coroutine switch per 8 invocations at each of its log2(WORKGROUP_SIZE)
-// levels, more than the serial sum.
-fn partial_total() -> Sums {
+// The workgroup's total of the invocations' `part`, in invocation 0 (zero in the others):
+// invocation 0 adds them in order (compensated) past one barrier. The resident kernels reduce
+// this way: a tree of barriers costs lavapipe a coroutine switch per 8 invocations at each of
+// its log2(WORKGROUP_SIZE) levels, more than the serial sum. The caller puts a barrier before
+// `partial` is written again.
+fn resident_total(lid: u32, part: Sums) -> Sums {
+    partial[lid] = part;
+    workgroupBarrier();
     var total = zero_compensated();
-    for (var i = 0u; i < WORKGROUP_SIZE; i++) {
-        total = add_compensated(total, partial[i]);
+    if lid == 0u {
+        for (var i = 0u; i < WORKGROUP_SIZE; i++) {
+            total = add_compensated(total, partial[i]);
+        }
     }
     return compensated_total(total);
 }
@@ -589,10 +594,9 @@ fn partial_total() -> Sums {
 // The state after a resident iteration whose invocation shares are `part`: invocation 0 adds
 // them and judges the step, the others wait at one barrier on each side.
 fn judged_resident(lid: u32, state: SlotState, task: PhaseTask, part: Sums) -> SlotState {
-    partial[lid] = part;
-    workgroupBarrier();
+    let total = resident_total(lid, part);
     if lid == 0u {
-        shared_state = judged(state, task, partial_total());
+        shared_state = judged(state, task, total);
     }
     return workgroupUniformLoad(&shared_state);
 }
@@ -1124,11 +1128,7 @@ fn resident_family_pass(dest: ptr<function, array<vec2<f32>, RESIDENT>>,
 fn resident_columns(lid: u32, task: PhaseTask, part: Columns) -> Columns {
     var sums: Columns;
     for (var a = 0u; a < PARAMS; a++) {
-        partial[lid] = part[a];
-        workgroupBarrier();
-        if lid == 0u {
-            sums[a] = partial_total();
-        }
+        sums[a] = resident_total(lid, part[a]);
         workgroupBarrier();
     }
     return point_columns(task, sums);
@@ -1183,10 +1183,10 @@ fn iterate_family_resident(@builtin(workgroup_id) wg: vec3<u32>,
         let kind = workgroupUniformLoad(&shared_kind);
         var next: SlotState;
         if kind == KIND_MM {
-            partial[lid] = resident_mm_share(state, task, &u_0, &u_1, &x, count);
-            workgroupBarrier();
+            let share = resident_mm_share(state, task, &u_0, &u_1, &x, count);
+            let total = resident_total(lid, share);
             if lid == 0u {
-                next = judged_mm(state, task, partial_total());
+                next = judged_mm(state, task, total);
             }
         } else {
             let p = shared_trial;

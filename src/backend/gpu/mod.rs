@@ -72,29 +72,19 @@ pub const PHASE_MM_WGSL: &str = concat!(
 
 /// Invocations per workgroup of the element loops (`WORKGROUP_SIZE` in both shaders).
 const WORKGROUP_SIZE: u32 = 256;
-/// The bindings of `shaders/channel_gain.wgsl`, all storage buffers.
-const CHANNEL_GAIN_BINDINGS: [(u32, Binding); 7] = [
-    (0, Binding::Read),
-    (1, Binding::Read),
-    (2, Binding::Read),
-    (3, Binding::Read),
-    (4, Binding::ReadWrite),
-    (5, Binding::Read),
-    (6, Binding::ReadWrite),
-];
-/// The bindings of `shaders/phase_mm.wgsl`, all storage buffers (`params` included: see its
-/// comment in the shader).
-const PHASE_MM_BINDINGS: [(u32, Binding); 9] = [
-    (0, Binding::Read),
-    (1, Binding::Read),
-    (2, Binding::Read),
-    (3, Binding::Read),
-    (4, Binding::ReadWrite),
-    (5, Binding::ReadWrite),
-    (6, Binding::ReadWrite),
-    (7, Binding::ReadWrite),
-    (8, Binding::ReadWrite),
-];
+/// The bindings of `shaders/channel_gain.wgsl` in binding order, all storage buffers.
+const CHANNEL_GAIN_BINDINGS: [Binding; 7] = {
+    use Binding::{Read, ReadWrite};
+    [Read, Read, Read, Read, ReadWrite, Read, ReadWrite]
+};
+/// The bindings of `shaders/phase_mm.wgsl` in binding order, all storage buffers (`params`
+/// included: see its comment in the shader).
+const PHASE_MM_BINDINGS: [Binding; 9] = {
+    use Binding::{Read, ReadWrite};
+    [
+        Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite, ReadWrite,
+    ]
+};
 /// Storage buffers per shader stage the kernels need.
 const STORAGE_BUFFERS: u32 = if PHASE_MM_BINDINGS.len() > CHANNEL_GAIN_BINDINGS.len() {
     PHASE_MM_BINDINGS.len() as u32
@@ -283,23 +273,22 @@ impl Stage {
         device: &wgpu::Device,
         stage: &'static str,
         source: &'static str,
-        bindings: &[(u32, Binding)],
+        bindings: &[Binding],
         entry_points: &[&'static str],
     ) -> Stage {
         let module = shader_module(device, &format!("irs.{stage}.shader"), source);
         let entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
             .iter()
-            .map(|&(binding, kind)| wgpu::BindGroupLayoutEntry {
+            .zip(0..)
+            .map(|(&kind, binding)| wgpu::BindGroupLayoutEntry {
                 binding,
                 visibility: wgpu::ShaderStages::COMPUTE,
-                ty: match kind {
-                    Binding::Read | Binding::ReadWrite => wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Storage {
-                            read_only: kind == Binding::Read,
-                        },
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Storage {
+                        read_only: kind == Binding::Read,
                     },
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
                 },
                 count: None,
             })
