@@ -10,11 +10,11 @@
 
 use serde::Serialize;
 
-use crate::backend::cpu::channel_gain;
 use crate::backend::{Kernels, PhaseSettings};
-use crate::error::Result;
+use crate::error::{Error, Result};
+use crate::geometry::distance;
 use crate::model::{Design, Links, feasibility};
-use crate::scenario::{Scenario, distance};
+use crate::scenario::Scenario;
 use crate::solve::waypoints::{self, Local, WaypointMove};
 use crate::solve::{phase, power, schedule};
 
@@ -26,6 +26,16 @@ pub struct CheckSettings {
     pub steps_m: Vec<f64>,
     /// The phase solver that re-optimizes phases after a move.
     pub phase: PhaseSettings,
+}
+
+impl CheckSettings {
+    /// Refuses waypoint moves that are not positive, finite lengths, naming `steps_m`.
+    pub fn validate(&self) -> Result<()> {
+        match self.steps_m.iter().find(|s| !(s.is_finite() && **s > 0.0)) {
+            Some(bad) => Err(Error::invalid("steps_m", bad, "positive lengths in m")),
+            None => Ok(()),
+        }
+    }
 }
 
 impl Default for CheckSettings {
@@ -121,7 +131,7 @@ impl Base<'_> {
     /// Scores `design` exactly as a move of `kind`.
     fn score(&self, kind: MoveKind, what: String, design: &Design, tried: usize) -> Result<Move> {
         feasibility::check(self.scenario, design)?;
-        let m = crate::evaluate::exact_metrics(self.scenario, &self.links, design)?;
+        let m = crate::model::exact_metrics(self.scenario, &self.links, design)?;
         let ee = m.energy_efficiency_bits_per_j;
         Ok(Move {
             kind,
@@ -168,18 +178,19 @@ pub fn check(
     kernels: &dyn Kernels,
     settings: &CheckSettings,
 ) -> Result<CheckReport> {
+    settings.validate()?;
     scenario.validate()?;
     feasibility::check(scenario, design)?;
     let links = Links::new(scenario);
     let positions = &design.trajectory[1..];
-    let gains = channel_gain::channel_gains(&links, positions, &design.irs_phases_rad);
+    let gains = crate::model::exact::channel_gains(&links, positions, &design.irs_phases_rad);
     let served = (0..scenario.slots())
         .map(|n| {
             let k = design.schedule[n];
             links.sinr(1.0, gains.device[k][n], gains.jamming_w(&links, n))
         })
         .collect();
-    let metrics = crate::evaluate::exact_metrics(scenario, &links, design)?;
+    let metrics = crate::model::exact_metrics(scenario, &links, design)?;
     let base = Base {
         scenario,
         links,

@@ -98,8 +98,8 @@ pub enum Error {
         /// The first broken constraint, with the slot, device or value involved.
         what: String,
     },
-    /// A solve that needs more host memory than the machine has available
-    /// ([`crate::solve::memory`]).
+    /// A solve that needs more host memory than the machine has available (the solver's
+    /// memory estimate, checked before it starts).
     #[error(
         "this solve needs about {needed} of memory ({what}), and {available} is available; \
          lower N (a longer slot_s) or M, run it on a larger machine, or skip this check \

@@ -6,9 +6,8 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::backend::cpu::channel_gain;
 use crate::error::{Error, Result};
-use crate::model::{Design, Links, Metrics, feasibility, metrics};
+use crate::model::{Design, Links, exact_metrics, feasibility};
 use crate::scenario::{Jammer, Scenario};
 use crate::solve::{Baseline, IterationRecord, Solution, Status};
 
@@ -78,17 +77,6 @@ pub fn read_design(path: &Path) -> Result<DesignFile> {
         },
         baseline: file.baseline,
     })
-}
-
-/// EE, throughput and energy of `design` on the exact f64 model (the CPU channel-gain
-/// kernel), checked finite and, with `min_throughput_bits`, checked to meet every demand:
-/// what every reported figure comes from, whatever backend produced the design.
-pub fn exact_metrics(scenario: &Scenario, links: &Links, design: &Design) -> Result<Metrics> {
-    let gains = channel_gain::channel_gains(links, &design.trajectory[1..], &design.irs_phases_rad);
-    let eval = metrics::evaluate(scenario, links, design, &gains);
-    feasibility::check_metrics(&eval.metrics)?;
-    feasibility::check_demands(scenario, design, &eval.slot_bits)?;
-    Ok(eval.metrics)
 }
 
 /// Evaluates `design` under `scenario` on the exact f64 model. The scenario is validated,
@@ -176,6 +164,35 @@ impl JammerErrorReport {
             out.push_str(&format!("{ee}\n"));
         }
         out
+    }
+
+    /// Writes `DIR/jammer_error.csv` (one row per draw) and `DIR/jammer_error.json` (this
+    /// report), each atomically; returns both paths.
+    pub fn write(&self, dir: &Path) -> Result<[std::path::PathBuf; 2]> {
+        let csv_path = dir.join("jammer_error.csv");
+        let json_path = dir.join("jammer_error.json");
+        crate::output::write_atomic(&csv_path, &self.csv())?;
+        let json = serde_json::to_string_pretty(self).expect("the report serializes");
+        crate::output::write_atomic(&json_path, &json)?;
+        Ok([csv_path, json_path])
+    }
+
+    /// One line: R, the draws and the EE's mean, 5th percentile, minimum, maximum and
+    /// nominal value, in kbit/J.
+    pub fn summary(&self) -> String {
+        let kbit = |v: f64| v / 1e3;
+        format!(
+            "R = {} m, {} draws (seed {}): EE mean {:.4}, 5th percentile {:.4}, min {:.4}, \
+             max {:.4} kbit/J (nominal {:.4})",
+            self.radius_m,
+            self.samples,
+            self.seed,
+            kbit(self.mean_bits_per_j),
+            kbit(self.p5_bits_per_j),
+            kbit(self.min_bits_per_j),
+            kbit(self.max_bits_per_j),
+            kbit(self.nominal_bits_per_j)
+        )
     }
 }
 

@@ -34,6 +34,7 @@ pub mod bench;
 pub mod check;
 pub mod error;
 pub mod evaluate;
+pub mod geometry;
 pub mod model;
 pub mod output;
 pub mod reproduce;

@@ -8,7 +8,8 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use irs_uav::Scenario;
-use irs_uav::backend::cpu::phase_mm::{Spectrum, solve_slot};
+use irs_uav::backend::cpu::mm_slot::Spectrum;
+use irs_uav::backend::cpu::phase::solve_slot;
 use irs_uav::backend::{PhaseMethod, PhaseSettings, PhaseTask};
 use irs_uav::model::channel::{Links, Source};
 use irs_uav::solve::{power, schedule};

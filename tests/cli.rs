@@ -154,10 +154,10 @@ fn invalid_input_exits_2_with_the_field_named() {
         (vec!["solve", "--scenario", "paper-z"], "paper-z"),
         (
             vec!["solve", "--scenario", "/nonexistent/file.toml"],
-            "--scenario",
+            "`scenario`",
         ),
         (vec!["solve", "--set", "nope=3"], "nope"),
-        (vec!["solve", "--tolerance=-1"], "--tolerance"),
+        (vec!["solve", "--tolerance=-1"], "`tolerance`"),
         (vec!["bench", "--phase-method", "family"], "--solve"),
         (
             vec!["scenario", "paper-a", "--set", "end=[5000, 0, 100]"],
@@ -441,7 +441,7 @@ fn check_reports_moves_and_honours_fail_above() {
             .output()
             .unwrap();
         assert_eq!(out.status.code(), Some(2), "--steps-m {bad}");
-        assert!(String::from_utf8_lossy(&out.stderr).contains("--steps-m"));
+        assert!(String::from_utf8_lossy(&out.stderr).contains("`steps_m`"));
     }
     let out = irs_uav()
         .args(["check", "--design", "/nonexistent/solution.json"])

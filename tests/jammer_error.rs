@@ -37,7 +37,7 @@ fn each_draw_lies_in_the_disc_and_scores_as_evaluate_does() {
         let centre = scenario.jammer_position.unwrap();
         for (p, ee) in &report.draws {
             let p = &p[0];
-            assert!(irs_uav::scenario::distance(p, &centre) <= radius * (1.0 + 1e-12));
+            assert!(irs_uav::geometry::distance(p, &centre) <= radius * (1.0 + 1e-12));
             assert_eq!(p[2], centre[2], "the draw stays at the jammer's height");
             let moved = Scenario {
                 jammer_position: Some(*p),
@@ -67,7 +67,7 @@ fn draws_are_uniform_on_the_disc_and_seeded() {
     let r: Vec<f64> = report
         .draws
         .iter()
-        .map(|(p, _)| irs_uav::scenario::distance(&p[0], &scenario.jammer_position.unwrap()))
+        .map(|(p, _)| irs_uav::geometry::distance(&p[0], &scenario.jammer_position.unwrap()))
         .collect();
     let mean = r.iter().sum::<f64>() / r.len() as f64;
     assert!(

@@ -4,7 +4,8 @@
 
 use irs_uav::Scenario;
 use irs_uav::backend::cpu::CpuKernels;
-use irs_uav::backend::cpu::phase_mm::{Spectrum, solve_slot};
+use irs_uav::backend::cpu::mm_slot::Spectrum;
+use irs_uav::backend::cpu::phase::solve_slot;
 use irs_uav::backend::{Kernels, PhaseMethod, PhaseSettings, PhaseTask};
 use irs_uav::model::Links;
 use irs_uav::model::channel::Source;

@@ -143,12 +143,12 @@ fn bad_inputs(file: &str) -> Vec<BadInput<'_>> {
                 "random-phases",
             ],
             2,
-            "--baseline",
+            "`baseline`",
         ),
         (
             vec!["solve", "--no-irs", "--baseline", "random-phases"],
             2,
-            "--baseline",
+            "`baseline`",
         ),
         // Sizes (were: capacity overflow, a 103 GB allocation).
         (
@@ -176,7 +176,7 @@ fn bad_inputs(file: &str) -> Vec<BadInput<'_>> {
         (
             vec!["solve", "--scenario", "no-such-scenario"],
             2,
-            "no file of that name",
+            "no file no-such-scenario exists",
         ),
         (vec!["solve", "--scenario", file], 2, "cannot read scenario"),
         // An unwritable output directory is refused before the solve.

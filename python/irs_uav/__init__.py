@@ -47,15 +47,8 @@ def _source(spec: ScenarioSpec) -> tuple[str, str]:
     """The (kind, text) the native side reads a scenario from."""
     if isinstance(spec, Mapping):
         return "json", json.dumps(_jsonable(spec))
-    text = os.fspath(spec)
-    if text in PRESETS:
-        return "preset", text
-    if os.path.isfile(text):
-        return "file", text
-    raise ValueError(
-        f"scenario {text!r}: a preset ({', '.join(PRESETS)}), an existing TOML file "
-        "or a dict"
-    )
+    # A preset name or a TOML path: the native side resolves it as the CLI does.
+    return "spec", os.fspath(spec)
 
 
 def preset(name: str) -> Dict[str, Any]:

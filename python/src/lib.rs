@@ -11,8 +11,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use serde::Deserialize;
 
-use irs_uav::backend::{PhaseMethod, PhaseSettings};
-use irs_uav::solve::Status;
+use irs_uav::backend::PhaseSettings;
 use irs_uav::{BackendKind, Baseline, Design, Error, Scenario, Solution, SolveOptions};
 
 /// An irs-uav error as a Python exception: ValueError for invalid input, MemoryError for a
@@ -44,16 +43,11 @@ fn overrides(json: &str) -> PyResult<Vec<String>> {
         .collect()
 }
 
-/// The base scenario `spec` names: `kind` is "preset", "file" (a TOML path) or "json" (a
-/// scenario as JSON text).
+/// The base scenario `spec` names: `kind` is "spec" (a preset name or a TOML path, resolved
+/// by [`Scenario::load`] as the CLI resolves `--scenario`) or "json" (a scenario as JSON text).
 fn base(kind: &str, spec: &str) -> PyResult<Scenario> {
     match kind {
-        "preset" => Scenario::preset(spec).map_err(py_err),
-        "file" => {
-            let text = std::fs::read_to_string(spec)
-                .map_err(|e| value_err(format!("scenario file {spec}: {e}")))?;
-            Scenario::parse_toml(&text).map_err(py_err)
-        }
+        "spec" => Scenario::load(spec, Path::new("")).map_err(py_err),
         "json" => serde_json::from_str(spec).map_err(|e| value_err(format!("scenario: {e}"))),
         other => Err(value_err(format!("unknown scenario kind `{other}`"))),
     }
@@ -72,7 +66,8 @@ fn resolve_scenario(kind: &str, spec: &str, overrides_json: &str) -> PyResult<St
 /// A preset scenario as JSON text.
 #[pyfunction]
 fn preset(name: &str) -> PyResult<String> {
-    resolve_scenario("preset", name, "{}")
+    let s = Scenario::preset(name).map_err(py_err)?;
+    Ok(serde_json::to_string(&s).expect("a scenario serializes"))
 }
 
 fn rows(v: &[Vec<f64>]) -> Vec<Vec<f64>> {
@@ -99,18 +94,12 @@ fn solution_dict<'py>(py: Python<'py>, sol: &Solution) -> PyResult<Bound<'py, Py
         .map(|h| h.energy_efficiency_bits_per_j)
         .collect();
     out.set_item("history_ee", PyArray1::from_vec(py, history))?;
-    let status = match &sol.status {
-        Status::Converged => "converged".to_string(),
-        Status::IterationLimit => "iteration-limit".to_string(),
-        Status::Failed(m) => format!("failed: {m}"),
-        Status::Evaluated => "evaluated".to_string(),
-    };
     let meta = serde_json::json!({
         "scenario": sol.scenario,
         "metrics": sol.metrics,
         "backend": sol.backend,
         "baseline": sol.baseline,
-        "status": status,
+        "status": sol.status.to_string(),
         "flight_length_m": d.flight_length_m(),
         "iterations": sol.history.len() - 1,
         "wall_time_s": sol.wall_time_s,
@@ -119,37 +108,9 @@ fn solution_dict<'py>(py: Python<'py>, sol: &Solution) -> PyResult<Bound<'py, Py
     Ok(out)
 }
 
-fn backend_kind(name: &str) -> PyResult<BackendKind> {
-    match name {
-        "cpu" => Ok(BackendKind::Cpu),
-        "gpu" => Ok(BackendKind::Gpu),
-        "auto" => Ok(BackendKind::Auto),
-        other => Err(value_err(format!(
-            "backend `{other}`: allowed cpu, gpu or auto"
-        ))),
-    }
-}
-
-fn baseline(name: &str, seed: u64) -> PyResult<Baseline> {
-    match name {
-        "none" => Ok(Baseline::None),
-        "straight" => Ok(Baseline::StraightLine),
-        "random-phases" => Ok(Baseline::RandomPhases { seed }),
-        other => Err(value_err(format!(
-            "baseline `{other}`: allowed none, straight or random-phases"
-        ))),
-    }
-}
-
-fn phase_method(name: &str) -> PyResult<PhaseMethod> {
-    match name {
-        "plain" => Ok(PhaseMethod::Plain),
-        "adaptive" => Ok(PhaseMethod::Adaptive),
-        "family" => Ok(PhaseMethod::Family),
-        other => Err(value_err(format!(
-            "phase_method `{other}`: allowed plain, adaptive or family"
-        ))),
-    }
+/// One of the library's enums from its name, as the CLI parses it.
+fn parse<T: std::str::FromStr<Err = Error>>(name: &str) -> PyResult<T> {
+    name.parse().map_err(py_err)
 }
 
 /// Solves the scenario (JSON text), with the GIL released during the solve.
@@ -167,21 +128,19 @@ fn solve<'py>(
     method: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let scenario: Scenario = serde_json::from_str(scenario_json).map_err(value_err)?;
-    scenario.validate().map_err(py_err)?;
-    if !(tolerance.is_finite() && tolerance >= 0.0) {
-        return Err(value_err(format!("tolerance {tolerance}: allowed >= 0")));
-    }
-    let kind = backend_kind(backend)?;
+    let kind: BackendKind = parse(backend)?;
     let options = SolveOptions {
         max_iterations,
         tolerance,
-        baseline: baseline(baseline_name, seed)?,
+        baseline: parse::<Baseline>(baseline_name)?.with_seed(seed),
         phase: PhaseSettings {
-            method: phase_method(method)?,
+            method: parse(method)?,
             ..PhaseSettings::default()
         },
         ..SolveOptions::default()
     };
+    scenario.validate().map_err(py_err)?;
+    options.validate(&scenario).map_err(py_err)?;
     let solution = py
         .allow_threads(|| {
             let kernels = irs_uav::backend::create(kind)?;
@@ -265,7 +224,7 @@ fn sweep(
         .map(str::parse::<study::Shard>)
         .transpose()
         .map_err(py_err)?;
-    let kind = backend_kind(backend)?;
+    let kind: BackendKind = parse(backend)?;
     let options = StudyOptions {
         out: out.into(),
         resume,

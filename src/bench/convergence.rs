@@ -13,9 +13,9 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::backend::cpu::phase_mm::solve_slot_traced;
+use crate::backend::cpu::phase::solve_slot_traced;
 use crate::backend::{Kernels, PhaseMethod, PhaseSettings, PhaseTask};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::model::{Design, Links};
 use crate::scenario::Scenario;
 
@@ -53,6 +53,17 @@ pub struct Options {
     pub gpu: Option<std::sync::Arc<dyn Kernels>>,
     /// Largest M the GPU columns run at.
     pub gpu_max_elements: usize,
+}
+
+impl Options {
+    /// Refuses an array size outside 1 to the scenario's largest M, naming `elements`.
+    pub fn validate(&self) -> Result<()> {
+        let most = crate::scenario::MAX_ELEMENTS;
+        match self.elements.iter().find(|&&m| m == 0 || m > most) {
+            Some(m) => Err(Error::invalid("elements", m, format!("1 to {most}"))),
+            None => Ok(()),
+        }
+    }
 }
 
 /// One method on one backend: iterations to converge in the worst slot, and the time.
@@ -256,6 +267,7 @@ pub fn row(preset: &str, m: usize, options: &Options) -> Result<Row> {
 
 /// Every row, preset by preset; `progress` is told each finished row.
 pub fn run(options: &Options, progress: &mut dyn FnMut(&Row)) -> Result<Vec<Row>> {
+    options.validate()?;
     let mut rows = Vec::new();
     for preset in &options.presets {
         for &m in &options.elements {

@@ -2,7 +2,8 @@
 
 use num_complex::Complex64;
 
-use super::geometry::{IrsArray, distance};
+use super::geometry::IrsArray;
+use crate::geometry::distance;
 use crate::scenario::Scenario;
 
 /// Who transmits toward the UAV.

@@ -9,7 +9,8 @@
 
 use super::metrics::{Design, Metrics};
 use crate::error::{Error, Result};
-use crate::scenario::{Scenario, distance};
+use crate::geometry::distance;
+use crate::scenario::Scenario;
 
 /// Relative slack of every inequality of the design.
 pub const REL_TOL: f64 = 1e-6;

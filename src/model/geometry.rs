@@ -3,7 +3,7 @@
 
 use num_complex::Complex64;
 
-pub use crate::scenario::distance;
+pub use crate::geometry::distance;
 use crate::scenario::{IrsChannel, Scenario};
 
 /// The IRS: a uniform planar array in the x–z plane, element i = i_x · M_z + i_z at
@@ -55,11 +55,13 @@ impl IrsArray {
     /// Distance from `p` to the array's rectangle (its elements' convex hull), in m: a lower
     /// bound on the distance to every element.
     pub fn distance_to_array(&self, p: &[f64; 3]) -> f64 {
-        let r = &self.position;
-        let width = |n: usize| n.saturating_sub(1) as f64 * self.spacing_m;
-        let x = p[0].clamp(r[0] - width(self.elements_x), r[0]);
-        let z = p[2].clamp(r[2] - width(self.elements_z), r[2]);
-        distance(p, &[x, r[1], z])
+        crate::geometry::distance_to_array(
+            &self.position,
+            self.elements_x,
+            self.elements_z,
+            self.spacing_m,
+            p,
+        )
     }
 
     /// The largest `|a(p)[i]| = D / d_i` over the elements: 1 in the far field, at most

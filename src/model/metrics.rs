@@ -73,7 +73,7 @@ impl Design {
     pub fn flight_length_m(&self) -> f64 {
         self.trajectory
             .windows(2)
-            .map(|w| crate::scenario::distance(&w[0], &w[1]))
+            .map(|w| crate::geometry::distance(&w[0], &w[1]))
             .sum()
     }
 }

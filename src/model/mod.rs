@@ -1,10 +1,12 @@
 //! The exact f64 physics of the model (`docs/model.md`): the single source of truth for every reported figure.
 
 pub mod channel;
+pub mod exact;
 pub mod feasibility;
 pub mod geometry;
 pub mod metrics;
 pub mod propulsion;
 
 pub use channel::{Gains, Links};
+pub use exact::exact_metrics;
 pub use metrics::{Design, Evaluation, Metrics};

@@ -27,7 +27,7 @@ pub fn power_w(p: &Propulsion, speed_mps: f64) -> f64 {
 pub fn speeds_mps(trajectory: &[[f64; 3]], slot_s: f64) -> Vec<f64> {
     trajectory
         .windows(2)
-        .map(|w| crate::scenario::distance(&w[0], &w[1]) / slot_s)
+        .map(|w| crate::geometry::distance(&w[0], &w[1]) / slot_s)
         .collect()
 }
 

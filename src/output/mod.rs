@@ -1,7 +1,9 @@
 //! What a solve writes: `solution.json` (the interface other tools read), `irs_phases.npy`
 //! when the phases are too many for JSON, `trajectory.csv` and the pictures ([`plots`]).
 
+pub mod files;
 pub mod plots;
+pub mod summary;
 
 use std::path::Path;
 
@@ -109,7 +111,7 @@ pub fn trajectory_csv(solution: &Solution) -> String {
         } else {
             let slot = n - 1;
             let k = d.schedule[slot];
-            let v = crate::scenario::distance(&d.trajectory[n - 1], q) / solution.scenario.slot_s;
+            let v = crate::geometry::distance(&d.trajectory[n - 1], q) / solution.scenario.slot_s;
             (
                 format!("{v:.6}"),
                 k.to_string(),

@@ -4,9 +4,13 @@
 //! Units are in the field names; powers are given in dBm and gains in dB as in the paper,
 //! and converted once by the accessors (`noise_w`, `ref_gain`, ...).
 
+use std::path::Path;
+
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+/// Kept for callers that measured with the scenario's distance; it lives in [`crate::geometry`].
+pub use crate::geometry::distance;
 
 pub mod rules;
 
@@ -237,6 +241,43 @@ impl Scenario {
                 known: PRESETS.join(", "),
             }),
         }
+    }
+
+    /// The scenario `spec` names, not yet validated (the caller may apply overrides and
+    /// flags first, then validate once). One precedence for every front end (the CLI's
+    /// `--scenario`, a study file's `scenario`, Python's `scenario=`):
+    /// 1. a preset name ([`PRESETS`]) is that preset;
+    /// 2. anything else is a scenario TOML file, `spec` taken relative to `base_dir` (an
+    ///    absolute `spec` as it is).
+    ///
+    /// A directory, a missing file and an unreadable one are refused naming `scenario`; a
+    /// file that does not parse is refused naming the file.
+    pub fn load(spec: &str, base_dir: &Path) -> Result<Scenario> {
+        if PRESETS.contains(&spec) {
+            return Scenario::preset(spec);
+        }
+        let path = base_dir.join(spec);
+        let refuse = |why: String| {
+            Error::invalid(
+                "scenario",
+                spec,
+                format!("a preset ({}) or {why}", PRESETS.join(", ")),
+            )
+        };
+        if path.is_dir() {
+            return Err(refuse("a TOML file, not a directory".into()));
+        }
+        let text = std::fs::read_to_string(&path).map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => refuse(format!(
+                "an existing TOML file; no file {} exists",
+                path.display()
+            )),
+            _ => refuse(format!("a readable TOML file ({}: {e})", path.display())),
+        })?;
+        Scenario::parse_toml(&text).map_err(|e| match e {
+            Error::Parse(message) => Error::Parse(format!("{}: {message}", path.display())),
+            other => other,
+        })
     }
 
     /// Parses and validates a scenario from TOML text.
@@ -486,9 +527,4 @@ fn parse_override(item: &str) -> Result<(&str, toml::Value)> {
             "value of `{key}` is not one TOML value: `{value}`"
         ))),
     }
-}
-
-/// Euclidean distance in m.
-pub fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }

@@ -9,8 +9,9 @@
 //! stay below 1e22 J and throughputs below 1e27 bits. The sizes (N, M, K and their products)
 //! are capped so that a solve's arrays fit in memory instead of aborting an allocation.
 
-use super::{Scenario, distance};
+use super::Scenario;
 use crate::error::{Error, Result};
+use crate::geometry::distance;
 
 /// Largest IRS the solver accepts (2^24 elements); beyond it the per-slot vectors no longer
 /// fit a GPU binding and the f64 host copies reach gigabytes.
@@ -20,8 +21,8 @@ pub const MAX_SLOTS: usize = 1_000_000;
 /// Largest number of devices the solver accepts.
 pub const MAX_DEVICES: usize = 1024;
 /// Most IRS phases a design may hold (N·M): 2^32 values are 32 GiB per copy in f64. What a
-/// machine can hold is checked when a solve starts ([`crate::solve::memory`]), against the
-/// memory it has.
+/// machine can hold is checked when a solve starts (the solver's memory estimate), against
+/// the memory it has.
 pub const MAX_PHASE_VALUES: usize = 1 << 32;
 /// Most jammers a scenario may have (the GPU kernels hold one lane per jammer in a vec4).
 pub const MAX_JAMMERS: usize = 4;
@@ -707,7 +708,13 @@ fn check_distances(s: &Scenario) -> Result<()> {
     }
     for (name, p) in near_irs {
         let gap = if near_field {
-            crate::model::geometry::IrsArray::of(s).distance_to_array(&p)
+            crate::geometry::distance_to_array(
+                &s.irs_position,
+                s.irs_elements_x as usize,
+                s.irs_elements_z as usize,
+                s.irs_spacing_m,
+                &p,
+            )
         } else {
             distance(&p, &s.irs_position)
         };

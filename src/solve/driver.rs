@@ -5,12 +5,12 @@
 use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
-use serde::{Deserialize, Serialize};
 
-use super::trajectory::{self, DinkelbachSettings};
+use super::options::{Baseline, IterationRecord, Solution, SolveOptions, Status};
+use super::trajectory;
 use super::waypoints::{self, Local};
 use super::{memory, phase, power, schedule};
-use crate::backend::{Kernels, PhaseSettings};
+use crate::backend::Kernels;
 use crate::error::{Error, Result};
 use crate::model::feasibility;
 use crate::model::metrics::{self, Design, Evaluation, Metrics};
@@ -25,122 +25,6 @@ const MAX_EXTRAPOLATION: f64 = 16.0;
 const INITIAL_WAYPOINT_STEP_M: f64 = 2.0;
 /// The waypoint pattern search stops once its step falls below this, in m.
 const MIN_WAYPOINT_STEP_M: f64 = 1.0 / 16.0;
-
-/// The designs users compare the full method with.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Baseline {
-    /// The full alternating optimization.
-    None,
-    /// Straight flight at constant speed; phases, powers and schedule optimized.
-    StraightLine,
-    /// Optimized trajectory, powers and schedule with fixed random IRS phases.
-    RandomPhases {
-        /// Seed of the generator that draws the phases, uniformly in `[0, 2π)`.
-        seed: u64,
-    },
-}
-
-/// Settings of [`solve`]; [`SolveOptions::default`] gives the values of `docs/model.md`.
-#[derive(Clone, Debug)]
-pub struct SolveOptions {
-    /// Converged after two consecutive iterations whose relative EE change is at most this
-    /// (default 1e-4).
-    pub tolerance: f64,
-    /// Most iterations of the alternating loop, not counting the initial design (default 60).
-    pub max_iterations: usize,
-    /// Stopping rule of the per-slot Dinkelbach-MM phase iterations.
-    pub phase: PhaseSettings,
-    /// Dinkelbach steps of the trajectory block's SCA sub-problem.
-    pub dinkelbach: DinkelbachSettings,
-    /// The full method, or one of the baselines it is compared with.
-    pub baseline: Baseline,
-    /// Trust-region radius of the first trajectory step (default: one slot at V_max).
-    pub initial_trust_radius_m: Option<f64>,
-    /// Trajectory proposals tried per iteration before giving up on it.
-    pub trajectory_attempts: usize,
-    /// Called with each iteration's record as soon as it is known (progress on long runs).
-    pub on_iteration: Option<fn(&IterationRecord)>,
-    /// The most phase values (K·N·M) the scheduling block keeps for its candidates. Above
-    /// it, the block keeps only their ratios, one device at a time, and recomputes the
-    /// phases of the devices it chooses: the same design, one more phase solve of N slots,
-    /// N·M phases in memory instead of K·N·M (40 GB at K = 5, N = 1 000, M = 2^20).
-    pub candidate_phase_budget: usize,
-    /// Refuse a solve that needs more host memory than is available
-    /// ([`super::memory::check`]) before it starts; off, it runs and may be killed.
-    pub check_memory: bool,
-}
-
-impl Default for SolveOptions {
-    fn default() -> Self {
-        SolveOptions {
-            tolerance: 1e-4,
-            max_iterations: 60,
-            phase: PhaseSettings::default(),
-            dinkelbach: DinkelbachSettings::default(),
-            baseline: Baseline::None,
-            initial_trust_radius_m: None,
-            trajectory_attempts: 3,
-            on_iteration: None,
-            candidate_phase_budget: 1 << 27,
-            check_memory: true,
-        }
-    }
-}
-
-/// The state of the design after one iteration of the alternating loop.
-#[derive(Clone, Debug, Serialize)]
-pub struct IterationRecord {
-    /// Iteration number; 0 is the initial design (straight line, first schedule).
-    pub iteration: usize,
-    /// EE of the kept design, in bit/J, from the backend's gains (f32 on the GPU; only
-    /// [`Solution::metrics`] is recomputed in f64).
-    pub energy_efficiency_bits_per_j: f64,
-    /// Throughput of the kept design, in bits.
-    pub throughput_bits: f64,
-    /// Propulsion energy of the kept design, in J.
-    pub energy_j: f64,
-    /// Trust-region radius for the next trajectory step, in m.
-    pub trust_radius_m: f64,
-    /// The blocks whose result was kept this iteration.
-    pub accepted: Vec<&'static str>,
-}
-
-/// How the alternating loop ended.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(tag = "kind", content = "message", rename_all = "kebab-case")]
-pub enum Status {
-    /// Two consecutive iterations changed the EE by at most the tolerance.
-    Converged,
-    /// [`SolveOptions::max_iterations`] ran out first.
-    IterationLimit,
-    /// A sub-problem failed for good; the design is the best feasible one found before.
-    Failed(String),
-    /// The design was given (`irs-uav evaluate`), not optimized: only its metrics are new.
-    Evaluated,
-}
-
-/// The result of [`solve`]: the best design found and how it was reached.
-#[derive(Clone, Debug)]
-pub struct Solution {
-    /// The scenario that was solved.
-    pub scenario: Scenario,
-    /// The returned design, checked feasible.
-    pub design: Design,
-    /// EE, throughput and energy of `design`, recomputed on the exact f64 model.
-    pub metrics: Metrics,
-    /// One record per iteration, starting with the initial design (`history[0]`), so
-    /// `history.len() - 1` iterations ran.
-    pub history: Vec<IterationRecord>,
-    /// How the loop ended.
-    pub status: Status,
-    /// Name of the kernels that ran ([`Kernels::name`]).
-    pub backend: String,
-    /// The baseline that was solved ([`Baseline::None`] for the full method).
-    pub baseline: Baseline,
-    /// Wall-clock time of the solve, in s.
-    pub wall_time_s: f64,
-}
 
 /// What the scheduling block judges: `ratios[k][n]` (SINR per watt) of every device in every
 /// slot, and the phases behind them.
@@ -481,7 +365,7 @@ impl State<'_> {
                 .collect();
             let fast = trajectory
                 .windows(2)
-                .any(|w| crate::scenario::distance(&w[0], &w[1]) > limit);
+                .any(|w| crate::geometry::distance(&w[0], &w[1]) > limit);
             if fast {
                 return Ok(());
             }
@@ -518,7 +402,7 @@ impl State<'_> {
                         .trajectory
                         .iter()
                         .zip(&self.design.trajectory)
-                        .map(|(a, b)| crate::scenario::distance(a, b))
+                        .map(|(a, b)| crate::geometry::distance(a, b))
                         .fold(0.0, f64::max);
                     let irs_phases_rad = self.optimized_phases(&p.trajectory, true)?;
                     let design = Design {
@@ -650,7 +534,7 @@ impl State<'_> {
     /// design is feasible and its metrics finite.
     fn exact_metrics(&self) -> Result<Metrics> {
         feasibility::check(self.scenario, &self.design)?;
-        crate::evaluate::exact_metrics(self.scenario, &self.links, &self.design)
+        crate::model::exact_metrics(self.scenario, &self.links, &self.design)
     }
 
     fn record(
@@ -736,6 +620,7 @@ pub fn solve(
     options: &SolveOptions,
 ) -> Result<Solution> {
     scenario.validate()?;
+    options.validate(scenario)?;
     if options.check_memory
         && let Some(available) = memory::available_bytes()
     {

@@ -5,10 +5,12 @@
 pub mod conic;
 pub mod driver;
 pub mod memory;
+pub mod options;
 pub mod phase;
 pub mod power;
 pub mod schedule;
 pub mod trajectory;
 pub mod waypoints;
 
-pub use driver::{Baseline, IterationRecord, Solution, SolveOptions, Status, solve};
+pub use driver::solve;
+pub use options::{Baseline, IterationRecord, Solution, SolveOptions, Status};

@@ -40,8 +40,8 @@ use num_complex::Complex64;
 
 use super::conic::{Affine, ConicProblem};
 use crate::error::Result;
+use crate::geometry::distance;
 use crate::model::channel::Source;
-use crate::model::geometry::distance;
 use crate::model::{Design, Links, propulsion};
 use crate::scenario::Scenario;
 
@@ -231,152 +231,190 @@ impl Builder<'_> {
     }
 }
 
-/// Builds and solves the SCA sub-problem around `design` and returns the Dinkelbach optimum.
-/// Returns `Ok(None)` when the design moves no bits (nothing for the trajectory to improve).
-pub fn propose(
-    scenario: &Scenario,
-    links: &Links,
-    design: &Design,
-    trust_radius_m: f64,
-    settings: &DinkelbachSettings,
-) -> Result<Option<Proposal>> {
-    let n_slots = scenario.slots();
-    let q0 = &design.trajectory;
-    let prop = &scenario.propulsion;
-    let dt = scenario.slot_s;
-    let span = distance(&scenario.start, &scenario.end);
-    let scale_m = (0.25 * span.max(scenario.max_step_m())).max(1.0);
-    let v_ref = scenario.max_speed_mps;
-    let noise = links.noise_w;
-    let bits_per_slot = dt * scenario.bandwidth_hz;
+/// The flight's propulsion energy as the sub-problem's variables give it, in J: a constant,
+/// linear terms and squares (tight at the expansion point).
+#[derive(Default)]
+struct EnergyBound {
+    constant: f64,
+    linear: Vec<(usize, f64)>,
+    squares: Vec<(usize, f64)>,
+}
 
-    let mut b = Builder {
-        prob: ConicProblem::new(2 * (n_slots + 1)),
-        scenario,
-        scale_m,
-    };
-    // Waypoints: endpoints fixed, the rest inside the trust region.
-    for (n, fixed) in [(0, scenario.start), (n_slots, scenario.end)] {
-        let (xi, yi) = Builder::xy(n);
-        b.prob.add_cone(
-            SupportedConeT::ZeroConeT(2),
-            vec![
-                Affine::constant(-fixed[0] / scale_m).with(xi, 1.0),
-                Affine::constant(-fixed[1] / scale_m).with(yi, 1.0),
-            ],
-        );
+impl EnergyBound {
+    fn at(&self, x: &[f64]) -> f64 {
+        self.constant
+            + self.linear.iter().map(|&(i, a)| a * x[i]).sum::<f64>()
+            + self
+                .squares
+                .iter()
+                .map(|&(i, a)| a * x[i] * x[i])
+                .sum::<f64>()
     }
-    for (n, q) in q0.iter().enumerate().take(n_slots).skip(1) {
-        let (xi, yi) = Builder::xy(n);
-        b.prob.add_cone(
-            SupportedConeT::SecondOrderConeT(3),
-            vec![
-                Affine::constant(trust_radius_m / scale_m),
-                Affine::constant(-q[0] / scale_m).with(xi, 1.0),
-                Affine::constant(-q[1] / scale_m).with(yi, 1.0),
-            ],
-        );
-    }
+}
 
-    // Energy: per slot v̂ (speed / v_ref), ŵ ≥ v̂³ and e (induced factor).
-    let mut energy_const = 0.0;
-    let mut energy_terms: Vec<(usize, f64)> = Vec::new(); // linear, J
-    let mut energy_squares: Vec<(usize, f64)> = Vec::new(); // quadratic, J
-    let v0 = prop.induced_velocity_mps;
-    for n in 1..=n_slots {
-        let (x1, y1) = Builder::xy(n);
-        let (x0, y0) = Builder::xy(n - 1);
-        let vhat = b.prob.add_var();
-        let what = b.prob.add_var();
-        let e = b.prob.add_var();
-        // ‖Δq‖/Δt ≤ v_ref v̂ and v̂ ≤ V_max / v_ref
-        b.prob.add_cone(
-            SupportedConeT::SecondOrderConeT(3),
-            vec![
-                Affine::var(vhat, v_ref * dt / scale_m),
-                Affine::var(x1, 1.0).with(x0, -1.0),
-                Affine::var(y1, 1.0).with(y0, -1.0),
-            ],
-        );
-        b.prob.add_cone(
-            SupportedConeT::NonnegativeConeT(1),
-            vec![Affine::constant(scenario.max_speed_mps / v_ref).with(vhat, -1.0)],
-        );
-        // ŵ ≥ v̂³ ⇔ ∃ σ: σ ≥ v̂², σ² ≤ ŵ v̂ (then v̂⁴ ≤ σ² ≤ ŵ v̂)
-        let sq = b.prob.add_var();
-        b.square_below(vec![Affine::var(vhat, 1.0)], Affine::var(sq, 1.0));
-        b.product_above(
-            Affine::var(what, 1.0),
-            Affine::var(vhat, 1.0),
-            Affine::var(sq, 1.0),
-        );
-        // e² L0 ≥ 1, L0 = 2e0 e − e0² + (2Δq0·Δq − ‖Δq0‖²)/(v0Δt)²
-        let dq0 = [q0[n][0] - q0[n - 1][0], q0[n][1] - q0[n - 1][1]];
-        let speed0 = dq0[0].hypot(dq0[1]) / dt;
-        let e0 = propulsion::induced_factor(prop, speed0);
-        let c = 1.0 / (v0 * dt).powi(2);
-        let l0 = Affine::constant(-e0 * e0 - c * (dq0[0].powi(2) + dq0[1].powi(2)))
-            .with(e, 2.0 * e0)
-            .with(x1, 2.0 * c * dq0[0] * scale_m)
-            .with(x0, -2.0 * c * dq0[0] * scale_m)
-            .with(y1, 2.0 * c * dq0[1] * scale_m)
-            .with(y0, -2.0 * c * dq0[1] * scale_m);
-        b.inverse_square_below(Affine::var(e, 1.0), l0);
-        energy_const += dt * prop.blade_profile_w;
-        energy_squares.push((
-            vhat,
-            dt * 3.0 * prop.blade_profile_w * v_ref * v_ref / prop.tip_speed_mps.powi(2),
-        ));
-        energy_terms.push((e, dt * prop.induced_w));
-        energy_terms.push((
-            what,
-            dt * propulsion::parasite_coefficient(prop) * v_ref.powi(3),
-        ));
-    }
+/// The lower bound on the throughput, in bits: a constant and linear terms, each device's
+/// share of them (for its demand), and the exact throughput at the expansion point.
+struct RateBound {
+    constant: f64,
+    terms: Vec<(usize, f64)>,
+    per_device: Vec<(f64, Vec<(usize, f64)>)>,
+    at_start_bits: f64,
+}
 
-    // Throughput: per slot with a transmitting device, s, γ and the link slacks.
-    let mut rate_const = 0.0;
-    let mut throughput0 = 0.0; // exact, since every bound is tight at q0
-    let mut rate_terms: Vec<(usize, f64)> = Vec::new(); // bits
-    // Each device's share of the rate bound, for its demand: constant and terms, in bits.
-    let mut device_rate: Vec<(f64, Vec<(usize, f64)>)> =
-        vec![(0.0, Vec::new()); scenario.devices()];
-    let m = links.elements();
-    let mut h_ru = vec![Complex64::new(0.0, 0.0); m];
-    for n in 1..=n_slots {
-        let slot = n - 1;
-        let k = design.schedule[slot];
-        let p = design.power_w[k][slot];
-        let q = &q0[n];
-        links.irs_uav(q, &mut h_ru);
-        let theta = &design.irs_phases_rad[slot];
-        let signal = Frozen::new(links, Source::Device(k), q, &h_ru, theta);
-        let f0 = signal.value();
-        if p <= 0.0 || f0 <= 0.0 {
-            continue;
+impl RateBound {
+    fn at(&self, x: &[f64]) -> f64 {
+        self.constant + self.terms.iter().map(|&(i, a)| a * x[i]).sum::<f64>()
+    }
+}
+
+impl Builder<'_> {
+    /// Waypoints: the endpoints fixed, the rest inside the trust region around `q0`.
+    fn waypoints(&mut self, q0: &[[f64; 3]], trust_radius_m: f64) {
+        let (scenario, scale_m) = (self.scenario, self.scale_m);
+        let n_slots = scenario.slots();
+        for (n, fixed) in [(0, scenario.start), (n_slots, scenario.end)] {
+            let (xi, yi) = Builder::xy(n);
+            self.prob.add_cone(
+                SupportedConeT::ZeroConeT(2),
+                vec![
+                    Affine::constant(-fixed[0] / scale_m).with(xi, 1.0),
+                    Affine::constant(-fixed[1] / scale_m).with(yi, 1.0),
+                ],
+            );
         }
-        // Each jammer's gain at frozen phases, with p_j / σ².
-        let jams: Vec<(Frozen, f64)> = links
-            .jammer_sources()
-            .zip(&links.jammer_power_w)
-            .map(|(j, &power)| (Frozen::new(links, j, q, &h_ru, theta), power / noise))
-            .collect();
-        let g0 = 1.0 + jams.iter().map(|(f, pj)| pj * f.value()).sum::<f64>();
-        let sinr0 = p * f0 / noise / g0;
-        let slope = std::f64::consts::LOG2_E * sinr0 / (1.0 + sinr0);
-        let s = b.prob.add_var();
-        let gamma = b.prob.add_var();
-        throughput0 += bits_per_slot * (1.0 + sinr0).log2();
-        rate_const += bits_per_slot * ((1.0 + sinr0).log2() + 2.0 * slope);
-        rate_terms.push((s, -bits_per_slot * slope));
-        rate_terms.push((gamma, -bits_per_slot * slope));
-        let own = &mut device_rate[k];
-        own.0 += bits_per_slot * ((1.0 + sinr0).log2() + 2.0 * slope);
-        own.1.push((s, -bits_per_slot * slope));
-        own.1.push((gamma, -bits_per_slot * slope));
-        let active = if m > 0 { 2 } else { 1 };
+        for (n, q) in q0.iter().enumerate().take(n_slots).skip(1) {
+            let (xi, yi) = Builder::xy(n);
+            self.prob.add_cone(
+                SupportedConeT::SecondOrderConeT(3),
+                vec![
+                    Affine::constant(trust_radius_m / scale_m),
+                    Affine::constant(-q[0] / scale_m).with(xi, 1.0),
+                    Affine::constant(-q[1] / scale_m).with(yi, 1.0),
+                ],
+            );
+        }
+    }
 
-        // s · t ≥ 1, t = 1 + Σ c_i (x_i − 1), c_i = w_i δ0_i / f0
+    /// Energy: per slot v̂ (speed / v_ref), ŵ ≥ v̂³ and e (the induced factor), expanded
+    /// around `q0`.
+    fn energy(&mut self, q0: &[[f64; 3]]) -> EnergyBound {
+        let (scenario, scale_m) = (self.scenario, self.scale_m);
+        let prop = &scenario.propulsion;
+        let dt = scenario.slot_s;
+        let v_ref = scenario.max_speed_mps;
+        let v0 = prop.induced_velocity_mps;
+        let mut bound = EnergyBound::default();
+        for n in 1..=scenario.slots() {
+            let (x1, y1) = Builder::xy(n);
+            let (x0, y0) = Builder::xy(n - 1);
+            let vhat = self.prob.add_var();
+            let what = self.prob.add_var();
+            let e = self.prob.add_var();
+            // ‖Δq‖/Δt ≤ v_ref v̂ and v̂ ≤ V_max / v_ref
+            self.prob.add_cone(
+                SupportedConeT::SecondOrderConeT(3),
+                vec![
+                    Affine::var(vhat, v_ref * dt / scale_m),
+                    Affine::var(x1, 1.0).with(x0, -1.0),
+                    Affine::var(y1, 1.0).with(y0, -1.0),
+                ],
+            );
+            self.prob.add_cone(
+                SupportedConeT::NonnegativeConeT(1),
+                vec![Affine::constant(scenario.max_speed_mps / v_ref).with(vhat, -1.0)],
+            );
+            // ŵ ≥ v̂³ ⇔ ∃ σ: σ ≥ v̂², σ² ≤ ŵ v̂ (then v̂⁴ ≤ σ² ≤ ŵ v̂)
+            let sq = self.prob.add_var();
+            self.square_below(vec![Affine::var(vhat, 1.0)], Affine::var(sq, 1.0));
+            self.product_above(
+                Affine::var(what, 1.0),
+                Affine::var(vhat, 1.0),
+                Affine::var(sq, 1.0),
+            );
+            // e² L0 ≥ 1, L0 = 2e0 e − e0² + (2Δq0·Δq − ‖Δq0‖²)/(v0Δt)²
+            let dq0 = [q0[n][0] - q0[n - 1][0], q0[n][1] - q0[n - 1][1]];
+            let speed0 = dq0[0].hypot(dq0[1]) / dt;
+            let e0 = propulsion::induced_factor(prop, speed0);
+            let c = 1.0 / (v0 * dt).powi(2);
+            let l0 = Affine::constant(-e0 * e0 - c * (dq0[0].powi(2) + dq0[1].powi(2)))
+                .with(e, 2.0 * e0)
+                .with(x1, 2.0 * c * dq0[0] * scale_m)
+                .with(x0, -2.0 * c * dq0[0] * scale_m)
+                .with(y1, 2.0 * c * dq0[1] * scale_m)
+                .with(y0, -2.0 * c * dq0[1] * scale_m);
+            self.inverse_square_below(Affine::var(e, 1.0), l0);
+            bound.constant += dt * prop.blade_profile_w;
+            bound.squares.push((
+                vhat,
+                dt * 3.0 * prop.blade_profile_w * v_ref * v_ref / prop.tip_speed_mps.powi(2),
+            ));
+            bound.linear.push((e, dt * prop.induced_w));
+            bound.linear.push((
+                what,
+                dt * propulsion::parasite_coefficient(prop) * v_ref.powi(3),
+            ));
+        }
+        bound
+    }
+
+    /// Throughput: per slot with a transmitting device, s, γ and the link slacks (C1, C2).
+    fn throughput(&mut self, links: &Links, design: &Design, trust_radius_m: f64) -> RateBound {
+        let scenario = self.scenario;
+        let bits_per_slot = scenario.slot_s * scenario.bandwidth_hz;
+        let mut bound = RateBound {
+            constant: 0.0,
+            terms: Vec::new(),
+            per_device: vec![(0.0, Vec::new()); scenario.devices()],
+            at_start_bits: 0.0, // exact, since every bound is tight at q0
+        };
+        let mut h_ru = vec![Complex64::new(0.0, 0.0); links.elements()];
+        for n in 1..=scenario.slots() {
+            let slot = n - 1;
+            let k = design.schedule[slot];
+            let p = design.power_w[k][slot];
+            let q = &design.trajectory[n];
+            links.irs_uav(q, &mut h_ru);
+            let theta = &design.irs_phases_rad[slot];
+            let signal = Frozen::new(links, Source::Device(k), q, &h_ru, theta);
+            let f0 = signal.value();
+            if p <= 0.0 || f0 <= 0.0 {
+                continue;
+            }
+            // Each jammer's gain at frozen phases, with p_j / σ².
+            let jams: Vec<(Frozen, f64)> = links
+                .jammer_sources()
+                .zip(&links.jammer_power_w)
+                .map(|(j, &power)| {
+                    (
+                        Frozen::new(links, j, q, &h_ru, theta),
+                        power / links.noise_w,
+                    )
+                })
+                .collect();
+            let g0 = 1.0 + jams.iter().map(|(f, pj)| pj * f.value()).sum::<f64>();
+            let sinr0 = p * f0 / links.noise_w / g0;
+            let slope = std::f64::consts::LOG2_E * sinr0 / (1.0 + sinr0);
+            let s = self.prob.add_var();
+            let gamma = self.prob.add_var();
+            bound.at_start_bits += bits_per_slot * (1.0 + sinr0).log2();
+            bound.constant += bits_per_slot * ((1.0 + sinr0).log2() + 2.0 * slope);
+            bound.terms.push((s, -bits_per_slot * slope));
+            bound.terms.push((gamma, -bits_per_slot * slope));
+            let own = &mut bound.per_device[k];
+            own.0 += bits_per_slot * ((1.0 + sinr0).log2() + 2.0 * slope);
+            own.1.push((s, -bits_per_slot * slope));
+            own.1.push((gamma, -bits_per_slot * slope));
+            let active = if links.elements() > 0 { 2 } else { 1 };
+            self.signal_bound(n, q, &signal, s, active);
+            self.jamming_bound(n, q, &jams, g0, gamma, active, trust_radius_m);
+        }
+        bound
+    }
+
+    /// s · t ≥ 1, t = 1 + Σ c_i (x_i − 1), c_i = w_i δ0_i / f0: the served device's gain in
+    /// slot `n` bounded below through sign-directed slacks.
+    fn signal_bound(&mut self, n: usize, q: &[f64; 3], signal: &Frozen, s: usize, active: usize) {
+        let f0 = signal.value();
         let coeff = signal.scaled_slopes().map(|w| w / f0);
         let mut t = Affine::constant(1.0);
         for i in 0..active {
@@ -388,18 +426,31 @@ pub fn propose(
             } else {
                 Side::Above
             };
-            let x = b.slack(n, &signal.links[i], q, side);
+            let x = self.slack(n, &signal.links[i], q, side);
             t.constant -= coeff[i];
             t.add(x, coeff[i]);
         }
-        b.product_above(Affine::var(s, 1.0), t, Affine::constant(1.0));
+        self.product_above(Affine::var(s, 1.0), t, Affine::constant(1.0));
+    }
 
-        // γ − 1 − Σ_j Σ_i a_ji (x_ji − 1) ≥ (Σ_j β_j) ‖X − X0‖², and G ≥ σ² (γ ≥ 1/G0):
-        // the sum over the jammers of each one's upper bound on its gain.
+    /// γ − 1 − Σ_j Σ_i a_ji (x_ji − 1) ≥ (Σ_j β_j) ‖X − X0‖², and G ≥ σ² (γ ≥ 1/G0): the sum
+    /// over the jammers of each one's upper bound on its gain in slot `n`.
+    #[allow(clippy::too_many_arguments)]
+    fn jamming_bound(
+        &mut self,
+        n: usize,
+        q: &[f64; 3],
+        jams: &[(Frozen, f64)],
+        g0: f64,
+        gamma: usize,
+        active: usize,
+        trust_radius_m: f64,
+    ) {
+        let (scenario, scale_m) = (self.scenario, self.scale_m);
         let mut t = Affine::var(gamma, 1.0);
         t.constant = -1.0;
         let mut beta = 0.0;
-        for (jam, pj) in &jams {
+        for (jam, pj) in jams {
             let coeff = jam.scaled_slopes().map(|w| pj * w / g0);
             let mut kappa = 0.0;
             for i in 0..active {
@@ -415,7 +466,7 @@ pub fn propose(
                 } else {
                     Side::Below
                 };
-                let x = b.slack(n, link, q, side);
+                let x = self.slack(n, link, q, side);
                 t.constant += coeff[i];
                 t.add(x, -coeff[i]);
             }
@@ -423,70 +474,68 @@ pub fn propose(
         }
         let (xi, yi) = Builder::xy(n);
         let root = beta.sqrt();
-        b.square_below(
+        self.square_below(
             vec![
                 Affine::constant(-root * q[0] / scale_m).with(xi, root),
                 Affine::constant(-root * q[1] / scale_m).with(yi, root),
             ],
             t,
         );
-        b.prob.add_cone(
+        self.prob.add_cone(
             SupportedConeT::NonnegativeConeT(1),
             vec![Affine::constant(-1.0 / g0).with(gamma, 1.0)],
         );
     }
-    if rate_terms.is_empty() {
-        return Ok(None);
-    }
-    // Demands: each device's rate bound, a lower bound on its bits at frozen phases, covers
-    // its min_throughput_bits (tight at q0, where the design meets them).
-    for (k, need) in scenario.demands_bits().into_iter().enumerate() {
-        if need <= 0.0 {
-            continue;
+
+    /// Demands: each device's rate bound, a lower bound on its bits at frozen phases, covers
+    /// its min_throughput_bits (tight at q0, where the design meets them).
+    fn demands(&mut self, rate: &RateBound) {
+        for (k, need) in self.scenario.demands_bits().into_iter().enumerate() {
+            if need <= 0.0 {
+                continue;
+            }
+            let (constant, terms) = &rate.per_device[k];
+            let mut row = Affine::constant((constant - need) / need);
+            for &(i, a) in terms {
+                row.add(i, a / need);
+            }
+            self.prob
+                .add_cone(SupportedConeT::NonnegativeConeT(1), vec![row]);
         }
-        let (constant, terms) = &device_rate[k];
-        let mut row = Affine::constant((constant - need) / need);
-        for &(i, a) in terms {
-            row.add(i, a / need);
-        }
-        b.prob
-            .add_cone(SupportedConeT::NonnegativeConeT(1), vec![row]);
     }
+}
 
-    let energy0 = propulsion::flight_energy_j(prop, q0, dt);
-    let norm = throughput0.max(f64::MIN_POSITIVE);
-
-    let rate_of = |x: &[f64]| rate_const + rate_terms.iter().map(|&(i, a)| a * x[i]).sum::<f64>();
-    let energy_of = |x: &[f64]| {
-        energy_const
-            + energy_terms.iter().map(|&(i, a)| a * x[i]).sum::<f64>()
-            + energy_squares
-                .iter()
-                .map(|&(i, a)| a * x[i] * x[i])
-                .sum::<f64>()
-    };
-
-    let mut lambda = throughput0 / energy0;
+/// Dinkelbach on the surrogate EE rate / energy over the constraints of `prob`, from the
+/// expansion point's ratio: returns the best point, its surrogate EE and the conic solves run.
+fn dinkelbach(
+    prob: &ConicProblem,
+    rate: &RateBound,
+    energy: &EnergyBound,
+    energy0: f64,
+    settings: &DinkelbachSettings,
+) -> Result<(Vec<f64>, f64, usize)> {
+    let norm = rate.at_start_bits.max(f64::MIN_POSITIVE);
+    let mut lambda = rate.at_start_bits / energy0;
     let mut best: Option<(Vec<f64>, f64)> = None;
     let mut iterations = 0;
     // At least one iteration, whatever the settings: the proposal is its result.
     for _ in 0..settings.max_iterations.max(1) {
         iterations += 1;
-        let mut prob = b.prob.clone();
-        for &(i, a) in &rate_terms {
+        let mut prob = prob.clone();
+        for &(i, a) in &rate.terms {
             prob.add_linear(i, -a / norm);
         }
-        for &(i, a) in &energy_terms {
+        for &(i, a) in &energy.linear {
             prob.add_linear(i, lambda * a / norm);
         }
-        for &(i, a) in &energy_squares {
+        for &(i, a) in &energy.squares {
             prob.add_square(i, lambda * a / norm);
         }
         let x = prob.solve("trajectory")?;
-        let (rate, energy) = (rate_of(&x), energy_of(&x));
-        let gap = rate - lambda * energy;
-        let ratio = rate / energy;
-        let improved = best.as_ref().is_none_or(|(_, r)| ratio > *r);
+        let (r, e) = (rate.at(&x), energy.at(&x));
+        let gap = r - lambda * e;
+        let ratio = r / e;
+        let improved = best.as_ref().is_none_or(|(_, b)| ratio > *b);
         if improved {
             best = Some((x, ratio));
         }
@@ -496,13 +545,42 @@ pub fn propose(
         lambda = ratio;
     }
     let (x, surrogate_ee) = best.expect("at least one Dinkelbach iteration ran");
-    let trajectory = (0..=n_slots)
+    Ok((x, surrogate_ee, iterations))
+}
+
+/// Builds and solves the SCA sub-problem around `design` and returns the Dinkelbach optimum.
+/// Returns `Ok(None)` when the design moves no bits (nothing for the trajectory to improve).
+pub fn propose(
+    scenario: &Scenario,
+    links: &Links,
+    design: &Design,
+    trust_radius_m: f64,
+    settings: &DinkelbachSettings,
+) -> Result<Option<Proposal>> {
+    let n_slots = scenario.slots();
+    let q0 = &design.trajectory;
+    let span = distance(&scenario.start, &scenario.end);
+    let scale_m = (0.25 * span.max(scenario.max_step_m())).max(1.0);
+    let mut b = Builder {
+        prob: ConicProblem::new(2 * (n_slots + 1)),
+        scenario,
+        scale_m,
+    };
+    b.waypoints(q0, trust_radius_m);
+    let energy = b.energy(q0);
+    let rate = b.throughput(links, design, trust_radius_m);
+    if rate.terms.is_empty() {
+        return Ok(None);
+    }
+    b.demands(&rate);
+    let energy0 = propulsion::flight_energy_j(&scenario.propulsion, q0, scenario.slot_s);
+    let (x, surrogate_ee, iterations) = dinkelbach(&b.prob, &rate, &energy, energy0, settings)?;
+    let mut trajectory = (0..=n_slots)
         .map(|n| {
             let (xi, yi) = Builder::xy(n);
             [x[xi] * scale_m, x[yi] * scale_m, scenario.altitude_m]
         })
         .collect::<Vec<_>>();
-    let mut trajectory = trajectory;
     trajectory[0] = scenario.start;
     trajectory[n_slots] = scenario.end;
     Ok(Some(Proposal {

@@ -13,8 +13,9 @@
 use super::{phase, power, schedule};
 use crate::backend::{Kernels, PhaseSettings};
 use crate::error::Result;
+use crate::geometry::distance;
 use crate::model::{Design, Links, propulsion};
-use crate::scenario::{Scenario, distance};
+use crate::scenario::Scenario;
 
 /// The point nearest `target` within `radius` of both `a` and `b` (horizontal discs at the
 /// target's altitude), by Dykstra's alternating projections; `fallback`, a point of both

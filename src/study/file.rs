@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::drops::Region;
 use crate::error::{Error, Result};
-use crate::scenario::{IrsChannel, PRESETS, Scenario};
+use crate::scenario::{IrsChannel, Scenario};
 use crate::solve::Baseline;
 
 /// The study file as written (TOML). Unknown keys are refused.
@@ -182,27 +182,4 @@ pub fn read(path: &Path) -> Result<StudyFile> {
 /// Parses the text of a study file (not yet resolved); `origin` names it in errors.
 pub fn parse(text: &str, origin: &str) -> Result<StudyFile> {
     toml::from_str(text).map_err(|e| Error::Study(format!("{origin}: {e}")))
-}
-
-/// The base scenario `spec` names: a preset, or a TOML file relative to `dir`.
-pub fn base_scenario(spec: &str, dir: &Path) -> Result<Scenario> {
-    if PRESETS.contains(&spec) {
-        return Scenario::preset(spec);
-    }
-    let path = dir.join(spec);
-    let text = std::fs::read_to_string(&path).map_err(|e| {
-        invalid(
-            "scenario",
-            spec,
-            &format!(
-                "a preset ({}) or a readable scenario TOML file ({}: {e})",
-                PRESETS.join(", "),
-                path.display()
-            ),
-        )
-    })?;
-    Scenario::parse_toml(&text).map_err(|e| match e {
-        Error::Parse(message) => Error::Parse(format!("{}: {message}", path.display())),
-        other => other,
-    })
 }

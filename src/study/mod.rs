@@ -213,7 +213,7 @@ fn base_scenarios(
         if bases.iter().any(|(n, _)| *n == name) {
             return Err(invalid("grid.scenario", name, "each scenario once"));
         }
-        let base = file::base_scenario(&name, dir)?
+        let base = Scenario::load(&name, dir)?
             .apply_overrides(sets)
             .map_err(|e| invalid(format!("set (on {name})"), sets.join(" "), &e.to_string()))?;
         bases.push((name, base));
@@ -544,7 +544,7 @@ fn exact_model_ee(scenario: &Scenario, design: &Design) -> Result<f64> {
         ..scenario.clone()
     };
     let links = Links::new(&exact);
-    Ok(crate::evaluate::exact_metrics(&exact, &links, design)?.energy_efficiency_bits_per_j)
+    Ok(crate::model::exact_metrics(&exact, &links, design)?.energy_efficiency_bits_per_j)
 }
 
 /// Solves `units` of `study` on the shared cached runner, as `run` describes (`run.cache`,

@@ -1,10 +1,12 @@
 //! f64 reference kernels, one module per shader, with the shader's names.
 
 pub mod channel_gain;
+pub mod mm_slot;
+pub mod phase;
 pub mod phase_family;
 pub mod phase_mm;
 
-use super::{Kernels, PhaseOutcome, PhaseSettings, PhaseTask};
+use super::kernels::{Kernels, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::Result;
 use crate::model::{Gains, Links};
 
@@ -32,6 +34,6 @@ impl Kernels for CpuKernels {
         tasks: &[PhaseTask],
         settings: &PhaseSettings,
     ) -> Result<Vec<PhaseOutcome>> {
-        Ok(phase_mm::phase_mm(links, tasks, settings))
+        Ok(phase::solve_slots(links, tasks, settings))
     }
 }

@@ -20,8 +20,8 @@
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
-use super::phase_mm::{Curvature, Slot, Spectrum, ratio_of};
-use crate::backend::{PhaseMethod, PhaseSettings};
+use super::mm_slot::{Curvature, Slot, Spectrum, ratio_of};
+use crate::backend::kernels::{PhaseMethod, PhaseSettings};
 
 /// Most jammers the per-element scratch arrays hold (the scenario's limit).
 const MOST_JAMMERS: usize = crate::scenario::MAX_JAMMERS;

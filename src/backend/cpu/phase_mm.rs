@@ -13,312 +13,42 @@
 //! "Errata and corrections"). Φ has rank at most 1 + J, so λ_max comes from a (1 + J)-term
 //! secular equation ([`Spectrum`]; closed form for one jammer): O(J M) per iteration. Each
 //! iteration cannot lower the SINR (MM on the Dinkelbach function, which is zero at ṽ).
-//! [`PhaseMethod::Family`] hands the slot to [`super::phase_family`] instead.
+//! [`PhaseMethod::Plain`] and [`PhaseMethod::Adaptive`] run this loop; the choice of method
+//! is made one level up, in the phase step of one slot.
 
 use num_complex::Complex64;
-use rayon::prelude::*;
 
-use crate::backend::{PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask};
-use crate::model::Links;
-use crate::model::channel::Source;
+use super::mm_slot::{Curvature, Slot, Spectrum, ratio_of};
+use crate::backend::kernels::PhaseSettings;
 
-/// The curvature factor of [`PhaseMethod::Adaptive`] (the shader's `SlotState::curvature`):
-/// the step uses `scale · λ_max`, starting from 1, the MM step, which never lowers the SINR.
-/// After a step that raises the SINR the factor halves (down to [`MIN_CURVATURE`]); a step
-/// that would lower it is not taken and the factor quadruples (up to 1). Plain MM keeps 1.
-#[derive(Clone, Copy, Debug)]
-pub struct Curvature {
-    /// The factor in [[`MIN_CURVATURE`], 1].
-    pub scale: f64,
-    adaptive: bool,
-}
-
-/// The smallest curvature factor.
-pub const MIN_CURVATURE: f64 = 1.0 / 64.0;
-
-impl Curvature {
-    /// The factor a slot starts with: 1, the MM step.
-    pub fn new(method: PhaseMethod) -> Curvature {
-        Curvature {
-            scale: 1.0,
-            adaptive: method == PhaseMethod::Adaptive,
-        }
-    }
-
-    /// Judges a step by whether it `improved` the SINR (did not lower it); returns whether to
-    /// take it, and adapts the factor.
-    pub fn judge(&mut self, improved: bool) -> bool {
-        if self.adaptive {
-            self.scale = if improved {
-                (self.scale * 0.5).max(MIN_CURVATURE)
-            } else {
-                (self.scale * 4.0).min(1.0)
-            };
-        }
-        improved
-    }
-}
-
-/// The jamming side of Φ = Σ_j x̄_j x_jᵀ − η x̄_k x_kᵀ, which has rank at most 1 + J, in
-/// the form its largest eigenvalue needs for any η (docs/model.md, "Several jammers"):
-/// the eigenvalues α_1 ≥ … ≥ α_J of A = Σ_j x̄_j x_jᵀ (those of the J × J Gram matrix
-/// G_ab = x_aᵀ x̄_b), the weights w_i = |u_iᴴ x̄_k|² of the device's cascade on A's unit
-/// eigenvectors u_i, and the rest ‖x_k‖² − Σ w_i outside their span. Built once per slot in
-/// O(J² M); then λ_max(Φ) is the largest root of the secular equation
-/// 1 + η (Σ_i w_i / (λ − α_i) + rest / λ) = 0, which lies in [max(α_2, 0), α_1].
-#[derive(Clone, Debug, PartialEq)]
-pub struct Spectrum {
-    /// α_i, largest first.
-    pub alpha: Vec<f64>,
-    /// w_i, in the order of `alpha`.
-    pub weight: Vec<f64>,
-    /// ‖x_k‖² − Σ_i w_i (clamped at 0).
-    pub rest: f64,
-}
-
-impl Spectrum {
-    /// The spectrum of the jammer cascades `x_j[j]` (M entries each) and the device's `x_k`.
-    pub fn of(x_k: &[Complex64], x_j: &[Vec<Complex64>]) -> Spectrum {
-        let jammers = x_j.len();
-        let norm_k: f64 = x_k.iter().map(|x| x.norm_sqr()).sum();
-        let dot = |a: &[Complex64], b: &[Complex64]| -> Complex64 {
-            a.iter().zip(b).map(|(x, y)| x * y.conj()).sum()
-        };
-        let gram =
-            nalgebra::DMatrix::<Complex64>::from_fn(jammers, jammers, |a, b| dot(&x_j[a], &x_j[b]));
-        let cross = nalgebra::DVector::<Complex64>::from_fn(jammers, |a, _| dot(&x_j[a], x_k));
-        Spectrum::from_gram(&gram, &cross, norm_k)
-    }
-
-    /// The spectrum from the Gram entries G_ab = x_aᵀ x̄_b, c_a = x_aᵀ x̄_k and ‖x_k‖².
-    pub fn from_gram(
-        gram: &nalgebra::DMatrix<Complex64>,
-        cross: &nalgebra::DVector<Complex64>,
-        norm_k: f64,
-    ) -> Spectrum {
-        let eigen = gram.clone().symmetric_eigen();
-        // Eigenvalues within rounding of zero (jammers whose cascades are parallel, or
-        // M < J) carry no direction of A: zero, with no weight.
-        let top = eigen.eigenvalues.iter().cloned().fold(0.0, f64::max);
-        let floor = 1e-12 * top;
-        let mut pairs: Vec<(f64, f64)> = (0..gram.nrows())
-            .map(|i| {
-                let alpha = eigen.eigenvalues[i];
-                if alpha.is_nan() || alpha <= floor {
-                    return (0.0, 0.0);
-                }
-                let v = eigen.eigenvectors.column(i);
-                // u_i = W v_i / √α_i, so u_iᴴ x̄_k = v_iᴴ c / √α_i.
-                let z: Complex64 = v.iter().zip(cross.iter()).map(|(v, c)| v.conj() * c).sum();
-                (alpha, z.norm_sqr() / alpha)
-            })
-            .collect();
-        pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
-        let spent: f64 = pairs.iter().map(|p| p.1).sum();
-        Spectrum {
-            alpha: pairs.iter().map(|p| p.0).collect(),
-            weight: pairs.iter().map(|p| p.1).collect(),
-            rest: (norm_k - spent).max(0.0),
-        }
-    }
-
-    /// λ_max(Σ_j x̄_j x_jᵀ − η x̄_k x_kᵀ), or an upper bound within rounding of it (which
-    /// keeps MM's majorization): for one jammer the closed form of the 2 × 2 problem,
-    /// ½τ + √(¼τ² + η α_1 rest) with τ = α_1 − η ‖x_k‖² (docs/model.md, "Phases"); for
-    /// several, bisection of the secular equation, returning the upper end of the bracket.
-    pub fn lambda_max(&self, eta: f64) -> f64 {
-        let top = self.alpha.first().copied().unwrap_or(0.0);
-        if top.is_nan() || top <= 0.0 {
-            return 0.0;
-        }
-        if self.alpha.len() == 1 {
-            let norm_k = self.weight[0] + self.rest;
-            let trace = top - eta * norm_k;
-            return 0.5 * trace + (0.25 * trace * trace + eta * top * self.rest).sqrt();
-        }
-        if self.weight[0].is_nan() || self.weight[0] <= 0.0 {
-            return top; // the device is blind to A's top direction, an eigenvector of Φ
-        }
-        let secular = |l: f64| {
-            let poles: f64 = self
-                .alpha
-                .iter()
-                .zip(&self.weight)
-                .map(|(a, w)| w / (l - a))
-                .sum();
-            1.0 + eta * (poles + self.rest / l)
-        };
-        let (mut lo, mut hi) = (self.alpha[1].max(0.0), top);
-        for _ in 0..128 {
-            let mid = 0.5 * (lo + hi);
-            if mid <= lo || mid >= hi {
-                break;
-            }
-            if secular(mid) > 0.0 {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        hi
-    }
-}
-
-/// One slot's phase sub-problem, solved in place of the shader's workgroup.
-pub fn solve_slot(links: &Links, task: &PhaseTask, settings: &PhaseSettings) -> PhaseOutcome {
-    solve_slot_traced(links, task, settings, None)
-}
-
-/// One slot's problem in the σ-scaled frame: the device's direct link and cascades, and each
-/// jammer's, times √p_j.
-pub(super) struct Slot {
-    pub(super) c_k: Complex64,
-    pub(super) c_j: Vec<Complex64>,
-    pub(super) x_k: Vec<Complex64>,
-    pub(super) x_j: Vec<Vec<Complex64>>,
-}
-
-impl Slot {
-    fn of(links: &Links, task: &PhaseTask) -> Slot {
-        let m = links.elements();
-        let sigma = links.noise_w.sqrt();
-        let source = Source::Device(task.device);
-        let jam = |j: usize| links.jammer_power_w[j].sqrt() / sigma;
-        let mut h_ru = vec![Complex64::new(0.0, 0.0); m];
-        links.irs_uav(&task.position, &mut h_ru);
-        let mut x_k = vec![Complex64::new(0.0, 0.0); m];
-        links.cascade(source, &h_ru, &mut x_k);
-        x_k.iter_mut().for_each(|x| *x /= sigma);
-        let x_j = (0..links.jammer_count())
-            .map(|j| {
-                let mut x = vec![Complex64::new(0.0, 0.0); m];
-                links.cascade(Source::Jammer(j), &h_ru, &mut x);
-                x.iter_mut().for_each(|x| *x *= jam(j));
-                x
-            })
-            .collect();
-        Slot {
-            c_k: links.direct(source, &task.position) / sigma,
-            c_j: (0..links.jammer_count())
-                .map(|j| links.direct(Source::Jammer(j), &task.position) * jam(j))
-                .collect(),
-            x_k,
-            x_j,
-        }
-    }
-
-    /// s_k and every s_j at the iterate v.
-    pub(super) fn amplitudes(&self, v: &[Complex64], s_j: &mut [Complex64]) -> Complex64 {
-        for ((s, c), x) in s_j.iter_mut().zip(&self.c_j).zip(&self.x_j) {
-            *s = c + x.iter().zip(v).map(|(x, v)| x * v).sum::<Complex64>();
-        }
-        self.c_k
-            + self
-                .x_k
-                .iter()
-                .zip(v)
-                .map(|(x, v)| x * v)
-                .sum::<Complex64>()
-    }
-
-    /// The closed-form MM update from `v` (amplitudes `s_k`, `s_j`) at Dinkelbach weight
-    /// `eta` and curvature `lambda`: next_i = e^{j arg ω_i},
-    /// ω = λ v + η x̄_k s_k − Σ_j x̄_j s_j (an element with ω_i = 0 keeps its phase).
-    pub(super) fn mm_update(
-        &self,
-        v: &[Complex64],
-        s_k: Complex64,
-        s_j: &[Complex64],
-        eta: f64,
-        lambda: f64,
-        next: &mut [Complex64],
-    ) {
-        let b_k = eta * s_k;
-        for (i, out) in next.iter_mut().enumerate() {
-            let mut omega = lambda * v[i] + self.x_k[i].conj() * b_k;
-            for (x, s) in self.x_j.iter().zip(s_j) {
-                omega -= x[i].conj() * s;
-            }
-            let r = omega.norm_sqr().sqrt();
-            *out = if r > 0.0 { omega / r } else { v[i] };
-        }
-    }
-
-    /// The start iterate: co-phasing every cascade with the direct link, optimal without a
-    /// jammer: v_i = e^{j(arg c_k − arg x_k,i)} = (c_k/|c_k|)·(x̄_k,i/|x_k,i|), no trigonometry.
-    fn co_phased(&self) -> Vec<Complex64> {
-        let unit_c = self.c_k / self.c_k.norm();
-        self.x_k
-            .iter()
-            .map(|x| {
-                let r = x.norm_sqr().sqrt();
-                if r > 0.0 {
-                    unit_c * x.conj() / r
-                } else {
-                    unit_c
-                }
-            })
-            .collect()
-    }
-}
-
-pub(super) fn ratio_of(s_k: Complex64, s_j: &[Complex64]) -> f64 {
-    s_k.norm_sqr() / (s_j.iter().map(|s| s.norm_sqr()).sum::<f64>() + 1.0)
-}
-
-/// [`solve_slot`], pushing the ratio kept after each iteration onto `trace` (for studies of
-/// the convergence, `irs-uav convergence`).
-pub fn solve_slot_traced(
-    links: &Links,
-    task: &PhaseTask,
+/// Plain or adaptive MM from the iterate `v` (amplitudes `s_k`, `s_j`, SINR per watt
+/// `ratio`), in place: `v`, `s_j` and `ratio` end at the best iterate. Returns the iterations
+/// run and pushes the ratio kept after each onto `trace`.
+pub(super) fn iterate(
+    slot: &Slot,
+    v: &mut Vec<Complex64>,
+    mut s_k: Complex64,
+    s_j: &mut Vec<Complex64>,
+    ratio: &mut f64,
     settings: &PhaseSettings,
     mut trace: Option<&mut Vec<f64>>,
-) -> PhaseOutcome {
-    let m = links.elements();
-    let slot = Slot::of(links, task);
-    let mut s_j = vec![Complex64::new(0.0, 0.0); links.jammer_count()];
-    if m == 0 {
-        return PhaseOutcome {
-            phases: Vec::new(),
-            ratio: ratio_of(slot.amplitudes(&[], &mut s_j), &s_j),
-            iterations: 0,
-        };
-    }
-    let mut v: Vec<Complex64> = if task.init.len() == m {
-        task.init
-            .iter()
-            .map(|&t| Complex64::from_polar(1.0, t))
-            .collect()
-    } else {
-        slot.co_phased()
-    };
-    let mut s_k = slot.amplitudes(&v, &mut s_j);
-    let mut ratio = ratio_of(s_k, &s_j);
-    if settings.method == PhaseMethod::Family {
-        let iterations =
-            super::phase_family::search(&slot, &mut v, s_k, &mut s_j, &mut ratio, settings, trace);
-        return PhaseOutcome {
-            phases: v.iter().map(|z| z.arg()).collect(),
-            ratio,
-            iterations,
-        };
-    }
+) -> u32 {
     let spectrum = Spectrum::of(&slot.x_k, &slot.x_j);
     let mut iterations = 0;
     let mut next = v.clone();
     let mut next_j = s_j.clone();
     let mut curvature = Curvature::new(settings.method);
-    while iterations < settings.max_iterations && ratio > 0.0 {
-        let eta = 1.0 / ratio;
+    while iterations < settings.max_iterations && *ratio > 0.0 {
+        let eta = 1.0 / *ratio;
         let lambda = curvature.scale * spectrum.lambda_max(eta);
-        slot.mm_update(&v, s_k, &s_j, eta, lambda, &mut next);
+        slot.mm_update(v, s_k, s_j, eta, lambda, &mut next);
         let nk = slot.amplitudes(&next, &mut next_j);
         let new_ratio = ratio_of(nk, &next_j);
         iterations += 1;
         let was_mm = curvature.scale >= 1.0;
-        if !curvature.judge(new_ratio >= ratio) {
+        if !curvature.judge(new_ratio >= *ratio) {
             if let Some(t) = trace.as_deref_mut() {
-                t.push(ratio);
+                t.push(*ratio);
             }
             if was_mm {
                 break; // rounding at a fixed point; keep the better iterate
@@ -328,25 +58,13 @@ pub fn solve_slot_traced(
         if let Some(t) = trace.as_deref_mut() {
             t.push(new_ratio);
         }
-        std::mem::swap(&mut v, &mut next);
-        std::mem::swap(&mut s_j, &mut next_j);
-        let gain = new_ratio - ratio;
-        (s_k, ratio) = (nk, new_ratio);
-        if gain <= settings.tolerance * ratio {
+        std::mem::swap(v, &mut next);
+        std::mem::swap(s_j, &mut next_j);
+        let gain = new_ratio - *ratio;
+        (s_k, *ratio) = (nk, new_ratio);
+        if gain <= settings.tolerance * *ratio {
             break;
         }
     }
-    PhaseOutcome {
-        phases: v.iter().map(|z| z.arg()).collect(),
-        ratio,
-        iterations,
-    }
-}
-
-/// Solves every task with [`solve_slot`], in parallel on rayon; outcomes in task order.
-pub fn phase_mm(links: &Links, tasks: &[PhaseTask], settings: &PhaseSettings) -> Vec<PhaseOutcome> {
-    tasks
-        .par_iter()
-        .map(|t| solve_slot(links, t, settings))
-        .collect()
+    iterations
 }

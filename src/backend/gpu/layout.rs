@@ -165,7 +165,7 @@ pub struct PhaseTask {
     /// σ² in the denominator's scale, in (0, 1].
     pub noise: f32,
     /// ‖x_k‖² outside the span of the jammers' cascades
-    /// ([`Spectrum::rest`](crate::backend::cpu::phase_mm::Spectrum::rest), host f64).
+    /// ([`Spectrum::rest`](crate::backend::cpu::mm_slot::Spectrum::rest), host f64).
     pub rest: f32,
     /// Each jammer's cascade amplitude, in the denominator's scale.
     pub alpha_j: [f32; MAX_JAMMERS],
@@ -193,7 +193,7 @@ pub struct SlotState {
     /// Which ping-pong buffer holds the current iterate (0: `u_even`, 1: `u_odd`).
     pub current: u32,
     /// The curvature factor of the next step (CPU twin:
-    /// [`Curvature`](crate::backend::cpu::phase_mm::Curvature)).
+    /// [`Curvature`](crate::backend::cpu::mm_slot::Curvature)).
     pub curvature: f32,
     /// Padding to a multiple of 8 bytes.
     pub _pad: u32,

@@ -829,7 +829,7 @@ impl Kernels for GpuKernels {
         let pick =
             |idx: &[usize]| -> Vec<PhaseTask> { idx.iter().map(|&i| tasks[i].clone()).collect() };
         let on_device = phase_mm::run(&self.context, links, &pick(&device), settings, None)?;
-        let on_host = crate::backend::cpu::phase_mm::phase_mm(links, &pick(&host), settings);
+        let on_host = crate::backend::cpu::phase::solve_slots(links, &pick(&host), settings);
         let mut out: Vec<Option<PhaseOutcome>> = vec![None; tasks.len()];
         for (idx, results) in [(&device, on_device), (&host, on_host)] {
             for (&i, r) in idx.iter().zip(results) {

@@ -33,7 +33,7 @@ use super::layout::{
 use super::layout::{radians_to_turns, turns_to_radians};
 use super::responses::{Responses, too_large};
 use super::{Context, Reusable, WORKGROUP_SIZE, bind, bind_range};
-use crate::backend::cpu::phase_mm::Spectrum;
+use crate::backend::cpu::mm_slot::Spectrum;
 use crate::backend::{PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::{Error, Result};
 use crate::model::Links;
@@ -61,7 +61,37 @@ pub enum PhaseKernel {
     Resident,
 }
 
+/// `streaming` or `resident`.
+impl std::str::FromStr for PhaseKernel {
+    type Err = Error;
+
+    fn from_str(name: &str) -> Result<PhaseKernel> {
+        match name {
+            "streaming" => Ok(PhaseKernel::Streaming),
+            "resident" => Ok(PhaseKernel::Resident),
+            other => Err(Error::invalid(
+                "phase_kernel",
+                other,
+                "streaming or resident",
+            )),
+        }
+    }
+}
+
+/// The name [`FromStr`](std::str::FromStr) reads.
+impl std::fmt::Display for PhaseKernel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            PhaseKernel::Streaming => "streaming",
+            PhaseKernel::Resident => "resident",
+        })
+    }
+}
+
 impl PhaseKernel {
+    /// The names [`PhaseKernel`] parses from, in the order of its variants.
+    pub const NAMES: [&'static str; 2] = ["streaming", "resident"];
+
     /// The kernel for an adapter of this type.
     pub(super) fn for_device(kind: wgpu::DeviceType) -> PhaseKernel {
         match kind {

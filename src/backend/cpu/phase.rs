@@ -1,0 +1,72 @@
+//! The phase step of one slot and of a batch: the slot's problem is built once
+//! ([`Slot`]), started from the task's phases or co-phasing, and handed to the method the
+//! settings choose: plain or adaptive MM ([`phase_mm`]) or the family search
+//! ([`phase_family`]).
+
+use num_complex::Complex64;
+use rayon::prelude::*;
+
+use super::mm_slot::{Slot, ratio_of};
+use super::{phase_family, phase_mm};
+use crate::backend::kernels::{PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask};
+use crate::model::Links;
+
+/// One slot's phase sub-problem, solved in place of the shader's workgroup.
+pub fn solve_slot(links: &Links, task: &PhaseTask, settings: &PhaseSettings) -> PhaseOutcome {
+    solve_slot_traced(links, task, settings, None)
+}
+
+/// [`solve_slot`], pushing the ratio kept after each iteration onto `trace` (for studies of
+/// the convergence, `irs-uav convergence`).
+pub fn solve_slot_traced(
+    links: &Links,
+    task: &PhaseTask,
+    settings: &PhaseSettings,
+    trace: Option<&mut Vec<f64>>,
+) -> PhaseOutcome {
+    let m = links.elements();
+    let slot = Slot::of(links, task);
+    let mut s_j = vec![Complex64::new(0.0, 0.0); links.jammer_count()];
+    if m == 0 {
+        return PhaseOutcome {
+            phases: Vec::new(),
+            ratio: ratio_of(slot.amplitudes(&[], &mut s_j), &s_j),
+            iterations: 0,
+        };
+    }
+    let mut v: Vec<Complex64> = if task.init.len() == m {
+        task.init
+            .iter()
+            .map(|&t| Complex64::from_polar(1.0, t))
+            .collect()
+    } else {
+        slot.co_phased()
+    };
+    let s_k = slot.amplitudes(&v, &mut s_j);
+    let mut ratio = ratio_of(s_k, &s_j);
+    let iterations = match settings.method {
+        PhaseMethod::Family => {
+            phase_family::search(&slot, &mut v, s_k, &mut s_j, &mut ratio, settings, trace)
+        }
+        PhaseMethod::Plain | PhaseMethod::Adaptive => {
+            phase_mm::iterate(&slot, &mut v, s_k, &mut s_j, &mut ratio, settings, trace)
+        }
+    };
+    PhaseOutcome {
+        phases: v.iter().map(|z| z.arg()).collect(),
+        ratio,
+        iterations,
+    }
+}
+
+/// Solves every task with [`solve_slot`], in parallel on rayon; outcomes in task order.
+pub fn solve_slots(
+    links: &Links,
+    tasks: &[PhaseTask],
+    settings: &PhaseSettings,
+) -> Vec<PhaseOutcome> {
+    tasks
+        .par_iter()
+        .map(|t| solve_slot(links, t, settings))
+        .collect()
+}
