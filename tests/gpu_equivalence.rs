@@ -13,6 +13,10 @@
 //! - the energy efficiency of a full `irs_uav::solve`: 0.1 % (the design path may differ in
 //!   accept/reject decisions taken on near-equal candidates).
 //!
+//! The large arrays (M ≥ 2^16: the big resident tiers, the family search at 2^16 and 2^18,
+//! M = 2^20) are the heavy suite: ignored by `cargo test --release`, run by
+//! `cargo test --release -- --ignored` (CI and `scripts/gpu-check` run both).
+//!
 //! Without an adapter the tests are reported as ignored (this file has its own harness,
 //! libtest-mimic), unless IRS_UAV_REQUIRE_GPU=1, when they fail. On a machine without a GPU, Mesa's lavapipe (`mesa-vulkan-drivers`) is one.
 
@@ -1003,13 +1007,25 @@ fn family_search_agrees_at_large_arrays(gpu: &GpuKernels) {
     }
 }
 
-/// Every resident tier but the largest (`a_million_elements_run_chunked_and_agree` runs
-/// that one), each filled to its capacity, with one jammer and with two: every private array
+/// Every resident tier below 2^16 elements (the larger ones are in the heavy suite:
+/// `large_resident_tiers_agree`, and `a_million_elements_run_chunked_and_agree` runs the largest), each filled to its capacity, with one jammer and with two: every private array
 /// of the tier is full. The first iterations of plain MM, as in the other phase comparisons;
 /// with one jammer, the family search too, to convergence as in `family_search_agrees` (at a
 /// cap of 20 the f32 and f64 searches can stand at different points of their tracks), on
 /// the tiers it runs resident (`FAMILY_RESIDENT_MAX_ELEMENTS`).
-fn every_resident_tier_agrees(gpu: &GpuKernels) {
+fn small_resident_tiers_agree(gpu: &GpuKernels) {
+    resident_tiers_agree(gpu, |m| m < LARGE_ELEMENTS);
+}
+
+/// [`small_resident_tiers_agree`] on the large tiers (2^16 elements and above, the largest
+/// excepted): heavy, each tier a long compile on a CPU adapter.
+fn large_resident_tiers_agree(gpu: &GpuKernels) {
+    resident_tiers_agree(gpu, |m| m >= LARGE_ELEMENTS);
+}
+
+/// The comparisons of [`small_resident_tiers_agree`] on the tiers whose capacity `chosen`
+/// keeps.
+fn resident_tiers_agree(gpu: &GpuKernels, chosen: fn(usize) -> bool) {
     use irs_uav::backend::gpu::{FAMILY_RESIDENT_MAX_ELEMENTS, RESIDENT_TIERS};
     let resident = gpu.with_phase_kernel(PhaseKernel::Resident);
     let settings = PhaseSettings {
@@ -1024,6 +1040,9 @@ fn every_resident_tier_agrees(gpu: &GpuKernels) {
     };
     for tier in &RESIDENT_TIERS[..RESIDENT_TIERS.len() - 1] {
         let m = tier.capacity();
+        if !chosen(m) {
+            continue;
+        }
         if resident.resident_tier(m) != Some(*tier) {
             eprintln!("{tier:?}: not run by this adapter (its limits), skipped");
             continue;
@@ -1061,56 +1080,89 @@ fn every_resident_tier_agrees(gpu: &GpuKernels) {
 /// One test, run against the adapter.
 type GpuTest = fn(&GpuKernels);
 
+/// Arrays of this many elements and more are the heavy suite's (`cargo test --release --
+/// --ignored`): their kernels' compiles and runs take minutes on a CPU adapter.
+const LARGE_ELEMENTS: usize = 1 << 16;
+
+/// Whether a test is the fast suite's or the heavy suite's.
+#[derive(Clone, Copy, PartialEq)]
+enum Suite {
+    Fast,
+    Heavy,
+}
+
 /// A harness of its own (libtest-mimic), so that with no adapter every test is reported as
 /// ignored rather than passed.
 fn main() {
     // SAFETY: first thing in `main`, before the harness starts its threads.
     unsafe { irs_uav::backend::gpu::quiet_vulkan_loader() };
     let args = libtest_mimic::Arguments::from_args();
-    let tests: Vec<(&str, GpuTest)> = vec![
-        ("presets_agree_slot_by_slot", presets_agree_slot_by_slot),
-        ("range_edges_agree", range_edges_agree),
-        ("random_scenarios_agree", random_scenarios_agree),
-        ("several_jammers_agree", several_jammers_agree),
+    use Suite::{Fast, Heavy};
+    let tests: [(&str, GpuTest, Suite); 15] = [
+        (
+            "presets_agree_slot_by_slot",
+            presets_agree_slot_by_slot,
+            Fast,
+        ),
+        ("range_edges_agree", range_edges_agree, Fast),
+        ("random_scenarios_agree", random_scenarios_agree, Fast),
+        ("several_jammers_agree", several_jammers_agree, Fast),
         (
             "full_solves_agree_on_the_presets",
             full_solves_agree_on_the_presets,
+            Fast,
         ),
         (
             "a_perturbed_kernel_input_fails_the_comparisons",
             a_perturbed_kernel_input_fails_the_comparisons,
+            Fast,
         ),
         (
             "a_million_elements_run_chunked_and_agree",
             a_million_elements_run_chunked_and_agree,
+            Heavy,
         ),
         (
             "small_bindings_force_every_chunked_path",
             small_bindings_force_every_chunked_path,
+            Fast,
         ),
         (
             "slots_resume_across_dispatches",
             slots_resume_across_dispatches,
+            Fast,
         ),
         (
             "adaptive_phases_hold_on_the_gpu",
             adaptive_phases_hold_on_the_gpu,
+            Fast,
         ),
         (
             "phase_bits_solves_agree_on_the_presets",
             phase_bits_solves_agree_on_the_presets,
+            Fast,
         ),
-        ("family_search_agrees", family_search_agrees),
-        ("every_resident_tier_agrees", every_resident_tier_agrees),
+        ("family_search_agrees", family_search_agrees, Fast),
+        (
+            "small_resident_tiers_agree",
+            small_resident_tiers_agree,
+            Fast,
+        ),
+        (
+            "large_resident_tiers_agree",
+            large_resident_tiers_agree,
+            Heavy,
+        ),
         (
             "family_search_agrees_at_large_arrays",
             family_search_agrees_at_large_arrays,
+            Heavy,
         ),
     ];
     let kernels = std::sync::Arc::new(gpu());
     let trials = tests
         .into_iter()
-        .map(|(name, test)| {
+        .map(|(name, test, suite)| {
             let kernels = kernels.clone();
             let missing = kernels.is_err();
             libtest_mimic::Trial::test(name, move || match kernels.as_ref() {
@@ -1120,7 +1172,7 @@ fn main() {
                 }
                 Err(e) => Err(format!("no adapter: {e}").into()),
             })
-            .with_ignored_flag(missing)
+            .with_ignored_flag(missing || suite == Heavy)
         })
         .collect();
     libtest_mimic::run(&args, trials).exit();

@@ -464,12 +464,6 @@ impl Scenario {
             ..self.clone()
         }
     }
-
-    /// Checks every field against its range in [`rules::RULES`], then the sizes and the
-    /// relations between fields; the error names the field, its value and what is allowed.
-    pub fn validate(&self) -> Result<()> {
-        rules::validate(self)
-    }
 }
 
 /// Keys a scenario may leave out (absent from its TOML until set).

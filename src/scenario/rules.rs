@@ -508,6 +508,14 @@ pub fn fields_markdown() -> String {
     out
 }
 
+impl Scenario {
+    /// Checks every field against its range in [`RULES`], then the sizes and the relations
+    /// between fields; the error names the field, its value and what is allowed.
+    pub fn validate(&self) -> Result<()> {
+        validate(self)
+    }
+}
+
 /// Every check of a scenario, in order: field ranges, sizes, then relations.
 pub fn validate(s: &Scenario) -> Result<()> {
     check_jammers(s)?;
