@@ -38,6 +38,20 @@ impl CheckSettings {
     }
 }
 
+/// Refuses a `--fail-above` gate that is not a finite fraction ≥ 0 (NaN would never trip,
+/// a negative one would trip with no move improving), naming `fail_above`.
+pub fn validate_gate(limit: f64) -> Result<()> {
+    if limit.is_finite() && limit >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            "fail_above",
+            limit,
+            "a finite fraction >= 0",
+        ))
+    }
+}
+
 impl Default for CheckSettings {
     fn default() -> Self {
         CheckSettings {
@@ -180,7 +194,13 @@ pub fn check(
 ) -> Result<CheckReport> {
     settings.validate()?;
     scenario.validate()?;
-    feasibility::check(scenario, design)?;
+    feasibility::check(scenario, design).map_err(|e| {
+        Error::invalid(
+            "design",
+            "the given design",
+            format!("a design feasible for its scenario ({e})"),
+        )
+    })?;
     let links = Links::new(scenario);
     let positions = &design.trajectory[1..];
     let gains = crate::model::exact::channel_gains(&links, positions, &design.irs_phases_rad);

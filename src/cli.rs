@@ -155,9 +155,9 @@ pub(crate) struct EvaluateArgs {
     /// Also score the design with the true jammer drawn uniformly within this many metres of
     /// its assumed position (horizontally): prints the EE's mean, 5th percentile and minimum
     /// and writes DIR/jammer_error.csv (one row per draw) and DIR/jammer_error.json.
-    #[arg(long, value_name = "R")]
+    #[arg(long, value_name = "R", allow_negative_numbers = true)]
     pub(crate) jammer_error_m: Option<f64>,
-    /// Draws of the jammer position for --jammer-error-m.
+    /// Draws of the jammer position for --jammer-error-m (1 to 1 000 000).
     #[arg(long, default_value_t = 1000)]
     pub(crate) samples: usize,
     /// Seed of the draws.

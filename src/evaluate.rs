@@ -196,6 +196,30 @@ impl JammerErrorReport {
     }
 }
 
+/// Most draws of a jammer-error evaluation: each is a full exact evaluation of the design.
+pub const MAX_SAMPLES: usize = 1_000_000;
+
+/// Refuses a jammer-error radius that is not a finite length ≥ 0 m, and a number of draws
+/// outside 1 to [`MAX_SAMPLES`], naming the setting; [`jammer_error`] calls it first, and a
+/// front end may call it before writing anything.
+pub fn validate_jammer_error(radius_m: f64, samples: usize) -> Result<()> {
+    if !(radius_m.is_finite() && radius_m >= 0.0) {
+        return Err(Error::invalid(
+            "jammer_error_m",
+            radius_m,
+            "a finite radius >= 0 m",
+        ));
+    }
+    if !(1..=MAX_SAMPLES).contains(&samples) {
+        return Err(Error::invalid(
+            "samples",
+            samples,
+            format!("1 to {MAX_SAMPLES} draws"),
+        ));
+    }
+    Ok(())
+}
+
 /// Evaluates `design` (fixed: trajectory, schedule, powers, phases) with the true jammers
 /// drawn `samples` times, each jammer independently and uniformly from the horizontal disc
 /// of radius `radius_m` around its assumed position (at its assumed height, z = 0 in the
@@ -210,15 +234,15 @@ pub fn jammer_error(
 ) -> Result<JammerErrorReport> {
     use rand::{Rng, SeedableRng};
     use rayon::prelude::*;
+    validate_jammer_error(radius_m, samples)?;
     scenario.validate()?;
-    feasibility::check(scenario, design)?;
-    if !(radius_m.is_finite() && radius_m >= 0.0) || samples == 0 {
-        return Err(Error::InvalidParameter {
-            name: "--jammer-error-m / --samples".into(),
-            value: format!("{radius_m} m, {samples} samples"),
-            allowed: "a finite radius >= 0 m and at least one sample".into(),
-        });
-    }
+    feasibility::check(scenario, design).map_err(|e| {
+        Error::invalid(
+            "design",
+            "the given design",
+            format!("a design feasible for this scenario ({e})"),
+        )
+    })?;
     let nominal = exact_metrics(scenario, &Links::new(scenario), design)?;
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let assumed = scenario.jammer_list();

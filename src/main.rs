@@ -17,6 +17,25 @@ use irs_uav::output::summary::{summary, with_sets};
 use irs_uav::solve::{IterationRecord, Status};
 use irs_uav::{Scenario, SolveOptions};
 
+/// Writes `text` to stdout. A closed stdout (`| head -1`, `| true`) ends the program quietly
+/// with success, as ripgrep does; every command writes its files before it prints.
+fn emit(text: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: writing to stdout: {e}");
+        std::process::exit(1);
+    }
+}
+
+/// `println!` through [`emit`].
+macro_rules! say {
+    ($($arg:tt)*) => { emit(&format!("{}\n", format_args!($($arg)*))) };
+}
+
 /// The GPU a measurement compares with the CPU, as `bench`'s `--backend` reads: none (cpu),
 /// the best adapter, software ones included, or an error (gpu), a real GPU or none (auto).
 fn compared_gpu(backend: BackendKind) -> irs_uav::Result<Option<backend::gpu::GpuKernels>> {
@@ -31,12 +50,12 @@ fn compared_gpu(backend: BackendKind) -> irs_uav::Result<Option<backend::gpu::Gp
 /// `value` as pretty JSON with `--json`, else the Markdown `table`.
 fn print_json_or_table<T: serde::Serialize>(json: bool, value: &T, table: impl FnOnce() -> String) {
     if json {
-        println!(
+        say!(
             "{}",
             serde_json::to_string_pretty(value).expect("the results serialize")
         );
     } else {
-        print!("{}", table());
+        emit(&table());
     }
 }
 
@@ -113,7 +132,7 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
     if args.no_irs {
         name.push_str(" --no-irs");
     }
-    print!("{}", summary(&name, &solution, &written));
+    emit(&summary(&name, &solution, &written));
     Ok(match solution.status {
         Status::Failed(msg) => {
             eprintln!("error: solver failed: {msg} (best feasible design written)");
@@ -124,6 +143,9 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
 }
 
 fn run_evaluate(args: &EvaluateArgs) -> irs_uav::Result<ExitCode> {
+    if let Some(radius) = args.jammer_error_m {
+        irs_uav::evaluate::validate_jammer_error(radius, args.samples)?;
+    }
     let file = irs_uav::evaluate::read_design(&args.design)?;
     let scenario = match &args.scenario {
         Some(spec) => load(spec, &args.set)?,
@@ -137,22 +159,26 @@ fn run_evaluate(args: &EvaluateArgs) -> irs_uav::Result<ExitCode> {
         args.design.display(),
         args.scenario.as_deref().unwrap_or("its own scenario")
     );
-    print!(
-        "{}",
-        summary(&with_sets(name, &args.set), &solution, &written)
-    );
-    if let Some(radius) = args.jammer_error_m {
-        let report = irs_uav::evaluate::jammer_error(
-            &scenario,
-            &solution.design,
-            radius,
-            args.samples,
-            args.seed,
-        )?;
-        let [csv, json] = report.write(&args.out)?;
-        println!("jammer error       {}", report.summary());
-        println!("                   {}", csv.display());
-        println!("                   {}", json.display());
+    // Every file is written before the first line is printed.
+    let jammer_error = match args.jammer_error_m {
+        Some(radius) => {
+            let report = irs_uav::evaluate::jammer_error(
+                &scenario,
+                &solution.design,
+                radius,
+                args.samples,
+                args.seed,
+            )?;
+            let paths = report.write(&args.out)?;
+            Some((report, paths))
+        }
+        None => None,
+    };
+    emit(&summary(&with_sets(name, &args.set), &solution, &written));
+    if let Some((report, [csv, json])) = jammer_error {
+        say!("jammer error       {}", report.summary());
+        say!("                   {}", csv.display());
+        say!("                   {}", json.display());
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -164,6 +190,9 @@ fn run_check(args: &CheckArgs) -> irs_uav::Result<ExitCode> {
         ..check::CheckSettings::default()
     };
     settings.validate()?;
+    if let Some(limit) = args.fail_above {
+        check::validate_gate(limit)?;
+    }
     let file = irs_uav::evaluate::read_design(&args.design)?;
     let report = check::check(
         &file.scenario,
@@ -187,21 +216,21 @@ fn run_check(args: &CheckArgs) -> irs_uav::Result<ExitCode> {
 fn run_devices(args: &DevicesArgs) -> irs_uav::Result<ExitCode> {
     let adapters = backend::gpu::adapters();
     if args.json {
-        println!(
+        say!(
             "{}",
             serde_json::to_string_pretty(&adapters).expect("adapters serialize")
         );
         return Ok(ExitCode::SUCCESS);
     }
     if adapters.is_empty() {
-        println!(
+        say!(
             "no adapters (WGPU_BACKEND={})",
             std::env::var("WGPU_BACKEND").unwrap_or_default()
         );
-        println!("install a Vulkan driver, e.g. `apt-get install mesa-vulkan-drivers` (lavapipe)");
+        say!("install a Vulkan driver, e.g. `apt-get install mesa-vulkan-drivers` (lavapipe)");
     }
     for (i, a) in adapters.iter().enumerate() {
-        println!(
+        say!(
             "{i}: {} | backend {} | type {}{} | driver {} {}",
             a.name,
             a.backend,
@@ -212,11 +241,11 @@ fn run_devices(args: &DevicesArgs) -> irs_uav::Result<ExitCode> {
         );
     }
     let best = adapters.first();
-    println!(
+    say!(
         "--backend gpu uses: {}",
         best.map_or("none (error)".to_string(), |a| a.name.clone())
     );
-    println!(
+    say!(
         "--backend auto uses: {}",
         match best {
             Some(a) if !a.software => a.name.clone(),
@@ -340,7 +369,7 @@ fn run_reproduce(args: &ReproduceArgs) -> irs_uav::Result<ExitCode> {
     };
     let (results, failed) = reproduce::reproduce(&figures, kernels.as_ref(), &options)?;
     let points: usize = results.values().map(Vec::len).sum();
-    println!(
+    say!(
         "{points} points in {:.1} s, {failed} failed; report: {}",
         started.elapsed().as_secs_f64(),
         args.out.join("REPORT.md").display()
@@ -386,7 +415,7 @@ fn run_sweep(args: &SweepArgs) -> irs_uav::Result<ExitCode> {
         Some(s) => format!("sweep-{}.csv", s.suffix()),
         None => "sweep.csv".into(),
     };
-    println!(
+    say!(
         "{} solves in {:.1} s, {failed} failed; wrote {}",
         results.rows.len(),
         started.elapsed().as_secs_f64(),
@@ -402,7 +431,7 @@ fn run_sweep(args: &SweepArgs) -> irs_uav::Result<ExitCode> {
 fn run_merge(args: &MergeArgs) -> irs_uav::Result<ExitCode> {
     ensure_writable(&args.out)?;
     let (merged, _) = irs_uav::study::merge(&args.dirs, &args.out)?;
-    println!(
+    say!(
         "merged {} shards: {} solves, {} failed; wrote {}",
         args.dirs.len(),
         merged.rows.len(),
@@ -419,12 +448,13 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Solve(args) => run_solve(args),
         Command::Scenario(args) if args.fields => {
-            print!("{}", irs_uav::scenario::rules::fields_markdown());
+            emit(&irs_uav::scenario::rules::fields_markdown());
             Ok(ExitCode::SUCCESS)
         }
-        Command::Scenario(args) => load(&args.scenario, &args.set).map(|s| {
-            print!("{}", s.to_toml_string());
-            ExitCode::SUCCESS
+        Command::Scenario(args) => load(&args.scenario, &args.set).and_then(|s| {
+            s.validate()?;
+            emit(&s.to_toml_string());
+            Ok(ExitCode::SUCCESS)
         }),
         Command::Evaluate(args) => run_evaluate(args),
         Command::Check(args) => run_check(args),
