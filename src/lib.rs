@@ -36,6 +36,7 @@ pub mod error;
 pub mod evaluate;
 pub mod model;
 pub mod output;
+pub mod plot;
 pub mod reproduce;
 pub mod scenario;
 pub mod solve;

@@ -1,24 +1,24 @@
-//! The figures, each drawn once for PNG and once for SVG (plotters), titled, with labelled
-//! axes and units. Files are drawn under a temporary name and renamed when complete.
+//! The figures, each drawn once for PNG and once for SVG through the crate's one render
+//! path ([`crate::plot::render`]), titled, with labelled axes and units. Files are drawn
+//! under a temporary name and renamed when complete.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::PointResult;
 use super::report::curve;
-use crate::error::{Error, Result};
-
+use crate::error::Result;
+use crate::plot::legend::series_legend;
+use crate::plot::window::padded_bounds;
+use crate::plot::{DrawResult, Figure, render};
 use crate::scenario::Scenario;
 
 /// Pixel size of single-panel figures.
 pub const SIZE: (u32, u32) = (900, 600);
 /// Pixel size of the three-panel Fig. 3.
 pub const WIDE: (u32, u32) = (1500, 520);
-
-type DrawResult<DB> =
-    std::result::Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
 fn style(setup: char, irs: bool) -> (RGBColor, &'static str) {
     let color = match (setup, irs) {
@@ -49,28 +49,6 @@ fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
             .iter()
             .flat_map(|s| s.points.iter().map(|&(x, y)| (x, y, y))),
     )
-}
-
-/// The x and y ranges of points given as (x, lowest y, highest y), each widened by 6 % on
-/// both sides; the unit square when there are none (the reproduce and study charts).
-pub(crate) fn padded_bounds(
-    points: impl Iterator<Item = (f64, f64, f64)>,
-) -> ((f64, f64), (f64, f64)) {
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for (x, low, high) in points {
-        x0 = x0.min(x);
-        x1 = x1.max(x);
-        y0 = y0.min(low);
-        y1 = y1.max(high);
-    }
-    if x0 > x1 {
-        return ((0.0, 1.0), (0.0, 1.0));
-    }
-    let pad = |a: f64, b: f64| {
-        let d = (b - a).abs().max(1e-9 * a.abs().max(1.0)) * 0.06;
-        (a - d, b + d)
-    };
-    (pad(x0, x1), pad(y0, y1))
 }
 
 fn line_chart<DB: DrawingBackend>(
@@ -120,65 +98,36 @@ fn line_chart<DB: DrawingBackend>(
             chart.draw_series(s.points.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
         }
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .position(legend)
-        .draw()?;
+    series_legend(&mut chart, legend)
+}
+
+/// A single-panel figure: one [`line_chart`] on the whole picture.
+struct LineFigure<'a> {
+    title: &'a str,
+    x_label: &'a str,
+    y_label: &'a str,
+    series: &'a [Series],
+    legend: SeriesLabelPosition,
+}
+
+impl Figure for LineFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        line_chart(
+            root,
+            self.title,
+            self.x_label,
+            self.y_label,
+            self.series,
+            self.legend.clone(),
+        )
+    }
+}
+
+/// Draws the single-panel `figure` into `stem`.png and `stem`.svg at [`SIZE`].
+fn render_line(stem: &Path, figure: &LineFigure<'_>) -> Result<()> {
+    render(stem, SIZE, figure)?;
     Ok(())
 }
-
-/// Renames a finished temporary picture to its name.
-pub(crate) fn finish(tmp: PathBuf, path: PathBuf) -> Result<()> {
-    std::fs::rename(&tmp, &path).map_err(|source| Error::Io {
-        path: path.display().to_string(),
-        source,
-    })
-}
-
-/// Draws the body once into `<stem>.png` and once into `<stem>.svg` (the drawing code is
-/// generic over the backend, so a macro instantiates it for both).
-macro_rules! render_both {
-    ($stem:expr, $size:expr, |$area:ident| $body:expr) => {{
-        let stem: &std::path::Path = $stem;
-        $crate::output::plots::register_fonts();
-        if let Some(dir) = stem.parent() {
-            std::fs::create_dir_all(dir).map_err(|source| $crate::error::Error::Io {
-                path: dir.display().to_string(),
-                source,
-            })?;
-        }
-        let png = stem.with_extension("png");
-        let png_tmp = stem.with_extension("tmp.png");
-        {
-            let $area = plotters::prelude::BitMapBackend::new(&png_tmp, $size).into_drawing_area();
-            $area
-                .fill(&plotters::prelude::WHITE)
-                .map_err(|e| $crate::output::plots::plot_error(&png, e))?;
-            $body.map_err(|e| $crate::output::plots::plot_error(&png, e))?;
-            $area
-                .present()
-                .map_err(|e| $crate::output::plots::plot_error(&png, e))?;
-        }
-        $crate::reproduce::plots::finish(png_tmp, png)?;
-        let svg = stem.with_extension("svg");
-        let svg_tmp = stem.with_extension("tmp.svg");
-        {
-            let $area = plotters::prelude::SVGBackend::new(&svg_tmp, $size).into_drawing_area();
-            $area
-                .fill(&plotters::prelude::WHITE)
-                .map_err(|e| $crate::output::plots::plot_error(&svg, e))?;
-            $body.map_err(|e| $crate::output::plots::plot_error(&svg, e))?;
-            $area
-                .present()
-                .map_err(|e| $crate::output::plots::plot_error(&svg, e))?;
-        }
-        $crate::reproduce::plots::finish(svg_tmp, svg)
-    }};
-}
-pub(crate) use render_both;
 
 fn four_curves(res: &[PointResult], value: impl Fn(&PointResult) -> f64) -> Vec<Series> {
     let mut out = Vec::new();
@@ -208,37 +157,45 @@ pub fn fig3(res: &[PointResult], stem: &Path) -> Result<()> {
     let thr = four_curves(res, |r| r.throughput_bits / 1e6);
     let energy = four_curves(res, |r| r.energy_j);
     let ee = four_curves(res, |r| r.energy_efficiency_bits_per_j / 1e3);
-    render_both!(stem, WIDE, |root| {
+    render(stem, WIDE, &Fig3Figure { thr, energy, ee })?;
+    Ok(())
+}
+
+/// Fig. 3's three panels side by side: throughput, energy and EE, each four curves.
+struct Fig3Figure {
+    thr: Vec<Series>,
+    energy: Vec<Series>,
+    ee: Vec<Series>,
+}
+
+impl Figure for Fig3Figure {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         let panels = root.split_evenly((1, 3));
         line_chart(
             &panels[0],
             "Fig. 3(a): throughput",
             "jammer power p_j (dBm)",
             "throughput (Mbit)",
-            &thr,
+            &self.thr,
+            SeriesLabelPosition::UpperRight,
+        )?;
+        line_chart(
+            &panels[1],
+            "Fig. 3(b): UAV energy",
+            "jammer power p_j (dBm)",
+            "energy (J)",
+            &self.energy,
+            SeriesLabelPosition::MiddleRight,
+        )?;
+        line_chart(
+            &panels[2],
+            "Fig. 3(c): energy efficiency",
+            "jammer power p_j (dBm)",
+            "EE (kbit/J)",
+            &self.ee,
             SeriesLabelPosition::UpperRight,
         )
-        .and_then(|_| {
-            line_chart(
-                &panels[1],
-                "Fig. 3(b): UAV energy",
-                "jammer power p_j (dBm)",
-                "energy (J)",
-                &energy,
-                SeriesLabelPosition::MiddleRight,
-            )
-        })
-        .and_then(|_| {
-            line_chart(
-                &panels[2],
-                "Fig. 3(c): energy efficiency",
-                "jammer power p_j (dBm)",
-                "EE (kbit/J)",
-                &ee,
-                SeriesLabelPosition::UpperRight,
-            )
-        })
-    })
+    }
 }
 
 /// Fig. 4: EE (kbit/J) against M for both setups, the "w/o IRS" results as dashed
@@ -270,27 +227,31 @@ pub fn fig4(res: &[PointResult], stem: &Path) -> Result<()> {
             });
         }
     }
-    render_both!(stem, SIZE, |root| line_chart(
-        &root,
-        "Fig. 4: EE versus the number of IRS elements (M_z = 10)",
-        "IRS elements M",
-        "EE (kbit/J)",
-        &series,
-        SeriesLabelPosition::UpperLeft
-    ))
+    render_line(
+        stem,
+        &LineFigure {
+            title: "Fig. 4: EE versus the number of IRS elements (M_z = 10)",
+            x_label: "IRS elements M",
+            y_label: "EE (kbit/J)",
+            series: &series,
+            legend: SeriesLabelPosition::UpperLeft,
+        },
+    )
 }
 
 /// Fig. 5: EE (kbit/J) against p̄, written to `stem`.png and `stem`.svg.
 pub fn fig5(res: &[PointResult], stem: &Path) -> Result<()> {
     let series = four_curves(res, |r| r.energy_efficiency_bits_per_j / 1e3);
-    render_both!(stem, SIZE, |root| line_chart(
-        &root,
-        "Fig. 5: EE versus average device power",
-        "average device power p̄ (dBm)",
-        "EE (kbit/J)",
-        &series,
-        SeriesLabelPosition::UpperLeft
-    ))
+    render_line(
+        stem,
+        &LineFigure {
+            title: "Fig. 5: EE versus average device power",
+            x_label: "average device power p̄ (dBm)",
+            y_label: "EE (kbit/J)",
+            series: &series,
+            legend: SeriesLabelPosition::UpperLeft,
+        },
+    )
 }
 
 /// A sweep in both IRS channel models, EE (kbit/J) against its x, per setup: the far-field
@@ -357,14 +318,16 @@ pub fn exact_model(res: &[PointResult], stem: &Path, title: &str, x_label: &str)
     } else {
         SeriesLabelPosition::UpperLeft
     };
-    render_both!(stem, SIZE, |root| line_chart(
-        &root,
-        title,
-        x_label,
-        "EE (kbit/J)",
-        &series,
-        legend.clone()
-    ))
+    render_line(
+        stem,
+        &LineFigure {
+            title,
+            x_label,
+            y_label: "EE (kbit/J)",
+            series: &series,
+            legend,
+        },
+    )
 }
 
 /// EE (kbit/J) against iteration for each successful Fig. 2 solve, written to `stem`.png and
@@ -388,14 +351,16 @@ pub fn convergence(res: &[PointResult], stem: &Path) -> Result<()> {
             }
         })
         .collect();
-    render_both!(stem, SIZE, |root| line_chart(
-        &root,
-        "Convergence of the alternating optimization",
-        "iteration",
-        "EE (kbit/J)",
-        &series,
-        SeriesLabelPosition::MiddleRight
-    ))
+    render_line(
+        stem,
+        &LineFigure {
+            title: "Convergence of the alternating optimization",
+            x_label: "iteration",
+            y_label: "EE (kbit/J)",
+            series: &series,
+            legend: SeriesLabelPosition::MiddleRight,
+        },
+    )
 }
 
 fn draw_trajectories<DB: DrawingBackend>(
@@ -459,20 +424,25 @@ fn draw_trajectories<DB: DrawingBackend>(
         )?
         .label("devices")
         .legend(|(x, y)| TriangleMarker::new((x + 10, y), 5, RGBColor(90, 90, 90).filled()));
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()?;
-    Ok(())
+    series_legend(&mut chart, SeriesLabelPosition::UpperLeft)
 }
 
 /// Fig. 2: the optimized trajectories (x–y plane) with the devices, jammers and IRS, written
 /// to `stem`.png and `stem`.svg.
 pub fn trajectories(res: &[PointResult], stem: &Path) -> Result<()> {
-    render_both!(stem, SIZE, |root| draw_trajectories(&root, res))
+    render(stem, SIZE, &TrajectoriesFigure { res })?;
+    Ok(())
+}
+
+/// Fig. 2 on the whole picture ([`draw_trajectories`]).
+struct TrajectoriesFigure<'a> {
+    res: &'a [PointResult],
+}
+
+impl Figure for TrajectoriesFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        draw_trajectories(root, self.res)
+    }
 }
 
 /// EE (kbit/J) against the phase-shifter resolution b for both setups, each with its
@@ -506,14 +476,16 @@ pub fn phase_bits(res: &[PointResult], stem: &Path) -> Result<()> {
             dashed: false,
         });
     }
-    render_both!(stem, SIZE, |root| line_chart(
-        &root,
-        "EE versus the IRS phase-shifter resolution",
-        "phase bits b",
-        "EE (kbit/J)",
-        &series,
-        SeriesLabelPosition::MiddleRight
-    ))
+    render_line(
+        stem,
+        &LineFigure {
+            title: "EE versus the IRS phase-shifter resolution",
+            x_label: "phase bits b",
+            y_label: "EE (kbit/J)",
+            series: &series,
+            legend: SeriesLabelPosition::MiddleRight,
+        },
+    )
 }
 
 /// One curve of [`curves`]: its legend name, the setup whose colour it takes, and whether it
@@ -556,12 +528,14 @@ pub fn curves(stem: &Path, labels: [&str; 3], curves: &[Curve], legend: Legend) 
             dashed: c.dashed,
         })
         .collect();
-    render_both!(stem, SIZE, |root| line_chart(
-        &root,
-        title,
-        x_label,
-        y_label,
-        &series,
-        legend.clone()
-    ))
+    render_line(
+        stem,
+        &LineFigure {
+            title,
+            x_label,
+            y_label,
+            series: &series,
+            legend,
+        },
+    )
 }

@@ -11,10 +11,12 @@ use super::file::DesignKind;
 use super::output::Results;
 use super::stats::Band;
 use crate::error::Result;
-use crate::reproduce::plots::{SIZE, padded_bounds, render_both};
+use crate::plot::legend::series_legend;
+use crate::plot::window::padded_bounds;
+use crate::plot::{DrawResult, Figure, render};
 
-type DrawResult<DB> =
-    std::result::Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+/// Pixel size of a study's plots.
+pub const SIZE: (u32, u32) = (900, 600);
 
 /// One design's curve: (x, band of the EE in kbit/J) by increasing x.
 struct Curve {
@@ -99,14 +101,20 @@ fn band_chart<DB: DrawingBackend>(
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
         chart.draw_series(mean.iter().map(|&p| Circle::new(p, 3, col.filled())))?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()?;
-    Ok(())
+    series_legend(&mut chart, SeriesLabelPosition::UpperRight)
+}
+
+/// The plot of one swept key: a [`band_chart`] on the whole picture.
+struct BandFigure<'a> {
+    title: &'a str,
+    key: &'a str,
+    curves: &'a [Curve],
+}
+
+impl Figure for BandFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        band_chart(root, self.title, self.key, self.curves)
+    }
 }
 
 /// The file stem of key `key`'s plot: `ee_vs_<key>`, dots made underscores.
@@ -135,9 +143,12 @@ pub fn write_all(results: &Results, out: &Path) -> Result<Vec<PathBuf>> {
         };
         let title = format!("{}: EE against {key} ({over})", results.name);
         let path = out.join(stem(key));
-        render_both!(&path, SIZE, |root| band_chart(&root, &title, key, &curves))?;
-        written.push(path.with_extension("png"));
-        written.push(path.with_extension("svg"));
+        let figure = BandFigure {
+            title: &title,
+            key,
+            curves: &curves,
+        };
+        written.extend(render(&path, SIZE, &figure)?);
     }
     Ok(written)
 }
