@@ -1,5 +1,5 @@
 //! The figures, each drawn once for PNG and once for SVG through the crate's one render
-//! path ([`crate::plot::render`]), titled, with labelled axes and units. Files are drawn
+//! path ([`crate::plot::render()`]), titled, with labelled axes and units. Files are drawn
 //! under a temporary name and renamed when complete.
 
 use std::path::Path;
@@ -7,7 +7,7 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::PointResult;
+use super::figure::PointResult;
 use super::report::curve;
 use crate::error::Result;
 use crate::plot::legend::series_legend;

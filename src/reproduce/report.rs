@@ -2,7 +2,7 @@
 
 use std::fmt::Write;
 
-use super::{Figure, PointResult, Results, curve_name};
+use super::figure::{Figure, PointResult, Results, curve_name};
 use crate::scenario::IrsChannel;
 
 fn label(r: &PointResult) -> String {

@@ -4,7 +4,7 @@
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use super::file::invalid;
+use super::invalid::invalid;
 use crate::error::Result;
 
 /// Where the drops place the devices (horizontally; each device keeps its base height).

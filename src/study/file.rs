@@ -1,5 +1,5 @@
 //! The study file (`irs-uav sweep STUDY.toml`): what it may hold, and its resolution into a
-//! [`Study`](super::Study): the base scenario with its overrides, the grid, the designs, the drops, each
+//! `Study`: the base scenario with its overrides, the grid, the designs, the drops, each
 //! checked with an error that names the key.
 
 use std::path::Path;
@@ -140,14 +140,7 @@ impl DesignKind {
     }
 }
 
-/// A study error: the key of the study file and what is wrong with it.
-pub(crate) fn invalid(key: impl Into<String>, value: impl ToString, allowed: &str) -> Error {
-    Error::InvalidParameter {
-        name: format!("study: {}", key.into()),
-        value: value.to_string(),
-        allowed: allowed.to_string(),
-    }
-}
+pub(crate) use super::invalid::invalid;
 
 /// `table` as `key=value` overrides, nested tables as dotted keys (`propulsion.air_density`).
 pub(crate) fn flatten(table: &toml::Table, prefix: &str, out: &mut Vec<(String, toml::Value)>) {

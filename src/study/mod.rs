@@ -1,23 +1,25 @@
-//! `irs-uav sweep`: studies from a file, the paper's figures among them (`reproduce` runs
-//! the study files it ships, [`crate::reproduce::study_file`]). A study file
+//! `irs-uav sweep`: studies from a file, the paper's figures among them (the tool ships
+//! them as study files). A study file
 //! ([`file::StudyFile`]) names one base scenario or several, with overrides, a grid over
 //! any scenario keys, the designs to compare and Monte Carlo drops of the devices
-//! ([`drops`]); every point × design × drop is one solve. The solves run on the machinery `reproduce` uses ([`runner`]): in parallel,
+//! ([`drops`]); every point × design × drop is one solve. The solves run on the machinery every sweep shares ([`runner`]): in parallel,
 //! cached as they finish (`--resume`), with a progress bar, and the outputs written whole
 //! once every solve is done ([`output`]). `--shard i/n` runs a deterministic share of the
 //! solves and `irs-uav merge` puts the shares back together ([`shard`]).
 
 pub mod drops;
 pub mod file;
+mod invalid;
 pub mod output;
 pub mod plots;
+pub mod results;
+mod row;
 pub mod runner;
 pub mod shard;
+mod share;
 pub mod stats;
 
 use std::path::{Path, PathBuf};
-
-use serde::{Deserialize, Serialize};
 
 use crate::backend::Kernels;
 use crate::error::Result;
@@ -26,6 +28,7 @@ use crate::scenario::{IrsChannel, PRESETS, Scenario};
 use crate::solve::{Baseline, SolveOptions, Status, solve};
 pub use drops::Region;
 use file::{DesignKind, SolveSettings, StudyFile, flatten, invalid, override_text};
+pub use row::{Row, Unit};
 pub use shard::{Shard, merge};
 
 /// Most solves one study may ask for.
@@ -66,87 +69,30 @@ pub struct Study {
     pub hash: String,
 }
 
-/// One solve of a study: a grid point, a design, a drop.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Unit {
-    /// Position in the study's order (point, then design, then drop).
-    pub index: usize,
-    /// Index of the grid point.
-    pub point: usize,
-    /// The design.
-    pub design: DesignKind,
-    /// Index of the drop (`None` without drops).
-    pub drop: Option<usize>,
-}
-
-impl Unit {
-    /// The unit's key in the cache, the CSV and `solutions/`: `p<point>-<design>-d<drop>`.
-    pub fn key(&self) -> String {
-        let drop = self.drop.map_or("-".to_string(), |d| d.to_string());
-        format!("p{}-{}-d{drop}", self.point, self.design.name())
-    }
-}
-
-/// What one solve produced (or why it failed): one row of `sweep.csv`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Row {
-    /// The unit's [`Unit::key`].
-    pub key: String,
-    /// The unit's [`Unit::index`].
-    pub index: usize,
-    /// Index of the grid point.
-    pub point: usize,
-    /// The design.
-    pub design: DesignKind,
-    /// Index of the drop (`None` without drops).
-    pub drop: Option<usize>,
-    /// How the solve ended: `converged`, `iteration-limit`, `failed` (best feasible design
-    /// kept) or `error` (no design).
-    pub status: String,
-    /// Why the unit failed, `None` if it did not.
-    pub error: Option<String>,
-    /// EE of the design, bit/J.
-    pub energy_efficiency_bits_per_j: Option<f64>,
-    /// Throughput, bits.
-    pub throughput_bits: Option<f64>,
-    /// Propulsion energy, J.
-    pub energy_j: Option<f64>,
-    /// Length of the trajectory, m.
-    pub flight_length_m: Option<f64>,
-    /// Alternating iterations.
-    pub iterations: Option<usize>,
-    /// EE of the same design in the exact (near-field) IRS model, bit/J: what a far-field
-    /// design is really worth (the EE itself for near-field designs and without an IRS).
-    #[serde(default)]
-    pub exact_ee_bits_per_j: Option<f64>,
-    /// The N+1 waypoints of the design, m (empty without one; not in `sweep.csv`).
-    #[serde(default)]
-    pub trajectory: Vec<[f64; 3]>,
-    /// EE after each iteration, bit/J, starting with the initial design (not in
-    /// `sweep.csv`).
-    #[serde(default)]
-    pub history_ee: Vec<f64>,
-}
-
-impl Row {
-    /// The unit this row is the result of.
-    pub fn unit(&self) -> Unit {
-        Unit {
-            index: self.index,
-            point: self.point,
-            design: self.design,
-            drop: self.drop,
+impl results::Results {
+    /// The results of `rows` (sorted into the study's order) for `study`.
+    pub fn new(study: &Study, shard: Option<Shard>, mut rows: Vec<Row>) -> results::Results {
+        rows.sort_by_key(|r| r.index);
+        results::Results {
+            format: results::FORMAT,
+            study_hash: study.hash.clone(),
+            name: study.name.clone(),
+            keys: study.keys.clone(),
+            points: study
+                .points
+                .iter()
+                .map(|p| {
+                    p.iter()
+                        .map(|v| serde_json::to_value(v).expect("TOML values are JSON"))
+                        .collect()
+                })
+                .collect(),
+            designs: study.designs.clone(),
+            drops: study.drops.clone(),
+            units: study.points.len() * study.designs.len() * study.drops.len().max(1),
+            shard,
+            rows,
         }
-    }
-}
-
-impl runner::Cached for Row {
-    fn key(&self) -> &str {
-        &self.key
-    }
-
-    fn error(&self) -> Option<&str> {
-        self.error.as_deref()
     }
 }
 

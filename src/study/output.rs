@@ -6,93 +6,10 @@
 
 use std::path::{Path, PathBuf};
 
-use serde::{Deserialize, Serialize};
-
-use super::file::DesignKind;
+pub use super::results::{FORMAT, Results, point_ee};
 use super::stats::Band;
-use super::{Row, Shard, Study};
 use crate::error::{Error, Result};
 use crate::output::write_atomic;
-
-/// Version of `results.json`'s layout (2: the rows carry the exact-model EE, the
-/// trajectory and the EE history).
-pub const FORMAT: u32 = 2;
-
-/// A study's results: what `results.json` holds, enough to write every other output again
-/// (which is how `merge` works).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Results {
-    /// [`FORMAT`].
-    pub format: u32,
-    /// The study's [`Study::hash`].
-    pub study_hash: String,
-    /// The study's name.
-    pub name: String,
-    /// The swept keys.
-    pub keys: Vec<String>,
-    /// Each grid point's values, one per key (as JSON).
-    pub points: Vec<Vec<serde_json::Value>>,
-    /// The designs solved at every point.
-    pub designs: Vec<DesignKind>,
-    /// Each drop's device positions, m.
-    pub drops: Vec<Vec<[f64; 3]>>,
-    /// How many solves the whole study has.
-    pub units: usize,
-    /// The share these results hold (`None`: the whole study).
-    pub shard: Option<Shard>,
-    /// The rows, in the study's order.
-    pub rows: Vec<Row>,
-}
-
-impl Results {
-    /// The results of `rows` (sorted into the study's order) for `study`.
-    pub fn new(study: &Study, shard: Option<Shard>, mut rows: Vec<Row>) -> Results {
-        rows.sort_by_key(|r| r.index);
-        Results {
-            format: FORMAT,
-            study_hash: study.hash.clone(),
-            name: study.name.clone(),
-            keys: study.keys.clone(),
-            points: study
-                .points
-                .iter()
-                .map(|p| {
-                    p.iter()
-                        .map(|v| serde_json::to_value(v).expect("TOML values are JSON"))
-                        .collect()
-                })
-                .collect(),
-            designs: study.designs.clone(),
-            drops: study.drops.clone(),
-            units: study.points.len() * study.designs.len() * study.drops.len().max(1),
-            shard,
-            rows,
-        }
-    }
-
-    /// The number of failed rows.
-    pub fn failed(&self) -> usize {
-        self.rows.iter().filter(|r| r.error.is_some()).count()
-    }
-
-    /// The key of the solve of index `index` (see [`super::Unit::key`]).
-    pub fn unit_key(&self, index: usize) -> String {
-        let drops = self.drops.len().max(1);
-        let design = self.designs[(index / drops) % self.designs.len()];
-        super::Unit {
-            index,
-            point: index / drops / self.designs.len(),
-            design,
-            drop: (!self.drops.is_empty()).then_some(index % drops),
-        }
-        .key()
-    }
-
-    /// A point's value of key `k` as a number, if it is one.
-    pub fn numeric(&self, point: usize, k: usize) -> Option<f64> {
-        self.points[point][k].as_f64()
-    }
-}
 
 /// A field of a CSV row: quoted when it holds a comma, a quote or a line break.
 fn field(text: &str) -> String {
@@ -155,16 +72,6 @@ pub fn sweep_csv(results: &Results) -> String {
         out.push_str(&(cells.join(",") + "\n"));
     }
     out
-}
-
-/// The successful EE values of one point and design, in bit/J.
-pub fn point_ee(results: &Results, point: usize, design: DesignKind) -> Vec<f64> {
-    results
-        .rows
-        .iter()
-        .filter(|r| r.point == point && r.design == design && r.error.is_none())
-        .filter_map(|r| r.energy_efficiency_bits_per_j)
-        .collect()
 }
 
 /// `summary.csv`: per point and design, how many drops succeeded and failed, and the EE's

@@ -8,7 +8,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::file::DesignKind;
-use super::output::Results;
+use super::results::{Results, point_ee};
 use super::stats::Band;
 use crate::error::Result;
 use crate::plot::legend::series_legend;
@@ -48,7 +48,7 @@ fn curves(results: &Results, k: usize) -> Vec<Curve> {
             .filter_map(|&x| {
                 let ee: Vec<f64> = (0..results.points.len())
                     .filter(|&p| results.numeric(p, k) == Some(x))
-                    .flat_map(|p| super::output::point_ee(results, p, design))
+                    .flat_map(|p| point_ee(results, p, design))
                     .map(|v| v / 1e3)
                     .collect();
                 Band::of(&ee).map(|b| (x, b))

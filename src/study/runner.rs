@@ -1,4 +1,4 @@
-//! The machinery every sweep runs on, `reproduce`'s figures and `sweep`'s studies alike: a
+//! The machinery every sweep runs on, the paper's figures and `sweep`'s studies alike: a
 //! list of jobs solved in parallel (rayon), each result appended to a JSON-lines cache as
 //! soon as it is known, so an interrupted run resumes where it stopped, and a progress bar
 //! on the terminal. The files a sweep finally writes are written whole, by rename

@@ -1,10 +1,10 @@
 //! The pictures of one solve, each drawn once for PNG and once for SVG through the crate's
-//! one render path ([`crate::plot::render`]):
+//! one render path ([`crate::plot::render()`]):
 //!
-//! - `trajectory.{png,svg}` ([`trajectory`]): the top view of the flight, each slot's
+//! - `trajectory.{png,svg}` (`trajectory.rs`): the top view of the flight, each slot's
 //!   segment coloured by the device scheduled in it, with the devices, the IRS, the jammer,
 //!   start and end, a zoom on the devices and the UAV's speed per slot;
-//! - `slots.{png,svg}` ([`slots`]): SINR, data and transmit power of the scheduled device,
+//! - `slots.{png,svg}` (`slots.rs`): SINR, data and transmit power of the scheduled device,
 //!   per slot.
 //!
 //! Files are drawn under a temporary name and renamed when complete, so a failure never
