@@ -328,7 +328,6 @@ fn exact_section(out: &mut String, res: &[PointResult], x_label: &str, what: &st
 /// The exact model in brief: the paper's default point in both models, and the paper's
 /// orderings counted over every point of Figs. 3–5 with the exact model's designs.
 fn exact_summary(out: &mut String, results: &Results) {
-    use IrsChannel::{FarField, NearField};
     let sweeps: Vec<&Vec<PointResult>> = [Figure::Fig3, Figure::Fig4, Figure::Fig5]
         .iter()
         .filter_map(|f| results.get(f))
@@ -344,29 +343,43 @@ fn exact_summary(out: &mut String, results: &Results) {
          1.4 m × 0.9 m array, inside its far-field distance (about 32 m).\n\n",
     );
     if let Some(fig3) = results.get(&Figure::Fig3) {
-        let _ = writeln!(
-            out,
-            "At the paper's default point (p_j = 30 dBm, M = 150), EE in kbit/J:\n\n\
-             | setup | far-field design, far-field model | far-field design, exact model | optimized on the exact model | w/o IRS |\n|---|---|---|---|---|"
-        );
-        let mut with_irs = [(0.0, 0.0); 2];
-        for (i, setup) in ['a', 'b'].into_iter().enumerate() {
-            let far = find_in(fig3, setup, true, FarField, 30.0);
-            let near = find_in(fig3, setup, true, NearField, 30.0);
-            let _ = writeln!(out, "| ({setup}) | {} |", model_cells(fig3, setup, 30.0));
-            with_irs[i] = (
-                far.map_or(f64::NAN, |r| r.energy_efficiency_bits_per_j),
-                near.map_or(f64::NAN, |r| r.energy_efficiency_bits_per_j),
-            );
-        }
-        let _ = writeln!(
-            out,
-            "\n- Setup (b) over setup (a), with IRS: {:.2}× in the far-field model, {:.2}× in \
-             the exact model.",
-            with_irs[1].0 / with_irs[0].0,
-            with_irs[1].1 / with_irs[0].1
+        exact_default_point(out, fig3);
+    }
+    exact_claims(out, &sweeps);
+}
+
+/// The paper's default point (p_j = 30 dBm, M = 150) of Fig. 3 in both models, and
+/// setup (b) over setup (a) in each.
+fn exact_default_point(out: &mut String, fig3: &[PointResult]) {
+    use IrsChannel::{FarField, NearField};
+    let _ = writeln!(
+        out,
+        "At the paper's default point (p_j = 30 dBm, M = 150), EE in kbit/J:\n\n\
+         | setup | far-field design, far-field model | far-field design, exact model | optimized on the exact model | w/o IRS |\n|---|---|---|---|---|"
+    );
+    let mut with_irs = [(0.0, 0.0); 2];
+    for (i, setup) in ['a', 'b'].into_iter().enumerate() {
+        let far = find_in(fig3, setup, true, FarField, 30.0);
+        let near = find_in(fig3, setup, true, NearField, 30.0);
+        let _ = writeln!(out, "| ({setup}) | {} |", model_cells(fig3, setup, 30.0));
+        with_irs[i] = (
+            far.map_or(f64::NAN, |r| r.energy_efficiency_bits_per_j),
+            near.map_or(f64::NAN, |r| r.energy_efficiency_bits_per_j),
         );
     }
+    let _ = writeln!(
+        out,
+        "\n- Setup (b) over setup (a), with IRS: {:.2}× in the far-field model, {:.2}× in \
+         the exact model.",
+        with_irs[1].0 / with_irs[0].0,
+        with_irs[1].1 / with_irs[0].1
+    );
+}
+
+/// The paper's orderings over every point of `sweeps` (Figs. 3–5) with the exact model's
+/// designs, whether a far-field design keeps its EE there, and the verdict in plain words.
+fn exact_claims(out: &mut String, sweeps: &[&Vec<PointResult>]) {
+    use IrsChannel::NearField;
     let tally = |claim: &dyn Fn(&[PointResult], f64) -> Option<bool>| {
         sweeps.iter().fold((0, 0), |(yes, total), res| {
             let (y, t) = count(&xs(res), |x| claim(res, x));
@@ -448,219 +461,252 @@ pub fn report(results: &Results, backend: &str) -> String {
     );
     exact_summary(&mut out, results);
     if let Some(res) = results.get(&Figure::Fig2) {
-        out.push_str("## Fig. 2: trajectories\n\n![trajectories](fig2_trajectories.png)\n\n");
-        out.push_str("| design | EE (kbit/J) | flight length (m) | max distance from the straight line (m) | iterations |\n|---|---|---|---|---|\n");
-        for r in res {
-            let _ = writeln!(
-                out,
-                "| {} | {} | {:.1} | {:.2} | {} |",
-                label(r),
-                kbit(r.energy_efficiency_bits_per_j),
-                r.flight_length_m,
-                deviation_from_straight_m(&r.trajectory),
-                r.history_ee.len().saturating_sub(1)
-            );
-        }
-        out.push('\n');
-        for setup in ['a', 'b'] {
-            if let (Some(w), Some(wo)) = (find(res, setup, true, 0.0), find(res, setup, false, 0.0))
-            {
-                let _ = writeln!(
-                    out,
-                    "- Shorter flight path with IRS in setup ({setup}): {} ({:.1} m with IRS, {:.1} m without).",
-                    verdict(w.flight_length_m < wo.flight_length_m),
-                    w.flight_length_m,
-                    wo.flight_length_m
-                );
-            }
-        }
-        if let Some(b) = find(res, 'b', true, 0.0) {
-            let dev = deviation_from_straight_m(&b.trajectory);
-            let _ = writeln!(
-                out,
-                "- Straight flight in setup (b) with IRS: {} (largest distance from the straight segment {dev:.2} m; within 1 m counts as straight).",
-                verdict(dev <= 1.0)
-            );
-        }
-        out.push_str(
-            "\nLikely reason for any mismatch on flight length: here the flight time is fixed \
-             at T = 20 s and the straight line is 447 m long, so every design flies at least \
-             22.4 m/s on average; the propulsion model makes detours costly, and the designs \
-             differ from the straight line by a few metres only.\n\n",
-        );
-        out.push_str("## Convergence\n\n![convergence](convergence.png)\n\n");
-        for r in res {
-            let _ = writeln!(
-                out,
-                "- {}: {} iterations, EE {} → {} kbit/J, never decreasing: {}",
-                label(r),
-                r.history_ee.len().saturating_sub(1),
-                kbit(*r.history_ee.first().unwrap_or(&f64::NAN)),
-                kbit(*r.history_ee.last().unwrap_or(&f64::NAN)),
-                verdict(r.history_ee.windows(2).all(|w| w[1] >= w[0]))
-            );
-        }
-        out.push('\n');
+        fig2_section(&mut out, res);
     }
     if let Some(res) = results.get(&Figure::Fig3) {
-        out.push_str("## Fig. 3: versus jammer power p_j\n\n![fig3](fig3_jammer_power.png)\n\n");
-        sweep_table(&mut out, res, "p_j (dBm)");
-        orderings(&mut out, res, "p_j");
-        let x = xs(res);
-        for setup in ['a', 'b'] {
-            let (yes, total) = count(&x, |x| {
-                Some(find(res, setup, true, x)?.energy_j < find(res, setup, false, x)?.energy_j)
-            });
-            let _ = writeln!(
-                out,
-                "- Lower UAV energy with IRS than w/o IRS in setup ({setup}): {} ({yes} of {total} points)",
-                verdict(yes == total && total > 0)
-            );
-        }
-        out.push('\n');
-        exact_section(&mut out, res, "p_j (dBm)", "p_j", "fig3_jammer_power_exact");
+        fig3_section(&mut out, res);
     }
     if let Some(res) = results.get(&Figure::Fig4) {
-        out.push_str(
-            "## Fig. 4: versus the number of IRS elements M\n\n![fig4](fig4_elements.png)\n\n",
-        );
-        out.push_str("M = 0 rows are the w/o IRS reference levels.\n\n");
-        sweep_table(&mut out, res, "M");
-        let (ca, cb) = (curve(res, 'a', true), curve(res, 'b', true));
-        let _ = writeln!(
-            out,
-            "- EE grows with M in setup (a): {}",
-            verdict(increasing(&ca))
-        );
-        let _ = writeln!(
-            out,
-            "- EE grows with M in setup (b): {}",
-            verdict(increasing(&cb))
-        );
-        let behind: Vec<String> = ca
-            .iter()
-            .zip(&cb)
-            .filter(|(a, b)| b.1 <= a.1)
-            .map(|(a, _)| a.0.to_string())
-            .collect();
-        let _ = writeln!(
-            out,
-            "- Setup (b) above setup (a) at every M: {}",
-            verdict(behind.is_empty())
-        );
-        if !behind.is_empty() {
-            let _ = writeln!(
-                out,
-                "  - not at M = {}: with so few elements the IRS cannot cancel the jammer that sits 5 m from it, and the local jammer is then the stronger one (as without IRS).",
-                behind.join(", ")
-            );
-        }
-        if let (Some(first), Some(last)) = (ca.first().zip(cb.first()), ca.last().zip(cb.last())) {
-            let (g0, g1) = (first.1.1 - first.0.1, last.1.1 - last.0.1);
-            let _ = writeln!(
-                out,
-                "- The (b) − (a) gap widens with M: {} ({} kbit/J at M = {}, {} kbit/J at M = {})",
-                verdict(g1 > g0),
-                kbit(g0),
-                first.0.0,
-                kbit(g1),
-                last.0.0
-            );
-        }
-        out.push('\n');
-        exact_section(&mut out, res, "M", "M", "fig4_elements_exact");
+        fig4_section(&mut out, res);
     }
     if let Some(res) = results.get(&Figure::Fig5) {
-        out.push_str("## Fig. 5: versus average device power p̄\n\n![fig5](fig5_avg_power.png)\n\n");
-        sweep_table(&mut out, res, "p̄ (dBm)");
-        orderings(&mut out, res, "p̄");
-        for setup in ['a', 'b'] {
-            for irs in [true, false] {
-                let _ = writeln!(
-                    out,
-                    "- EE grows with p̄, setup ({setup}) {}: {}",
-                    curve_name(irs),
-                    verdict(increasing(&curve(res, setup, irs)))
-                );
-            }
-        }
-        let target = 4000.0;
-        let paper = crate::scenario::Scenario::paper(crate::scenario::Setup::RemoteJammer);
-        let (k, p_max) = (paper.devices(), paper.max_power_dbm);
-        let knee = p_max - 10.0 * (k as f64).log10();
-        let _ = writeln!(
-            out,
-            "- Note: every curve flattens above p̄ ≈ {knee:.0} dBm. Each of the K = {k} devices is served in about N/K slots at no more than p_max = {p_max} dBm, so once N p̄ ≥ (N/K) p_max, i.e. p̄ ≥ p_max − 10 log10 K, the average-power budget no longer binds and more of it buys nothing. The paper's curves keep rising up to 26 dBm, so its setting must differ here (a larger p_max, or a schedule that does not share slots evenly)."
-        );
-        for (setup, claimed) in [('a', 7.0), ('b', 10.0)] {
-            let with = crossing(&curve(res, setup, true), target);
-            let without = crossing(&curve(res, setup, false), target);
-            let line = match (with, without) {
-                (Some(w), Some(wo)) => format!(
-                    "{:.1} dB measured ({w:.1} dBm with IRS, {wo:.1} dBm w/o IRS), paper: {claimed} dB — {}",
-                    wo - w,
-                    if (wo - w - claimed).abs() <= 1.5 {
-                        "matches within 1.5 dB"
-                    } else {
-                        "**mismatch**"
-                    }
-                ),
-                (None, _)
-                    if curve(res, setup, true)
-                        .first()
-                        .is_some_and(|p| p.1 >= target) =>
-                {
-                    format!(
-                        "with IRS already above 4 kbit/J at the lowest p̄ swept; the saving is more than the sweep can show (paper: {claimed} dB)"
-                    )
-                }
-                (w, _) => {
-                    let top = curve(res, setup, false)
-                        .iter()
-                        .map(|p| p.1)
-                        .fold(0.0, f64::max);
-                    format!(
-                        "w/o IRS never reaches 4 kbit/J (it tops out at {} kbit/J, see the note on the flattening){}; the saving cannot be measured (paper: {claimed} dB) — **mismatch**",
-                        kbit(top),
-                        w.map_or(String::new(), |w| format!(
-                            ", with IRS 4 kbit/J is reached at {w:.1} dBm"
-                        ))
-                    )
-                }
-            };
-            let _ = writeln!(
-                out,
-                "- Device power saved by the IRS at EE = 4 kbit/J, setup ({setup}): {line}"
-            );
-        }
-        out.push('\n');
-        exact_section(&mut out, res, "p̄ (dBm)", "p̄", "fig5_avg_power_exact");
+        fig5_section(&mut out, res);
     }
     if let Some(res) = results.get(&Figure::NearField) {
-        out.push_str(
-            "## Beyond the paper: large arrays in the exact model\n\n\
-             M = M_x · 10 elements at d = 0.1 m, λ = 0.2 m; an array of M_x = 240 is 23.9 m \
-             wide, so its far-field distance 2D²/λ is about 5.7 km and the UAV at 100 m is deep \
-             in its near field.\n\n",
-        );
-        for (setup, channel, name) in [
-            ('a', IrsChannel::FarField, "far-field model"),
-            ('b', IrsChannel::FarField, "far-field model"),
-            ('a', IrsChannel::NearField, "exact model"),
-            ('b', IrsChannel::NearField, "exact model"),
-        ] {
-            let _ = writeln!(
-                out,
-                "- EE grows with M in setup ({setup}), {name}: {}",
-                verdict(increasing(&curve_in(res, setup, true, channel)))
-            );
-        }
-        out.push('\n');
-        exact_section(&mut out, res, "M", "M", "nearfield_elements");
+        nearfield_section(&mut out, res);
     }
     if let Some(res) = results.get(&Figure::PhaseBits) {
         phase_bits_section(&mut out, res);
     }
+    failed_section(&mut out, results);
+    out
+}
+
+/// Fig. 2: the trajectories table, the flight-length and straight-flight claims, then the
+/// convergence of each solve.
+fn fig2_section(out: &mut String, res: &[PointResult]) {
+    out.push_str("## Fig. 2: trajectories\n\n![trajectories](fig2_trajectories.png)\n\n");
+    out.push_str("| design | EE (kbit/J) | flight length (m) | max distance from the straight line (m) | iterations |\n|---|---|---|---|---|\n");
+    for r in res {
+        let _ = writeln!(
+            out,
+            "| {} | {} | {:.1} | {:.2} | {} |",
+            label(r),
+            kbit(r.energy_efficiency_bits_per_j),
+            r.flight_length_m,
+            deviation_from_straight_m(&r.trajectory),
+            r.history_ee.len().saturating_sub(1)
+        );
+    }
+    out.push('\n');
+    for setup in ['a', 'b'] {
+        if let (Some(w), Some(wo)) = (find(res, setup, true, 0.0), find(res, setup, false, 0.0)) {
+            let _ = writeln!(
+                out,
+                "- Shorter flight path with IRS in setup ({setup}): {} ({:.1} m with IRS, {:.1} m without).",
+                verdict(w.flight_length_m < wo.flight_length_m),
+                w.flight_length_m,
+                wo.flight_length_m
+            );
+        }
+    }
+    if let Some(b) = find(res, 'b', true, 0.0) {
+        let dev = deviation_from_straight_m(&b.trajectory);
+        let _ = writeln!(
+            out,
+            "- Straight flight in setup (b) with IRS: {} (largest distance from the straight segment {dev:.2} m; within 1 m counts as straight).",
+            verdict(dev <= 1.0)
+        );
+    }
+    out.push_str(
+        "\nLikely reason for any mismatch on flight length: here the flight time is fixed \
+         at T = 20 s and the straight line is 447 m long, so every design flies at least \
+         22.4 m/s on average; the propulsion model makes detours costly, and the designs \
+         differ from the straight line by a few metres only.\n\n",
+    );
+    out.push_str("## Convergence\n\n![convergence](convergence.png)\n\n");
+    for r in res {
+        let _ = writeln!(
+            out,
+            "- {}: {} iterations, EE {} → {} kbit/J, never decreasing: {}",
+            label(r),
+            r.history_ee.len().saturating_sub(1),
+            kbit(*r.history_ee.first().unwrap_or(&f64::NAN)),
+            kbit(*r.history_ee.last().unwrap_or(&f64::NAN)),
+            verdict(r.history_ee.windows(2).all(|w| w[1] >= w[0]))
+        );
+    }
+    out.push('\n');
+}
+
+/// Fig. 3: the sweep table, the orderings, the energy claim and the exact model.
+fn fig3_section(out: &mut String, res: &[PointResult]) {
+    out.push_str("## Fig. 3: versus jammer power p_j\n\n![fig3](fig3_jammer_power.png)\n\n");
+    sweep_table(out, res, "p_j (dBm)");
+    orderings(out, res, "p_j");
+    let x = xs(res);
+    for setup in ['a', 'b'] {
+        let (yes, total) = count(&x, |x| {
+            Some(find(res, setup, true, x)?.energy_j < find(res, setup, false, x)?.energy_j)
+        });
+        let _ = writeln!(
+            out,
+            "- Lower UAV energy with IRS than w/o IRS in setup ({setup}): {} ({yes} of {total} points)",
+            verdict(yes == total && total > 0)
+        );
+    }
+    out.push('\n');
+    exact_section(out, res, "p_j (dBm)", "p_j", "fig3_jammer_power_exact");
+}
+
+/// Fig. 4: the sweep table, growth with M, setup (b) above (a) and the widening gap, and
+/// the exact model.
+fn fig4_section(out: &mut String, res: &[PointResult]) {
+    out.push_str(
+        "## Fig. 4: versus the number of IRS elements M\n\n![fig4](fig4_elements.png)\n\n",
+    );
+    out.push_str("M = 0 rows are the w/o IRS reference levels.\n\n");
+    sweep_table(out, res, "M");
+    let (ca, cb) = (curve(res, 'a', true), curve(res, 'b', true));
+    let _ = writeln!(
+        out,
+        "- EE grows with M in setup (a): {}",
+        verdict(increasing(&ca))
+    );
+    let _ = writeln!(
+        out,
+        "- EE grows with M in setup (b): {}",
+        verdict(increasing(&cb))
+    );
+    let behind: Vec<String> = ca
+        .iter()
+        .zip(&cb)
+        .filter(|(a, b)| b.1 <= a.1)
+        .map(|(a, _)| a.0.to_string())
+        .collect();
+    let _ = writeln!(
+        out,
+        "- Setup (b) above setup (a) at every M: {}",
+        verdict(behind.is_empty())
+    );
+    if !behind.is_empty() {
+        let _ = writeln!(
+            out,
+            "  - not at M = {}: with so few elements the IRS cannot cancel the jammer that sits 5 m from it, and the local jammer is then the stronger one (as without IRS).",
+            behind.join(", ")
+        );
+    }
+    if let (Some(first), Some(last)) = (ca.first().zip(cb.first()), ca.last().zip(cb.last())) {
+        let (g0, g1) = (first.1.1 - first.0.1, last.1.1 - last.0.1);
+        let _ = writeln!(
+            out,
+            "- The (b) − (a) gap widens with M: {} ({} kbit/J at M = {}, {} kbit/J at M = {})",
+            verdict(g1 > g0),
+            kbit(g0),
+            first.0.0,
+            kbit(g1),
+            last.0.0
+        );
+    }
+    out.push('\n');
+    exact_section(out, res, "M", "M", "fig4_elements_exact");
+}
+
+/// Fig. 5: the sweep table, the orderings, growth with p̄ and its flattening, the device
+/// power the IRS saves, and the exact model.
+fn fig5_section(out: &mut String, res: &[PointResult]) {
+    out.push_str("## Fig. 5: versus average device power p̄\n\n![fig5](fig5_avg_power.png)\n\n");
+    sweep_table(out, res, "p̄ (dBm)");
+    orderings(out, res, "p̄");
+    for setup in ['a', 'b'] {
+        for irs in [true, false] {
+            let _ = writeln!(
+                out,
+                "- EE grows with p̄, setup ({setup}) {}: {}",
+                curve_name(irs),
+                verdict(increasing(&curve(res, setup, irs)))
+            );
+        }
+    }
+    let target = 4000.0;
+    let paper = crate::scenario::Scenario::paper(crate::scenario::Setup::RemoteJammer);
+    let (k, p_max) = (paper.devices(), paper.max_power_dbm);
+    let knee = p_max - 10.0 * (k as f64).log10();
+    let _ = writeln!(
+        out,
+        "- Note: every curve flattens above p̄ ≈ {knee:.0} dBm. Each of the K = {k} devices is served in about N/K slots at no more than p_max = {p_max} dBm, so once N p̄ ≥ (N/K) p_max, i.e. p̄ ≥ p_max − 10 log10 K, the average-power budget no longer binds and more of it buys nothing. The paper's curves keep rising up to 26 dBm, so its setting must differ here (a larger p_max, or a schedule that does not share slots evenly)."
+    );
+    for (setup, claimed) in [('a', 7.0), ('b', 10.0)] {
+        let with = crossing(&curve(res, setup, true), target);
+        let without = crossing(&curve(res, setup, false), target);
+        let line = match (with, without) {
+            (Some(w), Some(wo)) => format!(
+                "{:.1} dB measured ({w:.1} dBm with IRS, {wo:.1} dBm w/o IRS), paper: {claimed} dB — {}",
+                wo - w,
+                if (wo - w - claimed).abs() <= 1.5 {
+                    "matches within 1.5 dB"
+                } else {
+                    "**mismatch**"
+                }
+            ),
+            (None, _)
+                if curve(res, setup, true)
+                    .first()
+                    .is_some_and(|p| p.1 >= target) =>
+            {
+                format!(
+                    "with IRS already above 4 kbit/J at the lowest p̄ swept; the saving is more than the sweep can show (paper: {claimed} dB)"
+                )
+            }
+            (w, _) => {
+                let top = curve(res, setup, false)
+                    .iter()
+                    .map(|p| p.1)
+                    .fold(0.0, f64::max);
+                format!(
+                    "w/o IRS never reaches 4 kbit/J (it tops out at {} kbit/J, see the note on the flattening){}; the saving cannot be measured (paper: {claimed} dB) — **mismatch**",
+                    kbit(top),
+                    w.map_or(String::new(), |w| format!(
+                        ", with IRS 4 kbit/J is reached at {w:.1} dBm"
+                    ))
+                )
+            }
+        };
+        let _ = writeln!(
+            out,
+            "- Device power saved by the IRS at EE = 4 kbit/J, setup ({setup}): {line}"
+        );
+    }
+    out.push('\n');
+    exact_section(out, res, "p̄ (dBm)", "p̄", "fig5_avg_power_exact");
+}
+
+/// The large arrays in both IRS models: growth with M, and the exact model.
+fn nearfield_section(out: &mut String, res: &[PointResult]) {
+    out.push_str(
+        "## Beyond the paper: large arrays in the exact model\n\n\
+         M = M_x · 10 elements at d = 0.1 m, λ = 0.2 m; an array of M_x = 240 is 23.9 m \
+         wide, so its far-field distance 2D²/λ is about 5.7 km and the UAV at 100 m is deep \
+         in its near field.\n\n",
+    );
+    for (setup, channel, name) in [
+        ('a', IrsChannel::FarField, "far-field model"),
+        ('b', IrsChannel::FarField, "far-field model"),
+        ('a', IrsChannel::NearField, "exact model"),
+        ('b', IrsChannel::NearField, "exact model"),
+    ] {
+        let _ = writeln!(
+            out,
+            "- EE grows with M in setup ({setup}), {name}: {}",
+            verdict(increasing(&curve_in(res, setup, true, channel)))
+        );
+    }
+    out.push('\n');
+    exact_section(out, res, "M", "M", "nearfield_elements");
+}
+
+/// The points that failed, with their errors, or "None.".
+fn failed_section(out: &mut String, results: &Results) {
     let failed: Vec<String> = results
         .values()
         .flatten()
@@ -673,7 +719,6 @@ pub fn report(results: &Results, backend: &str) -> String {
         out.push_str(&failed.join("\n"));
         out.push('\n');
     }
-    out
 }
 
 /// The b-bit sweep: EE per b and setup, and its share of the continuous-phase EE.
