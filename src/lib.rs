@@ -37,6 +37,7 @@ pub mod evaluate;
 pub mod geometry;
 pub mod model;
 pub mod output;
+pub mod plot;
 pub mod reproduce;
 pub mod scenario;
 pub mod solve;
