@@ -58,6 +58,17 @@ pub fn read_design(path: &Path) -> Result<DesignFile> {
     let irs_phases_rad = match (file.irs_phases_rad, file.irs_phases_file) {
         (Some(phases), None) => phases,
         (None, Some(name)) => {
+            let plain = Path::new(&name)
+                .components()
+                .all(|c| matches!(c, std::path::Component::Normal(_)));
+            if !plain {
+                return Err(Error::invalid(
+                    "irs_phases_file",
+                    &name,
+                    "a file name relative to the solution file, inside its directory (no \
+                     absolute path, no `..`)",
+                ));
+            }
             let dir = path.parent().unwrap_or(Path::new("."));
             crate::output::read_phases_npy(&dir.join(name))?
         }
@@ -77,6 +88,28 @@ pub fn read_design(path: &Path) -> Result<DesignFile> {
         },
         baseline: file.baseline,
     })
+}
+
+/// Refuses to write an evaluation into the directory that holds the design file itself:
+/// there it would replace the design's own `solution.json` (its history and scenario) and
+/// the `irs_phases.npy` that file names.
+pub fn ensure_apart(design_file: &Path, out: &Path) -> Result<()> {
+    let own = design_file
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let same = matches!((own.canonicalize(), out.canonicalize()), (Ok(a), Ok(b)) if a == b);
+    if same {
+        return Err(Error::invalid(
+            "out",
+            out.display(),
+            format!(
+                "a directory other than the design's own ({}), whose files it would replace",
+                own.display()
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Evaluates `design` under `scenario` on the exact f64 model. The scenario is validated,

@@ -146,6 +146,7 @@ fn run_evaluate(args: &EvaluateArgs) -> irs_uav::Result<ExitCode> {
     if let Some(radius) = args.jammer_error_m {
         irs_uav::evaluate::validate_jammer_error(radius, args.samples)?;
     }
+    irs_uav::evaluate::ensure_apart(&args.design, &args.out)?;
     let file = irs_uav::evaluate::read_design(&args.design)?;
     let scenario = match &args.scenario {
         Some(spec) => load(spec, &args.set)?,

@@ -236,3 +236,14 @@ def test_sweep_shards_cover_the_study(tmp_path):
     )
     with pytest.raises(ValueError, match="missing"):
         irs_uav.merge([tmp_path / "s1", tmp_path / "s2"], tmp_path / "m2")
+
+
+def test_settings_are_refused_as_the_cli_refuses_them():
+    # The library validates the solve options, so Python and the CLI refuse the same inputs
+    # with the same message.
+    with pytest.raises(ValueError, match="`baseline`"):
+        irs_uav.solve("paper-a", no_irs=True, baseline="random-phases", **QUICK)
+    with pytest.raises(ValueError, match="`tolerance`"):
+        irs_uav.solve("paper-a", tolerance=-1.0, **QUICK)
+    with pytest.raises(ValueError, match="`phase_method`"):
+        irs_uav.solve("paper-a", phase_method="newton", **QUICK)

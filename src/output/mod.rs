@@ -10,6 +10,7 @@ use std::path::Path;
 use serde_json::json;
 
 use crate::error::{Error, Result};
+use crate::scenario;
 use crate::solve::Solution;
 
 /// Above this many phase values (N·M), `solution.json` names [`PHASES_NPY`] in
@@ -74,30 +75,70 @@ pub fn write_phases_npy(path: &Path, phases: &[Vec<f64>]) -> Result<()> {
     std::fs::rename(&tmp, path).map_err(io)
 }
 
-/// Reads an N × M float64 NPY file of phases, as [`write_phases_npy`] writes it.
+/// Reads an N × M float64 NPY file of phases, as [`write_phases_npy`] writes it (or numpy's
+/// `np.save`, in C or Fortran order). Only a regular file is read, and its header is checked
+/// before any data: the dtype, a shape within the scenario's limits (N slots, M elements,
+/// N·M phase values) whose bytes the file actually holds.
 pub fn read_phases_npy(path: &Path) -> Result<Vec<Vec<f64>>> {
+    use std::io::{Read, Seek};
     let invalid = |why: String| Error::InvalidParameter {
         name: "irs_phases_file".into(),
         value: path.display().to_string(),
         allowed: why,
     };
-    let bytes = std::fs::read(path).map_err(|e| invalid(format!("a readable NPY file ({e})")))?;
-    let npy = npyz::NpyFile::new(&bytes[..]).map_err(|e| invalid(format!("an NPY file ({e})")))?;
+    let meta =
+        std::fs::metadata(path).map_err(|e| invalid(format!("a readable NPY file ({e})")))?;
+    if !meta.is_file() {
+        return Err(invalid(
+            "a regular NPY file (not a directory, device or pipe)".into(),
+        ));
+    }
+    let mut file =
+        std::fs::File::open(path).map_err(|e| invalid(format!("a readable NPY file ({e})")))?;
+    let header = npyz::NpyHeader::from_reader((&mut file).take(1 << 20))
+        .map_err(|e| invalid(format!("an NPY file with a valid header ({e})")))?;
+    let data_bytes = file
+        .stream_position()
+        .map(|at| meta.len().saturating_sub(at))
+        .map_err(|e| invalid(format!("a readable NPY file ({e})")))?;
+    let npy = npyz::NpyFile::with_header(header, std::io::BufReader::new(file));
     let shape = npy.shape().to_vec();
     let [n, m] = shape[..] else {
         return Err(invalid(format!("an N × M array, not shape {shape:?}")));
     };
-    let values: Vec<f64> = npy
-        .into_vec()
-        .map_err(|e| invalid(format!("float64 values ({e})")))?;
-    let m = m as usize;
-    if values.len() != n as usize * m {
-        return Err(invalid(format!("{n} × {m} values, not {}", values.len())));
+    let (most_n, most_m) = (scenario::MAX_SLOTS as u64, scenario::MAX_ELEMENTS as u64);
+    let values = n
+        .checked_mul(m)
+        .filter(|&v| n <= most_n && m <= most_m && v <= scenario::MAX_PHASE_VALUES as u64);
+    let Some(values) = values else {
+        return Err(invalid(format!(
+            "at most {most_n} slots × {most_m} elements and {} phase values, not {n} × {m}",
+            scenario::MAX_PHASE_VALUES
+        )));
+    };
+    let dtype = npy.dtype().descr();
+    let fortran = npy.order() == npyz::Order::Fortran;
+    let reader = npy
+        .data::<f64>()
+        .map_err(|_| invalid(format!("float64 values (`<f8`), not dtype {dtype}")))?;
+    if values.saturating_mul(8) > data_bytes {
+        return Err(invalid(format!(
+            "{n} × {m} float64 values ({} bytes of data), but the file holds {data_bytes} \
+             bytes after its header (truncated?)",
+            values * 8
+        )));
     }
-    Ok(if m == 0 {
-        vec![Vec::new(); n as usize]
-    } else {
-        values.chunks(m).map(<[f64]>::to_vec).collect()
+    let flat = reader
+        .collect::<std::io::Result<Vec<f64>>>()
+        .map_err(|e| invalid(format!("{n} × {m} float64 values ({e})")))?;
+    let (n, m) = (n as usize, m as usize);
+    Ok(match (m, fortran) {
+        (0, _) => vec![Vec::new(); n],
+        (_, false) => flat.chunks(m).map(<[f64]>::to_vec).collect(),
+        // Fortran order: element (i, j) at j·N + i.
+        (_, true) => (0..n)
+            .map(|i| (0..m).map(|j| flat[j * n + i]).collect())
+            .collect(),
     })
 }
 

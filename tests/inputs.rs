@@ -1,0 +1,246 @@
+//! Inputs beside the scenario: NPY phase files, design files and the command line's numeric
+//! flags. Each is refused with exit 2 and a message naming the field, or read right; none
+//! panics, aborts, hangs or loses a file.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use irs_uav::backend::cpu::CpuKernels;
+use irs_uav::{Scenario, SolveOptions};
+
+fn irs_uav() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_irs-uav"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("irs-uav-inputs-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// An NPY file: version 1.0, `descr`, `fortran_order` and `shape` as given, then `data`.
+fn npy(descr: &str, fortran: bool, shape: &str, data: &[u8]) -> Vec<u8> {
+    let mut dict = format!(
+        "{{'descr': '{descr}', 'fortran_order': {}, 'shape': {shape}, }}",
+        if fortran { "True" } else { "False" }
+    );
+    while (10 + dict.len() + 1) % 64 != 0 {
+        dict.push(' ');
+    }
+    dict.push('\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend((dict.len() as u16).to_le_bytes());
+    out.extend(dict.as_bytes());
+    out.extend(data);
+    out
+}
+
+fn f64_bytes(values: impl IntoIterator<Item = f64>) -> Vec<u8> {
+    values.into_iter().flat_map(f64::to_le_bytes).collect()
+}
+
+/// A solved design of setup (a) with N = 10 (slot_s = 2 s), in `dir/solution.json` with its
+/// phases inline; returns its phases.
+fn solved(dir: &Path) -> Vec<Vec<f64>> {
+    let scenario = Scenario::preset("paper-a")
+        .unwrap()
+        .with_overrides(&["slot_s=2"])
+        .unwrap();
+    let options = SolveOptions {
+        max_iterations: 2,
+        ..SolveOptions::default()
+    };
+    let solution = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
+    irs_uav::output::write_solution(dir, &solution).unwrap();
+    solution.design.irs_phases_rad
+}
+
+/// `dir/solution.json` rewritten to name `phases.npy` instead of holding its phases.
+fn name_npy(dir: &Path, name: &str) -> PathBuf {
+    let path = dir.join("solution.json");
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let object = json.as_object_mut().unwrap();
+    object.remove("irs_phases_rad");
+    object.insert("irs_phases_file".into(), name.into());
+    let named = dir.join("named.json");
+    std::fs::write(&named, json.to_string()).unwrap();
+    named
+}
+
+/// The message of a refused design, or panics if it was read.
+fn refusal(design: &Path) -> String {
+    match irs_uav::evaluate::read_design(design) {
+        Ok(_) => panic!("{} was read", design.display()),
+        Err(e) => {
+            assert!(e.is_invalid_input(), "{e}");
+            e.to_string()
+        }
+    }
+}
+
+#[test]
+fn npy_phases_in_c_and_fortran_order_read_the_same() {
+    let dir = temp_dir("order");
+    let phases = solved(&dir);
+    let (n, m) = (phases.len(), phases[0].len());
+    let named = name_npy(&dir, "phases.npy");
+    let shape = format!("({n}, {m})");
+    let c = f64_bytes(phases.iter().flatten().copied());
+    let fortran = f64_bytes((0..m).flat_map(|j| phases.iter().map(move |row| row[j])));
+    for (order, data) in [(false, c), (true, fortran)] {
+        std::fs::write(dir.join("phases.npy"), npy("<f8", order, &shape, &data)).unwrap();
+        let read = irs_uav::evaluate::read_design(&named).unwrap();
+        assert_eq!(read.design.irs_phases_rad, phases, "fortran_order {order}");
+    }
+}
+
+#[test]
+fn bad_npy_headers_are_refused_before_any_data_is_read() {
+    let dir = temp_dir("headers");
+    let phases = solved(&dir);
+    let (n, m) = (phases.len(), phases[0].len());
+    let named = name_npy(&dir, "phases.npy");
+    let values = f64_bytes(phases.iter().flatten().copied());
+    let cases: Vec<(Vec<u8>, &str)> = vec![
+        // n·m wraps around in u64; numpy refuses it too.
+        (
+            npy("<f8", false, "(9223372036854775848, 150)", &values),
+            "phase values",
+        ),
+        // No data, and a shape whose rows alone would be 240 TB.
+        (npy("<f8", false, "(10000000000000, 0)", &[]), "slots"),
+        (
+            npy(
+                "<f8",
+                false,
+                &format!("({n}, {m})"),
+                &values[..values.len() / 2],
+            ),
+            "truncated",
+        ),
+        (
+            npy("<i8", false, &format!("({n}, {m})"), &values),
+            "float64",
+        ),
+        (
+            npy("<f8", false, &format!("({},)", n * m), &values),
+            "N × M",
+        ),
+        (b"not an npy file".to_vec(), "header"),
+    ];
+    for (bytes, needle) in cases {
+        std::fs::write(dir.join("phases.npy"), bytes).unwrap();
+        let message = refusal(&named);
+        assert!(message.contains(needle), "{needle}: {message}");
+        assert!(message.contains("irs_phases_file"), "{message}");
+    }
+}
+
+#[test]
+fn only_a_regular_file_inside_the_design_directory_is_read() {
+    let dir = temp_dir("paths");
+    solved(&dir);
+    // A device that never ends would otherwise be read until memory runs out.
+    let message = refusal(&name_npy(&dir, "zero.npy"));
+    assert!(message.contains("readable"), "{message}");
+    std::os::unix::fs::symlink("/dev/zero", dir.join("zero.npy")).unwrap();
+    let message = refusal(&name_npy(&dir, "zero.npy"));
+    assert!(message.contains("regular"), "{message}");
+    for name in ["/etc/passwd", "../phases.npy", "sub/../../phases.npy"] {
+        let message = refusal(&name_npy(&dir, name));
+        assert!(message.contains("no `..`"), "{name}: {message}");
+    }
+}
+
+#[test]
+fn evaluate_refuses_to_write_over_the_design_it_reads() {
+    let dir = temp_dir("apart");
+    solved(&dir);
+    let before = std::fs::read(dir.join("solution.json")).unwrap();
+    let out = irs_uav()
+        .args(["evaluate", "--no-plots", "--design"])
+        .arg(dir.join("solution.json"))
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("`out`"));
+    assert_eq!(std::fs::read(dir.join("solution.json")).unwrap(), before);
+}
+
+#[test]
+fn numeric_flags_are_refused_before_the_first_write() {
+    let dir = temp_dir("flags");
+    solved(&dir);
+    let design = dir.join("solution.json");
+    let out_dir = dir.join("evaluated");
+    for (flags, needle) in [
+        (vec!["--jammer-error-m", "-5"], "`jammer_error_m`"),
+        (vec!["--jammer-error-m", "nan"], "`jammer_error_m`"),
+        (
+            vec!["--jammer-error-m", "1", "--samples", "1000000000000"],
+            "`samples`",
+        ),
+        (vec!["--jammer-error-m", "1", "--samples", "0"], "`samples`"),
+    ] {
+        let out = irs_uav()
+            .args(["evaluate", "--no-plots", "--design"])
+            .arg(&design)
+            .arg("--out")
+            .arg(&out_dir)
+            .args(&flags)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{flags:?}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains(needle),
+            "{flags:?}"
+        );
+        assert!(
+            !out_dir.join("solution.json").exists(),
+            "{flags:?} wrote its output"
+        );
+    }
+    for limit in ["nan", "inf", "-1"] {
+        let out = irs_uav()
+            .args(["check", "--fail-above", limit, "--design"])
+            .arg(&design)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "--fail-above {limit}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("`fail_above`"));
+    }
+}
+
+#[test]
+fn a_closed_stdout_ends_quietly_after_the_files_are_written() {
+    let dir = temp_dir("pipe");
+    let mut child = irs_uav()
+        .args([
+            "solve",
+            "--no-plots",
+            "--max-iterations",
+            "1",
+            "--set",
+            "slot_s=2",
+        ])
+        .arg("--out")
+        .arg(&dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // the reader goes away before the first line
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(dir.join("solution.json").exists());
+    assert!(String::from_utf8_lossy(&out.stderr).is_empty());
+}
