@@ -29,6 +29,7 @@
 #![allow(clippy::needless_range_loop)]
 #![warn(missing_docs)]
 
+pub mod atomic;
 pub mod backend;
 pub mod bench;
 pub mod check;

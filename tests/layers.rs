@@ -4,7 +4,7 @@
 //! files may reach each other that way, and no top-level module may name one of a higher
 //! layer. The layers, top to bottom:
 //! studies (`study`, `reproduce`, `bench`) → commands (`evaluate`, `check`) → `output` →
-//! `solve` → `backend` → `model` → `scenario` → leaves (`error`, `geometry`, `plot`).
+//! `solve` → `backend` → `model` → `scenario` → leaves (`error`, `geometry`, `atomic`, `plot`).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -19,7 +19,7 @@ const LAYERS: &[&[&str]] = &[
     &["backend"],
     &["model"],
     &["scenario"],
-    &["error", "geometry", "plot"],
+    &["error", "geometry", "atomic", "plot"],
 ];
 
 type Module = Vec<String>;

@@ -134,7 +134,12 @@ fn an_interrupted_rerun_leaves_finished_files_whole() {
         std::fs::read(out.join("fig2_trajectories.csv")).unwrap(),
         csv
     );
-    assert!(!out.join("fig2_trajectories.tmp").exists());
+    let left: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|name| name.contains(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "temporary files left behind: {left:?}");
 }
 
 fn png_size(path: &Path) -> (u32, u32) {

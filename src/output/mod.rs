@@ -56,7 +56,7 @@ pub fn write_phases_npy(path: &Path, phases: &[Vec<f64>]) -> Result<()> {
         source,
     };
     let m = phases.first().map_or(0, Vec::len);
-    let tmp = path.with_extension("tmp.npy");
+    let tmp = crate::atomic::temporary(path);
     {
         let file = std::fs::File::create(&tmp).map_err(io)?;
         let mut out = std::io::BufWriter::new(file);
@@ -167,20 +167,7 @@ pub fn trajectory_csv(solution: &Solution) -> String {
     out
 }
 
-/// Writes a file whole: first to a temporary name beside it, then renamed, so a failure never
-/// leaves a truncated file where a good one was.
-pub fn write_atomic(path: &Path, contents: &str) -> Result<()> {
-    let io = |source| Error::Io {
-        path: path.display().to_string(),
-        source,
-    };
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(io)?;
-    }
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, contents).map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(io)
-}
+pub use crate::atomic::write_atomic;
 
 /// The path of the first `null` in `value` (serde_json writes NaN and inf as null; a
 /// solution file never holds one).

@@ -5,7 +5,6 @@
 //! picture or a stray file behind.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -34,7 +33,7 @@ pub fn render<F: Figure>(stem: &Path, size: (u32, u32), figure: &F) -> Result<Ve
     }
     let png = stem.with_extension("png");
     let svg = stem.with_extension("svg");
-    let png_tmp = temporary(&png);
+    let png_tmp = crate::atomic::temporary(&png);
     // The drawing area, and with it the backend that writes the file when dropped, is gone
     // by the end of each statement: the temporary file is complete before it is renamed,
     // and written (if at all) before it is removed.
@@ -43,21 +42,10 @@ pub fn render<F: Figure>(stem: &Path, size: (u32, u32), figure: &F) -> Result<Ve
         figure,
     );
     finish(drawn, &png_tmp, &png)?;
-    let svg_tmp = temporary(&svg);
+    let svg_tmp = crate::atomic::temporary(&svg);
     let drawn = draw_root(&SVGBackend::new(&svg_tmp, size).into_drawing_area(), figure);
     finish(drawn, &svg_tmp, &svg)?;
     Ok(vec![png, svg])
-}
-
-/// The temporary name of `path` for one writer: `<name>.tmp-<pid>-<n>.<ext>` (the extension
-/// kept last: the bitmap encoder picks the format from it).
-fn temporary(path: &Path) -> PathBuf {
-    static NEXT: AtomicUsize = AtomicUsize::new(0);
-    let n = NEXT.fetch_add(1, Ordering::Relaxed);
-    let ext = path
-        .extension()
-        .map_or(String::new(), |e| format!(".{}", e.to_string_lossy()));
-    path.with_extension(format!("tmp-{}-{n}{ext}", std::process::id()))
 }
 
 fn draw_root<DB: DrawingBackend, F: Figure>(
@@ -161,6 +149,7 @@ mod tests {
 
     #[test]
     fn temporary_names_differ_per_writer() {
+        let temporary = crate::atomic::temporary;
         let (a, b) = (temporary(Path::new("f.png")), temporary(Path::new("f.png")));
         assert_ne!(a, b);
         let pid = std::process::id();
