@@ -1,7 +1,10 @@
-// Shared by both kernels: the host prepends this file to `channel_gain.wgsl` and to
-// `phase_mm.wgsl` (`CHANNEL_GAIN_WGSL`, `PHASE_MM_WGSL` in `src/backend/gpu/mod.rs`). The
-// steering phase of the IRS–UAV response in fixed-point turns, and the near field's
-// per-element corrections; the structs mirror `src/backend/gpu/layout.rs`.
+// Shared by every kernel module. The host compiles each module as the prelude of its variant
+// (`WORKGROUP_SIZE`, and for the phase kernels `JAMMERS` and `RESIDENT`: `ShaderVariant` in
+// `src/backend/gpu/shaders.rs`), then this file, then its family's files. This file holds
+// the steering phase of the IRS–UAV response in fixed-point turns, the near field's
+// per-element corrections, the complex helpers and the workgroup reductions; the structs
+// mirror `src/backend/gpu/layout.rs`. Each family declares `SUMS`, the complex numbers one
+// reduced value holds.
 
 const TAU_OVER_2_POW_32: f32 = 1.4629180792671596e-9;
 
@@ -87,4 +90,134 @@ fn near_field_terms(nf: NearField, i: u32, elements_z: u32, spacing: f32) -> Exa
     out.turns = bitcast<u32>(i32(clamp(round(-frac * 4294967296.0), -2147483648.0, 2147483520.0)));
     out.amplitude = dist / d_i;
     return out;
+}
+
+// ---------------------------------------------------------------------------------------
+// Complex numbers, as vec2<f32> (re, im).
+
+const TURNS_PER_RADIAN_2_POW_32: f32 = 683565275.5764316;
+
+// arg z in fixed-point turns.
+fn turns_of(z: vec2<f32>) -> u32 {
+    let scaled = round(atan2(z.y, z.x) * TURNS_PER_RADIAN_2_POW_32);
+    return bitcast<u32>(i32(clamp(scaled, -2147483648.0, 2147483520.0)));
+}
+
+fn mul(a: vec2<f32>, b: vec2<f32>) -> vec2<f32> {
+    return vec2<f32>(a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x);
+}
+
+fn conj(a: vec2<f32>) -> vec2<f32> {
+    return vec2<f32>(a.x, -a.y);
+}
+
+fn norm_sqr(a: vec2<f32>) -> f32 {
+    return dot(a, a);
+}
+
+// conj(a) · z for the two complex numbers packed in `a`.
+fn conj_mul2(a: vec4<f32>, z: vec2<f32>) -> vec4<f32> {
+    return vec4<f32>(
+        a.x * z.x + a.y * z.y,
+        a.x * z.y - a.y * z.x,
+        a.z * z.x + a.w * z.y,
+        a.z * z.y - a.w * z.x,
+    );
+}
+
+// ---------------------------------------------------------------------------------------
+// Reductions of `Sums` (SUMS complex numbers) over a workgroup, through the one workgroup
+// array `partial`: the tree `workgroup_sum`, whose total every invocation receives, and the
+// serial `resident_total`; and the Kahan-compensated sum an invocation keeps of its share.
+
+var<workgroup> partial: array<Sums, WORKGROUP_SIZE>;
+
+alias Sums = array<vec2<f32>, SUMS>;
+
+fn zero_sums() -> Sums {
+    var s: Sums;
+    for (var i = 0u; i < SUMS; i++) {
+        s[i] = vec2<f32>(0.0);
+    }
+    return s;
+}
+
+// sums + x u, entry by entry.
+fn add_products(sums: Sums, x: Sums, u: vec2<f32>) -> Sums {
+    var out = sums;
+    for (var s = 0u; s < SUMS; s++) {
+        out[s] += mul(x[s], u);
+    }
+    return out;
+}
+
+// Sum of `value` over the workgroup, returned to every invocation.
+fn workgroup_sum(lid: u32, value: Sums) -> Sums {
+    partial[lid] = value;
+    for (var stride = WORKGROUP_SIZE / 2u; stride > 0u; stride >>= 1u) {
+        workgroupBarrier();
+        if lid < stride {
+            for (var s = 0u; s < SUMS; s++) {
+                partial[lid][s] += partial[lid + stride][s];
+            }
+        }
+    }
+    workgroupBarrier();
+    let total = partial[0];
+    workgroupBarrier();
+    return total;
+}
+
+// An invocation's share of a pass is summed in blocks of BLOCK elements, and the blocks
+// into a Kahan-compensated total (`add_compensated`): a plain running f32 sum of the n =
+// M / WORKGROUP_SIZE terms loses about sqrt(n) roundings of the running value, and where the
+// IRS nulls a jammer that loss is all there is of its amplitude (docs/gpu-bench.md, "Tier
+// choice", has the figures).
+const BLOCK: u32 = 32u;
+
+// A Kahan-compensated sum: `carry` keeps what the rounding of `sum` lost.
+struct Compensated {
+    sum: Sums,
+    carry: Sums,
+}
+
+fn zero_compensated() -> Compensated {
+    return Compensated(zero_sums(), zero_sums());
+}
+
+// c + x, Kahan's compensated step per component.
+fn add_compensated(c: Compensated, x: Sums) -> Compensated {
+    var out = c;
+    for (var q = 0u; q < SUMS; q++) {
+        let y = x[q] - c.carry[q];
+        let t = c.sum[q] + y;
+        out.carry[q] = (t - c.sum[q]) - y;
+        out.sum[q] = t;
+    }
+    return out;
+}
+
+fn compensated_total(c: Compensated) -> Sums {
+    var out = c.sum;
+    for (var q = 0u; q < SUMS; q++) {
+        out[q] -= c.carry[q];
+    }
+    return out;
+}
+
+// The workgroup's total of the invocations' `part`, in invocation 0 (zero in the others):
+// invocation 0 adds them in order (compensated) past one barrier. The resident kernels reduce
+// this way: a tree of barriers costs lavapipe a coroutine switch per 8 invocations at each of
+// its log2(WORKGROUP_SIZE) levels, more than the serial sum. The caller puts a barrier before
+// `partial` is written again.
+fn resident_total(lid: u32, part: Sums) -> Sums {
+    partial[lid] = part;
+    workgroupBarrier();
+    var total = zero_compensated();
+    if lid == 0u {
+        for (var i = 0u; i < WORKGROUP_SIZE; i++) {
+            total = add_compensated(total, partial[i]);
+        }
+    }
+    return compensated_total(total);
 }

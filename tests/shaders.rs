@@ -1,28 +1,30 @@
-//! Every shader under `shaders/` parses and validates with naga (each kernel after
-//! `common.wgsl`, as the host compiles it), and every host struct that mirrors a shader
-//! struct has the shader's size and field offsets. No adapter needed: this
-//! catches shader breakage in plain `cargo test`.
+//! Every shader module the host can build ([`ShaderVariant::all`]: each family after its
+//! prelude and `common.wgsl`, for every jammer count and resident tier) parses and validates
+//! with naga, declares the constants of its variant, and every host struct that mirrors a
+//! shader struct has the shader's size and field offsets. No adapter needed: this catches
+//! shader breakage in plain `cargo test`.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use irs_uav::backend::gpu::layout::{MAX_JAMMERS, SLOT_FRESH, TWINS};
-use irs_uav::backend::gpu::{
-    CHANNEL_GAIN_WGSL, COMMON_WGSL, PHASE_MM_WGSL, RESIDENT_TIERS, phase_mm_for_jammers,
-};
+use irs_uav::backend::gpu::{COMMON, RESIDENT_TIERS, ShaderFamily, ShaderVariant};
 use wgpu::naga;
 use wgpu::naga::valid::{Capabilities, ValidationFlags, Validator};
 
-fn shader_dir() -> std::path::PathBuf {
+fn shader_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders")
 }
 
-/// The source the host compiles for `file`: `common.wgsl` alone, or a kernel after it.
-fn compiled_source(file: &str) -> String {
-    let text = std::fs::read_to_string(shader_dir().join(file)).expect("readable shader");
-    if file == "common.wgsl" {
-        text
-    } else {
-        COMMON_WGSL.to_string() + &text
+/// Every `.wgsl` file under `shaders/`, as paths relative to it.
+fn files_on_disk(dir: &Path, out: &mut Vec<String>) {
+    for entry in std::fs::read_dir(dir).expect("readable shaders/ folder") {
+        let path = entry.expect("readable entry").path();
+        if path.is_dir() {
+            files_on_disk(&path, out);
+        } else if path.extension().is_some_and(|e| e == "wgsl") {
+            let relative = path.strip_prefix(shader_dir()).expect("under shaders/");
+            out.push(relative.to_string_lossy().replace('\\', "/"));
+        }
     }
 }
 
@@ -35,79 +37,158 @@ fn parse(name: &str, source: &str) -> (naga::Module, naga::valid::ModuleInfo) {
     (module, info)
 }
 
-#[test]
-fn every_shader_parses_and_validates() {
-    let mut seen = 0;
-    for entry in std::fs::read_dir(shader_dir()).expect("shaders/ exists") {
-        let path = entry.expect("readable entry").path();
-        if path.extension().is_some_and(|e| e == "wgsl") {
-            let file = path.file_name().unwrap().to_string_lossy().into_owned();
-            parse(&path.display().to_string(), &compiled_source(&file));
-            seen += 1;
-        }
-    }
-    assert!(
-        seen >= 3,
-        "expected common.wgsl and the two kernels under shaders/, found {seen}"
-    );
+/// The module of the first variant (J = 1, streaming before resident) whose source holds
+/// `file`.
+fn module_with(file: &str) -> (ShaderVariant, naga::Module) {
+    let variant = ShaderVariant::all()
+        .into_iter()
+        .find(|v| file == COMMON.path || v.family().files().iter().any(|f| f.path == file))
+        .unwrap_or_else(|| panic!("no variant compiles {file}"));
+    (variant, parse(file, &variant.source()).0)
 }
 
-#[test]
-fn the_crate_embeds_the_files_under_shaders() {
-    for (file, embedded) in [
-        ("channel_gain.wgsl", CHANNEL_GAIN_WGSL),
-        ("phase_mm.wgsl", PHASE_MM_WGSL),
-    ] {
-        assert_eq!(compiled_source(file), embedded, "{file}");
+/// The value of a module-scope `const` that is a plain u32 literal, if declared.
+fn u32_constant(module: &naga::Module, name: &str) -> Option<u32> {
+    let (_, constant) = module
+        .constants
+        .iter()
+        .find(|(_, c)| c.name.as_deref() == Some(name))?;
+    match module.global_expressions[constant.init] {
+        naga::Expression::Literal(naga::Literal::U32(v)) => Some(v),
+        ref other => panic!("const {name} is not a u32 literal: {other:?}"),
     }
 }
 
 #[test]
-fn entry_points_are_the_ones_the_host_dispatches() {
-    for (file, source, expected) in [
-        (
-            "channel_gain.wgsl",
-            CHANNEL_GAIN_WGSL,
-            &["cascade_sums", "finish_gains"][..],
-        ),
-        (
-            "phase_mm.wgsl",
-            PHASE_MM_WGSL,
-            &[
-                "start",
-                "iterate",
-                "finish",
-                "iterate_resident",
-                "iterate_family",
-                "iterate_family_resident",
-            ][..],
-        ),
-    ] {
-        let (module, _) = parse(file, source);
-        let names: Vec<&str> = module
-            .entry_points
+fn the_crate_embeds_every_file_under_shaders() {
+    let mut on_disk = Vec::new();
+    files_on_disk(&shader_dir(), &mut on_disk);
+    let embedded: Vec<_> = std::iter::once(COMMON)
+        .chain(
+            ShaderFamily::ALL
+                .iter()
+                .flat_map(|f| f.files().iter().copied()),
+        )
+        .collect();
+    for file in &on_disk {
+        let found = embedded
             .iter()
-            .map(|e| e.name.as_str())
-            .collect();
-        for name in expected {
-            assert!(
-                names.contains(name),
-                "{file} lacks entry point {name}: {names:?}"
-            );
+            .find(|f| f.path == file)
+            .unwrap_or_else(|| panic!("shaders/{file} is in no family"));
+        let text = std::fs::read_to_string(shader_dir().join(file)).expect("readable shader");
+        assert_eq!(found.text, text, "shaders/{file}");
+    }
+    for file in &embedded {
+        assert!(
+            on_disk.contains(&file.path.to_string()),
+            "{} not on disk",
+            file.path
+        );
+    }
+    assert!(on_disk.len() >= 8, "found {on_disk:?}");
+}
+
+/// Every variant validates, declares its own constants and has the entry points the host
+/// dispatches, with the variant's workgroup size.
+#[test]
+fn every_variant_validates_with_its_constants() {
+    let variants = ShaderVariant::all();
+    // The channel gains, and two phase families plus two per tier for each J.
+    assert_eq!(
+        variants.len(),
+        1 + MAX_JAMMERS * 2 * (1 + RESIDENT_TIERS.len())
+    );
+    for variant in variants {
+        let name = format!("{variant:?}");
+        let (module, _) = parse(&name, &variant.source());
+        assert_eq!(
+            u32_constant(&module, "WORKGROUP_SIZE"),
+            Some(variant.workgroup_size()),
+            "{name}"
+        );
+        let jammers = u32_constant(&module, "JAMMERS").map(|j| j as usize);
+        match variant.family() {
+            ShaderFamily::ChannelGain => assert_eq!(jammers, None, "{name}"),
+            _ => {
+                assert_eq!(jammers, Some(variant.jammers()), "{name}");
+                assert!((1..=MAX_JAMMERS).contains(&variant.jammers()), "{name}");
+                assert_eq!(
+                    u32_constant(&module, "MAX_JAMMERS").map(|j| j as usize),
+                    Some(MAX_JAMMERS),
+                    "{name}"
+                );
+                assert_eq!(u32_constant(&module, "FRESH"), Some(SLOT_FRESH), "{name}");
+            }
+        }
+        assert_eq!(
+            u32_constant(&module, "RESIDENT"),
+            variant.tier().map(|t| t.resident),
+            "{name}"
+        );
+        assert_eq!(variant.tier().is_some(), variant.family().resident());
+        for &entry in variant.family().entry_points() {
+            let point = module
+                .entry_points
+                .iter()
+                .find(|e| e.name == entry)
+                .unwrap_or_else(|| panic!("{name} lacks entry point {entry}"));
+            if entry != "finish_gains" {
+                assert_eq!(
+                    point.workgroup_size,
+                    [variant.workgroup_size(), 1, 1],
+                    "{name}: {entry}"
+                );
+            }
         }
     }
+}
+
+/// Only the family search's modules declare its binding and workgroup memory.
+#[test]
+fn each_module_holds_only_its_globals() {
+    for variant in ShaderVariant::all() {
+        let (module, _) = parse(&format!("{variant:?}"), &variant.source());
+        let has = |name: &str| {
+            module
+                .global_variables
+                .iter()
+                .any(|(_, g)| g.name.as_deref() == Some(name))
+        };
+        let family_search = matches!(
+            variant.family(),
+            ShaderFamily::Family | ShaderFamily::FamilyResident
+        );
+        assert_eq!(has("families"), family_search, "{variant:?}");
+        assert_eq!(has("shared_family"), family_search, "{variant:?}");
+        assert_eq!(
+            has("tasks"),
+            variant.family() != ShaderFamily::ChannelGain,
+            "{variant:?}"
+        );
+        assert!(has("partial"), "{variant:?}");
+    }
+}
+
+#[test]
+fn resident_tiers_grow() {
+    assert!(
+        RESIDENT_TIERS
+            .windows(2)
+            .all(|w| w[0].capacity() < w[1].capacity()),
+        "tiers grow, so the first that holds an array is the smallest"
+    );
 }
 
 #[test]
 fn host_structs_match_their_shader_twins() {
     assert!(!TWINS.is_empty());
     for twin in TWINS {
-        let (module, _) = parse(twin.shader, &compiled_source(twin.shader));
+        let (variant, module) = module_with(twin.shader);
         let (_, ty) = module
             .types
             .iter()
             .find(|(_, t)| t.name.as_deref() == Some(twin.name))
-            .unwrap_or_else(|| panic!("{} has no struct {}", twin.shader, twin.name));
+            .unwrap_or_else(|| panic!("{variant:?} has no struct {}", twin.name));
         let naga::TypeInner::Struct { members, span } = &ty.inner else {
             panic!("{}::{} is not a struct", twin.shader, twin.name);
         };
@@ -130,94 +211,30 @@ fn host_structs_match_their_shader_twins() {
 
 #[test]
 fn every_shader_struct_has_a_host_twin() {
-    for (file, source) in [
-        ("channel_gain.wgsl", CHANNEL_GAIN_WGSL),
-        ("phase_mm.wgsl", PHASE_MM_WGSL),
-    ] {
-        let (module, _) = parse(file, source);
+    for family in ShaderFamily::ALL {
+        let variant = ShaderVariant::all()
+            .into_iter()
+            .find(|v| v.family() == family)
+            .expect("every family has a variant");
+        let (module, _) = parse(&format!("{variant:?}"), &variant.source());
         for (_, ty) in module.types.iter() {
             if let (naga::TypeInner::Struct { .. }, Some(name)) = (&ty.inner, &ty.name) {
                 // Function values, never in a buffer: nothing on the host to match.
                 if ["Exact", "Compensated", "ElementFrame"].contains(&name.as_str()) {
                     continue;
                 }
+                let declared_in = |path: &str| {
+                    std::iter::once(&COMMON)
+                        .chain(family.files())
+                        .any(|f| f.path == path)
+                };
                 assert!(
                     TWINS
                         .iter()
-                        .any(|t| (t.shader == file || t.shader == "common.wgsl") && t.name == name),
-                    "{file}::{name} has no host twin in backend::gpu::layout::TWINS"
+                        .any(|t| t.name == name && declared_in(t.shader)),
+                    "{family:?}::{name} has no host twin in backend::gpu::layout::TWINS"
                 );
             }
-        }
-    }
-}
-
-/// The value of a module-scope `const` that is a plain u32 literal.
-fn u32_constant(module: &naga::Module, name: &str) -> u32 {
-    let (_, constant) = module
-        .constants
-        .iter()
-        .find(|(_, c)| c.name.as_deref() == Some(name))
-        .unwrap_or_else(|| panic!("no const {name}"));
-    match module.global_expressions[constant.init] {
-        naga::Expression::Literal(naga::Literal::U32(v)) => v,
-        ref other => panic!("const {name} is not a u32 literal: {other:?}"),
-    }
-}
-
-/// The host compiles `iterate_resident` once per tier from a rewritten copy of the shader:
-/// every copy validates, has the tier's sizes, and keeps the host's slot-state encoding.
-#[test]
-fn every_resident_tier_validates_with_its_sizes() {
-    let (module, _) = parse("phase_mm.wgsl", PHASE_MM_WGSL);
-    assert_eq!(u32_constant(&module, "FRESH"), SLOT_FRESH);
-    for tier in RESIDENT_TIERS {
-        let source = tier.source();
-        let (module, _) = parse(&format!("phase_mm.wgsl for {tier:?}"), &source);
-        assert_eq!(u32_constant(&module, "WORKGROUP_SIZE"), tier.workgroup_size);
-        assert_eq!(u32_constant(&module, "RESIDENT"), tier.resident);
-        let entry = module
-            .entry_points
-            .iter()
-            .find(|e| e.name == "iterate_resident")
-            .expect("iterate_resident");
-        assert_eq!(
-            entry.workgroup_size,
-            [tier.workgroup_size, 1, 1],
-            "{tier:?}"
-        );
-    }
-    assert!(
-        RESIDENT_TIERS
-            .windows(2)
-            .all(|w| w[0].capacity() < w[1].capacity()),
-        "tiers grow, so the first that holds an array is the smallest"
-    );
-}
-
-/// The host compiles the phase kernels once per number of jammers J from a rewritten copy:
-/// every J from 1 to the host's `MAX_JAMMERS` validates with its `JAMMERS`, alone, in every
-/// resident tier and in the family search's workgroup on CPU adapters, and the shader's
-/// struct lanes (`MAX_JAMMERS`) are the host's.
-#[test]
-fn every_jammer_count_validates() {
-    let (module, _) = parse("phase_mm.wgsl", PHASE_MM_WGSL);
-    assert_eq!(u32_constant(&module, "MAX_JAMMERS") as usize, MAX_JAMMERS);
-    assert_eq!(
-        u32_constant(&module, "JAMMERS"),
-        1,
-        "as written: one jammer"
-    );
-    for jammers in 1..=MAX_JAMMERS {
-        let source = phase_mm_for_jammers(PHASE_MM_WGSL, jammers);
-        let (module, _) = parse(&format!("phase_mm.wgsl for J = {jammers}"), &source);
-        assert_eq!(u32_constant(&module, "JAMMERS") as usize, jammers);
-        for tier in RESIDENT_TIERS {
-            let source = phase_mm_for_jammers(&tier.source(), jammers);
-            parse(
-                &format!("phase_mm.wgsl for J = {jammers}, {tier:?}"),
-                &source,
-            );
         }
     }
 }

@@ -1,4 +1,4 @@
-//! Host twins of the structs in `shaders/*.wgsl`, byte for byte, and the fixed-point phase
+//! Host twins of the structs in the files under `shaders/`, byte for byte, and the fixed-point phase
 //! format the shaders share with the host.
 //!
 //! Every struct here is `#[repr(C)]` with no implicit padding (`Pod`), and [`TWINS`] lists
@@ -12,7 +12,7 @@ use bytemuck::{Pod, Zeroable};
 
 use crate::model::geometry::{IrsArray, distance};
 
-/// Twin of `GainParams` in `shaders/channel_gain.wgsl`.
+/// Twin of `GainParams` in `shaders/channel_gain/gains.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GainParams {
@@ -84,7 +84,7 @@ pub struct NearField {
     pub dist_wavelengths: f32,
 }
 
-/// Twin of `GainSlot` in `shaders/channel_gain.wgsl`.
+/// Twin of `GainSlot` in `shaders/channel_gain/gains.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GainSlot {
@@ -97,7 +97,7 @@ pub struct GainSlot {
     pub phased_elements: u32,
 }
 
-/// Twin of `SourceLink` in `shaders/channel_gain.wgsl`.
+/// Twin of `SourceLink` in `shaders/channel_gain/gains.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct SourceLink {
@@ -109,7 +109,7 @@ pub struct SourceLink {
     pub _pad: u32,
 }
 
-/// Twin of `PhaseParams` in `shaders/phase_mm.wgsl`.
+/// Twin of `PhaseParams` in `shaders/phase_mm/slot.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct PhaseParams {
@@ -143,7 +143,7 @@ pub struct PhaseParams {
 /// by `tests/shaders.rs`): the most a scenario may have.
 pub const MAX_JAMMERS: usize = crate::scenario::MAX_JAMMERS;
 
-/// Twin of `PhaseTask` in `shaders/phase_mm.wgsl`.
+/// Twin of `PhaseTask` in `shaders/phase_mm/slot.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct PhaseTask {
@@ -176,7 +176,7 @@ pub struct PhaseTask {
     pub weights: [f32; MAX_JAMMERS],
 }
 
-/// Twin of `SlotState` in `shaders/phase_mm.wgsl`.
+/// Twin of `SlotState` in `shaders/phase_mm/slot.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct SlotState {
@@ -203,7 +203,7 @@ pub struct SlotState {
 /// each of the 2J + 1 parameters (`MAX_COLUMNS` in the shader).
 pub const MAX_COLUMNS: usize = 2 * MAX_JAMMERS + 2;
 
-/// Twin of `FamilyState` in `shaders/phase_mm.wgsl`: the Gauss–Newton track of one slot's
+/// Twin of `FamilyState` in `shaders/phase_family/track.wgsl`: the Gauss–Newton track of one slot's
 /// family search (CPU twin: `Track` in `backend/cpu/phase_family.rs`), carried across
 /// `iterate_family` dispatches. All zero before the first: no track yet.
 #[repr(C)]
@@ -230,7 +230,7 @@ pub const SLOT_FRESH: u32 = 2;
 /// A host struct and the shader struct it mirrors.
 #[derive(Clone, Copy, Debug)]
 pub struct Twin {
-    /// File under `shaders/`.
+    /// File under `shaders/` that declares the struct.
     pub shader: &'static str,
     /// Name of the struct in the shader (and on the host).
     pub name: &'static str,
@@ -254,7 +254,7 @@ macro_rules! twin {
 /// Every host/shader struct pair.
 pub const TWINS: &[Twin] = &[
     twin!(
-        "channel_gain.wgsl",
+        "channel_gain/gains.wgsl",
         GainParams {
             slots,
             sources,
@@ -290,7 +290,7 @@ pub const TWINS: &[Twin] = &[
         }
     ),
     twin!(
-        "channel_gain.wgsl",
+        "channel_gain/gains.wgsl",
         GainSlot {
             steering,
             near,
@@ -298,7 +298,7 @@ pub const TWINS: &[Twin] = &[
         }
     ),
     twin!(
-        "channel_gain.wgsl",
+        "channel_gain/gains.wgsl",
         SourceLink {
             direct,
             alpha,
@@ -306,7 +306,7 @@ pub const TWINS: &[Twin] = &[
         }
     ),
     twin!(
-        "phase_mm.wgsl",
+        "phase_mm/slot.wgsl",
         PhaseParams {
             elements,
             elements_z,
@@ -323,7 +323,7 @@ pub const TWINS: &[Twin] = &[
         }
     ),
     twin!(
-        "phase_mm.wgsl",
+        "phase_mm/slot.wgsl",
         PhaseTask {
             steering,
             near,
@@ -340,7 +340,7 @@ pub const TWINS: &[Twin] = &[
         }
     ),
     twin!(
-        "phase_mm.wgsl",
+        "phase_mm/slot.wgsl",
         SlotState {
             s_k,
             s_j,
@@ -353,7 +353,7 @@ pub const TWINS: &[Twin] = &[
         }
     ),
     twin!(
-        "phase_mm.wgsl",
+        "phase_family/track.wgsl",
         FamilyState {
             columns,
             p,

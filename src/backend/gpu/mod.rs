@@ -1,4 +1,4 @@
-//! The GPU backend: `shaders/channel_gain.wgsl` and `shaders/phase_mm.wgsl` through wgpu, on
+//! The GPU backend: the kernels under `shaders/` ([`ShaderVariant`]) through wgpu, on
 //! any adapter wgpu finds (a real GPU, or Mesa's lavapipe in software).
 //!
 //! # Precision: f32 on the device, f64 on the host
@@ -45,6 +45,7 @@ mod channel_gain;
 pub mod layout;
 mod phase_mm;
 mod responses;
+mod shaders;
 
 use std::sync::{Arc, Mutex, OnceLock};
 
@@ -52,33 +53,18 @@ use super::{Kernels, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::{Error, Result};
 use crate::model::{Gains, Links};
 
-pub use phase_mm::{
-    FAMILY_RESIDENT_MAX_ELEMENTS, PhaseKernel, PhaseProfile, RESIDENT_TIERS, ResidentTier,
-    phase_mm_for_jammers,
-};
+pub use phase_mm::{FAMILY_RESIDENT_MAX_ELEMENTS, PhaseKernel, PhaseProfile};
+pub use shaders::{COMMON, RESIDENT_TIERS, ResidentTier, ShaderFamily, ShaderFile, ShaderVariant};
 
-/// `shaders/common.wgsl`: the steering and near-field code both kernels share.
-pub const COMMON_WGSL: &str = include_str!("../../../shaders/common.wgsl");
-/// `shaders/channel_gain.wgsl`, after [`COMMON_WGSL`].
-pub const CHANNEL_GAIN_WGSL: &str = concat!(
-    include_str!("../../../shaders/common.wgsl"),
-    include_str!("../../../shaders/channel_gain.wgsl")
-);
-/// `shaders/phase_mm.wgsl`, after [`COMMON_WGSL`].
-pub const PHASE_MM_WGSL: &str = concat!(
-    include_str!("../../../shaders/common.wgsl"),
-    include_str!("../../../shaders/phase_mm.wgsl")
-);
-
-/// Invocations per workgroup of the element loops (`WORKGROUP_SIZE` in both shaders).
-const WORKGROUP_SIZE: u32 = 256;
-/// The bindings of `shaders/channel_gain.wgsl` in binding order, all storage buffers.
+use shaders::WORKGROUP_SIZE;
+/// The bindings of the channel gains' module in binding order, all storage buffers.
 const CHANNEL_GAIN_BINDINGS: [Binding; 7] = {
     use Binding::{Read, ReadWrite};
     [Read, Read, Read, Read, ReadWrite, Read, ReadWrite]
 };
-/// The bindings of `shaders/phase_mm.wgsl` in binding order, all storage buffers (`params`
-/// included: see its comment in the shader).
+/// The bindings of the phase modules in binding order, all storage buffers (`params`
+/// included: see its comment in `shaders/phase_mm/slot.wgsl`); the streaming and resident
+/// modules leave the last (the family search's `families`) unused.
 const PHASE_MM_BINDINGS: [Binding; 9] = {
     use Binding::{Read, ReadWrite};
     [
@@ -272,7 +258,7 @@ impl Stage {
     fn new(
         device: &wgpu::Device,
         stage: &'static str,
-        source: &'static str,
+        source: &str,
         bindings: &[Binding],
         entry_points: &[&'static str],
     ) -> Stage {
@@ -515,16 +501,16 @@ impl Context {
         let channel_gain = Stage::new(
             &device,
             "channel_gain",
-            CHANNEL_GAIN_WGSL,
+            &ShaderVariant::CHANNEL_GAIN.source(),
             &CHANNEL_GAIN_BINDINGS,
-            &["cascade_sums", "finish_gains"],
+            ShaderFamily::ChannelGain.entry_points(),
         );
         let phase_mm = Stage::new(
             &device,
             "phase_mm",
-            PHASE_MM_WGSL,
+            &ShaderVariant::phase(None, false, 1).source(),
             &PHASE_MM_BINDINGS,
-            &["start", "iterate", "finish"],
+            ShaderFamily::Streaming.entry_points(),
         );
         let phase_kernel = PhaseKernel::for_device(info.device_type);
         let context = Context {

@@ -1,4 +1,5 @@
-//! Host side of `shaders/phase_mm.wgsl` (CPU twin: `backend/cpu/phase_mm.rs`).
+//! Host side of `shaders/phase_mm/` and `shaders/phase_family/` (CPU twins:
+//! `backend/cpu/phase_mm.rs`, `backend/cpu/phase_family.rs`).
 //!
 //! Two kernels run the same iterations ([`PhaseKernel`]): real GPUs stream every iteration
 //! through storage buffers (`start`, `iterate`, `finish`); CPU adapters such as lavapipe run
@@ -12,9 +13,9 @@
 //!
 //! When the responses of all sources fit one binding, a dispatch serves tasks of every device;
 //! otherwise tasks are grouped by device (a dispatch binds one device's response and the
-//! jammers'). The kernels are compiled for the scenario's number of jammers J (the shader's
-//! `JAMMERS`; J = 1 is compiled with the context, other counts and `iterate_family` on
-//! first use). Either way they are chunked so that the two iterate buffers and the phases of
+//! jammers'). The kernels are compiled for the scenario's number of jammers J (the
+//! [`ShaderVariant`]'s `JAMMERS`; the streaming kernels for J = 1 are compiled with the
+//! context, every other variant on first use). Either way they are chunked so that the two iterate buffers and the phases of
 //! a chunk each fit one binding.
 //! Per chunk: one submission of `start`, ⌈max_iterations / iterations_per_dispatch⌉
 //! `iterate` dispatches and `finish` (resident: the states marked fresh, then at least one
@@ -32,7 +33,8 @@ use super::layout::{
 };
 use super::layout::{radians_to_turns, turns_to_radians};
 use super::responses::{Responses, too_large};
-use super::{Context, Reusable, WORKGROUP_SIZE, bind, bind_range};
+use super::shaders::{RESIDENT_TIERS, ResidentTier, ShaderVariant, WORKGROUP_SIZE};
+use super::{Context, Reusable, bind, bind_range};
 use crate::backend::cpu::phase_mm::Spectrum;
 use crate::backend::{PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::{Error, Result};
@@ -71,41 +73,6 @@ impl PhaseKernel {
     }
 }
 
-/// One compiled size of `iterate_resident`: `workgroup_size` invocations holding up to
-/// `resident` elements each.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct ResidentTier {
-    /// Invocations per workgroup (one workgroup per slot).
-    pub workgroup_size: u32,
-    /// Elements each invocation holds in private memory; the tier holds up to
-    /// `workgroup_size · resident` elements.
-    pub resident: u32,
-}
-
-/// The tiers, smallest first; a phase update takes the first that holds its array. Sizes as
-/// measured on lavapipe (llvmpipe, LLVM 15), 2 cores, where each 8 invocations are one
-/// coroutine that every barrier switches, so fewer invocations holding more elements each
-/// run faster, up to what the compile allows. A tier compiles on its first dispatch (then
-/// from Mesa's disk cache), in a time that grows faster than its private arrays: one jammer,
-/// 16 elements 1 s, 64 3 s, 128 4 s, 256 12 s (28 s with four jammers), 512 about 40 s, 1 024
-/// 138 s. Element updates per second, `irs-uav bench --iterations 20` (N = 200), each tier
-/// against the one it replaced, runs alternated: M = 150 and 600 with 16 × 64, 3.3-3.6e7
-/// and 6.7-7.6e7 against 1.8-1.9e7 and 4.8-5.7e7 for 64 × 16 (8 × 128 is some 20 % faster
-/// again, but its cold compile makes a first solve at M = 150 take 5 s instead of 3 s);
-/// M = 2 400 with 64 × 64, 1.8-2.3e8 against 0.8-1.1e8 for 256 × 16; M = 9 600 with
-/// 128 × 128, 1.7-2.2e8 against 1.4-1.6e8 for 256 × 64 (64 × 256 the same as 128 × 128). At
-/// M = 38 400, 128 × 512 beat 256 × 256 by 20 % but compiled in about 40 s, not 12 s, so
-/// the tiers above 16 384 elements hold 256 per invocation, in 256 and 1 024 invocations, and
-/// only arrays above 2^18 pay for 1 024.
-pub const RESIDENT_TIERS: [ResidentTier; 6] = [
-    ResidentTier::new(16, 64),
-    ResidentTier::new(64, 64),
-    ResidentTier::new(128, 128),
-    ResidentTier::new(256, 256),
-    ResidentTier::new(1024, 256),
-    ResidentTier::new(1024, 1024),
-];
-
 /// The largest M the family search runs `iterate_family_resident` on (CPU adapters); above it
 /// the streaming `iterate_family` runs, as on real GPUs. On lavapipe, both presets' straight
 /// lines, M_z = 16, against the CPU's f64 search: the resident kernel agrees up to 2^17, but
@@ -117,62 +84,11 @@ pub const RESIDENT_TIERS: [ResidentTier; 6] = [
 /// streaming kernel agrees there.
 pub const FAMILY_RESIDENT_MAX_ELEMENTS: usize = 1 << 16;
 
-/// The lines of `shaders/phase_mm.wgsl` a tier rewrites.
-const WORKGROUP_SIZE_LINE: &str = "const WORKGROUP_SIZE: u32 = 256u;";
-const RESIDENT_LINE: &str = "const RESIDENT: u32 = 16u;";
-/// The line of `shaders/phase_mm.wgsl` the number of jammers rewrites.
-const JAMMERS_LINE: &str = "const JAMMERS: u32 = 1u;";
-
-/// `source` (`shaders/phase_mm.wgsl`, possibly a tier's copy) compiled for `jammers` jammers.
-pub fn phase_mm_for_jammers(source: &str, jammers: usize) -> String {
-    assert!(
-        source.contains(JAMMERS_LINE),
-        "shaders/phase_mm.wgsl must declare `{JAMMERS_LINE}`"
-    );
-    source.replace(JAMMERS_LINE, &format!("const JAMMERS: u32 = {jammers}u;"))
-}
-
-impl ResidentTier {
-    const fn new(workgroup_size: u32, resident: u32) -> ResidentTier {
-        ResidentTier {
-            workgroup_size,
-            resident,
-        }
-    }
-
-    /// The largest array this tier holds.
-    pub fn capacity(&self) -> usize {
-        self.workgroup_size as usize * self.resident as usize
-    }
-
-    /// `shaders/phase_mm.wgsl` with this tier's sizes.
-    pub fn source(&self) -> String {
-        let source = super::PHASE_MM_WGSL;
-        assert!(
-            source.contains(WORKGROUP_SIZE_LINE) && source.contains(RESIDENT_LINE),
-            "shaders/phase_mm.wgsl must declare `{WORKGROUP_SIZE_LINE}` and `{RESIDENT_LINE}`"
-        );
-        source
-            .replace(
-                WORKGROUP_SIZE_LINE,
-                &format!("const WORKGROUP_SIZE: u32 = {}u;", self.workgroup_size),
-            )
-            .replace(
-                RESIDENT_LINE,
-                &format!("const RESIDENT: u32 = {}u;", self.resident),
-            )
-    }
-
-    /// Whether the device can run this tier with `jammers` jammers (invocations, and the
-    /// workgroup memory: 1 + J complex sums per invocation for the reduction, the slot state,
-    /// and the family search's track, kind and trial parameters).
-    fn fits(&self, limits: &super::DeviceLimits, jammers: usize) -> bool {
-        let sums = 8 * (1 + jammers) as u64;
-        let family = size_of::<FamilyState>() + 4 * (1 + 2 * MAX_JAMMERS + 2);
-        let storage = sums * self.workgroup_size as u64 + (size_of::<SlotState>() + family) as u64;
-        self.workgroup_size <= limits.invocations_per_workgroup
-            && storage <= limits.workgroup_storage_bytes as u64
-    }
+/// Whether the device can run `tier` with `jammers` jammers: its invocations, and its
+/// workgroup memory.
+fn fits(tier: &ResidentTier, limits: &super::DeviceLimits, jammers: usize) -> bool {
+    tier.workgroup_size <= limits.invocations_per_workgroup
+        && tier.workgroup_bytes(jammers) <= limits.workgroup_storage_bytes as u64
 }
 
 /// The resident tier a phase update over `m` elements with `jammers` jammers runs on, if any.
@@ -182,44 +98,30 @@ pub(super) fn tier(context: &Context, m: usize, jammers: usize) -> Option<Reside
     }
     RESIDENT_TIERS
         .into_iter()
-        .find(|t| t.capacity() >= m && t.fits(&context.limits, jammers))
+        .find(|t| t.capacity() >= m && fits(t, &context.limits, jammers))
 }
 
-/// The pipeline of `entry` for `jammers` jammers: the resident kernel of `tier`, or a
-/// streaming kernel (`tier` None). The context compiled plain and adaptive MM's streaming
-/// kernels for one jammer; every other variant (the family search's `iterate_family`
-/// included) is compiled on its first use and kept.
+/// The pipeline of `entry` in `variant`. The context compiled plain and adaptive MM's
+/// streaming kernels for one jammer; every other variant (the family search's included) is
+/// compiled on its first use and kept.
 fn pipeline(
     context: &Context,
-    tier: Option<ResidentTier>,
-    jammers: usize,
+    variant: ShaderVariant,
     entry: &'static str,
 ) -> wgpu::ComputePipeline {
-    if tier.is_none()
-        && jammers == 1
+    if variant == ShaderVariant::phase(None, false, 1)
         && let Some(pipeline) = context.phase_mm.pipeline(entry)
     {
         return pipeline.clone();
     }
-    let label = match tier {
-        Some(t) => format!(
-            "irs.phase_mm.{entry}.{}x{}.j{jammers}",
-            t.workgroup_size, t.resident
-        ),
-        None => format!("irs.phase_mm.{entry}.j{jammers}"),
-    };
+    let label = variant.label(entry);
     let mut cache = context.variants.lock().unwrap_or_else(|p| p.into_inner());
     if let Some((_, pipeline)) = cache.iter().find(|(l, _)| *l == label) {
         return pipeline.clone();
     }
-    let source = match tier {
-        Some(t) => t.source(),
-        None => super::PHASE_MM_WGSL.to_string(),
-    };
-    let source = phase_mm_for_jammers(&source, jammers);
     let pipeline = context
         .phase_mm
-        .specialized(&context.device, &label, &source, entry);
+        .specialized(&context.device, &label, &variant.source(), entry);
     cache.push((label, pipeline.clone()));
     pipeline
 }
@@ -464,9 +366,14 @@ pub(super) fn run(
     let held = tier(context, m, jammers).filter(|_| !family || m <= FAMILY_RESIDENT_MAX_ELEMENTS);
     // The family search's resident kernel leaves the start and the phases to the streaming
     // kernels' `start` and `finish`.
-    let resident = held
-        .filter(|_| !family)
-        .map(|t| pipeline(context, Some(t), jammers, "iterate_resident"));
+    let streaming_variant = ShaderVariant::phase(None, false, jammers);
+    let resident = held.filter(|_| !family).map(|t| {
+        pipeline(
+            context,
+            ShaderVariant::phase(Some(t), false, jammers),
+            "iterate_resident",
+        )
+    });
     let streaming = if resident.is_none() {
         Some(if family {
             let iterate = match held {
@@ -474,12 +381,12 @@ pub(super) fn run(
                 None => "iterate_family",
             };
             [
-                pipeline(context, None, jammers, "start"),
-                pipeline(context, held, jammers, iterate),
-                pipeline(context, None, jammers, "finish"),
+                pipeline(context, streaming_variant, "start"),
+                pipeline(context, ShaderVariant::phase(held, true, jammers), iterate),
+                pipeline(context, streaming_variant, "finish"),
             ]
         } else {
-            ["start", "iterate", "finish"].map(|e| pipeline(context, None, jammers, e))
+            ["start", "iterate", "finish"].map(|e| pipeline(context, streaming_variant, e))
         })
     } else {
         None

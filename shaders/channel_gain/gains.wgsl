@@ -1,20 +1,24 @@
 // GPU twin of `src/backend/cpu/channel_gain.rs`: g_k[n] for every device and g_j[n] for each
 // jammer, all slots at once. Host side: `src/backend/gpu/channel_gain.rs`; the structs below
 // mirror `src/backend/gpu/layout.rs` field by field (tests/shaders.rs checks sizes and offsets).
-// The host compiles it after `shaders/common.wgsl` (`Steering`, `NearField` and their functions).
+// The host compiles it after the prelude and `shaders/common.wgsl` (`Steering`, `NearField`,
+// the complex helpers and `workgroup_sum`).
 //
 // Units: per slot and source the host scales the amplitudes so that the largest possible
-// channel |h_xu| + alpha·M is 1, so `gains` holds g·scale² ≤ 1 (never overflowing f32). The source–IRS responses are uploaded once per scenario divided by their RMS
-// magnitude (`source_irs`, unit-free); `SourceLink.alpha` carries the amplitudes back.
+// channel |h_xu| + alpha·M is 1, so `gains` holds g·scale² ≤ 1 (never overflowing f32). The
+// source–IRS responses are uploaded once per scenario divided by their RMS magnitude
+// (`source_irs`, unit-free); `SourceLink.alpha` carries the amplitudes back.
 // The IRS–UAV steering vector a(q[n]) is generated here from the geometry, with its phase in
 // 32-bit fixed-point turns so that no large argument ever reaches cos/sin (see `Steering`,
 // common.wgsl); in the near field each element adds its exact-distance correction (`NearField`).
 //
 // Two passes: `cascade_sums` (grid: element workgroups × slots × source groups) writes one
-// partial sum Σ_i conj(a_s[i]) e^{jθ_i} a_u[i] per workgroup and source; `finish_gains` adds a slot's
-// partials and forms g = |h_direct + alpha · cascaded|².
+// partial sum Σ_i conj(a_s[i]) e^{jθ_i} a_u[i] per workgroup and source; `finish_gains` adds a
+// slot's partials and forms g = |h_direct + alpha · cascaded|².
 
-const WORKGROUP_SIZE: u32 = 256u;
+// A reduced value: one vec4 lane of `cascade_sums`, two complex numbers.
+const SUMS: u32 = 2u;
+
 // Sources handled per `cascade_sums` workgroup: four vec4 lanes of two complex numbers.
 const SOURCES_PER_GROUP: u32 = 8u;
 
@@ -61,48 +65,27 @@ struct SourceLink {
     _pad: u32,
 }
 
-// Read-only storage, not a uniform buffer: see `params` in shaders/phase_mm.wgsl.
+// Read-only storage, not a uniform buffer: see `params` in shaders/phase_mm/slot.wgsl.
 @group(0) @binding(0) var<storage, read> params: GainParams;
+
 @group(0) @binding(1) var<storage, read> slots: array<GainSlot>;
+
 // Phases θ_i[n] of this chunk in fixed-point turns, slot-major: [slot][element of chunk].
 @group(0) @binding(2) var<storage, read> theta: array<u32>;
+
 // a_s[i] of this element chunk: [group][element][4], each vec4 two complex numbers
 // (sources 2p and 2p + 1 of the group); zero beyond the last source.
 @group(0) @binding(3) var<storage, read> source_irs: array<vec4<f32>>;
+
 // [slot][workgroup][source slot of all groups]: complex partial sums.
 @group(0) @binding(4) var<storage, read_write> partials: array<vec2<f32>>;
+
 @group(0) @binding(5) var<storage, read> links: array<SourceLink>;
+
 // g·scale² per [slot][source].
 @group(0) @binding(6) var<storage, read_write> gains: array<f32>;
 
-var<workgroup> partial: array<vec4<f32>, WORKGROUP_SIZE>;
-
-// conj(a) · z for the two complex numbers packed in `a`.
-fn conj_mul2(a: vec4<f32>, z: vec2<f32>) -> vec4<f32> {
-    return vec4<f32>(
-        a.x * z.x + a.y * z.y,
-        a.x * z.y - a.y * z.x,
-        a.z * z.x + a.w * z.y,
-        a.z * z.y - a.w * z.x,
-    );
-}
-
-// Sum of `value` over the workgroup, returned to every invocation.
-fn workgroup_sum(lid: u32, value: vec4<f32>) -> vec4<f32> {
-    partial[lid] = value;
-    for (var stride = WORKGROUP_SIZE / 2u; stride > 0u; stride >>= 1u) {
-        workgroupBarrier();
-        if lid < stride {
-            partial[lid] += partial[lid + stride];
-        }
-    }
-    workgroupBarrier();
-    let total = partial[0];
-    workgroupBarrier();
-    return total;
-}
-
-@compute @workgroup_size(256)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn cascade_sums(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(local_invocation_index) lid: u32,
@@ -140,10 +123,10 @@ fn cascade_sums(
     for (var p = 0u; p < 4u; p++) {
         // Uniform: `group` is a workgroup id and `params` read-only storage.
         if 2u * p + group * SOURCES_PER_GROUP < params.sources {
-            let total = workgroup_sum(lid, cascaded[p]);
+            let total = workgroup_sum(lid, Sums(cascaded[p].xy, cascaded[p].zw));
             if lid == 0u {
-                partials[out + 2u * p] = total.xy;
-                partials[out + 2u * p + 1u] = total.zw;
+                partials[out + 2u * p] = total[0];
+                partials[out + 2u * p + 1u] = total[1];
             }
         }
     }
