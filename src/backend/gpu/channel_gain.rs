@@ -6,43 +6,21 @@
 //! as fixed-point turns. Slots are chunked so that the phases, partial sums and links each
 //! fit one binding; elements are chunked as the responses are ([`ElementChunk`]).
 
+use std::sync::Mutex;
+
 use rayon::prelude::*;
 
+use super::buffers::{bind, grid, words};
+use super::context::Context;
 use super::layout::{GainParams, GainSlot, NearField, SourceLink, Steering, radians_to_turns};
 use super::responses::{ELEMENTS_PER_THREAD, Responses, SOURCES_PER_GROUP, source};
-use super::{Context, Reusable, bind, grid};
+use super::workspace::Workspace;
 use crate::error::{Error, Result};
 use crate::model::{Gains, Links};
 use crate::scenario::IrsChannel;
 
 /// Invocations per workgroup of the `finish_gains` entry point.
 const GAINS_WORKGROUP_SIZE: u32 = 64;
-
-pub(super) struct Buffers {
-    params: Reusable,
-    slots: Reusable,
-    theta: Reusable,
-    partials: Reusable,
-    links: Reusable,
-    gains: Reusable,
-    /// Host copy of one chunk of phases in fixed-point turns.
-    theta_turns: Vec<u32>,
-}
-
-impl Buffers {
-    pub fn new() -> Buffers {
-        use wgpu::BufferUsages as U;
-        Buffers {
-            params: Reusable::new("irs.channel_gain.params", U::STORAGE | U::COPY_DST),
-            slots: Reusable::new("irs.channel_gain.slots", U::STORAGE | U::COPY_DST),
-            theta: Reusable::new("irs.channel_gain.theta", U::STORAGE | U::COPY_DST),
-            partials: Reusable::new("irs.channel_gain.partials", U::STORAGE),
-            links: Reusable::new("irs.channel_gain.links", U::STORAGE | U::COPY_DST),
-            gains: Reusable::new("irs.channel_gain.gains", U::STORAGE | U::COPY_SRC),
-            theta_turns: Vec::new(),
-        }
-    }
-}
 
 /// No IRS: only the direct links, in f64 on the host (as the CPU backend).
 fn direct_only(links: &Links, positions: &[[f64; 3]]) -> Gains {
@@ -57,6 +35,7 @@ fn direct_only(links: &Links, positions: &[[f64; 3]]) -> Gains {
 
 pub(super) fn run(
     context: &Context,
+    workspace: &Mutex<Workspace>,
     links: &Links,
     positions: &[[f64; 3]],
     phases: &[Vec<f64>],
@@ -74,7 +53,7 @@ pub(super) fn run(
     if m == 0 || n == 0 {
         return Ok(direct_only(links, positions));
     }
-    let mut workspace = context.workspace.lock().unwrap_or_else(|p| p.into_inner());
+    let mut workspace = workspace.lock().unwrap_or_else(|p| p.into_inner());
     let workspace = &mut *workspace;
     let responses = Responses::of(&mut workspace.responses, links)?;
     let rms = responses.rms.clone();
@@ -262,7 +241,7 @@ pub(super) fn run(
                 encoder,
                 &[(buffers.gains.get(), gain_bytes)],
                 |parts| {
-                    let scaled = super::words::<f32>(parts[0]);
+                    let scaled = words::<f32>(parts[0]);
                     for (i, (g, scale)) in scaled.iter().zip(&scales).enumerate() {
                         let (slot, s) = (i / sources, i % sources);
                         gains[s][first + slot] = *g as f64 / (scale * scale);
@@ -286,7 +265,7 @@ fn entry(binding: u32, resource: wgpu::BindingResource<'_>) -> wgpu::BindGroupEn
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::backend::gpu::WORKGROUP_SIZE;
+    use crate::backend::gpu::shaders::WORKGROUP_SIZE;
 
     #[test]
     fn chunk_arithmetic_reaches_every_element_once() {

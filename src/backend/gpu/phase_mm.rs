@@ -22,19 +22,22 @@
 //! `iterate_resident` dispatch), and one readback; nothing is read between iterations.
 //! Slots that have stopped return at once from the remaining dispatches.
 
+use std::sync::Mutex;
 use std::time::Instant;
 
 use num_complex::Complex64;
 use rayon::prelude::*;
 
+use super::buffers::{bind, bind_range, words};
+use super::context::{Context, DeviceLimits};
 use super::layout::{
     FamilyState, MAX_JAMMERS, NearField, PhaseParams, PhaseTask as TaskTwin, SLOT_FRESH, SlotState,
     Steering,
 };
 use super::layout::{radians_to_turns, turns_to_radians};
 use super::responses::{Responses, too_large};
-use super::shaders::{RESIDENT_TIERS, ResidentTier, ShaderVariant, WORKGROUP_SIZE};
-use super::{Context, Reusable, bind, bind_range};
+use super::shaders::{PhaseKernel, RESIDENT_TIERS, ResidentTier, ShaderVariant, WORKGROUP_SIZE};
+use super::workspace::Workspace;
 use crate::backend::cpu::phase_mm::Spectrum;
 use crate::backend::{PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::{Error, Result};
@@ -51,28 +54,6 @@ const UPDATES_PER_DISPATCH: u32 = 1 << 22;
 /// costs it a park and a reload of the iterate, about two iterations.
 const RESIDENT_UPDATES_PER_DISPATCH: u32 = 1 << 26;
 
-/// Which kernel runs the phase update.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum PhaseKernel {
-    /// `start`, `iterate`, `finish`: the iterate and both responses go through storage
-    /// buffers every iteration, a few registers per invocation. For real GPUs.
-    Streaming,
-    /// `iterate_resident`: each invocation holds its elements in private arrays for a whole
-    /// dispatch, which starts the slots and writes their phases too. For CPU adapters, where
-    /// a storage-buffer access is a bounds-checked gather or scatter per lane.
-    Resident,
-}
-
-impl PhaseKernel {
-    /// The kernel for an adapter of this type.
-    pub(super) fn for_device(kind: wgpu::DeviceType) -> PhaseKernel {
-        match kind {
-            wgpu::DeviceType::Cpu => PhaseKernel::Resident,
-            _ => PhaseKernel::Streaming,
-        }
-    }
-}
-
 /// The largest M the family search runs `iterate_family_resident` on (CPU adapters); above it
 /// the streaming `iterate_family` runs, as on real GPUs. On lavapipe, both presets' straight
 /// lines, M_z = 16, against the CPU's f64 search: the resident kernel agrees up to 2^17, but
@@ -86,7 +67,7 @@ pub const FAMILY_RESIDENT_MAX_ELEMENTS: usize = 1 << 16;
 
 /// Whether the device can run `tier` with `jammers` jammers: its invocations, and its
 /// workgroup memory.
-fn fits(tier: &ResidentTier, limits: &super::DeviceLimits, jammers: usize) -> bool {
+fn fits(tier: &ResidentTier, limits: &DeviceLimits, jammers: usize) -> bool {
     tier.workgroup_size <= limits.invocations_per_workgroup
         && tier.workgroup_bytes(jammers) <= limits.workgroup_storage_bytes as u64
 }
@@ -133,40 +114,6 @@ pub struct PhaseProfile {
     pub iterate_s: f64,
     /// Wall time of the whole call.
     pub total_s: f64,
-}
-
-pub(super) struct Buffers {
-    params: Reusable,
-    tasks: Reusable,
-    states: Reusable,
-    families: Reusable,
-    u_even: Reusable,
-    u_odd: Reusable,
-    phases: Reusable,
-    /// Host copy of one chunk's start phases in fixed-point turns.
-    phase_turns: Vec<u32>,
-}
-
-impl Buffers {
-    pub fn new() -> Buffers {
-        use wgpu::BufferUsages as U;
-        Buffers {
-            params: Reusable::new("irs.phase_mm.params", U::STORAGE | U::COPY_DST),
-            tasks: Reusable::new("irs.phase_mm.tasks", U::STORAGE | U::COPY_DST),
-            states: Reusable::new(
-                "irs.phase_mm.states",
-                U::STORAGE | U::COPY_SRC | U::COPY_DST,
-            ),
-            families: Reusable::new("irs.phase_mm.families", U::STORAGE | U::COPY_DST),
-            u_even: Reusable::new("irs.phase_mm.u_even", U::STORAGE),
-            u_odd: Reusable::new("irs.phase_mm.u_odd", U::STORAGE),
-            phases: Reusable::new(
-                "irs.phase_mm.phases",
-                U::STORAGE | U::COPY_DST | U::COPY_SRC,
-            ),
-            phase_turns: Vec::new(),
-        }
-    }
 }
 
 /// No IRS: nothing to optimize, the ratio of the direct links (as the CPU backend).
@@ -306,6 +253,7 @@ fn near_field_gram(
 
 pub(super) fn run(
     context: &Context,
+    workspace: &Mutex<Workspace>,
     links: &Links,
     tasks: &[PhaseTask],
     settings: &PhaseSettings,
@@ -333,7 +281,7 @@ pub(super) fn run(
             limit,
         ));
     }
-    let mut workspace = context.workspace.lock().unwrap_or_else(|p| p.into_inner());
+    let mut workspace = workspace.lock().unwrap_or_else(|p| p.into_inner());
     let workspace = &mut *workspace;
     let responses = Responses::of(&mut workspace.responses, links)?;
     let (mut twins, ratio_scale): (Vec<TaskTwin>, Vec<f64>) =
@@ -584,8 +532,8 @@ pub(super) fn run(
                 (buffers.phases.get(), phase_bytes),
             ],
             |parts| {
-                let states = super::words::<SlotState>(parts[0]);
-                let turns = super::words::<u32>(parts[1]);
+                let states = words::<SlotState>(parts[0]);
+                let turns = words::<u32>(parts[1]);
                 let done: Vec<PhaseOutcome> = turns
                     .par_chunks(m)
                     .zip(states.par_iter())

@@ -6,7 +6,8 @@
 use num_complex::Complex64;
 use rayon::prelude::*;
 
-use super::{Context, WORKGROUP_SIZE};
+use super::context::Context;
+use super::shaders::WORKGROUP_SIZE;
 use crate::error::{Error, Result};
 use crate::model::Links;
 use crate::model::channel::Source;

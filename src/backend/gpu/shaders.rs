@@ -43,6 +43,28 @@ const FAMILY_RESIDENT: ShaderFile = shader_file!("phase_family/resident.wgsl");
 /// (`WORKGROUP_SIZE` in the channel gains' and the streaming phase kernels' preludes).
 pub const WORKGROUP_SIZE: u32 = 256;
 
+/// Which kernel runs the phase update.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PhaseKernel {
+    /// `start`, `iterate`, `finish`: the iterate and both responses go through storage
+    /// buffers every iteration, a few registers per invocation. For real GPUs.
+    Streaming,
+    /// `iterate_resident`: each invocation holds its elements in private arrays for a whole
+    /// dispatch, which starts the slots and writes their phases too. For CPU adapters, where
+    /// a storage-buffer access is a bounds-checked gather or scatter per lane.
+    Resident,
+}
+
+impl PhaseKernel {
+    /// The kernel for an adapter of this type.
+    pub(super) fn for_device(kind: wgpu::DeviceType) -> PhaseKernel {
+        match kind {
+            wgpu::DeviceType::Cpu => PhaseKernel::Resident,
+            _ => PhaseKernel::Streaming,
+        }
+    }
+}
+
 /// A kernel family: the files of one shader module, after `common.wgsl`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ShaderFamily {
