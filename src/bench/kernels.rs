@@ -302,22 +302,16 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
             backend: "cpu (1 thread)".into(),
             reason: e.to_string(),
         })?;
-    let (mut gpu, gpu_unavailable) = match options.gpu {
-        GpuChoice::None => (None, Some("not requested (--backend cpu)".to_string())),
-        // As `--backend gpu` elsewhere: no adapter is an error.
-        GpuChoice::Any => (Some(GpuKernels::new()?), None),
-        GpuChoice::Hardware => match GpuKernels::hardware() {
-            Ok(k) => (Some(k), None),
-            Err(e) => (None, Some(e.to_string())),
+    let (gpu, gpu_unavailable) = gpu_kernels(options)?;
+    let bench = Bench {
+        options,
+        one_thread: &one_thread,
+        gpu: gpu.as_ref(),
+        settings: PhaseSettings {
+            max_iterations: options.iterations,
+            tolerance: -1.0,
+            ..PhaseSettings::default()
         },
-    };
-    if let (Some(g), Some(kernel)) = (&gpu, options.phase_kernel) {
-        gpu = Some(g.with_phase_kernel(kernel));
-    }
-    let settings = PhaseSettings {
-        max_iterations: options.iterations,
-        tolerance: -1.0,
-        ..PhaseSettings::default()
     };
     let mut rows = Vec::new();
     let mut rng = rand::rngs::StdRng::seed_from_u64(1);
@@ -325,79 +319,20 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
         for &m in &options.elements {
             // Both factors are checked above, so this product is at most 2^24 · 10^6.
             let work = (m as u64) * (n as u64);
-            let skipped = |kernel| {
+            if work > options.max_element_slots {
                 let note = format!(
                     "not run: M·N = {work} > --max-element-slots {}",
                     options.max_element_slots
                 );
-                BenchRow::empty(kernel, m, n, Some(note))
-            };
-            if work > options.max_element_slots {
-                rows.push(skipped("channel_gain"));
-                rows.push(skipped("phase_mm"));
+                rows.push(BenchRow::empty("channel_gain", m, n, Some(note.clone())));
+                rows.push(BenchRow::empty("phase_mm", m, n, Some(note)));
                 continue;
             }
-            let run_cpu = work <= options.cpu_max_element_slots;
-            let cpu_note = (!run_cpu).then(|| {
-                format!(
-                    "CPU not run: M·N = {work} > --cpu-max-element-slots {}",
-                    options.cpu_max_element_slots
-                )
-            });
             let (links, positions) = workload(m, n);
-
             progress(&format!("channel_gain M = {m}, N = {n}"));
-            let phases: Vec<Vec<f64>> = (0..n)
-                .map(|_| {
-                    (0..m)
-                        .map(|_| rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI))
-                        .collect()
-                })
-                .collect();
-            let gains = |k: &dyn Kernels| {
-                time(options.min_time_s, || {
-                    k.channel_gains(&links, &positions, &phases)
-                })
-                .map(|(s, _)| measurement(s, work as f64))
-            };
-            let mut row = BenchRow::empty("channel_gain", m, n, cpu_note.clone());
-            if run_cpu {
-                row.cpu_one_thread = Some(one_thread.install(|| gains(&CpuKernels))?);
-                row.cpu_all_threads = Some(gains(&CpuKernels)?);
-            }
-            if let Some(g) = &gpu {
-                // Warm-up on one slot: uploads the scenario's responses.
-                g.channel_gains(&links, &positions[..1], &phases[..1])?;
-                row.gpu = Some(gains(g)?);
-            }
-            rows.push(row);
-            drop(phases);
-
+            rows.push(bench.channel_gain_row(m, &links, &positions, &mut rng)?);
             progress(&format!("phase_mm M = {m}, N = {n}"));
-            let tasks = phase_tasks(&links, &positions);
-            let updates = |outcomes: &[crate::backend::PhaseOutcome]| {
-                outcomes.iter().map(|o| o.iterations as f64).sum::<f64>() * m as f64
-            };
-            let phase = |k: &dyn Kernels| {
-                time(options.min_time_s, || k.phase_mm(&links, &tasks, &settings))
-                    .map(|(s, out)| measurement(s, updates(&out)))
-            };
-            let mut row = BenchRow::empty("phase_mm", m, n, cpu_note);
-            if run_cpu {
-                row.cpu_one_thread = Some(one_thread.install(|| phase(&CpuKernels))?);
-                row.cpu_all_threads = Some(phase(&CpuKernels)?);
-            }
-            if let Some(g) = &gpu {
-                g.phase_mm(&links, &tasks[..1], &settings)?;
-                row.gpu = Some(phase(g)?);
-                let (out, profile) = g.phase_mm_profiled(&links, &tasks, &settings)?;
-                row.gpu_iterate_updates_per_s = Some(updates(&out) / profile.iterate_s);
-                row.gpu_phase_kernel = Some(match g.resident_tier(m) {
-                    Some(t) => format!("resident {}×{}", t.workgroup_size, t.resident),
-                    None => "streaming".to_string(),
-                });
-            }
-            rows.push(row);
+            rows.push(bench.phase_mm_row(m, &links, &positions)?);
         }
     }
     Ok(BenchReport {
@@ -412,6 +347,119 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
         iterations: options.iterations,
         rows,
     })
+}
+
+/// The GPU kernels the options ask for (with their phase kernel), or why there are none.
+fn gpu_kernels(options: &BenchOptions) -> Result<(Option<GpuKernels>, Option<String>)> {
+    let (gpu, unavailable) = match options.gpu {
+        GpuChoice::None => (None, Some("not requested (--backend cpu)".to_string())),
+        // As `--backend gpu` elsewhere: no adapter is an error.
+        GpuChoice::Any => (Some(GpuKernels::new()?), None),
+        GpuChoice::Hardware => match GpuKernels::hardware() {
+            Ok(k) => (Some(k), None),
+            Err(e) => (None, Some(e.to_string())),
+        },
+    };
+    let gpu = match (gpu, options.phase_kernel) {
+        (Some(g), Some(kernel)) => Some(g.with_phase_kernel(kernel)),
+        (gpu, _) => gpu,
+    };
+    Ok((gpu, unavailable))
+}
+
+/// What every row of one benchmark shares.
+struct Bench<'a> {
+    options: &'a BenchOptions,
+    one_thread: &'a rayon::ThreadPool,
+    gpu: Option<&'a GpuKernels>,
+    settings: PhaseSettings,
+}
+
+impl Bench<'_> {
+    /// Why the CPU backend is not run on M·N = `work`, if it is not.
+    fn cpu_note(&self, work: u64) -> Option<String> {
+        (work > self.options.cpu_max_element_slots).then(|| {
+            format!(
+                "CPU not run: M·N = {work} > --cpu-max-element-slots {}",
+                self.options.cpu_max_element_slots
+            )
+        })
+    }
+
+    /// The channel gains of every slot over `m` elements with random phases (drawn from `rng`), timed on each
+    /// backend.
+    fn channel_gain_row(
+        &self,
+        m: usize,
+        links: &Links,
+        positions: &[[f64; 3]],
+        rng: &mut impl Rng,
+    ) -> Result<BenchRow> {
+        let n = positions.len();
+        let work = (m as u64) * (n as u64);
+        let phases: Vec<Vec<f64>> = (0..n)
+            .map(|_| {
+                (0..m)
+                    .map(|_| rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI))
+                    .collect()
+            })
+            .collect();
+        let gains = |k: &dyn Kernels| {
+            time(self.options.min_time_s, || {
+                k.channel_gains(links, positions, &phases)
+            })
+            .map(|(s, _)| measurement(s, work as f64))
+        };
+        let cpu_note = self.cpu_note(work);
+        let run_cpu = cpu_note.is_none();
+        let mut row = BenchRow::empty("channel_gain", m, n, cpu_note);
+        if run_cpu {
+            row.cpu_one_thread = Some(self.one_thread.install(|| gains(&CpuKernels))?);
+            row.cpu_all_threads = Some(gains(&CpuKernels)?);
+        }
+        if let Some(g) = self.gpu {
+            // Warm-up on one slot: uploads the scenario's responses.
+            g.channel_gains(links, &positions[..1], &phases[..1])?;
+            row.gpu = Some(gains(g)?);
+        }
+        Ok(row)
+    }
+
+    /// The phase update of every slot, timed on each backend, with the GPU's iterate
+    /// dispatches timed apart and the phase kernel it ran.
+    fn phase_mm_row(&self, m: usize, links: &Links, positions: &[[f64; 3]]) -> Result<BenchRow> {
+        let n = positions.len();
+        let work = (m as u64) * (n as u64);
+        let settings = &self.settings;
+        let tasks = phase_tasks(links, positions);
+        let updates = |outcomes: &[crate::backend::PhaseOutcome]| {
+            outcomes.iter().map(|o| o.iterations as f64).sum::<f64>() * m as f64
+        };
+        let phase = |k: &dyn Kernels| {
+            time(self.options.min_time_s, || {
+                k.phase_mm(links, &tasks, settings)
+            })
+            .map(|(s, out)| measurement(s, updates(&out)))
+        };
+        let cpu_note = self.cpu_note(work);
+        let run_cpu = cpu_note.is_none();
+        let mut row = BenchRow::empty("phase_mm", m, n, cpu_note);
+        if run_cpu {
+            row.cpu_one_thread = Some(self.one_thread.install(|| phase(&CpuKernels))?);
+            row.cpu_all_threads = Some(phase(&CpuKernels)?);
+        }
+        if let Some(g) = self.gpu {
+            g.phase_mm(links, &tasks[..1], settings)?;
+            row.gpu = Some(phase(g)?);
+            let (out, profile) = g.phase_mm_profiled(links, &tasks, settings)?;
+            row.gpu_iterate_updates_per_s = Some(updates(&out) / profile.iterate_s);
+            row.gpu_phase_kernel = Some(match g.resident_tier(m) {
+                Some(t) => format!("resident {}×{}", t.workgroup_size, t.resident),
+                None => "streaming".to_string(),
+            });
+        }
+        Ok(row)
+    }
 }
 
 fn rate(m: &Option<Measurement>) -> String {

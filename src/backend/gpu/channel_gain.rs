@@ -10,10 +10,10 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use super::buffers::{bind, grid, words};
+use super::buffers::{GainBuffers, bind, grid, words};
 use super::context::Context;
 use super::layout::{GainParams, GainSlot, NearField, SourceLink, Steering, radians_to_turns};
-use super::responses::{ELEMENTS_PER_THREAD, Responses, SOURCES_PER_GROUP, source};
+use super::responses::{ELEMENTS_PER_THREAD, ElementChunk, Responses, SOURCES_PER_GROUP, source};
 use super::workspace::Workspace;
 use crate::error::{Error, Result};
 use crate::model::{Gains, Links};
@@ -58,188 +58,53 @@ pub(super) fn run(
     let responses = Responses::of(&mut workspace.responses, links)?;
     let rms = responses.rms.clone();
     let chunks = responses.by_element(context, links)?;
-    let buffers = &mut workspace.gain;
-    let limit = context.limits.binding_bytes;
-
-    let groups = sources.div_ceil(SOURCES_PER_GROUP);
-    let stride = (groups * SOURCES_PER_GROUP) as u64;
-    let total_workgroups: u32 = chunks.iter().map(|c| c.workgroups).sum();
-    let longest = chunks.iter().map(|c| c.len).max().unwrap_or(1) as u64;
-    let per_slot = [
-        4 * longest,                          // theta
-        8 * stride * total_workgroups as u64, // partials
-        16 * sources as u64,                  // links
-    ];
-    let slots_per_chunk = per_slot
-        .iter()
-        .map(|&bytes| limit / bytes)
-        .min()
-        .unwrap_or(0)
-        .min(context.limits.workgroups_per_dimension as u64)
-        .min(n as u64) as usize;
-    if slots_per_chunk == 0 {
-        let worst = per_slot.iter().copied().max().unwrap_or(0);
-        return Err(super::responses::too_large(
-            "channel_gain: one slot's phases or partial sums",
-            worst,
-            limit,
-        ));
-    }
-
+    let sizes = Sizes::of(context, chunks, sources, n)?;
     let mut gains = vec![vec![0.0; n]; sources];
-    // Per slot and source, the amplitudes are sent scaled so that the largest possible
-    // channel |h| + α r M is 1 (α: the cascade's amplitude per element, responses at RMS 1;
-    // r bounds the near field's per-element D / d_i, 1 in the far field):
-    // f32 then never overflows, whatever ρ and the distances, and a gain comes back as
-    // g_scaled / scale² in f64. σ plays no part (g/σ² alone reaches 1e80 in range).
-    let mut scales = Vec::new();
-    let m_f64 = m as f64;
-    for first in (0..n).step_by(slots_per_chunk) {
-        let count = slots_per_chunk.min(n - first);
+    for first in (0..n).step_by(sizes.slots_per_chunk) {
+        let count = sizes.slots_per_chunk.min(n - first);
         let slot_range = first..first + count;
-        // f64 on the host: steering phases, direct links and cascade amplitudes.
-        let mut slots = Vec::with_capacity(count);
-        scales.clear();
-        let mut source_links = Vec::with_capacity(count * sources);
-        for (q, theta) in positions[slot_range.clone()]
-            .iter()
-            .zip(&phases[slot_range.clone()])
-        {
-            let (steering, dist) = Steering::toward(&links.irs, q);
-            slots.push(GainSlot {
-                steering,
-                near: NearField::toward(&links.irs, q),
-                phased_elements: theta.len().min(m) as u32,
-            });
-            // The shader's per-element amplitudes D / d_i reach at most this.
-            let irs_uav = links.ref_gain.sqrt() / dist;
-            let bound = links.irs.amplitude_bound(q);
-            for s in 0..sources {
-                let direct = links.direct(source(links, s), q);
-                let alpha = rms[s] * irs_uav;
-                let largest = direct.norm() + alpha * bound * m_f64;
-                let scale = if largest > 0.0 { 1.0 / largest } else { 1.0 };
-                let direct = direct * scale;
-                scales.push(scale);
-                source_links.push(SourceLink {
-                    direct: [direct.re as f32, direct.im as f32],
-                    alpha: (alpha * scale) as f32,
-                    _pad: 0,
-                });
-            }
-        }
-        let device = &context.device;
-        let queue = &context.queue;
-        let slot_bytes = (count * size_of::<GainSlot>()) as u64;
-        let link_bytes = (count * sources * size_of::<SourceLink>()) as u64;
-        let partial_bytes = count as u64 * total_workgroups as u64 * stride * 8;
-        let gain_bytes = (count * sources * 4) as u64;
-        queue.write_buffer(
-            buffers.slots.ensure(device, slot_bytes, limit),
-            0,
-            bytemuck::cast_slice(&slots),
+        let (slots, source_links, scales) = slot_twins(
+            links,
+            &rms,
+            &positions[slot_range.clone()],
+            &phases[slot_range.clone()],
         );
-        queue.write_buffer(
-            buffers.links.ensure(device, link_bytes, limit),
-            0,
-            bytemuck::cast_slice(&source_links),
-        );
-        buffers.partials.ensure(device, partial_bytes, limit);
-        buffers.gains.ensure(device, gain_bytes, limit);
-        buffers
-            .params
-            .ensure(device, size_of::<GainParams>() as u64, u64::MAX);
-
+        let bytes = upload_slots(context, &mut workspace.gain, &sizes, &slots, &source_links);
         for (c, chunk) in chunks.iter().enumerate() {
-            let theta_bytes = (count * chunk.len * 4) as u64;
-            buffers.theta_turns.resize(count * chunk.len, 0);
-            buffers
-                .theta_turns
-                .par_chunks_mut(chunk.len)
-                .zip(&phases[slot_range.clone()])
-                .for_each(|(out, theta)| {
-                    let theta = theta.get(chunk.offset..).unwrap_or(&[]);
-                    let have = theta.len().min(chunk.len);
-                    for (o, &t) in out.iter_mut().zip(&theta[..have]) {
-                        *o = radians_to_turns(t);
-                    }
-                    out[have..].fill(0); // elements without a phase are skipped in the shader
-                });
-            queue.write_buffer(
-                buffers.theta.ensure(device, theta_bytes, limit),
-                0,
-                bytemuck::cast_slice(&buffers.theta_turns),
+            let theta_bytes = upload_theta(
+                context,
+                &mut workspace.gain,
+                chunk,
+                &phases[slot_range.clone()],
             );
             let params = GainParams {
                 slots: count as u32,
                 sources: sources as u32,
-                groups: groups as u32,
+                groups: sizes.groups as u32,
                 elements_z: links.irs.elements_z as u32,
                 element_offset: chunk.offset as u32,
                 chunk_elements: chunk.len as u32,
                 elements_per_thread: ELEMENTS_PER_THREAD,
-                total_workgroups,
+                total_workgroups: sizes.total_workgroups,
                 workgroup_offset: chunk.workgroup_offset,
                 near_field: (links.irs.channel == IrsChannel::NearField) as u32,
                 spacing_wavelengths: (links.irs.spacing_m / links.irs.wavelength_m) as f32,
                 ..GainParams::default()
             };
+            let buffers = &workspace.gain;
+            let queue = &context.queue;
             queue.write_buffer(buffers.params.get(), 0, bytemuck::bytes_of(&params));
-            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("irs.channel_gain.bind_group"),
-                layout: &context.channel_gain.layout,
-                entries: &[
-                    entry(
-                        0,
-                        bind(buffers.params.get(), size_of::<GainParams>() as u64),
-                    ),
-                    entry(1, bind(buffers.slots.get(), slot_bytes)),
-                    entry(2, bind(buffers.theta.get(), theta_bytes)),
-                    entry(3, chunk.buffer.as_entire_binding()),
-                    entry(4, bind(buffers.partials.get(), partial_bytes)),
-                    entry(5, bind(buffers.links.get(), link_bytes)),
-                    entry(6, bind(buffers.gains.get(), gain_bytes)),
-                ],
-            });
-            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("irs.channel_gain.encoder"),
-            });
-            {
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("irs.channel_gain.pass"),
-                    timestamp_writes: None,
-                });
-                pass.set_bind_group(0, &bind_group, &[]);
-                pass.set_pipeline(
-                    context
-                        .channel_gain
-                        .pipeline("cascade_sums")
-                        .expect("compiled at context creation"),
-                );
-                pass.dispatch_workgroups(chunk.workgroups, count as u32, groups as u32);
-                if c + 1 == chunks.len() {
-                    let invocations = (count * sources) as u32;
-                    let (x, y) = grid(
-                        invocations.div_ceil(GAINS_WORKGROUP_SIZE),
-                        context.limits.workgroups_per_dimension,
-                    );
-                    pass.set_pipeline(
-                        context
-                            .channel_gain
-                            .pipeline("finish_gains")
-                            .expect("compiled at context creation"),
-                    );
-                    pass.dispatch_workgroups(x, y, 1);
-                }
-            }
-            if c + 1 < chunks.len() {
+            let bind_group = bind_group(context, buffers, &bytes, theta_bytes, chunk);
+            let last = c + 1 == chunks.len();
+            let encoder = encode(context, &bind_group, chunk, &sizes, count, last);
+            if !last {
                 queue.submit([encoder.finish()]);
                 continue;
             }
             context.read_back(
                 &mut workspace.staging,
                 encoder,
-                &[(buffers.gains.get(), gain_bytes)],
+                &[(buffers.gains.get(), bytes.gains)],
                 |parts| {
                     let scaled = words::<f32>(parts[0]);
                     for (i, (g, scale)) in scaled.iter().zip(&scales).enumerate() {
@@ -256,6 +121,248 @@ pub(super) fn run(
         device: gains,
         jammer,
     })
+}
+
+/// The grid of one call: source groups, partial sums per slot, and the slots per chunk
+/// (so that the phases, partial sums and links of a chunk each fit one binding).
+struct Sizes {
+    sources: usize,
+    groups: usize,
+    /// Partial sums per element workgroup and slot: the sources padded to whole groups.
+    stride: u64,
+    total_workgroups: u32,
+    slots_per_chunk: usize,
+}
+
+impl Sizes {
+    fn of(context: &Context, chunks: &[ElementChunk], sources: usize, n: usize) -> Result<Sizes> {
+        let limit = context.limits.binding_bytes;
+        let groups = sources.div_ceil(SOURCES_PER_GROUP);
+        let stride = (groups * SOURCES_PER_GROUP) as u64;
+        let total_workgroups: u32 = chunks.iter().map(|c| c.workgroups).sum();
+        let longest = chunks.iter().map(|c| c.len).max().unwrap_or(1) as u64;
+        let per_slot = [
+            4 * longest,                          // theta
+            8 * stride * total_workgroups as u64, // partials
+            16 * sources as u64,                  // links
+        ];
+        let slots_per_chunk = per_slot
+            .iter()
+            .map(|&bytes| limit / bytes)
+            .min()
+            .unwrap_or(0)
+            .min(context.limits.workgroups_per_dimension as u64)
+            .min(n as u64) as usize;
+        if slots_per_chunk == 0 {
+            let worst = per_slot.iter().copied().max().unwrap_or(0);
+            return Err(super::responses::too_large(
+                "channel_gain: one slot's phases or partial sums",
+                worst,
+                limit,
+            ));
+        }
+        Ok(Sizes {
+            sources,
+            groups,
+            stride,
+            total_workgroups,
+            slots_per_chunk,
+        })
+    }
+}
+
+/// The shader's view of a chunk of slots, formed in f64: per slot its geometry, per slot and
+/// source the direct link and cascade amplitude, and the scale of each.
+///
+/// Per slot and source, the amplitudes are sent scaled so that the largest possible
+/// channel |h| + α r M is 1 (α: the cascade's amplitude per element, responses at RMS 1;
+/// r bounds the near field's per-element D / d_i, 1 in the far field):
+/// f32 then never overflows, whatever ρ and the distances, and a gain comes back as
+/// g_scaled / scale² in f64. σ plays no part (g/σ² alone reaches 1e80 in range).
+fn slot_twins(
+    links: &Links,
+    rms: &[f64],
+    positions: &[[f64; 3]],
+    phases: &[Vec<f64>],
+) -> (Vec<GainSlot>, Vec<SourceLink>, Vec<f64>) {
+    let m = links.elements();
+    let sources = rms.len();
+    let mut slots = Vec::with_capacity(positions.len());
+    let mut scales = Vec::with_capacity(positions.len() * sources);
+    let mut source_links = Vec::with_capacity(positions.len() * sources);
+    for (q, theta) in positions.iter().zip(phases) {
+        let (steering, dist) = Steering::toward(&links.irs, q);
+        slots.push(GainSlot {
+            steering,
+            near: NearField::toward(&links.irs, q),
+            phased_elements: theta.len().min(m) as u32,
+        });
+        // The shader's per-element amplitudes D / d_i reach at most this.
+        let irs_uav = links.ref_gain.sqrt() / dist;
+        let bound = links.irs.amplitude_bound(q);
+        for (s, &rms_s) in rms.iter().enumerate() {
+            let direct = links.direct(source(links, s), q);
+            let alpha = rms_s * irs_uav;
+            let largest = direct.norm() + alpha * bound * m as f64;
+            let scale = if largest > 0.0 { 1.0 / largest } else { 1.0 };
+            let direct = direct * scale;
+            scales.push(scale);
+            source_links.push(SourceLink {
+                direct: [direct.re as f32, direct.im as f32],
+                alpha: (alpha * scale) as f32,
+                _pad: 0,
+            });
+        }
+    }
+    (slots, source_links, scales)
+}
+
+/// The bytes of a chunk of slots' bindings, other than the phases.
+struct ChunkBytes {
+    slots: u64,
+    links: u64,
+    partials: u64,
+    gains: u64,
+}
+
+/// Uploads a chunk of slots' geometry and links, and sizes its partial sums and gains.
+fn upload_slots(
+    context: &Context,
+    buffers: &mut GainBuffers,
+    sizes: &Sizes,
+    slots: &[GainSlot],
+    source_links: &[SourceLink],
+) -> ChunkBytes {
+    let (device, queue) = (&context.device, &context.queue);
+    let limit = context.limits.binding_bytes;
+    let count = slots.len() as u64;
+    let bytes = ChunkBytes {
+        slots: count * size_of::<GainSlot>() as u64,
+        links: size_of_val(source_links) as u64,
+        partials: count * sizes.total_workgroups as u64 * sizes.stride * 8,
+        gains: count * sizes.sources as u64 * 4,
+    };
+    queue.write_buffer(
+        buffers.slots.ensure(device, bytes.slots, limit),
+        0,
+        bytemuck::cast_slice(slots),
+    );
+    queue.write_buffer(
+        buffers.links.ensure(device, bytes.links, limit),
+        0,
+        bytemuck::cast_slice(source_links),
+    );
+    buffers.partials.ensure(device, bytes.partials, limit);
+    buffers.gains.ensure(device, bytes.gains, limit);
+    buffers
+        .params
+        .ensure(device, size_of::<GainParams>() as u64, u64::MAX);
+    bytes
+}
+
+/// Uploads the phases of element chunk `chunk` for a chunk of slots, in fixed-point turns;
+/// returns their bytes.
+fn upload_theta(
+    context: &Context,
+    buffers: &mut GainBuffers,
+    chunk: &ElementChunk,
+    phases: &[Vec<f64>],
+) -> u64 {
+    let theta_bytes = (phases.len() * chunk.len * 4) as u64;
+    buffers.theta_turns.resize(phases.len() * chunk.len, 0);
+    buffers
+        .theta_turns
+        .par_chunks_mut(chunk.len)
+        .zip(phases)
+        .for_each(|(out, theta)| {
+            let theta = theta.get(chunk.offset..).unwrap_or(&[]);
+            let have = theta.len().min(chunk.len);
+            for (o, &t) in out.iter_mut().zip(&theta[..have]) {
+                *o = radians_to_turns(t);
+            }
+            out[have..].fill(0); // elements without a phase are skipped in the shader
+        });
+    context.queue.write_buffer(
+        buffers
+            .theta
+            .ensure(&context.device, theta_bytes, context.limits.binding_bytes),
+        0,
+        bytemuck::cast_slice(&buffers.theta_turns),
+    );
+    theta_bytes
+}
+
+fn bind_group(
+    context: &Context,
+    buffers: &GainBuffers,
+    bytes: &ChunkBytes,
+    theta_bytes: u64,
+    chunk: &ElementChunk,
+) -> wgpu::BindGroup {
+    context
+        .device
+        .create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("irs.channel_gain.bind_group"),
+            layout: &context.channel_gain.layout,
+            entries: &[
+                entry(
+                    0,
+                    bind(buffers.params.get(), size_of::<GainParams>() as u64),
+                ),
+                entry(1, bind(buffers.slots.get(), bytes.slots)),
+                entry(2, bind(buffers.theta.get(), theta_bytes)),
+                entry(3, chunk.buffer.as_entire_binding()),
+                entry(4, bind(buffers.partials.get(), bytes.partials)),
+                entry(5, bind(buffers.links.get(), bytes.links)),
+                entry(6, bind(buffers.gains.get(), bytes.gains)),
+            ],
+        })
+}
+
+/// `cascade_sums` over one element chunk for `count` slots, and after the last chunk
+/// `finish_gains`.
+fn encode(
+    context: &Context,
+    bind_group: &wgpu::BindGroup,
+    chunk: &ElementChunk,
+    sizes: &Sizes,
+    count: usize,
+    last: bool,
+) -> wgpu::CommandEncoder {
+    let mut encoder = context
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("irs.channel_gain.encoder"),
+        });
+    {
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("irs.channel_gain.pass"),
+            timestamp_writes: None,
+        });
+        pass.set_bind_group(0, bind_group, &[]);
+        pass.set_pipeline(
+            context
+                .channel_gain
+                .pipeline("cascade_sums")
+                .expect("compiled at context creation"),
+        );
+        pass.dispatch_workgroups(chunk.workgroups, count as u32, sizes.groups as u32);
+        if last {
+            let invocations = (count * sizes.sources) as u32;
+            let (x, y) = grid(
+                invocations.div_ceil(GAINS_WORKGROUP_SIZE),
+                context.limits.workgroups_per_dimension,
+            );
+            pass.set_pipeline(
+                context
+                    .channel_gain
+                    .pipeline("finish_gains")
+                    .expect("compiled at context creation"),
+            );
+            pass.dispatch_workgroups(x, y, 1);
+        }
+    }
+    encoder
 }
 
 fn entry(binding: u32, resource: wgpu::BindingResource<'_>) -> wgpu::BindGroupEntry<'_> {

@@ -28,14 +28,14 @@ use std::time::Instant;
 use num_complex::Complex64;
 use rayon::prelude::*;
 
-use super::buffers::{bind, bind_range, words};
+use super::buffers::{PhaseBuffers, Reusable, bind, bind_range, words};
 use super::context::{Context, DeviceLimits};
 use super::layout::{
     FamilyState, MAX_JAMMERS, NearField, PhaseParams, PhaseTask as TaskTwin, SLOT_FRESH, SlotState,
     Steering,
 };
 use super::layout::{radians_to_turns, turns_to_radians};
-use super::responses::{Responses, too_large};
+use super::responses::{Responses, SourceBuffers, too_large};
 use super::shaders::{PhaseKernel, RESIDENT_TIERS, ResidentTier, ShaderVariant, WORKGROUP_SIZE};
 use super::workspace::Workspace;
 use crate::backend::cpu::phase_mm::Spectrum;
@@ -295,70 +295,24 @@ pub(super) fn run(
             twin.device_offset = irs.locate(task.device).1 as u32;
         }
     }
-    let buffers = &mut workspace.phase;
-
-    let per_task = [
-        iterate_bytes,                   // u_even, u_odd
-        4 * m as u64,                    // phases
-        size_of::<TaskTwin>() as u64,    // tasks
-        size_of::<SlotState>() as u64,   // states
-        size_of::<FamilyState>() as u64, // families
-    ];
-    let tasks_per_chunk = per_task
-        .iter()
-        .map(|&bytes| limit / bytes)
-        .min()
-        .unwrap_or(0)
-        .min(context.limits.workgroups_per_dimension as u64) as usize;
-    let family = settings.method == PhaseMethod::Family;
-    let held = tier(context, m, jammers).filter(|_| !family || m <= FAMILY_RESIDENT_MAX_ELEMENTS);
-    // The family search's resident kernel leaves the start and the phases to the streaming
-    // kernels' `start` and `finish`.
-    let streaming_variant = ShaderVariant::phase(None, false, jammers);
-    let resident = held.filter(|_| !family).map(|t| {
-        pipeline(
-            context,
-            ShaderVariant::phase(Some(t), false, jammers),
-            "iterate_resident",
-        )
-    });
-    let streaming = if resident.is_none() {
-        Some(if family {
-            let iterate = match held {
-                Some(_) => "iterate_family_resident",
-                None => "iterate_family",
-            };
-            [
-                pipeline(context, streaming_variant, "start"),
-                pipeline(context, ShaderVariant::phase(held, true, jammers), iterate),
-                pipeline(context, streaming_variant, "finish"),
-            ]
-        } else {
-            ["start", "iterate", "finish"].map(|e| pipeline(context, streaming_variant, e))
-        })
-    } else {
-        None
+    let call = Call {
+        context,
+        links,
+        tasks,
+        settings,
+        m,
+        irs,
+        jammers,
+        first_jammer,
+        twins: &twins,
+        ratio_scale: &ratio_scale,
+        kernels: Kernels::compile(context, m, jammers, settings)?,
     };
-    context.failure("phase_mm: compiling the kernels")?;
-    let budget = context.updates_per_dispatch.unwrap_or(if held.is_some() {
-        RESIDENT_UPDATES_PER_DISPATCH
-    } else {
-        UPDATES_PER_DISPATCH
-    });
-    let per_dispatch = (budget / m as u32).clamp(1, settings.max_iterations.max(1));
-    let mut dispatches = settings.max_iterations.div_ceil(per_dispatch);
-    if resident.is_some() {
-        // The resident kernel also starts the slots and writes their phases.
-        dispatches = dispatches.max(1);
-    }
-    let finish_workgroups = (m as u32).div_ceil(WORKGROUP_SIZE * FINISH_ELEMENTS_PER_THREAD);
-
+    let tasks_per_chunk = tasks_per_chunk(context, m);
     // A stable grouping by device; results go back to the callers' order.
     let mut order: Vec<usize> = (0..tasks.len()).collect();
     order.sort_by_key(|&i| tasks[i].device);
     let mut outcomes: Vec<Option<PhaseOutcome>> = vec![None; tasks.len()];
-    let device = &context.device;
-    let queue = &context.queue;
     let mut begin = 0;
     while begin < order.len() {
         let dev = tasks[order[begin]].device;
@@ -370,67 +324,230 @@ pub(super) fn run(
             end += 1;
         }
         let chunk = &order[begin..end];
-        let count = chunk.len();
-        let chunk_twins: Vec<TaskTwin> = chunk.iter().map(|&i| twins[i]).collect();
-        let task_bytes = (count * size_of::<TaskTwin>()) as u64;
-        let state_bytes = (count * size_of::<SlotState>()) as u64;
-        let family_bytes = (count * size_of::<FamilyState>()) as u64;
-        let u_bytes = count as u64 * iterate_bytes;
-        let phase_bytes = (count * m * 4) as u64;
+        let done = call.run_chunk(
+            &mut workspace.phase,
+            &mut workspace.staging,
+            chunk,
+            dev,
+            profile.as_deref_mut(),
+        )?;
+        for (&i, outcome) in chunk.iter().zip(done) {
+            outcomes[i] = Some(outcome);
+        }
+        begin = end;
+    }
+    if let Some(p) = profile {
+        p.total_s += started.elapsed().as_secs_f64();
+    }
+    Ok(outcomes
+        .into_iter()
+        .map(|o| o.expect("every task is in one chunk"))
+        .collect())
+}
+
+/// Tasks per chunk: as many as keep each of a chunk's bindings within the device's limit
+/// and its grid within one dimension.
+fn tasks_per_chunk(context: &Context, m: usize) -> usize {
+    let per_task = [
+        8 * m as u64,                    // u_even, u_odd
+        4 * m as u64,                    // phases
+        size_of::<TaskTwin>() as u64,    // tasks
+        size_of::<SlotState>() as u64,   // states
+        size_of::<FamilyState>() as u64, // families
+    ];
+    per_task
+        .iter()
+        .map(|&bytes| context.limits.binding_bytes / bytes)
+        .min()
+        .unwrap_or(0)
+        .min(context.limits.workgroups_per_dimension as u64) as usize
+}
+
+/// The pipelines of one call, and how its iterations are split into dispatches.
+struct Kernels {
+    /// Plain and adaptive MM on a resident tier: `iterate_resident` alone.
+    resident: Option<wgpu::ComputePipeline>,
+    /// Otherwise `start`, the iterate kernel and `finish`.
+    streaming: Option<[wgpu::ComputePipeline; 3]>,
+    /// Iterations per dispatch, and iterate dispatches per chunk.
+    per_dispatch: u32,
+    dispatches: u32,
+    /// `finish` workgroups per slot.
+    finish_workgroups: u32,
+}
+
+impl Kernels {
+    fn compile(
+        context: &Context,
+        m: usize,
+        jammers: usize,
+        settings: &PhaseSettings,
+    ) -> Result<Kernels> {
+        let family = settings.method == PhaseMethod::Family;
+        let held =
+            tier(context, m, jammers).filter(|_| !family || m <= FAMILY_RESIDENT_MAX_ELEMENTS);
+        // The family search's resident kernel leaves the start and the phases to the streaming
+        // kernels' `start` and `finish`.
+        let streaming_variant = ShaderVariant::phase(None, false, jammers);
+        let resident = held.filter(|_| !family).map(|t| {
+            pipeline(
+                context,
+                ShaderVariant::phase(Some(t), false, jammers),
+                "iterate_resident",
+            )
+        });
+        let streaming = if resident.is_none() {
+            Some(if family {
+                let iterate = match held {
+                    Some(_) => "iterate_family_resident",
+                    None => "iterate_family",
+                };
+                [
+                    pipeline(context, streaming_variant, "start"),
+                    pipeline(context, ShaderVariant::phase(held, true, jammers), iterate),
+                    pipeline(context, streaming_variant, "finish"),
+                ]
+            } else {
+                ["start", "iterate", "finish"].map(|e| pipeline(context, streaming_variant, e))
+            })
+        } else {
+            None
+        };
+        context.failure("phase_mm: compiling the kernels")?;
+        let budget = context.updates_per_dispatch.unwrap_or(if held.is_some() {
+            RESIDENT_UPDATES_PER_DISPATCH
+        } else {
+            UPDATES_PER_DISPATCH
+        });
+        let per_dispatch = (budget / m as u32).clamp(1, settings.max_iterations.max(1));
+        let mut dispatches = settings.max_iterations.div_ceil(per_dispatch);
+        if resident.is_some() {
+            // The resident kernel also starts the slots and writes their phases.
+            dispatches = dispatches.max(1);
+        }
+        Ok(Kernels {
+            resident,
+            streaming,
+            per_dispatch,
+            dispatches,
+            finish_workgroups: (m as u32).div_ceil(WORKGROUP_SIZE * FINISH_ELEMENTS_PER_THREAD),
+        })
+    }
+}
+
+/// What every chunk of one call shares.
+struct Call<'a> {
+    context: &'a Context,
+    links: &'a Links,
+    tasks: &'a [PhaseTask],
+    settings: &'a PhaseSettings,
+    m: usize,
+    irs: &'a SourceBuffers,
+    jammers: usize,
+    /// The source index of jammer 0.
+    first_jammer: usize,
+    twins: &'a [TaskTwin],
+    ratio_scale: &'a [f64],
+    kernels: Kernels,
+}
+
+/// The bytes of a chunk's bindings.
+struct ChunkBytes {
+    tasks: u64,
+    states: u64,
+    families: u64,
+    /// Each of `u_even` and `u_odd`.
+    iterates: u64,
+    phases: u64,
+}
+
+impl Call<'_> {
+    /// The tasks `chunk` (indices into `tasks`, all of device `dev` unless the responses
+    /// share one binding): uploaded, iterated, and read back.
+    fn run_chunk(
+        &self,
+        buffers: &mut PhaseBuffers,
+        staging: &mut Reusable,
+        chunk: &[usize],
+        dev: usize,
+        profile: Option<&mut PhaseProfile>,
+    ) -> Result<Vec<PhaseOutcome>> {
+        let context = self.context;
+        let bytes = self.upload(buffers, chunk);
+        let bind_group = self.bind_group(buffers, &bytes, dev);
+        let (iterate, finish) = self.encode(buffers, &bind_group, chunk.len());
+        let queue = &context.queue;
+        if let Some(p) = profile {
+            context.wait("phase_mm.start")?;
+            let t = Instant::now();
+            queue.submit([iterate.finish()]);
+            context.wait("phase_mm.iterate")?;
+            p.iterate_s += t.elapsed().as_secs_f64();
+        } else {
+            queue.submit([iterate.finish()]);
+        }
+        let m = self.m;
+        let done = context.read_back(
+            staging,
+            finish,
+            &[
+                (buffers.states.get(), bytes.states),
+                (buffers.phases.get(), bytes.phases),
+            ],
+            |parts| {
+                let states = words::<SlotState>(parts[0]);
+                let turns = words::<u32>(parts[1]);
+                turns
+                    .par_chunks(m)
+                    .zip(states.par_iter())
+                    .zip(chunk.par_iter())
+                    .map(|((turns, state), &i)| PhaseOutcome {
+                        phases: turns.iter().map(|&t| turns_to_radians(t)).collect(),
+                        ratio: state.ratio as f64 * self.ratio_scale[i],
+                        iterations: state.iterations,
+                    })
+                    .collect()
+            },
+        )?;
+        context.failure("phase_mm")?;
+        Ok(done)
+    }
+
+    /// Uploads a chunk's tasks, its start phases (where given), a fresh family track (the
+    /// family search) and the params, and sizes its other buffers.
+    fn upload(&self, buffers: &mut PhaseBuffers, chunk: &[usize]) -> ChunkBytes {
+        let (device, queue) = (&self.context.device, &self.context.queue);
+        let limit = self.context.limits.binding_bytes;
+        let (m, count) = (self.m, chunk.len());
+        let chunk_twins: Vec<TaskTwin> = chunk.iter().map(|&i| self.twins[i]).collect();
+        let bytes = ChunkBytes {
+            tasks: (count * size_of::<TaskTwin>()) as u64,
+            states: (count * size_of::<SlotState>()) as u64,
+            families: (count * size_of::<FamilyState>()) as u64,
+            iterates: count as u64 * 8 * m as u64,
+            phases: (count * m * 4) as u64,
+        };
         queue.write_buffer(
-            buffers.tasks.ensure(device, task_bytes, limit),
+            buffers.tasks.ensure(device, bytes.tasks, limit),
             0,
             bytemuck::cast_slice(&chunk_twins),
         );
-        buffers.states.ensure(device, state_bytes, limit);
-        buffers.families.ensure(device, family_bytes, limit);
-        if family {
+        buffers.states.ensure(device, bytes.states, limit);
+        buffers.families.ensure(device, bytes.families, limit);
+        if self.settings.method == PhaseMethod::Family {
             queue.write_buffer(
                 buffers.families.get(),
                 0,
                 bytemuck::cast_slice(&vec![FamilyState::default(); count]),
             );
         }
-        buffers.u_even.ensure(device, u_bytes, limit);
-        buffers.u_odd.ensure(device, u_bytes, limit);
-        buffers.phases.ensure(device, phase_bytes, limit);
+        buffers.u_even.ensure(device, bytes.iterates, limit);
+        buffers.u_odd.ensure(device, bytes.iterates, limit);
+        buffers.phases.ensure(device, bytes.phases, limit);
         if chunk_twins.iter().any(|t| t.has_init != 0) {
-            buffers.phase_turns.resize(count * m, 0);
-            buffers
-                .phase_turns
-                .par_chunks_mut(m)
-                .zip(chunk)
-                .for_each(|(out, &i)| {
-                    if tasks[i].init.len() == m {
-                        for (o, &t) in out.iter_mut().zip(&tasks[i].init) {
-                            *o = radians_to_turns(t);
-                        }
-                    }
-                });
-            queue.write_buffer(
-                buffers.phases.get(),
-                0,
-                bytemuck::cast_slice(&buffers.phase_turns),
-            );
+            self.upload_start_phases(buffers, chunk);
         }
-        let params = PhaseParams {
-            elements: m as u32,
-            elements_z: links.irs.elements_z as u32,
-            tasks: count as u32,
-            max_iterations: settings.max_iterations,
-            iterations_per_dispatch: per_dispatch,
-            tolerance: settings.tolerance as f32,
-            elements_per_thread: FINISH_ELEMENTS_PER_THREAD,
-            jammer_offset: if shared {
-                irs.locate(first_jammer).1 as u32
-            } else {
-                0
-            },
-            jammer_stride: irs.padded as u32,
-            near_field: (links.irs.channel == IrsChannel::NearField) as u32,
-            spacing_wavelengths: (links.irs.spacing_m / links.irs.wavelength_m) as f32,
-            adaptive: (settings.method == PhaseMethod::Adaptive) as u32,
-        };
+        let params = self.params(count);
         queue.write_buffer(
             buffers
                 .params
@@ -438,7 +555,65 @@ pub(super) fn run(
             0,
             bytemuck::bytes_of(&params),
         );
-        let (device_irs, jammer_irs) = if shared {
+        bytes
+    }
+
+    /// The given start phases of a chunk's tasks, in fixed-point turns.
+    fn upload_start_phases(&self, buffers: &mut PhaseBuffers, chunk: &[usize]) {
+        let m = self.m;
+        buffers.phase_turns.resize(chunk.len() * m, 0);
+        buffers
+            .phase_turns
+            .par_chunks_mut(m)
+            .zip(chunk)
+            .for_each(|(out, &i)| {
+                if self.tasks[i].init.len() == m {
+                    for (o, &t) in out.iter_mut().zip(&self.tasks[i].init) {
+                        *o = radians_to_turns(t);
+                    }
+                }
+            });
+        self.context.queue.write_buffer(
+            buffers.phases.get(),
+            0,
+            bytemuck::cast_slice(&buffers.phase_turns),
+        );
+    }
+
+    /// The params of a chunk of `count` tasks.
+    fn params(&self, count: usize) -> PhaseParams {
+        let (links, settings) = (self.links, self.settings);
+        PhaseParams {
+            elements: self.m as u32,
+            elements_z: links.irs.elements_z as u32,
+            tasks: count as u32,
+            max_iterations: settings.max_iterations,
+            iterations_per_dispatch: self.kernels.per_dispatch,
+            tolerance: settings.tolerance as f32,
+            elements_per_thread: FINISH_ELEMENTS_PER_THREAD,
+            jammer_offset: if self.irs.shared() {
+                self.irs.locate(self.first_jammer).1 as u32
+            } else {
+                0
+            },
+            jammer_stride: self.irs.padded as u32,
+            near_field: (links.irs.channel == IrsChannel::NearField) as u32,
+            spacing_wavelengths: (links.irs.spacing_m / links.irs.wavelength_m) as f32,
+            adaptive: (settings.method == PhaseMethod::Adaptive) as u32,
+        }
+    }
+
+    /// A chunk's bind group: all sources' responses where they share one binding, else
+    /// device `dev`'s and the jammers'.
+    fn bind_group(
+        &self,
+        buffers: &PhaseBuffers,
+        bytes: &ChunkBytes,
+        dev: usize,
+    ) -> wgpu::BindGroup {
+        let (irs, jammers) = (self.irs, self.jammers);
+        let iterate_bytes = 8 * self.m as u64;
+        let (device_irs, jammer_irs) = if irs.shared() {
             let (buffer, _) = irs.locate(0);
             (buffer.as_entire_binding(), buffer.as_entire_binding())
         } else {
@@ -446,7 +621,7 @@ pub(super) fn run(
                 let (buffer, first) = irs.locate(s);
                 bind_range(buffer, 8 * first as u64, iterate_bytes)
             };
-            let (buffer, first) = irs.locate(first_jammer);
+            let (buffer, first) = irs.locate(self.first_jammer);
             let all_jammers = bind_range(
                 buffer,
                 8 * first as u64,
@@ -454,24 +629,38 @@ pub(super) fn run(
             );
             (slice(dev), all_jammers)
         };
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("irs.phase_mm.bind_group"),
-            layout: &context.phase_mm.layout,
-            entries: &[
-                entry(
-                    0,
-                    bind(buffers.params.get(), size_of::<PhaseParams>() as u64),
-                ),
-                entry(1, bind(buffers.tasks.get(), task_bytes)),
-                entry(2, device_irs),
-                entry(3, jammer_irs),
-                entry(4, bind(buffers.states.get(), state_bytes)),
-                entry(5, bind(buffers.u_even.get(), u_bytes)),
-                entry(6, bind(buffers.u_odd.get(), u_bytes)),
-                entry(7, bind(buffers.phases.get(), phase_bytes)),
-                entry(8, bind(buffers.families.get(), family_bytes)),
-            ],
-        });
+        self.context
+            .device
+            .create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("irs.phase_mm.bind_group"),
+                layout: &self.context.phase_mm.layout,
+                entries: &[
+                    entry(
+                        0,
+                        bind(buffers.params.get(), size_of::<PhaseParams>() as u64),
+                    ),
+                    entry(1, bind(buffers.tasks.get(), bytes.tasks)),
+                    entry(2, device_irs),
+                    entry(3, jammer_irs),
+                    entry(4, bind(buffers.states.get(), bytes.states)),
+                    entry(5, bind(buffers.u_even.get(), bytes.iterates)),
+                    entry(6, bind(buffers.u_odd.get(), bytes.iterates)),
+                    entry(7, bind(buffers.phases.get(), bytes.phases)),
+                    entry(8, bind(buffers.families.get(), bytes.families)),
+                ],
+            })
+    }
+
+    /// The encoders of a chunk of `count` tasks: its iterate dispatches, and its `finish`
+    /// (empty for the resident kernel, whose last dispatch writes the phases). The streaming
+    /// kernels' `start` is submitted here; the resident kernel's states are marked fresh.
+    fn encode(
+        &self,
+        buffers: &PhaseBuffers,
+        bind_group: &wgpu::BindGroup,
+        count: usize,
+    ) -> (wgpu::CommandEncoder, wgpu::CommandEncoder) {
+        let (device, queue) = (&self.context.device, &self.context.queue);
         let encode = |pipeline: &wgpu::ComputePipeline, times: u32, grid: (u32, u32)| {
             let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("irs.phase_mm.encoder"),
@@ -481,7 +670,7 @@ pub(super) fn run(
                     label: Some("irs.phase_mm.pass"),
                     timestamp_writes: None,
                 });
-                pass.set_bind_group(0, &bind_group, &[]);
+                pass.set_bind_group(0, bind_group, &[]);
                 pass.set_pipeline(pipeline);
                 for _ in 0..times {
                     pass.dispatch_workgroups(grid.0, grid.1, 1);
@@ -490,8 +679,9 @@ pub(super) fn run(
             encoder
         };
         let count32 = count as u32;
-        let (iterate, finish) = match &resident {
-            Some(pipeline) => {
+        let kernels = &self.kernels;
+        match (&kernels.resident, &kernels.streaming) {
+            (Some(pipeline), _) => {
                 let fresh = SlotState {
                     done: SLOT_FRESH,
                     ..SlotState::default()
@@ -503,62 +693,17 @@ pub(super) fn run(
                 );
                 // Nothing to finish: the last dispatch wrote the phases.
                 let nothing = device.create_command_encoder(&Default::default());
-                (encode(pipeline, dispatches, (count32, 1)), nothing)
+                (encode(pipeline, kernels.dispatches, (count32, 1)), nothing)
             }
-            None => {
-                let [start, iterate, finish] = streaming
-                    .as_ref()
-                    .expect("compiled when no tier holds the array");
+            (None, Some([start, iterate, finish])) => {
                 queue.submit([encode(start, 1, (count32, 1)).finish()]);
-                let iterate = encode(iterate, dispatches, (count32, 1));
-                let finish = encode(finish, 1, (finish_workgroups, count32));
+                let iterate = encode(iterate, kernels.dispatches, (count32, 1));
+                let finish = encode(finish, 1, (kernels.finish_workgroups, count32));
                 (iterate, finish)
             }
-        };
-        if let Some(p) = profile.as_deref_mut() {
-            context.wait("phase_mm.start")?;
-            let t = Instant::now();
-            queue.submit([iterate.finish()]);
-            context.wait("phase_mm.iterate")?;
-            p.iterate_s += t.elapsed().as_secs_f64();
-        } else {
-            queue.submit([iterate.finish()]);
+            (None, None) => unreachable!("Kernels::compile gives one or the other"),
         }
-        context.read_back(
-            &mut workspace.staging,
-            finish,
-            &[
-                (buffers.states.get(), state_bytes),
-                (buffers.phases.get(), phase_bytes),
-            ],
-            |parts| {
-                let states = words::<SlotState>(parts[0]);
-                let turns = words::<u32>(parts[1]);
-                let done: Vec<PhaseOutcome> = turns
-                    .par_chunks(m)
-                    .zip(states.par_iter())
-                    .zip(chunk.par_iter())
-                    .map(|((turns, state), &i)| PhaseOutcome {
-                        phases: turns.iter().map(|&t| turns_to_radians(t)).collect(),
-                        ratio: state.ratio as f64 * ratio_scale[i],
-                        iterations: state.iterations,
-                    })
-                    .collect();
-                for (&i, outcome) in chunk.iter().zip(done) {
-                    outcomes[i] = Some(outcome);
-                }
-            },
-        )?;
-        context.failure("phase_mm")?;
-        begin = end;
     }
-    if let Some(p) = profile {
-        p.total_s += started.elapsed().as_secs_f64();
-    }
-    Ok(outcomes
-        .into_iter()
-        .map(|o| o.expect("every task is in one chunk"))
-        .collect())
 }
 
 fn entry(binding: u32, resource: wgpu::BindingResource<'_>) -> wgpu::BindGroupEntry<'_> {
