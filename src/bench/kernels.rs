@@ -22,8 +22,9 @@ use crate::error::{Error, Result};
 use crate::model::Links;
 use crate::scenario::Scenario;
 
-/// The IRS sizes of the default run: up to 2^14 (at M = 2^18 the first run on lavapipe spends
-/// about 140 s compiling the resident phase kernel's largest tier).
+/// The IRS sizes of the default run: up to 2^14, since larger arrays make a first run on a
+/// CPU adapter compile the resident phase kernel's large tiers, which takes minutes
+/// (`docs/gpu-bench.md`, "Tier choice").
 pub const DEFAULT_ELEMENTS: [usize; 3] = [150, 1_024, 16_384];
 /// The IRS sizes of the full run (`--full`): the paper's 150 up to 2^20.
 pub const ELEMENTS: [usize; 5] = [150, 1_024, 16_384, 262_144, 1_048_576];

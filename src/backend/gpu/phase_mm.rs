@@ -55,14 +55,11 @@ const UPDATES_PER_DISPATCH: u32 = 1 << 22;
 const RESIDENT_UPDATES_PER_DISPATCH: u32 = 1 << 26;
 
 /// The largest M the family search runs `iterate_family_resident` on (CPU adapters); above it
-/// the streaming `iterate_family` runs, as on real GPUs. On lavapipe, both presets' straight
-/// lines, M_z = 16, against the CPU's f64 search: the resident kernel agrees up to 2^17, but
-/// its 1 024 × 256 tier filled at M = 2^18 ended 93 dB below the CPU in setup (b), its phases
-/// no better than random (setup (a) agreed; plain MM's resident kernel agrees on both; a
-/// 1 024 × 64 tier agreed at 2^16). Its result there changed with the calls made before it in
-/// the same process (the same slot, one cap, reached the right ratio once and random phases
-/// another time), as if it read memory it had not written; why is not understood. The
-/// streaming kernel agrees there.
+/// the streaming `iterate_family` runs, as on real GPUs.
+///
+/// It is the largest array on which the resident kernel has been seen to agree with the
+/// CPU's f64 search; on the next tier up it did not, in one preset, for a reason not yet
+/// understood, while the streaming kernel agrees there (`docs/gpu-bench.md`, "Tier choice").
 pub const FAMILY_RESIDENT_MAX_ELEMENTS: usize = 1 << 16;
 
 /// Whether the device can run `tier` with `jammers` jammers: its invocations, and its

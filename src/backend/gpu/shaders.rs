@@ -244,21 +244,15 @@ pub struct ResidentTier {
     pub resident: u32,
 }
 
-/// The tiers, smallest first; a phase update takes the first that holds its array. Sizes as
-/// measured on lavapipe (llvmpipe, LLVM 15), 2 cores, where each 8 invocations are one
-/// coroutine that every barrier switches, so fewer invocations holding more elements each
-/// run faster, up to what the compile allows. A tier compiles on its first dispatch (then
-/// from Mesa's disk cache), in a time that grows faster than its private arrays: one jammer,
-/// 16 elements 1 s, 64 3 s, 128 4 s, 256 12 s (28 s with four jammers), 512 about 40 s, 1 024
-/// 138 s. Element updates per second, `irs-uav bench --iterations 20` (N = 200), each tier
-/// against the one it replaced, runs alternated: M = 150 and 600 with 16 × 64, 3.3-3.6e7
-/// and 6.7-7.6e7 against 1.8-1.9e7 and 4.8-5.7e7 for 64 × 16 (8 × 128 is some 20 % faster
-/// again, but its cold compile makes a first solve at M = 150 take 5 s instead of 3 s);
-/// M = 2 400 with 64 × 64, 1.8-2.3e8 against 0.8-1.1e8 for 256 × 16; M = 9 600 with
-/// 128 × 128, 1.7-2.2e8 against 1.4-1.6e8 for 256 × 64 (64 × 256 the same as 128 × 128). At
-/// M = 38 400, 128 × 512 beat 256 × 256 by 20 % but compiled in about 40 s, not 12 s, so
-/// the tiers above 16 384 elements hold 256 per invocation, in 256 and 1 024 invocations, and
-/// only arrays above 2^18 pay for 1 024.
+/// The tiers, smallest first; a phase update takes the first that holds its array.
+///
+/// On a CPU adapter each 8 invocations are one coroutine that every barrier switches, so
+/// fewer invocations holding more elements each run faster, as far as the compile allows: a
+/// tier compiles on its first dispatch (then from Mesa's disk cache), in a time that grows
+/// faster than its private arrays. Hence small tiers for small arrays, so that a first solve
+/// pays only for the compile it needs, and above 16 384 elements 256 elements per invocation,
+/// in 256 and then 1 024 invocations, so that only arrays above 2^18 pay for the largest
+/// compile. The measurements behind each tier are in `docs/gpu-bench.md`, "Tier choice".
 pub const RESIDENT_TIERS: [ResidentTier; 6] = [
     ResidentTier::new(16, 64),
     ResidentTier::new(64, 64),
