@@ -360,12 +360,17 @@ fn tasks_per_chunk(context: &Context, m: usize) -> usize {
         .min(context.limits.workgroups_per_dimension as u64) as usize
 }
 
+/// The pipelines a call runs.
+enum Pipelines {
+    /// Plain and adaptive MM on a resident tier: `iterate_resident` alone.
+    Resident(wgpu::ComputePipeline),
+    /// Otherwise `start`, the iterate kernel and `finish`.
+    Streaming([wgpu::ComputePipeline; 3]),
+}
+
 /// The pipelines of one call, and how its iterations are split into dispatches.
 struct Kernels {
-    /// Plain and adaptive MM on a resident tier: `iterate_resident` alone.
-    resident: Option<wgpu::ComputePipeline>,
-    /// Otherwise `start`, the iterate kernel and `finish`.
-    streaming: Option<[wgpu::ComputePipeline; 3]>,
+    pipelines: Pipelines,
     /// Iterations per dispatch, and iterate dispatches per chunk.
     per_dispatch: u32,
     dispatches: u32,
@@ -393,8 +398,9 @@ impl Kernels {
                 "iterate_resident",
             )
         });
-        let streaming = if resident.is_none() {
-            Some(if family {
+        let pipelines = match resident {
+            Some(pipeline) => Pipelines::Resident(pipeline),
+            None => Pipelines::Streaming(if family {
                 let iterate = match held {
                     Some(_) => "iterate_family_resident",
                     None => "iterate_family",
@@ -406,9 +412,7 @@ impl Kernels {
                 ]
             } else {
                 ["start", "iterate", "finish"].map(|e| pipeline(context, streaming_variant, e))
-            })
-        } else {
-            None
+            }),
         };
         context.failure("phase_mm: compiling the kernels")?;
         let budget = context.updates_per_dispatch.unwrap_or(if held.is_some() {
@@ -418,13 +422,12 @@ impl Kernels {
         });
         let per_dispatch = (budget / m as u32).clamp(1, settings.max_iterations.max(1));
         let mut dispatches = settings.max_iterations.div_ceil(per_dispatch);
-        if resident.is_some() {
+        if let Pipelines::Resident(_) = pipelines {
             // The resident kernel also starts the slots and writes their phases.
             dispatches = dispatches.max(1);
         }
         Ok(Kernels {
-            resident,
-            streaming,
+            pipelines,
             per_dispatch,
             dispatches,
             finish_workgroups: (m as u32).div_ceil(WORKGROUP_SIZE * FINISH_ELEMENTS_PER_THREAD),
@@ -677,8 +680,8 @@ impl Call<'_> {
         };
         let count32 = count as u32;
         let kernels = &self.kernels;
-        match (&kernels.resident, &kernels.streaming) {
-            (Some(pipeline), _) => {
+        match &kernels.pipelines {
+            Pipelines::Resident(pipeline) => {
                 let fresh = SlotState {
                     done: SLOT_FRESH,
                     ..SlotState::default()
@@ -692,13 +695,12 @@ impl Call<'_> {
                 let nothing = device.create_command_encoder(&Default::default());
                 (encode(pipeline, kernels.dispatches, (count32, 1)), nothing)
             }
-            (None, Some([start, iterate, finish])) => {
+            Pipelines::Streaming([start, iterate, finish]) => {
                 queue.submit([encode(start, 1, (count32, 1)).finish()]);
                 let iterate = encode(iterate, kernels.dispatches, (count32, 1));
                 let finish = encode(finish, 1, (kernels.finish_workgroups, count32));
                 (iterate, finish)
             }
-            (None, None) => unreachable!("Kernels::compile gives one or the other"),
         }
     }
 }
