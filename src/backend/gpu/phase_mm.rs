@@ -1,4 +1,5 @@
-//! Host side of `shaders/phase_mm.wgsl` (CPU twin: `backend/cpu/phase_mm.rs`).
+//! Host side of `shaders/phase_mm/` and `shaders/phase_family/` (CPU twins:
+//! `backend/cpu/phase_mm.rs`, `backend/cpu/phase_family.rs`).
 //!
 //! Two kernels run the same iterations ([`PhaseKernel`]): real GPUs stream every iteration
 //! through storage buffers (`start`, `iterate`, `finish`); CPU adapters such as lavapipe run
@@ -12,27 +13,31 @@
 //!
 //! When the responses of all sources fit one binding, a dispatch serves tasks of every device;
 //! otherwise tasks are grouped by device (a dispatch binds one device's response and the
-//! jammers'). The kernels are compiled for the scenario's number of jammers J (the shader's
-//! `JAMMERS`; J = 1 is compiled with the context, other counts and `iterate_family` on
-//! first use). Either way they are chunked so that the two iterate buffers and the phases of
+//! jammers'). The kernels are compiled for the scenario's number of jammers J (the
+//! [`ShaderVariant`]'s `JAMMERS`; the streaming kernels for J = 1 are compiled with the
+//! context, every other variant on first use). Either way they are chunked so that the two iterate buffers and the phases of
 //! a chunk each fit one binding.
 //! Per chunk: one submission of `start`, ⌈max_iterations / iterations_per_dispatch⌉
 //! `iterate` dispatches and `finish` (resident: the states marked fresh, then at least one
 //! `iterate_resident` dispatch), and one readback; nothing is read between iterations.
 //! Slots that have stopped return at once from the remaining dispatches.
 
+use std::sync::Mutex;
 use std::time::Instant;
 
 use num_complex::Complex64;
 use rayon::prelude::*;
 
+use super::buffers::{PhaseBuffers, Reusable, bind, bind_range, words};
+use super::context::{Context, DeviceLimits};
 use super::layout::{
     FamilyState, MAX_JAMMERS, NearField, PhaseParams, PhaseTask as TaskTwin, SLOT_FRESH, SlotState,
     Steering,
 };
 use super::layout::{radians_to_turns, turns_to_radians};
-use super::responses::{Responses, too_large};
-use super::{Context, Reusable, WORKGROUP_SIZE, bind, bind_range};
+use super::responses::{Responses, SourceBuffers, too_large};
+use super::shaders::{PhaseKernel, RESIDENT_TIERS, ResidentTier, ShaderVariant, WORKGROUP_SIZE};
+use super::workspace::Workspace;
 use crate::backend::cpu::mm_slot::Spectrum;
 use crate::backend::{PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::{Error, Result};
@@ -49,160 +54,19 @@ const UPDATES_PER_DISPATCH: u32 = 1 << 22;
 /// costs it a park and a reload of the iterate, about two iterations.
 const RESIDENT_UPDATES_PER_DISPATCH: u32 = 1 << 26;
 
-/// Which kernel runs the phase update.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum PhaseKernel {
-    /// `start`, `iterate`, `finish`: the iterate and both responses go through storage
-    /// buffers every iteration, a few registers per invocation. For real GPUs.
-    Streaming,
-    /// `iterate_resident`: each invocation holds its elements in private arrays for a whole
-    /// dispatch, which starts the slots and writes their phases too. For CPU adapters, where
-    /// a storage-buffer access is a bounds-checked gather or scatter per lane.
-    Resident,
-}
-
-/// `streaming` or `resident`.
-impl std::str::FromStr for PhaseKernel {
-    type Err = Error;
-
-    fn from_str(name: &str) -> Result<PhaseKernel> {
-        match name {
-            "streaming" => Ok(PhaseKernel::Streaming),
-            "resident" => Ok(PhaseKernel::Resident),
-            other => Err(Error::invalid(
-                "phase_kernel",
-                other,
-                "streaming or resident",
-            )),
-        }
-    }
-}
-
-/// The name [`FromStr`](std::str::FromStr) reads.
-impl std::fmt::Display for PhaseKernel {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            PhaseKernel::Streaming => "streaming",
-            PhaseKernel::Resident => "resident",
-        })
-    }
-}
-
-impl PhaseKernel {
-    /// The names [`PhaseKernel`] parses from, in the order of its variants.
-    pub const NAMES: [&'static str; 2] = ["streaming", "resident"];
-
-    /// The kernel for an adapter of this type.
-    pub(super) fn for_device(kind: wgpu::DeviceType) -> PhaseKernel {
-        match kind {
-            wgpu::DeviceType::Cpu => PhaseKernel::Resident,
-            _ => PhaseKernel::Streaming,
-        }
-    }
-}
-
-/// One compiled size of `iterate_resident`: `workgroup_size` invocations holding up to
-/// `resident` elements each.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct ResidentTier {
-    /// Invocations per workgroup (one workgroup per slot).
-    pub workgroup_size: u32,
-    /// Elements each invocation holds in private memory; the tier holds up to
-    /// `workgroup_size · resident` elements.
-    pub resident: u32,
-}
-
-/// The tiers, smallest first; a phase update takes the first that holds its array. Sizes as
-/// measured on lavapipe (llvmpipe, LLVM 15), 2 cores, where each 8 invocations are one
-/// coroutine that every barrier switches, so fewer invocations holding more elements each
-/// run faster, up to what the compile allows. A tier compiles on its first dispatch (then
-/// from Mesa's disk cache), in a time that grows faster than its private arrays: one jammer,
-/// 16 elements 1 s, 64 3 s, 128 4 s, 256 12 s (28 s with four jammers), 512 about 40 s, 1 024
-/// 138 s. Element updates per second, `irs-uav bench --iterations 20` (N = 200), each tier
-/// against the one it replaced, runs alternated: M = 150 and 600 with 16 × 64, 3.3-3.6e7
-/// and 6.7-7.6e7 against 1.8-1.9e7 and 4.8-5.7e7 for 64 × 16 (8 × 128 is some 20 % faster
-/// again, but its cold compile makes a first solve at M = 150 take 5 s instead of 3 s);
-/// M = 2 400 with 64 × 64, 1.8-2.3e8 against 0.8-1.1e8 for 256 × 16; M = 9 600 with
-/// 128 × 128, 1.7-2.2e8 against 1.4-1.6e8 for 256 × 64 (64 × 256 the same as 128 × 128). At
-/// M = 38 400, 128 × 512 beat 256 × 256 by 20 % but compiled in about 40 s, not 12 s, so
-/// the tiers above 16 384 elements hold 256 per invocation, in 256 and 1 024 invocations, and
-/// only arrays above 2^18 pay for 1 024.
-pub const RESIDENT_TIERS: [ResidentTier; 6] = [
-    ResidentTier::new(16, 64),
-    ResidentTier::new(64, 64),
-    ResidentTier::new(128, 128),
-    ResidentTier::new(256, 256),
-    ResidentTier::new(1024, 256),
-    ResidentTier::new(1024, 1024),
-];
-
 /// The largest M the family search runs `iterate_family_resident` on (CPU adapters); above it
-/// the streaming `iterate_family` runs, as on real GPUs. On lavapipe, both presets' straight
-/// lines, M_z = 16, against the CPU's f64 search: the resident kernel agrees up to 2^17, but
-/// its 1 024 × 256 tier filled at M = 2^18 ended 93 dB below the CPU in setup (b), its phases
-/// no better than random (setup (a) agreed; plain MM's resident kernel agrees on both; a
-/// 1 024 × 64 tier agreed at 2^16). Its result there changed with the calls made before it in
-/// the same process (the same slot, one cap, reached the right ratio once and random phases
-/// another time), as if it read memory it had not written; why is not understood. The
-/// streaming kernel agrees there.
+/// the streaming `iterate_family` runs, as on real GPUs.
+///
+/// It is the largest array on which the resident kernel has been seen to agree with the
+/// CPU's f64 search; on the next tier up it did not, in one preset, for a reason not yet
+/// understood, while the streaming kernel agrees there (`docs/gpu-bench.md`, "Tier choice").
 pub const FAMILY_RESIDENT_MAX_ELEMENTS: usize = 1 << 16;
 
-/// The lines of `shaders/phase_mm.wgsl` a tier rewrites.
-const WORKGROUP_SIZE_LINE: &str = "const WORKGROUP_SIZE: u32 = 256u;";
-const RESIDENT_LINE: &str = "const RESIDENT: u32 = 16u;";
-/// The line of `shaders/phase_mm.wgsl` the number of jammers rewrites.
-const JAMMERS_LINE: &str = "const JAMMERS: u32 = 1u;";
-
-/// `source` (`shaders/phase_mm.wgsl`, possibly a tier's copy) compiled for `jammers` jammers.
-pub fn phase_mm_for_jammers(source: &str, jammers: usize) -> String {
-    assert!(
-        source.contains(JAMMERS_LINE),
-        "shaders/phase_mm.wgsl must declare `{JAMMERS_LINE}`"
-    );
-    source.replace(JAMMERS_LINE, &format!("const JAMMERS: u32 = {jammers}u;"))
-}
-
-impl ResidentTier {
-    const fn new(workgroup_size: u32, resident: u32) -> ResidentTier {
-        ResidentTier {
-            workgroup_size,
-            resident,
-        }
-    }
-
-    /// The largest array this tier holds.
-    pub fn capacity(&self) -> usize {
-        self.workgroup_size as usize * self.resident as usize
-    }
-
-    /// `shaders/phase_mm.wgsl` with this tier's sizes.
-    pub fn source(&self) -> String {
-        let source = super::PHASE_MM_WGSL;
-        assert!(
-            source.contains(WORKGROUP_SIZE_LINE) && source.contains(RESIDENT_LINE),
-            "shaders/phase_mm.wgsl must declare `{WORKGROUP_SIZE_LINE}` and `{RESIDENT_LINE}`"
-        );
-        source
-            .replace(
-                WORKGROUP_SIZE_LINE,
-                &format!("const WORKGROUP_SIZE: u32 = {}u;", self.workgroup_size),
-            )
-            .replace(
-                RESIDENT_LINE,
-                &format!("const RESIDENT: u32 = {}u;", self.resident),
-            )
-    }
-
-    /// Whether the device can run this tier with `jammers` jammers (invocations, and the
-    /// workgroup memory: 1 + J complex sums per invocation for the reduction, the slot state,
-    /// and the family search's track, kind and trial parameters).
-    fn fits(&self, limits: &super::DeviceLimits, jammers: usize) -> bool {
-        let sums = 8 * (1 + jammers) as u64;
-        let family = size_of::<FamilyState>() + 4 * (1 + 2 * MAX_JAMMERS + 2);
-        let storage = sums * self.workgroup_size as u64 + (size_of::<SlotState>() + family) as u64;
-        self.workgroup_size <= limits.invocations_per_workgroup
-            && storage <= limits.workgroup_storage_bytes as u64
-    }
+/// Whether the device can run `tier` with `jammers` jammers: its invocations, and its
+/// workgroup memory.
+fn fits(tier: &ResidentTier, limits: &DeviceLimits, jammers: usize) -> bool {
+    tier.workgroup_size <= limits.invocations_per_workgroup
+        && tier.workgroup_bytes(jammers) <= limits.workgroup_storage_bytes as u64
 }
 
 /// The resident tier a phase update over `m` elements with `jammers` jammers runs on, if any.
@@ -212,44 +76,30 @@ pub(super) fn tier(context: &Context, m: usize, jammers: usize) -> Option<Reside
     }
     RESIDENT_TIERS
         .into_iter()
-        .find(|t| t.capacity() >= m && t.fits(&context.limits, jammers))
+        .find(|t| t.capacity() >= m && fits(t, &context.limits, jammers))
 }
 
-/// The pipeline of `entry` for `jammers` jammers: the resident kernel of `tier`, or a
-/// streaming kernel (`tier` None). The context compiled plain and adaptive MM's streaming
-/// kernels for one jammer; every other variant (the family search's `iterate_family`
-/// included) is compiled on its first use and kept.
+/// The pipeline of `entry` in `variant`. The context compiled plain and adaptive MM's
+/// streaming kernels for one jammer; every other variant (the family search's included) is
+/// compiled on its first use and kept.
 fn pipeline(
     context: &Context,
-    tier: Option<ResidentTier>,
-    jammers: usize,
+    variant: ShaderVariant,
     entry: &'static str,
 ) -> wgpu::ComputePipeline {
-    if tier.is_none()
-        && jammers == 1
+    if variant == ShaderVariant::phase(None, false, 1)
         && let Some(pipeline) = context.phase_mm.pipeline(entry)
     {
         return pipeline.clone();
     }
-    let label = match tier {
-        Some(t) => format!(
-            "irs.phase_mm.{entry}.{}x{}.j{jammers}",
-            t.workgroup_size, t.resident
-        ),
-        None => format!("irs.phase_mm.{entry}.j{jammers}"),
-    };
+    let label = variant.label(entry);
     let mut cache = context.variants.lock().unwrap_or_else(|p| p.into_inner());
     if let Some((_, pipeline)) = cache.iter().find(|(l, _)| *l == label) {
         return pipeline.clone();
     }
-    let source = match tier {
-        Some(t) => t.source(),
-        None => super::PHASE_MM_WGSL.to_string(),
-    };
-    let source = phase_mm_for_jammers(&source, jammers);
     let pipeline = context
         .phase_mm
-        .specialized(&context.device, &label, &source, entry);
+        .specialized(&context.device, &label, &variant.source(), entry);
     cache.push((label, pipeline.clone()));
     pipeline
 }
@@ -261,40 +111,6 @@ pub struct PhaseProfile {
     pub iterate_s: f64,
     /// Wall time of the whole call.
     pub total_s: f64,
-}
-
-pub(super) struct Buffers {
-    params: Reusable,
-    tasks: Reusable,
-    states: Reusable,
-    families: Reusable,
-    u_even: Reusable,
-    u_odd: Reusable,
-    phases: Reusable,
-    /// Host copy of one chunk's start phases in fixed-point turns.
-    phase_turns: Vec<u32>,
-}
-
-impl Buffers {
-    pub fn new() -> Buffers {
-        use wgpu::BufferUsages as U;
-        Buffers {
-            params: Reusable::new("irs.phase_mm.params", U::STORAGE | U::COPY_DST),
-            tasks: Reusable::new("irs.phase_mm.tasks", U::STORAGE | U::COPY_DST),
-            states: Reusable::new(
-                "irs.phase_mm.states",
-                U::STORAGE | U::COPY_SRC | U::COPY_DST,
-            ),
-            families: Reusable::new("irs.phase_mm.families", U::STORAGE | U::COPY_DST),
-            u_even: Reusable::new("irs.phase_mm.u_even", U::STORAGE),
-            u_odd: Reusable::new("irs.phase_mm.u_odd", U::STORAGE),
-            phases: Reusable::new(
-                "irs.phase_mm.phases",
-                U::STORAGE | U::COPY_DST | U::COPY_SRC,
-            ),
-            phase_turns: Vec::new(),
-        }
-    }
 }
 
 /// No IRS: nothing to optimize, the ratio of the direct links (as the CPU backend).
@@ -434,6 +250,7 @@ fn near_field_gram(
 
 pub(super) fn run(
     context: &Context,
+    workspace: &Mutex<Workspace>,
     links: &Links,
     tasks: &[PhaseTask],
     settings: &PhaseSettings,
@@ -461,7 +278,7 @@ pub(super) fn run(
             limit,
         ));
     }
-    let mut workspace = context.workspace.lock().unwrap_or_else(|p| p.into_inner());
+    let mut workspace = workspace.lock().unwrap_or_else(|p| p.into_inner());
     let workspace = &mut *workspace;
     let responses = Responses::of(&mut workspace.responses, links)?;
     let (mut twins, ratio_scale): (Vec<TaskTwin>, Vec<f64>) =
@@ -475,65 +292,24 @@ pub(super) fn run(
             twin.device_offset = irs.locate(task.device).1 as u32;
         }
     }
-    let buffers = &mut workspace.phase;
-
-    let per_task = [
-        iterate_bytes,                   // u_even, u_odd
-        4 * m as u64,                    // phases
-        size_of::<TaskTwin>() as u64,    // tasks
-        size_of::<SlotState>() as u64,   // states
-        size_of::<FamilyState>() as u64, // families
-    ];
-    let tasks_per_chunk = per_task
-        .iter()
-        .map(|&bytes| limit / bytes)
-        .min()
-        .unwrap_or(0)
-        .min(context.limits.workgroups_per_dimension as u64) as usize;
-    let family = settings.method == PhaseMethod::Family;
-    let held = tier(context, m, jammers).filter(|_| !family || m <= FAMILY_RESIDENT_MAX_ELEMENTS);
-    // The family search's resident kernel leaves the start and the phases to the streaming
-    // kernels' `start` and `finish`.
-    let resident = held
-        .filter(|_| !family)
-        .map(|t| pipeline(context, Some(t), jammers, "iterate_resident"));
-    let streaming = if resident.is_none() {
-        Some(if family {
-            let iterate = match held {
-                Some(_) => "iterate_family_resident",
-                None => "iterate_family",
-            };
-            [
-                pipeline(context, None, jammers, "start"),
-                pipeline(context, held, jammers, iterate),
-                pipeline(context, None, jammers, "finish"),
-            ]
-        } else {
-            ["start", "iterate", "finish"].map(|e| pipeline(context, None, jammers, e))
-        })
-    } else {
-        None
+    let call = Call {
+        context,
+        links,
+        tasks,
+        settings,
+        m,
+        irs,
+        jammers,
+        first_jammer,
+        twins: &twins,
+        ratio_scale: &ratio_scale,
+        kernels: Kernels::compile(context, m, jammers, settings)?,
     };
-    context.failure("phase_mm: compiling the kernels")?;
-    let budget = context.updates_per_dispatch.unwrap_or(if held.is_some() {
-        RESIDENT_UPDATES_PER_DISPATCH
-    } else {
-        UPDATES_PER_DISPATCH
-    });
-    let per_dispatch = (budget / m as u32).clamp(1, settings.max_iterations.max(1));
-    let mut dispatches = settings.max_iterations.div_ceil(per_dispatch);
-    if resident.is_some() {
-        // The resident kernel also starts the slots and writes their phases.
-        dispatches = dispatches.max(1);
-    }
-    let finish_workgroups = (m as u32).div_ceil(WORKGROUP_SIZE * FINISH_ELEMENTS_PER_THREAD);
-
+    let tasks_per_chunk = tasks_per_chunk(context, m);
     // A stable grouping by device; results go back to the callers' order.
     let mut order: Vec<usize> = (0..tasks.len()).collect();
     order.sort_by_key(|&i| tasks[i].device);
     let mut outcomes: Vec<Option<PhaseOutcome>> = vec![None; tasks.len()];
-    let device = &context.device;
-    let queue = &context.queue;
     let mut begin = 0;
     while begin < order.len() {
         let dev = tasks[order[begin]].device;
@@ -545,67 +321,233 @@ pub(super) fn run(
             end += 1;
         }
         let chunk = &order[begin..end];
-        let count = chunk.len();
-        let chunk_twins: Vec<TaskTwin> = chunk.iter().map(|&i| twins[i]).collect();
-        let task_bytes = (count * size_of::<TaskTwin>()) as u64;
-        let state_bytes = (count * size_of::<SlotState>()) as u64;
-        let family_bytes = (count * size_of::<FamilyState>()) as u64;
-        let u_bytes = count as u64 * iterate_bytes;
-        let phase_bytes = (count * m * 4) as u64;
+        let done = call.run_chunk(
+            &mut workspace.phase,
+            &mut workspace.staging,
+            chunk,
+            dev,
+            profile.as_deref_mut(),
+        )?;
+        for (&i, outcome) in chunk.iter().zip(done) {
+            outcomes[i] = Some(outcome);
+        }
+        begin = end;
+    }
+    if let Some(p) = profile {
+        p.total_s += started.elapsed().as_secs_f64();
+    }
+    Ok(outcomes
+        .into_iter()
+        .map(|o| o.expect("every task is in one chunk"))
+        .collect())
+}
+
+/// Tasks per chunk: as many as keep each of a chunk's bindings within the device's limit
+/// and its grid within one dimension.
+fn tasks_per_chunk(context: &Context, m: usize) -> usize {
+    let per_task = [
+        8 * m as u64,                    // u_even, u_odd
+        4 * m as u64,                    // phases
+        size_of::<TaskTwin>() as u64,    // tasks
+        size_of::<SlotState>() as u64,   // states
+        size_of::<FamilyState>() as u64, // families
+    ];
+    per_task
+        .iter()
+        .map(|&bytes| context.limits.binding_bytes / bytes)
+        .min()
+        .unwrap_or(0)
+        .min(context.limits.workgroups_per_dimension as u64) as usize
+}
+
+/// The pipelines a call runs.
+enum Pipelines {
+    /// Plain and adaptive MM on a resident tier: `iterate_resident` alone.
+    Resident(wgpu::ComputePipeline),
+    /// Otherwise `start`, the iterate kernel and `finish`.
+    Streaming([wgpu::ComputePipeline; 3]),
+}
+
+/// The pipelines of one call, and how its iterations are split into dispatches.
+struct Kernels {
+    pipelines: Pipelines,
+    /// Iterations per dispatch, and iterate dispatches per chunk.
+    per_dispatch: u32,
+    dispatches: u32,
+    /// `finish` workgroups per slot.
+    finish_workgroups: u32,
+}
+
+impl Kernels {
+    fn compile(
+        context: &Context,
+        m: usize,
+        jammers: usize,
+        settings: &PhaseSettings,
+    ) -> Result<Kernels> {
+        let family = settings.method == PhaseMethod::Family;
+        let held =
+            tier(context, m, jammers).filter(|_| !family || m <= FAMILY_RESIDENT_MAX_ELEMENTS);
+        // The family search's resident kernel leaves the start and the phases to the streaming
+        // kernels' `start` and `finish`.
+        let streaming_variant = ShaderVariant::phase(None, false, jammers);
+        let resident = held.filter(|_| !family).map(|t| {
+            pipeline(
+                context,
+                ShaderVariant::phase(Some(t), false, jammers),
+                "iterate_resident",
+            )
+        });
+        let pipelines = match resident {
+            Some(pipeline) => Pipelines::Resident(pipeline),
+            None => Pipelines::Streaming(if family {
+                let iterate = match held {
+                    Some(_) => "iterate_family_resident",
+                    None => "iterate_family",
+                };
+                [
+                    pipeline(context, streaming_variant, "start"),
+                    pipeline(context, ShaderVariant::phase(held, true, jammers), iterate),
+                    pipeline(context, streaming_variant, "finish"),
+                ]
+            } else {
+                ["start", "iterate", "finish"].map(|e| pipeline(context, streaming_variant, e))
+            }),
+        };
+        context.failure("phase_mm: compiling the kernels")?;
+        let budget = context.updates_per_dispatch.unwrap_or(if held.is_some() {
+            RESIDENT_UPDATES_PER_DISPATCH
+        } else {
+            UPDATES_PER_DISPATCH
+        });
+        let per_dispatch = (budget / m as u32).clamp(1, settings.max_iterations.max(1));
+        let mut dispatches = settings.max_iterations.div_ceil(per_dispatch);
+        if let Pipelines::Resident(_) = pipelines {
+            // The resident kernel also starts the slots and writes their phases.
+            dispatches = dispatches.max(1);
+        }
+        Ok(Kernels {
+            pipelines,
+            per_dispatch,
+            dispatches,
+            finish_workgroups: (m as u32).div_ceil(WORKGROUP_SIZE * FINISH_ELEMENTS_PER_THREAD),
+        })
+    }
+}
+
+/// What every chunk of one call shares.
+struct Call<'a> {
+    context: &'a Context,
+    links: &'a Links,
+    tasks: &'a [PhaseTask],
+    settings: &'a PhaseSettings,
+    m: usize,
+    irs: &'a SourceBuffers,
+    jammers: usize,
+    /// The source index of jammer 0.
+    first_jammer: usize,
+    twins: &'a [TaskTwin],
+    ratio_scale: &'a [f64],
+    kernels: Kernels,
+}
+
+/// The bytes of a chunk's bindings.
+struct ChunkBytes {
+    tasks: u64,
+    states: u64,
+    families: u64,
+    /// Each of `u_even` and `u_odd`.
+    iterates: u64,
+    phases: u64,
+}
+
+impl Call<'_> {
+    /// The tasks `chunk` (indices into `tasks`, all of device `dev` unless the responses
+    /// share one binding): uploaded, iterated, and read back.
+    fn run_chunk(
+        &self,
+        buffers: &mut PhaseBuffers,
+        staging: &mut Reusable,
+        chunk: &[usize],
+        dev: usize,
+        profile: Option<&mut PhaseProfile>,
+    ) -> Result<Vec<PhaseOutcome>> {
+        let context = self.context;
+        let bytes = self.upload(buffers, chunk);
+        let bind_group = self.bind_group(buffers, &bytes, dev);
+        let (iterate, finish) = self.encode(buffers, &bind_group, chunk.len());
+        let queue = &context.queue;
+        if let Some(p) = profile {
+            context.wait("phase_mm.start")?;
+            let t = Instant::now();
+            queue.submit([iterate.finish()]);
+            context.wait("phase_mm.iterate")?;
+            p.iterate_s += t.elapsed().as_secs_f64();
+        } else {
+            queue.submit([iterate.finish()]);
+        }
+        let m = self.m;
+        let done = context.read_back(
+            staging,
+            finish,
+            &[
+                (buffers.states.get(), bytes.states),
+                (buffers.phases.get(), bytes.phases),
+            ],
+            |parts| {
+                let states = words::<SlotState>(parts[0]);
+                let turns = words::<u32>(parts[1]);
+                turns
+                    .par_chunks(m)
+                    .zip(states.par_iter())
+                    .zip(chunk.par_iter())
+                    .map(|((turns, state), &i)| PhaseOutcome {
+                        phases: turns.iter().map(|&t| turns_to_radians(t)).collect(),
+                        ratio: state.ratio as f64 * self.ratio_scale[i],
+                        iterations: state.iterations,
+                    })
+                    .collect()
+            },
+        )?;
+        context.failure("phase_mm")?;
+        Ok(done)
+    }
+
+    /// Uploads a chunk's tasks, its start phases (where given), a fresh family track (the
+    /// family search) and the params, and sizes its other buffers.
+    fn upload(&self, buffers: &mut PhaseBuffers, chunk: &[usize]) -> ChunkBytes {
+        let (device, queue) = (&self.context.device, &self.context.queue);
+        let limit = self.context.limits.binding_bytes;
+        let (m, count) = (self.m, chunk.len());
+        let chunk_twins: Vec<TaskTwin> = chunk.iter().map(|&i| self.twins[i]).collect();
+        let bytes = ChunkBytes {
+            tasks: (count * size_of::<TaskTwin>()) as u64,
+            states: (count * size_of::<SlotState>()) as u64,
+            families: (count * size_of::<FamilyState>()) as u64,
+            iterates: count as u64 * 8 * m as u64,
+            phases: (count * m * 4) as u64,
+        };
         queue.write_buffer(
-            buffers.tasks.ensure(device, task_bytes, limit),
+            buffers.tasks.ensure(device, bytes.tasks, limit),
             0,
             bytemuck::cast_slice(&chunk_twins),
         );
-        buffers.states.ensure(device, state_bytes, limit);
-        buffers.families.ensure(device, family_bytes, limit);
-        if family {
+        buffers.states.ensure(device, bytes.states, limit);
+        buffers.families.ensure(device, bytes.families, limit);
+        if self.settings.method == PhaseMethod::Family {
             queue.write_buffer(
                 buffers.families.get(),
                 0,
                 bytemuck::cast_slice(&vec![FamilyState::default(); count]),
             );
         }
-        buffers.u_even.ensure(device, u_bytes, limit);
-        buffers.u_odd.ensure(device, u_bytes, limit);
-        buffers.phases.ensure(device, phase_bytes, limit);
+        buffers.u_even.ensure(device, bytes.iterates, limit);
+        buffers.u_odd.ensure(device, bytes.iterates, limit);
+        buffers.phases.ensure(device, bytes.phases, limit);
         if chunk_twins.iter().any(|t| t.has_init != 0) {
-            buffers.phase_turns.resize(count * m, 0);
-            buffers
-                .phase_turns
-                .par_chunks_mut(m)
-                .zip(chunk)
-                .for_each(|(out, &i)| {
-                    if tasks[i].init.len() == m {
-                        for (o, &t) in out.iter_mut().zip(&tasks[i].init) {
-                            *o = radians_to_turns(t);
-                        }
-                    }
-                });
-            queue.write_buffer(
-                buffers.phases.get(),
-                0,
-                bytemuck::cast_slice(&buffers.phase_turns),
-            );
+            self.upload_start_phases(buffers, chunk);
         }
-        let params = PhaseParams {
-            elements: m as u32,
-            elements_z: links.irs.elements_z as u32,
-            tasks: count as u32,
-            max_iterations: settings.max_iterations,
-            iterations_per_dispatch: per_dispatch,
-            tolerance: settings.tolerance as f32,
-            elements_per_thread: FINISH_ELEMENTS_PER_THREAD,
-            jammer_offset: if shared {
-                irs.locate(first_jammer).1 as u32
-            } else {
-                0
-            },
-            jammer_stride: irs.padded as u32,
-            near_field: (links.irs.channel == IrsChannel::NearField) as u32,
-            spacing_wavelengths: (links.irs.spacing_m / links.irs.wavelength_m) as f32,
-            adaptive: (settings.method == PhaseMethod::Adaptive) as u32,
-        };
+        let params = self.params(count);
         queue.write_buffer(
             buffers
                 .params
@@ -613,7 +555,65 @@ pub(super) fn run(
             0,
             bytemuck::bytes_of(&params),
         );
-        let (device_irs, jammer_irs) = if shared {
+        bytes
+    }
+
+    /// The given start phases of a chunk's tasks, in fixed-point turns.
+    fn upload_start_phases(&self, buffers: &mut PhaseBuffers, chunk: &[usize]) {
+        let m = self.m;
+        buffers.phase_turns.resize(chunk.len() * m, 0);
+        buffers
+            .phase_turns
+            .par_chunks_mut(m)
+            .zip(chunk)
+            .for_each(|(out, &i)| {
+                if self.tasks[i].init.len() == m {
+                    for (o, &t) in out.iter_mut().zip(&self.tasks[i].init) {
+                        *o = radians_to_turns(t);
+                    }
+                }
+            });
+        self.context.queue.write_buffer(
+            buffers.phases.get(),
+            0,
+            bytemuck::cast_slice(&buffers.phase_turns),
+        );
+    }
+
+    /// The params of a chunk of `count` tasks.
+    fn params(&self, count: usize) -> PhaseParams {
+        let (links, settings) = (self.links, self.settings);
+        PhaseParams {
+            elements: self.m as u32,
+            elements_z: links.irs.elements_z as u32,
+            tasks: count as u32,
+            max_iterations: settings.max_iterations,
+            iterations_per_dispatch: self.kernels.per_dispatch,
+            tolerance: settings.tolerance as f32,
+            elements_per_thread: FINISH_ELEMENTS_PER_THREAD,
+            jammer_offset: if self.irs.shared() {
+                self.irs.locate(self.first_jammer).1 as u32
+            } else {
+                0
+            },
+            jammer_stride: self.irs.padded as u32,
+            near_field: (links.irs.channel == IrsChannel::NearField) as u32,
+            spacing_wavelengths: (links.irs.spacing_m / links.irs.wavelength_m) as f32,
+            adaptive: (settings.method == PhaseMethod::Adaptive) as u32,
+        }
+    }
+
+    /// A chunk's bind group: all sources' responses where they share one binding, else
+    /// device `dev`'s and the jammers'.
+    fn bind_group(
+        &self,
+        buffers: &PhaseBuffers,
+        bytes: &ChunkBytes,
+        dev: usize,
+    ) -> wgpu::BindGroup {
+        let (irs, jammers) = (self.irs, self.jammers);
+        let iterate_bytes = 8 * self.m as u64;
+        let (device_irs, jammer_irs) = if irs.shared() {
             let (buffer, _) = irs.locate(0);
             (buffer.as_entire_binding(), buffer.as_entire_binding())
         } else {
@@ -621,7 +621,7 @@ pub(super) fn run(
                 let (buffer, first) = irs.locate(s);
                 bind_range(buffer, 8 * first as u64, iterate_bytes)
             };
-            let (buffer, first) = irs.locate(first_jammer);
+            let (buffer, first) = irs.locate(self.first_jammer);
             let all_jammers = bind_range(
                 buffer,
                 8 * first as u64,
@@ -629,24 +629,38 @@ pub(super) fn run(
             );
             (slice(dev), all_jammers)
         };
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("irs.phase_mm.bind_group"),
-            layout: &context.phase_mm.layout,
-            entries: &[
-                entry(
-                    0,
-                    bind(buffers.params.get(), size_of::<PhaseParams>() as u64),
-                ),
-                entry(1, bind(buffers.tasks.get(), task_bytes)),
-                entry(2, device_irs),
-                entry(3, jammer_irs),
-                entry(4, bind(buffers.states.get(), state_bytes)),
-                entry(5, bind(buffers.u_even.get(), u_bytes)),
-                entry(6, bind(buffers.u_odd.get(), u_bytes)),
-                entry(7, bind(buffers.phases.get(), phase_bytes)),
-                entry(8, bind(buffers.families.get(), family_bytes)),
-            ],
-        });
+        self.context
+            .device
+            .create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("irs.phase_mm.bind_group"),
+                layout: &self.context.phase_mm.layout,
+                entries: &[
+                    entry(
+                        0,
+                        bind(buffers.params.get(), size_of::<PhaseParams>() as u64),
+                    ),
+                    entry(1, bind(buffers.tasks.get(), bytes.tasks)),
+                    entry(2, device_irs),
+                    entry(3, jammer_irs),
+                    entry(4, bind(buffers.states.get(), bytes.states)),
+                    entry(5, bind(buffers.u_even.get(), bytes.iterates)),
+                    entry(6, bind(buffers.u_odd.get(), bytes.iterates)),
+                    entry(7, bind(buffers.phases.get(), bytes.phases)),
+                    entry(8, bind(buffers.families.get(), bytes.families)),
+                ],
+            })
+    }
+
+    /// The encoders of a chunk of `count` tasks: its iterate dispatches, and its `finish`
+    /// (empty for the resident kernel, whose last dispatch writes the phases). The streaming
+    /// kernels' `start` is submitted here; the resident kernel's states are marked fresh.
+    fn encode(
+        &self,
+        buffers: &PhaseBuffers,
+        bind_group: &wgpu::BindGroup,
+        count: usize,
+    ) -> (wgpu::CommandEncoder, wgpu::CommandEncoder) {
+        let (device, queue) = (&self.context.device, &self.context.queue);
         let encode = |pipeline: &wgpu::ComputePipeline, times: u32, grid: (u32, u32)| {
             let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("irs.phase_mm.encoder"),
@@ -656,7 +670,7 @@ pub(super) fn run(
                     label: Some("irs.phase_mm.pass"),
                     timestamp_writes: None,
                 });
-                pass.set_bind_group(0, &bind_group, &[]);
+                pass.set_bind_group(0, bind_group, &[]);
                 pass.set_pipeline(pipeline);
                 for _ in 0..times {
                     pass.dispatch_workgroups(grid.0, grid.1, 1);
@@ -665,8 +679,9 @@ pub(super) fn run(
             encoder
         };
         let count32 = count as u32;
-        let (iterate, finish) = match &resident {
-            Some(pipeline) => {
+        let kernels = &self.kernels;
+        match &kernels.pipelines {
+            Pipelines::Resident(pipeline) => {
                 let fresh = SlotState {
                     done: SLOT_FRESH,
                     ..SlotState::default()
@@ -678,62 +693,16 @@ pub(super) fn run(
                 );
                 // Nothing to finish: the last dispatch wrote the phases.
                 let nothing = device.create_command_encoder(&Default::default());
-                (encode(pipeline, dispatches, (count32, 1)), nothing)
+                (encode(pipeline, kernels.dispatches, (count32, 1)), nothing)
             }
-            None => {
-                let [start, iterate, finish] = streaming
-                    .as_ref()
-                    .expect("compiled when no tier holds the array");
+            Pipelines::Streaming([start, iterate, finish]) => {
                 queue.submit([encode(start, 1, (count32, 1)).finish()]);
-                let iterate = encode(iterate, dispatches, (count32, 1));
-                let finish = encode(finish, 1, (finish_workgroups, count32));
+                let iterate = encode(iterate, kernels.dispatches, (count32, 1));
+                let finish = encode(finish, 1, (kernels.finish_workgroups, count32));
                 (iterate, finish)
             }
-        };
-        if let Some(p) = profile.as_deref_mut() {
-            context.wait("phase_mm.start")?;
-            let t = Instant::now();
-            queue.submit([iterate.finish()]);
-            context.wait("phase_mm.iterate")?;
-            p.iterate_s += t.elapsed().as_secs_f64();
-        } else {
-            queue.submit([iterate.finish()]);
         }
-        context.read_back(
-            &mut workspace.staging,
-            finish,
-            &[
-                (buffers.states.get(), state_bytes),
-                (buffers.phases.get(), phase_bytes),
-            ],
-            |parts| {
-                let states = super::words::<SlotState>(parts[0]);
-                let turns = super::words::<u32>(parts[1]);
-                let done: Vec<PhaseOutcome> = turns
-                    .par_chunks(m)
-                    .zip(states.par_iter())
-                    .zip(chunk.par_iter())
-                    .map(|((turns, state), &i)| PhaseOutcome {
-                        phases: turns.iter().map(|&t| turns_to_radians(t)).collect(),
-                        ratio: state.ratio as f64 * ratio_scale[i],
-                        iterations: state.iterations,
-                    })
-                    .collect();
-                for (&i, outcome) in chunk.iter().zip(done) {
-                    outcomes[i] = Some(outcome);
-                }
-            },
-        )?;
-        context.failure("phase_mm")?;
-        begin = end;
     }
-    if let Some(p) = profile {
-        p.total_s += started.elapsed().as_secs_f64();
-    }
-    Ok(outcomes
-        .into_iter()
-        .map(|o| o.expect("every task is in one chunk"))
-        .collect())
 }
 
 fn entry(binding: u32, resource: wgpu::BindingResource<'_>) -> wgpu::BindGroupEntry<'_> {
