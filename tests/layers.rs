@@ -153,9 +153,15 @@ fn edges() -> BTreeMap<Module, BTreeSet<Module>> {
     sources(&src, &mut files);
     // The binary (main.rs and its cli.rs) is the front end, above every layer.
     files.retain(|f| f != &src.join("main.rs") && f != &src.join("cli.rs"));
+    // A file's unit tests (from its `#[cfg(test)]` on, by convention its last item) are an
+    // inline child module whose `super::` is the file itself: not an import of the file.
     let texts: BTreeMap<Module, String> = files
         .iter()
-        .map(|f| (module_of(&src, f), std::fs::read_to_string(f).unwrap()))
+        .map(|f| {
+            let text = std::fs::read_to_string(f).unwrap();
+            let code = text.split("#[cfg(test)]").next().unwrap_or("").to_string();
+            (module_of(&src, f), code)
+        })
         .collect();
     let modules: BTreeSet<Module> = texts.keys().cloned().collect();
     let mut edges: BTreeMap<Module, BTreeSet<Module>> = BTreeMap::new();

@@ -63,7 +63,7 @@ mod workspace;
 
 use std::sync::{Arc, Mutex, OnceLock};
 
-use super::{Kernels, PhaseOutcome, PhaseSettings, PhaseTask};
+use super::kernels::{Kernels, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::{Error, Result};
 use crate::model::{Gains, Links};
 use context::{Context, context};
