@@ -216,43 +216,7 @@ fn run_check(args: &CheckArgs) -> irs_uav::Result<ExitCode> {
 
 fn run_devices(args: &DevicesArgs) -> irs_uav::Result<ExitCode> {
     let adapters = backend::gpu::adapters();
-    if args.json {
-        say!(
-            "{}",
-            serde_json::to_string_pretty(&adapters).expect("adapters serialize")
-        );
-        return Ok(ExitCode::SUCCESS);
-    }
-    if adapters.is_empty() {
-        say!(
-            "no adapters (WGPU_BACKEND={})",
-            std::env::var("WGPU_BACKEND").unwrap_or_default()
-        );
-        say!("install a Vulkan driver, e.g. `apt-get install mesa-vulkan-drivers` (lavapipe)");
-    }
-    for (i, a) in adapters.iter().enumerate() {
-        say!(
-            "{i}: {} | backend {} | type {}{} | driver {} {}",
-            a.name,
-            a.backend,
-            a.device_type,
-            if a.software { " (software)" } else { "" },
-            a.driver,
-            a.driver_info
-        );
-    }
-    let best = adapters.first();
-    say!(
-        "--backend gpu uses: {}",
-        best.map_or("none (error)".to_string(), |a| a.name.clone())
-    );
-    say!(
-        "--backend auto uses: {}",
-        match best {
-            Some(a) if !a.software => a.name.clone(),
-            _ => "the CPU (no hardware adapter)".to_string(),
-        }
-    );
+    print_json_or_table(args.json, &adapters, || backend::gpu::listing(&adapters));
     Ok(ExitCode::SUCCESS)
 }
 
@@ -311,18 +275,8 @@ fn run_bench(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
         options.cpu_max_element_slots = cap;
     }
     options.phase_kernel = args.phase_kernel;
-    let cells = options
-        .slots
-        .iter()
-        .flat_map(|&n| {
-            options
-                .elements
-                .iter()
-                .map(move |&m| (m as u64).saturating_mul(n as u64))
-        })
-        .filter(|&work| work <= options.max_element_slots)
-        .count() as u64
-        * 2;
+    let cells = options.cells();
+
     // A bar on a terminal (the cell running, its position, the time left), lines otherwise.
     let bar = on_terminal().then(|| {
         let bar = indicatif::ProgressBar::new(cells);

@@ -415,12 +415,12 @@ fn random_scenarios_agree(gpu: &GpuKernels) {
     random_cases_agree(gpu, 0..24, 1);
 }
 
-/// Two to four jammers: the rank-(1 + J) phase update (the secular λ_max) and the gains of
-/// every jammer, on both kernels and both channel models, to the tolerances of one jammer.
+/// Two jammers: the rank-(1 + J) phase update (the secular λ_max) and the gains of every
+/// jammer, on both kernels and both channel models, to the tolerances of one jammer, and a
+/// full solve. Three and four jammers (each count its own compiled kernels) are the heavy
+/// suite's: [`more_jammers_agree`].
 fn several_jammers_agree(gpu: &GpuKernels) {
-    for jammers in 2..=irs_uav::scenario::MAX_JAMMERS {
-        random_cases_agree(gpu, 100..108, jammers);
-    }
+    random_cases_agree(gpu, 100..108, 2);
     // A full solve: setup (a)'s remote jammer plus setup (b)'s beside the IRS at 27 dBm.
     let (a, b) = ee_on_both(&common::two_jammers(), gpu, &SolveOptions::default());
     let e = relative(a, b);
@@ -645,9 +645,20 @@ fn a_million_elements_run_chunked_and_agree(gpu: &GpuKernels) {
 /// update into per-device dispatches (the 11 responses no longer share one binding) of a
 /// few slots each.
 fn small_bindings_force_every_chunked_path(gpu: &GpuKernels) {
-    for jammers in [1, 3] {
-        small_bindings_with_jammers(gpu, jammers);
+    small_bindings_with_jammers(gpu, 1);
+}
+
+/// The heavy suite's cases of several jammers: [`random_cases_agree`] with three and four
+/// jammers, the family search with them on both kernels, and the chunked paths with three.
+fn more_jammers_agree(gpu: &GpuKernels) {
+    for jammers in 3..=irs_uav::scenario::MAX_JAMMERS {
+        random_cases_agree(gpu, 100..108, jammers);
     }
+    for (kernel, kernels) in &phase_kernels(gpu) {
+        eprintln!("{kernel} kernels (the family kernel follows them):");
+        family_jammers_agree(kernels, 3..=irs_uav::scenario::MAX_JAMMERS);
+    }
+    small_bindings_with_jammers(gpu, 3);
 }
 
 /// K = 10 devices and `jammers` jammers of 8 192 elements (64 KiB each): 512 KiB bindings
@@ -937,22 +948,7 @@ fn family_phases_agree(gpu: &GpuKernels) {
              {over_plain:+.3} dB over plain MM"
         );
     }
-    for jammers in 2..=irs_uav::scenario::MAX_JAMMERS {
-        for seed in 100..104 {
-            for channel in CHANNELS {
-                let (links, _, tasks, _) = random_case_with_jammers(seed, channel, jammers);
-                let (gap, ratio) = compare_phases(&links, &tasks, &family(400), &CpuKernels, gpu)
-                    .unwrap_or_else(|e| {
-                        panic!("seed {seed}, {}, J = {jammers}: {e}", channel.name())
-                    });
-                eprintln!(
-                    "seed {seed}, {}, J = {jammers}: family phase gap {gap:.1e} dB, ratio \
-                     {ratio:.1e}",
-                    channel.name()
-                );
-            }
-        }
-    }
+    family_jammers_agree(gpu, 2..=2);
     let mut scenario = Scenario::preset("paper-b").unwrap();
     scenario.irs_elements_x = 40;
     scenario.irs_elements_z = 25;
@@ -1077,6 +1073,33 @@ fn resident_tiers_agree(gpu: &GpuKernels, chosen: fn(usize) -> bool) {
     }
 }
 
+/// The family search against the CPU's on random scenarios with `counts` jammers, both
+/// channel models.
+fn family_jammers_agree(gpu: &GpuKernels, counts: std::ops::RangeInclusive<usize>) {
+    use irs_uav::backend::PhaseMethod;
+    let family = |max_iterations| PhaseSettings {
+        max_iterations,
+        method: PhaseMethod::Family,
+        ..PhaseSettings::default()
+    };
+    for jammers in counts {
+        for seed in 100..104 {
+            for channel in CHANNELS {
+                let (links, _, tasks, _) = random_case_with_jammers(seed, channel, jammers);
+                let (gap, ratio) = compare_phases(&links, &tasks, &family(400), &CpuKernels, gpu)
+                    .unwrap_or_else(|e| {
+                        panic!("seed {seed}, {}, J = {jammers}: {e}", channel.name())
+                    });
+                eprintln!(
+                    "seed {seed}, {}, J = {jammers}: family phase gap {gap:.1e} dB, ratio \
+                     {ratio:.1e}",
+                    channel.name()
+                );
+            }
+        }
+    }
+}
+
 /// One test, run against the adapter.
 type GpuTest = fn(&GpuKernels);
 
@@ -1098,7 +1121,7 @@ fn main() {
     unsafe { irs_uav::backend::gpu::quiet_vulkan_loader() };
     let args = libtest_mimic::Arguments::from_args();
     use Suite::{Fast, Heavy};
-    let tests: [(&str, GpuTest, Suite); 15] = [
+    let tests: [(&str, GpuTest, Suite); 16] = [
         (
             "presets_agree_slot_by_slot",
             presets_agree_slot_by_slot,
@@ -1107,6 +1130,7 @@ fn main() {
         ("range_edges_agree", range_edges_agree, Fast),
         ("random_scenarios_agree", random_scenarios_agree, Fast),
         ("several_jammers_agree", several_jammers_agree, Fast),
+        ("more_jammers_agree", more_jammers_agree, Heavy),
         (
             "full_solves_agree_on_the_presets",
             full_solves_agree_on_the_presets,

@@ -183,7 +183,7 @@ fn bad_inputs(file: &str) -> Vec<BadInput<'_>> {
         (
             vec!["solve", "--out", "/proc/irs-uav-cannot-write"],
             2,
-            "--out",
+            "`out`",
         ),
     ]
 }
@@ -214,7 +214,7 @@ fn an_existing_file_as_output_directory_fails_before_solving() {
     std::fs::write(&file, "").unwrap();
     let (code, stderr) = run(&["solve", "--out", file.to_str().unwrap()]);
     assert_eq!(code, Some(2), "{stderr}");
-    assert!(stderr.contains("--out"), "{stderr}");
+    assert!(stderr.contains("`out`"), "{stderr}");
     // Nothing was solved: no iteration line, no solver output.
     assert!(!stderr.contains("iteration"), "{stderr}");
 }

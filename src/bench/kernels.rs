@@ -104,6 +104,22 @@ impl BenchOptions {
             ..BenchOptions::default()
         }
     }
+
+    /// The cells [`run`] measures (each size within `max_element_slots`, both kernels), for
+    /// a progress bar.
+    pub fn cells(&self) -> u64 {
+        let sizes = self
+            .slots
+            .iter()
+            .flat_map(|&n| {
+                self.elements
+                    .iter()
+                    .map(move |&m| (m as u64).saturating_mul(n as u64))
+            })
+            .filter(|&work| work <= self.max_element_slots)
+            .count() as u64;
+        2 * sizes
+    }
 }
 
 /// One timed run of one kernel on one backend.

@@ -125,6 +125,43 @@ pub(super) fn enumerate(instance: &wgpu::Instance) -> Vec<wgpu::Adapter> {
     adapters
 }
 
+/// `adapters` as `irs-uav devices` prints them: one line each, best first, then what
+/// `--backend gpu` and `--backend auto` use (and how to get an adapter when there is none).
+pub fn listing(adapters: &[AdapterSummary]) -> String {
+    let mut out = String::new();
+    if adapters.is_empty() {
+        out += &format!(
+            "no adapters (WGPU_BACKEND={})\n",
+            std::env::var("WGPU_BACKEND").unwrap_or_default()
+        );
+        out += "install a Vulkan driver, e.g. `apt-get install mesa-vulkan-drivers` (lavapipe)\n";
+    }
+    for (i, a) in adapters.iter().enumerate() {
+        out += &format!(
+            "{i}: {} | backend {} | type {}{} | driver {} {}\n",
+            a.name,
+            a.backend,
+            a.device_type,
+            if a.software { " (software)" } else { "" },
+            a.driver,
+            a.driver_info
+        );
+    }
+    let best = adapters.first();
+    out += &format!(
+        "--backend gpu uses: {}\n",
+        best.map_or("none (error)".to_string(), |a| a.name.clone())
+    );
+    out += &format!(
+        "--backend auto uses: {}\n",
+        match best {
+            Some(a) if !a.software => a.name.clone(),
+            _ => "the CPU (no hardware adapter)".to_string(),
+        }
+    );
+    out
+}
+
 /// Every adapter wgpu sees, best first (the first is what `--backend gpu` uses).
 pub fn adapters() -> Vec<AdapterSummary> {
     enumerate(&instance())

@@ -69,7 +69,7 @@ use crate::model::{Gains, Links};
 use context::{Context, context};
 use workspace::Workspace;
 
-pub use adapter::{AdapterSummary, adapters, quiet_vulkan_loader};
+pub use adapter::{AdapterSummary, adapters, listing, quiet_vulkan_loader};
 pub use phase_mm::{FAMILY_RESIDENT_MAX_ELEMENTS, PhaseProfile};
 pub use shaders::{
     COMMON, PhaseKernel, RESIDENT_TIERS, ResidentTier, ShaderFamily, ShaderFile, ShaderVariant,
