@@ -122,6 +122,8 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
         check_memory: !args.no_memory_check,
         ..SolveOptions::default()
     };
+    // `solve` validates both again; here they are refused before the output directory is
+    // created or a GPU is opened.
     scenario.validate()?;
     options.validate(&scenario)?;
     ensure_writable(&args.out)?;

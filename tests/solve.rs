@@ -4,8 +4,8 @@
 use std::sync::OnceLock;
 
 use irs_uav::backend::cpu::CpuKernels;
+use irs_uav::geometry::distance;
 use irs_uav::model::channel::{Links, Source};
-use irs_uav::model::geometry::distance;
 use irs_uav::model::metrics::slot_bits;
 use irs_uav::model::propulsion;
 use irs_uav::solve::trajectory::{self, DinkelbachSettings};

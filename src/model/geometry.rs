@@ -3,7 +3,7 @@
 
 use num_complex::Complex64;
 
-pub use crate::geometry::distance;
+use crate::geometry::distance;
 use crate::scenario::{IrsChannel, Scenario};
 
 /// The IRS: a uniform planar array in the x–z plane, element i = i_x · M_z + i_z at

@@ -9,8 +9,6 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-/// Kept for callers that measured with the scenario's distance; it lives in [`crate::geometry`].
-pub use crate::geometry::distance;
 
 pub mod rules;
 

@@ -1,6 +1,7 @@
-//! The primitives of one slot's phase problem that plain MM and the family search share: the slot in the σ-scaled frame ([`Slot`]),
-//! its amplitudes and closed-form MM update, the jamming spectrum that gives λ_max(Φ)
-//! ([`Spectrum`]), and the adaptive curvature ([`Curvature`]).
+//! The primitives of one slot's phase problem that plain MM and the family search share:
+//! the slot in the σ-scaled frame (`Slot`), its amplitudes and closed-form MM update, the
+//! jamming spectrum that gives λ_max(Φ) ([`Spectrum`]), and the adaptive curvature
+//! ([`Curvature`]).
 
 use num_complex::Complex64;
 

@@ -1,5 +1,5 @@
 //! The phase step of one slot and of a batch: the slot's problem is built once
-//! ([`Slot`]), started from the task's phases or co-phasing, and handed to the method the
+//! (`Slot`), started from the task's phases or co-phasing, and handed to the method the
 //! settings choose: plain or adaptive MM ([`phase_mm`]) or the family search
 //! ([`phase_family`]).
 

@@ -13,8 +13,9 @@
 //! "Errata and corrections"). Φ has rank at most 1 + J, so λ_max comes from a (1 + J)-term
 //! secular equation ([`Spectrum`]; closed form for one jammer): O(J M) per iteration. Each
 //! iteration cannot lower the SINR (MM on the Dinkelbach function, which is zero at ṽ).
-//! [`PhaseMethod::Plain`] and [`PhaseMethod::Adaptive`] run this loop; the choice of method
-//! is made one level up, in the phase step of one slot.
+//! [`PhaseMethod::Plain`](crate::backend::kernels::PhaseMethod::Plain) and
+//! [`PhaseMethod::Adaptive`](crate::backend::kernels::PhaseMethod::Adaptive) run this loop;
+//! the choice of method is made one level up, in the phase step of one slot.
 
 use num_complex::Complex64;
 

@@ -10,7 +10,8 @@ use std::mem::{offset_of, size_of};
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::model::geometry::{IrsArray, distance};
+use crate::geometry::distance;
+use crate::model::geometry::IrsArray;
 
 /// Twin of `GainParams` in `shaders/channel_gain/gains.wgsl`.
 #[repr(C)]

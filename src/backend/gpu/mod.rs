@@ -321,7 +321,7 @@ pub mod f32_range {
             .iter()
             .enumerate()
             .filter(|(_, q)| {
-                let dist = crate::scenario::distance(&links.irs.position, q);
+                let dist = crate::geometry::distance(&links.irs.position, q);
                 let bound = links.irs.amplitude_bound(q);
                 let largest_sq: f64 = (0..links.jammer_count())
                     .map(|j| {

@@ -219,7 +219,7 @@ fn near_field_gram(
 ) -> (f64, Vec<Vec<Complex64>>, Vec<Complex64>) {
     let irs = &links.irs;
     let jammers = links.jammer_count();
-    let dist_sq = crate::scenario::distance(uav, &irs.position).powi(2);
+    let dist_sq = crate::geometry::distance(uav, &irs.position).powi(2);
     let r_k = responses.rms[k];
     let r_j: Vec<f64> = (0..jammers)
         .map(|j| responses.rms[responses.devices + j])
@@ -232,7 +232,7 @@ fn near_field_gram(
     let mut a_j = vec![zero; jammers];
     for (i, h_k) in device.iter().enumerate() {
         let e = irs.element(i / irs.elements_z, i % irs.elements_z);
-        let weight = dist_sq / crate::scenario::distance(uav, &e).powi(2);
+        let weight = dist_sq / crate::geometry::distance(uav, &e).powi(2);
         let a_k = h_k / r_k;
         for (j, a) in a_j.iter_mut().enumerate() {
             *a = links.jammer_irs[j][i] / r_j[j];

@@ -57,7 +57,7 @@ impl SlotSeries {
         let speed_mps = drawn
             .iter()
             .map(|&n| {
-                crate::scenario::distance(&d.trajectory[n], &d.trajectory[n + 1]) / scenario.slot_s
+                crate::geometry::distance(&d.trajectory[n], &d.trajectory[n + 1]) / scenario.slot_s
             })
             .collect();
         let power_w: Vec<f64> = drawn
