@@ -244,3 +244,62 @@ fn a_closed_stdout_ends_quietly_after_the_files_are_written() {
     assert!(dir.join("solution.json").exists());
     assert!(String::from_utf8_lossy(&out.stderr).is_empty());
 }
+
+/// A `results.json` whose parts do not fit (were: a remainder by zero, an index out of
+/// bounds, memory growing until it aborted) is refused by `merge` with exit 2, naming it.
+#[test]
+fn merge_refuses_results_whose_parts_do_not_fit() {
+    let dir = temp_dir("merge");
+    let study = dir.join("s.toml");
+    std::fs::write(
+        &study,
+        "scenario = \"paper-a\"\ndesigns = [\"irs\", \"no-irs\"]\n[set]\nslot_s = 2\n\
+         [grid]\njammer_power_dbm = [20, 30]\n[solve]\nmax_iterations = 1\n",
+    )
+    .unwrap();
+    let run = dir.join("run");
+    let out = irs_uav()
+        .arg("sweep")
+        .arg(&study)
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let good: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("results.json")).unwrap()).unwrap();
+    let cases: [(&str, fn(&mut serde_json::Value)); 5] = [
+        ("no designs", |r| r["designs"] = serde_json::json!([])),
+        ("no points", |r| r["points"] = serde_json::json!([])),
+        ("a row's point out of range", |r| {
+            r["rows"][0]["point"] = 99.into()
+        }),
+        ("a row's index out of range", |r| {
+            r["rows"][1]["index"] = 99.into()
+        }),
+        ("units that do not match", |r| {
+            r["units"] = 1_000_000_000_000u64.into()
+        }),
+    ];
+    for (what, spoil) in cases {
+        let mut bad = good.clone();
+        spoil(&mut bad);
+        let shard = dir.join("bad");
+        std::fs::create_dir_all(&shard).unwrap();
+        std::fs::write(shard.join("results.json"), bad.to_string()).unwrap();
+        let out = irs_uav()
+            .arg("merge")
+            .arg(&shard)
+            .arg("--out")
+            .arg(dir.join("merged"))
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{what}: {stderr}");
+        assert!(stderr.contains("parts fit"), "{what}: {stderr}");
+    }
+}

@@ -167,5 +167,8 @@ pub fn read(path: &Path) -> Result<Results> {
             results.format
         )));
     }
+    results
+        .validate()
+        .map_err(|why| bad(format!("a results.json whose parts fit: {why}")))?;
     Ok(results)
 }

@@ -39,6 +39,56 @@ pub struct Results {
 }
 
 impl Results {
+    /// Refuses results whose parts do not fit together, naming the first that does not, so
+    /// that nothing read from a `results.json` can index out of its arrays: at least one
+    /// design and one point, every point with one value per key, `units` equal to
+    /// points × designs × drops, and every row's index, point and drop within them.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        if self.designs.is_empty() || self.points.is_empty() {
+            return Err("at least one design and one point".into());
+        }
+        if let Some(p) = self.points.iter().position(|p| p.len() != self.keys.len()) {
+            return Err(format!(
+                "{} values at point {p}, one per key",
+                self.keys.len()
+            ));
+        }
+        let units = self
+            .points
+            .len()
+            .checked_mul(self.designs.len())
+            .and_then(|u| u.checked_mul(self.drops.len().max(1)));
+        if units != Some(self.units) {
+            return Err(format!(
+                "units = points × designs × drops ({} × {} × {}), not {}",
+                self.points.len(),
+                self.designs.len(),
+                self.drops.len().max(1),
+                self.units
+            ));
+        }
+        for row in &self.rows {
+            let drop_fits = match row.drop {
+                Some(d) => d < self.drops.len(),
+                None => self.drops.is_empty(),
+            };
+            if row.index >= self.units || row.point >= self.points.len() || !drop_fits {
+                return Err(format!(
+                    "row {} (`{}`): index {} of {} solves, point {} of {}, drop {:?} of {}",
+                    row.index,
+                    row.key,
+                    row.index,
+                    self.units,
+                    row.point,
+                    self.points.len(),
+                    row.drop,
+                    self.drops.len()
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// The number of failed rows.
     pub fn failed(&self) -> usize {
         self.rows.iter().filter(|r| r.error.is_some()).count()
