@@ -245,6 +245,9 @@ fn a_closed_stdout_ends_quietly_after_the_files_are_written() {
     assert!(String::from_utf8_lossy(&out.stderr).is_empty());
 }
 
+/// A change that breaks a `results.json`.
+type Spoil = fn(&mut serde_json::Value);
+
 /// A `results.json` whose parts do not fit (were: a remainder by zero, an index out of
 /// bounds, memory growing until it aborted) is refused by `merge` with exit 2, naming it.
 #[test]
@@ -272,7 +275,7 @@ fn merge_refuses_results_whose_parts_do_not_fit() {
     );
     let good: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("results.json")).unwrap()).unwrap();
-    let cases: [(&str, fn(&mut serde_json::Value)); 5] = [
+    let cases: [(&str, Spoil); 5] = [
         ("no designs", |r| r["designs"] = serde_json::json!([])),
         ("no points", |r| r["points"] = serde_json::json!([])),
         ("a row's point out of range", |r| {
