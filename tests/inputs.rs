@@ -306,3 +306,17 @@ fn merge_refuses_results_whose_parts_do_not_fit() {
         assert!(stderr.contains("parts fit"), "{what}: {stderr}");
     }
 }
+
+/// Without an IRS (M = 0) the IRS fields are still checked: they are written to every
+/// solution.json.
+#[test]
+fn irs_fields_are_checked_without_an_irs() {
+    for set in ["irs_phase_bits=4000000000", "irs_spacing_m=-5"] {
+        let scenario = Scenario::preset("paper-a").unwrap();
+        let e = scenario
+            .with_overrides(&["irs_elements_x=0", set])
+            .unwrap_err();
+        let field = set.split('=').next().unwrap();
+        assert!(e.to_string().contains(field), "{set}: {e}");
+    }
+}

@@ -235,15 +235,16 @@ fn every_validation_error_names_its_field() {
         let message = s.validate().unwrap_err().to_string();
         assert!(message.contains("allowed"), "{message}");
     }
-    // No IRS: spacing and IRS placement no longer matter.
+    // No IRS: its placement no longer matters ...
     let mut s = base.without_irs();
-    s.irs_spacing_m = 0.0;
     s.irs_position[2] = 100.0;
     s.validate().unwrap();
-    // ... but it is written to solution.json, so it must still be a number (the fuzz test
-    // found NaN accepted here).
-    s.irs_spacing_m = f64::NAN;
-    assert_eq!(invalid(&s).0, "irs_spacing_m");
+    // ... but its fields are written to solution.json, so they keep their ranges (the fuzz
+    // test found NaN accepted here, and a negative spacing was written out).
+    for spacing in [0.0, -5.0, f64::NAN] {
+        s.irs_spacing_m = spacing;
+        assert_eq!(invalid(&s).0, "irs_spacing_m", "spacing {spacing}");
+    }
 }
 
 /// `docs/scenario-fields.md` is the table that validation reads, word for word.

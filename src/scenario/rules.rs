@@ -65,8 +65,6 @@ pub struct Rule {
     pub min: f64,
     /// Largest allowed value (inclusive).
     pub max: f64,
-    /// Checked only when the scenario has an IRS (M > 0).
-    pub irs_only: bool,
     /// What the field means, for the reference.
     pub doc: &'static str,
     /// How to read the field.
@@ -83,7 +81,6 @@ macro_rules! rule {
             unit: $unit,
             min: $min,
             max: $max,
-            irs_only: false,
             doc: $doc,
             field: $field,
         }
@@ -164,28 +161,22 @@ pub const RULES: &[Rule] = &[
         "IRS elements along z, M_z (0: no IRS)",
         Field::Count(|s| s.irs_elements_z)
     ),
-    Rule {
-        irs_only: true,
-        ..rule!(
-            "irs_phase_bits",
-            "",
-            1.0,
-            8.0,
-            "phase-shifter resolution b: phases on the grid 2π l / 2^b (absent: continuous)",
-            Field::OptionalCount(|s| s.irs_phase_bits)
-        )
-    },
-    Rule {
-        irs_only: true,
-        ..rule!(
-            "irs_spacing_m",
-            "m",
-            1e-6,
-            100.0,
-            "element spacing d (checked only with an IRS)",
-            Field::Number(|s| s.irs_spacing_m)
-        )
-    },
+    rule!(
+        "irs_phase_bits",
+        "",
+        1.0,
+        8.0,
+        "phase-shifter resolution b: phases on the grid 2π l / 2^b (absent: continuous)",
+        Field::OptionalCount(|s| s.irs_phase_bits)
+    ),
+    rule!(
+        "irs_spacing_m",
+        "m",
+        1e-6,
+        100.0,
+        "element spacing d (checked with or without an IRS: it is written to every solution)",
+        Field::Number(|s| s.irs_spacing_m)
+    ),
     rule!(
         "wavelength_m",
         "m",
@@ -405,17 +396,6 @@ impl Rule {
 
     /// Checks this rule's field of `s`; the error names the field (and coordinate).
     pub fn check(&self, s: &Scenario) -> Result<()> {
-        if self.irs_only && s.elements() == 0 {
-            // Unused without an IRS, but still written to solution.json: finite at least.
-            return match self.field {
-                Field::Number(get) if !get(s).is_finite() => Err(Error::invalid(
-                    self.key,
-                    compact(get(s)),
-                    "a finite number (unused without an IRS)",
-                )),
-                _ => Ok(()),
-            };
-        }
         match self.field {
             Field::Number(get) => self.check_number(self.key, get(s)),
             Field::Count(get) => self.check_number(self.key, get(s) as f64),
