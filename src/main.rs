@@ -387,12 +387,13 @@ fn run_sweep(args: &SweepArgs) -> irs_uav::Result<ExitCode> {
 
 fn run_merge(args: &MergeArgs) -> irs_uav::Result<ExitCode> {
     ensure_writable(&args.out)?;
-    let (merged, _) = irs_uav::study::merge(&args.dirs, &args.out)?;
+    let merged = irs_uav::study::merge(&args.dirs, &args.out)?;
     say!(
-        "merged {} shards: {} solves, {} failed; wrote {}",
+        "merged {} results files from {} directories: {} solves, {} failed; wrote {}",
+        merged.shards,
         args.dirs.len(),
-        merged.rows.len(),
-        merged.failed(),
+        merged.results.rows.len(),
+        merged.results.failed(),
         args.out.join("sweep.csv").display()
     );
     Ok(ExitCode::SUCCESS)

@@ -248,8 +248,8 @@ fn sweep(
 #[pyfunction]
 fn merge(dirs: Vec<String>, out: &str) -> PyResult<String> {
     let dirs: Vec<std::path::PathBuf> = dirs.into_iter().map(Into::into).collect();
-    let (merged, _) = irs_uav::study::merge(&dirs, Path::new(out)).map_err(py_err)?;
-    Ok(serde_json::to_string(&merged).expect("results serialize"))
+    let merged = irs_uav::study::merge(&dirs, Path::new(out)).map_err(py_err)?;
+    Ok(serde_json::to_string(&merged.results).expect("results serialize"))
 }
 
 /// The Rust side of `irs_uav`.

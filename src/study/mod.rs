@@ -29,7 +29,7 @@ use crate::solve::{Baseline, SolveOptions, Status, solve};
 pub use drops::Region;
 use file::{DesignKind, SolveSettings, StudyFile, flatten, invalid, override_text};
 pub use row::{Row, Unit};
-pub use shard::{Shard, merge};
+pub use shard::{Merged, Shard, merge};
 
 /// Most solves one study may ask for.
 pub const MAX_UNITS: usize = 10_000_000;

@@ -106,10 +106,25 @@ pub fn combine(dirs: &[PathBuf]) -> Result<Results> {
     Ok(merged)
 }
 
+/// What [`merge`] did: the whole study's results, the files written, and how many shard
+/// results files (or whole runs' `results.json`) it combined.
+pub struct Merged {
+    /// The whole study's results.
+    pub results: Results,
+    /// Every file written.
+    pub written: Vec<PathBuf>,
+    /// The results files combined, over every directory given.
+    pub shards: usize,
+}
+
 /// `irs-uav merge DIR... --out OUT`: combines the shards ([`combine`]), writes the whole
 /// study's outputs into `out`, as one run would have, and copies the shards' `solutions/`
 /// (`out` may be the directory the shards share).
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Results, Vec<PathBuf>)> {
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
+    let shards = dirs
+        .iter()
+        .map(|d| results_files(d).map(|f| f.len()))
+        .sum::<Result<usize>>()?;
     let merged = combine(dirs)?;
     let mut written = output::write(&merged, out)?;
     for dir in dirs {
@@ -118,7 +133,11 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Results, Vec<PathBuf>)> {
             &out.join("solutions"),
         )?);
     }
-    Ok((merged, written))
+    Ok(Merged {
+        results: merged,
+        written,
+        shards,
+    })
 }
 
 /// Copies every `<key>/` folder of `from` into `to` (nothing if `from` does not exist).
