@@ -56,7 +56,7 @@ fn phase_mm(c: &mut Criterion) {
     let settings = PhaseSettings {
         max_iterations: 10,
         tolerance: -1.0,
-        ..PhaseSettings::default()
+        method: irs_uav::backend::PhaseMethod::Plain,
     };
     for kernels in backends() {
         for (m, n) in SIZES {

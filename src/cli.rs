@@ -216,6 +216,11 @@ pub(crate) struct BenchArgs {
     /// 1 000 (M = 150), on the CPU and the GPU (--elements and --slots replace the sizes).
     #[arg(long, conflicts_with_all = ["quick", "full"])]
     pub(crate) solve: bool,
+    /// With --solve: each cell with the default phase method (auto), plain MM and the family
+    /// search, and whether auto is within 1.2 × the faster one's time and 1e-4 of the better
+    /// one's EE.
+    #[arg(long, requires = "solve", conflicts_with = "phase_method")]
+    pub(crate) compare_methods: bool,
     /// A few seconds: M·N ≤ 2^22, 3 iterations, single measurements.
     #[arg(long, conflicts_with = "full")]
     pub(crate) quick: bool,
@@ -240,7 +245,7 @@ pub(crate) struct BenchArgs {
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) max_element_slots: Option<u64>,
     /// The phase step of the --solve cells.
-    #[arg(long, default_value = "plain", requires = "solve",
+    #[arg(long, default_value = "auto", requires = "solve",
           value_parser = choice::<PhaseMethod>(&PhaseMethod::NAMES))]
     pub(crate) phase_method: PhaseMethod,
     /// Skip the CPU columns of cells with M·N above this.
@@ -321,10 +326,11 @@ pub(crate) struct SolveArgs {
     /// Cap on alternating iterations.
     #[arg(long, default_value_t = 60, allow_negative_numbers = true)]
     pub(crate) max_iterations: usize,
-    /// The phase step: plain (the paper's MM step), adaptive (the same closed-form step
-    /// with an adaptive curvature: fewer iterations on large arrays) or family (Gauss–Newton
-    /// over the stationary family: at most tens of iterations at any M).
-    #[arg(long, default_value = "plain", value_parser = choice::<PhaseMethod>(&PhaseMethod::NAMES))]
+    /// The phase step: auto (plain MM steps while a slot converges, the family search once
+    /// it does not within 24 steps: never the slow one), plain (the paper's MM step),
+    /// adaptive (the same closed-form step with an adaptive curvature) or family
+    /// (Gauss–Newton over the stationary family: at most tens of iterations at any M).
+    #[arg(long, default_value = "auto", value_parser = choice::<PhaseMethod>(&PhaseMethod::NAMES))]
     pub(crate) phase_method: PhaseMethod,
     /// Run even when the solve's memory estimate (about 48 bytes per phase value N·M) is
     /// above the memory available: by default such a solve is refused before it starts.

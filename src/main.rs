@@ -237,9 +237,13 @@ fn run_bench_solves(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
     };
     let elements = args.elements.clone().unwrap_or(solves::ELEMENTS.to_vec());
     let slots = args.slots.clone().unwrap_or(solves::SLOTS.to_vec());
-    let rows = solves::run(&backends, &elements, &slots, phase, &mut |cell| {
-        eprintln!("bench --solve: {cell}")
-    })?;
+    let progress = &mut |cell: &str| eprintln!("bench --solve: {cell}");
+    if args.compare_methods {
+        let rows = solves::compare(&backends, &elements, &slots, phase, progress)?;
+        print_json_or_table(args.json, &rows, || solves::compare_table(&rows));
+        return Ok(ExitCode::SUCCESS);
+    }
+    let rows = solves::run(&backends, &elements, &slots, phase, progress)?;
     print_json_or_table(args.json, &rows, || solves::table(&rows));
     Ok(ExitCode::SUCCESS)
 }

@@ -73,7 +73,8 @@ fn water_fill_by_clarabel(ratios: &[f64], budget: f64, p_max: f64) -> Vec<f64> {
 }
 
 /// Every phase method.
-const METHODS: [PhaseMethod; 3] = [
+const METHODS: [PhaseMethod; 4] = [
+    PhaseMethod::Auto,
     PhaseMethod::Plain,
     PhaseMethod::Adaptive,
     PhaseMethod::Family,
@@ -472,4 +473,155 @@ fn water_filling_stays_within_budget_at_extreme_ratios() {
         );
         assert!(wf.powers.iter().all(|&p| (0.0..=p_max).contains(&p)));
     }
+}
+
+/// Every `every`-th slot of the straight line at M = M_x · M_z, each slot's device in turn,
+/// from co-phasing.
+fn line_tasks(preset: &str, mx: u32, every: usize) -> (Links, Vec<PhaseTask>) {
+    let s = Scenario {
+        irs_elements_x: mx,
+        ..Scenario::preset(preset).unwrap()
+    };
+    let links = Links::new(&s);
+    let tasks = irs_uav::model::Design::straight_line(&s)[1..]
+        .iter()
+        .enumerate()
+        .step_by(every)
+        .map(|(n, q)| PhaseTask {
+            position: *q,
+            device: n % s.devices(),
+            init: Vec::new(),
+        })
+        .collect();
+    (links, tasks)
+}
+
+fn with(method: PhaseMethod, max_iterations: u32) -> PhaseSettings {
+    PhaseSettings {
+        method,
+        max_iterations,
+        ..PhaseSettings::default()
+    }
+}
+
+/// `auto` is plain MM, bit for bit, on every slot whose MM stops within `AUTO_MM_STEPS`; on
+/// the others it hands over to the family search from where MM's cap left it, so it ends at
+/// or above plain MM capped there. Both presets, M = 150 to 2 400 (where setup (a)'s slots
+/// crawl).
+#[test]
+fn auto_is_plain_mm_until_its_cap_then_never_below_it() {
+    use irs_uav::backend::kernels::AUTO_MM_STEPS;
+    let mut handed_over = 0;
+    for (preset, mx) in [
+        ("paper-a", 15),
+        ("paper-b", 15),
+        ("paper-a", 240),
+        ("paper-b", 60),
+    ] {
+        let (links, tasks) = line_tasks(preset, mx, 3);
+        for task in &tasks {
+            let plain = solve_slot(&links, task, &with(PhaseMethod::Plain, 400));
+            let capped = solve_slot(&links, task, &with(PhaseMethod::Plain, AUTO_MM_STEPS));
+            let auto = solve_slot(&links, task, &with(PhaseMethod::Auto, 400));
+            if auto == plain {
+                continue;
+            }
+            assert!(
+                plain.iterations > AUTO_MM_STEPS,
+                "{preset}, M = {}: MM stopped within its cap, yet auto differs",
+                mx * 10
+            );
+            handed_over += 1;
+            assert!(auto.iterations > AUTO_MM_STEPS && auto.iterations <= 400);
+            assert!(
+                auto.ratio >= capped.ratio,
+                "{preset}: auto {} below MM at its cap {}",
+                auto.ratio,
+                capped.ratio
+            );
+        }
+    }
+    eprintln!("{handed_over} slots handed over to the family search");
+    assert!(handed_over > 0, "no slot reached the family search");
+}
+
+/// The slow tail `auto` exists for: on setup (a)'s straight line at M = 2 400 (every eighth
+/// slot), from co-phasing, plain MM is still more than 0.1 dB short of the converged SINR
+/// after 400 iterations on some slot (0.4 to 0.95 dB when measured), and `auto` at the same
+/// budget is within 1e-3 dB of it on every slot. The converged SINR is the better of plain
+/// MM at 20 000 iterations (the paper's step run long, an oracle independent of the family
+/// search) and the family search at 400.
+#[test]
+fn auto_has_no_slow_tail() {
+    let cap = 400;
+    let (links, tasks) = line_tasks("paper-a", 240, 8);
+    let mut worst_plain: f64 = 0.0;
+    for (n, task) in tasks.iter().enumerate() {
+        let long = solve_slot(&links, task, &with(PhaseMethod::Plain, 20_000));
+        let family = solve_slot(&links, task, &with(PhaseMethod::Family, 400));
+        let best = long.ratio.max(family.ratio);
+        let db = |r: f64| 10.0 * (best / r).log10();
+        let plain = solve_slot(&links, task, &with(PhaseMethod::Plain, cap));
+        let auto = solve_slot(&links, task, &with(PhaseMethod::Auto, cap));
+        worst_plain = worst_plain.max(db(plain.ratio));
+        eprintln!(
+            "slot {n}: plain {:.4} dB short in {} iterations, auto {:.4} dB in {}",
+            db(plain.ratio),
+            plain.iterations,
+            db(auto.ratio),
+            auto.iterations
+        );
+        assert!(
+            db(auto.ratio) <= 1e-3,
+            "slot {n}: auto {:.4} dB short of the converged SINR",
+            db(auto.ratio)
+        );
+    }
+    assert!(
+        worst_plain > 0.1,
+        "plain MM has no slow tail here ({worst_plain:.4} dB): the case tests nothing"
+    );
+}
+
+/// The scheduling block's warm starts: `better_starts` keeps a start of higher SINR than
+/// co-phasing (the slot's optimized phases) and replaces one of lower SINR (random phases)
+/// by co-phasing, judged on the exact SINR.
+#[test]
+fn better_starts_keep_the_start_of_higher_sinr() {
+    let (links, tasks) = line_tasks("paper-b", 15, 5);
+    let settings = with(PhaseMethod::Plain, 400);
+    let (mut kept, mut replaced) = (0, 0);
+    for task in &tasks {
+        let optimized = solve_slot(&links, task, &settings).phases;
+        let mut draw = rng(task.device as u64);
+        let foreign: Vec<f64> = (0..links.elements())
+            .map(|_| draw.gen_range(0.0..std::f64::consts::TAU))
+            .collect();
+        let co_phased = solve_slot(&links, task, &with(PhaseMethod::Plain, 0)).phases;
+        let sinr = |p: &[f64]| sinr_of(&links, &task.position, task.device, p);
+        let mut starts = vec![
+            PhaseTask {
+                init: optimized.clone(),
+                ..task.clone()
+            },
+            PhaseTask {
+                init: foreign.clone(),
+                ..task.clone()
+            },
+        ];
+        irs_uav::solve::phase::better_starts(&links, &mut starts);
+        for (start, given) in starts.iter().zip([&optimized, &foreign]) {
+            if sinr(given) >= sinr(&co_phased) * (1.0 + 1e-9) {
+                assert_eq!(&start.init, given, "a better start was dropped");
+                kept += 1;
+            } else if sinr(given) < sinr(&co_phased) * (1.0 - 1e-9) {
+                assert!(start.init.is_empty(), "a worse start was kept");
+                replaced += 1;
+            }
+        }
+    }
+    assert!(
+        kept > 0 && replaced > 0,
+        "kept {kept}, replaced {replaced}: a one-sided case"
+    );
 }

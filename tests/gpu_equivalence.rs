@@ -36,6 +36,13 @@ mod common;
 
 const SINR_RELATIVE: f64 = 1e-3;
 const PHASE_SINR_DB: f64 = 0.01;
+/// The same for `auto`, the default: its hand-over to the family search is a count (MM not
+/// stopped within 24 steps), and f32 MM stops a step or two apart from f64 MM on slots near
+/// its tolerance. Such a slot then ends at the family search's stopping point from another
+/// start: on the presets 0.03 dB apart at worst when measured (setup (b), M = 2 400, near
+/// field), in either direction; the full solves' EE agree within [`EE_RELATIVE`]. (On random
+/// scenarios such a slot can end at another local optimum; see `random_cases_agree`.)
+const AUTO_PHASE_SINR_DB: f64 = 0.1;
 const RATIO_RELATIVE: f64 = 1e-3;
 const EE_RELATIVE: f64 = 1e-3;
 
@@ -145,6 +152,11 @@ fn compare_phases(
     let want = cpu.phase_mm(links, tasks, settings).unwrap();
     let got = gpu.phase_mm(links, tasks, settings).unwrap();
     let (mut worst_db, mut worst_ratio) = (0.0f64, 0.0f64);
+    let tolerance = if settings.method == irs_uav::backend::PhaseMethod::Auto {
+        AUTO_PHASE_SINR_DB
+    } else {
+        PHASE_SINR_DB
+    };
     for (n, ((task, w), g)) in tasks.iter().zip(&want).zip(&got).enumerate() {
         if g.phases.len() != w.phases.len() {
             return Err(format!(
@@ -159,7 +171,7 @@ fn compare_phases(
         let reported = relative(g.ratio, gpu_sinr);
         worst_db = worst_db.max(gap);
         worst_ratio = worst_ratio.max(reported);
-        if gap.is_nan() || gap > PHASE_SINR_DB {
+        if gap.is_nan() || gap > tolerance {
             return Err(format!(
                 "task {n}: SINR of the GPU phases {gpu_sinr:e} vs CPU {cpu_sinr:e} ({gap:.4} dB; \
                  {} vs {} iterations)",
@@ -443,8 +455,17 @@ fn random_cases_agree(gpu: &GpuKernels, seeds: std::ops::Range<u64>, jammers: us
         );
         let sinr = compare_gains(&links, &positions, &random, &CpuKernels, gpu)
             .unwrap_or_else(|e| panic!("{context}, random phases: {e}"));
+        // Plain MM, whose kernels these random cases compare: `auto` hands slots over to the
+        // family search on a count, and on random scenarios a slot handed over on one
+        // backend and not on the other can end at another local optimum (1.2 dB apart on
+        // one slot of seed 0, near field). `auto` is compared on the presets, slot by slot
+        // and in full solves.
+        let plain = PhaseSettings {
+            method: irs_uav::backend::PhaseMethod::Plain,
+            ..PhaseSettings::default()
+        };
         let optimized: Vec<Vec<f64>> = CpuKernels
-            .phase_mm(&links, &tasks, &PhaseSettings::default())
+            .phase_mm(&links, &tasks, &plain)
             .unwrap()
             .into_iter()
             .map(|o| o.phases)
@@ -454,14 +475,8 @@ fn random_cases_agree(gpu: &GpuKernels, seeds: std::ops::Range<u64>, jammers: us
         eprintln!("{context}: SINR error {sinr:.1e} (random), {sinr_opt:.1e} (optimized)");
         worst_sinr = worst_sinr.max(sinr).max(sinr_opt);
         for (kernel, kernels) in &phase_kernels(gpu) {
-            let (gap, ratio) = compare_phases(
-                &links,
-                &tasks,
-                &PhaseSettings::default(),
-                &CpuKernels,
-                kernels,
-            )
-            .unwrap_or_else(|e| panic!("{context}, {kernel} kernel: {e}"));
+            let (gap, ratio) = compare_phases(&links, &tasks, &plain, &CpuKernels, kernels)
+                .unwrap_or_else(|e| panic!("{context}, {kernel} kernel: {e}"));
             eprintln!("  {kernel} kernel: phase gap {gap:.1e} dB; ratio {ratio:.1e}");
             worst_db = worst_db.max(gap);
             worst_ratio = worst_ratio.max(ratio);
@@ -497,19 +512,34 @@ fn full_solves_agree_on_the_presets(gpu: &GpuKernels) {
         assert!(e <= EE_RELATIVE, "{preset}: EE differs by {e:.2e}");
         assert!(on_gpu.backend.starts_with("gpu"), "{}", on_gpu.backend);
         // The GPU kernels are deterministic per task, so recomputing the chosen devices'
-        // phases (what large K·N·M does) reproduces the kept ones exactly.
-        let recomputed = irs_uav::solve(
-            &scenario,
-            gpu,
-            &SolveOptions {
-                candidate_phase_budget: 0,
-                ..SolveOptions::default()
+        // phases (what large K·N·M does) reproduces the kept ones exactly where the
+        // candidates start alike: with plain MM, from co-phasing on both paths. (With `auto`
+        // the kept path starts them from the last block's phases, which the recomputing
+        // path does not keep: its design may differ, within the EE tolerance.)
+        let plain = SolveOptions {
+            phase: PhaseSettings {
+                method: irs_uav::backend::PhaseMethod::Plain,
+                ..PhaseSettings::default()
             },
-        )
-        .unwrap();
+            ..SolveOptions::default()
+        };
+        let recompute = |options: &SolveOptions| {
+            let options = SolveOptions {
+                candidate_phase_budget: 0,
+                ..options.clone()
+            };
+            irs_uav::solve(&scenario, gpu, &options).unwrap()
+        };
+        let kept = irs_uav::solve(&scenario, gpu, &plain).unwrap();
         assert!(
-            recomputed.design == on_gpu.design,
+            recompute(&plain).design == kept.design,
             "{preset}: recomputing the chosen phases changed the design"
+        );
+        let c = recompute(&options).metrics.energy_efficiency_bits_per_j;
+        let e = relative(b, c);
+        assert!(
+            e <= EE_RELATIVE,
+            "{preset}: recomputing path's EE differs by {e:.2e}"
         );
     }
 }
@@ -623,7 +653,7 @@ fn a_million_elements_run_chunked_and_agree(gpu: &GpuKernels) {
     let settings = PhaseSettings {
         max_iterations: 3,
         tolerance: 1e-7,
-        ..PhaseSettings::default()
+        method: irs_uav::backend::PhaseMethod::Plain,
     };
     let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, gpu).unwrap();
     let mut rng = StdRng::seed_from_u64(11);
@@ -702,7 +732,7 @@ fn small_bindings_with_jammers(gpu: &GpuKernels, jammers: usize) {
     let settings = PhaseSettings {
         max_iterations: 50,
         tolerance: 1e-7,
-        ..PhaseSettings::default()
+        method: irs_uav::backend::PhaseMethod::Plain,
     };
     let phases = random_phases(&mut rng, positions.len(), links.elements());
     for (what, kernels) in [("default bindings", gpu), ("512 KiB bindings", &small)] {
@@ -750,7 +780,7 @@ fn slots_resume_across_dispatches(gpu: &GpuKernels) {
     let settings = PhaseSettings {
         max_iterations: 48,
         tolerance: 1e-6,
-        ..PhaseSettings::default()
+        method: irs_uav::backend::PhaseMethod::Plain,
     };
     let many = gpu.with_updates_per_dispatch(3 * m);
     let mut iterations = Vec::new();
@@ -924,9 +954,27 @@ fn family_phases_agree(gpu: &GpuKernels) {
         let context = format!("{preset} ({}), M = 2 400", channel.name());
         let (gap, ratio) = compare_phases(&links, &tasks, &family(400), &CpuKernels, gpu)
             .unwrap_or_else(|e| panic!("{context}: {e}"));
+        // `auto` (the default) hands most of these slots over to the family search after
+        // its MM steps: the CPU in one pass per slot, the GPU in two passes.
+        let auto = PhaseSettings::default();
+        assert_eq!(auto.method, PhaseMethod::Auto);
+        let (auto_gap, auto_ratio) = compare_phases(&links, &tasks, &auto, &CpuKernels, gpu)
+            .unwrap_or_else(|e| panic!("{context}, auto: {e}"));
+        let handed_over = CpuKernels
+            .phase_mm(&links, &tasks, &auto)
+            .unwrap()
+            .iter()
+            .filter(|o| o.iterations > irs_uav::backend::kernels::AUTO_MM_STEPS)
+            .count();
+        eprintln!(
+            "{context}: auto phase gap {auto_gap:.2e} dB, ratio {auto_ratio:.2e}, {handed_over} \
+             of {} slots handed to the family search",
+            tasks.len()
+        );
         let at_50 = gpu.phase_mm(&links, &tasks, &family(50)).unwrap();
         let plain = PhaseSettings {
             max_iterations: 50,
+            method: PhaseMethod::Plain,
             ..PhaseSettings::default()
         };
         let plain = CpuKernels.phase_mm(&links, &tasks, &plain).unwrap();

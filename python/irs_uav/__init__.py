@@ -86,7 +86,7 @@ def solve(
     seed: int = 1,
     max_iterations: int = 60,
     tolerance: float = 1e-4,
-    phase_method: str = "plain",
+    phase_method: str = "auto",
     **overrides: Any,
 ) -> Dict[str, Any]:
     """Optimizes the trajectory, IRS phases, powers and schedule of a scenario.
@@ -94,9 +94,10 @@ def solve(
     ``scenario`` is a dict, a preset name or a TOML path; ``overrides`` set scenario
     keys (``jammer_power_dbm=35``). ``backend`` is ``cpu``, ``gpu`` or ``auto``;
     ``baseline`` is ``None``, ``"straight"`` or ``"random-phases"`` (seeded by ``seed``);
-    ``no_irs`` solves without the IRS. ``phase_method`` is ``"plain"`` (the paper's MM
-    step), ``"adaptive"`` or ``"family"`` (Gauss–Newton over the stationary family, tens
-    of iterations at any M; both backends).
+    ``no_irs`` solves without the IRS. ``phase_method`` is ``"auto"`` (the default:
+    plain MM steps while a slot converges, the family search on its slow tail), ``"plain"``
+    (the paper's MM step), ``"adaptive"`` or ``"family"`` (Gauss–Newton over the stationary
+    family, tens of iterations at any M); every method runs on both backends.
 
     Returns a dict: ``trajectory`` (N+1, 3), ``schedule`` (N,), ``power_w`` (K, N),
     ``irs_phases_rad`` (N, M) and ``history_ee`` as NumPy arrays; ``metrics``

@@ -21,9 +21,13 @@ pub struct PhaseTask {
 /// The step of the per-slot phase iterations (docs/model.md, "Phases").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum PhaseMethod {
-    /// The paper's MM step (the default): the surrogate's curvature is λ_max(Φ), a
-    /// majorizer, so every step is monotone. Its steps shrink as M grows.
+    /// The default: plain MM steps while they converge, the family search once a slot's
+    /// MM has run [`AUTO_MM_STEPS`] steps without stopping (its slow tail), from where MM
+    /// left it, for the rest of the slot's budget. Decided per slot, on both backends.
     #[default]
+    Auto,
+    /// The paper's MM step: the surrogate's curvature is λ_max(Φ), a majorizer, so every
+    /// step is monotone. Its steps shrink as M grows, and on some slots it crawls.
     Plain,
     /// The same closed-form step with the curvature scaled by an adaptive factor in (0, 1]:
     /// halved after each step that raises the SINR, quadrupled (up to 1, the MM step) after
@@ -40,6 +44,15 @@ pub enum PhaseMethod {
     /// (`--phase-method family`), on both backends.
     Family,
 }
+
+/// The plain MM steps a slot of [`PhaseMethod::Auto`] runs before it hands over to the
+/// family search: a slot whose MM has not stopped by then is on MM's slow tail. Measured
+/// from co-phasing on the presets' straight lines, MM stops within 3 to 21 steps but for
+/// setup (a) at M = 2 400, where it is 0.4 to 2 dB short after 24 steps, and setup (b) at
+/// M = 150, where it is 0.003 to 0.013 dB short. The decision rests on a count, not on a
+/// gain threshold, so the f32 and f64 kernels part only on slots near MM's own stopping
+/// point, which both leave close to the optimum.
+pub const AUTO_MM_STEPS: u32 = 24;
 
 /// Stopping rule of the per-slot Dinkelbach-MM iterations.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,6 +73,66 @@ impl Default for PhaseSettings {
             method: PhaseMethod::default(),
         }
     }
+}
+
+/// The two stages of [`PhaseMethod::Auto`] under `settings`: plain MM for at most
+/// [`AUTO_MM_STEPS`] steps, then the family search for the iterations left.
+pub fn auto_stages(settings: &PhaseSettings) -> (PhaseSettings, PhaseSettings) {
+    let steps = AUTO_MM_STEPS.min(settings.max_iterations);
+    (
+        PhaseSettings {
+            max_iterations: steps,
+            method: PhaseMethod::Plain,
+            ..*settings
+        },
+        PhaseSettings {
+            max_iterations: settings.max_iterations - steps,
+            method: PhaseMethod::Family,
+            ..*settings
+        },
+    )
+}
+
+/// [`PhaseMethod::Auto`] over a batch, for a backend whose plain MM and family search are
+/// separate kernels: `plain` on every task with plain MM, then `family` with the family
+/// search on the tasks whose MM ran at least `handover_at` steps, started from MM's phases.
+/// With `handover_at` = [`AUTO_MM_STEPS`] these are the CPU's per-slot stages; a backend
+/// whose MM stops a step or two apart from the f64 one's (f32 gains near MM's tolerance)
+/// passes a lower count, so that it hands over every slot the CPU would.
+pub fn auto_in_two_passes(
+    tasks: &[PhaseTask],
+    settings: &PhaseSettings,
+    handover_at: u32,
+    plain: impl FnOnce(&[PhaseTask], &PhaseSettings) -> Result<Vec<PhaseOutcome>>,
+    family: impl FnOnce(&[PhaseTask], &PhaseSettings) -> Result<Vec<PhaseOutcome>>,
+) -> Result<Vec<PhaseOutcome>> {
+    let (mm, rest) = auto_stages(settings);
+    let mut out = plain(tasks, &mm)?;
+    if rest.max_iterations == 0 {
+        return Ok(out);
+    }
+    let slow: Vec<usize> = (0..tasks.len())
+        .filter(|&i| out[i].iterations >= handover_at.min(mm.max_iterations))
+        .collect();
+    if slow.is_empty() {
+        return Ok(out);
+    }
+    let again: Vec<PhaseTask> = slow
+        .iter()
+        .map(|&i| PhaseTask {
+            init: out[i].phases.clone(),
+            ..tasks[i].clone()
+        })
+        .collect();
+    for (&i, o) in slow.iter().zip(family(&again, &rest)?) {
+        // The family search never returns below its start; its iterations add to MM's.
+        let steps = out[i].iterations;
+        out[i] = PhaseOutcome {
+            iterations: steps + o.iterations,
+            ..o
+        };
+    }
+    Ok(out)
 }
 
 /// Result of one phase sub-problem.
@@ -110,23 +183,31 @@ pub enum BackendKind {
 }
 
 impl PhaseMethod {
+    /// Whether a slot can crawl on a slow tail, which a start's SINR does not foretell:
+    /// plain and adaptive MM. The family search, and `auto`, which hands slow tails to it,
+    /// do not.
+    pub fn has_slow_tail(self) -> bool {
+        matches!(self, PhaseMethod::Plain | PhaseMethod::Adaptive)
+    }
+
     /// The names [`PhaseMethod`] parses from, in the order of its variants.
-    pub const NAMES: [&'static str; 3] = ["plain", "adaptive", "family"];
+    pub const NAMES: [&'static str; 4] = ["auto", "plain", "adaptive", "family"];
 }
 
-/// `plain`, `adaptive` or `family`.
+/// `auto`, `plain`, `adaptive` or `family`.
 impl FromStr for PhaseMethod {
     type Err = Error;
 
     fn from_str(name: &str) -> Result<PhaseMethod> {
         match name {
+            "auto" => Ok(PhaseMethod::Auto),
             "plain" => Ok(PhaseMethod::Plain),
             "adaptive" => Ok(PhaseMethod::Adaptive),
             "family" => Ok(PhaseMethod::Family),
             other => Err(Error::invalid(
                 "phase_method",
                 other,
-                "plain, adaptive or family",
+                "auto, plain, adaptive or family",
             )),
         }
     }
@@ -136,6 +217,7 @@ impl FromStr for PhaseMethod {
 impl fmt::Display for PhaseMethod {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
+            PhaseMethod::Auto => "auto",
             PhaseMethod::Plain => "plain",
             PhaseMethod::Adaptive => "adaptive",
             PhaseMethod::Family => "family",

@@ -327,7 +327,7 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
         settings: PhaseSettings {
             max_iterations: options.iterations,
             tolerance: -1.0,
-            ..PhaseSettings::default()
+            method: crate::backend::PhaseMethod::Plain,
         },
     };
     let mut rows = Vec::new();

@@ -131,3 +131,103 @@ pub fn table(rows: &[SolveRow]) -> String {
     }
     out
 }
+
+/// Relative EE the default method may fall short of the better of plain MM and the family
+/// search, cell by cell, in [`compare`].
+pub const EE_SHORTFALL: f64 = 1e-4;
+/// The most wall time of the default method, as a multiple of the faster of plain MM and the
+/// family search, in [`compare`].
+pub const TIME_FACTOR: f64 = 1.2;
+
+/// One cell solved with the default method (`auto`), plain MM and the family search.
+#[derive(Clone, Debug, Serialize)]
+pub struct MethodRow {
+    /// The cell with the default method.
+    pub auto: SolveRow,
+    /// The same cell with plain MM.
+    pub plain: SolveRow,
+    /// The same cell with the family search.
+    pub family: SolveRow,
+    /// `auto`'s wall time over the faster of the other two.
+    pub time_ratio: f64,
+    /// How far `auto`'s EE falls short of the better of the other two, relative (negative:
+    /// above both).
+    pub ee_shortfall: f64,
+    /// Whether `auto` is within [`TIME_FACTOR`] and [`EE_SHORTFALL`].
+    pub within_targets: bool,
+}
+
+/// Every cell of [`run`] with each of the three methods, one after the other on each backend
+/// (so a drifting machine drifts alike for the three solves a row compares).
+pub fn compare(
+    backends: &[&dyn Kernels],
+    elements: &[usize],
+    slots: &[usize],
+    phase: PhaseSettings,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Vec<MethodRow>> {
+    use crate::backend::PhaseMethod;
+    let cells: Vec<(usize, usize)> = elements
+        .iter()
+        .map(|&m| (m, 40))
+        .chain(slots.iter().filter(|&&n| n != 40).map(|&n| (150, n)))
+        .collect();
+    let mut by_backend: Vec<Vec<MethodRow>> = backends.iter().map(|_| Vec::new()).collect();
+    for &(m, n) in &cells {
+        for (kernels, rows) in backends.iter().zip(&mut by_backend) {
+            let mut solve_with = |method: PhaseMethod| {
+                progress(&format!("{}: M = {m}, N = {n}, {method}", kernels.name()));
+                row(*kernels, m, n, PhaseSettings { method, ..phase })
+            };
+            let auto = solve_with(PhaseMethod::Auto)?;
+            let plain = solve_with(PhaseMethod::Plain)?;
+            let family = solve_with(PhaseMethod::Family)?;
+            let fastest = plain.seconds.min(family.seconds);
+            let best = plain
+                .energy_efficiency_bits_per_j
+                .max(family.energy_efficiency_bits_per_j);
+            let time_ratio = auto.seconds / fastest;
+            let ee_shortfall = 1.0 - auto.energy_efficiency_bits_per_j / best;
+            rows.push(MethodRow {
+                within_targets: time_ratio <= TIME_FACTOR && ee_shortfall <= EE_SHORTFALL,
+                auto,
+                plain,
+                family,
+                time_ratio,
+                ee_shortfall,
+            });
+        }
+    }
+    Ok(by_backend.concat())
+}
+
+/// The rows of [`compare`] as a Markdown table: EE (kbit/J) and wall time (s) of each method,
+/// and whether the default is within its targets.
+pub fn compare_table(rows: &[MethodRow]) -> String {
+    let mut out = String::from(
+        "| backend | M | N | auto: EE | time | plain: EE | time | family: EE | time | auto's time / fastest | auto's EE shortfall | within targets |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let cell = |s: &SolveRow| {
+            format!(
+                "{:.4} | {:.2}",
+                s.energy_efficiency_bits_per_j / 1e3,
+                s.seconds
+            )
+        };
+        out.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {:.2} | {:+.1e} | {} |\n",
+            r.auto.backend,
+            r.auto.elements,
+            r.auto.slots,
+            cell(&r.auto),
+            cell(&r.plain),
+            cell(&r.family),
+            r.time_ratio,
+            r.ee_shortfall,
+            if r.within_targets { "yes" } else { "no" }
+        ));
+    }
+    out
+}

@@ -11,17 +11,28 @@ use super::metrics::{self, Design, Metrics};
 use crate::error::Result;
 use crate::scenario::Scenario;
 
-/// Gains of one slot: [g_0, …, g_{K−1}, g_{j=0}, …, g_{j=J−1}].
+/// Gains of one slot: [g_0, …, g_{K−1}, g_{j=0}, …, g_{j=J−1}]. The reflected factor
+/// e^{jθ_i} h_ru[i] is the same for every source, so it is formed once (M exponentials per
+/// slot, not M per source).
 fn slot_gains(links: &Links, position: &[f64; 3], phases: &[f64]) -> Vec<f64> {
-    let mut irs_uav = vec![Complex64::new(0.0, 0.0); links.elements()];
-    links.irs_uav(position, &mut irs_uav);
+    let mut reflected = vec![Complex64::new(0.0, 0.0); links.elements()];
+    links.irs_uav(position, &mut reflected);
+    // Phases missing from `phases` (an empty vector) drop their elements' reflected paths.
+    reflected.truncate(phases.len());
+    for (r, &theta) in reflected.iter_mut().zip(phases) {
+        *r *= Complex64::from_polar(1.0, theta);
+    }
     (0..links.devices.len())
         .map(Source::Device)
         .chain(links.jammer_sources())
         .map(|s| {
-            links
-                .total_channel(s, position, &irs_uav, phases)
-                .norm_sqr()
+            let cascaded: Complex64 = links
+                .source_irs(s)
+                .iter()
+                .zip(&reflected)
+                .map(|(h_xr, r)| h_xr.conj() * r)
+                .sum();
+            (links.direct(s, position) + cascaded).norm_sqr()
         })
         .collect()
 }

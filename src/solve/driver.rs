@@ -51,6 +51,9 @@ struct State<'a> {
     design: Design,
     eval: Evaluation,
     gains: Gains,
+    /// `[k][n]`: every device's phases of the last scheduling block that kept them all
+    /// ([`CandidatePhases::PerDevice`]), the next block's warm starts; empty otherwise.
+    device_phases: Vec<Vec<Vec<f64>>>,
 }
 
 impl State<'_> {
@@ -134,6 +137,7 @@ impl State<'_> {
                 positions,
                 &self.design.schedule,
                 &self.design.irs_phases_rad,
+                &self.device_phases,
                 &self.options.phase,
             )?;
             let ratios = all
@@ -285,11 +289,17 @@ impl State<'_> {
             .collect();
         let (power_w, _) = self.allocate(&schedule, &served);
         let irs_phases_rad = match phases {
-            CandidatePhases::PerDevice(mut phases) => schedule
-                .iter()
-                .enumerate()
-                .map(|(i, &k)| std::mem::take(&mut phases[k][i]))
-                .collect(),
+            CandidatePhases::PerDevice(phases) => {
+                let chosen = schedule
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &k)| phases[k][i].clone())
+                    .collect();
+                if !self.options.phase.method.has_slow_tail() {
+                    self.device_phases = phases;
+                }
+                chosen
+            }
             CandidatePhases::Fixed => self.design.irs_phases_rad.clone(),
             CandidatePhases::Recompute => phase::chosen_device_phases(
                 self.kernels,
@@ -607,6 +617,7 @@ impl<'a> State<'a> {
                 jammer: vec![vec![0.0; n]; links.jammer_count()],
             },
             design: placeholder,
+            device_phases: Vec::new(),
             links,
         }
     }

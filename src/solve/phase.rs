@@ -264,7 +264,17 @@ pub fn optimize(
     init: &[Vec<f64>],
     settings: &PhaseSettings,
 ) -> Result<Vec<PhaseOutcome>> {
-    let tasks: Vec<PhaseTask> = positions
+    solve_tasks(
+        kernels,
+        links,
+        &tasks_of(positions, devices, init),
+        settings,
+    )
+}
+
+/// One task per slot: `devices[n]` at `positions[n]`, started from `init[n]`.
+fn tasks_of(positions: &[[f64; 3]], devices: &[usize], init: &[Vec<f64>]) -> Vec<PhaseTask> {
+    positions
         .iter()
         .zip(devices)
         .zip(init)
@@ -273,13 +283,73 @@ pub fn optimize(
             device: k,
             init: theta.clone(),
         })
+        .collect()
+}
+
+/// The SINR per watt of device `device` at `position` from the phases `warm` (M entries) and
+/// from co-phasing every cascade with the direct link (the kernels' start for an empty
+/// init), in f64: `(warm, co-phased)`. One pass over the elements each, no iteration.
+fn start_ratios(links: &Links, position: &[f64; 3], device: usize, warm: &[f64]) -> (f64, f64) {
+    let m = links.elements();
+    let mut h_ru = vec![Complex64::new(0.0, 0.0); m];
+    links.irs_uav(position, &mut h_ru);
+    let mut x_k = vec![Complex64::new(0.0, 0.0); m];
+    links.cascade(Source::Device(device), &h_ru, &mut x_k);
+    let c_k = links.direct(Source::Device(device), position);
+    let unit_c = c_k / c_k.norm();
+    let co_phased: Vec<Complex64> = x_k
+        .iter()
+        .map(|x| {
+            let r = x.norm();
+            if r > 0.0 {
+                unit_c * x.conj() / r
+            } else {
+                unit_c
+            }
+        })
         .collect();
-    solve_tasks(kernels, links, &tasks, settings)
+    let warm: Vec<Complex64> = warm
+        .iter()
+        .map(|&t| Complex64::from_polar(1.0, t))
+        .collect();
+    let mut x_j = vec![Complex64::new(0.0, 0.0); m];
+    let mut ratio = |v: &[Complex64]| {
+        let amp = |c: Complex64, x: &[Complex64]| {
+            c + x.iter().zip(v).map(|(x, v)| x * v).sum::<Complex64>()
+        };
+        let signal = amp(c_k, &x_k).norm_sqr();
+        let mut jamming = 0.0;
+        for (j, p) in links.jammer_sources().zip(&links.jammer_power_w) {
+            links.cascade(j, &h_ru, &mut x_j);
+            jamming += p * amp(links.direct(j, position), &x_j).norm_sqr();
+        }
+        links.sinr(1.0, signal, jamming)
+    };
+    (ratio(&warm), ratio(&co_phased))
+}
+
+/// Each task's start: its `init`, or co-phasing (an empty init) where that starts at a higher
+/// SINR. One pass over the elements per task, instead of a second phase solve.
+pub fn better_starts(links: &Links, tasks: &mut [PhaseTask]) {
+    if links.elements() == 0 {
+        return;
+    }
+    tasks.par_iter_mut().for_each(|t| {
+        if t.init.len() == links.elements() {
+            let (warm, fresh) = start_ratios(links, &t.position, t.device, &t.init);
+            // A NaN start is never kept.
+            if warm.is_nan() || warm < fresh {
+                t.init = Vec::new();
+            }
+        }
+    });
 }
 
 /// [`optimize`] twice, from `init` and from co-phasing, keeping per slot the better: after
 /// the UAV moves, the old phases can start the iteration on a slow tail that a fresh start
-/// avoids, and a move's gain is judged on its slots' best phases.
+/// avoids, and a move's gain is judged on its slots' best phases. (Solving once, from the
+/// start of higher SINR, was tried with `auto`: on large arrays MM from the warm start
+/// stops below where the fresh one ends, and the SCA steps were then refused.)
 pub fn optimize_either_start(
     kernels: &dyn Kernels,
     links: &Links,
@@ -323,12 +393,14 @@ pub fn optimized_or_fixed(
 }
 
 /// The scheduling block's phase tasks for device `devices[n]` in each slot n: from the
-/// slot's current phases if that is the device it serves now, else from co-phasing.
+/// slot's current phases if that is the device it serves now, else from that device's
+/// phases of the last scheduling block (`previous[k][n]`, when kept), else from co-phasing.
 fn device_tasks(
     positions: &[[f64; 3]],
     devices: &[usize],
     current: &[usize],
     current_phases: &[Vec<f64>],
+    previous: &[Vec<Vec<f64>>],
 ) -> Vec<PhaseTask> {
     positions
         .iter()
@@ -339,27 +411,36 @@ fn device_tasks(
             init: if current[i] == devices[i] {
                 current_phases[i].clone()
             } else {
-                Vec::new()
+                previous
+                    .get(devices[i])
+                    .and_then(|d| d.get(i))
+                    .cloned()
+                    .unwrap_or_default()
             },
         })
         .collect()
 }
 
 /// The phases optimized for every device in every slot: `result[k][n]`. This is what the
-/// scheduling block judges each candidate with (K small problems per slot).
+/// scheduling block judges each candidate with (K small problems per slot), each started
+/// as [`device_tasks`] says (`previous`: the last block's `result`, or empty).
 pub fn optimize_all_devices(
     kernels: &dyn Kernels,
     links: &Links,
     positions: &[[f64; 3]],
     current: &[usize],
     current_phases: &[Vec<f64>],
+    previous: &[Vec<Vec<f64>>],
     settings: &PhaseSettings,
 ) -> Result<Vec<Vec<PhaseOutcome>>> {
     let k = links.devices.len();
     let n = positions.len();
-    let tasks: Vec<PhaseTask> = (0..k)
-        .flat_map(|dev| device_tasks(positions, &vec![dev; n], current, current_phases))
+    let mut tasks: Vec<PhaseTask> = (0..k)
+        .flat_map(|dev| device_tasks(positions, &vec![dev; n], current, current_phases, previous))
         .collect();
+    if !previous.is_empty() {
+        better_starts(links, &mut tasks);
+    }
     let mut out = solve_tasks(kernels, links, &tasks, settings)?.into_iter();
     Ok((0..k).map(|_| out.by_ref().take(n).collect()).collect())
 }
@@ -377,7 +458,7 @@ pub fn all_device_ratios(
     let n = positions.len();
     (0..links.devices.len())
         .map(|dev| {
-            let tasks = device_tasks(positions, &vec![dev; n], current, current_phases);
+            let tasks = device_tasks(positions, &vec![dev; n], current, current_phases, &[]);
             Ok(solve_tasks(kernels, links, &tasks, settings)?
                 .into_iter()
                 .map(|o| o.ratio)
@@ -397,7 +478,7 @@ pub fn chosen_device_phases(
     current_phases: &[Vec<f64>],
     settings: &PhaseSettings,
 ) -> Result<Vec<Vec<f64>>> {
-    let tasks = device_tasks(positions, chosen, current, current_phases);
+    let tasks = device_tasks(positions, chosen, current, current_phases, &[]);
     Ok(solve_tasks(kernels, links, &tasks, settings)?
         .into_iter()
         .map(|o| o.phases)

@@ -226,6 +226,39 @@ impl Slot {
         }
     }
 
+    /// One MM step fused with the amplitudes of its result: [`Slot::mm_update`] into `next`,
+    /// then s_j of `next` into `next_j`; returns s_k of `next`. One pass over the elements
+    /// for one jammer (the presets), the two calls otherwise.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn mm_step(
+        &self,
+        v: &[Complex64],
+        s_k: Complex64,
+        s_j: &[Complex64],
+        eta: f64,
+        lambda: f64,
+        next: &mut [Complex64],
+        next_j: &mut [Complex64],
+    ) -> Complex64 {
+        let [x_j] = self.x_j.as_slice() else {
+            self.mm_update(v, s_k, s_j, eta, lambda, next);
+            return self.amplitudes(next, next_j);
+        };
+        let (b_k, b_j) = (eta * s_k, s_j[0]);
+        let zero = Complex64::new(0.0, 0.0);
+        let (mut a_k, mut a_j) = (zero, zero);
+        for (((out, &vi), &xk), &xj) in next.iter_mut().zip(v).zip(&self.x_k).zip(x_j) {
+            let omega = lambda * vi + xk.conj() * b_k - xj.conj() * b_j;
+            let r = omega.norm_sqr().sqrt();
+            let u = if r > 0.0 { omega / r } else { vi };
+            *out = u;
+            a_k += xk * u;
+            a_j += xj * u;
+        }
+        next_j[0] = self.c_j[0] + a_j;
+        self.c_k + a_k
+    }
+
     /// The start iterate: co-phasing every cascade with the direct link, optimal without a
     /// jammer: v_i = e^{j(arg c_k − arg x_k,i)} = (c_k/|c_k|)·(x̄_k,i/|x_k,i|), no trigonometry.
     pub(super) fn co_phased(&self) -> Vec<Complex64> {

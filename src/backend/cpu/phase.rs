@@ -8,7 +8,7 @@ use rayon::prelude::*;
 
 use super::mm_slot::{Slot, ratio_of};
 use super::{phase_family, phase_mm};
-use crate::backend::kernels::{PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask};
+use crate::backend::kernels::{PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask, auto_stages};
 use crate::model::Links;
 
 /// One slot's phase sub-problem, solved in place of the shader's workgroup.
@@ -51,12 +51,34 @@ pub fn solve_slot_traced(
         PhaseMethod::Plain | PhaseMethod::Adaptive => {
             phase_mm::iterate(&slot, &mut v, s_k, &mut s_j, &mut ratio, settings, trace)
         }
+        PhaseMethod::Auto => auto(&slot, &mut v, &mut s_j, &mut ratio, settings, trace),
     };
     PhaseOutcome {
         phases: v.iter().map(|z| z.arg()).collect(),
         ratio,
         iterations,
     }
+}
+
+/// [`PhaseMethod::Auto`] on one slot: at most
+/// [`AUTO_MM_STEPS`](crate::backend::kernels::AUTO_MM_STEPS) plain MM steps; if they did not
+/// stop, the family search from MM's iterate for the rest of the budget.
+fn auto(
+    slot: &Slot,
+    v: &mut Vec<Complex64>,
+    s_j: &mut Vec<Complex64>,
+    ratio: &mut f64,
+    settings: &PhaseSettings,
+    mut trace: Option<&mut Vec<f64>>,
+) -> u32 {
+    let (mm, family) = auto_stages(settings);
+    let s_k = slot.amplitudes(v, s_j);
+    let steps = phase_mm::iterate(slot, v, s_k, s_j, ratio, &mm, trace.as_deref_mut());
+    if steps < mm.max_iterations || family.max_iterations == 0 {
+        return steps;
+    }
+    let s_k = slot.amplitudes(v, s_j);
+    steps + phase_family::search(slot, v, s_k, s_j, ratio, &family, trace)
 }
 
 /// Solves every task with [`solve_slot`], in parallel on rayon; outcomes in task order.

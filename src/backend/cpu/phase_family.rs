@@ -323,8 +323,15 @@ pub(super) fn search(
         // An adaptive MM step from the best iterate.
         let eta = 1.0 / *best.ratio;
         let lambda = curvature.scale * spectrum.lambda_max(eta);
-        slot.mm_update(best.v, best.s_k, best.s_j, eta, lambda, &mut next);
-        let next_k = slot.amplitudes(&next, &mut next_j);
+        let next_k = slot.mm_step(
+            best.v,
+            best.s_k,
+            best.s_j,
+            eta,
+            lambda,
+            &mut next,
+            &mut next_j,
+        );
         let new_ratio = ratio_of(next_k, &next_j);
         iterations += 1;
         let was_mm = curvature.scale >= 1.0;

@@ -42,8 +42,7 @@ pub(super) fn iterate(
     while iterations < settings.max_iterations && *ratio > 0.0 {
         let eta = 1.0 / *ratio;
         let lambda = curvature.scale * spectrum.lambda_max(eta);
-        slot.mm_update(v, s_k, s_j, eta, lambda, &mut next);
-        let nk = slot.amplitudes(&next, &mut next_j);
+        let nk = slot.mm_step(v, s_k, s_j, eta, lambda, &mut next, &mut next_j);
         let new_ratio = ratio_of(nk, &next_j);
         iterations += 1;
         let was_mm = curvature.scale >= 1.0;

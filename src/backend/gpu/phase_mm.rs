@@ -25,6 +25,7 @@
 use std::sync::Mutex;
 use std::time::Instant;
 
+use crate::backend::kernels::{AUTO_MM_STEPS, auto_in_two_passes};
 use num_complex::Complex64;
 use rayon::prelude::*;
 
@@ -248,6 +249,11 @@ fn near_field_gram(
     (norm_k, gram, cross)
 }
 
+/// How many steps before [`AUTO_MM_STEPS`] the GPU's `auto` already hands a slot over: f32
+/// MM stops a step or two apart from f64 MM on slots near its tolerance (one stopped at 23
+/// where the CPU's ran on, 0.03 dB short, in setup (b), M = 2 400, near field).
+const AUTO_GPU_MARGIN: u32 = 4;
+
 pub(super) fn run(
     context: &Context,
     workspace: &Mutex<Workspace>,
@@ -256,6 +262,20 @@ pub(super) fn run(
     settings: &PhaseSettings,
     mut profile: Option<&mut PhaseProfile>,
 ) -> Result<Vec<PhaseOutcome>> {
+    if settings.method == PhaseMethod::Auto {
+        // The family stage runs on the host in f64: the family kernel started from given
+        // phases (not co-phasing) ended up to 38 dB below the f64 search on a random case
+        // (M = 4 096), a fault of that kernel not yet found. Slots whose f32 MM stopped up to
+        // AUTO_GPU_MARGIN steps before the cap are handed over too.
+        let handover_at = AUTO_MM_STEPS.saturating_sub(AUTO_GPU_MARGIN);
+        return auto_in_two_passes(
+            tasks,
+            settings,
+            handover_at,
+            |t, s| run(context, workspace, links, t, s, profile.as_deref_mut()),
+            |t, s| Ok(crate::backend::cpu::phase::solve_slots(links, t, s)),
+        );
+    }
     let started = Instant::now();
     let k_devices = links.devices.len();
     if let Some(t) = tasks.iter().find(|t| t.device >= k_devices) {
