@@ -1,29 +1,57 @@
 //! The presets' designs scored with the jammer away from where they were designed for: EE
 //! (mean, 5th percentile, minimum over uniform draws in a horizontal disc of radius R around
 //! the assumed position) against R. Writes OUT/jammer_error.csv (R up to 20 m) and
-//! OUT/jammer_error.png|svg (mean and 5th percentile, R up to 1 m = 5 wavelengths).
+//! OUT/jammer_error.png|svg (mean and 5th percentile against R on a log axis, 1 cm to 20 m).
 //!
-//! `cargo run --release --example jammer_error -- [OUT] [SAMPLES]` (defaults: results, 500).
+//! `cargo run --release --example jammer_error -- [--out OUT] [--samples SAMPLES]` (defaults:
+//! results, 500).
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use irs_uav::backend::cpu::CpuKernels;
 use irs_uav::evaluate::jammer_error;
-use irs_uav::reproduce::plots::{Curve, Legend, curves};
+use irs_uav::reproduce::plots::{Curve, curves};
 use irs_uav::{Scenario, SolveOptions, solve};
 
 const RADII_M: [f64; 12] = [
     0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0,
 ];
-/// The figure shows R up to this (5 wavelengths), where the EE changes; the CSV has all.
-const FIGURE_MAX_M: f64 = 1.0;
+/// The figure shows R up to this, on a log axis (R = 0 is the design's own EE, in the CSV).
+const FIGURE_MAX_M: f64 = 20.0;
+
+/// `--out DIR` (or DIR alone, as before) and the named values `names`; the default
+/// directory is `results`.
+fn arguments(names: &[&str]) -> (PathBuf, Vec<Option<String>>) {
+    let mut out = None;
+    let mut values = vec![None; names.len()];
+    let mut positional = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(arg) = args.next() {
+        if arg == "--out" {
+            out = args.next();
+        } else if let Some(i) = names.iter().position(|n| arg == format!("--{n}")) {
+            values[i] = args.next();
+        } else {
+            positional.push(arg);
+        }
+    }
+    let mut positional = positional.into_iter();
+    let out = out
+        .or_else(|| positional.next())
+        .unwrap_or_else(|| "results".into());
+    for value in values.iter_mut() {
+        if value.is_none() {
+            *value = positional.next();
+        }
+    }
+    (PathBuf::from(out), values)
+}
 
 fn main() -> irs_uav::Result<()> {
-    let mut args = std::env::args().skip(1);
-    let out = PathBuf::from(args.next().unwrap_or_else(|| "results".into()));
-    let samples: usize = args
-        .next()
+    let (out, values) = arguments(&["samples"]);
+    let samples: usize = values[0]
+        .as_deref()
         .map_or(500, |s| s.parse().expect("SAMPLES is a count"));
     std::fs::create_dir_all(&out).map_err(|source| irs_uav::Error::Io {
         path: out.display().to_string(),
@@ -64,6 +92,7 @@ fn main() -> irs_uav::Result<()> {
             setup,
             dashed,
             points,
+            color: None,
         };
         figure.push(curve("mean", mean, false));
         figure.push(curve("5th percentile", p5, true));
@@ -76,9 +105,13 @@ fn main() -> irs_uav::Result<()> {
         format!("EE when the jammer is up to R from its assumed position ({samples} draws)");
     curves(
         &out.join("jammer_error"),
-        [&title, "jammer position error R (m)", "EE (kbit/J)"],
+        [
+            &title,
+            "jammer position error R (m, log scale)",
+            "EE (kbit/J)",
+        ],
         &figure,
-        Legend::UpperRight,
+        true,
     )?;
     println!("wrote {}", out.join("jammer_error.png").display());
     Ok(())

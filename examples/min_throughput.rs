@@ -3,18 +3,46 @@
 //! refuses larger ones, naming the device). Writes OUT/min_throughput.csv (EE in bit/J) and
 //! OUT/min_throughput.png|svg (EE relative to the setup's EE without demands).
 //!
-//! `cargo run --release --example min_throughput -- [OUT]` (default: results).
+//! `cargo run --release --example min_throughput -- [--out OUT]` (default: results).
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use irs_uav::backend::cpu::CpuKernels;
-use irs_uav::reproduce::plots::{Curve, Legend, curves};
+use irs_uav::reproduce::plots::{Curve, curves};
 use irs_uav::scenario::Demand;
 use irs_uav::{Scenario, SolveOptions, solve};
 
+/// `--out DIR` (or DIR alone, as before) and the named values `names`; the default
+/// directory is `results`.
+fn arguments(names: &[&str]) -> (PathBuf, Vec<Option<String>>) {
+    let mut out = None;
+    let mut values = vec![None; names.len()];
+    let mut positional = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(arg) = args.next() {
+        if arg == "--out" {
+            out = args.next();
+        } else if let Some(i) = names.iter().position(|n| arg == format!("--{n}")) {
+            values[i] = args.next();
+        } else {
+            positional.push(arg);
+        }
+    }
+    let mut positional = positional.into_iter();
+    let out = out
+        .or_else(|| positional.next())
+        .unwrap_or_else(|| "results".into());
+    for value in values.iter_mut() {
+        if value.is_none() {
+            *value = positional.next();
+        }
+    }
+    (PathBuf::from(out), values)
+}
+
 fn main() -> irs_uav::Result<()> {
-    let out = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "results".into()));
+    let (out, _) = arguments(&[]);
     std::fs::create_dir_all(&out).map_err(|source| irs_uav::Error::Io {
         path: out.display().to_string(),
         source,
@@ -64,6 +92,7 @@ fn main() -> irs_uav::Result<()> {
             setup,
             dashed: false,
             points,
+            color: None,
         });
     }
     std::fs::write(out.join("min_throughput.csv"), csv).map_err(|source| irs_uav::Error::Io {
@@ -78,7 +107,7 @@ fn main() -> irs_uav::Result<()> {
             "EE relative to no demand (%)",
         ],
         &figure,
-        Legend::LowerLeft,
+        false,
     )?;
     println!("wrote {}", out.join("min_throughput.png").display());
     Ok(())

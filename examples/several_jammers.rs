@@ -3,23 +3,49 @@
 //! without the IRS. Writes OUT/several_jammers.csv (EE in bit/J) and
 //! OUT/several_jammers.png|svg (EE in kbit/J).
 //!
-//! `cargo run --release --example several_jammers -- [OUT]` (default: results).
+//! `cargo run --release --example several_jammers -- [--out OUT]` (default: results).
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use irs_uav::backend::cpu::CpuKernels;
-use irs_uav::reproduce::plots::{Curve, Legend, curves};
+use irs_uav::reproduce::plots::{Curve, curves};
 use irs_uav::scenario::Jammer;
 use irs_uav::{Scenario, SolveOptions, solve};
 
 /// The second jammer's powers, dBm; the first point has no second jammer.
 const POWERS_DBM: [f64; 6] = [10.0, 15.0, 20.0, 25.0, 27.0, 30.0];
-/// Where the first point sits on the x axis (no second jammer).
-const NONE_AT_DBM: f64 = 5.0;
+
+/// `--out DIR` (or DIR alone, as before) and the named values `names`; the default
+/// directory is `results`.
+fn arguments(names: &[&str]) -> (PathBuf, Vec<Option<String>>) {
+    let mut out = None;
+    let mut values = vec![None; names.len()];
+    let mut positional = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(arg) = args.next() {
+        if arg == "--out" {
+            out = args.next();
+        } else if let Some(i) = names.iter().position(|n| arg == format!("--{n}")) {
+            values[i] = args.next();
+        } else {
+            positional.push(arg);
+        }
+    }
+    let mut positional = positional.into_iter();
+    let out = out
+        .or_else(|| positional.next())
+        .unwrap_or_else(|| "results".into());
+    for value in values.iter_mut() {
+        if value.is_none() {
+            *value = positional.next();
+        }
+    }
+    (PathBuf::from(out), values)
+}
 
 fn main() -> irs_uav::Result<()> {
-    let out = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "results".into()));
+    let (out, _) = arguments(&[]);
     std::fs::create_dir_all(&out).map_err(|source| irs_uav::Error::Io {
         path: out.display().to_string(),
         source,
@@ -35,6 +61,7 @@ fn main() -> irs_uav::Result<()> {
             base.without_irs()
         };
         let mut points = Vec::new();
+        let mut alone = None;
         for power in std::iter::once(None).chain(POWERS_DBM.map(Some)) {
             let mut jammers = vec![first];
             if let Some(power_dbm) = power {
@@ -46,7 +73,6 @@ fn main() -> irs_uav::Result<()> {
             let scenario = with_irs.with_jammers(jammers);
             let solution = solve(&scenario, &CpuKernels, &SolveOptions::default())?;
             let ee = solution.metrics.energy_efficiency_bits_per_j;
-            let shown = power.unwrap_or(NONE_AT_DBM);
             let _ = writeln!(
                 csv,
                 "{irs},{},{},{ee}",
@@ -59,14 +85,30 @@ fn main() -> irs_uav::Result<()> {
                 power.map_or("none".to_string(), |p| format!("{p} dBm")),
                 ee / 1e3
             );
-            points.push((shown, ee / 1e3));
+            match power {
+                Some(p) => points.push((p, ee / 1e3)),
+                None => alone = Some(ee / 1e3),
+            }
         }
+        let name = if irs { "with IRS" } else { "w/o IRS" };
         figure.push(Curve {
-            name: format!("{} IRS", if irs { "with" } else { "w/o" }),
+            name: name.to_string(),
             setup,
-            dashed: !irs,
+            dashed: false,
             points,
+            color: None,
         });
+        // No second jammer: a level across the figure, not a point at a made-up power.
+        if let Some(level) = alone {
+            let (lo, hi) = (POWERS_DBM[0], POWERS_DBM[POWERS_DBM.len() - 1]);
+            figure.push(Curve {
+                name: format!("{name}, no second jammer"),
+                setup,
+                dashed: true,
+                points: vec![(lo, level), (hi, level)],
+                color: None,
+            });
+        }
     }
     let csv_path = out.join("several_jammers.csv");
     std::fs::write(&csv_path, csv).map_err(|source| irs_uav::Error::Io {
@@ -77,11 +119,11 @@ fn main() -> irs_uav::Result<()> {
         &out.join("several_jammers"),
         [
             "Setup (a) plus a second jammer beside the IRS",
-            "second jammer's power (dBm; leftmost point: none)",
+            "second jammer's power (dBm)",
             "energy efficiency (kbit/J)",
         ],
         &figure,
-        Legend::LowerLeft,
+        false,
     )?;
     println!("wrote {}", out.join("several_jammers.png").display());
     Ok(())

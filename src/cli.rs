@@ -1,6 +1,13 @@
 //! The command line's arguments (clap): what each command takes, with its help. A module of
 //! the binary only; parsing goes through the library's own `FromStr`, so a name the CLI
 //! accepts is the name Python and the study files accept.
+//!
+//! Flag names follow one scheme on every command: a cap is `--max-<what>`, with the backend
+//! it applies to before the noun (`--max-iterations`, `--max-element-slots`,
+//! `--max-cpu-element-slots`, `--max-gpu-elements`, `--max-element-updates`); a count of
+//! iterations names what iterates (`--phase-iterations`, `--reference-iterations`); every
+//! output directory is `--out DIR`, and inputs are named (`--design`, `--scenario`) or
+//! positional (a study file, the directories to merge). Earlier names stay as hidden aliases.
 
 use std::path::PathBuf;
 use std::str::FromStr;
@@ -234,7 +241,11 @@ pub(crate) struct BenchArgs {
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub(crate) slots: Option<Vec<usize>>,
     /// MM iterations per slot in the phase benchmark.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(
+        long = "phase-iterations",
+        alias = "iterations",
+        allow_negative_numbers = true
+    )]
     pub(crate) iterations: Option<u32>,
     /// Skip cells with M·N above this.
     #[arg(long, allow_negative_numbers = true)]
@@ -244,7 +255,11 @@ pub(crate) struct BenchArgs {
           value_parser = choice::<PhaseMethod>(&PhaseMethod::NAMES))]
     pub(crate) phase_method: PhaseMethod,
     /// Skip the CPU columns of cells with M·N above this.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(
+        long = "max-cpu-element-slots",
+        alias = "cpu-max-element-slots",
+        allow_negative_numbers = true
+    )]
     pub(crate) cpu_max_element_slots: Option<u64>,
     /// The GPU phase kernel: streaming (storage buffers every iteration, what real GPUs run)
     /// or resident (elements held in private arrays per dispatch, what CPU adapters run);
@@ -269,13 +284,21 @@ pub(crate) struct ConvergenceArgs {
     pub(crate) reference_iterations: u32,
     /// Most element updates (M · iterations) per reference run: larger arrays get fewer
     /// reference iterations.
-    #[arg(long, default_value_t = 400_000_000)]
+    #[arg(
+        long = "max-element-updates",
+        alias = "work-limit",
+        default_value_t = 400_000_000
+    )]
     pub(crate) work_limit: u64,
     /// gpu: also measure the GPU backend (auto: only a real GPU); cpu: CPU columns only.
     #[arg(long, default_value = "cpu", value_parser = choice::<BackendKind>(&BackendKind::NAMES))]
     pub(crate) backend: BackendKind,
     /// Largest M of the GPU columns.
-    #[arg(long, default_value_t = 9600)]
+    #[arg(
+        long = "max-gpu-elements",
+        alias = "gpu-max-elements",
+        default_value_t = 9600
+    )]
     pub(crate) gpu_max_elements: usize,
     /// The GPU phase kernel (default: the adapter's own; streaming lets lavapipe run large M
     /// without compiling the resident kernel's largest tier, over two minutes cold). The family
@@ -330,4 +353,89 @@ pub(crate) struct SolveArgs {
     /// above the memory available: by default such a solve is refused before it starts.
     #[arg(long)]
     pub(crate) no_memory_check: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(args: &[&str]) -> Command {
+        Cli::try_parse_from(std::iter::once("irs-uav").chain(args.iter().copied()))
+            .unwrap_or_else(|e| panic!("{args:?}: {e}"))
+            .command
+    }
+
+    /// The names flags had before the one naming scheme still parse, to the same fields.
+    #[test]
+    fn earlier_flag_names_still_parse() {
+        for (old, new) in [
+            (
+                ["bench", "--iterations", "3", "--cpu-max-element-slots", "7"],
+                [
+                    "bench",
+                    "--phase-iterations",
+                    "3",
+                    "--max-cpu-element-slots",
+                    "7",
+                ],
+            ),
+            (
+                [
+                    "convergence",
+                    "--gpu-max-elements",
+                    "600",
+                    "--work-limit",
+                    "9",
+                ],
+                [
+                    "convergence",
+                    "--max-gpu-elements",
+                    "600",
+                    "--max-element-updates",
+                    "9",
+                ],
+            ),
+        ] {
+            match (parse(&old), parse(&new)) {
+                (Command::Bench(a), Command::Bench(b)) => {
+                    assert_eq!((a.iterations, a.cpu_max_element_slots), (Some(3), Some(7)));
+                    assert_eq!(
+                        (a.iterations, a.cpu_max_element_slots),
+                        (b.iterations, b.cpu_max_element_slots)
+                    );
+                }
+                (Command::Convergence(a), Command::Convergence(b)) => {
+                    assert_eq!((a.gpu_max_elements, a.work_limit), (600, 9));
+                    assert_eq!(
+                        (a.gpu_max_elements, a.work_limit),
+                        (b.gpu_max_elements, b.work_limit)
+                    );
+                }
+                _ => panic!("{old:?} and {new:?} parse to different commands"),
+            }
+        }
+    }
+
+    /// The earlier names are hidden: `--help` shows only the scheme's names.
+    #[test]
+    fn earlier_flag_names_are_hidden_from_help() {
+        use clap::CommandFactory;
+        let mut cli = Cli::command();
+        for (command, old) in [
+            ("bench", "--iterations"),
+            ("bench", "--cpu-max-element-slots"),
+            ("convergence", "--gpu-max-elements"),
+            ("convergence", "--work-limit"),
+        ] {
+            let help = cli
+                .find_subcommand_mut(command)
+                .expect("a subcommand")
+                .render_long_help()
+                .to_string();
+            assert!(
+                !help.contains(&format!("{old} ")),
+                "{command} --help shows {old}"
+            );
+        }
+    }
 }

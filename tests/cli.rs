@@ -371,7 +371,7 @@ fn convergence_reports_both_methods() {
         "0",
         "--stride",
         "0",
-        "--work-limit",
+        "--max-element-updates",
         "0",
     ]));
 }

@@ -200,7 +200,7 @@ fn check_solved(name: &str, scenario: &Scenario) -> check::CheckReport {
 
 #[test]
 fn solved_designs_are_locally_optimal() {
-    // The criterion: no local move the check tries improves a solved design by 0.1 %
+    // The project's criterion: no local move the check tries improves a solved design by 0.1 %
     // or more, on the presets (with and without IRS) and on 10 random scenarios.
     let mut cases: Vec<(String, Scenario)> = irs_uav::scenario::PRESETS
         .iter()

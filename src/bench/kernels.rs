@@ -397,7 +397,7 @@ impl Bench<'_> {
     fn cpu_note(&self, work: u64) -> Option<String> {
         (work > self.options.cpu_max_element_slots).then(|| {
             format!(
-                "CPU not run: M·N = {work} > --cpu-max-element-slots {}",
+                "CPU not run: M·N = {work} > --max-cpu-element-slots {}",
                 self.options.cpu_max_element_slots
             )
         })

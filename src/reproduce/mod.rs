@@ -288,7 +288,7 @@ fn write_figure(figure: Figure, res: &[PointResult], out: &Path) -> Result<()> {
                 res,
                 &out.join("fig3_jammer_power_exact"),
                 "Fig. 3(c) in the exact (near-field) IRS model",
-                "jammer power p_j (dBm)",
+                "jammer power (dBm)",
             )?;
         }
         Figure::Fig4 => {
@@ -314,7 +314,7 @@ fn write_figure(figure: Figure, res: &[PointResult], out: &Path) -> Result<()> {
                 res,
                 &out.join("fig5_avg_power_exact"),
                 "Fig. 5 in the exact (near-field) IRS model",
-                "average device power p̄ (dBm)",
+                "average power budget per device (dBm)",
             )?;
         }
         Figure::NearField => {
@@ -325,7 +325,7 @@ fn write_figure(figure: Figure, res: &[PointResult], out: &Path) -> Result<()> {
             plots::exact_model(
                 res,
                 &out.join("nearfield_elements"),
-                "EE versus M (M_z = 10) in the far-field and the exact IRS model",
+                "EE versus M (10 rows) in the far-field and the exact IRS model",
                 "IRS elements M",
             )?;
         }

@@ -10,7 +10,7 @@ use plotters::prelude::*;
 use super::figure::PointResult;
 use super::report::curve;
 use crate::error::Result;
-use crate::plot::legend::series_legend;
+use crate::plot::legend::{KeyEntry, Marker, decade_label, draw_marker, key_strip, tick_label};
 use crate::plot::window::padded_bounds;
 use crate::plot::{DrawResult, Figure, render};
 use crate::scenario::Scenario;
@@ -43,6 +43,31 @@ struct Series {
     dashed: bool,
 }
 
+/// The caption and tick sizes of every chart, in pixels.
+const CAPTION_FONT: u32 = 26;
+const TICK_FONT: u32 = 17;
+const AXIS_FONT: u32 = 19;
+
+/// Series `i`'s marker: every curve has its own shape besides its colour; dashed reference
+/// levels (two points) have none.
+fn marker_of(i: usize, s: &Series) -> Option<Marker> {
+    (!s.dashed || s.points.len() > 2).then(|| Marker::nth(i))
+}
+
+/// The key of `series`, in their order, with the markers [`line_chart`] draws.
+fn key_of(series: &[Series]) -> Vec<KeyEntry> {
+    series
+        .iter()
+        .enumerate()
+        .map(|(i, s)| KeyEntry {
+            label: s.name.clone(),
+            color: s.color,
+            dashed: Some(s.dashed),
+            marker: marker_of(i, s),
+        })
+        .collect()
+}
+
 fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
     padded_bounds(
         series
@@ -51,74 +76,111 @@ fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
     )
 }
 
+/// One chart of `series`, without a key (the figure draws one above its charts, outside
+/// the data). An x axis whose points are all whole numbers gets whole-number ticks only; with
+/// `log_x` the x axis is logarithmic (points at x ≤ 0 are left out) with decade ticks.
 fn line_chart<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     title: &str,
     x_label: &str,
     y_label: &str,
     series: &[Series],
-    legend: SeriesLabelPosition,
+    log_x: bool,
 ) -> DrawResult<DB> {
-    let ((x0, x1), (y0, y1)) = bounds(series);
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
+    let series: Vec<Series> = series
+        .iter()
+        .map(|s| Series {
+            name: s.name.clone(),
+            color: s.color,
+            dashed: s.dashed,
+            points: if log_x {
+                s.points
+                    .iter()
+                    .filter(|p| p.0 > 0.0)
+                    .map(|&(x, y)| (x.log10(), y))
+                    .collect()
+            } else {
+                s.points.clone()
+            },
+        })
+        .collect();
+    let integer_x = !log_x
+        && series
+            .iter()
+            .flat_map(|s| &s.points)
+            .all(|p| p.0 == p.0.round());
+    let ((x0, x1), (y0, y1)) = bounds(&series);
+    let mut builder = ChartBuilder::on(area);
+    if !title.is_empty() {
+        builder.caption(title, ("sans-serif", CAPTION_FONT));
+    }
+    let mut chart = builder
+        .margin(14)
+        .x_label_area_size(55)
+        .y_label_area_size(80)
         .build_cartesian_2d(x0..x1, y0..y1)?;
+    let x_format = move |v: &f64| {
+        if log_x {
+            decade_label(*v)
+        } else {
+            tick_label(*v, integer_x)
+        }
+    };
     chart
         .configure_mesh()
         .x_desc(x_label)
         .y_desc(y_label)
-        .label_style(("sans-serif", 15))
+        .label_style(("sans-serif", TICK_FONT))
+        .axis_desc_style(("sans-serif", AXIS_FONT))
+        .x_label_formatter(&x_format)
+        .y_label_formatter(&|v| tick_label(*v, false))
         .draw()?;
-    for s in series {
+    for (i, s) in series.iter().enumerate() {
         let color = s.color;
-        let anno = if s.dashed {
+        if s.dashed {
             chart.draw_series(DashedLineSeries::new(
                 s.points.iter().copied(),
-                8,
-                5,
+                9,
+                6,
                 color.stroke_width(2),
-            ))?
+            ))?;
         } else {
             chart.draw_series(LineSeries::new(
                 s.points.iter().copied(),
                 color.stroke_width(2),
-            ))?
-        };
-        // A dashed curve gets a dashed swatch: two strokes with a gap, instead of one.
-        let (stop, restart) = if s.dashed { (8, 12) } else { (10, 10) };
-        anno.label(s.name.clone()).legend(move |(x, y)| {
-            EmptyElement::at((x, y))
-                + PathElement::new(vec![(0, 0), (stop, 0)], color.stroke_width(2))
-                + PathElement::new(vec![(restart, 0), (20, 0)], color.stroke_width(2))
-        });
-        if !s.dashed {
-            chart.draw_series(s.points.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+            ))?;
+        }
+        if let Some(marker) = marker_of(i, s) {
+            for &p in &s.points {
+                draw_marker(chart.plotting_area(), p, marker, 9, color)?;
+            }
         }
     }
-    series_legend(&mut chart, legend)
+    Ok(())
 }
 
-/// A single-panel figure: one [`line_chart`] on the whole picture.
+/// A single-panel figure: its key above one [`line_chart`].
 struct LineFigure<'a> {
     title: &'a str,
     x_label: &'a str,
     y_label: &'a str,
     series: &'a [Series],
-    legend: SeriesLabelPosition,
+    log_x: bool,
 }
 
 impl Figure for LineFigure<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        let titled = root
+            .margin(8, 0, 0, 0)
+            .titled(self.title, ("sans-serif", CAPTION_FONT))?;
+        let rest = key_strip(&titled, &key_of(self.series))?;
         line_chart(
-            root,
-            self.title,
+            &rest,
+            "",
             self.x_label,
             self.y_label,
             self.series,
-            self.legend.clone(),
+            self.log_x,
         )
     }
 }
@@ -144,14 +206,14 @@ fn four_curves(res: &[PointResult], value: impl Fn(&PointResult) -> f64) -> Vec<
                 name: name.to_string(),
                 color,
                 points,
-                dashed: false,
+                dashed: !irs,
             });
         }
     }
     out
 }
 
-/// Fig. 3: throughput (Mbit), energy (J) and EE (kbit/J) against p_j, three panels, written
+/// Fig. 3: throughput (Mbit), energy (J) and EE (kbit/J) against the jammer power, three panels, written
 /// to `stem`.png and `stem`.svg.
 pub fn fig3(res: &[PointResult], stem: &Path) -> Result<()> {
     let thr = four_curves(res, |r| r.throughput_bits / 1e6);
@@ -170,30 +232,36 @@ struct Fig3Figure {
 
 impl Figure for Fig3Figure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let panels = root.split_evenly((1, 3));
+        // One title and one key for the three panels, whose curves are the same four.
+        let titled = root.margin(8, 0, 0, 0).titled(
+            "Fig. 3: throughput, energy and EE versus the jammer power",
+            ("sans-serif", CAPTION_FONT),
+        )?;
+        let rest = key_strip(&titled, &key_of(&self.ee))?;
+        let panels = rest.split_evenly((1, 3));
         line_chart(
             &panels[0],
-            "Fig. 3(a): throughput",
-            "jammer power p_j (dBm)",
+            "(a) throughput",
+            "jammer power (dBm)",
             "throughput (Mbit)",
             &self.thr,
-            SeriesLabelPosition::UpperRight,
+            false,
         )?;
         line_chart(
             &panels[1],
-            "Fig. 3(b): UAV energy",
-            "jammer power p_j (dBm)",
+            "(b) UAV energy",
+            "jammer power (dBm)",
             "energy (J)",
             &self.energy,
-            SeriesLabelPosition::MiddleRight,
+            false,
         )?;
         line_chart(
             &panels[2],
-            "Fig. 3(c): energy efficiency",
-            "jammer power p_j (dBm)",
+            "(c) energy efficiency",
+            "jammer power (dBm)",
             "EE (kbit/J)",
             &self.ee,
-            SeriesLabelPosition::UpperRight,
+            false,
         )
     }
 }
@@ -230,11 +298,11 @@ pub fn fig4(res: &[PointResult], stem: &Path) -> Result<()> {
     render_line(
         stem,
         &LineFigure {
-            title: "Fig. 4: EE versus the number of IRS elements (M_z = 10)",
+            title: "Fig. 4: EE versus the number of IRS elements (10 rows)",
             x_label: "IRS elements M",
             y_label: "EE (kbit/J)",
             series: &series,
-            legend: SeriesLabelPosition::UpperLeft,
+            log_x: false,
         },
     )
 }
@@ -246,10 +314,10 @@ pub fn fig5(res: &[PointResult], stem: &Path) -> Result<()> {
         stem,
         &LineFigure {
             title: "Fig. 5: EE versus average device power",
-            x_label: "average device power p̄ (dBm)",
+            x_label: "average power budget per device (dBm)",
             y_label: "EE (kbit/J)",
             series: &series,
-            legend: SeriesLabelPosition::UpperLeft,
+            log_x: false,
         },
     )
 }
@@ -307,17 +375,6 @@ pub fn exact_model(res: &[PointResult], stem: &Path, title: &str, x_label: &str)
             });
         }
     }
-    // The legend goes where the curves are low: right of falling ones, left of rising ones.
-    let falling = series[0]
-        .points
-        .first()
-        .zip(series[0].points.last())
-        .is_some_and(|(a, b)| b.1 < a.1);
-    let legend = if falling {
-        SeriesLabelPosition::UpperRight
-    } else {
-        SeriesLabelPosition::UpperLeft
-    };
     render_line(
         stem,
         &LineFigure {
@@ -325,7 +382,7 @@ pub fn exact_model(res: &[PointResult], stem: &Path, title: &str, x_label: &str)
             x_label,
             y_label: "EE (kbit/J)",
             series: &series,
-            legend,
+            log_x: false,
         },
     )
 }
@@ -347,7 +404,7 @@ pub fn convergence(res: &[PointResult], stem: &Path) -> Result<()> {
                     .enumerate()
                     .map(|(i, ee)| (i as f64, ee / 1e3))
                     .collect(),
-                dashed: false,
+                dashed: !r.irs,
             }
         })
         .collect();
@@ -358,7 +415,7 @@ pub fn convergence(res: &[PointResult], stem: &Path) -> Result<()> {
             x_label: "iteration",
             y_label: "EE (kbit/J)",
             series: &series,
-            legend: SeriesLabelPosition::MiddleRight,
+            log_x: false,
         },
     )
 }
@@ -369,62 +426,105 @@ fn draw_trajectories<DB: DrawingBackend>(
 ) -> DrawResult<DB> {
     let a = Scenario::preset("paper-a").expect("preset");
     let b = Scenario::preset("paper-b").expect("preset");
-    let mut chart = ChartBuilder::on(area)
-        .caption("Fig. 2: UAV trajectories", ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
+    let designs: Vec<&PointResult> = res.iter().filter(|r| r.ok()).collect();
+    // The map's nodes are in the key with their markers, not labelled on the map, where the
+    // IRS and setup (b)'s jammer sit 5 m apart.
+    let jammer_xy = |s: &Scenario| {
+        let p = s.jammer_list()[0].position;
+        (p[0], p[1])
+    };
+    let grey = RGBColor(90, 90, 90);
+    let nodes: Vec<((f64, f64), &str, Marker, RGBColor)> = vec![
+        ((a.start[0], a.start[1]), "start", Marker::Ring, BLACK),
+        ((a.end[0], a.end[1]), "end", Marker::Box, BLACK),
+        (
+            (a.irs_position[0], a.irs_position[1]),
+            "IRS",
+            Marker::Square,
+            RGBColor(0, 140, 60),
+        ),
+        (
+            jammer_xy(&a),
+            "jammer (a)",
+            Marker::Cross,
+            RGBColor(0, 90, 200),
+        ),
+        (
+            jammer_xy(&b),
+            "jammer (b)",
+            Marker::Cross,
+            RGBColor(200, 40, 30),
+        ),
+    ];
+    let mut key: Vec<KeyEntry> = designs
+        .iter()
+        .map(|r| {
+            let (color, name) = style(r.setup, r.irs);
+            KeyEntry {
+                label: name.into(),
+                color,
+                dashed: Some(!r.irs),
+                marker: None,
+            }
+        })
+        .collect();
+    key.push(KeyEntry {
+        label: "devices".into(),
+        color: grey,
+        dashed: None,
+        marker: Some(Marker::Triangle),
+    });
+    key.extend(nodes.iter().map(|&(_, label, marker, color)| KeyEntry {
+        label: label.into(),
+        color,
+        dashed: None,
+        marker: Some(marker),
+    }));
+    let titled = area
+        .margin(8, 0, 0, 0)
+        .titled("Fig. 2: UAV trajectories", ("sans-serif", CAPTION_FONT))?;
+    let area = key_strip(&titled, &key)?;
+    let mut chart = ChartBuilder::on(&area)
+        .margin(14)
+        .x_label_area_size(55)
+        .y_label_area_size(70)
         .build_cartesian_2d(-20.0..420.0, -20.0..230.0)?;
     chart
         .configure_mesh()
         .x_desc("x (m)")
         .y_desc("y (m)")
-        .label_style(("sans-serif", 15))
+        .label_style(("sans-serif", TICK_FONT))
+        .axis_desc_style(("sans-serif", AXIS_FONT))
+        .x_label_formatter(&|v| tick_label(*v, false))
+        .y_label_formatter(&|v| tick_label(*v, false))
         .draw()?;
-    for r in res.iter().filter(|r| r.ok()) {
-        let (color, name) = style(r.setup, r.irs);
+    for r in &designs {
+        let (color, _) = style(r.setup, r.irs);
         let pts: Vec<(f64, f64)> = r.trajectory.iter().map(|q| (q[0], q[1])).collect();
-        chart
-            .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))?
-            .label(name)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
-        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 2, color.filled())))?;
+        if r.irs {
+            chart.draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))?;
+        } else {
+            chart.draw_series(DashedLineSeries::new(
+                pts.iter().copied(),
+                9,
+                6,
+                color.stroke_width(2),
+            ))?;
+        }
     }
-    // The presets' one jammer each.
-    let jammer_xy = |s: &Scenario| {
-        let p = s.jammer_list()[0].position;
-        (p[0], p[1])
-    };
-    let marks: Vec<((f64, f64), &str, RGBColor)> = vec![
-        ((a.start[0], a.start[1]), "start", BLACK),
-        ((a.end[0], a.end[1]), "end", BLACK),
-        (
-            (a.irs_position[0], a.irs_position[1]),
-            "IRS",
-            RGBColor(0, 140, 60),
-        ),
-        (jammer_xy(&a), "jammer (a)", RGBColor(0, 90, 200)),
-        (jammer_xy(&b), "jammer (b)", RGBColor(200, 40, 30)),
-    ];
-    for (p, text, color) in marks {
-        chart.draw_series(std::iter::once(Cross::new(p, 7, color.stroke_width(3))))?;
-        chart.draw_series(std::iter::once(Text::new(
-            text.to_string(),
-            (p.0 + 4.0, p.1 + 6.0),
-            ("sans-serif", 14).into_font().color(&color),
-        )))?;
+    for q in &a.device_positions {
+        draw_marker(
+            chart.plotting_area(),
+            (q[0], q[1]),
+            Marker::Triangle,
+            10,
+            grey,
+        )?;
     }
-    chart
-        .draw_series(
-            a.device_positions
-                .iter()
-                .map(|q| TriangleMarker::new((q[0], q[1]), 5, RGBColor(90, 90, 90).filled())),
-        )?
-        .label("devices")
-        .legend(|(x, y)| TriangleMarker::new((x + 10, y), 5, RGBColor(90, 90, 90).filled()));
-    series_legend(&mut chart, SeriesLabelPosition::UpperLeft)
+    for (p, _, marker, color) in nodes {
+        draw_marker(chart.plotting_area(), p, marker, 12, color)?;
+    }
+    Ok(())
 }
 
 /// Fig. 2: the optimized trajectories (x–y plane) with the devices, jammers and IRS, written
@@ -483,7 +583,7 @@ pub fn phase_bits(res: &[PointResult], stem: &Path) -> Result<()> {
             x_label: "phase bits b",
             y_label: "EE (kbit/J)",
             series: &series,
-            legend: SeriesLabelPosition::MiddleRight,
+            log_x: false,
         },
     )
 }
@@ -500,30 +600,20 @@ pub struct Curve {
     pub dashed: bool,
     /// The (x, y) points, in x order.
     pub points: Vec<(f64, f64)>,
-}
-
-/// Where [`curves`] puts its legend: a corner the curves leave free.
-#[derive(Clone, Copy, Debug)]
-pub enum Legend {
-    /// Upper right.
-    UpperRight,
-    /// Lower left.
-    LowerLeft,
+    /// A colour of its own instead of the setup's (`None`: the setup's).
+    pub color: Option<RGBColor>,
 }
 
 /// A titled single-panel line figure of `curves` (`labels`: title, x axis, y axis), written
-/// to `stem`.png and `stem`.svg: for studies beyond the paper's sweeps (the examples use it).
-pub fn curves(stem: &Path, labels: [&str; 3], curves: &[Curve], legend: Legend) -> Result<()> {
+/// to `stem`.png and `stem`.svg, its key above the chart: for studies beyond the paper's
+/// sweeps (the examples use it). With `log_x` the x axis is logarithmic.
+pub fn curves(stem: &Path, labels: [&str; 3], curves: &[Curve], log_x: bool) -> Result<()> {
     let [title, x_label, y_label] = labels;
-    let legend = match legend {
-        Legend::UpperRight => SeriesLabelPosition::UpperRight,
-        Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
-    };
     let series: Vec<Series> = curves
         .iter()
         .map(|c| Series {
             name: c.name.clone(),
-            color: style(c.setup, true).0,
+            color: c.color.unwrap_or_else(|| style(c.setup, true).0),
             points: c.points.clone(),
             dashed: c.dashed,
         })
@@ -535,7 +625,7 @@ pub fn curves(stem: &Path, labels: [&str; 3], curves: &[Curve], legend: Legend) 
             x_label,
             y_label,
             series: &series,
-            legend,
+            log_x,
         },
     )
 }

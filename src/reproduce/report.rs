@@ -340,7 +340,7 @@ fn exact_summary(out: &mut String, results: &Results) {
          The paper models every IRS link as a plane wave; the tool also solves the exact \
          model (`irs_channel = \"near-field\"`, docs/model.md), where each element has its own \
          distance to the node. The devices sit 7–15 m and setup (b)'s jammer 5.8 m from the \
-         1.4 m × 0.9 m array, inside its far-field distance (about 32 m).\n\n",
+         1.5 m × 1.0 m array, inside its far-field distance (about 32 m).\n\n",
     );
     if let Some(fig3) = results.get(&Figure::Fig3) {
         exact_default_point(out, fig3);
@@ -685,8 +685,8 @@ fn fig5_section(out: &mut String, res: &[PointResult]) {
 fn nearfield_section(out: &mut String, res: &[PointResult]) {
     out.push_str(
         "## Beyond the paper: large arrays in the exact model\n\n\
-         M = M_x · 10 elements at d = 0.1 m, λ = 0.2 m; an array of M_x = 240 is 23.9 m \
-         wide, so its far-field distance 2D²/λ is about 5.7 km and the UAV at 100 m is deep \
+         M = M_x · 10 elements at d = 0.1 m, λ = 0.2 m; an array of M_x = 240 is 24 m \
+         wide, so its far-field distance 2D²/λ (D its diagonal) is about 5.8 km and the UAV at 100 m is deep \
          in its near field.\n\n",
     );
     for (setup, channel, name) in [

@@ -11,7 +11,7 @@ use super::file::DesignKind;
 use super::results::{Results, point_ee};
 use super::stats::Band;
 use crate::error::Result;
-use crate::plot::legend::series_legend;
+use crate::plot::legend::{KeyEntry, Marker, draw_marker, key_strip, tick_label};
 use crate::plot::window::padded_bounds;
 use crate::plot::{DrawResult, Figure, render};
 
@@ -67,26 +67,45 @@ fn bounds(curves: &[Curve]) -> ((f64, f64), (f64, f64)) {
     )
 }
 
+/// The key of `curves`: each design's colour, line and marker.
+fn key_of(curves: &[Curve]) -> Vec<KeyEntry> {
+    curves
+        .iter()
+        .enumerate()
+        .map(|(i, c)| KeyEntry {
+            label: format!("{} (mean, 5–95 %)", c.design.name()),
+            color: color(c.design),
+            dashed: Some(false),
+            marker: Some(Marker::nth(i)),
+        })
+        .collect()
+}
+
 fn band_chart<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
-    title: &str,
     key: &str,
     curves: &[Curve],
 ) -> DrawResult<DB> {
     let ((x0, x1), (y0, y1)) = bounds(curves);
+    let integer_x = curves
+        .iter()
+        .flat_map(|c| &c.points)
+        .all(|(x, _)| *x == x.round());
     let mut chart = ChartBuilder::on(area)
-        .caption(title, ("sans-serif", 20))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
+        .margin(14)
+        .x_label_area_size(55)
+        .y_label_area_size(80)
         .build_cartesian_2d(x0..x1, y0..y1)?;
     chart
         .configure_mesh()
         .x_desc(key)
         .y_desc("energy efficiency (kbit/J)")
-        .label_style(("sans-serif", 15))
+        .label_style(("sans-serif", 17))
+        .axis_desc_style(("sans-serif", 19))
+        .x_label_formatter(&|v| tick_label(*v, integer_x))
+        .y_label_formatter(&|v| tick_label(*v, false))
         .draw()?;
-    for c in curves {
+    for (i, c) in curves.iter().enumerate() {
         let col = color(c.design);
         let mut outline: Vec<(f64, f64)> = c.points.iter().map(|(x, b)| (*x, b.p95)).collect();
         outline.extend(c.points.iter().rev().map(|(x, b)| (*x, b.p5)));
@@ -95,16 +114,15 @@ fn band_chart<DB: DrawingBackend>(
             col.mix(0.18).filled(),
         )))?;
         let mean: Vec<(f64, f64)> = c.points.iter().map(|(x, b)| (*x, b.mean)).collect();
-        chart
-            .draw_series(LineSeries::new(mean.iter().copied(), col.stroke_width(2)))?
-            .label(format!("{} (mean, 5–95 %)", c.design.name()))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
-        chart.draw_series(mean.iter().map(|&p| Circle::new(p, 3, col.filled())))?;
+        chart.draw_series(LineSeries::new(mean.iter().copied(), col.stroke_width(2)))?;
+        for &p in &mean {
+            draw_marker(chart.plotting_area(), p, Marker::nth(i), 9, col)?;
+        }
     }
-    series_legend(&mut chart, SeriesLabelPosition::UpperRight)
+    Ok(())
 }
 
-/// The plot of one swept key: a [`band_chart`] on the whole picture.
+/// The plot of one swept key: its title and key above a [`band_chart`].
 struct BandFigure<'a> {
     title: &'a str,
     key: &'a str,
@@ -113,7 +131,11 @@ struct BandFigure<'a> {
 
 impl Figure for BandFigure<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        band_chart(root, self.title, self.key, self.curves)
+        let titled = root
+            .margin(8, 0, 0, 0)
+            .titled(self.title, ("sans-serif", 22))?;
+        let rest = key_strip(&titled, &key_of(self.curves))?;
+        band_chart(&rest, self.key, self.curves)
     }
 }
 

@@ -141,10 +141,10 @@ impl SlotsFigure<'_> {
         draw_mesh(&mut chart, "slot n", "power (dBm)")?;
         let end = s.slots as f64;
         for (level, text) in [
-            (p_max, format!("p_max = {p_max} dBm")),
+            (p_max, format!("peak power {p_max} dBm")),
             (
                 p_avg,
-                format!("p_avg = {p_avg} dBm (limit on the mean over all N slots)"),
+                format!("average budget {p_avg} dBm (limit on the mean over all N slots)"),
             ),
         ] {
             let line = [(0.0, level), (end, level)];

@@ -262,7 +262,7 @@ impl TrajectoryFigure<'_> {
         }
         let limit = [(0.0, v_max), (s.slots as f64, v_max)];
         chart.draw_series(DashedLineSeries::new(limit, 8, 5, BLACK.stroke_width(1)))?;
-        let text = format!("V_max = {v_max} m/s");
+        let text = format!("speed limit {v_max} m/s");
         label(
             &chart,
             (0.0, v_max),
