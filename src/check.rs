@@ -28,11 +28,27 @@ pub struct CheckSettings {
     pub phase: PhaseSettings,
 }
 
+/// The shortest waypoint move the check tries, m: below it a move is lost in the rounding
+/// of the waypoints' coordinates (hundreds of metres held to about 1e-14 m) or scores a
+/// change no f64 EE can show.
+pub const MIN_STEP_M: f64 = 1e-6;
+
+/// The longest waypoint move the check tries, m: ten kilometres, beyond any scenario's
+/// area, where the projection onto the speed limits still works in f64 (a step of 1e300 m
+/// leaves nothing to score).
+pub const MAX_STEP_M: f64 = 1e4;
+
 impl CheckSettings {
-    /// Refuses waypoint moves that are not positive, finite lengths, naming `steps_m`.
+    /// Refuses waypoint moves outside [`MIN_STEP_M`]..=[`MAX_STEP_M`] (and NaN), naming
+    /// `steps_m` and the range, and an empty list.
     pub fn validate(&self) -> Result<()> {
-        match self.steps_m.iter().find(|s| !(s.is_finite() && **s > 0.0)) {
-            Some(bad) => Err(Error::invalid("steps_m", bad, "positive lengths in m")),
+        let allowed =
+            || format!("lengths from {MIN_STEP_M:e} m to {MAX_STEP_M:e} m (--steps-m 0.5,2)");
+        if self.steps_m.is_empty() {
+            return Err(Error::invalid("steps_m", "[]", allowed()));
+        }
+        match (self.steps_m.iter()).find(|s| !(MIN_STEP_M..=MAX_STEP_M).contains(*s)) {
+            Some(bad) => Err(Error::invalid("steps_m", bad, allowed())),
             None => Ok(()),
         }
     }
@@ -99,26 +115,55 @@ pub struct Move {
     pub what: String,
     /// EE of the moved design, exactly, in bit/J (the design's own where none improves).
     pub energy_efficiency_bits_per_j: f64,
-    /// Relative EE change against the design, `EE' / EE − 1`.
-    pub improvement: f64,
+    /// EE change against the design, `EE' − EE`, in bit/J (0 where none improves).
+    pub ee_change_bits_per_j: f64,
+    /// Relative EE change against the design, `EE' / EE − 1`; `None` (left out of the
+    /// JSON) when the design's EE is 0, where no relative change is defined.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub improvement: Option<f64>,
     /// Moves of this kind that were scored.
     pub tried: usize,
 }
 
-/// What [`check`] found.
+/// What [`check`] found. Every number is finite: where the design's EE is 0 (zero powers,
+/// or no throughput), the relative figures are `None` and left out of the JSON, and the
+/// absolute ones (`ee_change_bits_per_j`, `best_ee_change_bits_per_j`) say what a move gains.
 #[derive(Clone, Debug, Serialize)]
 pub struct CheckReport {
     /// EE of the design as given, exactly, in bit/J.
     pub energy_efficiency_bits_per_j: f64,
     /// The best move of each kind.
     pub moves: Vec<Move>,
-    /// The largest of their improvements (0 when none improves).
-    pub best_improvement: f64,
+    /// The largest of their relative improvements (0 when none improves; `None` when the
+    /// design's EE is 0).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub best_improvement: Option<f64>,
+    /// The largest of their EE changes, bit/J (0 when none improves).
+    pub best_ee_change_bits_per_j: f64,
     /// The EE no schedule with any powers can exceed at the design's trajectory, given the
     /// phases optimized for every device in every slot, in bit/J.
     pub schedule_bound_bits_per_j: f64,
-    /// `schedule_bound / EE − 1`.
-    pub schedule_gap: f64,
+    /// `schedule_bound / EE − 1` (`None` when the design's EE is 0).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub schedule_gap: Option<f64>,
+}
+
+impl CheckReport {
+    /// True if a move beats the gate `limit` (a fraction, see [`validate_gate`]): its
+    /// relative improvement is above `limit`, or, for a design of EE 0, it raises the EE
+    /// at all (an unbounded relative gain).
+    pub fn trips(&self, limit: f64) -> bool {
+        match self.best_improvement {
+            Some(best) => best > limit,
+            None => self.best_ee_change_bits_per_j > 0.0,
+        }
+    }
+}
+
+/// `value / base − 1`, or `None` where `base` is 0 (or the quotient is not finite).
+fn relative(value: f64, base: f64) -> Option<f64> {
+    let r = value / base - 1.0;
+    (base > 0.0 && r.is_finite()).then_some(r)
 }
 
 /// The design's state that every move starts from.
@@ -151,17 +196,24 @@ impl Base<'_> {
             kind,
             what,
             energy_efficiency_bits_per_j: ee,
-            improvement: ee / self.ee - 1.0,
+            ee_change_bits_per_j: ee - self.ee,
+            improvement: relative(ee, self.ee),
             tried,
         })
     }
 
+    /// No move of `kind` raises the EE (or, with `tried` 0, none could be scored).
     fn none(&self, kind: MoveKind, tried: usize) -> Move {
         Move {
             kind,
-            what: "none raises the EE".into(),
+            what: if tried == 0 {
+                "no move could be scored".into()
+            } else {
+                "none raises the EE".into()
+            },
             energy_efficiency_bits_per_j: self.ee,
-            improvement: 0.0,
+            ee_change_bits_per_j: 0.0,
+            improvement: (self.ee > 0.0).then_some(0.0),
             tried,
         }
     }
@@ -223,14 +275,21 @@ pub fn check(
     let mut moves = vec![phase_move(&base, &candidates)?, power_move(&base)?];
     moves.extend(schedule_moves(&base, &candidates)?);
     moves.push(waypoint_move(&base, kernels, settings)?);
-    let best_improvement = moves.iter().map(|m| m.improvement).fold(0.0, f64::max);
+    let best_change = (moves.iter())
+        .map(|m| m.ee_change_bits_per_j)
+        .fold(0.0, f64::max);
     let bound = schedule_bound(&base, &candidates);
     Ok(CheckReport {
         energy_efficiency_bits_per_j: base.ee,
+        best_improvement: (base.ee > 0.0).then(|| {
+            (moves.iter())
+                .filter_map(|m| m.improvement)
+                .fold(0.0, f64::max)
+        }),
         moves,
-        best_improvement,
+        best_ee_change_bits_per_j: best_change,
         schedule_bound_bits_per_j: bound,
-        schedule_gap: bound / base.ee - 1.0,
+        schedule_gap: relative(bound, base.ee),
     })
 }
 
@@ -311,7 +370,7 @@ fn power_move(base: &Base) -> Result<Move> {
         &moved,
         1,
     )?;
-    Ok(if m.improvement > 0.0 {
+    Ok(if m.ee_change_bits_per_j > 0.0 {
         m
     } else {
         base.none(MoveKind::Powers, 1)
@@ -432,7 +491,17 @@ fn schedule_bound(base: &Base, candidates: &CandidatePhases) -> f64 {
     bound.value * base.slot_scale() / base.energy_j
 }
 
-/// The report as a Markdown table, with the bound below it.
+/// A relative change as the table shows it; with no relative change (a design of EE 0),
+/// the EE change in kbit/J.
+fn change_text(relative: Option<f64>, change_bits_per_j: f64) -> String {
+    match relative {
+        Some(r) => format!("{:+.4} %", 100.0 * r),
+        None => format!("{:+.4} kbit/J", change_bits_per_j / 1e3),
+    }
+}
+
+/// The report as a Markdown table, with the bound below it. For a design of EE 0 the
+/// changes are given in kbit/J, since no relative change from 0 is defined.
 pub fn markdown(report: &CheckReport) -> String {
     let kbit = |ee: f64| ee / 1e3;
     let mut out = format!(
@@ -441,19 +510,22 @@ pub fn markdown(report: &CheckReport) -> String {
     );
     for m in &report.moves {
         out += &format!(
-            "| {} | {} | {} | {:.4} | {:+.4} % |\n",
+            "| {} | {} | {} | {:.4} | {} |\n",
             m.kind.label(),
             m.tried,
             m.what,
             kbit(m.energy_efficiency_bits_per_j),
-            100.0 * m.improvement
+            change_text(m.improvement, m.ee_change_bits_per_j)
         );
     }
+    let gap = match report.schedule_gap {
+        Some(gap) => format!("the design is within {:.4} % of it", 100.0 * gap),
+        None => "the design's EE is 0, so no relative gap is defined".into(),
+    };
     out += &format!(
-        "\nbest improvement found: {:+.4} %\nschedule-and-power bound at this trajectory: {:.4} kbit/J (the design is within {:.4} % of it)\n",
-        100.0 * report.best_improvement,
+        "\nbest improvement found: {}\nschedule-and-power bound at this trajectory: {:.4} kbit/J ({gap})\n",
+        change_text(report.best_improvement, report.best_ee_change_bits_per_j),
         kbit(report.schedule_bound_bits_per_j),
-        100.0 * report.schedule_gap
     );
     out
 }

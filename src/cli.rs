@@ -170,7 +170,8 @@ pub(crate) struct CheckArgs {
     /// The design to check: a solution.json written by `irs-uav solve`.
     #[arg(long, value_name = "FILE")]
     pub(crate) design: PathBuf,
-    /// Lengths of the waypoint moves, in m (each in eight horizontal directions).
+    /// Lengths of the waypoint moves, in m (each in eight horizontal directions), from
+    /// 1e-6 to 1e4 m.
     #[arg(
         long,
         value_delimiter = ',',
@@ -182,7 +183,9 @@ pub(crate) struct CheckArgs {
     /// (e.g. 0.001 for 0.1 %).
     #[arg(long, value_name = "FRACTION", allow_negative_numbers = true)]
     pub(crate) fail_above: Option<f64>,
-    /// Print JSON instead of a table.
+    /// Print JSON instead of a table. Its numbers are always finite: for a design of EE 0
+    /// the relative ones (improvement, best_improvement, schedule_gap) are left out and
+    /// the EE changes in bit/J (ee_change_bits_per_j, best_ee_change_bits_per_j) remain.
     #[arg(long)]
     pub(crate) json: bool,
 }

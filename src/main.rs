@@ -205,11 +205,18 @@ fn run_check(args: &CheckArgs) -> irs_uav::Result<ExitCode> {
     )?;
     print_json_or_table(args.json, &report, || check::markdown(&report));
     Ok(match args.fail_above {
-        Some(limit) if report.best_improvement > limit => {
-            eprintln!(
-                "a move improves the EE by {:.4} %, above --fail-above {limit}",
-                100.0 * report.best_improvement
-            );
+        Some(limit) if report.trips(limit) => {
+            match report.best_improvement {
+                Some(best) => eprintln!(
+                    "a move improves the EE by {:.4} %, above --fail-above {limit}",
+                    100.0 * best
+                ),
+                None => eprintln!(
+                    "a move raises the design's EE from 0 by {:.4} kbit/J, above any \
+                     --fail-above",
+                    report.best_ee_change_bits_per_j / 1e3
+                ),
+            }
             ExitCode::from(1)
         }
         _ => ExitCode::SUCCESS,

@@ -320,3 +320,101 @@ fn irs_fields_are_checked_without_an_irs() {
         assert!(e.to_string().contains(field), "{set}: {e}");
     }
 }
+
+/// Every number in `value`, or the path of the first null.
+fn numbers(value: &serde_json::Value, path: &str, out: &mut Vec<f64>) {
+    match value {
+        serde_json::Value::Null => panic!("null at {path}"),
+        serde_json::Value::Number(n) => out.push(n.as_f64().unwrap()),
+        serde_json::Value::Array(a) => {
+            (a.iter().enumerate()).for_each(|(i, v)| numbers(v, &format!("{path}[{i}]"), out))
+        }
+        serde_json::Value::Object(o) => o
+            .iter()
+            .for_each(|(k, v)| numbers(v, &format!("{path}.{k}"), out)),
+        _ => {}
+    }
+}
+
+/// A feasible design of EE 0 (every power zero): `check` writes no null, NaN or inf, in its
+/// JSON or its table, and its gate trips on a move that raises the EE from 0.
+#[test]
+fn check_of_a_zero_ee_design_writes_only_finite_numbers() {
+    let dir = temp_dir("zero-ee");
+    solved(&dir);
+    let path = dir.join("solution.json");
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    for row in json["power_w"].as_array_mut().unwrap() {
+        for p in row.as_array_mut().unwrap() {
+            *p = 0.0.into();
+        }
+    }
+    let zero = dir.join("zero.json");
+    std::fs::write(&zero, json.to_string()).unwrap();
+    let out = irs_uav()
+        .args(["check", "--json", "--design"])
+        .arg(&zero)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["energy_efficiency_bits_per_j"], 0.0);
+    let mut all = Vec::new();
+    numbers(&report, "", &mut all);
+    assert!(all.iter().all(|x| x.is_finite()), "{report}");
+    assert!(report.get("best_improvement").is_none(), "{report}");
+    assert!(report["best_ee_change_bits_per_j"].as_f64().unwrap() > 0.0);
+    let table = irs_uav()
+        .args(["check", "--design"])
+        .arg(&zero)
+        .output()
+        .unwrap();
+    let table = String::from_utf8_lossy(&table.stdout);
+    for bad in ["inf", "NaN", "nan"] {
+        assert!(!table.contains(bad), "{bad} in\n{table}");
+    }
+    assert!(table.contains("kbit/J"), "{table}");
+    let gate = irs_uav()
+        .args(["check", "--fail-above", "1000", "--design"])
+        .arg(&zero)
+        .output()
+        .unwrap();
+    assert_eq!(gate.status.code(), Some(1));
+}
+
+/// `--steps-m` outside 1 µm..10 km is refused with exit 2, naming the flag and the range (a
+/// step of 1e300 or 1e-300 m scored no move, yet the table said none raises the EE); the
+/// ends of the range score their moves.
+#[test]
+fn check_steps_are_refused_outside_their_range() {
+    let dir = temp_dir("steps");
+    solved(&dir);
+    let design = dir.join("solution.json");
+    for steps in ["1e300", "1e-300", "nan", "inf", "0", "-1", "0.5,1e5"] {
+        let out = irs_uav()
+            .args(["check", "--steps-m", steps, "--design"])
+            .arg(&design)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{steps}: {stderr}");
+        assert!(stderr.contains("`steps_m`"), "{steps}: {stderr}");
+        assert!(stderr.contains("1e-6 m to 1e4 m"), "{steps}: {stderr}");
+    }
+    for steps in ["1e-6", "1e4"] {
+        let out = irs_uav()
+            .args(["check", "--json", "--steps-m", steps, "--design"])
+            .arg(&design)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(0), "{steps}");
+        let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let waypoint = &report["moves"][4];
+        assert!(
+            waypoint["tried"].as_u64().unwrap() > 0,
+            "{steps}: {waypoint}"
+        );
+    }
+}

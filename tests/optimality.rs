@@ -185,15 +185,15 @@ fn check_solved(name: &str, scenario: &Scenario) -> check::CheckReport {
     let best = report
         .moves
         .iter()
-        .max_by(|a, b| a.improvement.total_cmp(&b.improvement))
+        .max_by(|a, b| a.ee_change_bits_per_j.total_cmp(&b.ee_change_bits_per_j))
         .unwrap();
     println!(
         "{name}: EE {:.4} kbit/J, best move {:+.4} % ({:?}: {}), schedule gap {:.4} %",
         report.energy_efficiency_bits_per_j / 1e3,
-        100.0 * report.best_improvement,
+        100.0 * report.best_improvement.unwrap(),
         best.kind,
         best.what,
-        100.0 * report.schedule_gap
+        100.0 * report.schedule_gap.unwrap()
     );
     report
 }
@@ -213,12 +213,12 @@ fn solved_designs_are_locally_optimal() {
     for (name, scenario) in &cases {
         let report = check_solved(name, scenario);
         assert!(
-            report.best_improvement < 1e-3,
+            report.best_improvement.unwrap() < 1e-3,
             "{name}: a move improves by {:.4} %",
-            100.0 * report.best_improvement
+            100.0 * report.best_improvement.unwrap()
         );
         assert!(
-            report.schedule_gap >= -1e-9,
+            report.schedule_gap.unwrap() >= -1e-9,
             "{name}: bound below the design"
         );
     }
@@ -244,7 +244,7 @@ fn the_check_finds_a_planted_schedule_loss() {
         .moves
         .iter()
         .filter(|m| matches!(m.kind, MoveKind::Reassignment | MoveKind::Swap))
-        .map(|m| m.improvement)
+        .filter_map(|m| m.improvement)
         .fold(0.0, f64::max);
     assert!(
         schedule >= planted * 0.99,
