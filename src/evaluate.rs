@@ -43,6 +43,116 @@ pub struct DesignFile {
     pub baseline: Baseline,
 }
 
+/// The largest `solution.json` read, in bytes: 4 GiB, room for the most phase values a
+/// scenario allows written inline.
+pub const MAX_DESIGN_BYTES: u64 = 1 << 32;
+
+/// The arrays of three numbers (x, y, z in m) of a design file, by path: `[]` is every row
+/// of a list.
+const TRIPLES: [&[&str]; 7] = [
+    &["trajectory", "[]"],
+    &["scenario", "start"],
+    &["scenario", "end"],
+    &["scenario", "irs_position"],
+    &["scenario", "jammer_position"],
+    &["scenario", "device_positions", "[]"],
+    &["scenario", "jammers", "[]", "position"],
+];
+
+/// The first array of [`TRIPLES`] under `value` (at `path` so far) that is not three
+/// numbers, as `trajectory: row 17 has 4 numbers, expected 3 (x, y, z in m)`.
+fn wrong_triple(value: &serde_json::Value, rest: &[&str], path: &str) -> Option<String> {
+    use serde_json::Value;
+    let Some((&head, rest)) = rest.split_first() else {
+        return match value {
+            Value::Array(a) if a.len() == 3 && a.iter().all(Value::is_number) => None,
+            Value::Array(a) if a.iter().all(Value::is_number) => Some(format!(
+                "{path} has {} numbers, expected 3 (x, y, z in m)",
+                a.len()
+            )),
+            other => Some(format!(
+                "{path} is {other}, expected 3 numbers (x, y, z in m)"
+            )),
+        };
+    };
+    match (head, value) {
+        ("[]", Value::Array(rows)) => (rows.iter().enumerate())
+            .find_map(|(i, row)| wrong_triple(row, rest, &format!("{path}: row {i}"))),
+        ("[]", _) => None,
+        (key, Value::Object(o)) => {
+            let path = if path.is_empty() {
+                key.to_string()
+            } else {
+                format!("{path}.{key}")
+            };
+            o.get(key)
+                .filter(|v| !v.is_null())
+                .and_then(|v| wrong_triple(v, rest, &path))
+        }
+        _ => None,
+    }
+}
+
+/// Parses a design file's text: its JSON syntax, then the shape of its arrays of
+/// coordinates ([`TRIPLES`]), then its scenario and the rest, each error naming the part
+/// (serde alone reports a row of four numbers as "trailing characters at column …").
+fn parse_design(text: &str) -> std::result::Result<SolutionFile, String> {
+    let mut value: serde_json::Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
+    if !value.is_object() {
+        return Err("a JSON object".into());
+    }
+    if let Some(why) = TRIPLES.iter().find_map(|p| wrong_triple(&value, p, "")) {
+        return Err(why);
+    }
+    let scenario = value["scenario"].take();
+    if scenario.is_null() {
+        return Err("missing field `scenario`".into());
+    }
+    let scenario: Scenario =
+        serde_json::from_value(scenario).map_err(|e| format!("scenario: {e}"))?;
+    value["scenario"] = serde_json::to_value(&scenario).map_err(|e| e.to_string())?;
+    for (field, what) in [
+        ("schedule", "a list of device indices, one per slot"),
+        ("power_w", "a list of one row of powers in W per device"),
+    ] {
+        match value.get(field) {
+            None => return Err(format!("missing field `{field}`")),
+            Some(v) => check_field(v, field, what, field == "schedule")?,
+        }
+    }
+    if let Some(v) = value.get("irs_phases_rad").filter(|v| !v.is_null()) {
+        check_field(
+            v,
+            "irs_phases_rad",
+            "a list of one row of phases in rad per slot",
+            false,
+        )?;
+    }
+    serde_json::from_value(value).map_err(|e| e.to_string())
+}
+
+/// Checks that `value` is a list (of indices with `flat`, else of rows of numbers), naming
+/// `field`, the first row that is not, and `what` it should be.
+fn check_field(
+    value: &serde_json::Value,
+    field: &str,
+    what: &str,
+    flat: bool,
+) -> std::result::Result<(), String> {
+    let Some(rows) = value.as_array() else {
+        return Err(format!("{field}: {value} is not {what}"));
+    };
+    let bad = rows.iter().position(|row| match row.as_array() {
+        _ if flat => row.as_u64().is_none(),
+        Some(row) => !row.iter().all(serde_json::Value::is_number),
+        None => true,
+    });
+    match bad {
+        Some(i) => Err(format!("{field}: row {i} is {}, expected {what}", rows[i])),
+        None => Ok(()),
+    }
+}
+
 /// Reads the design and its scenario from `path` (a `solution.json`, with its phases inline
 /// or in the `irs_phases.npy` it names).
 pub fn read_design(path: &Path) -> Result<DesignFile> {
@@ -51,9 +161,9 @@ pub fn read_design(path: &Path) -> Result<DesignFile> {
         value: path.display().to_string(),
         allowed: why,
     };
-    let text = std::fs::read_to_string(path)
+    let text = crate::atomic::read_text(path, MAX_DESIGN_BYTES)
         .map_err(|e| invalid(format!("a readable solution.json ({e})")))?;
-    let file: SolutionFile = serde_json::from_str(&text)
+    let file = parse_design(&text)
         .map_err(|e| invalid(format!("a solution.json written by irs-uav solve ({e})")))?;
     let irs_phases_rad = match (file.irs_phases_rad, file.irs_phases_file) {
         (Some(phases), None) => phases,

@@ -1,7 +1,10 @@
 //! The `irs-uav` command line: it maps arguments ([`cli`]) to library calls and prints what
-//! they return. Only this file decides exit codes: 0 success, 2 invalid input, 1 a solver
-//! failure (after writing the best feasible solution) or a tripped gate (`check
-//! --fail-above`).
+//! they return. Only this file decides exit codes, the same in every command: 0 success, 2
+//! invalid input (a file, flag or field refused, with the message naming it), 1 a failure
+//! after valid input (a solve that failed after writing its best feasible solution, failed
+//! solves of a sweep or of reproduce, an I/O or GPU error) or a tripped gate (`check
+//! --fail-above`). `check` exits 1 for its gate alone: a design it cannot check gives 2,
+//! whatever the cause, so that a CI gate never reads a broken file as a found move.
 
 mod cli;
 
@@ -410,6 +413,7 @@ fn main() -> ExitCode {
     // SAFETY: first thing in `main`, before any other thread exists.
     unsafe { backend::gpu::quiet_vulkan_loader() };
     let cli = Cli::parse();
+    let gate_only = matches!(cli.command, Command::Check(_));
     let result = match &cli.command {
         Command::Solve(args) => run_solve(args),
         Command::Scenario(args) if args.fields => {
@@ -434,7 +438,11 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::from(if e.is_invalid_input() { 2 } else { 1 })
+            ExitCode::from(if e.is_invalid_input() || gate_only {
+                2
+            } else {
+                1
+            })
         }
     }
 }

@@ -418,3 +418,89 @@ fn check_steps_are_refused_outside_their_range() {
         );
     }
 }
+
+/// `irs-uav check --design DESIGN`, or `evaluate` of it into `dir/evaluated`.
+fn design_command(command: &str, design: &Path, dir: &Path) -> Command {
+    let mut c = irs_uav();
+    c.args([command, "--design"]).arg(design);
+    if command == "evaluate" {
+        c.arg("--no-plots").arg("--out").arg(dir.join("evaluated"));
+    }
+    c
+}
+
+/// A broken design file is bad input, exit 2, in `check` as in `evaluate` (`check` exited 1,
+/// its gate's code), and the message names the part: a trajectory row of four numbers was
+/// "trailing characters at line 1 column 126849".
+#[test]
+fn a_broken_design_file_exits_2_in_check_and_evaluate_naming_the_part() {
+    let dir = temp_dir("broken");
+    solved(&dir);
+    let text = std::fs::read_to_string(dir.join("solution.json")).unwrap();
+    let good: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let spoilt = |spoil: Spoil| {
+        let mut v = good.clone();
+        spoil(&mut v);
+        v.to_string()
+    };
+    let cases: Vec<(String, &str)> = vec![
+        (text[..text.len() / 2].to_string(), "EOF"),
+        ("[1, 2]".into(), "a JSON object"),
+        (
+            spoilt(|v| v["trajectory"][7] = serde_json::json!([1.0, 2.0, 3.0, 4.0])),
+            "trajectory: row 7 has 4 numbers, expected 3",
+        ),
+        (
+            spoilt(|v| v["trajectory"][2] = serde_json::json!([1.0, 2.0])),
+            "trajectory: row 2 has 2 numbers, expected 3",
+        ),
+        (
+            spoilt(|v| v["scenario"]["device_positions"][1] = serde_json::json!([1, 2, 3, 4])),
+            "scenario.device_positions: row 1 has 4 numbers",
+        ),
+        (
+            spoilt(|v| v["scenario"]["irs_position"] = serde_json::json!("here")),
+            "scenario.irs_position is \"here\"",
+        ),
+        (
+            spoilt(|v| v["power_w"][0] = serde_json::json!("high")),
+            "power_w: row 0",
+        ),
+        (
+            spoilt(|v| v["schedule"][3] = serde_json::json!(-1)),
+            "schedule: row 3",
+        ),
+        (
+            spoilt(|v| v["scenario"]["slot_s"] = serde_json::json!("long")),
+            "scenario: ",
+        ),
+        (
+            spoilt(|v| {
+                v.as_object_mut().unwrap().remove("trajectory");
+            }),
+            "trajectory",
+        ),
+    ];
+    let design = dir.join("broken.json");
+    for (contents, needle) in &cases {
+        std::fs::write(&design, contents).unwrap();
+        for command in ["check", "evaluate"] {
+            let out = design_command(command, &design, &dir).output().unwrap();
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{command} {needle}: {stderr}");
+            assert!(stderr.contains(needle), "{command} {needle}: {stderr}");
+            assert!(stderr.contains("--design"), "{command}: {stderr}");
+        }
+    }
+    // Not a regular file, or no file at all.
+    for path in [
+        dir.clone(),
+        PathBuf::from("/dev/zero"),
+        dir.join("missing.json"),
+    ] {
+        for command in ["check", "evaluate"] {
+            let out = design_command(command, &path, &dir).output().unwrap();
+            assert_eq!(out.status.code(), Some(2), "{command} {}", path.display());
+        }
+    }
+}

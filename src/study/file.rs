@@ -164,7 +164,7 @@ pub(crate) fn override_text(key: &str, value: &toml::Value) -> String {
 
 /// Reads and parses a study file (not yet resolved).
 pub fn read(path: &Path) -> Result<StudyFile> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::InvalidParameter {
+    let text = crate::atomic::read_text(path, 1 << 24).map_err(|e| Error::InvalidParameter {
         name: "STUDY".into(),
         value: path.display().to_string(),
         allowed: format!("a readable study TOML file ({e})"),
