@@ -350,12 +350,12 @@ fn run_reproduce(args: &ReproduceArgs) -> irs_uav::Result<ExitCode> {
 
 fn run_sweep(args: &SweepArgs) -> irs_uav::Result<ExitCode> {
     use irs_uav::study::{self, Study, StudyOptions};
-    let study = Study::load(&args.study)?;
+    let study = Study::load_shard(&args.study, args.shard)?;
     ensure_writable(&args.out)?;
     let kernels = backend::create(args.backend)?;
-    let units = study.units().len();
+    let units = study.unit_count();
     let share = args.shard.map_or(String::new(), |s| format!(", shard {s}"));
-    let drops = match study.drops.len() {
+    let drops = match study.drop_count() {
         0 => "the scenario's devices".to_string(),
         n => format!("{n} drops"),
     };
@@ -363,7 +363,7 @@ fn run_sweep(args: &SweepArgs) -> irs_uav::Result<ExitCode> {
         "study {} ({}): {} points x {} designs x {drops} = {units} solves{share}; backend: {}",
         study.name,
         study.hash,
-        study.points.len(),
+        study.point_count(),
         study.designs.len(),
         kernels.name()
     );

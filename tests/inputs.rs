@@ -277,7 +277,9 @@ fn merge_refuses_results_whose_parts_do_not_fit() {
         serde_json::from_str(&std::fs::read_to_string(run.join("results.json")).unwrap()).unwrap();
     let cases: [(&str, Spoil); 5] = [
         ("no designs", |r| r["designs"] = serde_json::json!([])),
-        ("no points", |r| r["points"] = serde_json::json!([])),
+        ("a key with no values", |r| {
+            r["grid"] = serde_json::json!([[]])
+        }),
         ("a row's point out of range", |r| {
             r["rows"][0]["point"] = 99.into()
         }),
@@ -503,4 +505,139 @@ fn a_broken_design_file_exits_2_in_check_and_evaluate_naming_the_part() {
             assert_eq!(out.status.code(), Some(2), "{command} {}", path.display());
         }
     }
+}
+
+/// A study of 2 points × 2 designs (N = 10, one iteration) over `values` of the jammer's
+/// power, in `dir/name`.
+fn small_study(dir: &Path, name: &str, values: &str, designs: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(
+        &path,
+        format!(
+            "scenario = \"paper-a\"\ndesigns = {designs}\n[set]\nslot_s = 2\n\
+             [grid]\njammer_power_dbm = {values}\n[solve]\nmax_iterations = 1\n"
+        ),
+    )
+    .unwrap();
+    path
+}
+
+fn sweep(study: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    irs_uav()
+        .arg("sweep")
+        .arg(study)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+/// Cache lines whose index, point or drop do not fit their solve (were: an index out of
+/// bounds, exit 101) are dropped with a warning and solved again.
+#[test]
+fn resume_solves_again_the_cache_lines_that_do_not_fit() {
+    let dir = temp_dir("cache");
+    let study = small_study(&dir, "s.toml", "[20, 30]", "[\"irs\", \"no-irs\"]");
+    let out = dir.join("run");
+    assert!(sweep(&study, &out, &[]).status.success());
+    let whole = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let cache = std::fs::read_dir(out.join(".cache"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let spoilt: Vec<String> = std::fs::read_to_string(&cache)
+        .unwrap()
+        .lines()
+        .enumerate()
+        .map(|(i, line)| {
+            let mut row: serde_json::Value = serde_json::from_str(line).unwrap();
+            match i {
+                0 => row["point"] = 99.into(),
+                1 => row["index"] = 99.into(),
+                2 => row["drop"] = 7.into(),
+                _ => {}
+            }
+            row.to_string()
+        })
+        .collect();
+    std::fs::write(&cache, spoilt.join("\n") + "\n").unwrap();
+    let resumed = sweep(&study, &out, &["--resume"]);
+    let stderr = String::from_utf8_lossy(&resumed.stderr);
+    assert_eq!(resumed.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("3 line(s)") && stderr.contains("do not fit"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("1/3 solved") || stderr.contains("3/3 solved"),
+        "{stderr}"
+    );
+    // The same rows as the first run (its EE columns solved again, deterministically).
+    assert_eq!(
+        std::fs::read_to_string(out.join("sweep.csv")).unwrap(),
+        whole
+    );
+}
+
+/// `--resume` into the directory of another study is refused with exit 2, naming what
+/// differs, and that study's files are left as they were (were: silently overwritten).
+#[test]
+fn resume_refuses_the_directory_of_another_study() {
+    let dir = temp_dir("resume-other");
+    let first = small_study(&dir, "a.toml", "[20, 30]", "[\"irs\", \"no-irs\"]");
+    let out = dir.join("run");
+    assert!(sweep(&first, &out, &[]).status.success());
+    let before = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let cases = [
+        (
+            ("a.toml", "[20, 25]", "[\"irs\", \"no-irs\"]"),
+            "the grid's values of `jammer_power_dbm` differ",
+        ),
+        (
+            ("a.toml", "[20, 30]", "[\"irs\", \"straight\"]"),
+            "the designs (irs, no-irs; here irs, straight) differ",
+        ),
+        (
+            ("a.toml", "[20, 30]", "[\"irs\", \"no-irs\"]"),
+            "the base scenarios, the set overrides, the seed or the solve settings differ",
+        ),
+    ];
+    for ((name, values, designs), needle) in cases {
+        let other = small_study(&dir, name, values, designs);
+        if needle.contains("solve settings") {
+            let text = std::fs::read_to_string(&other).unwrap();
+            std::fs::write(
+                &other,
+                text.replace("max_iterations = 1", "max_iterations = 2"),
+            )
+            .unwrap();
+        }
+        let refused = sweep(&other, &out, &["--resume"]);
+        let stderr = String::from_utf8_lossy(&refused.stderr);
+        assert_eq!(refused.status.code(), Some(2), "{needle}: {stderr}");
+        assert!(stderr.contains(needle), "{needle}: {stderr}");
+        assert!(stderr.contains("`out`"), "{stderr}");
+        assert_eq!(
+            std::fs::read_to_string(out.join("sweep.csv")).unwrap(),
+            before
+        );
+    }
+    // Only another study's cache (an interrupted run): refused too, naming it.
+    std::fs::remove_file(out.join("results.json")).unwrap();
+    let other = small_study(&dir, "a.toml", "[20, 25]", "[\"irs\", \"no-irs\"]");
+    let refused = sweep(&other, &out, &["--resume"]);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("the cache of another study"), "{stderr}");
+    // The same study resumes, and a fresh directory is no other study's.
+    let first = small_study(&dir, "a.toml", "[20, 30]", "[\"irs\", \"no-irs\"]");
+    assert!(sweep(&first, &out, &["--resume"]).status.success());
+    assert!(
+        sweep(&first, &dir.join("fresh"), &["--resume"])
+            .status
+            .success()
+    );
 }

@@ -202,7 +202,8 @@ fn drops_lie_in_their_region_and_are_reproducible_from_the_seed() {
         center: [200.0, 100.0],
         radius_m: 30.0,
     };
-    assert_eq!(s.drops, study::drops::draw(&disc, &base, 4, 9));
+    let drawn: Vec<Vec<[f64; 3]>> = (0..4).map(|d| s.drops.as_ref().unwrap().get(d)).collect();
+    assert_eq!(drawn, study::drops::draw(&disc, &base, 4, 9));
 }
 
 #[test]
@@ -450,6 +451,17 @@ fn three_shards_in_three_processes_merge_into_the_single_run() {
         })
         .collect();
     assert_eq!(rows, [4, 4, 4]);
+    // Each shard writes only the drops its solves use (shard i's indices are i - 1 modulo
+    // 3, so with 3 drops only drop i - 1), never the whole study's.
+    for i in 1..=3 {
+        let (_, drops) = csv(&shard_dir(i).join(format!("drops-shard-{i}-of-3.csv")));
+        assert_eq!(drops.len(), 5, "shard {i}: five devices of one drop");
+        assert!(
+            drops.iter().all(|d| d[0] == (i - 1).to_string()),
+            "shard {i}"
+        );
+        assert!(!shard_dir(i).join("drops.csv").exists());
+    }
 
     let merged = dir.join("merged");
     let dirs: Vec<String> = (1..=3)
@@ -630,9 +642,7 @@ fn a_study_gives_the_same_numbers_as_reproduce_for_the_same_points() {
         let row = rows
             .rows
             .iter()
-            .find(|row| {
-                row.design.name() == design && rows.points[row.point][0].as_f64() == Some(r.x)
-            })
+            .find(|row| row.design.name() == design && rows.numeric(row.point, 0) == Some(r.x))
             .unwrap();
         assert_eq!(
             row.energy_efficiency_bits_per_j,

@@ -173,7 +173,8 @@ def sweep(
     every swept key, ``design``, ``drop`` (-1 without drops), ``status``, the metrics with
     NaN where a solve failed, ``iterations``, ``exact_ee_bits_per_j`` (the design's EE in
     the exact IRS model) and ``error``), ``keys``, ``designs``,
-    ``drops`` (drops × K × 3 positions), ``study_hash``, ``failed`` and ``results`` (the
+    ``drops`` (drops × K × 3 positions: every drop of a whole study, a shard's own drops
+    with ``shard``), ``drop_indices`` (their indices), ``study_hash``, ``failed`` and ``results`` (the
     raw ``results.json``).
     """
     if isinstance(study, Mapping):
@@ -201,8 +202,16 @@ def _tidy(results: Dict[str, Any]) -> Dict[str, Any]:
     columns: Dict[str, np.ndarray] = {
         "point": np.array([r["point"] for r in rows], dtype=np.int64),
     }
+    # Point p's value of key k: the grid's points are every combination of the keys'
+    # values, the first key varying slowest.
+    grid = results["grid"]
     for k, key in enumerate(results["keys"]):
-        columns[key] = np.array([results["points"][r["point"]][k] for r in rows])
+        inner = 1
+        for values in grid[k + 1 :]:
+            inner *= len(values)
+        columns[key] = np.array(
+            [grid[k][(r["point"] // inner) % len(grid[k])] for r in rows]
+        )
     columns["design"] = np.array([r["design"] for r in rows], dtype=object)
     columns["drop"] = np.array(
         [-1 if r["drop"] is None else r["drop"] for r in rows], dtype=np.int64
@@ -224,7 +233,8 @@ def _tidy(results: Dict[str, Any]) -> Dict[str, Any]:
         "columns": columns,
         "keys": results["keys"],
         "designs": results["designs"],
-        "drops": np.array(results["drops"], dtype=np.float64),
+        "drops": np.array([d["devices"] for d in results["drops"]], dtype=np.float64),
+        "drop_indices": np.array([d["drop"] for d in results["drops"]], dtype=np.int64),
         "study_hash": results["study_hash"],
         "failed": sum(1 for r in rows if r["error"]),
         "results": results,

@@ -213,17 +213,17 @@ fn sweep(
     backend: &str,
 ) -> PyResult<String> {
     use irs_uav::study::{self, Study, StudyOptions};
-    let study = if is_path {
-        Study::load(Path::new(study)).map_err(py_err)?
-    } else {
-        let file: study::file::StudyFile =
-            serde_json::from_str(study).map_err(|e| value_err(format!("study: {e}")))?;
-        Study::resolve(file, Path::new("."), "study").map_err(py_err)?
-    };
     let shard = shard
         .map(str::parse::<study::Shard>)
         .transpose()
         .map_err(py_err)?;
+    let study = if is_path {
+        Study::load_shard(Path::new(study), shard).map_err(py_err)?
+    } else {
+        let file: study::file::StudyFile =
+            serde_json::from_str(study).map_err(|e| value_err(format!("study: {e}")))?;
+        Study::resolve_shard(file, Path::new("."), "study", shard).map_err(py_err)?
+    };
     let kind: BackendKind = parse(backend)?;
     let options = StudyOptions {
         out: out.into(),

@@ -87,8 +87,8 @@ fn check_study(figure: Figure, study: &Study) -> Result<()> {
     if let Some(d) = study.designs.iter().find(|&&d| curve_of(d).is_none()) {
         return Err(bad("designs", d.name(), "irs, no-irs or irs-near-field"));
     }
-    if !study.drops.is_empty() {
-        return Err(bad("drops", &study.drops.len().to_string(), "0"));
+    if study.drop_count() > 0 {
+        return Err(bad("drops", &study.drop_count().to_string(), "0"));
     }
     match figure.x_key() {
         Some(key) if key != ELEMENTS && !study.keys.iter().any(|k| k == key) => Err(bad(
@@ -210,7 +210,7 @@ pub fn run_figure(
 fn cached_figure(figure: Figure, study: &Study, out: &Path) -> Option<Vec<PointResult>> {
     let cached: HashMap<String, Row> = runner::read_cache(&cache_path(out, figure, study));
     let rows: Option<Vec<&Row>> = (study.units().iter())
-        .map(|u| cached.get(&u.key()))
+        .map(|u| cached.get(&u.key()).filter(|r| r.unit() == *u))
         .collect();
     rows.map(|rows| point_results(figure, study, rows))
 }

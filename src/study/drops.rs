@@ -1,5 +1,5 @@
 //! Monte Carlo drops: random device placements, uniform in a disc or a rectangle of the
-//! ground plane, reproducible from the study's seed.
+//! ground plane, reproducible from the study's seed and each drop's index.
 
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
@@ -81,19 +81,50 @@ impl Region {
     }
 }
 
-/// The device positions of `drops` drops: drop d holds one position per base device, each at
-/// that device's height. The draws come from one generator seeded by `seed`, drop after drop
-/// and device after device, so drop d is the same whatever the number of drops.
-pub fn draw(region: &Region, base: &[[f64; 3]], drops: usize, seed: u64) -> Vec<Vec<[f64; 3]>> {
-    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-    (0..drops)
-        .map(|_| {
-            base.iter()
-                .map(|p| {
-                    let [x, y] = region.draw(&mut rng);
-                    [x, y, p[2]]
-                })
-                .collect()
+/// The drops of a study: `count` placements of the base devices in `region`, each drawn on
+/// demand from the study's seed and its own index, so that a shard draws only the drops
+/// its solves use (never the whole study's).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Drops {
+    /// Where the devices are placed.
+    pub region: Region,
+    /// How many drops.
+    pub count: usize,
+    /// The study's seed.
+    pub seed: u64,
+    /// The base devices (x, y, z), m: each drop moves them horizontally, keeping z.
+    pub base: Vec<[f64; 3]>,
+}
+
+impl Drops {
+    /// Drop `drop`'s device positions: one per base device, at its height.
+    pub fn get(&self, drop: usize) -> Vec<[f64; 3]> {
+        place(&self.region, &self.base, drop, self.seed)
+    }
+}
+
+/// SplitMix64's finalizer: a well-mixed 64-bit value of `x`.
+fn mix(mut x: u64) -> u64 {
+    x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    x ^ (x >> 31)
+}
+
+/// Drop `drop`'s device positions in `region`: a generator seeded by `seed` and `drop`
+/// alone draws the base devices in order, so a drop is the same whatever the number of
+/// drops, and any one is drawn without the others.
+pub fn place(region: &Region, base: &[[f64; 3]], drop: usize, seed: u64) -> Vec<[f64; 3]> {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(mix(seed ^ mix(drop as u64)));
+    base.iter()
+        .map(|p| {
+            let [x, y] = region.draw(&mut rng);
+            [x, y, p[2]]
         })
         .collect()
+}
+
+/// The device positions of the first `drops` drops ([`place`] of each).
+pub fn draw(region: &Region, base: &[[f64; 3]], drops: usize, seed: u64) -> Vec<Vec<[f64; 3]>> {
+    (0..drops).map(|d| place(region, base, d, seed)).collect()
 }

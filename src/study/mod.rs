@@ -13,6 +13,7 @@ mod invalid;
 pub mod output;
 pub mod plots;
 pub mod results;
+mod resume;
 mod row;
 pub mod runner;
 pub mod shard;
@@ -26,8 +27,9 @@ use crate::error::Result;
 use crate::model::{Design, Links};
 use crate::scenario::{IrsChannel, PRESETS, Scenario};
 use crate::solve::{Baseline, SolveOptions, Status, solve};
-pub use drops::Region;
+pub use drops::{Drops, Region};
 use file::{DesignKind, SolveSettings, StudyFile, flatten, invalid, override_text};
+use results::grid_position;
 pub use row::{Row, Unit};
 pub use shard::{Merged, Shard, merge};
 
@@ -38,9 +40,10 @@ pub const MAX_UNITS: usize = 10_000_000;
 /// rather than overriding a scenario key.
 pub const SCENARIO_KEY: &str = "scenario";
 
-/// Version of what decides a study's results ([`Study::hash`]): 2 since the rows carry
-/// the exact-model EE, the trajectory and the EE history (older caches are not reused).
-const IDENTITY_FORMAT: u32 = 2;
+/// Version of what decides a study's results ([`Study::hash`]): 3 since the identity holds
+/// the grid's values by key and the drops' region, count and seed (not every point and
+/// drop), and each drop is drawn from its own index (older caches are not reused).
+const IDENTITY_FORMAT: u32 = 3;
 
 /// A study resolved and checked: everything a run needs, nothing left to read.
 #[derive(Clone, Debug)]
@@ -52,12 +55,13 @@ pub struct Study {
     pub bases: Vec<(String, Scenario)>,
     /// The swept keys, in the order of the grid's columns.
     pub keys: Vec<String>,
-    /// Each grid point's values, one per key (one point with no values without a grid).
-    pub points: Vec<Vec<toml::Value>>,
+    /// Each swept key's values, in the order of `keys`: the grid points are every
+    /// combination, the first key varying slowest ([`Study::point`]); none are built.
+    pub grid: Vec<Vec<toml::Value>>,
     /// The designs solved at every point.
     pub designs: Vec<DesignKind>,
-    /// The device placements of the drops (empty: the scenario's own devices).
-    pub drops: Vec<Vec<[f64; 3]>>,
+    /// The drops (`None`: the scenario's own devices), each drawn when a solve needs it.
+    pub drops: Option<Drops>,
     /// The study's seed.
     pub seed: u64,
     /// Write each solve's `solution.json` under `OUT/solutions/<key>/`.
@@ -70,26 +74,34 @@ pub struct Study {
 }
 
 impl results::Results {
-    /// The results of `rows` (sorted into the study's order) for `study`.
+    /// The results of `rows` (sorted into the study's order) for `study`: the whole
+    /// study's drops without a shard, only those of its rows with one.
     pub fn new(study: &Study, shard: Option<Shard>, mut rows: Vec<Row>) -> results::Results {
         rows.sort_by_key(|r| r.index);
+        let used: std::collections::BTreeSet<usize> = match (shard, &study.drops) {
+            (_, None) => Default::default(),
+            (None, Some(d)) => (0..d.count).collect(),
+            (Some(_), Some(_)) => rows.iter().filter_map(|r| r.drop).collect(),
+        };
+        let drops = (study.drops.iter())
+            .flat_map(|d| used.iter().map(|&i| results::Placement::new(i, d.get(i))))
+            .collect();
         results::Results {
             format: results::FORMAT,
             study_hash: study.hash.clone(),
             name: study.name.clone(),
             keys: study.keys.clone(),
-            points: study
-                .points
-                .iter()
-                .map(|p| {
-                    p.iter()
+            grid: (study.grid.iter())
+                .map(|column| {
+                    (column.iter())
                         .map(|v| serde_json::to_value(v).expect("TOML values are JSON"))
                         .collect()
                 })
                 .collect(),
             designs: study.designs.clone(),
-            drops: study.drops.clone(),
-            units: study.points.len() * study.designs.len() * study.drops.len().max(1),
+            drop_count: study.drop_count(),
+            drops,
+            units: study.unit_count(),
             shard,
             rows,
         }
@@ -104,24 +116,6 @@ fn fnv1a(text: &str) -> String {
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
     format!("{h:016x}")
-}
-
-/// Every combination of the grid's values, the first key varying slowest.
-fn combinations(values: &[Vec<toml::Value>]) -> Vec<Vec<toml::Value>> {
-    let mut out = vec![Vec::new()];
-    for column in values {
-        out = out
-            .into_iter()
-            .flat_map(|prefix: Vec<toml::Value>| {
-                column.iter().map(move |v| {
-                    let mut p = prefix.clone();
-                    p.push(v.clone());
-                    p
-                })
-            })
-            .collect();
-    }
-    out
 }
 
 /// The base scenarios: the top-level `scenario`, or each of `[grid] scenario`'s values,
@@ -206,16 +200,34 @@ impl Study {
     /// Reads, resolves and checks the study file at `path`; a scenario file it names is
     /// read relative to the study file.
     pub fn load(path: &Path) -> Result<Study> {
+        Study::load_shard(path, None)
+    }
+
+    /// [`Study::load`] for a run of `shard` only: only the grid points it solves are
+    /// checked (see [`Study::resolve_shard`]).
+    pub fn load_shard(path: &Path, shard: Option<Shard>) -> Result<Study> {
         let file = file::read(path)?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let stem = path
             .file_stem()
             .map_or("study".into(), |s| s.to_string_lossy().into_owned());
-        Study::resolve(file, dir, &stem)
+        Study::resolve_shard(file, dir, &stem, shard)
     }
 
     /// Resolves `file` (scenario files relative to `dir`, `default_name` when it has none).
     pub fn resolve(file: StudyFile, dir: &Path, default_name: &str) -> Result<Study> {
+        Study::resolve_shard(file, dir, default_name, None)
+    }
+
+    /// [`Study::resolve`] for a run of `shard` only: nothing of the grid's size is built,
+    /// and only the grid points the shard solves are checked, so a share sets up in time
+    /// and memory of its own size.
+    pub fn resolve_shard(
+        file: StudyFile,
+        dir: &Path,
+        default_name: &str,
+        shard: Option<Shard>,
+    ) -> Result<Study> {
         let mut sets = Vec::new();
         flatten(&file.set, "", &mut sets);
         let sets: Vec<String> = sets.iter().map(|(k, v)| override_text(k, v)).collect();
@@ -235,7 +247,7 @@ impl Study {
             ));
         };
         let drops = match (&file.region, file.drops) {
-            (None, 0) => Vec::new(),
+            (None, 0) => None,
             (Some(region), n) if n > 0 => {
                 region.validate()?;
                 let devices = &bases[0].1.device_positions;
@@ -246,7 +258,12 @@ impl Study {
                         "base scenarios with the same devices (the drops move them alike)",
                     ));
                 }
-                drops::draw(region, devices, n, file.seed)
+                Some(Drops {
+                    region: region.clone(),
+                    count: n,
+                    seed: file.seed,
+                    base: devices.clone(),
+                })
             }
             (None, n) => return Err(invalid("drops", n, "a [region] to drop the devices in")),
             (Some(_), _) => return Err(invalid("region", "given", "drops > 0 to use it")),
@@ -254,16 +271,11 @@ impl Study {
         if !(file.solve.tolerance.is_finite() && file.solve.tolerance >= 0.0) {
             return Err(invalid("solve.tolerance", file.solve.tolerance, ">= 0"));
         }
-        let points = combinations(&columns);
-        debug_assert_eq!(
-            units,
-            points.len() * file.designs.len() * drops.len().max(1)
-        );
         let identity = serde_json::json!({
             "format": IDENTITY_FORMAT,
             "bases": bases,
             "keys": keys,
-            "points": points,
+            "grid": columns,
             "designs": file.designs,
             "drops": drops,
             "seed": file.seed,
@@ -277,38 +289,82 @@ impl Study {
             hash: fnv1a(&identity.to_string()),
             bases,
             keys,
-            points,
+            grid: columns,
             designs: file.designs,
             drops,
             seed: file.seed,
             solutions: file.solutions,
             solve: file.solve,
         };
-        study.check_points()?;
+        debug_assert_eq!(units, study.unit_count());
+        study.check_points(shard)?;
         Ok(study)
     }
 
-    /// Every grid point with every design must be a valid scenario (with the base
-    /// devices; a drop that puts a device where the model forbids fails as its own row).
-    fn check_points(&self) -> Result<()> {
-        for (p, values) in self.points.iter().enumerate() {
-            for &design in &self.designs {
-                let unit = Unit {
-                    index: 0,
-                    point: p,
-                    design,
-                    drop: None,
-                };
-                self.scenario(&unit).map_err(|e| {
-                    invalid(
-                        format!("grid point {}", self.describe(values)),
-                        design.name(),
-                        &e,
-                    )
-                })?;
+    /// Every grid point that `shard` solves (all without one) must be a valid scenario with
+    /// every design (with the base devices; a drop that puts a device where the model
+    /// forbids fails as its own row). Only the shard's points are checked, so that a share
+    /// of a large grid sets up in time of its own size.
+    fn check_points(&self, shard: Option<Shard>) -> Result<()> {
+        let mut checked = std::collections::HashSet::new();
+        for unit in self.shard_units(shard) {
+            if !checked.insert((unit.point, unit.design)) {
+                continue;
             }
+            let unit = Unit { drop: None, ..unit };
+            self.scenario(&unit).map_err(|e| {
+                invalid(
+                    format!("grid point {}", self.describe(&self.point(unit.point))),
+                    unit.design.name(),
+                    &e,
+                )
+            })?;
         }
         Ok(())
+    }
+
+    /// How many grid points (the product of the grid's value counts; 1 without a grid).
+    pub fn point_count(&self) -> usize {
+        self.grid.iter().map(Vec::len).product()
+    }
+
+    /// Grid point `point`'s values, one per key.
+    pub fn point(&self, point: usize) -> Vec<toml::Value> {
+        let lengths: Vec<usize> = self.grid.iter().map(Vec::len).collect();
+        (self.grid.iter().zip(grid_position(&lengths, point)))
+            .map(|(column, i)| column[i].clone())
+            .collect()
+    }
+
+    /// How many drops (0: the scenario's own devices).
+    pub fn drop_count(&self) -> usize {
+        self.drops.as_ref().map_or(0, |d| d.count)
+    }
+
+    /// How many solves: points × designs × drops.
+    pub fn unit_count(&self) -> usize {
+        self.point_count() * self.designs.len() * self.drop_count().max(1)
+    }
+
+    /// The solve of index `index` (point, then design, then drop; see [`Study::units`]).
+    pub fn unit(&self, index: usize) -> Unit {
+        let drops = self.drop_count().max(1);
+        Unit {
+            index,
+            point: index / drops / self.designs.len(),
+            design: self.designs[(index / drops) % self.designs.len()],
+            drop: self.drops.is_some().then_some(index % drops),
+        }
+    }
+
+    /// The solves `shard` runs (every solve without one), in order, each made from its
+    /// index: none of the others is built.
+    pub fn shard_units(&self, shard: Option<Shard>) -> Vec<Unit> {
+        let (first, step) = shard.map_or((0, 1), |s| (s.index - 1, s.count));
+        (first..self.unit_count())
+            .step_by(step)
+            .map(|i| self.unit(i))
+            .collect()
     }
 
     /// `key=value` for each swept key of a point.
@@ -325,39 +381,21 @@ impl Study {
 
     /// Every solve of the study, in order: point, then design, then drop.
     pub fn units(&self) -> Vec<Unit> {
-        let drops: Vec<Option<usize>> = if self.drops.is_empty() {
-            vec![None]
-        } else {
-            (0..self.drops.len()).map(Some).collect()
-        };
-        let mut out = Vec::new();
-        for point in 0..self.points.len() {
-            for &design in &self.designs {
-                for &drop in &drops {
-                    out.push(Unit {
-                        index: out.len(),
-                        point,
-                        design,
-                        drop,
-                    });
-                }
-            }
-        }
-        out
+        self.shard_units(None)
     }
 
     /// The name of the base scenario of grid point `point` (see [`Study::bases`]).
     pub fn base_name(&self, point: usize) -> &str {
-        (self.keys.iter().zip(&self.points[point]))
-            .find(|(k, _)| *k == SCENARIO_KEY)
-            .and_then(|(_, v)| v.as_str())
+        self.value(point, SCENARIO_KEY)
+            .and_then(|v| v.as_str())
             .unwrap_or(&self.bases[0].0)
     }
 
     /// Grid point `point`'s value of the swept key `key`, if `key` is swept.
     pub fn value(&self, point: usize, key: &str) -> Option<&toml::Value> {
         let k = self.keys.iter().position(|k| k == key)?;
-        Some(&self.points[point][k])
+        let lengths: Vec<usize> = self.grid.iter().map(Vec::len).collect();
+        Some(&self.grid[k][grid_position(&lengths, point)[k]])
     }
 
     /// The scenario and baseline of `unit`, validated; the message says what is wrong.
@@ -365,13 +403,13 @@ impl Study {
         let name = self.base_name(unit.point);
         let base = (self.bases.iter().find(|(n, _)| n == name))
             .ok_or_else(|| format!("no base scenario `{name}` in the study"))?;
-        let sets: Vec<String> = (self.keys.iter().zip(&self.points[unit.point]))
+        let sets: Vec<String> = (self.keys.iter().zip(self.point(unit.point)))
             .filter(|(k, _)| *k != SCENARIO_KEY)
-            .map(|(k, v)| override_text(k, v))
+            .map(|(k, v)| override_text(k, &v))
             .collect();
         let mut s = base.1.apply_overrides(&sets).map_err(|e| e.to_string())?;
-        if let Some(d) = unit.drop {
-            s.device_positions = self.drops[d].clone();
+        if let (Some(d), Some(drops)) = (unit.drop, &self.drops) {
+            s.device_positions = drops.get(d);
         }
         let (s, baseline) = unit.design.apply(&s, self.seed);
         s.validate().map_err(|e| e.to_string())?;
@@ -504,9 +542,13 @@ pub fn solve_units(
     kernels: &dyn Kernels,
     out: &Path,
 ) -> Result<(Vec<Option<Row>>, bool)> {
-    runner::run_cached(run, units, Unit::key, |u| {
-        solve_unit(study, u, kernels, out)
-    })
+    runner::run_cached(
+        run,
+        units,
+        Unit::key,
+        |u, row: &Row| row.unit() == *u,
+        |u| solve_unit(study, u, kernels, out),
+    )
 }
 
 /// Runs the study's solves (only `options.shard`'s share, when given), then writes its
@@ -517,11 +559,7 @@ pub fn run(
     kernels: &dyn Kernels,
     options: &StudyOptions,
 ) -> Result<(output::Results, bool)> {
-    let units: Vec<Unit> = study
-        .units()
-        .into_iter()
-        .filter(|u| options.shard.is_none_or(|s| s.owns(u.index)))
-        .collect();
+    let units = study.shard_units(options.shard);
     let run = runner::CacheRun {
         label: "sweep".into(),
         cache: options.out.join(".cache").join(match options.shard {
@@ -533,6 +571,12 @@ pub fn run(
         log_lines: options.log_lines,
         stop_after: options.stop_after,
     };
+    if options.resume {
+        resume::ensure_same_study(
+            &options.out,
+            &output::Results::new(study, options.shard, Vec::new()),
+        )?;
+    }
     let (rows, complete) = solve_units(study, &units, &run, kernels, &options.out)?;
     let results = output::Results::new(study, options.shard, rows.into_iter().flatten().collect());
     if complete {

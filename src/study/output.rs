@@ -6,6 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
+use super::file::DesignKind;
 pub use super::results::{FORMAT, Results, point_ee};
 use super::stats::Band;
 use crate::error::{Error, Result};
@@ -54,11 +55,7 @@ pub fn sweep_csv(results: &Results) -> String {
     let mut out = head.join(",") + "\n";
     for r in &results.rows {
         let mut cells = vec![r.point.to_string()];
-        cells.extend(
-            results.points[r.point]
-                .iter()
-                .map(|v| field(&value_text(v))),
-        );
+        cells.extend(results.point(r.point).iter().map(|v| field(&value_text(v))));
         cells.push(r.design.name().into());
         cells.push(number(r.drop));
         cells.push(r.status.clone());
@@ -81,14 +78,21 @@ pub fn summary_csv(results: &Results) -> String {
     head.extend(results.keys.iter().map(|k| field(k)));
     head.extend(["design", "ok", "failed", "ee_mean", "ee_p5", "ee_p95"].map(String::from));
     let mut out = head.join(",") + "\n";
-    for (p, values) in results.points.iter().enumerate() {
+    // The rows of each point and design, gathered once (not searched for each).
+    let mut by_unit: std::collections::HashMap<(usize, DesignKind), Vec<&super::row::Row>> =
+        std::collections::HashMap::new();
+    for r in &results.rows {
+        by_unit.entry((r.point, r.design)).or_default().push(r);
+    }
+    for p in 0..results.point_count() {
+        let values = results.point(p);
         for &design in &results.designs {
-            let total = results
-                .rows
-                .iter()
-                .filter(|r| r.point == p && r.design == design)
-                .count();
-            let ee = point_ee(results, p, design);
+            let rows = by_unit.get(&(p, design)).map_or(&[][..], Vec::as_slice);
+            let total = rows.len();
+            let ee: Vec<f64> = (rows.iter())
+                .filter(|r| r.error.is_none())
+                .filter_map(|r| r.energy_efficiency_bits_per_j)
+                .collect();
             let band = Band::of(&ee);
             let mut cells = vec![p.to_string()];
             cells.extend(values.iter().map(|v| field(&value_text(v))));
@@ -104,11 +108,13 @@ pub fn summary_csv(results: &Results) -> String {
     out
 }
 
-/// `drops.csv`: each drop's device positions.
+/// `drops.csv`: the device positions of each drop the results hold (every drop of a whole
+/// study, a shard's own drops in its `drops-shard-<i>-of-<n>.csv`).
 pub fn drops_csv(results: &Results) -> String {
     let mut out = String::from("drop,device,x_m,y_m,z_m\n");
-    for (d, devices) in results.drops.iter().enumerate() {
-        for (k, p) in devices.iter().enumerate() {
+    for placement in &results.drops {
+        for (k, p) in placement.devices.iter().enumerate() {
+            let d = placement.drop;
             out.push_str(&format!("{d},{k},{},{},{}\n", p[0], p[1], p[2]));
         }
     }
@@ -117,8 +123,8 @@ pub fn drops_csv(results: &Results) -> String {
 
 /// Writes the outputs of `results` into `out`: `sweep.csv`, `drops.csv`, `results.json`,
 /// `summary.csv` and the plots for the whole study; for a shard only
-/// `sweep-shard-<i>-of-<n>.csv`, `drops.csv` and `results-shard-<i>-of-<n>.json`. Returns
-/// the paths.
+/// `sweep-shard-<i>-of-<n>.csv`, `drops-shard-<i>-of-<n>.csv` (its own drops) and
+/// `results-shard-<i>-of-<n>.json`. Returns the paths.
 pub fn write(results: &Results, out: &Path) -> Result<Vec<PathBuf>> {
     let name = |stem: &str, ext: &str| match results.shard {
         Some(s) => format!("{stem}-{}.{ext}", s.suffix()),
@@ -132,8 +138,8 @@ pub fn write(results: &Results, out: &Path) -> Result<Vec<PathBuf>> {
         Ok(())
     };
     put(&name("sweep", "csv"), &sweep_csv(results))?;
-    if !results.drops.is_empty() {
-        put("drops.csv", &drops_csv(results))?;
+    if results.drop_count > 0 {
+        put(&name("drops", "csv"), &drops_csv(results))?;
     }
     let json = serde_json::to_string_pretty(results).map_err(|e| Error::NotFinite {
         stage: "results.json",
@@ -162,14 +168,22 @@ pub fn read(path: &Path) -> Result<Results> {
             "the results.json of a finished `irs-uav sweep` ({e})"
         ))
     })?;
-    let results: Results = serde_json::from_str(&text)
+    // The format first: a file of another version is named as such, not by the first
+    // field its layout lacks.
+    #[derive(serde::Deserialize)]
+    struct Version {
+        format: u32,
+    }
+    let version: Version = serde_json::from_str(&text)
         .map_err(|e| bad(format!("a results.json written by irs-uav sweep ({e})")))?;
-    if results.format != FORMAT {
+    if version.format != FORMAT {
         return Err(bad(format!(
-            "results.json format {FORMAT}, not {}",
-            results.format
+            "results.json format {FORMAT}, not {} (written by another version of irs-uav)",
+            version.format
         )));
     }
+    let results: Results = serde_json::from_str(&text)
+        .map_err(|e| bad(format!("a results.json written by irs-uav sweep ({e})")))?;
     results
         .validate()
         .map_err(|why| bad(format!("a results.json whose parts fit: {why}")))?;

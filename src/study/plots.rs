@@ -8,7 +8,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::file::DesignKind;
-use super::results::{Results, point_ee};
+use super::results::Results;
 use super::stats::Band;
 use crate::error::Result;
 use crate::plot::legend::series_legend;
@@ -37,23 +37,28 @@ fn color(design: DesignKind) -> RGBColor {
 /// The curves of key `k`: at each of its values, the band of every successful EE of the
 /// design there (all drops, all values of the other keys).
 fn curves(results: &Results, k: usize) -> Vec<Curve> {
-    let mut xs: Vec<f64> = (0..results.points.len())
-        .filter_map(|p| results.numeric(p, k))
+    // Each successful EE (kbit/J) by design and by the point's value of key k, gathered in
+    // one pass over the rows.
+    let mut by_x: Vec<(DesignKind, f64, f64)> = (results.rows.iter())
+        .filter(|r| r.error.is_none())
+        .filter_map(|r| {
+            let x = results.numeric(r.point, k)?;
+            Some((r.design, x, r.energy_efficiency_bits_per_j? / 1e3))
+        })
         .collect();
-    xs.sort_by(f64::total_cmp);
-    xs.dedup();
+    by_x.sort_by(|a, b| a.1.total_cmp(&b.1));
     let curve = |design: DesignKind| {
-        let points = xs
-            .iter()
-            .filter_map(|&x| {
-                let ee: Vec<f64> = (0..results.points.len())
-                    .filter(|&p| results.numeric(p, k) == Some(x))
-                    .flat_map(|p| point_ee(results, p, design))
-                    .map(|v| v / 1e3)
-                    .collect();
-                Band::of(&ee).map(|b| (x, b))
-            })
+        let mut points = Vec::new();
+        let mine: Vec<(f64, f64)> = (by_x.iter())
+            .filter(|(d, _, _)| *d == design)
+            .map(|&(_, x, ee)| (x, ee))
             .collect();
+        for group in mine.chunk_by(|a, b| a.0 == b.0) {
+            let ee: Vec<f64> = group.iter().map(|(_, ee)| *ee).collect();
+            if let Some(b) = Band::of(&ee) {
+                points.push((group[0].0, b));
+            }
+        }
         Curve { design, points }
     };
     results.designs.iter().map(|&d| curve(d)).collect()
@@ -131,11 +136,11 @@ pub fn stem(key: &str) -> String {
 pub fn write_all(results: &Results, out: &Path) -> Result<Vec<PathBuf>> {
     let mut written = Vec::new();
     for (k, key) in results.keys.iter().enumerate() {
-        if (0..results.points.len()).any(|p| results.numeric(p, k).is_none()) {
+        if results.grid[k].iter().any(|v| v.as_f64().is_none()) {
             continue;
         }
         let curves = curves(results, k);
-        let over = match (results.drops.len(), results.keys.len()) {
+        let over = match (results.drop_count, results.keys.len()) {
             (0, 1) => "one solve per point".to_string(),
             (0, _) => "over the other swept keys".to_string(),
             (d, 1) => format!("over {d} drops"),

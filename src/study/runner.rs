@@ -45,9 +45,10 @@ pub struct CacheRun {
 }
 
 /// The successful results in a cache file, by key. A line cut short by an interruption
-/// does not parse and is simply solved again; a missing file is an empty cache.
+/// does not parse and is simply solved again; a missing file (or one that is not a regular
+/// file within [`MAX_RESULTS_BYTES`](super::output::MAX_RESULTS_BYTES)) is an empty cache.
 pub fn read_cache<R: Cached>(path: &Path) -> HashMap<String, R> {
-    let Ok(text) = std::fs::read_to_string(path) else {
+    let Ok(text) = crate::atomic::read_text(path, super::output::MAX_RESULTS_BYTES) else {
         return HashMap::new();
     };
     text.lines()
@@ -113,18 +114,49 @@ fn log_progress(run: &CacheRun, done: &AtomicUsize, total: usize, key: &str) {
     }
 }
 
-/// Runs `solve` on every job not already in the cache (with `resume`), in parallel, and
-/// appends each result to the cache as it comes. Returns every job's result in the jobs'
-/// order (`None` for the jobs left after `stop_after`), and whether the sweep completed.
+/// The cached results of `jobs` (by their `keys`) that `fits` accepts as a job's result;
+/// a line under a job's key that does not fit it (an edited or foreign cache: a point or
+/// index out of range) is dropped with a warning on stderr and solved again.
+fn fitting<J, R: Cached>(
+    run: &CacheRun,
+    jobs: &[J],
+    keys: &[String],
+    fits: impl Fn(&J, &R) -> bool,
+) -> HashMap<String, R> {
+    let mut cached: HashMap<String, R> = read_cache(&run.cache);
+    let misfits: Vec<&str> = (jobs.iter().zip(keys))
+        .filter(|(job, k)| cached.get(*k).is_some_and(|r| !fits(job, r)))
+        .map(|(_, k)| k.as_str())
+        .collect();
+    if let Some(first) = misfits.first() {
+        eprintln!(
+            "{}: warning: {} line(s) of {} do not fit their solve (first: {first}: its \
+             index, point, design or drop differ from the solve's); they are solved again",
+            run.label,
+            misfits.len(),
+            run.cache.display()
+        );
+    }
+    for k in misfits {
+        cached.remove(k);
+    }
+    cached
+}
+
+/// Runs `solve` on every job not already in the cache (with `resume`: the cached results
+/// that `fits` accepts for their job), in parallel, and appends each result to the cache as
+/// it comes. Returns every job's result in the jobs' order (`None` for the jobs left after
+/// `stop_after`), and whether the sweep completed.
 pub fn run_cached<J: Sync, R: Cached>(
     run: &CacheRun,
     jobs: &[J],
     key: impl Fn(&J) -> String + Sync,
+    fits: impl Fn(&J, &R) -> bool,
     solve: impl Fn(&J) -> R + Sync,
 ) -> Result<(Vec<Option<R>>, bool)> {
     let keys: Vec<String> = jobs.iter().map(&key).collect();
     let done: HashMap<String, R> = if run.resume {
-        read_cache(&run.cache)
+        fitting(run, jobs, &keys, fits)
     } else {
         HashMap::new()
     };

@@ -58,12 +58,15 @@ pub fn combine(dirs: &[PathBuf]) -> Result<Results> {
     let Some((first_dir, first)) = parts.first() else {
         return Err(refused("no sweep output directory given".into()));
     };
-    // What every shard of the study holds alike: all but its share and its rows.
+    // What every shard of the study holds alike: all but its share, its rows and the
+    // placements of its own drops.
     let header = |r: &Results| Results {
         shard: None,
         rows: Vec::new(),
+        drops: Vec::new(),
         ..r.clone()
     };
+    let mut drops = std::collections::BTreeMap::new();
     let study = header(first);
     let mut merged = header(first);
     for (dir, part) in &parts {
@@ -80,7 +83,22 @@ pub fn combine(dirs: &[PathBuf]) -> Result<Results> {
             )));
         }
         merged.rows.extend(part.rows.iter().cloned());
+        for p in &part.drops {
+            match drops.insert(p.drop, p.clone()) {
+                Some(other) if other != *p => {
+                    return Err(refused(format!(
+                        "the shards place drop {} differently ({} and {}): results of \
+                         different versions of the study",
+                        p.drop,
+                        first_dir.display(),
+                        dir.display()
+                    )));
+                }
+                _ => {}
+            }
+        }
     }
+    merged.drops = drops.into_values().collect();
     merged.rows.sort_by_key(|r| r.index);
     let duplicates = merged.rows.windows(2).filter(|w| w[0].index == w[1].index);
     let duplicates = listed(duplicates.map(|w| w[1].key.as_str()));
@@ -103,6 +121,9 @@ pub fn combine(dirs: &[PathBuf]) -> Result<Results> {
             listed(missing.iter().map(String::as_str))
         )));
     }
+    merged
+        .validate()
+        .map_err(|why| refused(format!("the merged results do not fit: {why}")))?;
     Ok(merged)
 }
 
