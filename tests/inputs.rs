@@ -641,3 +641,40 @@ fn resume_refuses_the_directory_of_another_study() {
             .success()
     );
 }
+
+/// In the far-field model a jammer or a device within one wavelength of the IRS (its near
+/// zone) is refused, naming the field and the way out; the near-field model takes it (were:
+/// a jammer 1 µm from the IRS accepted, with the no-jammer EE). No preset moves a node that
+/// close.
+#[test]
+fn far_field_refuses_a_node_in_the_arrays_near_zone() {
+    for preset in ["paper-a", "paper-b"] {
+        let base = Scenario::preset(preset).unwrap();
+        base.validate().unwrap();
+        let [x, y, z] = base.irs_position;
+        let near = format!("[{x}, {}, {z}]", y - 1e-5);
+        for set in [
+            format!("jammer_position={near}"),
+            format!("device_positions=[{near}]"),
+        ] {
+            let e = base
+                .with_overrides(&[set.as_str()])
+                .unwrap_err()
+                .to_string();
+            let field = set.split('=').next().unwrap();
+            assert!(e.contains(field), "{set}: {e}");
+            assert!(
+                e.contains("one wavelength") && e.contains("near-field"),
+                "{e}"
+            );
+            let exact = base
+                .with_overrides(&[set.as_str(), "irs_channel=\"near-field\""])
+                .unwrap();
+            exact.validate().unwrap();
+        }
+        // One wavelength away is the edge of what the far-field model takes.
+        let lambda = base.wavelength_m;
+        let edge = format!("jammer_position=[{x}, {}, {z}]", y - 1.001 * lambda);
+        base.with_overrides(&[edge.as_str()]).unwrap();
+    }
+}

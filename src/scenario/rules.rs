@@ -482,8 +482,10 @@ pub fn fields_markdown() -> String {
          avg_power_dbm ≤ max_power_dbm; start and end within N · max_speed_mps · slot_s \
          of each other; no device, jammer or IRS at the flight height, and no device or \
          jammer on the IRS (every distance of the model stays positive); with \
-         `irs_channel = \"near-field\"`, no node on the array's rectangle and the array \
-         clear of the flight height.\n"
+         `irs_channel = \"far-field\"`, every device and jammer at least one wavelength \
+         from irs_position (closer is the array's near zone: use the near-field model); \
+         with `irs_channel = \"near-field\"`, no node on the array's rectangle and the \
+         array clear of the flight height.\n"
     ));
     out
 }
@@ -656,7 +658,11 @@ fn check_flight(s: &Scenario) -> Result<()> {
 
 /// Every distance of the model must stay positive: the UAV can be anywhere at its altitude,
 /// so the ground nodes and the IRS must not sit at that height, and the devices and the
-/// jammer must not sit on the IRS.
+/// jammer must not sit on the IRS. In the far-field model they must also be at least one
+/// wavelength from its reference element: closer, inside the array's near zone, the
+/// plane-wave response describes nothing (the Fraunhofer distance 2L²/λ would be the strict
+/// rule, but the paper's own devices and jammer are inside it, where the far-field model is
+/// the paper's approximation; `docs/model.md`).
 fn check_distances(s: &Scenario) -> Result<()> {
     let off_flight_plane = |name: &str, p: &[f64; 3]| -> Result<()> {
         if (p[2] - s.altitude_m).abs() < 1e-6 {
@@ -706,18 +712,24 @@ fn check_distances(s: &Scenario) -> Result<()> {
         } else {
             distance(&p, &s.irs_position)
         };
-        if gap < 1e-6 {
+        if near_field && gap < 1e-6 {
             return Err(Error::invalid(
                 name,
                 format!("{p:?}"),
-                if near_field {
-                    "a point off the IRS's rectangle (a zero distance to an element)".to_string()
-                } else {
-                    format!(
-                        "a point away from irs_position {:?} (a zero distance)",
-                        s.irs_position
-                    )
-                },
+                "a point off the IRS's rectangle (a zero distance to an element)",
+            ));
+        }
+        if !near_field && gap < s.wavelength_m {
+            return Err(Error::invalid(
+                name,
+                format!("{p:?}"),
+                format!(
+                    "a point at least one wavelength ({} m) from irs_position {:?} in the \
+                     far-field model: it is {gap:e} m away, inside the array's near zone, \
+                     where no plane wave describes the link; move it, or set irs_channel = \
+                     \"near-field\" (the exact per-element model)",
+                    s.wavelength_m, s.irs_position
+                ),
             ));
         }
     }
