@@ -1,7 +1,10 @@
 //! The `irs-uav` command line: it maps arguments ([`cli`]) to library calls and prints what
-//! they return. Only this file decides exit codes: 0 success, 2 invalid input, 1 a solver
-//! failure (after writing the best feasible solution) or a tripped gate (`check
-//! --fail-above`).
+//! they return. Only this file decides exit codes, the same in every command: 0 success, 2
+//! invalid input (a file, flag or field refused, with the message naming it), 1 a failure
+//! after valid input (a solve that failed after writing its best feasible solution, failed
+//! solves of a sweep or of reproduce, an I/O or GPU error) or a tripped gate (`check
+//! --fail-above`). `check` exits 1 for its gate alone: a design it cannot check gives 2,
+//! whatever the cause, so that a CI gate never reads a broken file as a found move.
 
 mod cli;
 
@@ -205,11 +208,18 @@ fn run_check(args: &CheckArgs) -> irs_uav::Result<ExitCode> {
     )?;
     print_json_or_table(args.json, &report, || check::markdown(&report));
     Ok(match args.fail_above {
-        Some(limit) if report.best_improvement > limit => {
-            eprintln!(
-                "a move improves the EE by {:.4} %, above --fail-above {limit}",
-                100.0 * report.best_improvement
-            );
+        Some(limit) if report.trips(limit) => {
+            match report.best_improvement {
+                Some(best) => eprintln!(
+                    "a move improves the EE by {:.4} %, above --fail-above {limit}",
+                    100.0 * best
+                ),
+                None => eprintln!(
+                    "a move raises the design's EE from 0 by {:.4} kbit/J, above any \
+                     --fail-above",
+                    report.best_ee_change_bits_per_j / 1e3
+                ),
+            }
             ExitCode::from(1)
         }
         _ => ExitCode::SUCCESS,
@@ -344,12 +354,12 @@ fn run_reproduce(args: &ReproduceArgs) -> irs_uav::Result<ExitCode> {
 
 fn run_sweep(args: &SweepArgs) -> irs_uav::Result<ExitCode> {
     use irs_uav::study::{self, Study, StudyOptions};
-    let study = Study::load(&args.study)?;
+    let study = Study::load_shard(&args.study, args.shard)?;
     ensure_writable(&args.out)?;
     let kernels = backend::create(args.backend)?;
-    let units = study.units().len();
+    let units = study.unit_count();
     let share = args.shard.map_or(String::new(), |s| format!(", shard {s}"));
-    let drops = match study.drops.len() {
+    let drops = match study.drop_count() {
         0 => "the scenario's devices".to_string(),
         n => format!("{n} drops"),
     };
@@ -357,7 +367,7 @@ fn run_sweep(args: &SweepArgs) -> irs_uav::Result<ExitCode> {
         "study {} ({}): {} points x {} designs x {drops} = {units} solves{share}; backend: {}",
         study.name,
         study.hash,
-        study.points.len(),
+        study.point_count(),
         study.designs.len(),
         kernels.name()
     );
@@ -407,6 +417,7 @@ fn main() -> ExitCode {
     // SAFETY: first thing in `main`, before any other thread exists.
     unsafe { backend::gpu::quiet_vulkan_loader() };
     let cli = Cli::parse();
+    let gate_only = matches!(cli.command, Command::Check(_));
     let result = match &cli.command {
         Command::Solve(args) => run_solve(args),
         Command::Scenario(args) if args.fields => {
@@ -431,7 +442,11 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::from(if e.is_invalid_input() { 2 } else { 1 })
+            ExitCode::from(if e.is_invalid_input() || gate_only {
+                2
+            } else {
+                1
+            })
         }
     }
 }

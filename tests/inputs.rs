@@ -277,7 +277,9 @@ fn merge_refuses_results_whose_parts_do_not_fit() {
         serde_json::from_str(&std::fs::read_to_string(run.join("results.json")).unwrap()).unwrap();
     let cases: [(&str, Spoil); 5] = [
         ("no designs", |r| r["designs"] = serde_json::json!([])),
-        ("no points", |r| r["points"] = serde_json::json!([])),
+        ("a key with no values", |r| {
+            r["grid"] = serde_json::json!([[]])
+        }),
         ("a row's point out of range", |r| {
             r["rows"][0]["point"] = 99.into()
         }),
@@ -318,5 +320,361 @@ fn irs_fields_are_checked_without_an_irs() {
             .unwrap_err();
         let field = set.split('=').next().unwrap();
         assert!(e.to_string().contains(field), "{set}: {e}");
+    }
+}
+
+/// Every number in `value`, or the path of the first null.
+fn numbers(value: &serde_json::Value, path: &str, out: &mut Vec<f64>) {
+    match value {
+        serde_json::Value::Null => panic!("null at {path}"),
+        serde_json::Value::Number(n) => out.push(n.as_f64().unwrap()),
+        serde_json::Value::Array(a) => {
+            (a.iter().enumerate()).for_each(|(i, v)| numbers(v, &format!("{path}[{i}]"), out))
+        }
+        serde_json::Value::Object(o) => o
+            .iter()
+            .for_each(|(k, v)| numbers(v, &format!("{path}.{k}"), out)),
+        _ => {}
+    }
+}
+
+/// A feasible design of EE 0 (every power zero): `check` writes no null, NaN or inf, in its
+/// JSON or its table, and its gate trips on a move that raises the EE from 0.
+#[test]
+fn check_of_a_zero_ee_design_writes_only_finite_numbers() {
+    let dir = temp_dir("zero-ee");
+    solved(&dir);
+    let path = dir.join("solution.json");
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    for row in json["power_w"].as_array_mut().unwrap() {
+        for p in row.as_array_mut().unwrap() {
+            *p = 0.0.into();
+        }
+    }
+    let zero = dir.join("zero.json");
+    std::fs::write(&zero, json.to_string()).unwrap();
+    let out = irs_uav()
+        .args(["check", "--json", "--design"])
+        .arg(&zero)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["energy_efficiency_bits_per_j"], 0.0);
+    let mut all = Vec::new();
+    numbers(&report, "", &mut all);
+    assert!(all.iter().all(|x| x.is_finite()), "{report}");
+    assert!(report.get("best_improvement").is_none(), "{report}");
+    assert!(report["best_ee_change_bits_per_j"].as_f64().unwrap() > 0.0);
+    let table = irs_uav()
+        .args(["check", "--design"])
+        .arg(&zero)
+        .output()
+        .unwrap();
+    let table = String::from_utf8_lossy(&table.stdout);
+    for bad in ["inf", "NaN", "nan"] {
+        assert!(!table.contains(bad), "{bad} in\n{table}");
+    }
+    assert!(table.contains("kbit/J"), "{table}");
+    let gate = irs_uav()
+        .args(["check", "--fail-above", "1000", "--design"])
+        .arg(&zero)
+        .output()
+        .unwrap();
+    assert_eq!(gate.status.code(), Some(1));
+}
+
+/// `--steps-m` outside 1 µm..10 km is refused with exit 2, naming the flag and the range (a
+/// step of 1e300 or 1e-300 m scored no move, yet the table said none raises the EE); the
+/// ends of the range score their moves.
+#[test]
+fn check_steps_are_refused_outside_their_range() {
+    let dir = temp_dir("steps");
+    solved(&dir);
+    let design = dir.join("solution.json");
+    for steps in ["1e300", "1e-300", "nan", "inf", "0", "-1", "0.5,1e5"] {
+        let out = irs_uav()
+            .args(["check", "--steps-m", steps, "--design"])
+            .arg(&design)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{steps}: {stderr}");
+        assert!(stderr.contains("`steps_m`"), "{steps}: {stderr}");
+        assert!(stderr.contains("1e-6 m to 1e4 m"), "{steps}: {stderr}");
+    }
+    for steps in ["1e-6", "1e4"] {
+        let out = irs_uav()
+            .args(["check", "--json", "--steps-m", steps, "--design"])
+            .arg(&design)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(0), "{steps}");
+        let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let waypoint = &report["moves"][4];
+        assert!(
+            waypoint["tried"].as_u64().unwrap() > 0,
+            "{steps}: {waypoint}"
+        );
+    }
+}
+
+/// `irs-uav check --design DESIGN`, or `evaluate` of it into `dir/evaluated`.
+fn design_command(command: &str, design: &Path, dir: &Path) -> Command {
+    let mut c = irs_uav();
+    c.args([command, "--design"]).arg(design);
+    if command == "evaluate" {
+        c.arg("--no-plots").arg("--out").arg(dir.join("evaluated"));
+    }
+    c
+}
+
+/// A broken design file is bad input, exit 2, in `check` as in `evaluate` (`check` exited 1,
+/// its gate's code), and the message names the part: a trajectory row of four numbers was
+/// "trailing characters at line 1 column 126849".
+#[test]
+fn a_broken_design_file_exits_2_in_check_and_evaluate_naming_the_part() {
+    let dir = temp_dir("broken");
+    solved(&dir);
+    let text = std::fs::read_to_string(dir.join("solution.json")).unwrap();
+    let good: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let spoilt = |spoil: Spoil| {
+        let mut v = good.clone();
+        spoil(&mut v);
+        v.to_string()
+    };
+    let cases: Vec<(String, &str)> = vec![
+        (text[..text.len() / 2].to_string(), "EOF"),
+        ("[1, 2]".into(), "a JSON object"),
+        (
+            spoilt(|v| v["trajectory"][7] = serde_json::json!([1.0, 2.0, 3.0, 4.0])),
+            "trajectory: row 7 has 4 numbers, expected 3",
+        ),
+        (
+            spoilt(|v| v["trajectory"][2] = serde_json::json!([1.0, 2.0])),
+            "trajectory: row 2 has 2 numbers, expected 3",
+        ),
+        (
+            spoilt(|v| v["scenario"]["device_positions"][1] = serde_json::json!([1, 2, 3, 4])),
+            "scenario.device_positions: row 1 has 4 numbers",
+        ),
+        (
+            spoilt(|v| v["scenario"]["irs_position"] = serde_json::json!("here")),
+            "scenario.irs_position is \"here\"",
+        ),
+        (
+            spoilt(|v| v["power_w"][0] = serde_json::json!("high")),
+            "power_w: row 0",
+        ),
+        (
+            spoilt(|v| v["schedule"][3] = serde_json::json!(-1)),
+            "schedule: row 3",
+        ),
+        (
+            spoilt(|v| v["scenario"]["slot_s"] = serde_json::json!("long")),
+            "scenario: ",
+        ),
+        (
+            spoilt(|v| {
+                v.as_object_mut().unwrap().remove("trajectory");
+            }),
+            "trajectory",
+        ),
+    ];
+    let design = dir.join("broken.json");
+    for (contents, needle) in &cases {
+        std::fs::write(&design, contents).unwrap();
+        for command in ["check", "evaluate"] {
+            let out = design_command(command, &design, &dir).output().unwrap();
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{command} {needle}: {stderr}");
+            assert!(stderr.contains(needle), "{command} {needle}: {stderr}");
+            assert!(stderr.contains("--design"), "{command}: {stderr}");
+        }
+    }
+    // Not a regular file, or no file at all.
+    for path in [
+        dir.clone(),
+        PathBuf::from("/dev/zero"),
+        dir.join("missing.json"),
+    ] {
+        for command in ["check", "evaluate"] {
+            let out = design_command(command, &path, &dir).output().unwrap();
+            assert_eq!(out.status.code(), Some(2), "{command} {}", path.display());
+        }
+    }
+}
+
+/// A study of 2 points × 2 designs (N = 10, one iteration) over `values` of the jammer's
+/// power, in `dir/name`.
+fn small_study(dir: &Path, name: &str, values: &str, designs: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(
+        &path,
+        format!(
+            "scenario = \"paper-a\"\ndesigns = {designs}\n[set]\nslot_s = 2\n\
+             [grid]\njammer_power_dbm = {values}\n[solve]\nmax_iterations = 1\n"
+        ),
+    )
+    .unwrap();
+    path
+}
+
+fn sweep(study: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    irs_uav()
+        .arg("sweep")
+        .arg(study)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+/// Cache lines whose index, point or drop do not fit their solve (were: an index out of
+/// bounds, exit 101) are dropped with a warning and solved again.
+#[test]
+fn resume_solves_again_the_cache_lines_that_do_not_fit() {
+    let dir = temp_dir("cache");
+    let study = small_study(&dir, "s.toml", "[20, 30]", "[\"irs\", \"no-irs\"]");
+    let out = dir.join("run");
+    assert!(sweep(&study, &out, &[]).status.success());
+    let whole = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let cache = std::fs::read_dir(out.join(".cache"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let spoilt: Vec<String> = std::fs::read_to_string(&cache)
+        .unwrap()
+        .lines()
+        .enumerate()
+        .map(|(i, line)| {
+            let mut row: serde_json::Value = serde_json::from_str(line).unwrap();
+            match i {
+                0 => row["point"] = 99.into(),
+                1 => row["index"] = 99.into(),
+                2 => row["drop"] = 7.into(),
+                _ => {}
+            }
+            row.to_string()
+        })
+        .collect();
+    std::fs::write(&cache, spoilt.join("\n") + "\n").unwrap();
+    let resumed = sweep(&study, &out, &["--resume"]);
+    let stderr = String::from_utf8_lossy(&resumed.stderr);
+    assert_eq!(resumed.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("3 line(s)") && stderr.contains("do not fit"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("1/3 solved") || stderr.contains("3/3 solved"),
+        "{stderr}"
+    );
+    // The same rows as the first run (its EE columns solved again, deterministically).
+    assert_eq!(
+        std::fs::read_to_string(out.join("sweep.csv")).unwrap(),
+        whole
+    );
+}
+
+/// `--resume` into the directory of another study is refused with exit 2, naming what
+/// differs, and that study's files are left as they were (were: silently overwritten).
+#[test]
+fn resume_refuses_the_directory_of_another_study() {
+    let dir = temp_dir("resume-other");
+    let first = small_study(&dir, "a.toml", "[20, 30]", "[\"irs\", \"no-irs\"]");
+    let out = dir.join("run");
+    assert!(sweep(&first, &out, &[]).status.success());
+    let before = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let cases = [
+        (
+            ("a.toml", "[20, 25]", "[\"irs\", \"no-irs\"]"),
+            "the grid's values of `jammer_power_dbm` differ",
+        ),
+        (
+            ("a.toml", "[20, 30]", "[\"irs\", \"straight\"]"),
+            "the designs (irs, no-irs; here irs, straight) differ",
+        ),
+        (
+            ("a.toml", "[20, 30]", "[\"irs\", \"no-irs\"]"),
+            "the base scenarios, the set overrides, the seed or the solve settings differ",
+        ),
+    ];
+    for ((name, values, designs), needle) in cases {
+        let other = small_study(&dir, name, values, designs);
+        if needle.contains("solve settings") {
+            let text = std::fs::read_to_string(&other).unwrap();
+            std::fs::write(
+                &other,
+                text.replace("max_iterations = 1", "max_iterations = 2"),
+            )
+            .unwrap();
+        }
+        let refused = sweep(&other, &out, &["--resume"]);
+        let stderr = String::from_utf8_lossy(&refused.stderr);
+        assert_eq!(refused.status.code(), Some(2), "{needle}: {stderr}");
+        assert!(stderr.contains(needle), "{needle}: {stderr}");
+        assert!(stderr.contains("`out`"), "{stderr}");
+        assert_eq!(
+            std::fs::read_to_string(out.join("sweep.csv")).unwrap(),
+            before
+        );
+    }
+    // Only another study's cache (an interrupted run): refused too, naming it.
+    std::fs::remove_file(out.join("results.json")).unwrap();
+    let other = small_study(&dir, "a.toml", "[20, 25]", "[\"irs\", \"no-irs\"]");
+    let refused = sweep(&other, &out, &["--resume"]);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("the cache of another study"), "{stderr}");
+    // The same study resumes, and a fresh directory is no other study's.
+    let first = small_study(&dir, "a.toml", "[20, 30]", "[\"irs\", \"no-irs\"]");
+    assert!(sweep(&first, &out, &["--resume"]).status.success());
+    assert!(
+        sweep(&first, &dir.join("fresh"), &["--resume"])
+            .status
+            .success()
+    );
+}
+
+/// In the far-field model a jammer or a device within one wavelength of the IRS (its near
+/// zone) is refused, naming the field and the way out; the near-field model takes it (were:
+/// a jammer 1 µm from the IRS accepted, with the no-jammer EE). No preset moves a node that
+/// close.
+#[test]
+fn far_field_refuses_a_node_in_the_arrays_near_zone() {
+    for preset in ["paper-a", "paper-b"] {
+        let base = Scenario::preset(preset).unwrap();
+        base.validate().unwrap();
+        let [x, y, z] = base.irs_position;
+        let near = format!("[{x}, {}, {z}]", y - 1e-5);
+        for set in [
+            format!("jammer_position={near}"),
+            format!("device_positions=[{near}]"),
+        ] {
+            let e = base
+                .with_overrides(&[set.as_str()])
+                .unwrap_err()
+                .to_string();
+            let field = set.split('=').next().unwrap();
+            assert!(e.contains(field), "{set}: {e}");
+            assert!(
+                e.contains("one wavelength") && e.contains("near-field"),
+                "{e}"
+            );
+            let exact = base
+                .with_overrides(&[set.as_str(), "irs_channel=\"near-field\""])
+                .unwrap();
+            exact.validate().unwrap();
+        }
+        // One wavelength away is the edge of what the far-field model takes.
+        let lambda = base.wavelength_m;
+        let edge = format!("jammer_position=[{x}, {}, {z}]", y - 1.001 * lambda);
+        base.with_overrides(&[edge.as_str()]).unwrap();
     }
 }
