@@ -423,7 +423,9 @@ fn device_tasks(
 
 /// The phases optimized for every device in every slot: `result[k][n]`. This is what the
 /// scheduling block judges each candidate with (K small problems per slot), each started
-/// as [`device_tasks`] says (`previous`: the last block's `result`, or empty).
+/// from the slot's current phases if it serves that device, else from that device's phases of
+/// the last block (`previous`, its `result`, or empty) where those start higher than
+/// co-phasing, else from co-phasing.
 pub fn optimize_all_devices(
     kernels: &dyn Kernels,
     links: &Links,
