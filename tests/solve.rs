@@ -276,25 +276,44 @@ fn results_do_not_depend_on_the_thread_count() {
 }
 
 /// Above `candidate_phase_budget` the scheduling block keeps only the candidates' ratios and
-/// recomputes the chosen devices' phases: the same tasks, so exactly the same design.
+/// recomputes the chosen devices' phases: with plain MM the same tasks, so exactly the same
+/// design. With the default `auto` the kept path warm-starts the candidates from the last
+/// block's phases, which the recomputing path does not keep: its EE must agree within 1e-3
+/// (the GPU equivalence tests' tolerance on full solves); measured: 4e-11 (paper-a) and
+/// 2e-9 (paper-b).
 #[test]
 fn recomputing_the_chosen_phases_gives_the_same_design() {
+    use irs_uav::backend::{PhaseMethod, PhaseSettings};
+    let plain = SolveOptions {
+        phase: PhaseSettings {
+            method: PhaseMethod::Plain,
+            ..PhaseSettings::default()
+        },
+        ..Default::default()
+    };
+    let recomputing = |options: &SolveOptions| SolveOptions {
+        candidate_phase_budget: 0,
+        ..options.clone()
+    };
     for preset in ["paper-a", "paper-b"] {
         let s = Scenario::preset(preset).unwrap();
-        let kept = solve(&s, &CpuKernels, &SolveOptions::default()).unwrap();
-        let recomputed = solve(
-            &s,
-            &CpuKernels,
-            &SolveOptions {
-                candidate_phase_budget: 0,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let kept = solve(&s, &CpuKernels, &plain).unwrap();
+        let recomputed = solve(&s, &CpuKernels, &recomputing(&plain)).unwrap();
         assert_eq!(kept.metrics, recomputed.metrics, "{preset}");
         assert_eq!(kept.design.schedule, recomputed.design.schedule, "{preset}");
         assert!(kept.design == recomputed.design, "{preset}: designs differ");
         assert_eq!(kept.history.len(), recomputed.history.len(), "{preset}");
+        let default = SolveOptions::default();
+        let a = solve(&s, &CpuKernels, &default).unwrap().metrics;
+        let b = solve(&s, &CpuKernels, &recomputing(&default))
+            .unwrap()
+            .metrics;
+        let e = (a.energy_efficiency_bits_per_j / b.energy_efficiency_bits_per_j - 1.0).abs();
+        eprintln!("{preset}: auto, kept against recomputed: EE relative {e:.1e}");
+        assert!(
+            e <= 1e-3,
+            "{preset}: auto's recomputing path's EE differs by {e:.2e}"
+        );
     }
 }
 
