@@ -50,8 +50,9 @@ pub enum PhaseMethod {
 /// from co-phasing on the presets' straight lines, MM stops within 3 to 21 steps but for
 /// setup (a) at M = 2 400, where it is 0.4 to 2 dB short after 24 steps, and setup (b) at
 /// M = 150, where it is 0.003 to 0.013 dB short. The decision rests on a count, not on a
-/// gain threshold, so the f32 and f64 kernels part only on slots near MM's own stopping
-/// point, which both leave close to the optimum.
+/// gain threshold (one tried first parted the f32 and f64 kernels by 1.2 dB on crawling
+/// slots); the kernels can still part on a slot near MM's own stopping point, handed over
+/// on one and not on the other (docs/model.md, "The default phase method").
 pub const AUTO_MM_STEPS: u32 = 24;
 
 /// Stopping rule of the per-slot Dinkelbach-MM iterations.

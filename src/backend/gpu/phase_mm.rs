@@ -25,7 +25,6 @@
 use std::sync::Mutex;
 use std::time::Instant;
 
-use crate::backend::kernels::{AUTO_MM_STEPS, auto_in_two_passes};
 use num_complex::Complex64;
 use rayon::prelude::*;
 
@@ -40,6 +39,7 @@ use super::responses::{Responses, SourceBuffers, too_large};
 use super::shaders::{PhaseKernel, RESIDENT_TIERS, ResidentTier, ShaderVariant, WORKGROUP_SIZE};
 use super::workspace::Workspace;
 use crate::backend::cpu::mm_slot::Spectrum;
+use crate::backend::kernels::{AUTO_MM_STEPS, auto_in_two_passes};
 use crate::backend::{PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::{Error, Result};
 use crate::model::Links;
