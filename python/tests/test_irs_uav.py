@@ -105,19 +105,24 @@ def test_a_solve_too_large_for_the_memory_raises_memory_error():
 
 def test_phase_methods_agree_at_the_papers_scale_and_differ_at_large_m():
     # At M = 150 every method converges to the same phases well inside the solve's 1e-4
-    # EE tolerance (the CLI gives 5.7360 kbit/J for all three).
-    plain = irs_uav.solve("paper-a")["metrics"]["energy_efficiency_bits_per_j"]
-    for method in ("adaptive", "family"):
+    # EE tolerance (the CLI gives 5.7360 kbit/J for all four); the default is auto.
+    default = irs_uav.solve("paper-a")["metrics"]["energy_efficiency_bits_per_j"]
+    for method in ("auto", "plain", "adaptive", "family"):
         ours = irs_uav.solve("paper-a", phase_method=method)["metrics"]
-        assert abs(ours["energy_efficiency_bits_per_j"] / plain - 1) < 1e-4
+        assert abs(ours["energy_efficiency_bits_per_j"] / default - 1) < 1e-4
     with pytest.raises(ValueError, match="phase_method"):
         irs_uav.solve("paper-a", phase_method="newton")
     # At M = 2 400 one alternating iteration tells them apart: plain MM's slow tail ends
-    # lower (measured with the CLI: 73.02 against 73.53 kbit/J).
+    # lower (measured with the CLI: 73.02 against 73.53 kbit/J for the family search), and
+    # the default, which hands that tail to the family search, ends with it.
     one = {"irs_elements_x": 240, "max_iterations": 1}
-    plain = irs_uav.solve("paper-a", **one)["metrics"]["energy_efficiency_bits_per_j"]
-    family = irs_uav.solve("paper-a", phase_method="family", **one)["metrics"]
-    assert family["energy_efficiency_bits_per_j"] > plain * 1.005
+    plain = irs_uav.solve("paper-a", phase_method="plain", **one)["metrics"]
+    for method in ("family", "auto"):
+        ours = irs_uav.solve("paper-a", phase_method=method, **one)["metrics"]
+        assert (
+            ours["energy_efficiency_bits_per_j"]
+            > plain["energy_efficiency_bits_per_j"] * 1.005
+        ), method
 
 
 def test_evaluate_rescores_a_solved_design():
