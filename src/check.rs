@@ -48,7 +48,7 @@ impl CheckSettings {
             return Err(Error::invalid("steps_m", "[]", allowed()));
         }
         match (self.steps_m.iter()).find(|s| !(MIN_STEP_M..=MAX_STEP_M).contains(*s)) {
-            Some(bad) => Err(Error::invalid("steps_m", bad, allowed())),
+            Some(bad) => Err(Error::invalid("steps_m", format!("{bad:e}"), allowed())),
             None => Ok(()),
         }
     }
