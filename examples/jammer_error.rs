@@ -7,8 +7,10 @@
 //! results, 500).
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
 
+mod common;
+
+use common::arguments;
 use irs_uav::backend::cpu::CpuKernels;
 use irs_uav::evaluate::jammer_error;
 use irs_uav::reproduce::plots::{Curve, curves};
@@ -20,43 +22,12 @@ const RADII_M: [f64; 12] = [
 /// The figure shows R up to this, on a log axis (R = 0 is the design's own EE, in the CSV).
 const FIGURE_MAX_M: f64 = 20.0;
 
-/// `--out DIR` (or DIR alone, as before) and the named values `names`; the default
-/// directory is `results`.
-fn arguments(names: &[&str]) -> (PathBuf, Vec<Option<String>>) {
-    let mut out = None;
-    let mut values = vec![None; names.len()];
-    let mut positional = Vec::new();
-    let mut args = std::env::args().skip(1);
-    while let Some(arg) = args.next() {
-        if arg == "--out" {
-            out = args.next();
-        } else if let Some(i) = names.iter().position(|n| arg == format!("--{n}")) {
-            values[i] = args.next();
-        } else {
-            positional.push(arg);
-        }
-    }
-    let mut positional = positional.into_iter();
-    let out = out
-        .or_else(|| positional.next())
-        .unwrap_or_else(|| "results".into());
-    for value in values.iter_mut() {
-        if value.is_none() {
-            *value = positional.next();
-        }
-    }
-    (PathBuf::from(out), values)
-}
-
 fn main() -> irs_uav::Result<()> {
     let (out, values) = arguments(&["samples"]);
     let samples: usize = values[0]
         .as_deref()
         .map_or(500, |s| s.parse().expect("SAMPLES is a count"));
-    std::fs::create_dir_all(&out).map_err(|source| irs_uav::Error::Io {
-        path: out.display().to_string(),
-        source,
-    })?;
+    common::output_dir(&out)?;
     let mut csv = String::from(
         "setup,radius_m,samples,nominal_bits_per_j,mean_bits_per_j,p5_bits_per_j,min_bits_per_j,max_bits_per_j\n",
     );

@@ -6,47 +6,18 @@
 //! `cargo run --release --example min_throughput -- [--out OUT]` (default: results).
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
 
+mod common;
+
+use common::arguments;
 use irs_uav::backend::cpu::CpuKernels;
 use irs_uav::reproduce::plots::{Curve, curves};
 use irs_uav::scenario::Demand;
 use irs_uav::{Scenario, SolveOptions, solve};
 
-/// `--out DIR` (or DIR alone, as before) and the named values `names`; the default
-/// directory is `results`.
-fn arguments(names: &[&str]) -> (PathBuf, Vec<Option<String>>) {
-    let mut out = None;
-    let mut values = vec![None; names.len()];
-    let mut positional = Vec::new();
-    let mut args = std::env::args().skip(1);
-    while let Some(arg) = args.next() {
-        if arg == "--out" {
-            out = args.next();
-        } else if let Some(i) = names.iter().position(|n| arg == format!("--{n}")) {
-            values[i] = args.next();
-        } else {
-            positional.push(arg);
-        }
-    }
-    let mut positional = positional.into_iter();
-    let out = out
-        .or_else(|| positional.next())
-        .unwrap_or_else(|| "results".into());
-    for value in values.iter_mut() {
-        if value.is_none() {
-            *value = positional.next();
-        }
-    }
-    (PathBuf::from(out), values)
-}
-
 fn main() -> irs_uav::Result<()> {
     let (out, _) = arguments(&[]);
-    std::fs::create_dir_all(&out).map_err(|source| irs_uav::Error::Io {
-        path: out.display().to_string(),
-        source,
-    })?;
+    common::output_dir(&out)?;
     let mut csv = String::from("setup,demand_bits,ee_bits_per_j,status\n");
     let mut figure = Vec::new();
     for (setup, preset, step_bits) in [('a', "paper-a", 0.25e6), ('b', "paper-b", 1e6)] {

@@ -6,8 +6,10 @@
 //! `cargo run --release --example several_jammers -- [--out OUT]` (default: results).
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
 
+mod common;
+
+use common::arguments;
 use irs_uav::backend::cpu::CpuKernels;
 use irs_uav::reproduce::plots::{Curve, curves};
 use irs_uav::scenario::Jammer;
@@ -16,40 +18,9 @@ use irs_uav::{Scenario, SolveOptions, solve};
 /// The second jammer's powers, dBm; the first point has no second jammer.
 const POWERS_DBM: [f64; 6] = [10.0, 15.0, 20.0, 25.0, 27.0, 30.0];
 
-/// `--out DIR` (or DIR alone, as before) and the named values `names`; the default
-/// directory is `results`.
-fn arguments(names: &[&str]) -> (PathBuf, Vec<Option<String>>) {
-    let mut out = None;
-    let mut values = vec![None; names.len()];
-    let mut positional = Vec::new();
-    let mut args = std::env::args().skip(1);
-    while let Some(arg) = args.next() {
-        if arg == "--out" {
-            out = args.next();
-        } else if let Some(i) = names.iter().position(|n| arg == format!("--{n}")) {
-            values[i] = args.next();
-        } else {
-            positional.push(arg);
-        }
-    }
-    let mut positional = positional.into_iter();
-    let out = out
-        .or_else(|| positional.next())
-        .unwrap_or_else(|| "results".into());
-    for value in values.iter_mut() {
-        if value.is_none() {
-            *value = positional.next();
-        }
-    }
-    (PathBuf::from(out), values)
-}
-
 fn main() -> irs_uav::Result<()> {
     let (out, _) = arguments(&[]);
-    std::fs::create_dir_all(&out).map_err(|source| irs_uav::Error::Io {
-        path: out.display().to_string(),
-        source,
-    })?;
+    common::output_dir(&out)?;
     let base = Scenario::preset("paper-a")?;
     let first = base.jammer_list()[0];
     let mut csv = String::from("irs,second_jammer_power_dbm,jammers,ee_bits_per_j\n");
