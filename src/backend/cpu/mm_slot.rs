@@ -221,8 +221,7 @@ impl Slot {
             for (x, s) in self.x_j.iter().zip(s_j) {
                 omega -= x[i].conj() * s;
             }
-            let r = omega.norm_sqr().sqrt();
-            *out = if r > 0.0 { omega / r } else { v[i] };
+            *out = unit_or(omega, v[i]);
         }
     }
 
@@ -249,8 +248,7 @@ impl Slot {
         let (mut a_k, mut a_j) = (zero, zero);
         for (((out, &vi), &xk), &xj) in next.iter_mut().zip(v).zip(&self.x_k).zip(x_j) {
             let omega = lambda * vi + xk.conj() * b_k - xj.conj() * b_j;
-            let r = omega.norm_sqr().sqrt();
-            let u = if r > 0.0 { omega / r } else { vi };
+            let u = unit_or(omega, vi);
             *out = u;
             a_k += xk * u;
             a_j += xj * u;
@@ -275,6 +273,13 @@ impl Slot {
             })
             .collect()
     }
+}
+
+/// e^{j arg ω}: `omega` over its modulus, or `keep` where ω = 0 (the MM update's rule for an
+/// element with no gradient).
+fn unit_or(omega: Complex64, keep: Complex64) -> Complex64 {
+    let r = omega.norm_sqr().sqrt();
+    if r > 0.0 { omega / r } else { keep }
 }
 
 /// The SINR per watt of device power, |s_k|² / (Σ_j |s_j|² + 1), in the σ-scaled frame.
