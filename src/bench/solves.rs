@@ -83,6 +83,15 @@ pub fn row(kernels: &dyn Kernels, m: usize, n: usize, phase: PhaseSettings) -> R
     })
 }
 
+/// The cells (M, N): the array sweep at N = 40, then the slot sweep at M = 150.
+fn cells(elements: &[usize], slots: &[usize]) -> Vec<(usize, usize)> {
+    elements
+        .iter()
+        .map(|&m| (m, 40))
+        .chain(slots.iter().filter(|&&n| n != 40).map(|&n| (150, n)))
+        .collect()
+}
+
 /// Every cell: the array sweep at N = 40, then the slot sweep at M = 150, with the phase
 /// settings `phase`; `progress` is told each cell before it runs. Each cell runs on every
 /// backend before the next cell, so that a machine whose speed drifts (a shared VM) drifts
@@ -94,11 +103,7 @@ pub fn run(
     phase: PhaseSettings,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Vec<SolveRow>> {
-    let cells: Vec<(usize, usize)> = elements
-        .iter()
-        .map(|&m| (m, 40))
-        .chain(slots.iter().filter(|&&n| n != 40).map(|&n| (150, n)))
-        .collect();
+    let cells = cells(elements, slots);
     let mut by_backend: Vec<Vec<SolveRow>> = backends.iter().map(|_| Vec::new()).collect();
     for &(m, n) in &cells {
         for (kernels, rows) in backends.iter().zip(&mut by_backend) {
@@ -167,11 +172,7 @@ pub fn compare(
     progress: &mut dyn FnMut(&str),
 ) -> Result<Vec<MethodRow>> {
     use crate::backend::PhaseMethod;
-    let cells: Vec<(usize, usize)> = elements
-        .iter()
-        .map(|&m| (m, 40))
-        .chain(slots.iter().filter(|&&n| n != 40).map(|&n| (150, n)))
-        .collect();
+    let cells = cells(elements, slots);
     let mut by_backend: Vec<Vec<MethodRow>> = backends.iter().map(|_| Vec::new()).collect();
     for &(m, n) in &cells {
         for (kernels, rows) in backends.iter().zip(&mut by_backend) {
