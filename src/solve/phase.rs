@@ -286,48 +286,6 @@ fn tasks_of(positions: &[[f64; 3]], devices: &[usize], init: &[Vec<f64>]) -> Vec
         .collect()
 }
 
-/// The SINR per watt of device `device` at `position` from the phases `warm` (M entries) and
-/// from co-phasing every cascade with the direct link (the kernels' start for an empty
-/// init), in f64: `(warm, co-phased)`. One pass over the elements each, no iteration.
-fn start_ratios(links: &Links, position: &[f64; 3], device: usize, warm: &[f64]) -> (f64, f64) {
-    let m = links.elements();
-    let mut h_ru = vec![Complex64::new(0.0, 0.0); m];
-    links.irs_uav(position, &mut h_ru);
-    let mut x_k = vec![Complex64::new(0.0, 0.0); m];
-    links.cascade(Source::Device(device), &h_ru, &mut x_k);
-    let c_k = links.direct(Source::Device(device), position);
-    let unit_c = c_k / c_k.norm();
-    let co_phased: Vec<Complex64> = x_k
-        .iter()
-        .map(|x| {
-            let r = x.norm();
-            if r > 0.0 {
-                unit_c * x.conj() / r
-            } else {
-                unit_c
-            }
-        })
-        .collect();
-    let warm: Vec<Complex64> = warm
-        .iter()
-        .map(|&t| Complex64::from_polar(1.0, t))
-        .collect();
-    let mut x_j = vec![Complex64::new(0.0, 0.0); m];
-    let mut ratio = |v: &[Complex64]| {
-        let amp = |c: Complex64, x: &[Complex64]| {
-            c + x.iter().zip(v).map(|(x, v)| x * v).sum::<Complex64>()
-        };
-        let signal = amp(c_k, &x_k).norm_sqr();
-        let mut jamming = 0.0;
-        for (j, p) in links.jammer_sources().zip(&links.jammer_power_w) {
-            links.cascade(j, &h_ru, &mut x_j);
-            jamming += p * amp(links.direct(j, position), &x_j).norm_sqr();
-        }
-        links.sinr(1.0, signal, jamming)
-    };
-    (ratio(&warm), ratio(&co_phased))
-}
-
 /// Each task's start: its `init`, or co-phasing (an empty init) where that starts at a higher
 /// SINR. One pass over the elements per task, instead of a second phase solve.
 pub fn better_starts(links: &Links, tasks: &mut [PhaseTask]) {
@@ -336,7 +294,7 @@ pub fn better_starts(links: &Links, tasks: &mut [PhaseTask]) {
     }
     tasks.par_iter_mut().for_each(|t| {
         if t.init.len() == links.elements() {
-            let (warm, fresh) = start_ratios(links, &t.position, t.device, &t.init);
+            let (warm, fresh) = crate::backend::cpu::phase::start_ratios(links, t);
             // A NaN start is never kept.
             if warm.is_nan() || warm < fresh {
                 t.init = Vec::new();

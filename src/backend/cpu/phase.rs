@@ -81,6 +81,24 @@ fn auto(
     steps + phase_family::search(slot, v, s_k, s_j, ratio, &family, trace)
 }
 
+/// The SINR per watt of `task`'s device from its `init` phases (M entries) and from
+/// co-phasing (the start of an empty init), in f64: `(init, co-phased)`. One pass over the
+/// elements each, no iteration.
+pub fn start_ratios(links: &Links, task: &PhaseTask) -> (f64, f64) {
+    let slot = Slot::of(links, task);
+    let mut s_j = vec![Complex64::new(0.0, 0.0); links.jammer_count()];
+    let mut ratio = |v: &[Complex64]| {
+        let s_k = slot.amplitudes(v, &mut s_j);
+        ratio_of(s_k, &s_j)
+    };
+    let init: Vec<Complex64> = task
+        .init
+        .iter()
+        .map(|&t| Complex64::from_polar(1.0, t))
+        .collect();
+    (ratio(&init), ratio(&slot.co_phased()))
+}
+
 /// Solves every task with [`solve_slot`], in parallel on rayon; outcomes in task order.
 pub fn solve_slots(
     links: &Links,
