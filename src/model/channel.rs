@@ -2,6 +2,7 @@
 
 use num_complex::Complex64;
 
+use super::amplitude::Amplitude;
 use super::geometry::IrsArray;
 use crate::geometry::distance;
 use crate::scenario::Scenario;
@@ -39,6 +40,11 @@ pub struct Links {
     pub jammer_power_w: Vec<f64>,
     /// Phase-shifter resolution b in bits (`None`: continuous phases).
     pub phase_bits: Option<u32>,
+    /// The elements' reflection law: element i reflects β(θ_i) e^{jθ_i}.
+    pub amplitude: Amplitude,
+    /// The reflection coefficients of the practical phase update's levels
+    /// ([`Amplitude::levels`]), formed once; empty under the ideal model.
+    pub levels: Vec<Complex64>,
 }
 
 /// Gains of all slots: `device[k][n]` = `g_k[n]`, `jammer[j][n]` = `g_j[n]`.
@@ -87,6 +93,11 @@ impl Links {
             noise_w: scenario.noise_w(),
             jammer_power_w: jammers.iter().map(|j| j.power_w()).collect(),
             phase_bits: scenario.irs_phase_bits,
+            amplitude: scenario.amplitude(),
+            levels: match scenario.amplitude() {
+                Amplitude::Ideal => Vec::new(),
+                law => law.levels(),
+            },
         }
     }
 
@@ -148,7 +159,7 @@ impl Links {
         }
     }
 
-    /// The total channel `h_xu + Σ_i conj(h_xr[i]) e^{jθ_i} h_ru[i]`, given h_ru; phases
+    /// The total channel `h_xu + Σ_i conj(h_xr[i]) β(θ_i) e^{jθ_i} h_ru[i]`, given h_ru; phases
     /// missing from `phases` (e.g. an empty vector) drop their elements' reflected paths.
     pub fn total_channel(
         &self,
@@ -162,12 +173,12 @@ impl Links {
             .iter()
             .zip(irs_uav)
             .zip(phases)
-            .map(|((h_xr, h_ru), &theta)| h_xr.conj() * Complex64::from_polar(1.0, theta) * h_ru)
+            .map(|((h_xr, h_ru), &theta)| h_xr.conj() * self.amplitude.reflect(theta) * h_ru)
             .sum();
         self.direct(source, uav) + cascaded
     }
 
-    /// g = |h_xu + h_xr^H Γ h_ru|² for one UAV position and phase vector (M phases, or
+    /// g = |h_xu + h_xr^H Γ h_ru|² (Γ = diag(β(θ_i) e^{jθ_i})) for one UAV position and phase vector (M phases, or
     /// none when there is no IRS).
     pub fn gain(&self, source: Source, uav: &[f64; 3], phases: &[f64]) -> f64 {
         let mut irs_uav = vec![Complex64::new(0.0, 0.0); self.elements()];

@@ -12,7 +12,7 @@ use crate::error::Result;
 use crate::scenario::Scenario;
 
 /// Gains of one slot: [g_0, …, g_{K−1}, g_{j=0}, …, g_{j=J−1}]. The reflected factor
-/// e^{jθ_i} h_ru[i] is the same for every source, so it is formed once (M exponentials per
+/// β(θ_i) e^{jθ_i} h_ru[i] is the same for every source, so it is formed once (M exponentials per
 /// slot, not M per source).
 fn slot_gains(links: &Links, position: &[f64; 3], phases: &[f64]) -> Vec<f64> {
     let mut reflected = vec![Complex64::new(0.0, 0.0); links.elements()];
@@ -20,7 +20,7 @@ fn slot_gains(links: &Links, position: &[f64; 3], phases: &[f64]) -> Vec<f64> {
     // Phases missing from `phases` (an empty vector) drop their elements' reflected paths.
     reflected.truncate(phases.len());
     for (r, &theta) in reflected.iter_mut().zip(phases) {
-        *r *= Complex64::from_polar(1.0, theta);
+        *r *= links.amplitude.reflect(theta);
     }
     (0..links.devices.len())
         .map(Source::Device)

@@ -87,6 +87,19 @@ pub struct Scenario {
     /// absent: continuous phases.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub irs_phase_bits: Option<u32>,
+    /// How an element's reflection amplitude depends on its phase shift: unit amplitude
+    /// (`ideal`, the paper's) or the practical model (docs/model.md).
+    #[serde(default, skip_serializing_if = "IrsAmplitude::is_ideal")]
+    pub irs_amplitude: IrsAmplitude,
+    /// β_min of the practical model, in [0, 1] (absent: [`PRACTICAL_DEFAULTS`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub irs_amplitude_min: Option<f64>,
+    /// φ of the practical model, rad (absent: [`PRACTICAL_DEFAULTS`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub irs_amplitude_phase_rad: Option<f64>,
+    /// α of the practical model, ≥ 0 (absent: [`PRACTICAL_DEFAULTS`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub irs_amplitude_steepness: Option<f64>,
     /// Bandwidth B, Hz.
     pub bandwidth_hz: f64,
     /// Noise power σ² at the UAV, dBm.
@@ -167,6 +180,28 @@ impl IrsChannel {
     }
 }
 
+/// The reflection law of the IRS elements (docs/model.md, "The practical phase-shift model").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IrsAmplitude {
+    /// Unit amplitude at every phase shift (the paper's model).
+    #[default]
+    Ideal,
+    /// β(θ) = (1 − β_min)((sin(θ − φ) + 1)/2)^α + β_min (Abeywickrama, Zhang, Wu, Yuen).
+    Practical,
+}
+
+impl IrsAmplitude {
+    /// Whether this is the ideal model (the default, left out of written scenarios).
+    pub fn is_ideal(&self) -> bool {
+        *self == IrsAmplitude::Ideal
+    }
+}
+
+/// β_min, φ (rad) and α of the practical model when the scenario leaves them out: the
+/// typical values of Abeywickrama et al., 0.2, 0.43π and 1.6.
+pub const PRACTICAL_DEFAULTS: (f64, f64, f64) = (0.2, 0.43 * std::f64::consts::PI, 1.6);
+
 /// The paper's two jammer placements.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Setup {
@@ -212,6 +247,10 @@ impl Scenario {
             wavelength_m: 0.2,
             irs_channel: IrsChannel::FarField,
             irs_phase_bits: None,
+            irs_amplitude: IrsAmplitude::Ideal,
+            irs_amplitude_min: None,
+            irs_amplitude_phase_rad: None,
+            irs_amplitude_steepness: None,
             bandwidth_hz: 1e6,
             noise_dbm: -80.0,
             ref_gain_db: -30.0,
@@ -454,6 +493,23 @@ impl Scenario {
         self.max_speed_mps * self.slot_s
     }
 
+    /// The reflection law of the elements, with [`PRACTICAL_DEFAULTS`] for the parameters
+    /// left out; a law that is 1 at every phase is the ideal one.
+    pub fn amplitude(&self) -> crate::model::amplitude::Amplitude {
+        use crate::model::amplitude::Amplitude;
+        match self.irs_amplitude {
+            IrsAmplitude::Ideal => Amplitude::Ideal,
+            IrsAmplitude::Practical => {
+                let (min, phase, steepness) = PRACTICAL_DEFAULTS;
+                Amplitude::practical(
+                    self.irs_amplitude_min.unwrap_or(min),
+                    self.irs_amplitude_phase_rad.unwrap_or(phase),
+                    self.irs_amplitude_steepness.unwrap_or(steepness),
+                )
+            }
+        }
+    }
+
     /// The same scenario without an IRS (the paper's "w/o IRS" benchmark).
     pub fn without_irs(&self) -> Scenario {
         Scenario {
@@ -467,6 +523,10 @@ impl Scenario {
 /// Keys a scenario may leave out (absent from its TOML until set).
 const OPTIONAL_KEYS: &[&str] = &[
     "irs_phase_bits",
+    "irs_amplitude",
+    "irs_amplitude_min",
+    "irs_amplitude_phase_rad",
+    "irs_amplitude_steepness",
     "min_throughput_bits",
     "jammer_position",
     "jammer_power_dbm",
@@ -481,6 +541,9 @@ pub const NONE: &str = "none";
 /// demand, the jammers listed in `jammers`).
 pub const CLEARABLE_KEYS: &[&str] = &[
     "irs_phase_bits",
+    "irs_amplitude_min",
+    "irs_amplitude_phase_rad",
+    "irs_amplitude_steepness",
     "min_throughput_bits",
     "jammer_position",
     "jammer_power_dbm",

@@ -170,6 +170,30 @@ pub const RULES: &[Rule] = &[
         Field::OptionalCount(|s| s.irs_phase_bits)
     ),
     rule!(
+        "irs_amplitude_min",
+        "",
+        0.0,
+        1.0,
+        "β_min of the practical model, the smallest amplitude (absent: 0.2; with irs_amplitude = \"practical\")",
+        Field::OptionalNumber(|s| s.irs_amplitude_min)
+    ),
+    rule!(
+        "irs_amplitude_phase_rad",
+        "rad",
+        -10.0,
+        10.0,
+        "φ of the practical model, where the amplitude dips (absent: 0.43π; with irs_amplitude = \"practical\")",
+        Field::OptionalNumber(|s| s.irs_amplitude_phase_rad)
+    ),
+    rule!(
+        "irs_amplitude_steepness",
+        "",
+        0.0,
+        100.0,
+        "α of the practical model, the steepness of the dip (absent: 1.6; with irs_amplitude = \"practical\")",
+        Field::OptionalNumber(|s| s.irs_amplitude_steepness)
+    ),
+    rule!(
         "irs_spacing_m",
         "m",
         1e-6,
@@ -443,12 +467,20 @@ pub struct Choice {
 }
 
 /// Every field that is a choice of names, in the order of the scenario file.
-pub const CHOICES: &[Choice] = &[Choice {
-    key: "irs_channel",
-    values: &["far-field", "near-field"],
-    doc: "IRS links: the paper's plane wave (far-field, the default) or each element's \
-          exact distance to the node (near-field)",
-}];
+pub const CHOICES: &[Choice] = &[
+    Choice {
+        key: "irs_channel",
+        values: &["far-field", "near-field"],
+        doc: "IRS links: the paper's plane wave (far-field, the default) or each element's \
+              exact distance to the node (near-field)",
+    },
+    Choice {
+        key: "irs_amplitude",
+        values: &["ideal", "practical"],
+        doc: "reflection amplitude of an element: 1 at every phase (ideal, the default) or \
+              β(θ) = (1 − β_min)((sin(θ − φ) + 1)/2)^α + β_min (practical)",
+    },
+];
 
 /// The field reference as a Markdown table (`irs-uav scenario --fields`).
 pub fn fields_markdown() -> String {
@@ -501,6 +533,7 @@ impl Scenario {
 /// Every check of a scenario, in order: field ranges, sizes, then relations.
 pub fn validate(s: &Scenario) -> Result<()> {
     check_jammers(s)?;
+    check_amplitude(s)?;
     for rule in RULES {
         rule.check(s)?;
     }
@@ -596,6 +629,27 @@ fn check_jammers(s: &Scenario) -> Result<()> {
             "jammers",
             format!("{} tables", s.jammers.len()),
             format!("1 to {MAX_JAMMERS} jammers"),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// The practical model's parameters only with `irs_amplitude = "practical"`: under the ideal
+/// model they would be silently ignored.
+fn check_amplitude(s: &Scenario) -> Result<()> {
+    if s.irs_amplitude == super::IrsAmplitude::Practical {
+        return Ok(());
+    }
+    let given = [
+        ("irs_amplitude_min", s.irs_amplitude_min),
+        ("irs_amplitude_phase_rad", s.irs_amplitude_phase_rad),
+        ("irs_amplitude_steepness", s.irs_amplitude_steepness),
+    ];
+    match given.into_iter().find(|(_, v)| v.is_some()) {
+        Some((key, Some(value))) => Err(Error::invalid(
+            key,
+            value,
+            "absent with irs_amplitude = \"ideal\" (set irs_amplitude = \"practical\" to use it)",
         )),
         _ => Ok(()),
     }

@@ -57,13 +57,24 @@ impl Grid<'_> {
         std::array::from_fn(|a| s[a] + self.x[i][a] * d)
     }
 
-    /// Element i's best level with the others held. With u = e^{jφ} the SINR is
+    /// Element i's best level with the others held. Under the practical model, the best of a
+    /// scan of every level. Under the ideal one, with u = e^{jφ} the SINR is
     /// (A + Re(B u)) / (C + Re(D u)), a ratio of sinusoids in φ with one maximum and one
     /// minimum on the circle, so the best level is a grid neighbour of a stationary point:
     /// P sin φ + Q cos φ + R = 0 (docs/model.md, "b-bit phase shifters"). O(J) per element
     /// whatever b.
     fn best_level(&self, s: &Sums, level: &[usize], i: usize) -> usize {
         let levels = self.unit.len();
+        if !self.links.amplitude.is_ideal() {
+            // β(θ) couples the amplitude to the phase: no closed form, every level is tried.
+            let value = |l: usize| self.ratio(&self.with(s, level, i, l));
+            return (0..levels).fold(
+                level[i],
+                |best, l| {
+                    if value(l) > value(best) { l } else { best }
+                },
+            );
+        }
         let u = self.unit[level[i]];
         let x = &self.x[i];
         let rest: Sums = std::array::from_fn(|a| s[a] - x[a] * u);
@@ -187,7 +198,7 @@ impl Grid<'_> {
             x,
             c,
             unit: (0..levels)
-                .map(|l| Complex64::from_polar(1.0, l as f64 * step))
+                .map(|l| links.amplitude.reflect(l as f64 * step))
                 .collect(),
         }
     }

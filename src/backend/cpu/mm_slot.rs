@@ -7,6 +7,7 @@ use num_complex::Complex64;
 
 use crate::backend::kernels::{PhaseMethod, PhaseTask};
 use crate::model::Links;
+use crate::model::amplitude::{Amplitude, best_reflection};
 use crate::model::channel::Source;
 
 /// The curvature factor of [`PhaseMethod::Adaptive`] (the shader's `SlotState::curvature`):
@@ -152,12 +153,16 @@ impl Spectrum {
 }
 
 /// One slot's problem in the σ-scaled frame: the device's direct link and cascades, and each
-/// jammer's, times √p_j.
+/// jammer's, times √p_j. The iterate holds each element's reflection coefficient
+/// v_i = β(θ_i) e^{jθ_i}: on the unit circle under the ideal model, else one of `levels`.
 pub(super) struct Slot {
     pub(super) c_k: Complex64,
     pub(super) c_j: Vec<Complex64>,
     pub(super) x_k: Vec<Complex64>,
     pub(super) x_j: Vec<Vec<Complex64>>,
+    /// The practical model's levels ([`Links::levels`]); empty under the ideal model.
+    pub(super) levels: Vec<Complex64>,
+    amplitude: Amplitude,
 }
 
 impl Slot {
@@ -186,6 +191,26 @@ impl Slot {
                 .collect(),
             x_k,
             x_j,
+            levels: links.levels.clone(),
+            amplitude: links.amplitude,
+        }
+    }
+
+    /// Whether the elements reflect with unit amplitude (the closed-form update applies).
+    pub(super) fn is_ideal(&self) -> bool {
+        self.levels.is_empty()
+    }
+
+    /// The iterate of the phases `theta`: v_i = β(θ_i) e^{jθ_i}, with an amplitude of 0
+    /// raised to the smallest positive one so that the phase reads back from v.
+    pub(super) fn iterate_of(&self, theta: &[f64]) -> Vec<Complex64> {
+        theta.iter().map(|&t| self.reflect(t)).collect()
+    }
+
+    fn reflect(&self, theta: f64) -> Complex64 {
+        match self.amplitude {
+            Amplitude::Ideal => Complex64::from_polar(1.0, theta),
+            law => Complex64::from_polar(law.beta(theta).max(f64::MIN_POSITIVE), theta),
         }
     }
 
@@ -203,9 +228,11 @@ impl Slot {
                 .sum::<Complex64>()
     }
 
-    /// The closed-form MM update from `v` (amplitudes `s_k`, `s_j`) at Dinkelbach weight
-    /// `eta` and curvature `lambda`: next_i = e^{j arg ω_i},
-    /// ω = λ v + η x̄_k s_k − Σ_j x̄_j s_j (an element with ω_i = 0 keeps its phase).
+    /// The MM update from `v` (amplitudes `s_k`, `s_j`) at Dinkelbach weight `eta` and
+    /// curvature `lambda`, with ω = λ v + η x̄_k s_k − Σ_j x̄_j s_j: under the ideal model
+    /// the closed form next_i = e^{j arg ω_i} (an element with ω_i = 0 keeps its phase);
+    /// under the practical one the level that maximizes 2 Re(conj(ω_i) u) − λ|u|²
+    /// ([`best_reflection`]).
     pub(super) fn mm_update(
         &self,
         v: &[Complex64],
@@ -221,13 +248,23 @@ impl Slot {
             for (x, s) in self.x_j.iter().zip(s_j) {
                 omega -= x[i].conj() * s;
             }
-            *out = unit_or(omega, v[i]);
+            *out = self.element(omega, lambda, v[i]);
+        }
+    }
+
+    /// One element's update from ω: see [`Slot::mm_update`].
+    #[inline]
+    fn element(&self, omega: Complex64, lambda: f64, keep: Complex64) -> Complex64 {
+        if self.levels.is_empty() {
+            unit_or(omega, keep)
+        } else {
+            best_reflection(&self.levels, omega, lambda, keep)
         }
     }
 
     /// One MM step fused with the amplitudes of its result: [`Slot::mm_update`] into `next`,
     /// then s_j of `next` into `next_j`; returns s_k of `next`. One pass over the elements
-    /// for one jammer (the presets), the two calls otherwise.
+    /// for one jammer under the ideal model (the presets), the two calls otherwise.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn mm_step(
         &self,
@@ -239,7 +276,7 @@ impl Slot {
         next: &mut [Complex64],
         next_j: &mut [Complex64],
     ) -> Complex64 {
-        let [x_j] = self.x_j.as_slice() else {
+        let ([x_j], true) = (self.x_j.as_slice(), self.is_ideal()) else {
             self.mm_update(v, s_k, s_j, eta, lambda, next);
             return self.amplitudes(next, next_j);
         };
@@ -258,20 +295,23 @@ impl Slot {
     }
 
     /// The start iterate: co-phasing every cascade with the direct link, optimal without a
-    /// jammer: v_i = e^{j(arg c_k − arg x_k,i)} = (c_k/|c_k|)·(x̄_k,i/|x_k,i|), no trigonometry.
+    /// jammer under the ideal model: v_i = e^{j(arg c_k − arg x_k,i)} =
+    /// (c_k/|c_k|)·(x̄_k,i/|x_k,i|), no trigonometry; under the practical model, times the
+    /// amplitude β of that phase.
     pub(super) fn co_phased(&self) -> Vec<Complex64> {
         let unit_c = self.c_k / self.c_k.norm();
-        self.x_k
-            .iter()
-            .map(|x| {
-                let r = x.norm_sqr().sqrt();
-                if r > 0.0 {
-                    unit_c * x.conj() / r
-                } else {
-                    unit_c
-                }
-            })
-            .collect()
+        let unit = self.x_k.iter().map(|x| {
+            let r = x.norm_sqr().sqrt();
+            if r > 0.0 {
+                unit_c * x.conj() / r
+            } else {
+                unit_c
+            }
+        });
+        if self.is_ideal() {
+            return unit.collect();
+        }
+        unit.map(|u| self.reflect(u.arg())).collect()
     }
 }
 

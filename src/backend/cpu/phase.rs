@@ -35,16 +35,19 @@ pub fn solve_slot_traced(
         };
     }
     let mut v: Vec<Complex64> = if task.init.len() == m {
-        task.init
-            .iter()
-            .map(|&t| Complex64::from_polar(1.0, t))
-            .collect()
+        slot.iterate_of(&task.init)
     } else {
         slot.co_phased()
     };
     let s_k = slot.amplitudes(&v, &mut s_j);
     let mut ratio = ratio_of(s_k, &s_j);
-    let iterations = match settings.method {
+    // The family search moves unit-modulus phases only: under the practical model every
+    // method is MM with the element-wise update (plain, or adaptive curvature).
+    let method = match settings.method {
+        PhaseMethod::Family | PhaseMethod::Auto if !slot.is_ideal() => PhaseMethod::Plain,
+        method => method,
+    };
+    let iterations = match method {
         PhaseMethod::Family => {
             phase_family::search(&slot, &mut v, s_k, &mut s_j, &mut ratio, settings, trace)
         }
@@ -91,11 +94,7 @@ pub fn start_ratios(links: &Links, task: &PhaseTask) -> (f64, f64) {
         let s_k = slot.amplitudes(v, &mut s_j);
         ratio_of(s_k, &s_j)
     };
-    let init: Vec<Complex64> = task
-        .init
-        .iter()
-        .map(|&t| Complex64::from_polar(1.0, t))
-        .collect();
+    let init = slot.iterate_of(&task.init);
     (ratio(&init), ratio(&slot.co_phased()))
 }
 
