@@ -46,6 +46,28 @@ fn unit_from_turns(t: u32) -> vec2<f32> {
     return vec2<f32>(cos(angle), sin(angle));
 }
 
+// Twin: layout::AmplitudeLaw. The elements' reflection law (CPU: `model::amplitude`):
+// `practical` 0 is unit amplitude at every phase; 1 is
+// β(θ) = (1 − min)((sin(θ − phase) + 1)/2)^steepness + min, with `phase` in rad.
+struct AmplitudeLaw {
+    practical: u32,
+    min: f32,
+    phase: f32,
+    steepness: f32,
+}
+
+// β of the phase shift θ given in fixed-point turns (1 under the ideal law).
+fn beta_of_turns(law: AmplitudeLaw, t: u32) -> f32 {
+    if law.practical == 0u {
+        return 1.0;
+    }
+    let angle = f32(bitcast<i32>(t)) * TAU_OVER_2_POW_32;
+    let x = clamp(0.5 * (sin(angle - law.phase) + 1.0), 0.0, 1.0);
+    // pow(0, α) is exp2(α log2 0), which WGSL leaves undefined.
+    let dip = select(0.0, pow(x, law.steepness), x > 0.0);
+    return (1.0 - law.min) * dip + law.min;
+}
+
 // Twin: layout::NearField. For the exact distance d_i = D + ℓ_i + c_i of element i, where
 // ℓ_i = u·Δ_i is the plane wave's path difference (in `Steering`) and
 // c_i = |Δ_i × u|² / (d_i + D + ℓ_i) ≥ 0 its correction, Δ_i = (i_x d, 0, i_z d): the unit

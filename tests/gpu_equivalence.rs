@@ -834,6 +834,58 @@ fn phase_bits_solves_agree_on_the_presets(gpu: &GpuKernels) {
     }
 }
 
+/// The practical phase-shift model (`irs_amplitude = "practical"`) on both backends: gains of
+/// mixed phases, the element-wise MM's phases (both kernels; `auto` is that MM under the law)
+/// and full solves, on the presets in both channel models, under the typical law and a
+/// steeper one. Same tolerances as under the ideal law: the levels the two backends choose
+/// differ only where f32 rounding breaks a near-tie between two levels.
+fn practical_law_agrees(gpu: &GpuKernels) {
+    use irs_uav::backend::PhaseMethod;
+    let mut rng = StdRng::seed_from_u64(28);
+    for (preset, channel) in irs_uav::scenario::PRESETS
+        .iter()
+        .flat_map(|p| CHANNELS.map(|c| (p, c)))
+    {
+        for (min, phase, steepness) in [(0.2, 0.43 * std::f64::consts::PI, 1.6), (0.05, -1.0, 3.0)]
+        {
+            let scenario = Scenario {
+                irs_amplitude: irs_uav::scenario::IrsAmplitude::Practical,
+                irs_amplitude_min: Some(min),
+                irs_amplitude_phase_rad: Some(phase),
+                irs_amplitude_steepness: Some(steepness),
+                ..preset_in(preset, channel)
+            };
+            let name = format!("{preset} ({}, β_min {min})", channel.name());
+            let (links, positions, tasks) = preset_case(&scenario, &mut rng);
+            let phases = mixed_phases(&links, &tasks, &positions, &mut rng);
+            let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, gpu).unwrap();
+            eprintln!("{name}: worst SINR error {sinr:.2e}");
+            for (kernel, kernels) in &phase_kernels(gpu) {
+                let settings = PhaseSettings {
+                    method: PhaseMethod::Plain,
+                    ..PhaseSettings::default()
+                };
+                let (gap_db, ratio) =
+                    compare_phases(&links, &tasks, &settings, &CpuKernels, kernels)
+                        .unwrap_or_else(|e| panic!("{name}, {kernel} kernel: {e}"));
+                eprintln!(
+                    "{name}, {kernel} kernel: worst phase SINR gap {gap_db:.2e} dB, worst \
+                     reported-ratio error {ratio:.2e}"
+                );
+            }
+        }
+        if channel == IrsChannel::FarField {
+            let scenario = Scenario {
+                irs_amplitude: irs_uav::scenario::IrsAmplitude::Practical,
+                ..Scenario::preset(preset).unwrap()
+            };
+            let (a, b) = ee_on_both(&scenario, gpu, &SolveOptions::default());
+            eprintln!("{preset} practical solve: CPU {a}, GPU {b}");
+            assert!(relative(a, b) <= EE_RELATIVE, "{preset}: CPU {a}, GPU {b}");
+        }
+    }
+}
+
 fn adaptive_phases_hold_on_the_gpu(gpu: &GpuKernels) {
     use irs_uav::backend::PhaseMethod;
     // dB of a over b, signed.
@@ -1169,7 +1221,7 @@ fn main() {
     unsafe { irs_uav::backend::gpu::quiet_vulkan_loader() };
     let args = libtest_mimic::Arguments::from_args();
     use Suite::{Fast, Heavy};
-    let tests: [(&str, GpuTest, Suite); 16] = [
+    let tests: [(&str, GpuTest, Suite); 17] = [
         (
             "presets_agree_slot_by_slot",
             presets_agree_slot_by_slot,
@@ -1215,6 +1267,7 @@ fn main() {
             Fast,
         ),
         ("family_search_agrees", family_search_agrees, Fast),
+        ("practical_law_agrees", practical_law_agrees, Fast),
         (
             "small_resident_tiers_agree",
             small_resident_tiers_agree,

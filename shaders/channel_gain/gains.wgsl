@@ -13,7 +13,7 @@
 // common.wgsl); in the near field each element adds its exact-distance correction (`NearField`).
 //
 // Two passes: `cascade_sums` (grid: element workgroups × slots × source groups) writes one
-// partial sum Σ_i conj(a_s[i]) e^{jθ_i} a_u[i] per workgroup and source; `finish_gains` adds a
+// partial sum Σ_i conj(a_s[i]) β(θ_i) e^{jθ_i} a_u[i] per workgroup and source; `finish_gains` adds a
 // slot's partials and forms g = |h_direct + alpha · cascaded|².
 
 // A reduced value: one vec4 lane of `cascade_sums`, two complex numbers.
@@ -45,6 +45,8 @@ struct GainParams {
     // Element spacing d / λ.
     spacing_wavelengths: f32,
     _pad: u32,
+    // The elements' reflection law: element i reflects β(θ_i) e^{jθ_i}.
+    law: AmplitudeLaw,
 }
 
 // Twin: layout::GainSlot.
@@ -103,14 +105,14 @@ fn cascade_sums(
             break;
         }
         // e^{jθ_i} a_u[i] as one rotation: both phases are turns, their sum wraps exactly.
-        var turns = theta[slot * params.chunk_elements + local]
-            + steering_turns(geometry.steering, i, params.elements_z);
-        var amplitude = 1.0;
+        let phase = theta[slot * params.chunk_elements + local];
+        var turns = phase + steering_turns(geometry.steering, i, params.elements_z);
+        var amplitude = beta_of_turns(params.law, phase);
         if params.near_field != 0u {
             let exact = near_field_terms(geometry.near, i, params.elements_z,
                                          params.spacing_wavelengths);
             turns += exact.turns;
-            amplitude = exact.amplitude;
+            amplitude *= exact.amplitude;
         }
         let rotated = amplitude * unit_from_turns(turns);
         let base = (group * params.chunk_elements + local) * 4u;

@@ -76,7 +76,7 @@ fn iterate_family_resident(@builtin(workgroup_id) wg: vec3<u32>,
         let kind = workgroupUniformLoad(&shared_kind);
         var next: SlotState;
         if kind == KIND_MM {
-            let share = resident_mm_share(state, task, &u_0, &u_1, &x, count);
+            let share = resident_mm_share(state, task, &u_0, &u_1, &x, count, lid);
             let total = resident_total(lid, share);
             if lid == 0u {
                 next = judged_mm(state, task, total);

@@ -25,11 +25,13 @@ fn resident_cascades(x: ptr<function, ResidentCascades>, t: u32) -> Sums {
 fn resident_pass(source: ptr<function, array<vec2<f32>, RESIDENT>>,
                  dest: ptr<function, array<vec2<f32>, RESIDENT>>,
                  x: ptr<function, ResidentCascades>,
-                 count: u32, lambda: f32, b: Sums) -> Sums {
+                 count: u32, lambda: f32, b: Sums, task: PhaseTask, lid: u32) -> Sums {
+    let f = element_frame();
     var sums = zero_sums();
     for (var t = 0u; t < count; t++) {
         let x_t = resident_cascades(x, t);
-        let next = mm_update((*source)[t], x_t, lambda, b);
+        let next = element_update(task, f, lid + t * WORKGROUP_SIZE, (*source)[t], x_t,
+                                  lambda, b);
         (*dest)[t] = next;
         sums = add_products(sums, x_t, next);
     }
@@ -41,14 +43,14 @@ fn resident_pass(source: ptr<function, array<vec2<f32>, RESIDENT>>,
 fn resident_mm_share(state: SlotState, task: PhaseTask,
                      u_0: ptr<function, array<vec2<f32>, RESIDENT>>,
                      u_1: ptr<function, array<vec2<f32>, RESIDENT>>,
-                     x: ptr<function, ResidentCascades>, count: u32) -> Sums {
+                     x: ptr<function, ResidentCascades>, count: u32, lid: u32) -> Sums {
     let eta = 1.0 / state.ratio;
     let lambda = state.curvature * lambda_max(task, eta);
     let b = coefficients(state, eta);
     if state.current == 0u {
-        return resident_pass(u_0, u_1, x, count, lambda, b);
+        return resident_pass(u_0, u_1, x, count, lambda, b, task, lid);
     }
-    return resident_pass(u_1, u_0, x, count, lambda, b);
+    return resident_pass(u_1, u_0, x, count, lambda, b, task, lid);
 }
 
 // The state after a resident iteration whose invocation shares are `part`: invocation 0 adds
@@ -113,7 +115,7 @@ fn iterate_resident(@builtin(workgroup_id) wg: vec3<u32>,
         if state.done != RUNNING {
             break;
         }
-        let part = resident_mm_share(state, task, &u_0, &u_1, &x, count);
+        let part = resident_mm_share(state, task, &u_0, &u_1, &x, count, lid);
         state = judged_resident(lid, state, task, part);
     }
     // A stopped slot writes its phases; a running one parks its iterate for the next dispatch.

@@ -48,6 +48,14 @@ const FRESH: u32 = 2u;
 // The smallest curvature factor (CPU: `MIN_CURVATURE`).
 const MIN_CURVATURE: f32 = 0.015625;
 
+// The practical update's phase levels θ_l = 2π l / LEVELS and its coarse stride (CPU:
+// `model::amplitude::{LEVELS, COARSE}`); LEVEL_TURNS = 2^32 / LEVELS.
+const LEVELS: u32 = 512u;
+
+const COARSE: u32 = 16u;
+
+const LEVEL_TURNS: u32 = 8388608u;
+
 // Twin: layout::PhaseParams.
 struct PhaseParams {
     elements: u32,
@@ -69,6 +77,9 @@ struct PhaseParams {
     // 1: adapt the curvature factor (PhaseMethod::Adaptive); 0: plain MM (factor 1).
     adaptive: u32,
     jammer_stride: u32,
+    // The elements' reflection law; under the practical one each element takes the best of
+    // LEVELS levels (`practical_update`).
+    law: AmplitudeLaw,
 }
 
 // Twin: layout::PhaseTask. The device at 1 W; the numerator's amplitudes scaled so that the
@@ -216,11 +227,13 @@ struct ElementFrame {
     spacing_wavelengths: f32,
     jammer_offset: u32,
     jammer_stride: u32,
+    law: AmplitudeLaw,
 }
 
 fn element_frame() -> ElementFrame {
     return ElementFrame(params.elements, params.elements_z, params.near_field,
-                        params.spacing_wavelengths, params.jammer_offset, params.jammer_stride);
+                        params.spacing_wavelengths, params.jammer_offset, params.jammer_stride,
+                        params.law);
 }
 
 // Element i's cascades in the slot's frame: [0] the device's, then each jammer's.
@@ -265,16 +278,32 @@ fn uav_turns(task: PhaseTask, f: ElementFrame, i: u32, exact: Exact) -> u32 {
 
 // The start iterate of element i (at `index` in `phases`): the given phases, or co-phasing
 // every cascade with the direct link, u_i = e^{j arg c_k} a_k[i] / |a_k[i]|.
+// Under the practical law, either start is scaled by β of its phase (CPU: `Slot::iterate_of`,
+// `Slot::co_phased`).
 fn start_iterate(task: PhaseTask, f: ElementFrame, a_k: vec2<f32>, index: u32, i: u32,
                  exact: Exact) -> vec2<f32> {
     if task.has_init != 0u {
-        return unit_from_turns(phases[index] + uav_turns(task, f, i, exact));
+        let u = unit_from_turns(phases[index] + uav_turns(task, f, i, exact));
+        if f.law.practical != 0u {
+            return level_beta(f.law, phases[index]) * u;
+        }
+        return u;
     }
     // A direct link too weak for f32 next to the cascade leaves any common phase optimal.
     let c = length(task.c_k);
     let toward_direct = select(vec2<f32>(1.0, 0.0), task.c_k / c, c > 0.0);
     let r = length(a_k);
-    return select(toward_direct, mul(toward_direct, a_k / r), r > 0.0);
+    let u = select(toward_direct, mul(toward_direct, a_k / r), r > 0.0);
+    if f.law.practical != 0u {
+        return level_beta(f.law, turns_of(u) - uav_turns(task, f, i, exact)) * u;
+    }
+    return u;
+}
+
+// β of a phase in turns, raised to at least 1e-30 so that the phase reads back from the
+// iterate (CPU: the smallest positive amplitude).
+fn level_beta(law: AmplitudeLaw, t: u32) -> f32 {
+    return max(beta_of_turns(law, t), 1e-30);
 }
 
 // The state after `start_iterate`, from the workgroup's sums of x_k u and each x_j u.
@@ -290,15 +319,71 @@ fn started(task: PhaseTask, total: Sums) -> SlotState {
     return state;
 }
 
-// One element of the MM update: u_i = ω_i / |ω_i|, ω = λ_max v + η x̄_k s_k − Σ_j x̄_j s_j,
-// with b[0] = η s_k and b[j] = s_j (a zero ω keeps v).
-fn mm_update(v: vec2<f32>, x: Sums, lambda: f32, b: Sums) -> vec2<f32> {
+// ω = λ_max v + η x̄_k s_k − Σ_j x̄_j s_j of one element, with b[0] = η s_k and b[j] = s_j.
+fn mm_omega(v: vec2<f32>, x: Sums, lambda: f32, b: Sums) -> vec2<f32> {
     var omega = lambda * v + mul(conj(x[0]), b[0]);
     for (var j = 1u; j < SUMS; j++) {
         omega -= mul(conj(x[j]), b[j]);
     }
+    return omega;
+}
+
+// One element of the MM update under the ideal law: u_i = ω_i / |ω_i| (a zero ω keeps v).
+fn mm_update(v: vec2<f32>, x: Sums, lambda: f32, b: Sums) -> vec2<f32> {
+    let omega = mm_omega(v, x, lambda, b);
     let r = length(omega);
     return select(v, omega / r, r > 0.0);
+}
+
+// The reflection coefficient β(θ_l) e^{jθ_l} of level l.
+fn level_u(law: AmplitudeLaw, l: u32) -> vec2<f32> {
+    let t = l * LEVEL_TURNS;
+    return level_beta(law, t) * unit_from_turns(t);
+}
+
+// One element of the MM update under the practical law (CPU: `best_reflection`): the level u
+// that maximizes 2 Re(conj(ω) u) − λ|u|², ω taken out of the UAV's frame by `rot` =
+// a_u[i] / |a_u[i]|; the coarse levels first, then the best one's neighbours; v is kept
+// unless a level scores higher.
+fn practical_update(v: vec2<f32>, omega: vec2<f32>, lambda: f32, rot: vec2<f32>,
+                    law: AmplitudeLaw) -> vec2<f32> {
+    let w = mul(omega, conj(rot));
+    var best = -3.0e38;
+    var best_l = 0u;
+    for (var l = 0u; l < LEVELS; l += COARSE) {
+        let u = level_u(law, l);
+        let score = 2.0 * dot(w, u) - lambda * dot(u, u);
+        if score > best {
+            best = score;
+            best_l = l;
+        }
+    }
+    let centre = best_l;
+    for (var d = 1u; d < COARSE; d++) {
+        for (var side = 0u; side < 2u; side++) {
+            let l = select((centre + LEVELS - d) % LEVELS, (centre + d) % LEVELS, side == 0u);
+            let u = level_u(law, l);
+            let score = 2.0 * dot(w, u) - lambda * dot(u, u);
+            if score > best {
+                best = score;
+                best_l = l;
+            }
+        }
+    }
+    if best > 2.0 * dot(omega, v) - lambda * dot(v, v) {
+        return mul(rot, level_u(law, best_l));
+    }
+    return v;
+}
+
+// One element's MM update, either law: element i of `task`, iterate v, cascades x.
+fn element_update(task: PhaseTask, f: ElementFrame, i: u32, v: vec2<f32>, x: Sums,
+                  lambda: f32, b: Sums) -> vec2<f32> {
+    if f.law.practical == 0u {
+        return mm_update(v, x, lambda, b);
+    }
+    let rot = unit_from_turns(uav_turns(task, f, i, element_terms(task, f, i)));
+    return practical_update(v, mm_omega(v, x, lambda, b), lambda, rot, f.law);
 }
 
 // The update's coefficients b of a state: η s_k, then each s_j.

@@ -44,7 +44,7 @@ fn streaming_pass(task: PhaseTask, base: u32, lid: u32, current: u32, lambda: f3
             }
             let amplitude = element_terms(task, f, i).amplitude;
             let x = cascades(task, f, device_irs[task.device_offset + i], i, amplitude);
-            let next = mm_update(load_u(current, base + i), x, lambda, b);
+            let next = element_update(task, f, i, load_u(current, base + i), x, lambda, b);
             store_u(1u - current, base + i, next);
             block = add_products(block, x, next);
             i += WORKGROUP_SIZE;

@@ -12,7 +12,9 @@ use rayon::prelude::*;
 
 use super::buffers::{GainBuffers, bind, grid, words};
 use super::context::Context;
-use super::layout::{GainParams, GainSlot, NearField, SourceLink, Steering, radians_to_turns};
+use super::layout::{
+    AmplitudeLaw, GainParams, GainSlot, NearField, SourceLink, Steering, radians_to_turns,
+};
 use super::responses::{ELEMENTS_PER_THREAD, ElementChunk, Responses, SOURCES_PER_GROUP, source};
 use super::workspace::Workspace;
 use crate::error::{Error, Result};
@@ -89,6 +91,7 @@ pub(super) fn run(
                 workgroup_offset: chunk.workgroup_offset,
                 near_field: (links.irs.channel == IrsChannel::NearField) as u32,
                 spacing_wavelengths: (links.irs.spacing_m / links.irs.wavelength_m) as f32,
+                law: AmplitudeLaw::of(&links.amplitude),
                 ..GainParams::default()
             };
             let buffers = &workspace.gain;

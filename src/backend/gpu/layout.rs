@@ -41,6 +41,38 @@ pub struct GainParams {
     pub spacing_wavelengths: f32,
     /// Padding to a multiple of 16 bytes.
     pub _pad: u32,
+    /// The elements' reflection law.
+    pub law: AmplitudeLaw,
+}
+
+/// Twin of `AmplitudeLaw` in `shaders/common.wgsl`: the elements' reflection law
+/// ([`Amplitude`](crate::model::amplitude::Amplitude)) in f32.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct AmplitudeLaw {
+    /// 0: unit amplitude; 1: the practical law of the three fields below.
+    pub practical: u32,
+    /// β_min.
+    pub min: f32,
+    /// φ, in rad, reduced to [0, 2π).
+    pub phase: f32,
+    /// α.
+    pub steepness: f32,
+}
+
+impl AmplitudeLaw {
+    /// The law of `amplitude`.
+    pub fn of(amplitude: &crate::model::amplitude::Amplitude) -> AmplitudeLaw {
+        match amplitude {
+            crate::model::amplitude::Amplitude::Ideal => AmplitudeLaw::default(),
+            crate::model::amplitude::Amplitude::Practical(p) => AmplitudeLaw {
+                practical: 1,
+                min: p.min as f32,
+                phase: p.phase_rad.rem_euclid(std::f64::consts::TAU) as f32,
+                steepness: p.steepness as f32,
+            },
+        }
+    }
 }
 
 /// Twin of `Steering` in `shaders/common.wgsl`: the phase
@@ -138,6 +170,8 @@ pub struct PhaseParams {
     pub adaptive: u32,
     /// Elements from one jammer's response to the next in `jammer_irs`.
     pub jammer_stride: u32,
+    /// The elements' reflection law (the practical one switches the element update).
+    pub law: AmplitudeLaw,
 }
 
 /// Jammer entries of [`PhaseTask`] and [`SlotState`] (`MAX_JAMMERS` in the shader, checked
@@ -269,6 +303,16 @@ pub const TWINS: &[Twin] = &[
             near_field,
             spacing_wavelengths,
             _pad,
+            law,
+        }
+    ),
+    twin!(
+        "common.wgsl",
+        AmplitudeLaw {
+            practical,
+            min,
+            phase,
+            steepness
         }
     ),
     twin!(
@@ -321,6 +365,7 @@ pub const TWINS: &[Twin] = &[
             spacing_wavelengths,
             adaptive,
             jammer_stride,
+            law,
         }
     ),
     twin!(

@@ -31,8 +31,8 @@ use rayon::prelude::*;
 use super::buffers::{PhaseBuffers, Reusable, bind, bind_range, words};
 use super::context::{Context, DeviceLimits};
 use super::layout::{
-    FamilyState, MAX_JAMMERS, NearField, PhaseParams, PhaseTask as TaskTwin, SLOT_FRESH, SlotState,
-    Steering,
+    AmplitudeLaw, FamilyState, MAX_JAMMERS, NearField, PhaseParams, PhaseTask as TaskTwin,
+    SLOT_FRESH, SlotState, Steering,
 };
 use super::layout::{radians_to_turns, turns_to_radians};
 use super::responses::{Responses, SourceBuffers, too_large};
@@ -262,6 +262,20 @@ pub(super) fn run(
     settings: &PhaseSettings,
     mut profile: Option<&mut PhaseProfile>,
 ) -> Result<Vec<PhaseOutcome>> {
+    // As on the CPU: the family search moves unit-modulus phases only, so under the practical
+    // law every method is MM with the element-wise update.
+    let plain;
+    let settings = if !links.amplitude.is_ideal()
+        && matches!(settings.method, PhaseMethod::Auto | PhaseMethod::Family)
+    {
+        plain = PhaseSettings {
+            method: PhaseMethod::Plain,
+            ..*settings
+        };
+        &plain
+    } else {
+        settings
+    };
     if settings.method == PhaseMethod::Auto {
         // The family stage runs on the host in f64: the family kernel started from given
         // phases (not co-phasing) ended up to 38 dB below the f64 search on a random case
@@ -620,6 +634,7 @@ impl Call<'_> {
             near_field: (links.irs.channel == IrsChannel::NearField) as u32,
             spacing_wavelengths: (links.irs.spacing_m / links.irs.wavelength_m) as f32,
             adaptive: (settings.method == PhaseMethod::Adaptive) as u32,
+            law: AmplitudeLaw::of(&links.amplitude),
         }
     }
 
