@@ -352,8 +352,44 @@ fn old_points(figure: Figure) -> Vec<OldPoint> {
             let p = 10.0 + 2.0 * i as f64;
             four(p, vec![format!("avg_power_dbm={p}")], &mut out);
         }),
+        // Born a study: no code-built points to compare with (see the test below).
+        Figure::Practical => {}
     }
     out
+}
+
+/// The practical figure's study: per setup and β_min, the design optimized under the law
+/// (the preset with `irs_amplitude = "practical"` and that β_min) and the ideal design (the
+/// preset itself, the law's keys absent), which is then scored under the law.
+#[test]
+fn the_practical_study_solves_each_law_and_the_ideal_design() {
+    use irs_uav::scenario::IrsAmplitude;
+    use irs_uav::study::file::DesignKind;
+    let study = reproduce::study(Figure::Practical).unwrap();
+    let units = study.units();
+    assert_eq!(units.len(), 2 * 5 * 2);
+    for u in &units {
+        let (scenario, _) = study.scenario(u).unwrap();
+        let law = study.point_scenario(u).unwrap();
+        assert_eq!(law.irs_amplitude, IrsAmplitude::Practical);
+        let preset = Scenario::preset(study.base_name(u.point)).unwrap();
+        match u.design {
+            DesignKind::Irs => assert_eq!(scenario, law),
+            DesignKind::IrsIdealDesign => {
+                assert!(u.design.rescored());
+                assert_eq!(scenario, preset);
+            }
+            other => panic!("unexpected design {other:?}"),
+        }
+        assert_eq!(
+            Scenario {
+                irs_amplitude: IrsAmplitude::Ideal,
+                irs_amplitude_min: None,
+                ..law
+            },
+            preset
+        );
+    }
 }
 
 /// The key and scenario of every solve of a figure's study, worked out here from the
@@ -388,7 +424,7 @@ fn study_points(figure: Figure, study: &Study) -> Vec<(String, Scenario)> {
 #[test]
 fn every_shipped_study_resolves_to_the_points_reproduce_solved() {
     let mut total = 0;
-    for figure in Figure::ALL {
+    for figure in Figure::ALL.into_iter().filter(|&f| f != Figure::Practical) {
         let study = reproduce::study(figure).unwrap();
         let mut new: Vec<(String, Scenario)> = Vec::new();
         let mut repeated: Vec<(String, Scenario)> = Vec::new();

@@ -28,17 +28,21 @@ pub enum Figure {
     /// Beyond the paper: EE against the phase-shifter resolution b = 1 … 8 bits, with the
     /// continuous phases (x = 0) as the reference.
     PhaseBits,
+    /// Beyond the paper: EE against β_min of the practical phase-shift model, for phases
+    /// optimized under it and for ideal-designed phases scored under it.
+    Practical,
 }
 
 impl Figure {
     /// Every figure, in run order.
-    pub const ALL: [Figure; 6] = [
+    pub const ALL: [Figure; 7] = [
         Figure::Fig2,
         Figure::Fig3,
         Figure::Fig4,
         Figure::Fig5,
         Figure::NearField,
         Figure::PhaseBits,
+        Figure::Practical,
     ];
 
     /// The figure's name (`fig2` … `fig5`), as `--only` takes it and the cache files use it.
@@ -50,6 +54,7 @@ impl Figure {
             Figure::Fig5 => "fig5",
             Figure::NearField => "nearfield",
             Figure::PhaseBits => "phasebits",
+            Figure::Practical => "practical",
         }
     }
 
@@ -61,7 +66,7 @@ impl Figure {
             .ok_or_else(|| Error::InvalidParameter {
                 name: "--only".into(),
                 value: name.into(),
-                allowed: "fig2, fig3, fig4, fig5, nearfield or phasebits".into(),
+                allowed: "fig2, fig3, fig4, fig5, nearfield, phasebits or practical".into(),
             })
     }
 
@@ -74,6 +79,7 @@ impl Figure {
             Figure::Fig4 | Figure::NearField => Some(ELEMENTS),
             Figure::Fig5 => Some("avg_power_dbm"),
             Figure::PhaseBits => Some("irs_phase_bits"),
+            Figure::Practical => Some("irs_amplitude_min"),
         }
     }
 
@@ -100,7 +106,8 @@ pub fn curve_name(irs: bool) -> &'static str {
 }
 
 /// The curve's name with its channel model: `irs`, `no-irs` (the far-field names, as in the
-/// paper's figures) or `irs-near-field`.
+/// paper's figures) or `irs-near-field`. (The ideal-designed phases of the practical figure
+/// are `irs-ideal-design`: [`PointResult::curve`].)
 pub fn curve_key(irs: bool, channel: IrsChannel) -> &'static str {
     match (irs, channel) {
         (true, IrsChannel::NearField) => "irs-near-field",
@@ -120,9 +127,13 @@ pub struct PointResult {
     pub irs: bool,
     /// The IRS channel model the point was solved in.
     pub channel: IrsChannel,
+    /// The design was solved under the ideal reflection law and scored under the scenario's
+    /// (the `irs-ideal-design` curve of the practical figure).
+    #[serde(default)]
+    pub ideal_design: bool,
     /// The x-axis value: p_j in dBm (Fig. 3), M (Fig. 4 and the near-field sweep; 0
-    /// without IRS), p̄ in dBm (Fig. 5), b (the phase bits; 0 for continuous phases), 0 for
-    /// Fig. 2.
+    /// without IRS), p̄ in dBm (Fig. 5), b (the phase bits; 0 for continuous phases), β_min
+    /// (the practical model), 0 for Fig. 2.
     pub x: f64,
     /// Why the point failed (scenario, solver error or a "failed" status), `None` if it did not.
     pub error: Option<String>,
@@ -150,8 +161,11 @@ impl PointResult {
         self.error.is_none()
     }
 
-    /// The curve's name with its channel model (see [`curve_key`]).
+    /// The curve's name with its channel model (see [`curve_key`]), or `irs-ideal-design`.
     pub fn curve(&self) -> &'static str {
+        if self.ideal_design {
+            return crate::study::file::DesignKind::IrsIdealDesign.name();
+        }
         curve_key(self.irs, self.channel)
     }
 }

@@ -38,6 +38,7 @@ pub fn study_text(figure: Figure) -> &'static str {
         Figure::Fig5 => include_str!("../../studies/fig5.toml"),
         Figure::NearField => include_str!("../../studies/nearfield.toml"),
         Figure::PhaseBits => include_str!("../../studies/phasebits.toml"),
+        Figure::Practical => include_str!("../../studies/practical.toml"),
     }
 }
 
@@ -66,7 +67,7 @@ fn setup_of(base: &str) -> Option<char> {
 /// The curve a design draws: with the IRS or not, and its channel model.
 fn curve_of(design: DesignKind) -> Option<(bool, IrsChannel)> {
     match design {
-        DesignKind::Irs => Some((true, IrsChannel::FarField)),
+        DesignKind::Irs | DesignKind::IrsIdealDesign => Some((true, IrsChannel::FarField)),
         DesignKind::NoIrs => Some((false, IrsChannel::FarField)),
         DesignKind::IrsNearField => Some((true, IrsChannel::NearField)),
         DesignKind::Straight | DesignKind::RandomPhases => None,
@@ -74,7 +75,7 @@ fn curve_of(design: DesignKind) -> Option<(bool, IrsChannel)> {
 }
 
 /// Checks that `study` is one a figure can draw: setups `paper-a`, `paper-b`, the designs
-/// `irs`, `no-irs`, `irs-near-field`, the figure's x key swept, no drops.
+/// `irs`, `no-irs`, `irs-near-field`, `irs-ideal-design`, the figure's x key swept, no drops.
 fn check_study(figure: Figure, study: &Study) -> Result<()> {
     let bad = |key: &str, value: &str, allowed: &str| Error::InvalidParameter {
         name: format!("reproduce {}: {key}", figure.name()),
@@ -85,7 +86,11 @@ fn check_study(figure: Figure, study: &Study) -> Result<()> {
         return Err(bad("scenario", name, "paper-a or paper-b"));
     }
     if let Some(d) = study.designs.iter().find(|&&d| curve_of(d).is_none()) {
-        return Err(bad("designs", d.name(), "irs, no-irs or irs-near-field"));
+        return Err(bad(
+            "designs",
+            d.name(),
+            "irs, no-irs, irs-near-field or irs-ideal-design",
+        ));
     }
     if study.drop_count() > 0 {
         return Err(bad("drops", &study.drop_count().to_string(), "0"));
@@ -106,11 +111,18 @@ fn point_result(figure: Figure, study: &Study, row: &Row) -> PointResult {
     let (irs, channel) = curve_of(row.design).unwrap_or((true, IrsChannel::FarField));
     let x = figure.x(study, row);
     let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+    let ideal_design = row.design == DesignKind::IrsIdealDesign;
+    let curve = if ideal_design {
+        row.design.name()
+    } else {
+        curve_key(irs, channel)
+    };
     PointResult {
-        key: format!("{setup}-{}-{x}", curve_key(irs, channel)),
+        key: format!("{setup}-{curve}-{x}"),
         setup,
         irs,
         channel,
+        ideal_design,
         x,
         error: row.error.clone(),
         energy_efficiency_bits_per_j: nan(row.energy_efficiency_bits_per_j),
@@ -335,6 +347,13 @@ fn write_figure(figure: Figure, res: &[PointResult], out: &Path) -> Result<()> {
                 &report::sweep_csv(res, "irs_phase_bits"),
             )?;
             plots::phase_bits(res, &out.join("phase_bits"))?;
+        }
+        Figure::Practical => {
+            write_atomic(
+                &out.join("practical_amplitude.csv"),
+                &report::sweep_csv(res, "irs_amplitude_min"),
+            )?;
+            plots::practical(res, &out.join("practical_amplitude"))?;
         }
     }
     Ok(())

@@ -588,6 +588,39 @@ pub fn phase_bits(res: &[PointResult], stem: &Path) -> Result<()> {
     )
 }
 
+/// The practical phase-shift model: EE against β_min, per setup, for the design optimized
+/// under the law (solid) and the ideal design scored under it (dashed).
+pub fn practical(res: &[PointResult], stem: &Path) -> Result<()> {
+    let mut series = Vec::new();
+    for setup in ['a', 'b'] {
+        let (color, name) = style(setup, true);
+        for (ideal, label) in [(false, "optimized under the law"), (true, "ideal design")] {
+            let mut points: Vec<(f64, f64)> = res
+                .iter()
+                .filter(|r| r.setup == setup && r.ideal_design == ideal && r.ok())
+                .map(|r| (r.x, r.energy_efficiency_bits_per_j / 1e3))
+                .collect();
+            points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            series.push(Series {
+                name: format!("{name}, {label}"),
+                color,
+                points,
+                dashed: ideal,
+            });
+        }
+    }
+    render_line(
+        stem,
+        &LineFigure {
+            title: "EE versus the smallest reflection amplitude (practical model)",
+            x_label: "smallest amplitude β_min",
+            y_label: "EE (kbit/J)",
+            series: &series,
+            log_x: false,
+        },
+    )
+}
+
 /// One curve of [`curves`]: its legend name, the setup whose colour it takes, and whether it
 /// is dashed (a reference or a secondary statistic).
 #[derive(Clone, Debug)]

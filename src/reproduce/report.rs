@@ -89,6 +89,7 @@ pub fn curve_in(
     let mut pts: Vec<(f64, f64)> = res
         .iter()
         .filter(|r| r.setup == setup && r.irs == irs && r.channel == channel && r.ok())
+        .filter(|r| !r.ideal_design)
         .map(|r| (r.x, r.energy_efficiency_bits_per_j))
         .collect();
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -106,8 +107,14 @@ fn find_in(
     channel: IrsChannel,
     x: f64,
 ) -> Option<&PointResult> {
-    res.iter()
-        .find(|r| r.setup == setup && r.irs == irs && r.channel == channel && r.x == x && r.ok())
+    res.iter().find(|r| {
+        r.setup == setup
+            && r.irs == irs
+            && r.channel == channel
+            && r.x == x
+            && !r.ideal_design
+            && r.ok()
+    })
 }
 
 /// The x at which a curve first reaches `target` (linear interpolation), if it does.
@@ -478,6 +485,9 @@ pub fn report(results: &Results, backend: &str) -> String {
     if let Some(res) = results.get(&Figure::PhaseBits) {
         phase_bits_section(&mut out, res);
     }
+    if let Some(res) = results.get(&Figure::Practical) {
+        practical_section(&mut out, res);
+    }
     failed_section(&mut out, results);
     out
 }
@@ -759,6 +769,65 @@ fn phase_bits_section(out: &mut String, res: &[PointResult]) {
         "- EE grows with b in setup (a): {}\n- EE grows with b in setup (b): {}\n",
         verdict(increasing(&bits_curve(res, 'a'))),
         verdict(increasing(&bits_curve(res, 'b')))
+    );
+}
+
+/// The practical phase-shift model: per β_min and setup, the EE of phases optimized under the
+/// law and of ideal-designed phases scored under it, and the gain of the former.
+fn practical_section(out: &mut String, res: &[PointResult]) {
+    out.push_str(
+        "## Beyond the paper: the practical phase-shift model\n\n\
+         ![practical amplitude](practical_amplitude.png)\n\n\
+         Each element reflects with the amplitude β(θ) = (1 − β_min)((sin(θ − φ) + 1)/2)^α + \
+         β_min of its phase shift (Abeywickrama, Zhang, Wu and Yuen), φ = 0.43π and α = 1.6 \
+         (`irs_amplitude = \"practical\"`; docs/model.md, \"The practical phase-shift \
+         model\"). *Optimized under the law*: the whole design solved under it. *Ideal \
+         design*: the design solved for unit-amplitude elements, scored under the law. β_min \
+         = 1 is the ideal model.\n\n\
+         | β_min | (a) optimized under the law | (a) ideal design | gain | (b) optimized under the law | (b) ideal design | gain |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    let ee = |setup: char, x: f64, ideal: bool| {
+        res.iter()
+            .find(|r| r.setup == setup && r.x == x && r.ideal_design == ideal && r.ok())
+            .map(|r| r.energy_efficiency_bits_per_j)
+    };
+    let mut xs: Vec<f64> = res.iter().map(|r| r.x).collect();
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    let cell = |v: Option<f64>| v.map_or("–".into(), kbit);
+    let gain = |a: Option<f64>, b: Option<f64>| match (a, b) {
+        (Some(a), Some(b)) => format!("{:+.1} %", 100.0 * (a / b - 1.0)),
+        _ => "–".into(),
+    };
+    let mut always = true;
+    for &x in &xs {
+        let [oa, ia, ob, ib] = [
+            ee('a', x, false),
+            ee('a', x, true),
+            ee('b', x, false),
+            ee('b', x, true),
+        ];
+        for (o, i) in [(oa, ia), (ob, ib)] {
+            if let (Some(o), Some(i)) = (o, i) {
+                always &= o >= i * (1.0 - 1e-9);
+            }
+        }
+        let _ = writeln!(
+            out,
+            "| {x} | {} | {} | {} | {} | {} | {} |",
+            cell(oa),
+            cell(ia),
+            gain(oa, ia),
+            cell(ob),
+            cell(ib),
+            gain(ob, ib)
+        );
+    }
+    let _ = writeln!(
+        out,
+        "\n- Optimizing under the law is never below the ideal design scored under it: {}\n",
+        verdict(always)
     );
 }
 

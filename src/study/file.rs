@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::drops::Region;
 use crate::error::{Error, Result};
-use crate::scenario::{IrsChannel, Scenario};
+use crate::scenario::{IrsAmplitude, IrsChannel, Scenario};
 use crate::solve::Baseline;
 
 /// The study file as written (TOML). Unknown keys are refused.
@@ -98,20 +98,25 @@ pub enum DesignKind {
     /// The full method with the IRS, solved in the exact (near-field) channel model
     /// (`irs_channel = "near-field"`).
     IrsNearField,
+    /// The full method with the IRS solved under the ideal reflection law (unit amplitude),
+    /// then scored under the scenario's own law: what phases designed for ideal elements
+    /// are worth on practical ones (`irs_amplitude = "practical"`).
+    IrsIdealDesign,
 }
 
 impl DesignKind {
     /// Every design, in the order of [`DesignKind::name`]'s list.
-    pub const ALL: [DesignKind; 5] = [
+    pub const ALL: [DesignKind; 6] = [
         DesignKind::Irs,
         DesignKind::NoIrs,
         DesignKind::Straight,
         DesignKind::RandomPhases,
         DesignKind::IrsNearField,
+        DesignKind::IrsIdealDesign,
     ];
 
     /// The name in the study file and the CSV (`irs`, `no-irs`, `straight`,
-    /// `random-phases`, `irs-near-field`).
+    /// `random-phases`, `irs-near-field`, `irs-ideal-design`).
     pub fn name(self) -> &'static str {
         match self {
             DesignKind::Irs => "irs",
@@ -119,7 +124,15 @@ impl DesignKind {
             DesignKind::Straight => "straight",
             DesignKind::RandomPhases => "random-phases",
             DesignKind::IrsNearField => "irs-near-field",
+            DesignKind::IrsIdealDesign => "irs-ideal-design",
         }
+    }
+
+    /// Whether the design is solved on another scenario than it is scored on
+    /// ([`DesignKind::IrsIdealDesign`]: solved under the ideal law, scored under the
+    /// scenario's).
+    pub fn rescored(self) -> bool {
+        self == DesignKind::IrsIdealDesign
     }
 
     /// The scenario this design is solved on, and the baseline it is solved as.
@@ -132,6 +145,16 @@ impl DesignKind {
             DesignKind::IrsNearField => (
                 Scenario {
                     irs_channel: IrsChannel::NearField,
+                    ..scenario.clone()
+                },
+                Baseline::None,
+            ),
+            DesignKind::IrsIdealDesign => (
+                Scenario {
+                    irs_amplitude: IrsAmplitude::Ideal,
+                    irs_amplitude_min: None,
+                    irs_amplitude_phase_rad: None,
+                    irs_amplitude_steepness: None,
                     ..scenario.clone()
                 },
                 Baseline::None,

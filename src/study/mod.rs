@@ -400,6 +400,18 @@ impl Study {
 
     /// The scenario and baseline of `unit`, validated; the message says what is wrong.
     pub fn scenario(&self, unit: &Unit) -> std::result::Result<(Scenario, Baseline), String> {
+        let s = self.point_scenario(unit)?;
+        let (s, baseline) = unit.design.apply(&s, self.seed);
+        s.validate().map_err(|e| e.to_string())?;
+        if matches!(baseline, Baseline::RandomPhases { .. }) && s.elements() == 0 {
+            return Err("random-phases needs an IRS (M > 0)".into());
+        }
+        Ok((s, baseline))
+    }
+
+    /// The scenario of `unit`'s point and drop, before its design changes it: what a
+    /// [rescored](DesignKind::rescored) design is scored on. Not validated.
+    pub fn point_scenario(&self, unit: &Unit) -> std::result::Result<Scenario, String> {
         let name = self.base_name(unit.point);
         let base = (self.bases.iter().find(|(n, _)| n == name))
             .ok_or_else(|| format!("no base scenario `{name}` in the study"))?;
@@ -411,12 +423,7 @@ impl Study {
         if let (Some(d), Some(drops)) = (unit.drop, &self.drops) {
             s.device_positions = drops.get(d);
         }
-        let (s, baseline) = unit.design.apply(&s, self.seed);
-        s.validate().map_err(|e| e.to_string())?;
-        if matches!(baseline, Baseline::RandomPhases { .. }) && s.elements() == 0 {
-            return Err("random-phases needs an IRS (M > 0)".into());
-        }
-        Ok((s, baseline))
+        Ok(s)
     }
 }
 
@@ -425,7 +432,8 @@ fn check_designs(designs: &[DesignKind]) -> Result<()> {
         return Err(invalid(
             "designs",
             "[]",
-            "at least one of irs, no-irs, straight, random-phases, irs-near-field",
+            "at least one of irs, no-irs, straight, random-phases, irs-near-field, \
+             irs-ideal-design",
         ));
     }
     for (i, d) in designs.iter().enumerate() {
@@ -480,7 +488,11 @@ fn solve_unit(study: &Study, unit: &Unit, kernels: &dyn Kernels, out: &Path) -> 
             baseline,
             ..SolveOptions::default()
         };
-        solve(&scenario, kernels, &options).map_err(|e| e.to_string())
+        let sol = solve(&scenario, kernels, &options).map_err(|e| e.to_string())?;
+        if unit.design.rescored() {
+            return rescore(sol, &study.point_scenario(unit)?).map_err(|e| e.to_string());
+        }
+        Ok(sol)
     });
     let sol = match solved {
         Ok(sol) => sol,
@@ -519,6 +531,14 @@ fn solve_unit(study: &Study, unit: &Unit, kernels: &dyn Kernels, out: &Path) -> 
         }
     }
     row
+}
+
+/// `sol` with its metrics those of its design scored exactly on `scenario` (the same
+/// geometry under another reflection law), and `scenario` as its scenario.
+fn rescore(mut sol: crate::Solution, scenario: &Scenario) -> Result<crate::Solution> {
+    sol.metrics = crate::model::exact_metrics(scenario, &Links::new(scenario), &sol.design)?;
+    sol.scenario = scenario.clone();
+    Ok(sol)
 }
 
 /// EE of `design` in the exact (near-field) version of `scenario`, on the f64 model.

@@ -31,6 +31,7 @@ fn color(design: DesignKind) -> RGBColor {
         DesignKind::Straight => RGBColor(30, 150, 60),
         DesignKind::RandomPhases => RGBColor(150, 60, 170),
         DesignKind::IrsNearField => RGBColor(230, 140, 20),
+        DesignKind::IrsIdealDesign => RGBColor(90, 90, 90),
     }
 }
 
