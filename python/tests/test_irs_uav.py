@@ -143,6 +143,23 @@ def test_evaluate_rescores_a_solved_design():
         irs_uav.evaluate(r, irs_elements_x=10)  # M = 100, not the design's 150
 
 
+def test_the_practical_phase_shift_model_beats_ideal_phases_rescored():
+    # The law is a scenario key like any other: a solve under it beats the ideal design
+    # scored under it, and re-scores to its own figures.
+    ideal = irs_uav.solve("paper-a", **QUICK)
+    law = dict(irs_amplitude="practical", irs_amplitude_min=0.2)
+    r = irs_uav.solve("paper-a", **QUICK, **law)
+    assert r["scenario"]["irs_amplitude"] == "practical"
+    rescored = irs_uav.evaluate(ideal, **law)
+    ee = r["metrics"]["energy_efficiency_bits_per_j"]
+    assert ee > rescored["metrics"]["energy_efficiency_bits_per_j"]
+    assert irs_uav.evaluate(r)["metrics"]["energy_efficiency_bits_per_j"] == pytest.approx(
+        ee, rel=1e-12
+    )
+    with pytest.raises(ValueError, match="irs_amplitude_min"):
+        irs_uav.solve("paper-a", **QUICK, irs_amplitude_min=0.2)
+
+
 def test_the_gil_is_released_during_a_solve():
     """A Python thread keeps counting while another thread solves."""
     done = threading.Event()
