@@ -267,3 +267,44 @@ fn practical_parameters_need_the_practical_model() {
     let ideal = Scenario::preset("paper-a").unwrap().to_toml_string();
     assert!(!ideal.contains("irs_amplitude"), "{ideal}");
 }
+
+#[test]
+fn the_law_composes_with_jammers_near_field_bits_and_demands() {
+    // Two jammers, the near-field channel, 3-bit phases and a demand per device, under the
+    // typical law: the solve is feasible (phases on the grid, demands met), recomputes
+    // exactly from its design, and `check` scores it under the same law (its EE is the
+    // design's) and finds no move worth more than 1 % (the check's moves re-optimize phases
+    // under the law; a larger gain would mean the solve ignored it).
+    let mut s = common::two_jammers();
+    s.irs_amplitude = IrsAmplitude::Practical;
+    s.irs_channel = irs_uav::scenario::IrsChannel::NearField;
+    s.irs_phase_bits = Some(3);
+    s.min_throughput_bits = Some(irs_uav::scenario::Demand::Each(1e6));
+    s.validate().unwrap();
+    let options = SolveOptions {
+        max_iterations: 6,
+        ..SolveOptions::default()
+    };
+    let solution = solve(&s, &CpuKernels, &options).unwrap();
+    irs_uav::model::feasibility::check(&s, &solution.design).unwrap();
+    let again =
+        irs_uav::evaluate::evaluate(&s, solution.design.clone(), solution.baseline).unwrap();
+    assert_eq!(again.metrics, solution.metrics);
+    let report = irs_uav::check::check(
+        &s,
+        &solution.design,
+        &CpuKernels,
+        &irs_uav::check::CheckSettings::default(),
+    )
+    .unwrap();
+    assert_eq!(
+        report.energy_efficiency_bits_per_j,
+        solution.metrics.energy_efficiency_bits_per_j
+    );
+    let best = report.best_improvement.unwrap();
+    println!(
+        "composed: EE {:.1} bit/J, best check move {best:.2e}",
+        report.energy_efficiency_bits_per_j
+    );
+    assert!(best < 0.01, "check finds {best}");
+}
