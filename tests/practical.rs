@@ -308,3 +308,43 @@ fn the_law_composes_with_jammers_near_field_bits_and_demands() {
     );
     assert!(best < 0.01, "check finds {best}");
 }
+
+#[test]
+fn element_sweeps_reach_the_coupled_mm_and_start_where_told() {
+    // The default phase step under the law (element sweeps on the exact SINR) against the
+    // backends' coupled MM run to 2 000 iterations, on the paper's arrays at random slots:
+    // at least MM's SINR less 1e-3 (both end at local optima of a non-convex problem; the
+    // bound says the sweeps do not stop short). From given phases the sweeps start there:
+    // never below their SINR.
+    let mut rng = StdRng::seed_from_u64(17);
+    let mm = PhaseSettings {
+        method: PhaseMethod::Plain,
+        max_iterations: 2000,
+        tolerance: 1e-10,
+    };
+    let mut worst = f64::INFINITY;
+    for preset in ["paper-a", "paper-b"] {
+        let links = Links::new(&practical(preset));
+        for _ in 0..20 {
+            let task = PhaseTask {
+                position: [rng.gen_range(0.0..400.0), rng.gen_range(0.0..200.0), 100.0],
+                device: rng.gen_range(0..5),
+                init: Vec::new(),
+            };
+            let (_, swept) = solve_one(&links, &task, &PhaseSettings::default());
+            let (_, reference) = solve_one(&links, &task, &mm);
+            worst = worst.min(swept / reference);
+            let given: Vec<f64> = (0..links.elements())
+                .map(|_| rng.gen_range(0.0..std::f64::consts::TAU))
+                .collect();
+            let from = PhaseTask {
+                init: given.clone(),
+                ..task.clone()
+            };
+            let out = phase::sweep_practical(&links, &from, 1e-7);
+            assert!(out.ratio >= sinr(&links, &from, &given) * (1.0 - 1e-3));
+        }
+    }
+    println!("sweeps / MM: worst {worst:.6}");
+    assert!(worst >= 1.0 - 1e-3, "sweeps at {worst} of MM");
+}

@@ -5,9 +5,10 @@
 use num_complex::Complex64;
 use rayon::prelude::*;
 
-use crate::backend::{Kernels, PhaseOutcome, PhaseSettings, PhaseTask};
+use crate::backend::{Kernels, PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::Result;
 use crate::model::Links;
+use crate::model::amplitude::{COARSE, LEVELS};
 use crate::model::channel::Source;
 use crate::scenario::MAX_JAMMERS;
 
@@ -66,14 +67,7 @@ impl Grid<'_> {
     fn best_level(&self, s: &Sums, level: &[usize], i: usize) -> usize {
         let levels = self.unit.len();
         if !self.links.amplitude.is_ideal() {
-            // β(θ) couples the amplitude to the phase: no closed form, every level is tried.
-            let value = |l: usize| self.ratio(&self.with(s, level, i, l));
-            return (0..levels).fold(
-                level[i],
-                |best, l| {
-                    if value(l) > value(best) { l } else { best }
-                },
-            );
+            return self.scanned_level(s, level, i);
         }
         let u = self.unit[level[i]];
         let x = &self.x[i];
@@ -116,6 +110,90 @@ impl Grid<'_> {
             (0..levels).for_each(consider); // flat or degenerate: look at every level
         }
         best.1
+    }
+
+    /// Element i's best level under the practical law, where β(θ) couples the amplitude to
+    /// the phase and no closed form exists: every level of a b-bit grid; on the
+    /// [`LEVELS`](crate::model::amplitude::LEVELS) levels of continuous phases, every
+    /// [`COARSE`]-th, then the best one's neighbours within a coarse step. The element keeps
+    /// its level unless another scores higher.
+    fn scanned_level(&self, s: &Sums, level: &[usize], i: usize) -> usize {
+        let levels = self.unit.len();
+        let value = self.level_value(s, level, i);
+        let mut best = (value(level[i]), level[i]);
+        let mut consider = |l: usize| {
+            let v = value(l);
+            if v > best.0 {
+                best = (v, l);
+            }
+        };
+        if levels < LEVELS {
+            (0..levels).for_each(consider);
+            return best.1;
+        }
+        let mut coarse = (f64::NEG_INFINITY, 0);
+        for l in (0..levels).step_by(COARSE) {
+            let v = value(l);
+            if v > coarse.0 {
+                coarse = (v, l);
+            }
+        }
+        consider(coarse.1);
+        for d in 1..COARSE {
+            consider((coarse.1 + d) % levels);
+            consider((coarse.1 + levels - d) % levels);
+        }
+        best.1
+    }
+
+    /// Element i's level after a climb from its own: one level at a time toward the higher
+    /// SINR, while it rises. Cheap once the sweeps have settled, where each element moves a
+    /// level or two; [`Grid::scanned_level`] finds the element's best level anywhere.
+    fn climbed_level(&self, s: &Sums, level: &[usize], i: usize) -> usize {
+        let levels = self.unit.len();
+        let value = self.level_value(s, level, i);
+        let here = level[i];
+        let mut best = (value(here), here);
+        for dir in [1, levels - 1] {
+            let mut l = (here + dir) % levels;
+            while l != here {
+                let v = value(l);
+                if v <= best.0 {
+                    break;
+                }
+                best = (v, l);
+                l = (l + dir) % levels;
+            }
+            if best.1 != here {
+                break;
+            }
+        }
+        best.1
+    }
+
+    /// The SINR as a function of element i's level, the others held: with r the sums
+    /// without element i, (a + Re(b u) + c |u|²) / (d + Re(e u) + f |u|²), a dozen flops
+    /// per level.
+    fn level_value(&self, s: &Sums, level: &[usize], i: usize) -> impl Fn(usize) -> f64 + '_ {
+        let x = &self.x[i];
+        let u0 = self.unit[level[i]];
+        let rest: Sums = std::array::from_fn(|q| s[q] - x[q] * u0);
+        let (a, b, c) = (
+            rest[0].norm_sqr(),
+            2.0 * rest[0].conj() * x[0],
+            x[0].norm_sqr(),
+        );
+        let (mut d, mut e, mut f) = (self.links.noise_w, Complex64::new(0.0, 0.0), 0.0);
+        for (r, x) in rest[1..].iter().zip(&x[1..]) {
+            d += r.norm_sqr();
+            e += 2.0 * r.conj() * x;
+            f += x.norm_sqr();
+        }
+        move |l: usize| {
+            let u = self.unit[l];
+            let power = u.norm_sqr();
+            (a + (b * u).re + c * power) / (d + (e * u).re + f * power)
+        }
     }
 
     /// Element-wise ascent: each element in turn takes its best level, until a sweep
@@ -197,9 +275,13 @@ impl Grid<'_> {
             links,
             x,
             c,
-            unit: (0..levels)
-                .map(|l| links.amplitude.reflect(l as f64 * step))
-                .collect(),
+            unit: if levels == LEVELS && links.levels.len() == LEVELS {
+                links.levels.clone()
+            } else {
+                (0..levels)
+                    .map(|l| links.amplitude.reflect(l as f64 * step))
+                    .collect()
+            },
         }
     }
 }
@@ -243,16 +325,95 @@ pub fn quantize(links: &Links, task: &PhaseTask, phases: &[f64], bits: u32) -> P
     }
 }
 
-/// The backend's phase kernel on `tasks`, then, with b-bit phase shifters, [`quantize`] of
-/// each result (on the host, in f64, whatever the backend).
+/// Most sweeps of [`sweep_practical`].
+pub const MAX_PRACTICAL_SWEEPS: u32 = 50;
+
+/// The phase step of `task` under the practical law: element-wise ascent on the exact SINR
+/// over the law's [`LEVELS`] levels, from the task's phases (rounded to the levels) or, with
+/// none, from co-phasing every cascade with the direct link. Each element in turn takes its
+/// best level with the others held: in the first sweep by a scan of the levels
+/// (`Grid::scanned_level`), then by a climb from its level (`Grid::climbed_level`) while the
+/// sweeps raise the SINR by more than `tolerance` of it, then by a scan again; it stops when
+/// a scanning sweep gains no more than that, or after [`MAX_PRACTICAL_SWEEPS`]. Each change raises the SINR. On the host in f64,
+/// whatever the backend; `iterations` counts sweeps. (Measured against the element-wise MM
+/// of the backends: the same EE to four digits on the presets and at M = 2 400, in a
+/// fraction of the time, since a sweep costs about one MM step and MM's steps shrink as λ
+/// grows with M.)
+pub fn sweep_practical(links: &Links, task: &PhaseTask, tolerance: f64) -> PhaseOutcome {
+    let m = links.elements();
+    let step = std::f64::consts::TAU / LEVELS as f64;
+    let grid = Grid::of(links, task, LEVELS);
+    let start = |i: usize| match task.init.get(i) {
+        Some(&theta) if task.init.len() == m => theta,
+        _ => grid.c[0].arg() - grid.x[i][0].arg(),
+    };
+    let mut level: Vec<usize> = (0..m)
+        .map(|i| (start(i) / step).round().rem_euclid(LEVELS as f64) as usize % LEVELS)
+        .collect();
+    let mut ratio = grid.ratio(&grid.sums(&level));
+    let (mut sweeps, mut scan) = (0, true);
+    while sweeps < MAX_PRACTICAL_SWEEPS {
+        sweeps += 1;
+        let mut s = grid.sums(&level);
+        for i in 0..m {
+            let l = if scan {
+                grid.scanned_level(&s, &level, i)
+            } else {
+                grid.climbed_level(&s, &level, i)
+            };
+            if l != level[i] {
+                s = grid.with(&s, &level, i, l);
+                level[i] = l;
+            }
+        }
+        let next = grid.ratio(&grid.sums(&level));
+        let gain = next - ratio;
+        ratio = ratio.max(next);
+        // A NaN gain (a degenerate slot) settles too.
+        let settled = gain.partial_cmp(&(tolerance * ratio)) != Some(std::cmp::Ordering::Greater);
+        // Climbs settled: one scanning sweep more, which moves an element to a better
+        // level anywhere on the circle; if it moves none enough, stop.
+        match (settled, scan) {
+            (true, true) => break,
+            (true, false) => scan = true,
+            (false, _) => scan = false,
+        }
+    }
+    PhaseOutcome {
+        phases: level.iter().map(|&l| l as f64 * step).collect(),
+        ratio,
+        iterations: sweeps,
+    }
+}
+
+/// Whether `settings` under `links` take [`sweep_practical`]: the practical law with `auto`
+/// (or `family`, which moves unit-modulus phases only). `plain` and `adaptive` run the
+/// backend's element-wise MM.
+fn practical_sweeps(links: &Links, settings: &PhaseSettings) -> bool {
+    !links.amplitude.is_ideal()
+        && links.elements() > 0
+        && matches!(settings.method, PhaseMethod::Auto | PhaseMethod::Family)
+}
+
+/// The phases of `tasks`: the backend's phase kernel, or under the practical law with `auto`
+/// the element sweeps [`sweep_practical`]; with b-bit phase shifters, then [`quantize`] of
+/// each result (the sweeps and the quantization on the host, in f64, whatever the backend).
 pub fn solve_tasks(
     kernels: &dyn Kernels,
     links: &Links,
     tasks: &[PhaseTask],
     settings: &PhaseSettings,
 ) -> Result<Vec<PhaseOutcome>> {
-    let out = kernels.phase_mm(links, tasks, settings)?;
-    let Some(bits) = links.phase_bits.filter(|_| links.elements() > 0) else {
+    let out = if practical_sweeps(links, settings) {
+        tasks
+            .par_iter()
+            .map(|t| sweep_practical(links, t, settings.tolerance))
+            .collect()
+    } else {
+        kernels.phase_mm(links, tasks, settings)?
+    };
+    let bits = links.phase_bits.filter(|_| links.elements() > 0);
+    let Some(bits) = bits else {
         return Ok(out);
     };
     Ok(tasks
