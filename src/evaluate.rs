@@ -258,6 +258,7 @@ pub fn evaluate(scenario: &Scenario, design: Design, baseline: Baseline) -> Resu
         backend: "cpu (f64 evaluation)".into(),
         baseline,
         wall_time_s: started.elapsed().as_secs_f64(),
+        robust: None,
     })
 }
 
@@ -375,7 +376,6 @@ pub fn jammer_error(
     samples: usize,
     seed: u64,
 ) -> Result<JammerErrorReport> {
-    use rand::{Rng, SeedableRng};
     use rayon::prelude::*;
     validate_jammer_error(radius_m, samples)?;
     scenario.validate()?;
@@ -387,22 +387,8 @@ pub fn jammer_error(
         )
     })?;
     let nominal = exact_metrics(scenario, &Links::new(scenario), design)?;
-    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let assumed = scenario.jammer_list();
-    // Uniform on the disc: radius R √u, angle 2π v.
-    let positions: Vec<Vec<[f64; 3]>> = (0..samples)
-        .map(|_| {
-            assumed
-                .iter()
-                .map(|j| {
-                    let c = j.position;
-                    let r = radius_m * rng.gen_range(0.0f64..1.0).sqrt();
-                    let a = rng.gen_range(0.0..std::f64::consts::TAU);
-                    [c[0] + r * a.cos(), c[1] + r * a.sin(), c[2]]
-                })
-                .collect()
-        })
-        .collect();
+    let positions = crate::model::jammer_draws::draw_positions(&assumed, radius_m, samples, seed);
     let draws: Vec<(Vec<[f64; 3]>, f64)> = positions
         .into_par_iter()
         .map(|p| {

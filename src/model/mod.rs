@@ -4,6 +4,7 @@ pub mod channel;
 pub mod exact;
 pub mod feasibility;
 pub mod geometry;
+pub mod jammer_draws;
 pub mod metrics;
 pub mod propulsion;
 

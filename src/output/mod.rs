@@ -32,7 +32,7 @@ pub fn solution_json(solution: &Solution) -> serde_json::Value {
 /// Everything of the solution file but the phases.
 fn solution_json_without_phases(solution: &Solution) -> serde_json::Value {
     let d = &solution.design;
-    json!({
+    let mut value = json!({
         "scenario": solution.scenario,
         "backend": solution.backend,
         "baseline": solution.baseline,
@@ -45,7 +45,11 @@ fn solution_json_without_phases(solution: &Solution) -> serde_json::Value {
         "iterations": solution.history.len().saturating_sub(1),
         "wall_time_s": solution.wall_time_s,
         "history": solution.history,
-    })
+    });
+    if let Some(robust) = &solution.robust {
+        value["robust"] = json!(robust);
+    }
+    value
 }
 
 /// Writes the phases (N rows of M) as a float64 NPY file, whole (temporary name, renamed).

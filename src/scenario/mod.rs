@@ -114,6 +114,21 @@ pub struct Scenario {
     /// the shorthand `jammer_position` and `jammer_power_dbm` gives the one jammer.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub jammers: Vec<Jammer>,
+    /// Radius R of the horizontal disc around each jammer's nominal position within which
+    /// its true position is uniformly distributed, m (absent: the position is exact). Only
+    /// a robust objective reads it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub jammer_position_error_m: Option<f64>,
+    /// What the solver maximizes: the EE at the nominal jammer positions (the default), its
+    /// mean or its worst value over `robust_samples` draws of the jammer positions.
+    #[serde(default, skip_serializing_if = "RobustObjective::is_nominal")]
+    pub robust_objective: RobustObjective,
+    /// Number S of jammer-position draws a robust objective trains on (absent: 32).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust_samples: Option<u32>,
+    /// Seed of the robust objective's training draws (absent: 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust_seed: Option<u32>,
     /// Rotary-wing propulsion constants.
     pub propulsion: Propulsion,
 }
@@ -166,6 +181,65 @@ impl IrsChannel {
         }
     }
 }
+
+/// What a solve maximizes when the jammers' positions are uncertain
+/// (`jammer_position_error_m`): docs/model.md, "Robust objectives".
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RobustObjective {
+    /// The EE with every jammer at its nominal position.
+    #[default]
+    Nominal,
+    /// The mean EE over the training draws of the jammer positions.
+    Mean,
+    /// The smallest EE over the training draws.
+    Worst,
+}
+
+impl RobustObjective {
+    /// The TOML spelling (`nominal`, `mean`, `worst`).
+    pub fn name(self) -> &'static str {
+        match self {
+            RobustObjective::Nominal => "nominal",
+            RobustObjective::Mean => "mean",
+            RobustObjective::Worst => "worst",
+        }
+    }
+
+    /// Whether this is the default, [`RobustObjective::Nominal`].
+    pub fn is_nominal(&self) -> bool {
+        *self == RobustObjective::Nominal
+    }
+}
+
+impl std::fmt::Display for RobustObjective {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// `nominal`, `mean` or `worst`.
+impl std::str::FromStr for RobustObjective {
+    type Err = Error;
+
+    fn from_str(name: &str) -> Result<RobustObjective> {
+        match name {
+            "nominal" => Ok(RobustObjective::Nominal),
+            "mean" => Ok(RobustObjective::Mean),
+            "worst" => Ok(RobustObjective::Worst),
+            other => Err(Error::invalid(
+                "robust_objective",
+                other,
+                "nominal, mean or worst",
+            )),
+        }
+    }
+}
+
+/// Training draws of a robust objective when `robust_samples` is absent.
+pub const DEFAULT_ROBUST_SAMPLES: usize = 32;
+/// Seed of the training draws when `robust_seed` is absent.
+pub const DEFAULT_ROBUST_SEED: u64 = 1;
 
 /// The paper's two jammer placements.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -225,6 +299,10 @@ impl Scenario {
             jammer_power_dbm: Some(30.0),
             min_throughput_bits: None,
             jammers: Vec::new(),
+            jammer_position_error_m: None,
+            robust_objective: RobustObjective::Nominal,
+            robust_samples: None,
+            robust_seed: None,
             propulsion: Propulsion::default(),
         }
     }
@@ -449,6 +527,22 @@ impl Scenario {
         s
     }
 
+    /// The jammer position error R in m (0 when absent).
+    pub fn jammer_error_m(&self) -> f64 {
+        self.jammer_position_error_m.unwrap_or(0.0)
+    }
+
+    /// The number S of training draws of a robust objective.
+    pub fn robust_sample_count(&self) -> usize {
+        self.robust_samples
+            .map_or(DEFAULT_ROBUST_SAMPLES, |s| s as usize)
+    }
+
+    /// The seed of a robust objective's training draws.
+    pub fn robust_draw_seed(&self) -> u64 {
+        self.robust_seed.map_or(DEFAULT_ROBUST_SEED, u64::from)
+    }
+
     /// Longest distance the UAV may fly in one slot.
     pub fn max_step_m(&self) -> f64 {
         self.max_speed_mps * self.slot_s
@@ -471,6 +565,10 @@ const OPTIONAL_KEYS: &[&str] = &[
     "jammer_position",
     "jammer_power_dbm",
     "jammers",
+    "jammer_position_error_m",
+    "robust_objective",
+    "robust_samples",
+    "robust_seed",
 ];
 
 /// The override value that clears an optional key (`--set irs_phase_bits=none`, or
@@ -484,6 +582,9 @@ pub const CLEARABLE_KEYS: &[&str] = &[
     "min_throughput_bits",
     "jammer_position",
     "jammer_power_dbm",
+    "jammer_position_error_m",
+    "robust_samples",
+    "robust_seed",
 ];
 
 /// Splits `key=value` and parses the value as one TOML value; anything after it (another

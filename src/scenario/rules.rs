@@ -26,6 +26,9 @@ pub const MAX_DEVICES: usize = 1024;
 pub const MAX_PHASE_VALUES: usize = 1 << 32;
 /// Most jammers a scenario may have (the GPU kernels hold one lane per jammer in a vec4).
 pub const MAX_JAMMERS: usize = 4;
+/// Most training draws of a robust objective: each draw holds its own jammer–IRS responses
+/// and is scored in every block.
+pub const MAX_ROBUST_SAMPLES: usize = 4096;
 /// Most source–IRS response entries ((K + J)·M complex numbers, 16 bytes each: 4 GiB).
 pub const MAX_RESPONSE_VALUES: usize = 1 << 28;
 
@@ -278,6 +281,30 @@ pub const RULES: &[Rule] = &[
         })
     ),
     rule!(
+        "jammer_position_error_m",
+        "m",
+        0.0,
+        1e4,
+        "radius R of the horizontal disc around each jammer's position where it truly is, uniformly (absent: exact; read by a robust objective)",
+        Field::OptionalNumber(|s| s.jammer_position_error_m)
+    ),
+    rule!(
+        "robust_samples",
+        "",
+        1.0,
+        MAX_ROBUST_SAMPLES as f64,
+        "training draws S of the jammer positions for a robust objective (absent: 32)",
+        Field::OptionalCount(|s| s.robust_samples)
+    ),
+    rule!(
+        "robust_seed",
+        "",
+        0.0,
+        u32::MAX as f64,
+        "seed of the robust objective's training draws (absent: 1)",
+        Field::OptionalCount(|s| s.robust_seed)
+    ),
+    rule!(
         "propulsion.blade_profile_w",
         "W",
         1e-3,
@@ -443,12 +470,21 @@ pub struct Choice {
 }
 
 /// Every field that is a choice of names, in the order of the scenario file.
-pub const CHOICES: &[Choice] = &[Choice {
-    key: "irs_channel",
-    values: &["far-field", "near-field"],
-    doc: "IRS links: the paper's plane wave (far-field, the default) or each element's \
-          exact distance to the node (near-field)",
-}];
+pub const CHOICES: &[Choice] = &[
+    Choice {
+        key: "irs_channel",
+        values: &["far-field", "near-field"],
+        doc: "IRS links: the paper's plane wave (far-field, the default) or each element's \
+              exact distance to the node (near-field)",
+    },
+    Choice {
+        key: "robust_objective",
+        values: &["nominal", "mean", "worst"],
+        doc: "what a solve maximizes: the EE at the nominal jammer positions (the default), \
+              its mean or its smallest value over robust_samples draws of the jammers within \
+              jammer_position_error_m",
+    },
+];
 
 /// The field reference as a Markdown table (`irs-uav scenario --fields`).
 pub fn fields_markdown() -> String {

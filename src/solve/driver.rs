@@ -708,5 +708,6 @@ pub fn solve(
         backend: kernels.name(),
         baseline: options.baseline,
         wall_time_s: started.elapsed().as_secs_f64(),
+        robust: None,
     })
 }

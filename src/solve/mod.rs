@@ -8,9 +8,30 @@ pub mod memory;
 pub mod options;
 pub mod phase;
 pub mod power;
+pub mod robust;
 pub mod schedule;
 pub mod trajectory;
 pub mod waypoints;
 
-pub use driver::solve;
-pub use options::{Baseline, IterationRecord, Solution, SolveOptions, Status};
+pub use options::{Baseline, IterationRecord, RobustRecord, Solution, SolveOptions, Status};
+
+use crate::backend::Kernels;
+use crate::error::Result;
+
+/// Runs the alternating optimization of `scenario` on `kernels` ([`driver::solve`]); with a
+/// robust objective (`robust_objective = "mean"` or `"worst"`), from that nominal design on
+/// to the robust one ([`robust::solve`]: its blocks run on the host in f64, whatever
+/// `kernels` are).
+pub fn solve(
+    scenario: &crate::scenario::Scenario,
+    kernels: &dyn Kernels,
+    options: &SolveOptions,
+) -> Result<Solution> {
+    if scenario.robust_objective.is_nominal() {
+        driver::solve(scenario, kernels, options)
+    } else {
+        robust::solve(scenario, options, |nominal| {
+            driver::solve(nominal, kernels, options)
+        })
+    }
+}

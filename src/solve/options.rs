@@ -11,7 +11,7 @@ use super::trajectory::DinkelbachSettings;
 use crate::backend::PhaseSettings;
 use crate::error::{Error, Result};
 use crate::model::{Design, Metrics};
-use crate::scenario::Scenario;
+use crate::scenario::{RobustObjective, Scenario};
 
 /// The designs users compare the full method with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -206,4 +206,36 @@ pub struct Solution {
     pub baseline: Baseline,
     /// Wall-clock time of the solve, in s.
     pub wall_time_s: f64,
+    /// With a robust objective: what it was and its in-sample value (`None` for the nominal
+    /// objective).
+    pub robust: Option<RobustRecord>,
+}
+
+/// What a robust solve ([`super::robust`]) optimized and reached, written to
+/// `solution.json` as `robust` beside the nominal `metrics`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RobustRecord {
+    /// The objective (`mean` or `worst`).
+    pub objective: RobustObjective,
+    /// The radius R of the training draws, in m.
+    pub jammer_position_error_m: f64,
+    /// The number S of training draws.
+    pub samples: usize,
+    /// The seed of the training draws.
+    pub seed: u64,
+    /// The objective of the returned design over the training draws, in bit/J.
+    pub in_sample_bits_per_j: f64,
+    /// Its mean EE over the training draws, in bit/J.
+    pub in_sample_mean_bits_per_j: f64,
+    /// Its smallest EE over the training draws, in bit/J.
+    pub in_sample_worst_bits_per_j: f64,
+    /// The objective of the nominal design the robust blocks started from, over the same
+    /// draws, in bit/J.
+    pub nominal_design_in_sample_bits_per_j: f64,
+    /// That nominal design's EE at the nominal jammer positions, in bit/J.
+    pub nominal_design_bits_per_j: f64,
+    /// Rounds of the robust blocks that ran.
+    pub rounds: usize,
+    /// The in-sample objective before the first round and after each, in bit/J.
+    pub objective_history_bits_per_j: Vec<f64>,
 }

@@ -1,0 +1,512 @@
+//! Robust designs against jammer-position error (docs/robust.md; the maths in docs/model.md,
+//! "Robust objectives"): with `robust_objective = "mean"` or `"worst"` a solve maximizes the
+//! mean or the smallest EE over S training draws of the jammer positions
+//! ([`TrainingDraws`]), instead of the EE at the nominal positions.
+//!
+//! The solve starts from the nominal design (the alternating driver, on whichever backend
+//! runs the solve), then alternates the robust blocks, all on the host in f64: power
+//! ([`power`]), schedule, phases ([`slot`]) and trajectory ([`trajectory`]). Each block
+//! maximizes a weighted sum of the draws' rates: weights 1/S for the mean, weights
+//! concentrated on the currently worst draws for the worst case ([`draw_weights`]). Every
+//! candidate is scored exactly on all S draws ([`score`]) and kept only if the objective
+//! rises, so the in-sample objective never falls below the nominal design's.
+
+pub mod power;
+pub mod slot;
+pub mod trajectory;
+
+use rayon::prelude::*;
+
+use super::options::{Baseline, IterationRecord, RobustRecord, Solution, SolveOptions, Status};
+use super::schedule;
+use crate::error::{Error, Result};
+use crate::model::exact::channel_gains;
+use crate::model::jammer_draws::draw_positions;
+use crate::model::metrics::{self, Design};
+use crate::model::{Links, feasibility, propulsion};
+use crate::scenario::{Jammer, RobustObjective, Scenario};
+use slot::{PhaseSteps, SlotChannels};
+
+/// Most rounds of the robust blocks after the nominal start.
+const MAX_ROUNDS: usize = 20;
+/// The worst-case weights' temperature: draw s gets weight ∝ exp(−(T_s − T_min) / (τ T_min)),
+/// T_s its throughput. Small enough that the weights follow the few worst draws, large
+/// enough that a block does not chase one draw while its neighbours fall below it.
+const WORST_TEMPERATURE: f64 = 0.02;
+/// The phase block's MM steps: a slot's weighted rate settles in a few dozen steps from a
+/// warm start; the cap bounds a slot whose λ bound is loose.
+const PHASE_STEPS: PhaseSteps = PhaseSteps {
+    max_steps: 200,
+    tolerance: 1e-9,
+};
+
+/// The S training draws of the jammer positions: one [`Links`] per draw, with every jammer
+/// moved to its drawn position (the devices and the IRS as in the scenario).
+pub struct TrainingDraws {
+    /// `positions[s][j]`: jammer j's position in draw s, in m.
+    pub positions: Vec<Vec<[f64; 3]>>,
+    /// The links of each draw.
+    pub links: Vec<Links>,
+    /// The draws' [`slot::jammer_gram`], which bounds every slot's phase-step curvature.
+    pub gram: Vec<Vec<f64>>,
+}
+
+impl TrainingDraws {
+    /// Draws `robust_samples` jammer sets within `jammer_position_error_m` of the nominal
+    /// positions, seeded by `robust_seed`, the way `evaluate --jammer-error-m` draws them
+    /// ([`draw_positions`]). A draw whose scenario is invalid (a jammer on the IRS) is an
+    /// error that names `jammer_position_error_m`.
+    pub fn new(scenario: &Scenario) -> Result<TrainingDraws> {
+        let assumed = scenario.jammer_list();
+        let positions = draw_positions(
+            &assumed,
+            scenario.jammer_error_m(),
+            scenario.robust_sample_count(),
+            scenario.robust_draw_seed(),
+        );
+        let links = positions
+            .iter()
+            .map(|p| {
+                let jammers: Vec<Jammer> = assumed
+                    .iter()
+                    .zip(p)
+                    .map(|(j, &position)| Jammer { position, ..*j })
+                    .collect();
+                let moved = scenario.with_jammers(jammers);
+                moved.validate().map_err(|e| Error::InvalidParameter {
+                    name: "jammer_position_error_m".into(),
+                    value: format!("{} m (a training draw at {p:?})", scenario.jammer_error_m()),
+                    allowed: format!("a radius whose draws the scenario allows ({e})"),
+                })?;
+                Ok(Links::new(&moved))
+            })
+            .collect::<Result<_>>()?;
+        let links: Vec<Links> = links;
+        let gram = slot::jammer_gram(&links);
+        Ok(TrainingDraws {
+            positions,
+            links,
+            gram,
+        })
+    }
+}
+
+/// A design's exact in-sample figures over the training draws.
+#[derive(Clone, Debug)]
+pub struct Score {
+    /// The objective: the mean or the smallest EE over the draws, in bit/J.
+    pub objective_bits_per_j: f64,
+    /// Mean EE over the draws, in bit/J.
+    pub mean_bits_per_j: f64,
+    /// Smallest EE over the draws, in bit/J.
+    pub worst_bits_per_j: f64,
+    /// Throughput of each draw, in bits.
+    pub throughput_bits: Vec<f64>,
+    /// `ratios[n][s]`: SINR per watt of slot n's device in draw s.
+    pub ratios: Vec<Vec<f64>>,
+    /// Propulsion energy, in J (the same in every draw).
+    pub energy_j: f64,
+}
+
+/// Scores `design` exactly ([`channel_gains`] of each draw's links) for `objective`.
+pub fn score(
+    scenario: &Scenario,
+    draws: &TrainingDraws,
+    objective: RobustObjective,
+    design: &Design,
+) -> Score {
+    let positions = &design.trajectory[1..];
+    let per_draw: Vec<(f64, Vec<f64>)> = draws
+        .links
+        .par_iter()
+        .map(|links| {
+            let gains = channel_gains(links, positions, &design.irs_phases_rad);
+            let eval = metrics::evaluate(scenario, links, design, &gains);
+            let ratios = design
+                .schedule
+                .iter()
+                .enumerate()
+                .map(|(n, &k)| links.sinr(1.0, gains.device[k][n], gains.jamming_w(links, n)))
+                .collect();
+            (eval.metrics.throughput_bits, ratios)
+        })
+        .collect();
+    let energy_j =
+        propulsion::flight_energy_j(&scenario.propulsion, &design.trajectory, scenario.slot_s);
+    let throughput_bits: Vec<f64> = per_draw.iter().map(|d| d.0).collect();
+    let n = design.schedule.len();
+    let ratios = (0..n)
+        .map(|i| per_draw.iter().map(|d| d.1[i]).collect())
+        .collect();
+    let s = throughput_bits.len() as f64;
+    let mean_bits_per_j = throughput_bits.iter().sum::<f64>() / s / energy_j;
+    let worst_bits_per_j = throughput_bits
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
+        / energy_j;
+    Score {
+        objective_bits_per_j: match objective {
+            RobustObjective::Worst => worst_bits_per_j,
+            _ => mean_bits_per_j,
+        },
+        mean_bits_per_j,
+        worst_bits_per_j,
+        throughput_bits,
+        ratios,
+        energy_j,
+    }
+}
+
+/// The draws' weights μ_s (summing to 1) that the blocks maximize Σ_s μ_s (rate in draw s)
+/// with: 1/S for the mean; for the worst case a soft minimum of the throughputs (weight
+/// ∝ exp(−(T_s − T_min)/(τ T_min)), τ = [`WORST_TEMPERATURE`]), which follows the draws at
+/// the bottom as they change.
+pub fn draw_weights(objective: RobustObjective, throughput_bits: &[f64]) -> Vec<f64> {
+    let s = throughput_bits.len();
+    if objective != RobustObjective::Worst {
+        return vec![1.0 / s as f64; s];
+    }
+    let low = throughput_bits
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    let scale = WORST_TEMPERATURE * low.max(f64::MIN_POSITIVE);
+    let raw: Vec<f64> = throughput_bits
+        .iter()
+        .map(|t| (-(t - low) / scale).exp())
+        .collect();
+    let total: f64 = raw.iter().sum();
+    raw.iter().map(|r| r / total).collect()
+}
+
+/// Device k in slot n, as the schedule block judges it.
+struct Candidate {
+    /// Its robust phases.
+    phases: Vec<f64>,
+    /// Its SINR per watt in each draw with them.
+    ratios: Vec<f64>,
+    /// The one SINR per watt whose rate at the slot's power is its weighted rate.
+    equivalent: f64,
+}
+
+struct State<'a> {
+    scenario: &'a Scenario,
+    nominal: Links,
+    draws: TrainingDraws,
+    objective: RobustObjective,
+    design: Design,
+    score: Score,
+    phases_fixed: bool,
+}
+
+impl State<'_> {
+    fn weights(&self) -> Vec<f64> {
+        draw_weights(self.objective, &self.score.throughput_bits)
+    }
+
+    /// Keeps `design` if its in-sample objective rises and it still meets every demand at
+    /// the nominal jammer positions.
+    fn offer(&mut self, design: Design) -> bool {
+        let score = score(self.scenario, &self.draws, self.objective, &design);
+        let meets = self.scenario.min_throughput_bits.is_none() || {
+            let gains = channel_gains(
+                &self.nominal,
+                &design.trajectory[1..],
+                &design.irs_phases_rad,
+            );
+            let eval = metrics::evaluate(self.scenario, &self.nominal, &design, &gains);
+            feasibility::check_demands(self.scenario, &design, &eval.slot_bits).is_ok()
+        };
+        let better = score.objective_bits_per_j > self.score.objective_bits_per_j;
+        if score.objective_bits_per_j.is_finite() && better && meets {
+            (self.design, self.score) = (design, score);
+            true
+        } else {
+            false
+        }
+    }
+
+    fn power_block(&mut self) -> bool {
+        let power_w = power::allocate(
+            &self.design.schedule,
+            &self.score.ratios,
+            &self.weights(),
+            self.scenario.devices(),
+            self.scenario.avg_power_w(),
+            self.scenario.max_power_w(),
+        );
+        let design = Design {
+            power_w,
+            ..self.design.clone()
+        };
+        self.offer(design)
+    }
+
+    /// The power slot n's phases are optimized at for device `k`: its own where it is
+    /// scheduled, else the average budget (what a device spends per slot on average).
+    fn slot_power(&self, n: usize, k: usize) -> f64 {
+        let own = self.design.power_w[k][n];
+        if own > 0.0 {
+            own
+        } else {
+            self.scenario.avg_power_w().min(self.scenario.max_power_w())
+        }
+    }
+
+    /// Device `k`'s phases in slot `n` for the weights: the better of the MM from `warm`
+    /// and from co-phasing its signal, with their weighted rate.
+    fn best_phases(
+        &self,
+        ch: &SlotChannels,
+        k: usize,
+        power_w: f64,
+        weights: &[f64],
+        warm: &[f64],
+    ) -> (Vec<f64>, f64) {
+        if self.phases_fixed {
+            let rate = slot::weighted_rate(&ch.ratios(k, warm), weights, power_w);
+            return (warm.to_vec(), rate);
+        }
+        let a = slot::optimize_phases(ch, k, power_w, weights, warm, PHASE_STEPS);
+        let b = slot::optimize_phases(ch, k, power_w, weights, &ch.co_phased(k), PHASE_STEPS);
+        if b.1 > a.1 { b } else { a }
+    }
+
+    fn phase_block(&mut self) -> bool {
+        if self.phases_fixed {
+            return false;
+        }
+        let weights = self.weights();
+        let d = &self.design;
+        let irs_phases_rad: Vec<Vec<f64>> = (0..d.schedule.len())
+            .into_par_iter()
+            .map(|n| {
+                let ch =
+                    SlotChannels::new(&self.draws.links, &self.draws.gram, &d.trajectory[n + 1]);
+                let k = d.schedule[n];
+                let p = d.power_w[k][n];
+                self.best_phases(&ch, k, p, &weights, &d.irs_phases_rad[n])
+                    .0
+            })
+            .collect();
+        let design = self.design.with_phases(irs_phases_rad);
+        self.offer(design)
+    }
+
+    /// Every device's robust phases and per-draw ratios in every slot, judged by the
+    /// weighted rate at [`State::slot_power`]; then the nominal joint schedule-and-power
+    /// search on equivalent ratios (one ratio per device and slot whose rate at that power
+    /// is the weighted rate), the robust powers of the schedule found, and its phases.
+    fn schedule_block(&mut self) -> bool {
+        let weights = self.weights();
+        let d = &self.design;
+        let n = d.schedule.len();
+        let k_count = self.scenario.devices();
+        let candidates: Vec<Vec<Candidate>> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let ch =
+                    SlotChannels::new(&self.draws.links, &self.draws.gram, &d.trajectory[i + 1]);
+                (0..k_count)
+                    .map(|k| {
+                        let p = self.slot_power(i, k);
+                        let (phases, rate) =
+                            self.best_phases(&ch, k, p, &weights, &d.irs_phases_rad[i]);
+                        let ratios = ch.ratios(k, &phases);
+                        let equivalent = (rate * std::f64::consts::LN_2).exp_m1() / p;
+                        Candidate {
+                            phases,
+                            ratios,
+                            equivalent,
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let ratios: Vec<Vec<f64>> = (0..k_count)
+            .map(|k| (0..n).map(|i| candidates[i][k].equivalent).collect())
+            .collect();
+        let rates: Vec<Vec<f64>> = (0..k_count)
+            .map(|k| {
+                (0..n)
+                    .map(|i| (1.0 + self.slot_power(i, k) * ratios[k][i]).log2())
+                    .collect()
+            })
+            .collect();
+        let budget = n as f64 * self.scenario.avg_power_w();
+        let p_max = self.scenario.max_power_w();
+        let demands = self.scenario.demands_log2();
+        let mut best: Option<(Vec<usize>, f64)> = None;
+        for mut start in [schedule::best_device(&rates), d.schedule.clone()] {
+            if let Ok(value) =
+                schedule::improve_with_demands(&mut start, &ratios, budget, p_max, &demands)
+                && best.as_ref().is_none_or(|b| value > b.1)
+            {
+                best = Some((start, value));
+            }
+        }
+        let Some((chosen, _)) = best else {
+            return false;
+        };
+        let served: Vec<Vec<f64>> = (0..n)
+            .map(|i| candidates[i][chosen[i]].ratios.clone())
+            .collect();
+        let power_w = power::allocate(
+            &chosen,
+            &served,
+            &weights,
+            k_count,
+            self.scenario.avg_power_w(),
+            p_max,
+        );
+        let irs_phases_rad = (0..n)
+            .map(|i| candidates[i][chosen[i]].phases.clone())
+            .collect();
+        let design = Design {
+            trajectory: d.trajectory.clone(),
+            schedule: chosen,
+            power_w,
+            irs_phases_rad,
+        };
+        self.offer(design)
+    }
+
+    fn trajectory_block(&mut self, step_m: &mut f64) -> bool {
+        let weights = self.weights();
+        let search = trajectory::Search {
+            scenario: self.scenario,
+            draws: &self.draws.links,
+            gram: &self.draws.gram,
+            objective: self.objective,
+            weights: &weights,
+            phases_fixed: self.phases_fixed,
+        };
+        match search.improve(&self.design, &self.score, step_m) {
+            Some(design) => self.offer(design),
+            None => false,
+        }
+    }
+}
+
+/// Checks what a robust solve cannot do, naming the setting: b-bit phase shifters (its
+/// phase steps are continuous).
+fn check_supported(scenario: &Scenario) -> Result<()> {
+    if let Some(bits) = scenario.irs_phase_bits {
+        return Err(Error::invalid(
+            "robust_objective",
+            format!("{} with irs_phase_bits = {bits}", scenario.robust_objective),
+            "nominal, or continuous phases (irs_phase_bits absent): the robust phase block \
+             has no discrete-phase step yet",
+        ));
+    }
+    Ok(())
+}
+
+/// The robust solve: the nominal solve of `scenario` (`nominal_solve`, on the solve's
+/// backend), then the robust
+/// blocks on the host until the in-sample objective settles. The solution's metrics are
+/// the nominal ones (jammers where the scenario puts them); [`Solution::robust`] holds the
+/// in-sample objective beside them.
+pub fn solve(
+    scenario: &Scenario,
+    options: &SolveOptions,
+    nominal_solve: impl FnOnce(&Scenario) -> Result<Solution>,
+) -> Result<Solution> {
+    scenario.validate()?;
+    options.validate(scenario)?;
+    check_supported(scenario)?;
+    let draws = TrainingDraws::new(scenario)?;
+    let started = std::time::Instant::now();
+    let nominal_scenario = Scenario {
+        robust_objective: RobustObjective::Nominal,
+        ..scenario.clone()
+    };
+    let start = nominal_solve(&nominal_scenario)?;
+    let objective = scenario.robust_objective;
+    let first = score(scenario, &draws, objective, &start.design);
+    let mut state = State {
+        scenario,
+        nominal: Links::new(scenario),
+        draws,
+        objective,
+        design: start.design.clone(),
+        score: first.clone(),
+        phases_fixed: matches!(options.baseline, Baseline::RandomPhases { .. })
+            || scenario.elements() == 0,
+    };
+    let mut history = start.history.clone();
+    let mut objective_history = vec![first.objective_bits_per_j];
+    let mut step_m = trajectory::INITIAL_STEP_M;
+    let mut quiet = 0;
+    let mut rounds = 0;
+    let mut status = start.status.clone();
+    if !matches!(status, Status::Failed(_)) {
+        status = Status::IterationLimit;
+        for _ in 0..MAX_ROUNDS.min(options.max_iterations) {
+            rounds += 1;
+            let before = state.score.objective_bits_per_j;
+            let mut accepted = Vec::new();
+            if state.power_block() {
+                accepted.push("robust-power");
+            }
+            if state.schedule_block() {
+                accepted.push("robust-schedule");
+            }
+            if state.phase_block() {
+                accepted.push("robust-phases");
+            }
+            if options.baseline != Baseline::StraightLine && state.trajectory_block(&mut step_m) {
+                accepted.push("robust-trajectory");
+            }
+            let after = state.score.objective_bits_per_j;
+            objective_history.push(after);
+            let nominal = crate::model::exact_metrics(scenario, &state.nominal, &state.design)?;
+            history.push(IterationRecord {
+                iteration: history.len(),
+                energy_efficiency_bits_per_j: nominal.energy_efficiency_bits_per_j,
+                throughput_bits: nominal.throughput_bits,
+                energy_j: nominal.energy_j,
+                trust_radius_m: step_m,
+                accepted,
+            });
+            let searching =
+                options.baseline != Baseline::StraightLine && step_m >= trajectory::MIN_STEP_M;
+            if after - before <= options.tolerance * before.abs() {
+                quiet += 1;
+                if quiet >= 2 && !searching {
+                    status = Status::Converged;
+                    break;
+                }
+            } else {
+                quiet = 0;
+            }
+        }
+    }
+    feasibility::check(scenario, &state.design)?;
+    let metrics = crate::model::exact_metrics(scenario, &state.nominal, &state.design)?;
+    let s = &state.score;
+    Ok(Solution {
+        scenario: scenario.clone(),
+        design: state.design,
+        metrics,
+        history,
+        status,
+        backend: start.backend,
+        baseline: options.baseline,
+        wall_time_s: started.elapsed().as_secs_f64(),
+        robust: Some(RobustRecord {
+            objective,
+            jammer_position_error_m: scenario.jammer_error_m(),
+            samples: state.draws.links.len(),
+            seed: scenario.robust_draw_seed(),
+            in_sample_bits_per_j: s.objective_bits_per_j,
+            in_sample_mean_bits_per_j: s.mean_bits_per_j,
+            in_sample_worst_bits_per_j: s.worst_bits_per_j,
+            nominal_design_in_sample_bits_per_j: first.objective_bits_per_j,
+            nominal_design_bits_per_j: start.metrics.energy_efficiency_bits_per_j,
+            rounds,
+            objective_history_bits_per_j: objective_history,
+        }),
+    })
+}

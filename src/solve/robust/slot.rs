@@ -1,0 +1,350 @@
+//! One slot of a robust design: the channels of the UAV at one position toward every device
+//! and toward every training draw's jammers, the per-draw SINR of a device, and the phase
+//! update that maximizes a weighted sum of the draws' rates (docs/model.md, "Robust
+//! objectives").
+//!
+//! With u_i = e^{jθ_i}, y(u) = h_ku + Σ_i b_i u_i the device's channel and, in draw s,
+//! I_s(u) = σ² + Σ_j p_j |h_ju^s + Σ_i c^s_{j,i} u_i|² its interference, the slot maximizes
+//! F(u) = Σ_s μ_s log(1 + p |y|² / I_s). Each step minorizes every draw's term by
+//! log(1 + |Y|²/I) ≥ const + 2 Re(Y0* Y)/I0 − w (|Y|² + I), w = |Y0|² / (I0 (I0 + |Y0|²)),
+//! tight at the current point, a concave quadratic 2 Re(ℓᵀu) − u^H Q u in u; the quadratic is
+//! majorized by λ‖u − u0‖² with λ ≥ λ_max(Q), and the resulting linear function is maximized
+//! on the unit circle in closed form, u_i = e^{−j arg ω_i}. F never falls (tested).
+
+use num_complex::Complex64;
+use std::f64::consts::TAU;
+
+use crate::model::Links;
+use crate::model::channel::Source;
+
+/// The channels of one UAV position: toward every device, and toward every jammer of every
+/// training draw.
+pub struct SlotChannels<'a> {
+    /// h_ku, the direct link of each device.
+    device_direct: Vec<Complex64>,
+    /// b_k[i] = conj(h_kr[i]) h_ru[i], the cascade of each device.
+    device_cascade: Vec<Vec<Complex64>>,
+    /// `[s][j]`: the direct link of jammer j in draw s.
+    jammer_direct: Vec<Vec<Complex64>>,
+    /// `[s][j]`: the cascade of jammer j in draw s.
+    jammer_cascade: Vec<Vec<Vec<Complex64>>>,
+    jammer_power_w: Vec<f64>,
+    noise_w: f64,
+    /// max_i |h_ru[i]|², which scales the draws' static Gram matrix into a bound on this
+    /// slot's (see [`optimize_phases`]).
+    max_irs_uav_sq: f64,
+    /// `|h_t^H h_t'|` of the draws' jammer–IRS responses, t = s J + j ([`jammer_gram`]).
+    gram: &'a [Vec<f64>],
+}
+
+/// `|h_t^H h_t'|` for every pair of the draws' jammer–IRS responses h_t, t = s J + j (jammer
+/// j of draw s): computed once per solve, since it does not depend on the UAV.
+pub fn jammer_gram(draws: &[Links]) -> Vec<Vec<f64>> {
+    let vectors: Vec<&[Complex64]> = draws
+        .iter()
+        .flat_map(|l| l.jammer_irs.iter().map(Vec::as_slice))
+        .collect();
+    vectors
+        .iter()
+        .map(|a| {
+            vectors
+                .iter()
+                .map(|b| {
+                    a.iter()
+                        .zip(*b)
+                        .map(|(x, y)| x.conj() * y)
+                        .sum::<Complex64>()
+                        .norm()
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The phases `theta` as unit-modulus coefficients.
+fn unit(theta: &[f64]) -> Vec<Complex64> {
+    theta
+        .iter()
+        .map(|&t| Complex64::from_polar(1.0, t))
+        .collect()
+}
+
+fn combine(direct: Complex64, cascade: &[Complex64], u: &[Complex64]) -> Complex64 {
+    direct + cascade.iter().zip(u).map(|(b, x)| b * x).sum::<Complex64>()
+}
+
+impl<'a> SlotChannels<'a> {
+    /// The channels of the UAV at `uav` for the training draws `draws` (one [`Links`] per
+    /// draw; the devices are the same in all of them), `gram` their [`jammer_gram`].
+    pub fn new(draws: &[Links], gram: &'a [Vec<f64>], uav: &[f64; 3]) -> SlotChannels<'a> {
+        let first = &draws[0];
+        let mut irs_uav = vec![Complex64::new(0.0, 0.0); first.elements()];
+        first.irs_uav(uav, &mut irs_uav);
+        let cascade = |links: &Links, source: Source| {
+            let mut out = vec![Complex64::new(0.0, 0.0); irs_uav.len()];
+            links.cascade(source, &irs_uav, &mut out);
+            out
+        };
+        let k = first.devices.len();
+        SlotChannels {
+            device_direct: (0..k)
+                .map(|d| first.direct(Source::Device(d), uav))
+                .collect(),
+            device_cascade: (0..k).map(|d| cascade(first, Source::Device(d))).collect(),
+            jammer_direct: draws
+                .iter()
+                .map(|l| l.jammer_sources().map(|j| l.direct(j, uav)).collect())
+                .collect(),
+            jammer_cascade: draws
+                .iter()
+                .map(|l| l.jammer_sources().map(|j| cascade(l, j)).collect())
+                .collect(),
+            jammer_power_w: first.jammer_power_w.clone(),
+            noise_w: first.noise_w,
+            max_irs_uav_sq: irs_uav.iter().map(|h| h.norm_sqr()).fold(0.0, f64::max),
+            gram,
+        }
+    }
+
+    /// Number of IRS elements M.
+    pub fn elements(&self) -> usize {
+        self.device_cascade.first().map_or(0, Vec::len)
+    }
+
+    /// Number of training draws S.
+    pub fn draws(&self) -> usize {
+        self.jammer_direct.len()
+    }
+
+    /// Device `k`'s SINR per watt in each draw with the phases `theta` (M of them, or none
+    /// without an IRS).
+    pub fn ratios(&self, k: usize, theta: &[f64]) -> Vec<f64> {
+        let u = unit(theta);
+        let g = combine(self.device_direct[k], &self.device_cascade[k], &u).norm_sqr();
+        (0..self.draws())
+            .map(|s| g / self.interference_w(s, &u))
+            .collect()
+    }
+
+    fn interference_w(&self, s: usize, u: &[Complex64]) -> f64 {
+        self.noise_w
+            + self.jammer_direct[s]
+                .iter()
+                .zip(&self.jammer_cascade[s])
+                .zip(&self.jammer_power_w)
+                .map(|((&d, c), p)| p * combine(d, c, u).norm_sqr())
+                .sum::<f64>()
+    }
+
+    /// The phases that make device `k`'s reflected paths add in phase with its direct link
+    /// (the best phases for its signal alone, ignoring every jammer).
+    pub fn co_phased(&self, k: usize) -> Vec<f64> {
+        let d = self.device_direct[k].arg();
+        self.device_cascade[k]
+            .iter()
+            .map(|b| (d - b.arg()).rem_euclid(TAU))
+            .collect()
+    }
+}
+
+/// A bound λ ≥ λ_max(Q) of the minorizer's quadratic Q = Σ_t q_t conj(b_t) b_tᵀ (t = 0 the
+/// device, t = 1 + s J + j the jammers): the smaller of its trace Σ_t q_t ‖b_t‖² and
+/// q_0 ‖b_0‖² + max_i |h_ru[i]|² · G, where G is the largest Gershgorin row sum of the
+/// weighted static Gram matrix √(q_t q_t') |h_t^H h_t'|. The jammers' part of Q is
+/// diag(conj h_ru) (Σ q_t h_t h_t^H) diag(h_ru), whose λ_max is at most max_i |h_ru[i]|²
+/// times that of the middle factor, whose non-zero eigenvalues are the weighted Gram
+/// matrix's; Gershgorin bounds those. O(S² J²) per step, instead of O(S² J² M).
+fn curvature(ch: &SlotChannels, q: &[f64], norm_sq: &[f64], device_norm_sq: f64) -> f64 {
+    let trace: f64 = q.iter().zip(norm_sq).map(|(q, n)| q * n).sum();
+    let jammers = &q[1..];
+    let gershgorin = jammers
+        .iter()
+        .enumerate()
+        .map(|(a, qa)| {
+            jammers
+                .iter()
+                .zip(&ch.gram[a])
+                .map(|(qb, g)| (qa * qb).sqrt() * g)
+                .sum::<f64>()
+        })
+        .fold(0.0, f64::max);
+    trace.min(q[0] * device_norm_sq + ch.max_irs_uav_sq * gershgorin)
+}
+
+/// Σ_s μ_s log2(1 + p r_s): the weighted rate of one slot over the draws, in bit/s/Hz.
+pub fn weighted_rate(ratios: &[f64], weights: &[f64], power_w: f64) -> f64 {
+    ratios
+        .iter()
+        .zip(weights)
+        .map(|(r, w)| w * (power_w * r).ln_1p())
+        .sum::<f64>()
+        / std::f64::consts::LN_2
+}
+
+/// The stopping rule of [`optimize_phases`].
+#[derive(Clone, Copy, Debug)]
+pub struct PhaseSteps {
+    /// Most MM steps.
+    pub max_steps: usize,
+    /// Stop once a step raises the weighted rate by at most this fraction of it.
+    pub tolerance: f64,
+}
+
+/// The first curvature tried, as a fraction of the safe bound ([`curvature`]): the bound is
+/// loose by the spread of the draws' responses, and a step at it barely moves.
+const FIRST_CURVATURE_SCALE: f64 = 1.0 / 64.0;
+
+/// One point of the MM: every term's channel h_t, the signal power p |h_0|², each draw's
+/// interference I_s and the weighted rate.
+struct Point {
+    u: Vec<Complex64>,
+    h: Vec<Complex64>,
+    signal: f64,
+    interference: Vec<f64>,
+    value: f64,
+}
+
+/// The terms of one slot's problem: t = 0 the device, t = 1 + s J + j jammer j of draw s.
+struct Terms<'a> {
+    vectors: Vec<&'a [Complex64]>,
+    directs: Vec<Complex64>,
+    jammers: usize,
+}
+
+impl Terms<'_> {
+    fn point(&self, ch: &SlotChannels, power_w: f64, weights: &[f64], u: Vec<Complex64>) -> Point {
+        let h: Vec<Complex64> = self
+            .vectors
+            .iter()
+            .zip(&self.directs)
+            .map(|(b, &d)| combine(d, b, &u))
+            .collect();
+        let j = self.jammers;
+        let signal = power_w * h[0].norm_sqr();
+        let interference: Vec<f64> = (0..weights.len())
+            .map(|s| {
+                ch.noise_w
+                    + (0..j)
+                        .map(|jj| ch.jammer_power_w[jj] * h[1 + s * j + jj].norm_sqr())
+                        .sum::<f64>()
+            })
+            .collect();
+        let value = interference
+            .iter()
+            .zip(weights)
+            .map(|(i, w)| w * (signal / i).ln_1p())
+            .sum::<f64>()
+            / std::f64::consts::LN_2;
+        Point {
+            u,
+            h,
+            signal,
+            interference,
+            value,
+        }
+    }
+}
+
+/// The weighted MM of the module header for device `k` at power `power_w` and draw weights
+/// `weights`, from the phases `start`: the phases found and their weighted rate
+/// ([`weighted_rate`]). Each step tries a curvature below the safe bound λ ([`curvature`])
+/// first and raises it, up to λ, until the rate does not fall: at λ the step maximizes a
+/// minorizer, so the rate never falls from step to step and is at least the start's.
+pub fn optimize_phases(
+    ch: &SlotChannels,
+    k: usize,
+    power_w: f64,
+    weights: &[f64],
+    start: &[f64],
+    steps: PhaseSteps,
+) -> (Vec<f64>, f64) {
+    let m = ch.elements();
+    if m == 0 || power_w <= 0.0 {
+        let rate = weighted_rate(&ch.ratios(k, start), weights, power_w);
+        return (start.to_vec(), rate);
+    }
+    let j = ch.jammer_power_w.len();
+    let s_count = ch.draws();
+    let mut terms = Terms {
+        vectors: vec![&ch.device_cascade[k]],
+        directs: vec![ch.device_direct[k]],
+        jammers: j,
+    };
+    for s in 0..s_count {
+        for jj in 0..j {
+            terms.vectors.push(&ch.jammer_cascade[s][jj]);
+            terms.directs.push(ch.jammer_direct[s][jj]);
+        }
+    }
+    let t_count = terms.vectors.len();
+    let norm_sq: Vec<f64> = terms
+        .vectors
+        .iter()
+        .map(|b| b.iter().map(|x| x.norm_sqr()).sum())
+        .collect();
+    let mut now = terms.point(ch, power_w, weights, unit(start));
+    let mut q = vec![0.0; t_count];
+    let mut coef = vec![Complex64::new(0.0, 0.0); t_count];
+    let mut scale = FIRST_CURVATURE_SCALE;
+    for _ in 0..steps.max_steps {
+        // The minorizer's coefficients at `now` (module header).
+        let signal = now.signal;
+        let mut device = 0.0;
+        q[0] = 0.0;
+        for s in 0..s_count {
+            let i0 = now.interference[s];
+            let w = signal / (i0 * (i0 + signal));
+            device += weights[s] / (i0 + signal);
+            q[0] += weights[s] * w * power_w;
+            for jj in 0..j {
+                let t = 1 + s * j + jj;
+                let pj = ch.jammer_power_w[jj];
+                q[t] = weights[s] * w * pj;
+                coef[t] = -(weights[s] * w * pj) * now.h[t].conj();
+            }
+        }
+        coef[0] = power_w * device * now.h[0].conj();
+        let safe = curvature(ch, &q, &norm_sq, norm_sq[0]);
+        // ω without its curvature term, shared by every curvature tried.
+        let linear: Vec<Complex64> = (0..m)
+            .map(|i| {
+                (0..t_count)
+                    .map(|t| coef[t] * terms.vectors[t][i])
+                    .sum::<Complex64>()
+            })
+            .collect();
+        let next = loop {
+            let lambda = scale * safe;
+            let u: Vec<Complex64> = linear
+                .iter()
+                .zip(&now.u)
+                .map(|(l, x)| {
+                    let omega = l + lambda * x.conj();
+                    if omega.norm() > 0.0 {
+                        omega.conj() / omega.norm()
+                    } else {
+                        *x
+                    }
+                })
+                .collect();
+            let next = terms.point(ch, power_w, weights, u);
+            if next.value >= now.value || scale >= 1.0 {
+                break next;
+            }
+            scale = (scale * 4.0).min(1.0);
+        };
+        if next.value.is_nan() || next.value < now.value {
+            break; // rounding at the safe curvature: keep the better point
+        }
+        let gain = next.value - now.value;
+        now = next;
+        scale = (scale * 0.5).max(1e-6);
+        if gain <= steps.tolerance * now.value.abs() {
+            break;
+        }
+    }
+    (
+        now.u.iter().map(|x| x.arg().rem_euclid(TAU)).collect(),
+        now.value,
+    )
+}
