@@ -123,7 +123,7 @@ pub struct Scenario {
     /// mean or its worst value over `robust_samples` draws of the jammer positions.
     #[serde(default, skip_serializing_if = "RobustObjective::is_nominal")]
     pub robust_objective: RobustObjective,
-    /// Number S of jammer-position draws a robust objective trains on (absent: 32).
+    /// Number S of jammer-position draws a robust objective trains on (absent: 64).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robust_samples: Option<u32>,
     /// Seed of the robust objective's training draws (absent: 1).
@@ -236,8 +236,10 @@ impl std::str::FromStr for RobustObjective {
     }
 }
 
-/// Training draws of a robust objective when `robust_samples` is absent.
-pub const DEFAULT_ROBUST_SAMPLES: usize = 32;
+/// Training draws of a robust objective when `robust_samples` is absent (and as many
+/// held-out draws). With 32, setup (b)'s mean-robust design at R = 1 cm fell below the
+/// nominal design out of sample (docs/robust.md).
+pub const DEFAULT_ROBUST_SAMPLES: usize = 64;
 /// Seed of the training draws when `robust_seed` is absent.
 pub const DEFAULT_ROBUST_SEED: u64 = 1;
 

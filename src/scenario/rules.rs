@@ -293,7 +293,7 @@ pub const RULES: &[Rule] = &[
         "",
         1.0,
         MAX_ROBUST_SAMPLES as f64,
-        "training draws S of the jammer positions for a robust objective (absent: 32)",
+        "training draws S of the jammer positions for a robust objective (absent: 64)",
         Field::OptionalCount(|s| s.robust_samples)
     ),
     rule!(

@@ -211,7 +211,7 @@ pub struct Solution {
     pub robust: Option<RobustRecord>,
 }
 
-/// What a robust solve ([`super::robust`]) optimized and reached, written to
+/// What a robust solve (`solve::robust`) optimized and reached, written to
 /// `solution.json` as `robust` beside the nominal `metrics`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct RobustRecord {

@@ -9,7 +9,10 @@
 //! maximizes a weighted sum of the draws' rates: weights 1/S for the mean, weights
 //! concentrated on the currently worst draws for the worst case ([`draw_weights`]). Every
 //! candidate is scored exactly on all S draws ([`score`]) and kept only if the objective
-//! rises, so the in-sample objective never falls below the nominal design's.
+//! rises, so the in-sample objective never falls below the nominal design's, and if it does
+//! not fall on S held-out draws (the next S of the same stream): with S draws and M = 150
+//! phases per slot a block can fit the draws rather than the disc, and the held-out draws
+//! refuse such a step (docs/robust.md has the measurements).
 
 pub mod power;
 pub mod slot;
@@ -29,6 +32,10 @@ use slot::{PhaseSteps, SlotChannels};
 
 /// Most rounds of the robust blocks after the nominal start.
 const MAX_ROUNDS: usize = 20;
+/// The robust rounds stop after one that raises the in-sample objective by at most this
+/// fraction (or the solve's tolerance, if larger): past the first rounds each adds a
+/// fraction of a per cent in-sample, and less out of sample.
+const ROUND_TOLERANCE: f64 = 2e-3;
 /// The worst-case weights' temperature: draw s gets weight ∝ exp(−(T_s − T_min) / (τ T_min)),
 /// T_s its throughput. Small enough that the weights follow the few worst draws, large
 /// enough that a block does not chase one draw while its neighbours fall below it.
@@ -56,14 +63,19 @@ impl TrainingDraws {
     /// positions, seeded by `robust_seed`, the way `evaluate --jammer-error-m` draws them
     /// ([`draw_positions`]). A draw whose scenario is invalid (a jammer on the IRS) is an
     /// error that names `jammer_position_error_m`.
-    pub fn new(scenario: &Scenario) -> Result<TrainingDraws> {
+    ///
+    /// With `validation`, the next S draws of the same stream instead: the held-out set
+    /// that a block's result must not do worse on (a block's result is kept only if it does not do worse on them).
+    pub fn new(scenario: &Scenario, validation: bool) -> Result<TrainingDraws> {
         let assumed = scenario.jammer_list();
-        let positions = draw_positions(
+        let s = scenario.robust_sample_count();
+        let mut positions = draw_positions(
             &assumed,
             scenario.jammer_error_m(),
-            scenario.robust_sample_count(),
+            if validation { 2 * s } else { s },
             scenario.robust_draw_seed(),
         );
+        positions.drain(..if validation { s } else { 0 });
         let links = positions
             .iter()
             .map(|p| {
@@ -158,9 +170,19 @@ pub fn score(
     }
 }
 
+/// The objective of `design` over `draws`, in bit/J.
+fn score_of(
+    scenario: &Scenario,
+    draws: &TrainingDraws,
+    objective: RobustObjective,
+    design: &Design,
+) -> f64 {
+    score(scenario, draws, objective, design).objective_bits_per_j
+}
+
 /// The draws' weights μ_s (summing to 1) that the blocks maximize Σ_s μ_s (rate in draw s)
 /// with: 1/S for the mean; for the worst case a soft minimum of the throughputs (weight
-/// ∝ exp(−(T_s − T_min)/(τ T_min)), τ = [`WORST_TEMPERATURE`]), which follows the draws at
+/// ∝ exp(−(T_s − T_min)/(τ T_min)), τ = 0.02), which follows the draws at
 /// the bottom as they change.
 pub fn draw_weights(objective: RobustObjective, throughput_bits: &[f64]) -> Vec<f64> {
     let s = throughput_bits.len();
@@ -195,8 +217,12 @@ struct State<'a> {
     nominal: Links,
     draws: TrainingDraws,
     objective: RobustObjective,
+    /// The held-out draws ([`TrainingDraws::new`] with `validation`).
+    validation: TrainingDraws,
     design: Design,
     score: Score,
+    /// The current design's objective on the held-out draws, in bit/J.
+    validation_bits_per_j: f64,
     phases_fixed: bool,
 }
 
@@ -209,6 +235,15 @@ impl State<'_> {
     /// the nominal jammer positions.
     fn offer(&mut self, design: Design) -> bool {
         let score = score(self.scenario, &self.draws, self.objective, &design);
+        if score.objective_bits_per_j.is_nan()
+            || score.objective_bits_per_j <= self.score.objective_bits_per_j
+        {
+            return false;
+        }
+        let held_out = score_of(self.scenario, &self.validation, self.objective, &design);
+        if held_out < self.validation_bits_per_j {
+            return false;
+        }
         let meets = self.scenario.min_throughput_bits.is_none() || {
             let gains = channel_gains(
                 &self.nominal,
@@ -220,7 +255,7 @@ impl State<'_> {
         };
         let better = score.objective_bits_per_j > self.score.objective_bits_per_j;
         if score.objective_bits_per_j.is_finite() && better && meets {
-            (self.design, self.score) = (design, score);
+            (self.design, self.score, self.validation_bits_per_j) = (design, score, held_out);
             true
         } else {
             false
@@ -382,7 +417,12 @@ impl State<'_> {
             weights: &weights,
             phases_fixed: self.phases_fixed,
         };
-        match search.improve(&self.design, &self.score, step_m) {
+        match search.improve(
+            &self.design,
+            &self.score.throughput_bits,
+            self.score.energy_j,
+            step_m,
+        ) {
             Some(design) => self.offer(design),
             None => false,
         }
@@ -416,7 +456,8 @@ pub fn solve(
     scenario.validate()?;
     options.validate(scenario)?;
     check_supported(scenario)?;
-    let draws = TrainingDraws::new(scenario)?;
+    let draws = TrainingDraws::new(scenario, false)?;
+    let validation = TrainingDraws::new(scenario, true)?;
     let started = std::time::Instant::now();
     let nominal_scenario = Scenario {
         robust_objective: RobustObjective::Nominal,
@@ -429,6 +470,8 @@ pub fn solve(
         scenario,
         nominal: Links::new(scenario),
         draws,
+        validation_bits_per_j: score_of(scenario, &validation, objective, &start.design),
+        validation,
         objective,
         design: start.design.clone(),
         score: first.clone(),
@@ -438,7 +481,6 @@ pub fn solve(
     let mut history = start.history.clone();
     let mut objective_history = vec![first.objective_bits_per_j];
     let mut step_m = trajectory::INITIAL_STEP_M;
-    let mut quiet = 0;
     let mut rounds = 0;
     let mut status = start.status.clone();
     if !matches!(status, Status::Failed(_)) {
@@ -470,16 +512,9 @@ pub fn solve(
                 trust_radius_m: step_m,
                 accepted,
             });
-            let searching =
-                options.baseline != Baseline::StraightLine && step_m >= trajectory::MIN_STEP_M;
-            if after - before <= options.tolerance * before.abs() {
-                quiet += 1;
-                if quiet >= 2 && !searching {
-                    status = Status::Converged;
-                    break;
-                }
-            } else {
-                quiet = 0;
+            if after - before <= ROUND_TOLERANCE.max(options.tolerance) * before.abs() {
+                status = Status::Converged;
+                break;
             }
         }
     }

@@ -190,7 +190,7 @@ pub struct PhaseSteps {
     pub tolerance: f64,
 }
 
-/// The first curvature tried, as a fraction of the safe bound ([`curvature`]): the bound is
+/// The first curvature tried, as a fraction of the safe bound (`curvature`): the bound is
 /// loose by the spread of the draws' responses, and a step at it barely moves.
 const FIRST_CURVATURE_SCALE: f64 = 1.0 / 64.0;
 
@@ -247,7 +247,7 @@ impl Terms<'_> {
 
 /// The weighted MM of the module header for device `k` at power `power_w` and draw weights
 /// `weights`, from the phases `start`: the phases found and their weighted rate
-/// ([`weighted_rate`]). Each step tries a curvature below the safe bound λ ([`curvature`])
+/// ([`weighted_rate`]). Each step tries a curvature below the safe bound λ (`curvature`)
 /// first and raises it, up to λ, until the rate does not fall: at λ the step maximizes a
 /// minorizer, so the rate never falls from step to step and is at least the start's.
 pub fn optimize_phases(

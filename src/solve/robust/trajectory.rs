@@ -2,14 +2,13 @@
 //! scored on the exact in-sample objective with the moved slot's phases re-optimized for
 //! the draws' weights (warm, from its current phases).
 //!
-//! Waypoint q[n] (0 < n < N) is where slot n's channels are evaluated, and it ends one
+//! Waypoint `q[n]` (0 < n < N) is where slot n's channels are evaluated, and it ends one
 //! flight segment and starts the next, so a move changes one slot's rates in every draw and
 //! two segments' propulsion energy: each move is scored from the per-draw throughputs in
 //! O(S M) work. The nominal driver's SCA (`solve::trajectory`) bounds one rate per slot;
 //! bounding S per slot would put N·S epigraph variables into every conic step, so the
 //! robust block searches instead.
 
-use super::Score;
 use super::slot::{self, PhaseSteps, SlotChannels};
 use crate::model::Links;
 use crate::model::metrics::{self, Design};
@@ -110,14 +109,21 @@ impl Search<'_> {
         (bits, phases)
     }
 
-    /// Up to [`SWEEPS`] sweeps of single-waypoint moves at `step_m` (first improvement
+    /// From the design's per-draw throughputs `throughput_bits` and energy `energy_j`, up
+    /// to `SWEEPS` (2) sweeps of single-waypoint moves at `step_m` (first improvement
     /// kept), halving the step after a sweep that moves nothing; `None` when nothing moved
     /// or the step is below [`MIN_STEP_M`].
-    pub fn improve(&self, design: &Design, score: &Score, step_m: &mut f64) -> Option<Design> {
+    pub fn improve(
+        &self,
+        design: &Design,
+        throughput_bits: &[f64],
+        energy_j: f64,
+        step_m: &mut f64,
+    ) -> Option<Design> {
         let limit = self.scenario.max_step_m() * (1.0 - 1e-9);
         let mut design = design.clone();
-        let mut throughput = score.throughput_bits.clone();
-        let mut energy_j = score.energy_j;
+        let mut throughput = throughput_bits.to_vec();
+        let mut energy_j = energy_j;
         let mut value = self.value(&throughput, energy_j);
         let mut moved_any = false;
         let last = design.trajectory.len() - 1;
