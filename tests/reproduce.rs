@@ -352,6 +352,7 @@ fn old_points(figure: Figure) -> Vec<OldPoint> {
             let p = 10.0 + 2.0 * i as f64;
             four(p, vec![format!("avg_power_dbm={p}")], &mut out);
         }),
+        Figure::Robust => {} // beyond that code
     }
     out
 }
@@ -389,6 +390,9 @@ fn study_points(figure: Figure, study: &Study) -> Vec<(String, Scenario)> {
 fn every_shipped_study_resolves_to_the_points_reproduce_solved() {
     let mut total = 0;
     for figure in Figure::ALL {
+        if figure == Figure::Robust {
+            continue; // no solve of the code before the studies: checked below
+        }
         let study = reproduce::study(figure).unwrap();
         let mut new: Vec<(String, Scenario)> = Vec::new();
         let mut repeated: Vec<(String, Scenario)> = Vec::new();
@@ -415,4 +419,26 @@ fn every_shipped_study_resolves_to_the_points_reproduce_solved() {
         }
     }
     assert_eq!(total, 176);
+}
+
+/// The robust figure's study: both setups × three radii × three objectives, every point its
+/// own scenario (the nominal design at each R included: it is scored at that R).
+#[test]
+fn the_robust_study_solves_three_designs_at_three_radii_in_both_setups() {
+    let study = reproduce::study(Figure::Robust).unwrap();
+    let units = study.units();
+    assert_eq!(units.len(), 18);
+    let scenarios: Vec<Scenario> = units.iter().map(|u| study.scenario(u).unwrap().0).collect();
+    for (i, a) in scenarios.iter().enumerate() {
+        assert!(a.jammer_position_error_m.is_some());
+        assert!(
+            scenarios[i + 1..].iter().all(|b| b != a),
+            "point {i} repeated"
+        );
+    }
+    assert!(
+        study
+            .jammer_error
+            .is_some_and(|j| j.seed != scenarios[0].robust_draw_seed())
+    );
 }

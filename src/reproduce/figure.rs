@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::scenario::IrsChannel;
+use crate::scenario::{IrsChannel, RobustObjective};
 use crate::study::{Row, Study};
 
 /// The paper's figures (the convergence plot rides on the Fig. 2 solves).
@@ -28,17 +28,21 @@ pub enum Figure {
     /// Beyond the paper: EE against the phase-shifter resolution b = 1 … 8 bits, with the
     /// continuous phases (x = 0) as the reference.
     PhaseBits,
+    /// Beyond the paper: the nominal, mean-robust and worst-robust designs' out-of-sample
+    /// EE against the jammer-position error R.
+    Robust,
 }
 
 impl Figure {
     /// Every figure, in run order.
-    pub const ALL: [Figure; 6] = [
+    pub const ALL: [Figure; 7] = [
         Figure::Fig2,
         Figure::Fig3,
         Figure::Fig4,
         Figure::Fig5,
         Figure::NearField,
         Figure::PhaseBits,
+        Figure::Robust,
     ];
 
     /// The figure's name (`fig2` … `fig5`), as `--only` takes it and the cache files use it.
@@ -50,6 +54,7 @@ impl Figure {
             Figure::Fig5 => "fig5",
             Figure::NearField => "nearfield",
             Figure::PhaseBits => "phasebits",
+            Figure::Robust => "robust",
         }
     }
 
@@ -61,7 +66,7 @@ impl Figure {
             .ok_or_else(|| Error::InvalidParameter {
                 name: "--only".into(),
                 value: name.into(),
-                allowed: "fig2, fig3, fig4, fig5, nearfield or phasebits".into(),
+                allowed: "fig2, fig3, fig4, fig5, nearfield, phasebits or robust".into(),
             })
     }
 
@@ -74,6 +79,7 @@ impl Figure {
             Figure::Fig4 | Figure::NearField => Some(ELEMENTS),
             Figure::Fig5 => Some("avg_power_dbm"),
             Figure::PhaseBits => Some("irs_phase_bits"),
+            Figure::Robust => Some("jammer_position_error_m"),
         }
     }
 
@@ -142,6 +148,15 @@ pub struct PointResult {
     pub trajectory: Vec<[f64; 3]>,
     /// EE after each iteration, in bit/J, starting with the initial design.
     pub history_ee: Vec<f64>,
+    /// What the design maximized (nominal except in the robust figure).
+    #[serde(default)]
+    pub objective: RobustObjective,
+    /// Mean EE over the study's out-of-sample jammer draws, in bit/J (the robust figure).
+    #[serde(default)]
+    pub jammer_error_mean_bits_per_j: Option<f64>,
+    /// 5th percentile of the same draws, in bit/J.
+    #[serde(default)]
+    pub jammer_error_p5_bits_per_j: Option<f64>,
 }
 
 impl PointResult {

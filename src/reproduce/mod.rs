@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use crate::backend::Kernels;
 use crate::error::{Error, Result};
 use crate::output::write_atomic;
-use crate::scenario::IrsChannel;
+use crate::scenario::{IrsChannel, RobustObjective};
 use crate::study::file::{DesignKind, StudyFile};
 use crate::study::runner::{self, CacheRun};
 use crate::study::{Row, Study};
@@ -38,6 +38,7 @@ pub fn study_text(figure: Figure) -> &'static str {
         Figure::Fig5 => include_str!("../../studies/fig5.toml"),
         Figure::NearField => include_str!("../../studies/nearfield.toml"),
         Figure::PhaseBits => include_str!("../../studies/phasebits.toml"),
+        Figure::Robust => include_str!("../../studies/robust.toml"),
     }
 }
 
@@ -106,8 +107,15 @@ fn point_result(figure: Figure, study: &Study, row: &Row) -> PointResult {
     let (irs, channel) = curve_of(row.design).unwrap_or((true, IrsChannel::FarField));
     let x = figure.x(study, row);
     let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+    let objective = study
+        .scenario(&row.unit())
+        .map_or(RobustObjective::Nominal, |(s, _)| s.robust_objective);
+    let curve = match objective {
+        RobustObjective::Nominal => curve_key(irs, channel).to_string(),
+        o => format!("{}-{o}", curve_key(irs, channel)),
+    };
     PointResult {
-        key: format!("{setup}-{}-{x}", curve_key(irs, channel)),
+        key: format!("{setup}-{curve}-{x}"),
         setup,
         irs,
         channel,
@@ -120,6 +128,9 @@ fn point_result(figure: Figure, study: &Study, row: &Row) -> PointResult {
         flight_length_m: nan(row.flight_length_m),
         trajectory: row.trajectory.clone(),
         history_ee: row.history_ee.clone(),
+        objective,
+        jammer_error_mean_bits_per_j: row.jammer_error_mean_bits_per_j,
+        jammer_error_p5_bits_per_j: row.jammer_error_p5_bits_per_j,
     }
 }
 
@@ -335,6 +346,10 @@ fn write_figure(figure: Figure, res: &[PointResult], out: &Path) -> Result<()> {
                 &report::sweep_csv(res, "irs_phase_bits"),
             )?;
             plots::phase_bits(res, &out.join("phase_bits"))?;
+        }
+        Figure::Robust => {
+            write_atomic(&out.join("robust.csv"), &report::robust_csv(res))?;
+            plots::robust(res, &out.join("robust"))?;
         }
     }
     Ok(())

@@ -588,6 +588,54 @@ pub fn phase_bits(res: &[PointResult], stem: &Path) -> Result<()> {
     )
 }
 
+/// The robust figure: each design's out-of-sample mean EE (solid) and 5th percentile
+/// (dashed) against the jammer-position error R (log axis), both setups; the colour is the
+/// design (nominal, mean-robust, worst-robust), the marker the curve.
+pub fn robust(res: &[PointResult], stem: &Path) -> Result<()> {
+    use crate::scenario::RobustObjective as O;
+    let mut series = Vec::new();
+    for setup in ['a', 'b'] {
+        for (objective, color, shade) in [
+            (O::Nominal, RGBColor(90, 90, 90), RGBColor(160, 160, 160)),
+            (O::Mean, RGBColor(0, 90, 200), RGBColor(120, 170, 240)),
+            (O::Worst, RGBColor(200, 40, 30), RGBColor(240, 150, 120)),
+        ] {
+            let ours = |r: &&PointResult| r.setup == setup && r.objective == objective && r.ok();
+            let stat = |f: fn(&PointResult) -> Option<f64>| {
+                let mut points: Vec<(f64, f64)> = res
+                    .iter()
+                    .filter(ours)
+                    .filter_map(|r| f(r).map(|v| (r.x, v / 1e3)))
+                    .collect();
+                points.sort_by(|a, b| a.0.total_cmp(&b.0));
+                points
+            };
+            series.push(Series {
+                name: format!("({setup}) {objective}: mean"),
+                color: if setup == 'a' { shade } else { color },
+                points: stat(|r| r.jammer_error_mean_bits_per_j),
+                dashed: false,
+            });
+            series.push(Series {
+                name: format!("({setup}) {objective}: 5th pct"),
+                color: if setup == 'a' { shade } else { color },
+                points: stat(|r| r.jammer_error_p5_bits_per_j),
+                dashed: true,
+            });
+        }
+    }
+    render_line(
+        stem,
+        &LineFigure {
+            title: "Out-of-sample EE against the jammer-position error",
+            x_label: "jammer-position error R (m)",
+            y_label: "EE (kbit/J)",
+            series: &series,
+            log_x: true,
+        },
+    )
+}
+
 /// One curve of [`curves`]: its legend name, the setup whose colour it takes, and whether it
 /// is dashed (a reference or a secondary statistic).
 #[derive(Clone, Debug)]

@@ -74,6 +74,33 @@ pub fn sweep_csv(res: &[PointResult], x_name: &str) -> String {
     out
 }
 
+/// The robust figure's points as CSV: setup, design (its objective), R, the nominal EE and
+/// the out-of-sample mean and 5th percentile, in bit/J.
+pub fn robust_csv(res: &[PointResult]) -> String {
+    let mut out = String::from(
+        "setup,objective,jammer_position_error_m,nominal_ee_bits_per_j,\
+         jammer_error_mean_bits_per_j,jammer_error_p5_bits_per_j,status\n",
+    );
+    let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+    for r in res {
+        let status = match &r.error {
+            None => "ok".to_string(),
+            Some(e) => format!("\"failed: {}\"", e.replace('"', "'")),
+        };
+        let _ = writeln!(
+            out,
+            "{},{},{},{:.6},{:.6},{:.6},{status}",
+            r.setup,
+            r.objective,
+            r.x,
+            r.energy_efficiency_bits_per_j,
+            nan(r.jammer_error_mean_bits_per_j),
+            nan(r.jammer_error_p5_bits_per_j)
+        );
+    }
+    out
+}
+
 /// The (x, EE) points of one far-field curve, in x order, failures left out.
 pub fn curve(res: &[PointResult], setup: char, irs: bool) -> Vec<(f64, f64)> {
     curve_in(res, setup, irs, IrsChannel::FarField)
@@ -478,6 +505,9 @@ pub fn report(results: &Results, backend: &str) -> String {
     if let Some(res) = results.get(&Figure::PhaseBits) {
         phase_bits_section(&mut out, res);
     }
+    if let Some(res) = results.get(&Figure::Robust) {
+        robust_section(&mut out, res);
+    }
     failed_section(&mut out, results);
     out
 }
@@ -760,6 +790,74 @@ fn phase_bits_section(out: &mut String, res: &[PointResult]) {
         verdict(increasing(&bits_curve(res, 'a'))),
         verdict(increasing(&bits_curve(res, 'b')))
     );
+}
+
+/// The robust figure: a table of each design's nominal EE and out-of-sample mean and 5th
+/// percentile at every R, then whether setup (b)'s advantage over (a) survives a
+/// realistic error (R ≥ 10 cm), for the best design of each setup at each R.
+fn robust_section(out: &mut String, res: &[PointResult]) {
+    use crate::scenario::RobustObjective as O;
+    out.push_str(
+        "## Beyond the paper: robust designs against jammer-position error\n\n\
+         ![robust designs](robust.png)\n\n\
+         Each jammer lies uniformly within R of its position. The nominal design assumes it \
+         exact; the mean- and worst-robust designs maximize the mean and the smallest EE \
+         over training draws of the jammer (`robust_objective`, docs/robust.md). Each design \
+         is scored on fresh draws (`evaluate --jammer-error-m R`, another seed than the \
+         training one). EE in kbit/J: nominal / out-of-sample mean / 5th percentile.\n\n\
+         | setup | R (m) | nominal design | mean-robust design | worst-robust design |\n\
+         |---|---|---|---|---|\n",
+    );
+    let find = |setup: char, objective: O, x: f64| {
+        res.iter()
+            .find(|r| r.setup == setup && r.objective == objective && r.x == x && r.ok())
+    };
+    let mut radii: Vec<f64> = res.iter().map(|r| r.x).collect();
+    radii.sort_by(f64::total_cmp);
+    radii.dedup();
+    let cell = |r: Option<&PointResult>| match r {
+        Some(r) => format!(
+            "{} / {} / {}",
+            kbit(r.energy_efficiency_bits_per_j),
+            r.jammer_error_mean_bits_per_j.map_or("–".into(), kbit),
+            r.jammer_error_p5_bits_per_j.map_or("–".into(), kbit)
+        ),
+        None => "–".into(),
+    };
+    for setup in ['a', 'b'] {
+        for &x in &radii {
+            let _ = writeln!(
+                out,
+                "| ({setup}) | {x} | {} | {} | {} |",
+                cell(find(setup, O::Nominal, x)),
+                cell(find(setup, O::Mean, x)),
+                cell(find(setup, O::Worst, x))
+            );
+        }
+    }
+    out.push('\n');
+    // The best out-of-sample mean of any design of a setup at R.
+    let best = |setup: char, x: f64| {
+        [O::Nominal, O::Mean, O::Worst]
+            .into_iter()
+            .filter_map(|o| find(setup, o, x)?.jammer_error_mean_bits_per_j)
+            .fold(f64::NAN, f64::max)
+    };
+    for &x in &radii {
+        let (a, b) = (best('a', x), best('b', x));
+        if a.is_finite() && b.is_finite() {
+            let _ = writeln!(
+                out,
+                "- Setup (b)'s advantage over (a) survives a {x} m error (best design's mean EE \
+                 out of sample): {} ({} kbit/J in (b), {} kbit/J in (a), ×{:.2}).",
+                verdict(b > a),
+                kbit(b),
+                kbit(a),
+                b / a
+            );
+        }
+    }
+    out.push('\n');
 }
 
 fn bits_curve(res: &[PointResult], setup: char) -> Vec<(f64, f64)> {

@@ -54,6 +54,22 @@ pub struct StudyFile {
     /// Settings of every solve.
     #[serde(default)]
     pub solve: SolveSettings,
+    /// Also score every design out of sample as `evaluate --jammer-error-m R` does, R each
+    /// point's `jammer_position_error_m` (points without one are not scored).
+    #[serde(default)]
+    pub jammer_error: Option<JammerErrorSettings>,
+}
+
+/// The out-of-sample scoring of a study's designs against jammer-position error
+/// (`[jammer_error]`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JammerErrorSettings {
+    /// Draws of the jammer positions per design (`evaluate --samples`).
+    pub samples: usize,
+    /// Seed of the draws (`evaluate --seed`); keep it apart from the points' `robust_seed`,
+    /// so that robust designs are scored on draws they were not trained on.
+    pub seed: u64,
 }
 
 fn default_designs() -> Vec<DesignKind> {

@@ -68,6 +68,8 @@ pub struct Study {
     pub solutions: bool,
     /// Settings of every solve.
     pub solve: SolveSettings,
+    /// The out-of-sample scoring against jammer-position error, if the study asks for it.
+    pub jammer_error: Option<file::JammerErrorSettings>,
     /// The identity of everything that decides the results (hex FNV-1a of its JSON): the
     /// cache and the shards of one study carry it, and merge refuses to mix two.
     pub hash: String,
@@ -271,7 +273,7 @@ impl Study {
         if !(file.solve.tolerance.is_finite() && file.solve.tolerance >= 0.0) {
             return Err(invalid("solve.tolerance", file.solve.tolerance, ">= 0"));
         }
-        let identity = serde_json::json!({
+        let mut identity = serde_json::json!({
             "format": IDENTITY_FORMAT,
             "bases": bases,
             "keys": keys,
@@ -281,6 +283,12 @@ impl Study {
             "seed": file.seed,
             "solve": file.solve,
         });
+        // Only where it is given: the identity (and the cache) of every other study stays.
+        if let Some(j) = &file.jammer_error {
+            crate::evaluate::validate_jammer_error(0.0, j.samples)
+                .map_err(|_| invalid("jammer_error.samples", j.samples, "1 to 1000000"))?;
+            identity["jammer_error"] = serde_json::json!(j);
+        }
         let study = Study {
             name: file
                 .name
@@ -295,6 +303,7 @@ impl Study {
             seed: file.seed,
             solutions: file.solutions,
             solve: file.solve,
+            jammer_error: file.jammer_error,
         };
         debug_assert_eq!(units, study.unit_count());
         study.check_points(shard)?;
@@ -472,6 +481,8 @@ fn solve_unit(study: &Study, unit: &Unit, kernels: &dyn Kernels, out: &Path) -> 
         exact_ee_bits_per_j: None,
         trajectory: Vec::new(),
         history_ee: Vec::new(),
+        jammer_error_mean_bits_per_j: None,
+        jammer_error_p5_bits_per_j: None,
     };
     let solved = study.scenario(unit).and_then(|(scenario, baseline)| {
         let options = SolveOptions {
@@ -512,6 +523,17 @@ fn solve_unit(study: &Study, unit: &Unit, kernels: &dyn Kernels, out: &Path) -> 
         .map(|h| h.energy_efficiency_bits_per_j)
         .collect();
     row.trajectory = sol.design.trajectory.clone();
+    if let Some(j) = &study.jammer_error
+        && let Some(radius) = sol.scenario.jammer_position_error_m
+    {
+        match crate::evaluate::jammer_error(&sol.scenario, &sol.design, radius, j.samples, j.seed) {
+            Ok(report) => {
+                row.jammer_error_mean_bits_per_j = Some(report.mean_bits_per_j);
+                row.jammer_error_p5_bits_per_j = Some(report.p5_bits_per_j);
+            }
+            Err(e) => row.error = Some(format!("jammer-error evaluation: {e}")),
+        }
+    }
     if study.solutions {
         let dir = out.join("solutions").join(&row.key);
         if let Err(e) = crate::output::write_solution(&dir, &sol) {

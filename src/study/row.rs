@@ -65,6 +65,13 @@ pub struct Row {
     /// `sweep.csv`).
     #[serde(default)]
     pub history_ee: Vec<f64>,
+    /// With the study's `[jammer_error]`: the design's mean EE over the draws of the jammer
+    /// positions within the point's `jammer_position_error_m`, bit/J (not in `sweep.csv`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub jammer_error_mean_bits_per_j: Option<f64>,
+    /// The 5th percentile of the same draws, bit/J (not in `sweep.csv`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub jammer_error_p5_bits_per_j: Option<f64>,
 }
 
 impl Row {
