@@ -111,8 +111,9 @@ pub(crate) struct ReproduceArgs {
     /// Directory for the figures, their CSV files and REPORT.md.
     #[arg(long, value_name = "DIR", default_value = "results")]
     pub(crate) out: PathBuf,
-    /// Run one figure only: fig2 (trajectories and convergence), fig3, fig4, fig5 or
-    /// nearfield (M up to 2 400 in both IRS models).
+    /// Run one figure only: fig2 (trajectories and convergence), fig3, fig4, fig5,
+    /// nearfield (M up to 2 400 in both IRS models), phasebits (EE against the phase-shifter
+    /// resolution) or robust (robust designs against jammer-position error).
     #[arg(long, value_name = "FIGURE")]
     pub(crate) only: Option<String>,
     /// Keep the points an earlier, interrupted run already solved.
