@@ -290,3 +290,47 @@ fn with_no_error_the_robust_objectives_are_the_nominal_ee() {
     assert!((sc.worst_bits_per_j - ee).abs() <= 1e-12 * ee);
     assert!((sc.mean_bits_per_j - ee).abs() <= 1e-12 * ee);
 }
+
+/// The out-of-sample targets of docs/robust.md, setup (b), default S = 64, scored on 400
+/// fresh draws (seed 7; the training seed is 1): the mean-robust design's mean at least the
+/// nominal design's at every R, ×1.1 at 1 m and above what re-optimizing the phases alone
+/// gave (×1.00, ×1.04, ×1.17); the worst-robust design's 5th percentile at least the nominal
+/// design's at every R. The figures are deterministic (no thread-count dependence), so the
+/// comparisons are exact. About a minute: heavy suite.
+#[test]
+#[ignore]
+fn robust_designs_meet_the_out_of_sample_targets_in_setup_b() {
+    let base = Scenario::preset("paper-b").unwrap();
+    let options = SolveOptions::default();
+    let nominal = solve(&base, &CpuKernels, &options).unwrap().design;
+    for (radius, phases_only) in [(0.01, 1.00), (0.1, 1.04), (1.0, 1.17)] {
+        let with = |objective: &str| {
+            let s = base
+                .with_overrides(&[
+                    format!("jammer_position_error_m={radius}"),
+                    format!("robust_objective={objective}"),
+                ])
+                .unwrap();
+            solve(&s, &CpuKernels, &options).unwrap().design
+        };
+        let score = |design: &irs_uav::Design| {
+            irs_uav::evaluate::jammer_error(&base, design, radius, 400, 7).unwrap()
+        };
+        let (n, mean, worst) = (score(&nominal), score(&with("mean")), score(&with("worst")));
+        let ratio = mean.mean_bits_per_j / n.mean_bits_per_j;
+        assert!(ratio >= 1.0, "R = {radius}: mean design ×{ratio}");
+        assert!(
+            ratio >= phases_only,
+            "R = {radius}: ×{ratio} < phases only ×{phases_only}"
+        );
+        if radius == 1.0 {
+            assert!(ratio >= 1.1, "R = 1 m: ×{ratio}");
+        }
+        assert!(
+            worst.p5_bits_per_j >= n.p5_bits_per_j,
+            "R = {radius}: worst design's p5 {} < {}",
+            worst.p5_bits_per_j,
+            n.p5_bits_per_j
+        );
+    }
+}
