@@ -345,6 +345,51 @@ fn range_edges_agree(gpu: &GpuKernels) {
     }
 }
 
+/// Robust objectives (docs/robust.md): the GPU solves the nominal start, the robust blocks
+/// run on the host in f64 whatever the backend. On each backend the robust blocks gain on
+/// the nominal design (default S = 64). The mean objective's in-sample values agree within
+/// [`EE_RELATIVE`] (5e-9 on llvmpipe). The worst case does not follow the start that
+/// closely: its ascent is on a minimum over draws, whose soft-min weights jump with the
+/// draw at the bottom, and from starts that differ by f32 rounding the two backends keep
+/// different steps (6 % apart on llvmpipe, CPU 3.87, GPU 3.64 kbit/J): within
+/// [`WORST_RELATIVE`], which says how far a backend may move the robust result.
+fn robust_solves_agree_on_setup_b(gpu: &GpuKernels) {
+    for objective in ["mean", "worst"] {
+        let scenario = Scenario::preset("paper-b")
+            .unwrap()
+            .with_overrides(&[
+                "jammer_position_error_m=1".to_string(),
+                format!("robust_objective={objective}"),
+            ])
+            .unwrap();
+        let options = SolveOptions::default();
+        let in_sample = |kernels: &dyn Kernels| {
+            let solution = irs_uav::solve(&scenario, kernels, &options).unwrap();
+            let r = solution.robust.expect("a robust record");
+            // The robust blocks did move the design (so that the comparison covers them):
+            // at R = 1 m they gain tens of per cent over the nominal design in sample.
+            assert!(r.in_sample_bits_per_j >= 1.05 * r.nominal_design_in_sample_bits_per_j);
+            r.in_sample_bits_per_j
+        };
+        let (a, b) = (in_sample(&CpuKernels), in_sample(gpu));
+        let e = relative(a, b);
+        eprintln!("{objective}: in-sample {a:.6e} (cpu) vs {b:.6e} (gpu): relative {e:.2e}");
+        let tolerance = if objective == "mean" {
+            EE_RELATIVE
+        } else {
+            WORST_RELATIVE
+        };
+        assert!(
+            e <= tolerance,
+            "{objective}: in-sample objective differs by {e:.2e}"
+        );
+    }
+}
+
+/// How far apart the CPU's and the GPU's worst-robust designs' in-sample objectives may be
+/// ([`robust_solves_agree_on_setup_b`]).
+const WORST_RELATIVE: f64 = 0.1;
+
 /// A random scenario: geometry, array shape (M from 1 to 4096), devices, powers, slots.
 /// Links, UAV positions, phase tasks and phases of one random scenario.
 type Case = (Links, Vec<[f64; 3]>, Vec<PhaseTask>, Vec<Vec<f64>>);
@@ -1169,7 +1214,7 @@ fn main() {
     unsafe { irs_uav::backend::gpu::quiet_vulkan_loader() };
     let args = libtest_mimic::Arguments::from_args();
     use Suite::{Fast, Heavy};
-    let tests: [(&str, GpuTest, Suite); 16] = [
+    let tests: [(&str, GpuTest, Suite); 17] = [
         (
             "presets_agree_slot_by_slot",
             presets_agree_slot_by_slot,
@@ -1215,6 +1260,11 @@ fn main() {
             Fast,
         ),
         ("family_search_agrees", family_search_agrees, Fast),
+        (
+            "robust_solves_agree_on_setup_b",
+            robust_solves_agree_on_setup_b,
+            Fast,
+        ),
         (
             "small_resident_tiers_agree",
             small_resident_tiers_agree,
