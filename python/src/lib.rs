@@ -94,7 +94,7 @@ fn solution_dict<'py>(py: Python<'py>, sol: &Solution) -> PyResult<Bound<'py, Py
         .map(|h| h.energy_efficiency_bits_per_j)
         .collect();
     out.set_item("history_ee", PyArray1::from_vec(py, history))?;
-    let meta = serde_json::json!({
+    let mut meta = serde_json::json!({
         "scenario": sol.scenario,
         "metrics": sol.metrics,
         "backend": sol.backend,
@@ -104,6 +104,10 @@ fn solution_dict<'py>(py: Python<'py>, sol: &Solution) -> PyResult<Bound<'py, Py
         "iterations": sol.history.len() - 1,
         "wall_time_s": sol.wall_time_s,
     });
+    // A robust objective's record (docs/robust.md), as in solution.json.
+    if let Some(robust) = &sol.robust {
+        meta["robust"] = serde_json::json!(robust);
+    }
     out.set_item("meta", meta.to_string())?;
     Ok(out)
 }
