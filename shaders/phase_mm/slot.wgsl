@@ -284,7 +284,7 @@ fn start_iterate(task: PhaseTask, f: ElementFrame, a_k: vec2<f32>, index: u32, i
                  exact: Exact) -> vec2<f32> {
     if task.has_init != 0u {
         let u = unit_from_turns(phases[index] + uav_turns(task, f, i, exact));
-        if f.law.practical != 0u {
+        if PRACTICAL_LAW && f.law.practical != 0u {
             return level_beta(f.law, phases[index]) * u;
         }
         return u;
@@ -294,7 +294,7 @@ fn start_iterate(task: PhaseTask, f: ElementFrame, a_k: vec2<f32>, index: u32, i
     let toward_direct = select(vec2<f32>(1.0, 0.0), task.c_k / c, c > 0.0);
     let r = length(a_k);
     let u = select(toward_direct, mul(toward_direct, a_k / r), r > 0.0);
-    if f.law.practical != 0u {
+    if PRACTICAL_LAW && f.law.practical != 0u {
         return level_beta(f.law, turns_of(u) - uav_turns(task, f, i, exact)) * u;
     }
     return u;
@@ -376,10 +376,12 @@ fn practical_update(v: vec2<f32>, omega: vec2<f32>, lambda: f32, rot: vec2<f32>,
     return v;
 }
 
-// One element's MM update, either law: element i of `task`, iterate v, cascades x.
+// One element's MM update, either law: element i of `task`, iterate v, cascades x. The
+// practical law's update is compiled into the streaming modules only (`PRACTICAL_LAW`, from
+// the prelude); the host runs the resident kernels under the ideal law alone.
 fn element_update(task: PhaseTask, f: ElementFrame, i: u32, v: vec2<f32>, x: Sums,
                   lambda: f32, b: Sums) -> vec2<f32> {
-    if f.law.practical == 0u {
+    if !PRACTICAL_LAW || f.law.practical == 0u {
         return mm_update(v, x, lambda, b);
     }
     let rot = unit_from_turns(uav_turns(task, f, i, element_terms(task, f, i)));

@@ -12,6 +12,8 @@
 
 use num_complex::Complex64;
 
+use crate::scenario::{IrsAmplitude, PRACTICAL_DEFAULTS, Scenario};
+
 /// The parameters of the practical model: β_min in [0, 1], φ in rad, α ≥ 0.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Practical {
@@ -62,6 +64,23 @@ impl Amplitude {
             phase_rad,
             steepness,
         })
+    }
+
+    /// The law of `scenario`'s elements, with
+    /// [`PRACTICAL_DEFAULTS`](crate::scenario::PRACTICAL_DEFAULTS) for the parameters it
+    /// leaves out.
+    pub fn of(scenario: &Scenario) -> Amplitude {
+        match scenario.irs_amplitude {
+            IrsAmplitude::Ideal => Amplitude::Ideal,
+            IrsAmplitude::Practical => {
+                let (min, phase, steepness) = PRACTICAL_DEFAULTS;
+                Amplitude::practical(
+                    scenario.irs_amplitude_min.unwrap_or(min),
+                    scenario.irs_amplitude_phase_rad.unwrap_or(phase),
+                    scenario.irs_amplitude_steepness.unwrap_or(steepness),
+                )
+            }
+        }
     }
 
     /// Whether every element reflects with unit amplitude.

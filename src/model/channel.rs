@@ -93,8 +93,8 @@ impl Links {
             noise_w: scenario.noise_w(),
             jammer_power_w: jammers.iter().map(|j| j.power_w()).collect(),
             phase_bits: scenario.irs_phase_bits,
-            amplitude: scenario.amplitude(),
-            levels: match scenario.amplitude() {
+            amplitude: Amplitude::of(scenario),
+            levels: match Amplitude::of(scenario) {
                 Amplitude::Ideal => Vec::new(),
                 law => law.levels(),
             },

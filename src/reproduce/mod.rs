@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use crate::backend::Kernels;
 use crate::error::{Error, Result};
 use crate::output::write_atomic;
-use crate::scenario::IrsChannel;
+use crate::scenario::{IrsChannel, RobustObjective};
 use crate::study::file::{DesignKind, StudyFile};
 use crate::study::runner::{self, CacheRun};
 use crate::study::{Row, Study};
@@ -39,6 +39,7 @@ pub fn study_text(figure: Figure) -> &'static str {
         Figure::NearField => include_str!("../../studies/nearfield.toml"),
         Figure::PhaseBits => include_str!("../../studies/phasebits.toml"),
         Figure::Practical => include_str!("../../studies/practical.toml"),
+        Figure::Robust => include_str!("../../studies/robust.toml"),
     }
 }
 
@@ -112,10 +113,17 @@ fn point_result(figure: Figure, study: &Study, row: &Row) -> PointResult {
     let x = figure.x(study, row);
     let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
     let ideal_design = row.design == DesignKind::IrsIdealDesign;
-    let curve = if ideal_design {
+    let base = if ideal_design {
         row.design.name()
     } else {
         curve_key(irs, channel)
+    };
+    let objective = study
+        .scenario(&row.unit())
+        .map_or(RobustObjective::Nominal, |(s, _)| s.robust_objective);
+    let curve = match objective {
+        RobustObjective::Nominal => base.to_string(),
+        o => format!("{base}-{o}"),
     };
     PointResult {
         key: format!("{setup}-{curve}-{x}"),
@@ -132,6 +140,9 @@ fn point_result(figure: Figure, study: &Study, row: &Row) -> PointResult {
         flight_length_m: nan(row.flight_length_m),
         trajectory: row.trajectory.clone(),
         history_ee: row.history_ee.clone(),
+        objective,
+        jammer_error_mean_bits_per_j: row.jammer_error_mean_bits_per_j,
+        jammer_error_p5_bits_per_j: row.jammer_error_p5_bits_per_j,
     }
 }
 
@@ -354,6 +365,10 @@ fn write_figure(figure: Figure, res: &[PointResult], out: &Path) -> Result<()> {
                 &report::sweep_csv(res, "irs_amplitude_min"),
             )?;
             plots::practical(res, &out.join("practical_amplitude"))?;
+        }
+        Figure::Robust => {
+            write_atomic(&out.join("robust.csv"), &report::robust_csv(res))?;
+            plots::robust(res, &out.join("robust"))?;
         }
     }
     Ok(())

@@ -337,7 +337,7 @@ pub(super) fn run(
         first_jammer,
         twins: &twins,
         ratio_scale: &ratio_scale,
-        kernels: Kernels::compile(context, m, jammers, settings)?,
+        kernels: Kernels::compile(context, m, jammers, settings, !links.amplitude.is_ideal())?,
     };
     let tasks_per_chunk = tasks_per_chunk(context, m);
     // A stable grouping by device; results go back to the callers' order.
@@ -418,10 +418,13 @@ impl Kernels {
         m: usize,
         jammers: usize,
         settings: &PhaseSettings,
+        practical: bool,
     ) -> Result<Kernels> {
         let family = settings.method == PhaseMethod::Family;
-        let held =
-            tier(context, m, jammers).filter(|_| !family || m <= FAMILY_RESIDENT_MAX_ELEMENTS);
+        // The practical law's update is in the streaming modules only (`PRACTICAL_LAW`).
+        let held = tier(context, m, jammers)
+            .filter(|_| !practical)
+            .filter(|_| !family || m <= FAMILY_RESIDENT_MAX_ELEMENTS);
         // The family search's resident kernel leaves the start and the phases to the streaming
         // kernels' `start` and `finish`.
         let streaming_variant = ShaderVariant::phase(None, false, jammers);

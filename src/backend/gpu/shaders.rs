@@ -230,6 +230,10 @@ impl ShaderVariant {
         );
         if self.family != ShaderFamily::ChannelGain {
             prelude += &format!("const JAMMERS: u32 = {}u;\n", self.jammers);
+            // The practical law's element update lives in the streaming modules only: the
+            // host runs no resident kernel under that law, and on lavapipe the update's code
+            // in a resident module (never run) broke its ideal-law results at M = 4 096.
+            prelude += &format!("const PRACTICAL_LAW: bool = {};\n", self.tier.is_none());
         }
         if let Some(tier) = self.tier {
             prelude += &format!("const RESIDENT: u32 = {}u;\n", tier.resident);
