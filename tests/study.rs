@@ -652,3 +652,51 @@ fn a_study_gives_the_same_numbers_as_reproduce_for_the_same_points() {
         );
     }
 }
+
+/// `[jammer_error]`: every row of a point with `jammer_position_error_m` carries its
+/// design's out-of-sample mean and 5th percentile, equal to the bit to what
+/// `evaluate --jammer-error-m` gives for the written solution (the same f64 evaluation of the
+/// same draws); a point without a radius is not scored, and the rows without the table
+/// carry nothing.
+#[test]
+fn a_study_scores_its_designs_against_jammer_position_error() {
+    let dir = temp_dir("jammer-error");
+    let text = r#"
+scenario = "paper-b"
+designs = ["irs"]
+solutions = true
+[set]
+slot_s = 2
+robust_samples = 4
+[grid]
+jammer_position_error_m = ["none", 0.5]
+robust_objective = ["nominal", "mean"]
+[solve]
+max_iterations = 3
+[jammer_error]
+samples = 20
+seed = 7
+"#;
+    let path = write_study(&dir, "error.toml", text);
+    let study = Study::resolve(study::file::read(&path).unwrap(), &dir, "error").unwrap();
+    let out = dir.join("out");
+    let (results, _) = study::run(&study, &CpuKernels, &options(&out, false, None)).unwrap();
+    assert_eq!((results.rows.len(), results.failed()), (4, 0));
+    for row in &results.rows {
+        let radius = study.value(row.point, "jammer_position_error_m").unwrap();
+        let Some(radius) = radius.as_float() else {
+            assert_eq!(row.jammer_error_mean_bits_per_j, None);
+            continue;
+        };
+        let file = out.join("solutions").join(&row.key).join("solution.json");
+        let design = irs_uav::evaluate::read_design(&file).unwrap();
+        let (scenario, _) = study.scenario(&row.unit()).unwrap();
+        let report =
+            irs_uav::evaluate::jammer_error(&scenario, &design.design, radius, 20, 7).unwrap();
+        assert_eq!(
+            row.jammer_error_mean_bits_per_j,
+            Some(report.mean_bits_per_j)
+        );
+        assert_eq!(row.jammer_error_p5_bits_per_j, Some(report.p5_bits_per_j));
+    }
+}
