@@ -9,6 +9,8 @@
 //! bounding S per slot would put N·S epigraph variables into every conic step, so the
 //! robust block searches instead.
 
+use rayon::prelude::*;
+
 use super::slot::{self, PhaseSteps, SlotChannels};
 use crate::model::Links;
 use crate::model::metrics::{self, Design};
@@ -49,6 +51,15 @@ const DIRECTIONS: [[f64; 2]; 8] = [
         -std::f64::consts::FRAC_1_SQRT_2,
     ],
 ];
+
+/// One waypoint move and what it gives.
+struct Move {
+    to: [f64; 3],
+    phases: Vec<f64>,
+    throughput: Vec<f64>,
+    energy_j: f64,
+    value: f64,
+}
 
 /// What the search needs besides the design.
 pub struct Search<'a> {
@@ -139,29 +150,41 @@ impl Search<'_> {
                 let (prev, next) = (design.trajectory[w - 1], design.trajectory[w + 1]);
                 let old_energy =
                     self.segment_energy_j(&prev, &q) + self.segment_energy_j(&q, &next);
-                for dir in DIRECTIONS {
-                    let c = [q[0] + *step_m * dir[0], q[1] + *step_m * dir[1], q[2]];
-                    let d = crate::geometry::distance;
-                    if d(&prev, &c) > limit || d(&c, &next) > limit {
-                        continue;
-                    }
-                    let (bits, phases) = self.slot_bits(&design, n, &c, true);
-                    let new_throughput: Vec<f64> = throughput
-                        .iter()
-                        .zip(before.iter().zip(&bits))
-                        .map(|(t, (b, a))| t - b + a)
-                        .collect();
-                    let new_energy = energy_j - old_energy
-                        + self.segment_energy_j(&prev, &c)
-                        + self.segment_energy_j(&c, &next);
-                    let v = self.value(&new_throughput, new_energy);
-                    if v > value {
-                        design.trajectory[w] = c;
-                        design.irs_phases_rad[n] = phases;
-                        (throughput, energy_j, value) = (new_throughput, new_energy, v);
-                        moved = true;
-                        break;
-                    }
+                // Every direction at once (rayon), then the first that improves, in the
+                // order of DIRECTIONS: the move a serial first-improvement search keeps.
+                let step = *step_m;
+                let tried: Vec<Option<Move>> = DIRECTIONS
+                    .par_iter()
+                    .map(|dir| {
+                        let c = [q[0] + step * dir[0], q[1] + step * dir[1], q[2]];
+                        let d = crate::geometry::distance;
+                        if d(&prev, &c) > limit || d(&c, &next) > limit {
+                            return None;
+                        }
+                        let (bits, phases) = self.slot_bits(&design, n, &c, true);
+                        let throughput: Vec<f64> = throughput
+                            .iter()
+                            .zip(before.iter().zip(&bits))
+                            .map(|(t, (b, a))| t - b + a)
+                            .collect();
+                        let energy_j = energy_j - old_energy
+                            + self.segment_energy_j(&prev, &c)
+                            + self.segment_energy_j(&c, &next);
+                        let value = self.value(&throughput, energy_j);
+                        Some(Move {
+                            to: c,
+                            phases,
+                            throughput,
+                            energy_j,
+                            value,
+                        })
+                    })
+                    .collect();
+                if let Some(m) = tried.into_iter().flatten().find(|m| m.value > value) {
+                    design.trajectory[w] = m.to;
+                    design.irs_phases_rad[n] = m.phases;
+                    (throughput, energy_j, value) = (m.throughput, m.energy_j, m.value);
+                    moved = true;
                 }
             }
             if moved {
