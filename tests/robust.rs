@@ -248,6 +248,11 @@ fn a_robust_solve_never_does_worse_in_sample_than_the_nominal_design() {
         assert_eq!(r.samples, 8);
         // Blocks are kept only when the exact in-sample objective rises.
         assert!(r.in_sample_bits_per_j >= r.nominal_design_in_sample_bits_per_j);
+        // ... and never does worse on the held-out draws either.
+        assert!(r.held_out_bits_per_j >= r.nominal_design_held_out_bits_per_j);
+        let held = TrainingDraws::new(&s, true).unwrap();
+        let on_held = score(&s, &held, s.robust_objective, &solution.design);
+        assert_eq!(on_held.objective_bits_per_j, r.held_out_bits_per_j);
         assert!(
             r.objective_history_bits_per_j
                 .windows(2)

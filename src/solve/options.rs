@@ -232,6 +232,11 @@ pub struct RobustRecord {
     /// The objective of the nominal design the robust blocks started from, over the same
     /// draws, in bit/J.
     pub nominal_design_in_sample_bits_per_j: f64,
+    /// The returned design's objective over the S held-out draws (the next S of the same
+    /// stream, which every kept step must not lower), in bit/J.
+    pub held_out_bits_per_j: f64,
+    /// The nominal design's objective over the held-out draws, in bit/J.
+    pub nominal_design_held_out_bits_per_j: f64,
     /// That nominal design's EE at the nominal jammer positions, in bit/J.
     pub nominal_design_bits_per_j: f64,
     /// Rounds of the robust blocks that ran.

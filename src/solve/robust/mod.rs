@@ -357,11 +357,12 @@ pub fn solve(
     let start = nominal_solve(&nominal_scenario)?;
     let objective = scenario.robust_objective;
     let first = score(scenario, &draws, objective, &start.design);
+    let first_held_out = score_of(scenario, &validation, objective, &start.design);
     let mut state = State {
         scenario,
         nominal: Links::new(scenario),
         draws,
-        validation_bits_per_j: score_of(scenario, &validation, objective, &start.design),
+        validation_bits_per_j: first_held_out,
         validation,
         objective,
         design: start.design.clone(),
@@ -396,6 +397,8 @@ pub fn solve(
             in_sample_mean_bits_per_j: s.mean_bits_per_j,
             in_sample_worst_bits_per_j: s.worst_bits_per_j,
             nominal_design_in_sample_bits_per_j: first.objective_bits_per_j,
+            held_out_bits_per_j: state.validation_bits_per_j,
+            nominal_design_held_out_bits_per_j: first_held_out,
             nominal_design_bits_per_j: start.metrics.energy_efficiency_bits_per_j,
             rounds,
             objective_history_bits_per_j: objective_history,

@@ -9,7 +9,9 @@
 //! log(1 + |Y|²/I) ≥ const + 2 Re(Y0* Y)/I0 − w (|Y|² + I), w = |Y0|² / (I0 (I0 + |Y0|²)),
 //! tight at the current point, a concave quadratic 2 Re(ℓᵀu) − u^H Q u in u; the quadratic is
 //! majorized by λ‖u − u0‖² with λ ≥ λ_max(Q), and the resulting linear function is maximized
-//! on the unit circle in closed form, u_i = e^{−j arg ω_i}. F never falls (tested).
+//! on the unit circle in closed form, u_i = e^{−j arg ω_i}. A step tries a smaller λ first
+//! and keeps it only if F does not fall; at the bound it always has a step, so F never falls
+//! (tested).
 
 use num_complex::Complex64;
 use std::f64::consts::TAU;
