@@ -58,8 +58,8 @@ impl Grid<'_> {
         std::array::from_fn(|a| s[a] + self.x[i][a] * d)
     }
 
-    /// Element i's best level with the others held. Under the practical model, the best of a
-    /// scan of every level. Under the ideal one, with u = e^{jφ} the SINR is
+    /// Element i's best level with the others held. Under the practical model, the scan of
+    /// `Grid::scanned_level`. Under the ideal one, with u = e^{jφ} the SINR is
     /// (A + Re(B u)) / (C + Re(D u)), a ratio of sinusoids in φ with one maximum and one
     /// minimum on the circle, so the best level is a grid neighbour of a stationary point:
     /// P sin φ + Q cos φ + R = 0 (docs/model.md, "b-bit phase shifters"). O(J) per element
@@ -334,11 +334,11 @@ pub const MAX_PRACTICAL_SWEEPS: u32 = 50;
 /// best level with the others held: in the first sweep by a scan of the levels
 /// (`Grid::scanned_level`), then by a climb from its level (`Grid::climbed_level`) while the
 /// sweeps raise the SINR by more than `tolerance` of it, then by a scan again; it stops when
-/// a scanning sweep gains no more than that, or after [`MAX_PRACTICAL_SWEEPS`]. Each change raises the SINR. On the host in f64,
-/// whatever the backend; `iterations` counts sweeps. (Measured against the element-wise MM
-/// of the backends: the same EE to four digits on the presets and at M = 2 400, in a
-/// fraction of the time, since a sweep costs about one MM step and MM's steps shrink as λ
-/// grows with M.)
+/// a scanning sweep gains no more than that, or after [`MAX_PRACTICAL_SWEEPS`]. Each change
+/// raises the SINR. On the host in f64, whatever the backend; `iterations` counts sweeps.
+/// (Against the backends' element-wise MM: on the presets' slots at or above its SINR after
+/// 2 000 iterations, and at M = 2 400 a full solve in a ninth of plain MM's time, since a
+/// sweep costs about one MM step and MM's steps shrink as λ grows with M.)
 pub fn sweep_practical(links: &Links, task: &PhaseTask, tolerance: f64) -> PhaseOutcome {
     let m = links.elements();
     let step = std::f64::consts::TAU / LEVELS as f64;
