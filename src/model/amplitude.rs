@@ -66,8 +66,7 @@ impl Amplitude {
         })
     }
 
-    /// The law of `scenario`'s elements, with
-    /// [`PRACTICAL_DEFAULTS`](crate::scenario::PRACTICAL_DEFAULTS) for the parameters it
+    /// The law of `scenario`'s elements, with [`PRACTICAL_DEFAULTS`] for the parameters it
     /// leaves out.
     pub fn of(scenario: &Scenario) -> Amplitude {
         match scenario.irs_amplitude {
