@@ -47,6 +47,14 @@ pub fn convergence_csv(res: &[PointResult]) -> String {
     out
 }
 
+/// A point's status column: `ok`, or its error quoted (double quotes made single).
+fn status_cell(r: &PointResult) -> String {
+    match &r.error {
+        None => "ok".to_string(),
+        Some(e) => format!("\"failed: {}\"", e.replace('"', "'")),
+    }
+}
+
 /// One row per sweep point; failed points keep their row, with the error.
 pub fn sweep_csv(res: &[PointResult], x_name: &str) -> String {
     let mut out = format!(
@@ -54,10 +62,7 @@ pub fn sweep_csv(res: &[PointResult], x_name: &str) -> String {
          exact_model_ee_bits_per_j,status\n"
     );
     for r in res {
-        let status = match &r.error {
-            None => "ok".to_string(),
-            Some(e) => format!("\"failed: {}\"", e.replace('"', "'")),
-        };
+        let status = status_cell(r);
         let _ = writeln!(
             out,
             "{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{status}",
@@ -83,10 +88,7 @@ pub fn robust_csv(res: &[PointResult]) -> String {
     );
     let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
     for r in res {
-        let status = match &r.error {
-            None => "ok".to_string(),
-            Some(e) => format!("\"failed: {}\"", e.replace('"', "'")),
-        };
+        let status = status_cell(r);
         let _ = writeln!(
             out,
             "{},{},{},{:.6},{:.6},{:.6},{status}",
