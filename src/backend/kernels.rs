@@ -76,6 +76,21 @@ impl Default for PhaseSettings {
     }
 }
 
+impl PhaseSettings {
+    /// The settings the phase kernels run under `links`' reflection law: under the practical
+    /// law a method that needs unit-modulus phases ([`PhaseMethod::needs_unit_modulus`]) is
+    /// plain MM with the element-wise update; otherwise `self`.
+    pub fn under_law(&self, links: &Links) -> PhaseSettings {
+        if links.amplitude.is_ideal() || !self.method.needs_unit_modulus() {
+            return *self;
+        }
+        PhaseSettings {
+            method: PhaseMethod::Plain,
+            ..*self
+        }
+    }
+}
+
 /// The two stages of [`PhaseMethod::Auto`] under `settings`: plain MM for at most
 /// [`AUTO_MM_STEPS`] steps, then the family search for the iterations left.
 pub fn auto_stages(settings: &PhaseSettings) -> (PhaseSettings, PhaseSettings) {
@@ -184,6 +199,12 @@ pub enum BackendKind {
 }
 
 impl PhaseMethod {
+    /// Whether the method moves unit-modulus phases only: `auto` and `family`, whose family
+    /// search rotates phases on the unit circle (not run under the practical law).
+    pub fn needs_unit_modulus(self) -> bool {
+        matches!(self, PhaseMethod::Auto | PhaseMethod::Family)
+    }
+
     /// Whether a slot can crawl on a slow tail, which a start's SINR does not foretell:
     /// plain and adaptive MM. The family search, and `auto`, which hands slow tails to it,
     /// do not.

@@ -103,18 +103,45 @@ impl Amplitude {
         }
     }
 
+    /// [`Amplitude::reflect`] with an amplitude of 0 (β_min = 0 at the dip) raised to the
+    /// smallest positive one, so that the phase can be read back from the coefficient: what
+    /// the phase solvers iterate on.
+    pub fn reflect_readable(&self, theta: f64) -> Complex64 {
+        Complex64::from_polar(self.beta(theta).max(f64::MIN_POSITIVE), theta)
+    }
+
     /// The reflection coefficients of the [`LEVELS`] levels θ_l = 2π l / LEVELS (ideal:
-    /// on the unit circle). A level whose amplitude is 0 (β_min = 0 at the dip) is given the
-    /// smallest positive amplitude, so that its phase can be read back from it.
+    /// on the unit circle), by [`Amplitude::reflect_readable`].
     pub fn levels(&self) -> Vec<Complex64> {
         let step = std::f64::consts::TAU / LEVELS as f64;
         (0..LEVELS)
-            .map(|l| {
-                let theta = l as f64 * step;
-                Complex64::from_polar(self.beta(theta).max(f64::MIN_POSITIVE), theta)
-            })
+            .map(|l| self.reflect_readable(l as f64 * step))
             .collect()
     }
+}
+
+/// The best of `n` levels by `score`, with its score: every [`COARSE`]-th level, then the
+/// best one's neighbours within a coarse step (a higher score wins, the first on a tie). The
+/// search of both practical phase steps: the MM surrogate's ([`best_reflection`]) and the
+/// element sweeps' exact SINR (`solve::phase`).
+pub fn coarse_to_fine(n: usize, score: impl Fn(usize) -> f64) -> (f64, usize) {
+    let mut best = (f64::NEG_INFINITY, 0usize);
+    for l in (0..n).step_by(COARSE) {
+        let s = score(l);
+        if s > best.0 {
+            best = (s, l);
+        }
+    }
+    let centre = best.1;
+    for d in 1..COARSE {
+        for l in [(centre + d) % n, (centre + n - d) % n] {
+            let s = score(l);
+            if s > best.0 {
+                best = (s, l);
+            }
+        }
+    }
+    best
 }
 
 /// The best reflection coefficient for one element of the practical phase update: among
@@ -129,23 +156,7 @@ pub fn best_reflection(
     keep: Complex64,
 ) -> Complex64 {
     let score = |u: Complex64| 2.0 * (omega.re * u.re + omega.im * u.im) - lambda * u.norm_sqr();
-    let n = levels.len();
-    let mut best = (f64::NEG_INFINITY, 0usize);
-    for l in (0..n).step_by(COARSE) {
-        let s = score(levels[l]);
-        if s > best.0 {
-            best = (s, l);
-        }
-    }
-    let centre = best.1;
-    for d in 1..COARSE {
-        for l in [(centre + d) % n, (centre + n - d) % n] {
-            let s = score(levels[l]);
-            if s > best.0 {
-                best = (s, l);
-            }
-        }
-    }
+    let best = coarse_to_fine(levels.len(), |l| score(levels[l]));
     if best.0 > score(keep) {
         levels[best.1]
     } else {

@@ -5,10 +5,10 @@
 use num_complex::Complex64;
 use rayon::prelude::*;
 
-use crate::backend::{Kernels, PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask};
+use crate::backend::{Kernels, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::Result;
 use crate::model::Links;
-use crate::model::amplitude::{COARSE, LEVELS};
+use crate::model::amplitude::{LEVELS, coarse_to_fine};
 use crate::model::channel::Source;
 use crate::scenario::MAX_JAMMERS;
 
@@ -114,9 +114,8 @@ impl Grid<'_> {
 
     /// Element i's best level under the practical law, where β(θ) couples the amplitude to
     /// the phase and no closed form exists: every level of a b-bit grid; on the
-    /// [`LEVELS`](crate::model::amplitude::LEVELS) levels of continuous phases, every
-    /// [`COARSE`]-th, then the best one's neighbours within a coarse step. The element keeps
-    /// its level unless another scores higher.
+    /// [`LEVELS`](crate::model::amplitude::LEVELS) levels of continuous phases, the search of
+    /// [`coarse_to_fine`]. The element keeps its level unless another scores higher.
     fn scanned_level(&self, s: &Sums, level: &[usize], i: usize) -> usize {
         let levels = self.unit.len();
         let value = self.level_value(s, level, i);
@@ -129,19 +128,8 @@ impl Grid<'_> {
         };
         if levels < LEVELS {
             (0..levels).for_each(consider);
-            return best.1;
-        }
-        let mut coarse = (f64::NEG_INFINITY, 0);
-        for l in (0..levels).step_by(COARSE) {
-            let v = value(l);
-            if v > coarse.0 {
-                coarse = (v, l);
-            }
-        }
-        consider(coarse.1);
-        for d in 1..COARSE {
-            consider((coarse.1 + d) % levels);
-            consider((coarse.1 + levels - d) % levels);
+        } else {
+            consider(coarse_to_fine(levels, &value).1);
         }
         best.1
     }
@@ -390,9 +378,7 @@ pub fn sweep_practical(links: &Links, task: &PhaseTask, tolerance: f64) -> Phase
 /// (or `family`, which moves unit-modulus phases only). `plain` and `adaptive` run the
 /// backend's element-wise MM.
 fn practical_sweeps(links: &Links, settings: &PhaseSettings) -> bool {
-    !links.amplitude.is_ideal()
-        && links.elements() > 0
-        && matches!(settings.method, PhaseMethod::Auto | PhaseMethod::Family)
+    !links.amplitude.is_ideal() && links.elements() > 0 && settings.method.needs_unit_modulus()
 }
 
 /// The phases of `tasks`: the backend's phase kernel, or under the practical law with `auto`

@@ -204,14 +204,10 @@ impl Slot {
     /// The iterate of the phases `theta`: v_i = β(θ_i) e^{jθ_i}, with an amplitude of 0
     /// raised to the smallest positive one so that the phase reads back from v.
     pub(super) fn iterate_of(&self, theta: &[f64]) -> Vec<Complex64> {
-        theta.iter().map(|&t| self.reflect(t)).collect()
-    }
-
-    fn reflect(&self, theta: f64) -> Complex64 {
-        match self.amplitude {
-            Amplitude::Ideal => Complex64::from_polar(1.0, theta),
-            law => Complex64::from_polar(law.beta(theta).max(f64::MIN_POSITIVE), theta),
-        }
+        theta
+            .iter()
+            .map(|&t| self.amplitude.reflect_readable(t))
+            .collect()
     }
 
     /// s_k and every s_j at the iterate v.
@@ -311,7 +307,8 @@ impl Slot {
         if self.is_ideal() {
             return unit.collect();
         }
-        unit.map(|u| self.reflect(u.arg())).collect()
+        unit.map(|u| self.amplitude.reflect_readable(u.arg()))
+            .collect()
     }
 }
 

@@ -41,13 +41,8 @@ pub fn solve_slot_traced(
     };
     let s_k = slot.amplitudes(&v, &mut s_j);
     let mut ratio = ratio_of(s_k, &s_j);
-    // The family search moves unit-modulus phases only: under the practical model every
-    // method is MM with the element-wise update (plain, or adaptive curvature).
-    let method = match settings.method {
-        PhaseMethod::Family | PhaseMethod::Auto if !slot.is_ideal() => PhaseMethod::Plain,
-        method => method,
-    };
-    let iterations = match method {
+    let settings = &settings.under_law(links);
+    let iterations = match settings.method {
         PhaseMethod::Family => {
             phase_family::search(&slot, &mut v, s_k, &mut s_j, &mut ratio, settings, trace)
         }

@@ -262,20 +262,7 @@ pub(super) fn run(
     settings: &PhaseSettings,
     mut profile: Option<&mut PhaseProfile>,
 ) -> Result<Vec<PhaseOutcome>> {
-    // As on the CPU: the family search moves unit-modulus phases only, so under the practical
-    // law every method is MM with the element-wise update.
-    let plain;
-    let settings = if !links.amplitude.is_ideal()
-        && matches!(settings.method, PhaseMethod::Auto | PhaseMethod::Family)
-    {
-        plain = PhaseSettings {
-            method: PhaseMethod::Plain,
-            ..*settings
-        };
-        &plain
-    } else {
-        settings
-    };
+    let settings = &settings.under_law(links);
     if settings.method == PhaseMethod::Auto {
         // The family stage runs on the host in f64: the family kernel started from given
         // phases (not co-phasing) ended up to 38 dB below the f64 search on a random case
