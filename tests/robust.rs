@@ -68,15 +68,6 @@ fn the_scenario_keys_validate_and_round_trip() {
             "{bad}: {err:?}"
         );
     }
-    // The robust phase block has continuous phases only.
-    let bits = small("mean", 4)
-        .with_overrides(&["irs_phase_bits=2"])
-        .unwrap();
-    let refused = solve(&bits, &CpuKernels, &SolveOptions::default()).unwrap_err();
-    assert!(
-        refused.to_string().contains("robust_objective"),
-        "{refused}"
-    );
 }
 
 #[test]
@@ -183,6 +174,138 @@ fn each_phase_step_raises_the_exact_weighted_rate() {
                 );
             }
         }
+    }
+}
+
+#[test]
+fn discrete_phase_steps_raise_the_exact_weighted_rate() {
+    // b-bit phases and the practical law: the phases range over L levels θ = 2π l / L.
+    // Every step returns phases on the levels whose exact rate (the oracle, `Links::gain`
+    // under the law) is the returned value and never below the previous step's; on the 2^b
+    // grid the converged result is a local maximum over single-element changes (its sweeps
+    // scan every level). Planted bugs (ratios without the law's amplitude; no sweeps on the
+    // grid): fail.
+    let cases: [(&[&str], usize, bool); 4] = [
+        (&["irs_phase_bits=2"], 4, true),
+        (&["irs_phase_bits=3"], 8, true),
+        (
+            &["irs_amplitude=\"practical\""],
+            irs_uav::model::amplitude::LEVELS,
+            false,
+        ),
+        (
+            &["irs_amplitude=\"practical\"", "irs_phase_bits=2"],
+            4,
+            true,
+        ),
+    ];
+    let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+    for (overrides, levels, grid) in cases {
+        // M = 8 × 6: enough elements that the MM alone stops short of a local maximum.
+        let s = small("mean", 12)
+            .with_overrides(overrides)
+            .unwrap()
+            .with_overrides(&["irs_elements_x=8", "irs_elements_z=6"])
+            .unwrap();
+        let draws = TrainingDraws::new(&s, false).unwrap();
+        let m = s.elements();
+        let step = std::f64::consts::TAU / levels as f64;
+        let on_levels = |th: &[f64]| {
+            th.iter().all(|&t| {
+                let l = t / step;
+                (l - l.round()).abs() < 1e-9 && (0.0..levels as f64).contains(&l.round())
+            })
+        };
+        for trial in 0..4 {
+            let uav = [
+                180.0 + 40.0 * rng.gen_range(0.0..1.0),
+                80.0 + 40.0 * rng.gen_range(0.0..1.0),
+                100.0,
+            ];
+            let ch = slot::SlotChannels::new(&draws.links, &draws.gram, &uav);
+            let k = trial % s.devices();
+            let p = 0.05 + 0.3 * rng.gen_range(0.0..1.0);
+            let raw: Vec<f64> = (0..12)
+                .map(|_| rng.gen_range(0.0f64..1.0).powi(trial as i32))
+                .collect();
+            let total: f64 = raw.iter().sum();
+            let w: Vec<f64> = raw.iter().map(|r| r / total).collect();
+            let mut phases: Vec<f64> = (0..m)
+                .map(|_| rng.gen_range(0..levels) as f64 * step)
+                .collect();
+            let mut previous = oracle_rate(&draws, &uav, k, p, &w, &phases);
+            let label = format!("{overrides:?} trial {trial}");
+            for step_no in 0..30 {
+                let one = slot::PhaseSteps {
+                    max_steps: 1,
+                    tolerance: 0.0,
+                };
+                let (next, value) = slot::optimize_phases(&ch, k, p, &w, &phases, one);
+                assert!(on_levels(&next), "{label} step {step_no}: {next:?}");
+                let exact = oracle_rate(&draws, &uav, k, p, &w, &next);
+                // One f64 model summed in another order: 1e-12 relative.
+                assert!(
+                    (value - exact).abs() <= 1e-12 * exact,
+                    "{label} step {step_no}: {value} vs {exact}"
+                );
+                // The per-draw ratios the schedule block uses give the same rate.
+                let from_ratios = slot::weighted_rate(&ch.ratios(k, &next), &w, p);
+                assert!(
+                    (from_ratios - exact).abs() <= 1e-12 * exact,
+                    "{label} step {step_no}: ratios {from_ratios} vs {exact}"
+                );
+                assert!(
+                    exact >= previous * (1.0 - 1e-12),
+                    "{label} step {step_no}: {exact} < {previous}"
+                );
+                previous = exact;
+                phases = next;
+            }
+            if !grid {
+                continue;
+            }
+            let converged = slot::PhaseSteps {
+                max_steps: 5000,
+                tolerance: 1e-14,
+            };
+            let (best, value) = slot::optimize_phases(&ch, k, p, &w, &phases, converged);
+            for i in 0..m {
+                for l in 0..levels {
+                    let mut moved = best.clone();
+                    moved[i] = l as f64 * step;
+                    let other = oracle_rate(&draws, &uav, k, p, &w, &moved);
+                    assert!(
+                        other <= value * (1.0 + 1e-12),
+                        "{label}: element {i} to level {l}: {other} > {value}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn robust_solves_compose_with_b_bit_phases_and_the_practical_law() {
+    // A mean-robust solve under 2-bit phases and under the practical law: feasible (the
+    // solve checks the phase grid), never worse in sample or held out than the nominal
+    // design, and its record is the exact score of the design it returns.
+    for overrides in [
+        &["irs_phase_bits=2"][..],
+        &["irs_amplitude=\"practical\""][..],
+    ] {
+        let s = small("mean", 8).with_overrides(overrides).unwrap();
+        let solution = solve(&s, &CpuKernels, &SolveOptions::default()).unwrap();
+        irs_uav::model::feasibility::check(&s, &solution.design).unwrap();
+        let r = solution.robust.as_ref().expect("a robust record");
+        assert!(r.in_sample_bits_per_j >= r.nominal_design_in_sample_bits_per_j);
+        assert!(r.held_out_bits_per_j >= r.nominal_design_held_out_bits_per_j);
+        let draws = TrainingDraws::new(&s, false).unwrap();
+        let again = score(&s, &draws, s.robust_objective, &solution.design);
+        assert!(
+            (again.objective_bits_per_j - r.in_sample_bits_per_j).abs()
+                <= 1e-12 * r.in_sample_bits_per_j,
+            "{overrides:?}"
+        );
     }
 }
 
@@ -334,6 +457,48 @@ fn robust_designs_meet_the_out_of_sample_targets_in_setup_b() {
         assert!(
             worst.p5_bits_per_j >= n.p5_bits_per_j,
             "R = {radius}: worst design's p5 {} < {}",
+            worst.p5_bits_per_j,
+            n.p5_bits_per_j
+        );
+    }
+}
+
+/// The robust objectives under 3-bit phases and under the practical law, setup (b) at
+/// R = 1 m, scored as above (400 draws, seed 7): the mean-robust design's mean at least 1.1 ×
+/// the nominal design's (measured ×1.24 and ×1.23), the worst-robust design's 5th percentile
+/// at least the nominal design's (measured 2.53 against 2.00 and 3.21 against 2.05 kbit/J).
+/// Deterministic, so the comparisons are exact. About 30 s: heavy suite.
+#[test]
+#[ignore]
+fn robust_designs_beat_the_nominal_one_under_b_bit_phases_and_the_practical_law() {
+    let options = SolveOptions::default();
+    for law in ["irs_phase_bits=3", "irs_amplitude=\"practical\""] {
+        let base = Scenario::preset("paper-b")
+            .unwrap()
+            .with_overrides(&[law])
+            .unwrap();
+        let with = |objective: &str| {
+            let s = base
+                .with_overrides(&[
+                    "jammer_position_error_m=1.0".to_string(),
+                    format!("robust_objective={objective}"),
+                ])
+                .unwrap();
+            solve(&s, &CpuKernels, &options).unwrap().design
+        };
+        let score = |design: &irs_uav::Design| {
+            irs_uav::evaluate::jammer_error(&base, design, 1.0, 400, 7).unwrap()
+        };
+        let (n, mean, worst) = (
+            score(&with("nominal")),
+            score(&with("mean")),
+            score(&with("worst")),
+        );
+        let ratio = mean.mean_bits_per_j / n.mean_bits_per_j;
+        assert!(ratio >= 1.1, "{law}: mean design ×{ratio}");
+        assert!(
+            worst.p5_bits_per_j >= n.p5_bits_per_j,
+            "{law}: worst design's p5 {} < {}",
             worst.p5_bits_per_j,
             n.p5_bits_per_j
         );

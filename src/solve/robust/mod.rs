@@ -23,7 +23,7 @@ use rayon::prelude::*;
 
 use super::options::{Baseline, IterationRecord, RobustRecord, Solution, SolveOptions, Status};
 use super::schedule;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::model::exact::channel_gains;
 use crate::model::metrics::{self, Design};
 use crate::model::{Links, feasibility};
@@ -320,32 +320,6 @@ impl State<'_> {
     }
 }
 
-/// Checks what a robust solve cannot do, naming the setting: b-bit phase shifters (its
-/// phase steps are continuous) and the practical reflection law (its phase steps move
-/// unit-modulus phases).
-fn check_supported(scenario: &Scenario) -> Result<()> {
-    if !scenario.irs_amplitude.is_ideal() {
-        return Err(Error::invalid(
-            "robust_objective",
-            format!(
-                "{} with irs_amplitude = \"practical\"",
-                scenario.robust_objective
-            ),
-            "nominal, or the ideal reflection law: the robust phase block has no step for \
-             the practical law yet",
-        ));
-    }
-    if let Some(bits) = scenario.irs_phase_bits {
-        return Err(Error::invalid(
-            "robust_objective",
-            format!("{} with irs_phase_bits = {bits}", scenario.robust_objective),
-            "nominal, or continuous phases (irs_phase_bits absent): the robust phase block \
-             has no discrete-phase step yet",
-        ));
-    }
-    Ok(())
-}
-
 /// The robust solve: the nominal solve of `scenario` (`nominal_solve`, on the solve's
 /// backend), then the robust
 /// blocks on the host until the in-sample objective settles. The solution's metrics are
@@ -358,7 +332,6 @@ pub fn solve(
 ) -> Result<Solution> {
     scenario.validate()?;
     options.validate(scenario)?;
-    check_supported(scenario)?;
     let draws = TrainingDraws::new(scenario, false)?;
     let validation = TrainingDraws::new(scenario, true)?;
     let started = std::time::Instant::now();

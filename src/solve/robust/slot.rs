@@ -12,12 +12,150 @@
 //! on the unit circle in closed form, u_i = e^{−j arg ω_i}. A step tries a smaller λ first
 //! and keeps it only if F does not fall; at the bound it always has a step, so F never falls
 //! (tested).
+//!
+//! With b-bit phase shifters or the practical reflection law the phases range over a finite
+//! set of levels ([`PhaseSet`]): u_i = β(θ_l) e^{jθ_l}. The surrogate is still separable,
+//! Σ_i 2 Re(ω_i u_i) − λ |u_i|² (|u_i| is no longer 1), and each element takes the level that
+//! maximizes its term, keeping its own on a tie; the surrogate's maximum over the set is
+//! again at least its value at the current point, so F still never falls.
 
 use num_complex::Complex64;
 use std::f64::consts::TAU;
 
 use crate::model::Links;
+use crate::model::amplitude::{Amplitude, LEVELS, coarse_to_fine};
 use crate::model::channel::Source;
+
+/// What one element's phase ranges over in a robust slot.
+pub enum PhaseSet {
+    /// Any phase, unit amplitude: the ideal law with continuous phases.
+    Circle,
+    /// Finitely many levels θ_l = 2π l / L with coefficients β(θ_l) e^{jθ_l}: the 2^b grid
+    /// of b-bit phase shifters (L = 2^b), or the practical law's [`LEVELS`] levels.
+    Levels {
+        /// The law the coefficients follow.
+        amplitude: Amplitude,
+        /// β(θ_l) e^{jθ_l} ([`Amplitude::reflect_readable`]), l = 0 … L − 1.
+        coefficients: Vec<Complex64>,
+        /// Whether the levels are the 2^b grid of b-bit phase shifters: each element then
+        /// scans every level (neighbours are far apart), and element sweeps on the exact
+        /// rate follow the MM (`Terms::sweep`), whose surrogate steps stall on so coarse a
+        /// grid. Else they are the practical law's fine levels, searched coarse-to-fine
+        /// ([`coarse_to_fine`]), with the MM alone: on setup (b) at R = 1 m the sweeps
+        /// changed no design there and took 13 times as long.
+        grid: bool,
+    },
+}
+
+impl PhaseSet {
+    /// The set of `links`' elements: the b-bit grid when `phase_bits` is set (under the
+    /// links' law), else the practical law's levels, else the circle.
+    pub fn of(links: &Links) -> PhaseSet {
+        let (count, grid) = match (links.phase_bits, links.amplitude) {
+            (Some(bits), _) => (1usize << bits, true),
+            (None, Amplitude::Practical(_)) => (LEVELS, false),
+            (None, Amplitude::Ideal) => return PhaseSet::Circle,
+        };
+        let step = TAU / count as f64;
+        PhaseSet::Levels {
+            amplitude: links.amplitude,
+            coefficients: (0..count)
+                .map(|l| links.amplitude.reflect_readable(l as f64 * step))
+                .collect(),
+            grid,
+        }
+    }
+
+    /// The reflection coefficients of the phases `theta`: e^{jθ} on the circle, β(θ) e^{jθ}
+    /// under a law (what the exact model scores).
+    fn reflect(&self, theta: &[f64]) -> Vec<Complex64> {
+        match self {
+            PhaseSet::Circle => unit(theta),
+            PhaseSet::Levels { amplitude, .. } => {
+                theta.iter().map(|&t| amplitude.reflect(t)).collect()
+            }
+        }
+    }
+
+    /// The level nearest each phase of `theta` (none on the circle).
+    fn snap(&self, theta: &[f64]) -> Vec<usize> {
+        match self {
+            PhaseSet::Circle => Vec::new(),
+            PhaseSet::Levels { coefficients, .. } => {
+                let count = coefficients.len();
+                let step = TAU / count as f64;
+                theta
+                    .iter()
+                    .map(|&t| (t / step).round().rem_euclid(count as f64) as usize % count)
+                    .collect()
+            }
+        }
+    }
+
+    /// The MM iterate of the phases `theta`: e^{jθ} on the circle; on levels, the nearest
+    /// level's coefficient, with the levels chosen.
+    fn start(&self, theta: &[f64]) -> (Vec<Complex64>, Vec<usize>) {
+        match self {
+            PhaseSet::Circle => (unit(theta), Vec::new()),
+            PhaseSet::Levels { coefficients, .. } => {
+                let level = self.snap(theta);
+                (level.iter().map(|&l| coefficients[l]).collect(), level)
+            }
+        }
+    }
+
+    /// The phases of an MM iterate `u` with levels `level`.
+    fn phases(&self, u: &[Complex64], level: &[usize]) -> Vec<f64> {
+        match self {
+            PhaseSet::Circle => u.iter().map(|x| x.arg().rem_euclid(TAU)).collect(),
+            PhaseSet::Levels { coefficients, .. } => {
+                let step = TAU / coefficients.len() as f64;
+                level.iter().map(|&l| l as f64 * step).collect()
+            }
+        }
+    }
+
+    /// One element's step: the u (and level) that maximizes 2 Re(ω u) − λ |u|² over the
+    /// set, the current `keep` (at level `kept`) winning ties. On the circle, e^{−j arg ω}.
+    fn element(
+        &self,
+        omega: Complex64,
+        lambda: f64,
+        keep: Complex64,
+        kept: usize,
+    ) -> (Complex64, usize) {
+        match self {
+            PhaseSet::Circle => {
+                let omega = omega + lambda * keep.conj();
+                if omega.norm() > 0.0 {
+                    (omega.conj() / omega.norm(), kept)
+                } else {
+                    (keep, kept)
+                }
+            }
+            PhaseSet::Levels {
+                coefficients, grid, ..
+            } => {
+                let omega = omega + lambda * keep.conj();
+                let score = |u: Complex64| 2.0 * (omega * u).re - lambda * u.norm_sqr();
+                let at = |l: usize| score(coefficients[l]);
+                let best = if *grid {
+                    (0..coefficients.len()).fold((f64::NEG_INFINITY, 0), |b, l| {
+                        let s = at(l);
+                        if s > b.0 { (s, l) } else { b }
+                    })
+                } else {
+                    coarse_to_fine(coefficients.len(), at)
+                };
+                if best.0 > score(keep) {
+                    (coefficients[best.1], best.1)
+                } else {
+                    (keep, kept)
+                }
+            }
+        }
+    }
+}
 
 /// The channels of one UAV position: toward every device, and toward every jammer of every
 /// training draw.
@@ -37,6 +175,8 @@ pub struct SlotChannels<'a> {
     max_irs_uav_sq: f64,
     /// `|h_t^H h_t'|` of the draws' jammer–IRS responses, t = s J + j ([`jammer_gram`]).
     gram: &'a [Vec<f64>],
+    /// What each element's phase ranges over.
+    set: PhaseSet,
 }
 
 /// `|h_t^H h_t'|` for every pair of the draws' jammer–IRS responses h_t, t = s J + j (jammer
@@ -105,6 +245,7 @@ impl<'a> SlotChannels<'a> {
             noise_w: first.noise_w,
             max_irs_uav_sq: irs_uav.iter().map(|h| h.norm_sqr()).fold(0.0, f64::max),
             gram,
+            set: PhaseSet::of(first),
         }
     }
 
@@ -121,7 +262,7 @@ impl<'a> SlotChannels<'a> {
     /// Device `k`'s SINR per watt in each draw with the phases `theta` (M of them, or none
     /// without an IRS).
     pub fn ratios(&self, k: usize, theta: &[f64]) -> Vec<f64> {
-        let u = unit(theta);
+        let u = self.set.reflect(theta);
         let g = combine(self.device_direct[k], &self.device_cascade[k], &u).norm_sqr();
         (0..self.draws())
             .map(|s| g / self.interference_w(s, &u))
@@ -284,7 +425,8 @@ pub fn optimize_phases(
         .iter()
         .map(|b| b.iter().map(|x| x.norm_sqr()).sum())
         .collect();
-    let mut now = terms.point(ch, power_w, weights, unit(start));
+    let (u, mut level) = ch.set.start(start);
+    let mut now = terms.point(ch, power_w, weights, u);
     let mut q = vec![0.0; t_count];
     let mut coef = vec![Complex64::new(0.0, 0.0); t_count];
     let mut scale = FIRST_CURVATURE_SCALE;
@@ -315,23 +457,17 @@ pub fn optimize_phases(
                     .sum::<Complex64>()
             })
             .collect();
-        let next = loop {
+        let (next, next_level) = loop {
             let lambda = scale * safe;
-            let u: Vec<Complex64> = linear
-                .iter()
-                .zip(&now.u)
-                .map(|(l, x)| {
-                    let omega = l + lambda * x.conj();
-                    if omega.norm() > 0.0 {
-                        omega.conj() / omega.norm()
-                    } else {
-                        *x
-                    }
+            let (u, next_level): (Vec<Complex64>, Vec<usize>) = (0..m)
+                .map(|i| {
+                    let kept = level.get(i).copied().unwrap_or(0);
+                    ch.set.element(linear[i], lambda, now.u[i], kept)
                 })
-                .collect();
+                .unzip();
             let next = terms.point(ch, power_w, weights, u);
             if next.value >= now.value || scale >= 1.0 {
-                break next;
+                break (next, next_level);
             }
             scale = (scale * 4.0).min(1.0);
         };
@@ -340,13 +476,91 @@ pub fn optimize_phases(
         }
         let gain = next.value - now.value;
         now = next;
+        if !level.is_empty() {
+            level = next_level;
+        }
         scale = (scale * 0.5).max(1e-6);
         if gain <= steps.tolerance * now.value.abs() {
             break;
         }
     }
-    (
-        now.u.iter().map(|x| x.arg().rem_euclid(TAU)).collect(),
-        now.value,
-    )
+    if matches!(ch.set, PhaseSet::Levels { grid: true, .. }) {
+        now = terms.sweep(ch, power_w, weights, now, &mut level);
+    }
+    (ch.set.phases(&now.u, &level), now.value)
+}
+
+/// Most sweeps of [`Terms::sweep`].
+const MAX_LEVEL_SWEEPS: usize = 20;
+
+impl Terms<'_> {
+    /// Element-wise ascent on the exact weighted rate over the 2^b grid, after the MM (whose
+    /// surrogate steps stall on so coarse a grid): each element in turn takes the level that
+    /// maximizes the slot's rate with the others held, keeping its own on a tie; sweeps repeat
+    /// until one changes nothing, at most [`MAX_LEVEL_SWEEPS`]. O(M L (1 + S J)) per sweep.
+    /// Returns the better of `now` and the result, recomputed from scratch.
+    fn sweep(
+        &self,
+        ch: &SlotChannels,
+        power_w: f64,
+        weights: &[f64],
+        now: Point,
+        level: &mut [usize],
+    ) -> Point {
+        let PhaseSet::Levels { coefficients, .. } = &ch.set else {
+            return now;
+        };
+        let j = self.jammers;
+        let mut h = now.h.clone();
+        let mut u = now.u.clone();
+        let mut chosen = level.to_vec();
+        // The slot's rate (natural log, unscaled) with element i's coefficient moved by `d`.
+        let value = |h: &[Complex64], i: usize, d: Complex64| -> f64 {
+            let signal = power_w * (h[0] + self.vectors[0][i] * d).norm_sqr();
+            weights
+                .iter()
+                .enumerate()
+                .map(|(s, w)| {
+                    let interference = ch.noise_w
+                        + (0..j)
+                            .map(|jj| {
+                                let t = 1 + s * j + jj;
+                                ch.jammer_power_w[jj] * (h[t] + self.vectors[t][i] * d).norm_sqr()
+                            })
+                            .sum::<f64>();
+                    w * (signal / interference).ln_1p()
+                })
+                .sum()
+        };
+        for _ in 0..MAX_LEVEL_SWEEPS {
+            let mut changed = false;
+            for i in 0..u.len() {
+                let here = value(&h, i, Complex64::new(0.0, 0.0));
+                let at = |l: usize| value(&h, i, coefficients[l] - u[i]);
+                let best = (0..coefficients.len()).fold((f64::NEG_INFINITY, 0), |b, l| {
+                    let v = at(l);
+                    if v > b.0 { (v, l) } else { b }
+                });
+                if best.0 > here && best.1 != chosen[i] {
+                    let d = coefficients[best.1] - u[i];
+                    for (ht, b) in h.iter_mut().zip(&self.vectors) {
+                        *ht += b[i] * d;
+                    }
+                    u[i] = coefficients[best.1];
+                    chosen[i] = best.1;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        let next = self.point(ch, power_w, weights, u);
+        if next.value > now.value {
+            level.copy_from_slice(&chosen);
+            next
+        } else {
+            now
+        }
+    }
 }
