@@ -345,8 +345,9 @@ fn range_edges_agree(gpu: &GpuKernels) {
     }
 }
 
-/// Robust objectives (docs/robust.md): the GPU solves the nominal start, the robust blocks
-/// run on the host in f64 whatever the backend. On each backend the robust blocks gain on
+/// Robust objectives (docs/robust.md): the GPU solves the nominal start; the robust phase
+/// steps run on the device on a real GPU and on the host on a software adapter, every other
+/// part of the robust blocks on the host in f64. On each backend the robust blocks gain on
 /// the nominal design (default S = 64). The mean objective's in-sample values agree within
 /// [`EE_RELATIVE`] (5e-9 on llvmpipe). The worst case does not follow the start that
 /// closely: its ascent is on a minimum over draws, whose soft-min weights jump with the
@@ -354,6 +355,16 @@ fn range_edges_agree(gpu: &GpuKernels) {
 /// different steps (6 % apart on llvmpipe, CPU 3.87, GPU 3.64 kbit/J): within
 /// [`WORST_RELATIVE`], which says how far a backend may move the robust result.
 fn robust_solves_agree_on_setup_b(gpu: &GpuKernels) {
+    robust_setup_b_agrees(gpu);
+}
+
+/// [`robust_solves_agree_on_setup_b`] with the robust phase steps on the device whatever the
+/// adapter (on a real GPU they run there by default; on lavapipe this takes minutes).
+fn robust_solves_agree_on_setup_b_on_the_device(gpu: &GpuKernels) {
+    robust_setup_b_agrees(&gpu.with_robust_phases_on_device(true));
+}
+
+fn robust_setup_b_agrees(gpu: &GpuKernels) {
     for objective in ["mean", "worst"] {
         let scenario = Scenario::preset("paper-b")
             .unwrap()
@@ -383,6 +394,163 @@ fn robust_solves_agree_on_setup_b(gpu: &GpuKernels) {
             e <= tolerance,
             "{objective}: in-sample objective differs by {e:.2e}"
         );
+    }
+}
+
+/// The robust phase step's two kernels (`channels`, `weighted_cascades`) against their f64
+/// twins, on setup (b) with 16 training draws of a 1 m error stacked as 16 jammers, in both
+/// IRS channel models and under the practical law, along a trajectory with random phases and
+/// random complex weights. Each value within 1e-5 of the magnitude it is a sum of (the
+/// largest possible channel |h_xu| + Σ_i |h_xr[i] h_ru[i]|, and Σ_x |w_x| |h_xr[i] h_ru[i]|):
+/// f32 rounding over sums of 150 terms is about 1e-6 of that. Planted bugs (the weights'
+/// complex conjugate in the shader; the law dropped from the channels): fail.
+fn robust_kernels_agree(gpu: &GpuKernels) {
+    let mut rng = StdRng::seed_from_u64(17);
+    for (channel, law) in [
+        (IrsChannel::FarField, "ideal"),
+        (IrsChannel::NearField, "ideal"),
+        (IrsChannel::FarField, "practical"),
+    ] {
+        let base = preset_in("paper-b", channel)
+            .with_overrides(&[format!("irs_amplitude=\"{law}\"")])
+            .unwrap();
+        let draws = irs_uav::model::jammer_draws::draw_positions(&base.jammer_list(), 1.0, 16, 3);
+        let jammers: Vec<Jammer> = draws
+            .iter()
+            .map(|p| Jammer {
+                position: p[0],
+                ..base.jammer_list()[0]
+            })
+            .collect();
+        let links = Links::new(&base.with_jammers(jammers));
+        let m = links.elements();
+        let sources = links.devices.len() + links.jammer_count();
+        let positions: Vec<[f64; 3]> = (0..12)
+            .map(|n| {
+                [
+                    20.0 + 30.0 * n as f64,
+                    60.0 + 5.0 * n as f64,
+                    base.altitude_m,
+                ]
+            })
+            .collect();
+        let phases: Vec<Vec<f64>> = positions
+            .iter()
+            .map(|_| {
+                (0..m)
+                    .map(|_| rng.gen_range(0.0..std::f64::consts::TAU))
+                    .collect()
+            })
+            .collect();
+        let weights: Vec<Vec<num_complex::Complex64>> = positions
+            .iter()
+            .map(|_| {
+                (0..sources)
+                    .map(|_| {
+                        num_complex::Complex64::from_polar(
+                            10f64.powf(rng.gen_range(-3.0..3.0)),
+                            rng.gen_range(0.0..std::f64::consts::TAU),
+                        )
+                    })
+                    .collect()
+            })
+            .collect();
+        let label = format!("{channel:?}, {law}");
+        // The per-element magnitudes |h_xr[i] h_ru[i]| of every slot and source.
+        let magnitudes: Vec<Vec<Vec<f64>>> = positions
+            .iter()
+            .map(|q| {
+                let mut ru = vec![num_complex::Complex64::new(0.0, 0.0); m];
+                links.irs_uav(q, &mut ru);
+                (0..links.devices.len())
+                    .map(Source::Device)
+                    .chain(links.jammer_sources())
+                    .map(|x| {
+                        links
+                            .source_irs(x)
+                            .iter()
+                            .zip(&ru)
+                            .map(|(a, b)| (a * b).norm())
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        let cpu = CpuKernels.channels(&links, &positions, &phases).unwrap();
+        let dev = gpu.channels(&links, &positions, &phases).unwrap();
+        let mut worst = 0.0f64;
+        for (n, q) in positions.iter().enumerate() {
+            for x in 0..sources {
+                let source = if x < links.devices.len() {
+                    Source::Device(x)
+                } else {
+                    Source::Jammer(x - links.devices.len())
+                };
+                let scale = links.direct(source, q).norm() + magnitudes[n][x].iter().sum::<f64>();
+                worst = worst.max((cpu[n][x] - dev[n][x]).norm() / scale);
+            }
+        }
+        eprintln!("{label}: channels within {worst:.1e} of their scale");
+        assert!(worst <= 1e-5, "{label}: channels differ by {worst:.1e}");
+        let cpu = CpuKernels
+            .weighted_cascades(&links, &positions, &weights)
+            .unwrap();
+        let dev = gpu.weighted_cascades(&links, &positions, &weights).unwrap();
+        let mut worst = 0.0f64;
+        for n in 0..positions.len() {
+            for i in 0..m {
+                let scale: f64 = (0..sources)
+                    .map(|x| weights[n][x].norm() * magnitudes[n][x][i])
+                    .sum();
+                worst = worst.max((cpu[n][i] - dev[n][i]).norm() / scale);
+            }
+        }
+        eprintln!("{label}: weighted cascades within {worst:.1e} of their scale");
+        assert!(
+            worst <= 1e-5,
+            "{label}: weighted cascades differ by {worst:.1e}"
+        );
+    }
+}
+
+/// The robust phase step on the kernels (`batch`, forced on lavapipe, where by default it
+/// runs on the host): setup (b) with M = 4 × 3 and S = 8 draws of a 1 m error, under the
+/// ideal and the practical law. The design's exact in-sample objective gains on the nominal
+/// design's and agrees with the host step's within [`EE_RELATIVE`] for the mean objective
+/// and [`WORST_RELATIVE`] for the worst case (see [`robust_solves_agree_on_setup_b`]).
+fn robust_phase_steps_run_on_the_device(gpu: &GpuKernels) {
+    let device = gpu.with_robust_phases_on_device(true);
+    assert!(device.robust_phases_on_device());
+    for law in ["ideal", "practical"] {
+        for objective in ["mean", "worst"] {
+            let scenario = Scenario::preset("paper-b")
+                .unwrap()
+                .with_overrides(&[
+                    "irs_elements_x=4".to_string(),
+                    "irs_elements_z=3".to_string(),
+                    "jammer_position_error_m=1".to_string(),
+                    "robust_samples=8".to_string(),
+                    format!("irs_amplitude=\"{law}\""),
+                    format!("robust_objective={objective}"),
+                ])
+                .unwrap();
+            let options = SolveOptions::default();
+            let in_sample = |kernels: &dyn Kernels| {
+                let solution = irs_uav::solve(&scenario, kernels, &options).unwrap();
+                let r = solution.robust.expect("a robust record");
+                assert!(r.in_sample_bits_per_j > r.nominal_design_in_sample_bits_per_j);
+                r.in_sample_bits_per_j
+            };
+            let (a, b) = (in_sample(&CpuKernels), in_sample(&device));
+            let e = relative(a, b);
+            eprintln!("{law}, {objective}: in-sample {a:.6e} (cpu) vs {b:.6e} (device): {e:.2e}");
+            let tolerance = if objective == "mean" {
+                EE_RELATIVE
+            } else {
+                WORST_RELATIVE
+            };
+            assert!(e <= tolerance, "{law}, {objective}: differs by {e:.2e}");
+        }
     }
 }
 
@@ -627,6 +795,25 @@ fn a_perturbed_kernel_input_fails_the_comparisons(gpu: &GpuKernels) {
         ) -> irs_uav::Result<irs_uav::model::Gains> {
             let moved: Vec<[f64; 3]> = positions.iter().map(|q| self.shifted(q)).collect();
             self.inner.channel_gains(&self.links(links), &moved, phases)
+        }
+        fn channels(
+            &self,
+            links: &Links,
+            positions: &[[f64; 3]],
+            phases: &[Vec<f64>],
+        ) -> irs_uav::Result<Vec<Vec<num_complex::Complex64>>> {
+            let moved: Vec<[f64; 3]> = positions.iter().map(|q| self.shifted(q)).collect();
+            self.inner.channels(&self.links(links), &moved, phases)
+        }
+        fn weighted_cascades(
+            &self,
+            links: &Links,
+            positions: &[[f64; 3]],
+            weights: &[Vec<num_complex::Complex64>],
+        ) -> irs_uav::Result<Vec<Vec<num_complex::Complex64>>> {
+            let moved: Vec<[f64; 3]> = positions.iter().map(|q| self.shifted(q)).collect();
+            self.inner
+                .weighted_cascades(&self.links(links), &moved, weights)
         }
         fn phase_mm(
             &self,
@@ -1268,7 +1455,7 @@ fn main() {
     unsafe { irs_uav::backend::gpu::quiet_vulkan_loader() };
     let args = libtest_mimic::Arguments::from_args();
     use Suite::{Fast, Heavy};
-    let tests: [(&str, GpuTest, Suite); 18] = [
+    let tests: [(&str, GpuTest, Suite); 21] = [
         (
             "presets_agree_slot_by_slot",
             presets_agree_slot_by_slot,
@@ -1318,6 +1505,17 @@ fn main() {
         (
             "robust_solves_agree_on_setup_b",
             robust_solves_agree_on_setup_b,
+            Fast,
+        ),
+        (
+            "robust_solves_agree_on_setup_b_on_the_device",
+            robust_solves_agree_on_setup_b_on_the_device,
+            Heavy,
+        ),
+        ("robust_kernels_agree", robust_kernels_agree, Fast),
+        (
+            "robust_phase_steps_run_on_the_device",
+            robust_phase_steps_run_on_the_device,
             Fast,
         ),
         (

@@ -132,7 +132,7 @@ fn every_variant_validates_with_its_constants() {
                 .iter()
                 .find(|e| e.name == entry)
                 .unwrap_or_else(|| panic!("{name} lacks entry point {entry}"));
-            if entry != "finish_gains" {
+            if !entry.starts_with("finish_") {
                 assert_eq!(
                     point.workgroup_size,
                     [variant.workgroup_size(), 1, 1],

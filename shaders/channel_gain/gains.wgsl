@@ -155,3 +155,69 @@ fn finish_gains(
     let total = link.direct + link.alpha * cascaded;
     gains[index] = dot(total, total);
 }
+
+// `finish_gains` with the channel kept complex: h·scale per [slot][source], as two f32 in
+// `gains` (re, im). The robust phase step's channels (host: `channel_gain::channels`).
+@compute @workgroup_size(64)
+fn finish_channels(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) grid: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let index = (wg.y * grid.x + wg.x) * 64u + lid;
+    if index >= params.slots * params.sources {
+        return;
+    }
+    let slot = index / params.sources;
+    let source = index - slot * params.sources;
+    let stride = params.groups * SOURCES_PER_GROUP;
+    var cascaded = vec2<f32>(0.0);
+    for (var w = 0u; w < params.total_workgroups; w++) {
+        cascaded += partials[(slot * params.total_workgroups + w) * stride + source];
+    }
+    let link = links[index];
+    let total = link.direct + link.alpha * cascaded;
+    gains[2u * index] = total.x;
+    gains[2u * index + 1u] = total.y;
+}
+
+// The robust phase step's weighted cascades (host: `channel_gain::weighted_cascades`):
+// ω[slot][i] = Σ_x w_x conj(a_x[i]) a_u[i] for each element i of this chunk, a_x the uploaded
+// source–IRS responses and a_u[i] the IRS–UAV steering (with the near field's exact terms);
+// the phases play no part. Here `links[slot][x].direct` holds the weight w_x (the host's
+// weight times the cascade amplitude, scaled by the slot's largest), `alpha` is unused, and
+// ω goes to `gains` as two f32 (re, im), [slot][element of chunk]. Grid: element workgroups ×
+// slots.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn weighted_cascades(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let local = wg.x * WORKGROUP_SIZE + lid;
+    let slot = wg.y;
+    if local >= params.chunk_elements {
+        return;
+    }
+    let i = params.element_offset + local;
+    let geometry = slots[slot];
+    var turns = steering_turns(geometry.steering, i, params.elements_z);
+    var amplitude = 1.0;
+    if params.near_field != 0u {
+        let exact = near_field_terms(geometry.near, i, params.elements_z,
+                                     params.spacing_wavelengths);
+        turns += exact.turns;
+        amplitude *= exact.amplitude;
+    }
+    let a_u = amplitude * unit_from_turns(turns);
+    var omega = vec2<f32>(0.0);
+    for (var x = 0u; x < params.sources; x++) {
+        let within = x % SOURCES_PER_GROUP;
+        let lane = source_irs[((x / SOURCES_PER_GROUP) * params.chunk_elements + local) * 4u
+            + within / 2u];
+        let a_x = select(lane.zw, lane.xy, within % 2u == 0u);
+        omega += mul(links[slot * params.sources + x].direct, mul(conj(a_x), a_u));
+    }
+    let out = 2u * (slot * params.chunk_elements + local);
+    gains[out] = omega.x;
+    gains[out + 1u] = omega.y;
+}

@@ -5,6 +5,8 @@ use std::fmt;
 use std::str::FromStr;
 
 use crate::error::{Error, Result};
+use num_complex::Complex64;
+
 use crate::model::{Gains, Links};
 
 /// One phase sub-problem: the slot's UAV position, the device to serve, and a start.
@@ -175,6 +177,42 @@ pub trait Kernels: Send + Sync {
         positions: &[[f64; 3]],
         phases: &[Vec<f64>],
     ) -> Result<Gains>;
+
+    /// The channels whose |·|² [`Kernels::channel_gains`] returns, `[slot][source]` (the
+    /// devices, then the jammers): what the robust phase step reads its point from.
+    /// By default the f64 twin on the host.
+    fn channels(
+        &self,
+        links: &Links,
+        positions: &[[f64; 3]],
+        phases: &[Vec<f64>],
+    ) -> Result<Vec<Vec<Complex64>>> {
+        Ok(crate::backend::cpu::channel_gain::channels(
+            links, positions, phases,
+        ))
+    }
+
+    /// `ω[n][i] = Σ_x weights[n][x] conj(h_xr[i]) h_ru[i]` over the sources x (devices, then
+    /// jammers), the UAV at `positions[n]`, `[slot][element]`: the robust phase step's
+    /// weighted cascades (docs/model.md, "Robust objectives").
+    /// By default the f64 twin on the host.
+    fn weighted_cascades(
+        &self,
+        links: &Links,
+        positions: &[[f64; 3]],
+        weights: &[Vec<Complex64>],
+    ) -> Result<Vec<Vec<Complex64>>> {
+        Ok(crate::backend::cpu::channel_gain::weighted_cascades(
+            links, positions, weights,
+        ))
+    }
+
+    /// Whether the robust phase step runs on these kernels ([`Kernels::channels`] and
+    /// [`Kernels::weighted_cascades`]) rather than on the host's f64 slot channels: true on
+    /// a GPU, whose f32 kernels it keeps busy with the S jammer sets at once.
+    fn robust_phases_on_device(&self) -> bool {
+        false
+    }
 
     /// Solves every phase task: maximize g_k / (Σ_j p_j g_j + σ²) over unit-modulus phases.
     fn phase_mm(

@@ -1,5 +1,6 @@
-//! The two data-parallel kernels behind one seam: channel gains of all slots and the
-//! Dinkelbach-MM phase update of all slots. The CPU implementation (f64, rayon across slots)
+//! The data-parallel kernels behind one seam: channel gains of all slots (and the channels
+//! and weighted cascades the robust phase step reads) and the Dinkelbach-MM phase update of
+//! all slots. The CPU implementation (f64, rayon across slots)
 //! is the reference every other backend is compared against; the GPU implementation (f32,
 //! WGSL through wgpu) must agree with it within the tolerances of `tests/gpu_equivalence.rs`.
 

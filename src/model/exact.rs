@@ -11,10 +11,19 @@ use super::metrics::{self, Design, Metrics};
 use crate::error::Result;
 use crate::scenario::Scenario;
 
-/// Gains of one slot: [g_0, …, g_{K−1}, g_{j=0}, …, g_{j=J−1}]. The reflected factor
-/// β(θ_i) e^{jθ_i} h_ru[i] is the same for every source, so it is formed once (M exponentials per
-/// slot, not M per source).
+/// Gains of one slot: [g_0, …, g_{K−1}, g_{j=0}, …, g_{j=J−1}], the |·|² of
+/// [`slot_channels`].
 fn slot_gains(links: &Links, position: &[f64; 3], phases: &[f64]) -> Vec<f64> {
+    slot_channels(links, position, phases)
+        .iter()
+        .map(|h| h.norm_sqr())
+        .collect()
+}
+
+/// The channels of one slot, [h_0, …, h_{K−1}, h_{j=0}, …, h_{j=J−1}]: each source's direct
+/// link plus its reflected paths. The reflected factor `β(θ_i) e^{jθ_i} h_ru[i]` is the same for
+/// every source, so it is formed once (M exponentials per slot, not M per source).
+pub fn slot_channels(links: &Links, position: &[f64; 3], phases: &[f64]) -> Vec<Complex64> {
     let mut reflected = vec![Complex64::new(0.0, 0.0); links.elements()];
     links.irs_uav(position, &mut reflected);
     // Phases missing from `phases` (an empty vector) drop their elements' reflected paths.
@@ -32,7 +41,7 @@ fn slot_gains(links: &Links, position: &[f64; 3], phases: &[f64]) -> Vec<f64> {
                 .zip(&reflected)
                 .map(|(h_xr, r)| h_xr.conj() * r)
                 .sum();
-            (links.direct(s, position) + cascaded).norm_sqr()
+            links.direct(s, position) + cascaded
         })
         .collect()
 }

@@ -20,8 +20,8 @@ use crate::error::Result;
 
 /// Runs the alternating optimization of `scenario` on `kernels` ([`driver::solve`]); with a
 /// robust objective (`robust_objective = "mean"` or `"worst"`), from that nominal design on
-/// to the robust one ([`robust::solve`]: its blocks run on the host in f64, whatever
-/// `kernels` are).
+/// to the robust one ([`robust::solve`]: its phase steps run on `kernels` when they are a
+/// GPU's, every other part of its blocks on the host in f64).
 pub fn solve(
     scenario: &crate::scenario::Scenario,
     kernels: &dyn Kernels,
@@ -30,7 +30,7 @@ pub fn solve(
     if scenario.robust_objective.is_nominal() {
         driver::solve(scenario, kernels, options)
     } else {
-        robust::solve(scenario, options, |nominal| {
+        robust::solve(scenario, kernels, options, |nominal| {
             driver::solve(nominal, kernels, options)
         })
     }

@@ -20,6 +20,7 @@ use super::workspace::Workspace;
 use crate::error::{Error, Result};
 use crate::model::{Gains, Links};
 use crate::scenario::IrsChannel;
+use num_complex::Complex64;
 
 /// Invocations per workgroup of the `finish_gains` entry point.
 const GAINS_WORKGROUP_SIZE: u32 = 64;
@@ -35,6 +36,43 @@ fn direct_only(links: &Links, positions: &[[f64; 3]]) -> Gains {
     }
 }
 
+/// What `finish` forms from a slot's partial sums.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Finish {
+    /// g = |h|² per slot and source (`finish_gains`).
+    Gains,
+    /// h itself, two f32 per slot and source (`finish_channels`).
+    Channels,
+}
+
+impl Finish {
+    fn entry(self) -> &'static str {
+        match self {
+            Finish::Gains => "finish_gains",
+            Finish::Channels => "finish_channels",
+        }
+    }
+
+    /// f32 words per slot and source.
+    fn width(self) -> usize {
+        match self {
+            Finish::Gains => 1,
+            Finish::Channels => 2,
+        }
+    }
+}
+
+fn check_slots(positions: &[[f64; 3]], per_slot: usize, what: &str) -> Result<()> {
+    if positions.len() != per_slot {
+        return Err(Error::invalid(
+            what,
+            format!("{per_slot} vectors"),
+            format!("one per slot ({} slots)", positions.len()),
+        ));
+    }
+    Ok(())
+}
+
 pub(super) fn run(
     context: &Context,
     workspace: &Mutex<Workspace>,
@@ -42,26 +80,93 @@ pub(super) fn run(
     positions: &[[f64; 3]],
     phases: &[Vec<f64>],
 ) -> Result<Gains> {
-    if positions.len() != phases.len() {
-        return Err(Error::invalid(
-            "phases",
-            format!("{} phase vectors", phases.len()),
-            format!("one per slot ({} slots)", positions.len()),
-        ));
-    }
+    check_slots(positions, phases.len(), "phases")?;
     let n = positions.len();
-    let m = links.elements();
     let sources = links.devices.len() + links.jammer_count();
-    if m == 0 || n == 0 {
+    if links.elements() == 0 || n == 0 {
         return Ok(direct_only(links, positions));
     }
+    let mut gains = vec![vec![0.0; n]; sources];
+    sweep(
+        context,
+        workspace,
+        links,
+        positions,
+        phases,
+        Finish::Gains,
+        |first, scaled, scales| {
+            for (i, (g, scale)) in scaled.iter().zip(scales).enumerate() {
+                let (slot, s) = (i / sources, i % sources);
+                gains[s][first + slot] = *g as f64 / (scale * scale);
+            }
+        },
+    )?;
+    let jammer = gains.split_off(links.devices.len());
+    Ok(Gains {
+        device: gains,
+        jammer,
+    })
+}
+
+/// The channel h of every source (devices, then jammers) in every slot, `[slot][source]`:
+/// the complex numbers whose |·|² [`run`] returns. f32 on the device, each slot and source
+/// scaled as there.
+pub(super) fn channels(
+    context: &Context,
+    workspace: &Mutex<Workspace>,
+    links: &Links,
+    positions: &[[f64; 3]],
+    phases: &[Vec<f64>],
+) -> Result<Vec<Vec<Complex64>>> {
+    check_slots(positions, phases.len(), "phases")?;
+    let sources = links.devices.len() + links.jammer_count();
+    let direct = |q: &[f64; 3]| -> Vec<Complex64> {
+        (0..sources)
+            .map(|s| links.direct(source(links, s), q))
+            .collect()
+    };
+    if links.elements() == 0 || positions.is_empty() {
+        return Ok(positions.iter().map(direct).collect());
+    }
+    let mut out = vec![vec![Complex64::new(0.0, 0.0); sources]; positions.len()];
+    sweep(
+        context,
+        workspace,
+        links,
+        positions,
+        phases,
+        Finish::Channels,
+        |first, scaled, scales| {
+            for (i, scale) in scales.iter().enumerate() {
+                let h = Complex64::new(scaled[2 * i] as f64, scaled[2 * i + 1] as f64);
+                out[first + i / sources][i % sources] = h / *scale;
+            }
+        },
+    )?;
+    Ok(out)
+}
+
+/// `cascade_sums` and `finish` over every chunk of slots; `consume(first slot, words,
+/// scales)` takes each chunk's results (`finish.width()` f32 per slot and source) with the
+/// scale of each slot and source.
+#[allow(clippy::too_many_arguments)]
+fn sweep(
+    context: &Context,
+    workspace: &Mutex<Workspace>,
+    links: &Links,
+    positions: &[[f64; 3]],
+    phases: &[Vec<f64>],
+    finish: Finish,
+    mut consume: impl FnMut(usize, &[f32], &[f64]),
+) -> Result<()> {
+    let n = positions.len();
+    let sources = links.devices.len() + links.jammer_count();
     let mut workspace = workspace.lock().unwrap_or_else(|p| p.into_inner());
     let workspace = &mut *workspace;
     let responses = Responses::of(&mut workspace.responses, links)?;
     let rms = responses.rms.clone();
     let chunks = responses.by_element(context, links)?;
-    let sizes = Sizes::of(context, chunks, sources, n)?;
-    let mut gains = vec![vec![0.0; n]; sources];
+    let sizes = Sizes::of(context, chunks, sources, n, finish.width())?;
     for first in (0..n).step_by(sizes.slots_per_chunk) {
         let count = sizes.slots_per_chunk.min(n - first);
         let slot_range = first..first + count;
@@ -79,27 +184,14 @@ pub(super) fn run(
                 chunk,
                 &phases[slot_range.clone()],
             );
-            let params = GainParams {
-                slots: count as u32,
-                sources: sources as u32,
-                groups: sizes.groups as u32,
-                elements_z: links.irs.elements_z as u32,
-                element_offset: chunk.offset as u32,
-                chunk_elements: chunk.len as u32,
-                elements_per_thread: ELEMENTS_PER_THREAD,
-                total_workgroups: sizes.total_workgroups,
-                workgroup_offset: chunk.workgroup_offset,
-                near_field: (links.irs.channel == IrsChannel::NearField) as u32,
-                spacing_wavelengths: (links.irs.spacing_m / links.irs.wavelength_m) as f32,
-                law: AmplitudeLaw::of(&links.amplitude),
-                ..GainParams::default()
-            };
+            let params = gain_params(links, &sizes, chunk, count);
             let buffers = &workspace.gain;
             let queue = &context.queue;
             queue.write_buffer(buffers.params.get(), 0, bytemuck::bytes_of(&params));
             let bind_group = bind_group(context, buffers, &bytes, theta_bytes, chunk);
             let last = c + 1 == chunks.len();
-            let encoder = encode(context, &bind_group, chunk, &sizes, count, last);
+            let finish = last.then_some(finish);
+            let encoder = encode(context, &bind_group, chunk, &sizes, count, finish);
             if !last {
                 queue.submit([encoder.finish()]);
                 continue;
@@ -108,28 +200,175 @@ pub(super) fn run(
                 &mut workspace.staging,
                 encoder,
                 &[(buffers.gains.get(), bytes.gains)],
-                |parts| {
-                    let scaled = words::<f32>(parts[0]);
-                    for (i, (g, scale)) in scaled.iter().zip(&scales).enumerate() {
-                        let (slot, s) = (i / sources, i % sources);
-                        gains[s][first + slot] = *g as f64 / (scale * scale);
-                    }
-                },
+                |parts| consume(first, &words::<f32>(parts[0]), &scales),
             )?;
         }
         context.failure("channel_gain")?;
     }
-    let jammer = gains.split_off(links.devices.len());
-    Ok(Gains {
-        device: gains,
-        jammer,
-    })
+    Ok(())
+}
+
+/// The params of one element chunk of a chunk of `count` slots.
+fn gain_params(links: &Links, sizes: &Sizes, chunk: &ElementChunk, count: usize) -> GainParams {
+    GainParams {
+        slots: count as u32,
+        sources: sizes.sources as u32,
+        groups: sizes.groups as u32,
+        elements_z: links.irs.elements_z as u32,
+        element_offset: chunk.offset as u32,
+        chunk_elements: chunk.len as u32,
+        elements_per_thread: ELEMENTS_PER_THREAD,
+        total_workgroups: sizes.total_workgroups,
+        workgroup_offset: chunk.workgroup_offset,
+        near_field: (links.irs.channel == IrsChannel::NearField) as u32,
+        spacing_wavelengths: (links.irs.spacing_m / links.irs.wavelength_m) as f32,
+        law: AmplitudeLaw::of(&links.amplitude),
+        ..GainParams::default()
+    }
+}
+
+/// The robust phase step's weighted cascades: ω[n][i] = Σ_x w[n][x] b_x[i] with b_x[i] =
+/// conj(h_xr[i]) h_ru[i] the cascade of source x (devices, then jammers) with the UAV at
+/// `positions[n]`, `[slot][element]`. The reflection law plays no part (no phases). f32 on
+/// the device: per slot the weights times the cascade amplitudes go up divided by their
+/// largest, which comes back on the host.
+pub(super) fn weighted_cascades(
+    context: &Context,
+    workspace: &Mutex<Workspace>,
+    links: &Links,
+    positions: &[[f64; 3]],
+    weights: &[Vec<Complex64>],
+) -> Result<Vec<Vec<Complex64>>> {
+    check_slots(positions, weights.len(), "weights")?;
+    let n = positions.len();
+    let m = links.elements();
+    let sources = links.devices.len() + links.jammer_count();
+    if m == 0 || n == 0 {
+        return Ok(vec![Vec::new(); n]);
+    }
+    let mut workspace = workspace.lock().unwrap_or_else(|p| p.into_inner());
+    let workspace = &mut *workspace;
+    let responses = Responses::of(&mut workspace.responses, links)?;
+    let rms = responses.rms.clone();
+    let chunks = responses.by_element(context, links)?;
+    let sizes = Sizes::of(context, chunks, sources, n, 1)?;
+    let longest = chunks.iter().map(|c| c.len).max().unwrap_or(1);
+    let slots_per_chunk = sizes
+        .slots_per_chunk
+        .min((context.limits.binding_bytes / (8 * longest as u64)).max(1) as usize);
+    let mut out = vec![vec![Complex64::new(0.0, 0.0); m]; n];
+    for first in (0..n).step_by(slots_per_chunk) {
+        let count = slots_per_chunk.min(n - first);
+        let (slots, source_links, scales) = weight_twins(
+            links,
+            &rms,
+            &positions[first..first + count],
+            &weights[first..first + count],
+        );
+        let bytes = upload_slots(context, &mut workspace.gain, &sizes, &slots, &source_links);
+        for chunk in chunks {
+            let params = gain_params(links, &sizes, chunk, count);
+            let buffers = &mut workspace.gain;
+            let omega_bytes = (count * chunk.len * 8) as u64;
+            let limit = context.limits.binding_bytes;
+            buffers.gains.ensure(&context.device, omega_bytes, limit);
+            buffers.theta.ensure(&context.device, 4, limit);
+            let buffers = &workspace.gain;
+            context
+                .queue
+                .write_buffer(buffers.params.get(), 0, bytemuck::bytes_of(&params));
+            let bytes = ChunkBytes {
+                gains: omega_bytes,
+                ..bytes
+            };
+            let bind_group = bind_group(context, buffers, &bytes, 4, chunk);
+            let mut encoder =
+                context
+                    .device
+                    .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                        label: Some("irs.weighted_cascades.encoder"),
+                    });
+            {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("irs.weighted_cascades.pass"),
+                    timestamp_writes: None,
+                });
+                pass.set_bind_group(0, &bind_group, &[]);
+                pass.set_pipeline(
+                    context
+                        .channel_gain
+                        .pipeline("weighted_cascades")
+                        .expect("compiled at context creation"),
+                );
+                let groups = (chunk.len as u32).div_ceil(super::shaders::WORKGROUP_SIZE);
+                pass.dispatch_workgroups(groups, count as u32, 1);
+            }
+            context.read_back(
+                &mut workspace.staging,
+                encoder,
+                &[(workspace.gain.gains.get(), omega_bytes)],
+                |parts| {
+                    let omega = words::<f32>(parts[0]);
+                    for slot in 0..count {
+                        let row = &mut out[first + slot][chunk.offset..chunk.offset + chunk.len];
+                        for (i, o) in row.iter_mut().enumerate() {
+                            let at = 2 * (slot * chunk.len + i);
+                            *o = Complex64::new(omega[at] as f64, omega[at + 1] as f64)
+                                * scales[slot];
+                        }
+                    }
+                },
+            )?;
+        }
+        context.failure("weighted_cascades")?;
+    }
+    Ok(out)
+}
+
+/// [`slot_twins`] for `weighted_cascades`: per slot the geometry, and per slot and source the
+/// weight times the cascade amplitude α_x = rms|h_xr| · √ρ / D_ru in `direct` (so that
+/// w_x b_x[i] = w_x α_x conj(a_x[i]) a_u[i]), divided by the slot's largest, which is
+/// returned per slot.
+fn weight_twins(
+    links: &Links,
+    rms: &[f64],
+    positions: &[[f64; 3]],
+    weights: &[Vec<Complex64>],
+) -> (Vec<GainSlot>, Vec<SourceLink>, Vec<f64>) {
+    let mut slots = Vec::with_capacity(positions.len());
+    let mut scales = Vec::with_capacity(positions.len());
+    let mut source_links = Vec::with_capacity(positions.len() * rms.len());
+    for (q, w) in positions.iter().zip(weights) {
+        let (steering, dist) = Steering::toward(&links.irs, q);
+        slots.push(GainSlot {
+            steering,
+            near: NearField::toward(&links.irs, q),
+            phased_elements: links.elements() as u32,
+        });
+        let irs_uav = links.ref_gain.sqrt() / dist;
+        let scaled: Vec<Complex64> = rms
+            .iter()
+            .enumerate()
+            .map(|(s, &r)| w.get(s).copied().unwrap_or_default() * (r * irs_uav))
+            .collect();
+        let largest = scaled.iter().map(|z| z.norm()).fold(0.0, f64::max);
+        let scale = if largest > 0.0 { largest } else { 1.0 };
+        scales.push(scale);
+        source_links.extend(scaled.iter().map(|z| SourceLink {
+            direct: [(z.re / scale) as f32, (z.im / scale) as f32],
+            alpha: 0.0,
+            _pad: 0,
+        }));
+    }
+    (slots, source_links, scales)
 }
 
 /// The grid of one call: source groups, partial sums per slot, and the slots per chunk
 /// (so that the phases, partial sums and links of a chunk each fit one binding).
 struct Sizes {
     sources: usize,
+    /// f32 words per slot and source of the results ([`Finish::width`]).
+    width: usize,
     groups: usize,
     /// Partial sums per element workgroup and slot: the sources padded to whole groups.
     stride: u64,
@@ -138,7 +377,13 @@ struct Sizes {
 }
 
 impl Sizes {
-    fn of(context: &Context, chunks: &[ElementChunk], sources: usize, n: usize) -> Result<Sizes> {
+    fn of(
+        context: &Context,
+        chunks: &[ElementChunk],
+        sources: usize,
+        n: usize,
+        width: usize,
+    ) -> Result<Sizes> {
         let limit = context.limits.binding_bytes;
         let groups = sources.div_ceil(SOURCES_PER_GROUP);
         let stride = (groups * SOURCES_PER_GROUP) as u64;
@@ -148,6 +393,7 @@ impl Sizes {
             4 * longest,                          // theta
             8 * stride * total_workgroups as u64, // partials
             16 * sources as u64,                  // links
+            4 * (width * sources) as u64,         // gains or channels
         ];
         let slots_per_chunk = per_slot
             .iter()
@@ -166,6 +412,7 @@ impl Sizes {
         }
         Ok(Sizes {
             sources,
+            width,
             groups,
             stride,
             total_workgroups,
@@ -243,7 +490,7 @@ fn upload_slots(
         slots: count * size_of::<GainSlot>() as u64,
         links: size_of_val(source_links) as u64,
         partials: count * sizes.total_workgroups as u64 * sizes.stride * 8,
-        gains: count * sizes.sources as u64 * 4,
+        gains: count * (sizes.width * sizes.sources) as u64 * 4,
     };
     queue.write_buffer(
         buffers.slots.ensure(device, bytes.slots, limit),
@@ -323,14 +570,14 @@ fn bind_group(
 }
 
 /// `cascade_sums` over one element chunk for `count` slots, and after the last chunk
-/// `finish_gains`.
+/// (`finish` given) its finishing entry point.
 fn encode(
     context: &Context,
     bind_group: &wgpu::BindGroup,
     chunk: &ElementChunk,
     sizes: &Sizes,
     count: usize,
-    last: bool,
+    finish: Option<Finish>,
 ) -> wgpu::CommandEncoder {
     let mut encoder = context
         .device
@@ -350,7 +597,7 @@ fn encode(
                 .expect("compiled at context creation"),
         );
         pass.dispatch_workgroups(chunk.workgroups, count as u32, sizes.groups as u32);
-        if last {
+        if let Some(finish) = finish {
             let invocations = (count * sizes.sources) as u32;
             let (x, y) = grid(
                 invocations.div_ceil(GAINS_WORKGROUP_SIZE),
@@ -359,7 +606,7 @@ fn encode(
             pass.set_pipeline(
                 context
                     .channel_gain
-                    .pipeline("finish_gains")
+                    .pipeline(finish.entry())
                     .expect("compiled at context creation"),
             );
             pass.dispatch_workgroups(x, y, 1);

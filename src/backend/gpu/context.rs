@@ -37,6 +37,10 @@ pub(super) struct Context {
     pub(super) variants: Arc<Mutex<Vec<(String, wgpu::ComputePipeline)>>>,
     /// Element updates per workgroup and phase-update dispatch, if not the kernel's default.
     pub(super) updates_per_dispatch: Option<u32>,
+    /// Whether the robust phase step runs on these kernels (`Kernels::robust_phases_on_device`):
+    /// on a real GPU; on a software adapter, whose per-call cost is a CPU's, the host's f64
+    /// step is faster.
+    pub(super) robust_on_device: bool,
     /// Errors wgpu reported outside any call's control (validation, out of memory).
     pub(super) errors: Arc<Mutex<Vec<String>>>,
 }
@@ -102,6 +106,7 @@ impl Context {
             ShaderFamily::Streaming.entry_points(),
         );
         let phase_kernel = PhaseKernel::for_device(info.device_type);
+        let robust_on_device = !super::adapter::AdapterSummary::of(&info).software;
         let context = Context {
             info,
             device,
@@ -112,6 +117,7 @@ impl Context {
             phase_kernel,
             variants: Arc::default(),
             updates_per_dispatch: None,
+            robust_on_device,
             errors,
         };
         context.check("pipeline creation")?;

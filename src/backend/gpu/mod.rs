@@ -67,6 +67,7 @@ use super::kernels::{Kernels, PhaseOutcome, PhaseSettings, PhaseTask};
 use crate::error::{Error, Result};
 use crate::model::{Gains, Links};
 use context::{Context, context};
+use num_complex::Complex64;
 use workspace::Workspace;
 
 pub use adapter::{AdapterSummary, adapters, listing, quiet_vulkan_loader};
@@ -137,6 +138,13 @@ impl GpuKernels {
     /// across many dispatches on any adapter (tests).
     pub fn with_updates_per_dispatch(&self, updates: u32) -> GpuKernels {
         self.derived(|c| c.updates_per_dispatch = Some(updates.max(1)))
+    }
+
+    /// The same device and pipelines with their own buffers, with the robust phase step on
+    /// these kernels (`on`) or on the host whatever the adapter: by default it runs here on
+    /// a real GPU only (tests run it on lavapipe).
+    pub fn with_robust_phases_on_device(&self, on: bool) -> GpuKernels {
+        self.derived(|c| c.robust_on_device = on)
     }
 
     fn derived(&self, adjust: impl FnOnce(&mut Context)) -> GpuKernels {
@@ -249,6 +257,56 @@ impl Kernels for GpuKernels {
             (&device, on_device),
             (&host, on_host),
         ))
+    }
+
+    /// On the device, or (a batch with a slot out of f32's range) on the host's f64 twin.
+    fn channels(
+        &self,
+        links: &Links,
+        positions: &[[f64; 3]],
+        phases: &[Vec<f64>],
+    ) -> Result<Vec<Vec<Complex64>>> {
+        let exact = f32_range::slots_needing_f64(links, positions);
+        if exact.is_empty() {
+            return channel_gain::channels(
+                &self.context,
+                &self.workspace,
+                links,
+                positions,
+                phases,
+            );
+        }
+        self.count_f64(positions.len());
+        Ok(crate::backend::cpu::channel_gain::channels(
+            links, positions, phases,
+        ))
+    }
+
+    /// On the device, or (a batch with a slot out of f32's range) on the host's f64 twin.
+    fn weighted_cascades(
+        &self,
+        links: &Links,
+        positions: &[[f64; 3]],
+        weights: &[Vec<Complex64>],
+    ) -> Result<Vec<Vec<Complex64>>> {
+        let exact = f32_range::slots_needing_f64(links, positions);
+        if exact.is_empty() {
+            return channel_gain::weighted_cascades(
+                &self.context,
+                &self.workspace,
+                links,
+                positions,
+                weights,
+            );
+        }
+        self.count_f64(positions.len());
+        Ok(crate::backend::cpu::channel_gain::weighted_cascades(
+            links, positions, weights,
+        ))
+    }
+
+    fn robust_phases_on_device(&self) -> bool {
+        self.context.robust_on_device
     }
 
     fn phase_mm(

@@ -98,7 +98,8 @@ impl PhaseKernel {
 /// A kernel family: the files of one shader module, after `common.wgsl`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ShaderFamily {
-    /// `cascade_sums` and `finish_gains`.
+    /// `cascade_sums` and `finish_gains`; `finish_channels` and `weighted_cascades` for the
+    /// robust phase step.
     ChannelGain,
     /// The phase update's `start`, `iterate` and `finish`.
     Streaming,
@@ -134,7 +135,12 @@ impl ShaderFamily {
     /// The entry points the host dispatches from this family's module.
     pub fn entry_points(self) -> &'static [&'static str] {
         match self {
-            ShaderFamily::ChannelGain => &["cascade_sums", "finish_gains"],
+            ShaderFamily::ChannelGain => &[
+                "cascade_sums",
+                "finish_gains",
+                "finish_channels",
+                "weighted_cascades",
+            ],
             ShaderFamily::Streaming => &["start", "iterate", "finish"],
             ShaderFamily::Resident => &["iterate_resident"],
             ShaderFamily::Family => &["iterate_family"],

@@ -4,8 +4,10 @@
 //! ([`TrainingDraws`]), instead of the EE at the nominal positions.
 //!
 //! The solve starts from the nominal design (the alternating driver, on whichever backend
-//! runs the solve), then alternates the robust blocks, all on the host in f64: power
-//! ([`power`]), schedule, phases ([`slot`]) and trajectory ([`trajectory`]). Each block
+//! runs the solve), then alternates the robust blocks: power ([`power`]), schedule, phases
+//! ([`slot`]) and trajectory ([`trajectory`]), on the host in f64, but for the phase steps of
+//! the phase and schedule blocks on kernels that take them ([`batch`],
+//! [`Kernels::robust_phases_on_device`]: a real GPU's, the draws stacked). Each block
 //! maximizes a weighted sum of the draws' rates: weights 1/S for the mean, weights
 //! concentrated on the currently worst draws for the worst case ([`draw_weights`]). Every
 //! candidate is scored exactly on all S draws ([`score`]) and kept only if the objective
@@ -14,6 +16,7 @@
 //! phases per slot a block can fit the draws rather than the disc, and the held-out draws
 //! refuse such a step (docs/robust.md has the measurements).
 
+pub mod batch;
 pub mod draws;
 pub mod power;
 pub mod slot;
@@ -23,11 +26,13 @@ use rayon::prelude::*;
 
 use super::options::{Baseline, IterationRecord, RobustRecord, Solution, SolveOptions, Status};
 use super::schedule;
+use crate::backend::Kernels;
 use crate::error::Result;
 use crate::model::exact::channel_gains;
 use crate::model::metrics::{self, Design};
 use crate::model::{Links, feasibility};
 use crate::scenario::{RobustObjective, Scenario};
+use batch::{BatchResult, BatchTask, StackedDraws};
 use draws::score_of;
 pub use draws::{Score, TrainingDraws, draw_weights, score};
 use slot::{PhaseSteps, SlotChannels};
@@ -57,6 +62,10 @@ struct Candidate {
 
 struct State<'a> {
     scenario: &'a Scenario,
+    kernels: &'a dyn Kernels,
+    /// The draws stacked for the kernels, when the phase steps run on them
+    /// ([`Kernels::robust_phases_on_device`], [`StackedDraws::on_kernels`]).
+    stacked: Option<StackedDraws>,
     nominal: Links,
     draws: TrainingDraws,
     objective: RobustObjective,
@@ -151,37 +160,117 @@ impl State<'_> {
         if b.1 > a.1 { b } else { a }
     }
 
-    fn phase_block(&mut self) -> bool {
+    /// Device `k`'s phases in slot `n` at `power_w` for `weights`, for each job `(n, k,
+    /// power_w)`, on the kernels: the better of the MM from the slot's current phases and
+    /// from co-phasing, with its weighted rate and per-draw ratios.
+    fn phases_on_kernels(
+        &self,
+        stacked: &StackedDraws,
+        jobs: &[(usize, usize, f64)],
+        weights: &[f64],
+    ) -> Result<Vec<BatchResult>> {
+        let d = &self.design;
+        let tasks: Vec<BatchTask> = jobs
+            .iter()
+            .flat_map(|&(n, k, power_w)| {
+                let position = d.trajectory[n + 1];
+                [d.irs_phases_rad[n].clone(), Vec::new()].map(|start| BatchTask {
+                    position,
+                    device: k,
+                    power_w,
+                    start,
+                })
+            })
+            .collect();
+        let mut results = stacked
+            .optimize(self.kernels, &tasks, weights, PHASE_STEPS)?
+            .into_iter();
+        Ok(std::iter::from_fn(|| {
+            let (warm, cold) = (results.next()?, results.next()?);
+            Some(if cold.rate > warm.rate { cold } else { warm })
+        })
+        .collect())
+    }
+
+    fn phase_block(&mut self) -> Result<bool> {
         if self.phases_fixed {
-            return false;
+            return Ok(false);
         }
         let weights = self.weights();
         let d = &self.design;
-        let irs_phases_rad: Vec<Vec<f64>> = (0..d.schedule.len())
-            .into_par_iter()
-            .map(|n| {
-                let ch =
-                    SlotChannels::new(&self.draws.links, &self.draws.gram, &d.trajectory[n + 1]);
-                let k = d.schedule[n];
-                let p = d.power_w[k][n];
-                self.best_phases(&ch, k, p, &weights, &d.irs_phases_rad[n])
-                    .0
-            })
-            .collect();
+        let irs_phases_rad: Vec<Vec<f64>> = if let Some(stacked) = &self.stacked {
+            let jobs: Vec<(usize, usize, f64)> = (0..d.schedule.len())
+                .map(|n| (n, d.schedule[n], d.power_w[d.schedule[n]][n]))
+                .collect();
+            self.phases_on_kernels(stacked, &jobs, &weights)?
+                .into_iter()
+                .map(|r| r.phases)
+                .collect()
+        } else {
+            (0..d.schedule.len())
+                .into_par_iter()
+                .map(|n| {
+                    let ch = SlotChannels::new(
+                        &self.draws.links,
+                        &self.draws.gram,
+                        &d.trajectory[n + 1],
+                    );
+                    let k = d.schedule[n];
+                    let p = d.power_w[k][n];
+                    self.best_phases(&ch, k, p, &weights, &d.irs_phases_rad[n])
+                        .0
+                })
+                .collect()
+        };
         let design = self.design.with_phases(irs_phases_rad);
-        self.offer(design)
+        Ok(self.offer(design))
     }
 
     /// Every device's robust phases and per-draw ratios in every slot, judged by the
     /// weighted rate at [`State::slot_power`]; then the nominal joint schedule-and-power
     /// search on equivalent ratios (one ratio per device and slot whose rate at that power
     /// is the weighted rate), the robust powers of the schedule found, and its phases.
-    fn schedule_block(&mut self) -> bool {
+    fn schedule_block(&mut self) -> Result<bool> {
         let weights = self.weights();
         let d = &self.design;
         let n = d.schedule.len();
         let k_count = self.scenario.devices();
-        let candidates: Vec<Vec<Candidate>> = (0..n)
+        let candidates: Vec<Vec<Candidate>> = if let Some(stacked) = &self.stacked {
+            let jobs: Vec<(usize, usize, f64)> = (0..n)
+                .flat_map(|i| (0..k_count).map(move |k| (i, k)))
+                .map(|(i, k)| (i, k, self.slot_power(i, k)))
+                .collect();
+            let mut found = self
+                .phases_on_kernels(stacked, &jobs, &weights)?
+                .into_iter();
+            (0..n)
+                .map(|i| {
+                    (0..k_count)
+                        .map(|k| {
+                            let r = found.next().expect("one result per job");
+                            let p = self.slot_power(i, k);
+                            Candidate {
+                                equivalent: (r.rate * std::f64::consts::LN_2).exp_m1() / p,
+                                phases: r.phases,
+                                ratios: r.ratios,
+                            }
+                        })
+                        .collect()
+                })
+                .collect()
+        } else {
+            self.candidates_on_host(&weights)
+        };
+        self.schedule_from(candidates, &weights)
+    }
+
+    /// [`State::schedule_block`]'s candidates on the host: per slot its channels, per
+    /// device its robust phases and their ratios.
+    fn candidates_on_host(&self, weights: &[f64]) -> Vec<Vec<Candidate>> {
+        let d = &self.design;
+        let n = d.schedule.len();
+        let k_count = self.scenario.devices();
+        (0..n)
             .into_par_iter()
             .map(|i| {
                 let ch =
@@ -190,7 +279,7 @@ impl State<'_> {
                     .map(|k| {
                         let p = self.slot_power(i, k);
                         let (phases, rate) =
-                            self.best_phases(&ch, k, p, &weights, &d.irs_phases_rad[i]);
+                            self.best_phases(&ch, k, p, weights, &d.irs_phases_rad[i]);
                         let ratios = ch.ratios(k, &phases);
                         let equivalent = (rate * std::f64::consts::LN_2).exp_m1() / p;
                         Candidate {
@@ -201,7 +290,16 @@ impl State<'_> {
                     })
                     .collect()
             })
-            .collect();
+            .collect()
+    }
+
+    /// The rest of [`State::schedule_block`] from the candidates: the nominal joint
+    /// schedule-and-power search on their equivalent ratios, the robust powers of the
+    /// schedule found, and its phases, offered.
+    fn schedule_from(&mut self, candidates: Vec<Vec<Candidate>>, weights: &[f64]) -> Result<bool> {
+        let d = &self.design;
+        let n = d.schedule.len();
+        let k_count = self.scenario.devices();
         let ratios: Vec<Vec<f64>> = (0..k_count)
             .map(|k| (0..n).map(|i| candidates[i][k].equivalent).collect())
             .collect();
@@ -225,7 +323,7 @@ impl State<'_> {
             }
         }
         let Some((chosen, _)) = best else {
-            return false;
+            return Ok(false);
         };
         let served: Vec<Vec<f64>> = (0..n)
             .map(|i| candidates[i][chosen[i]].ratios.clone())
@@ -233,7 +331,7 @@ impl State<'_> {
         let power_w = power::allocate(
             &chosen,
             &served,
-            &weights,
+            weights,
             k_count,
             self.scenario.avg_power_w(),
             p_max,
@@ -247,7 +345,7 @@ impl State<'_> {
             power_w,
             irs_phases_rad,
         };
-        self.offer(design)
+        Ok(self.offer(design))
     }
 
     fn trajectory_block(&mut self, step_m: &mut f64) -> bool {
@@ -292,10 +390,10 @@ impl State<'_> {
             if self.power_block() {
                 accepted.push("robust-power");
             }
-            if self.schedule_block() {
+            if self.schedule_block()? {
                 accepted.push("robust-schedule");
             }
-            if self.phase_block() {
+            if self.phase_block()? {
                 accepted.push("robust-phases");
             }
             if options.baseline != Baseline::StraightLine && self.trajectory_block(&mut step_m) {
@@ -327,6 +425,7 @@ impl State<'_> {
 /// in-sample objective beside them.
 pub fn solve(
     scenario: &Scenario,
+    kernels: &dyn Kernels,
     options: &SolveOptions,
     nominal_solve: impl FnOnce(&Scenario) -> Result<Solution>,
 ) -> Result<Solution> {
@@ -343,8 +442,15 @@ pub fn solve(
     let objective = scenario.robust_objective;
     let first = score(scenario, &draws, objective, &start.design);
     let first_held_out = score_of(scenario, &validation, objective, &start.design);
+    let phases_fixed =
+        matches!(options.baseline, Baseline::RandomPhases { .. }) || scenario.elements() == 0;
+    let stacked = (kernels.robust_phases_on_device() && !phases_fixed)
+        .then(|| StackedDraws::new(scenario, &draws.positions, &draws.gram))
+        .filter(StackedDraws::on_kernels);
     let mut state = State {
         scenario,
+        kernels,
+        stacked,
         nominal: Links::new(scenario),
         draws,
         validation_bits_per_j: first_held_out,
@@ -352,8 +458,7 @@ pub fn solve(
         objective,
         design: start.design.clone(),
         score: first.clone(),
-        phases_fixed: matches!(options.baseline, Baseline::RandomPhases { .. })
-            || scenario.elements() == 0,
+        phases_fixed,
     };
     let mut history = start.history.clone();
     let mut objective_history = vec![first.objective_bits_per_j];

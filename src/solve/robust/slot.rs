@@ -68,7 +68,7 @@ impl PhaseSet {
 
     /// The reflection coefficients of the phases `theta`: e^{jθ} on the circle, β(θ) e^{jθ}
     /// under a law (what the exact model scores).
-    fn reflect(&self, theta: &[f64]) -> Vec<Complex64> {
+    pub(super) fn reflect(&self, theta: &[f64]) -> Vec<Complex64> {
         match self {
             PhaseSet::Circle => unit(theta),
             PhaseSet::Levels { amplitude, .. } => {
@@ -78,7 +78,7 @@ impl PhaseSet {
     }
 
     /// The level nearest each phase of `theta` (none on the circle).
-    fn snap(&self, theta: &[f64]) -> Vec<usize> {
+    pub(super) fn snap(&self, theta: &[f64]) -> Vec<usize> {
         match self {
             PhaseSet::Circle => Vec::new(),
             PhaseSet::Levels { coefficients, .. } => {
@@ -94,7 +94,7 @@ impl PhaseSet {
 
     /// The MM iterate of the phases `theta`: e^{jθ} on the circle; on levels, the nearest
     /// level's coefficient, with the levels chosen.
-    fn start(&self, theta: &[f64]) -> (Vec<Complex64>, Vec<usize>) {
+    pub(super) fn start(&self, theta: &[f64]) -> (Vec<Complex64>, Vec<usize>) {
         match self {
             PhaseSet::Circle => (unit(theta), Vec::new()),
             PhaseSet::Levels { coefficients, .. } => {
@@ -105,7 +105,7 @@ impl PhaseSet {
     }
 
     /// The phases of an MM iterate `u` with levels `level`.
-    fn phases(&self, u: &[Complex64], level: &[usize]) -> Vec<f64> {
+    pub(super) fn phases(&self, u: &[Complex64], level: &[usize]) -> Vec<f64> {
         match self {
             PhaseSet::Circle => u.iter().map(|x| x.arg().rem_euclid(TAU)).collect(),
             PhaseSet::Levels { coefficients, .. } => {
@@ -117,7 +117,7 @@ impl PhaseSet {
 
     /// One element's step: the u (and level) that maximizes 2 Re(ω u) − λ |u|² over the
     /// set, the current `keep` (at level `kept`) winning ties. On the circle, e^{−j arg ω}.
-    fn element(
+    pub(super) fn element(
         &self,
         omega: Complex64,
         lambda: f64,
