@@ -284,6 +284,10 @@ pub struct JammerErrorReport {
     pub max_bits_per_j: f64,
     /// Each sample: the position drawn for each jammer (m) and the design's EE there (bit/J).
     pub draws: Vec<(Vec<[f64; 3]>, f64)>,
+    /// With `min_throughput_bits`, how many draws meet every device's demand (a draw that
+    /// misses one still counts in the EE figures: the design is flown as it is); `None`
+    /// without demands.
+    pub demands_met: Option<usize>,
 }
 
 impl JammerErrorReport {
@@ -322,12 +326,15 @@ impl JammerErrorReport {
     }
 
     /// One line: R, the draws and the EE's mean, 5th percentile, minimum, maximum and
-    /// nominal value, in kbit/J.
+    /// nominal value, in kbit/J; with demands, how many draws meet them all.
     pub fn summary(&self) -> String {
         let kbit = |v: f64| v / 1e3;
+        let demands = self.demands_met.map_or(String::new(), |met| {
+            format!("; every demand met in {met} of {} draws", self.samples)
+        });
         format!(
             "R = {} m, {} draws (seed {}): EE mean {:.4}, 5th percentile {:.4}, min {:.4}, \
-             max {:.4} kbit/J (nominal {:.4})",
+             max {:.4} kbit/J (nominal {:.4}){demands}",
             self.radius_m,
             self.samples,
             self.seed,
@@ -389,7 +396,9 @@ pub fn jammer_error(
     let nominal = exact_metrics(scenario, &Links::new(scenario), design)?;
     let assumed = scenario.jammer_list();
     let positions = crate::model::jammer_draws::draw_positions(&assumed, radius_m, samples, seed);
-    let draws: Vec<(Vec<[f64; 3]>, f64)> = positions
+    // Each draw: (its jammer positions, the EE there), and whether it meets every demand.
+    type Scored = ((Vec<[f64; 3]>, f64), bool);
+    let draws: Vec<Scored> = positions
         .into_par_iter()
         .map(|p| {
             let jammers = assumed
@@ -403,10 +412,23 @@ pub fn jammer_error(
                 value: format!("jammers drawn at {p:?}"),
                 allowed: format!("jammer positions the scenario allows ({e})"),
             })?;
-            let m = exact_metrics(&moved, &Links::new(&moved), design)?;
-            Ok((p, m.energy_efficiency_bits_per_j))
+            let links = Links::new(&moved);
+            let gains = crate::model::exact::channel_gains(
+                &links,
+                &design.trajectory[1..],
+                &design.irs_phases_rad,
+            );
+            let eval = crate::model::metrics::evaluate(&moved, &links, design, &gains);
+            feasibility::check_metrics(&eval.metrics)?;
+            let meets = feasibility::check_demands(&moved, design, &eval.slot_bits).is_ok();
+            Ok(((p, eval.metrics.energy_efficiency_bits_per_j), meets))
         })
         .collect::<Result<_>>()?;
+    let (draws, meets): (Vec<_>, Vec<bool>) = draws.into_iter().unzip();
+    let demands_met = scenario
+        .min_throughput_bits
+        .is_some()
+        .then(|| meets.iter().filter(|&&m| m).count());
     let mut ee: Vec<f64> = draws.iter().map(|d| d.1).collect();
     ee.sort_by(f64::total_cmp);
     let rank = ((0.05 * samples as f64).ceil() as usize).clamp(1, samples) - 1;
@@ -420,5 +442,6 @@ pub fn jammer_error(
         min_bits_per_j: ee[0],
         max_bits_per_j: ee[samples - 1],
         draws,
+        demands_met,
     })
 }

@@ -355,17 +355,19 @@ fn range_edges_agree(gpu: &GpuKernels) {
 /// different steps (6 % apart on llvmpipe, CPU 3.87, GPU 3.64 kbit/J): within
 /// [`WORST_RELATIVE`], which says how far a backend may move the robust result.
 fn robust_solves_agree_on_setup_b(gpu: &GpuKernels) {
-    robust_setup_b_agrees(gpu);
+    robust_setup_b_agrees(gpu, &["mean", "worst"]);
 }
 
-/// [`robust_solves_agree_on_setup_b`] with the robust phase steps on the device whatever the
-/// adapter (on a real GPU they run there by default; on lavapipe this takes minutes).
+/// [`robust_solves_agree_on_setup_b`]'s mean objective with the robust phase steps on the
+/// device whatever the adapter: about a minute on lavapipe (measured 3.3e-9 apart); the
+/// worst case takes over seven minutes there. On a real GPU the steps run on the device by
+/// default, so `robust_solves_agree_on_setup_b` covers both objectives.
 fn robust_solves_agree_on_setup_b_on_the_device(gpu: &GpuKernels) {
-    robust_setup_b_agrees(&gpu.with_robust_phases_on_device(true));
+    robust_setup_b_agrees(&gpu.with_robust_phases_on_device(true), &["mean"]);
 }
 
-fn robust_setup_b_agrees(gpu: &GpuKernels) {
-    for objective in ["mean", "worst"] {
+fn robust_setup_b_agrees(gpu: &GpuKernels, objectives: &[&str]) {
+    for &objective in objectives {
         let scenario = Scenario::preset("paper-b")
             .unwrap()
             .with_overrides(&[

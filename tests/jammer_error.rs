@@ -90,3 +90,49 @@ fn bad_radius_or_no_samples_is_invalid_input() {
         assert!(err.is_invalid_input(), "{err}");
     }
 }
+
+#[test]
+fn draws_that_miss_a_demand_are_counted_not_refused() {
+    // Setup (b) with a 2 Mbit demand per device: its design meets every demand at the
+    // nominal jammer, and a jammer moved by centimetres breaks the null it relies on, so
+    // some draws miss one. The evaluation scores every draw (the design is flown as it is)
+    // and counts the draws that meet every demand, recomputed here from `evaluate`'s
+    // per-draw report. R = 0: every draw is the nominal jammer, all meet them. Without
+    // demands: no count. Planted bug (the count of draws that miss): fails.
+    let s = Scenario::preset("paper-b")
+        .unwrap()
+        .with_overrides(&["min_throughput_bits=2e6"])
+        .unwrap();
+    let design = solve(&s, &CpuKernels, &SolveOptions::default())
+        .unwrap()
+        .design;
+    let at_zero = jammer_error(&s, &design, 0.0, 8, 1).unwrap();
+    assert_eq!(at_zero.demands_met, Some(8));
+    let report = jammer_error(&s, &design, 0.01, 64, 1).unwrap();
+    let met = report.demands_met.expect("a count with demands");
+    let recount = report
+        .draws
+        .iter()
+        .filter(|(p, _)| {
+            let jammers = s
+                .jammer_list()
+                .iter()
+                .zip(p)
+                .map(|(j, &position)| irs_uav::scenario::Jammer { position, ..*j })
+                .collect();
+            let moved = s.with_jammers(jammers);
+            irs_uav::model::exact_metrics(&moved, &irs_uav::model::Links::new(&moved), &design)
+                .is_ok()
+        })
+        .count();
+    assert_eq!(met, recount);
+    assert!(0 < met && met < 64, "{met} of 64 draws meet every demand");
+    assert!(
+        report
+            .summary()
+            .contains(&format!("every demand met in {met} of 64"))
+    );
+    let (plain, plain_design) = solved("paper-b");
+    let none = jammer_error(&plain, &plain_design, 0.01, 8, 1).unwrap();
+    assert_eq!(none.demands_met, None);
+}
