@@ -45,6 +45,28 @@ fn oracle_rate(
         .sum()
 }
 
+/// A random slot of [`small`]'s area for trial `trial`: the UAV's position, the device, its
+/// power and the weights of 12 draws (worst-case-like on the later trials, uniform on the
+/// first).
+fn random_slot(
+    rng: &mut rand::rngs::StdRng,
+    trial: usize,
+    devices: usize,
+) -> ([f64; 3], usize, f64, Vec<f64>) {
+    let uav = [
+        180.0 + 40.0 * rng.gen_range(0.0..1.0),
+        80.0 + 40.0 * rng.gen_range(0.0..1.0),
+        100.0,
+    ];
+    let k = trial % devices;
+    let p = 0.05 + 0.3 * rng.gen_range(0.0..1.0);
+    let raw: Vec<f64> = (0..12)
+        .map(|_| rng.gen_range(0.0f64..1.0).powi(trial as i32))
+        .collect();
+    let total: f64 = raw.iter().sum();
+    (uav, k, p, raw.iter().map(|r| r / total).collect())
+}
+
 #[test]
 fn the_scenario_keys_validate_and_round_trip() {
     let s = small("worst", 8);
@@ -110,20 +132,8 @@ fn each_phase_step_raises_the_exact_weighted_rate() {
     let mut rng = rand::rngs::StdRng::seed_from_u64(5);
     let m = s.elements();
     for trial in 0..6 {
-        let uav = [
-            180.0 + 40.0 * rng.gen_range(0.0..1.0),
-            80.0 + 40.0 * rng.gen_range(0.0..1.0),
-            100.0,
-        ];
+        let (uav, k, p, w) = random_slot(&mut rng, trial, s.devices());
         let ch = slot::SlotChannels::new(&draws.links, &draws.gram, &uav);
-        let k = trial % s.devices();
-        let p = 0.05 + 0.3 * rng.gen_range(0.0..1.0);
-        // Worst-case-like weights on some trials, uniform on the others.
-        let raw: Vec<f64> = (0..12)
-            .map(|_| rng.gen_range(0.0f64..1.0).powi(trial as i32))
-            .collect();
-        let total: f64 = raw.iter().sum();
-        let w: Vec<f64> = raw.iter().map(|r| r / total).collect();
         let start: Vec<f64> = (0..m)
             .map(|_| rng.gen_range(0.0..std::f64::consts::TAU))
             .collect();
@@ -217,19 +227,8 @@ fn discrete_phase_steps_raise_the_exact_weighted_rate() {
             })
         };
         for trial in 0..4 {
-            let uav = [
-                180.0 + 40.0 * rng.gen_range(0.0..1.0),
-                80.0 + 40.0 * rng.gen_range(0.0..1.0),
-                100.0,
-            ];
+            let (uav, k, p, w) = random_slot(&mut rng, trial, s.devices());
             let ch = slot::SlotChannels::new(&draws.links, &draws.gram, &uav);
-            let k = trial % s.devices();
-            let p = 0.05 + 0.3 * rng.gen_range(0.0..1.0);
-            let raw: Vec<f64> = (0..12)
-                .map(|_| rng.gen_range(0.0f64..1.0).powi(trial as i32))
-                .collect();
-            let total: f64 = raw.iter().sum();
-            let w: Vec<f64> = raw.iter().map(|r| r / total).collect();
             let mut phases: Vec<f64> = (0..m)
                 .map(|_| rng.gen_range(0..levels) as f64 * step)
                 .collect();

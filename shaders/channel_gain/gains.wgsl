@@ -144,6 +144,13 @@ fn finish_gains(
     if index >= params.slots * params.sources {
         return;
     }
+    let total = channel(index);
+    gains[index] = dot(total, total);
+}
+
+// h·scale of [slot][source] `index`: the direct link plus the cascade amplitude times the sum
+// of the slot's partials for the source.
+fn channel(index: u32) -> vec2<f32> {
     let slot = index / params.sources;
     let source = index - slot * params.sources;
     let stride = params.groups * SOURCES_PER_GROUP;
@@ -152,8 +159,7 @@ fn finish_gains(
         cascaded += partials[(slot * params.total_workgroups + w) * stride + source];
     }
     let link = links[index];
-    let total = link.direct + link.alpha * cascaded;
-    gains[index] = dot(total, total);
+    return link.direct + link.alpha * cascaded;
 }
 
 // `finish_gains` with the channel kept complex: h·scale per [slot][source], as two f32 in
@@ -168,15 +174,7 @@ fn finish_channels(
     if index >= params.slots * params.sources {
         return;
     }
-    let slot = index / params.sources;
-    let source = index - slot * params.sources;
-    let stride = params.groups * SOURCES_PER_GROUP;
-    var cascaded = vec2<f32>(0.0);
-    for (var w = 0u; w < params.total_workgroups; w++) {
-        cascaded += partials[(slot * params.total_workgroups + w) * stride + source];
-    }
-    let link = links[index];
-    let total = link.direct + link.alpha * cascaded;
+    let total = channel(index);
     gains[2u * index] = total.x;
     gains[2u * index + 1u] = total.y;
 }

@@ -12,9 +12,8 @@
 //! M-element channels; it is no tighter, so each step is still a minorize–maximize step.
 
 use num_complex::Complex64;
-use std::f64::consts::LN_2;
 
-use super::slot::{PhaseSet, PhaseSteps};
+use super::slot::{PhaseSet, PhaseSteps, gershgorin, weighted_point};
 use crate::backend::Kernels;
 use crate::error::Result;
 use crate::geometry::distance;
@@ -141,21 +140,9 @@ impl StackedDraws {
                 let mut terms = Vec::with_capacity(1 + self.draws * j);
                 terms.push(h[task.device]);
                 terms.extend_from_slice(&h[k..]);
-                let signal = task.power_w * terms[0].norm_sqr();
-                let interference: Vec<f64> = (0..self.draws)
-                    .map(|s| {
-                        noise
-                            + (0..j)
-                                .map(|jj| power[s * j + jj] * terms[1 + s * j + jj].norm_sqr())
-                                .sum::<f64>()
-                    })
-                    .collect();
-                let value = interference
-                    .iter()
-                    .zip(weights)
-                    .map(|(i, w)| w * (signal / i).ln_1p())
-                    .sum::<f64>()
-                    / LN_2;
+                // Every draw's jammers have the scenario's powers: the first J.
+                let (signal, interference, value) =
+                    weighted_point(&terms, task.power_w, &power[..j], noise, weights);
                 Point {
                     u,
                     level,
@@ -230,19 +217,7 @@ impl StackedDraws {
                 .zip(&self.norm_sq[k..])
                 .map(|(q, n)| q * n)
                 .sum::<f64>();
-        let jammers = &q[1..];
-        let gershgorin = jammers
-            .iter()
-            .enumerate()
-            .map(|(a, qa)| {
-                jammers
-                    .iter()
-                    .zip(&self.gram[a])
-                    .map(|(qb, g)| (qa * qb).sqrt() * g)
-                    .sum::<f64>()
-            })
-            .fold(0.0, f64::max);
-        max_ru * trace.min(q[0] * n0 + gershgorin)
+        max_ru * trace.min(q[0] * n0 + gershgorin(&q[1..], &self.gram))
     }
 
     /// The minorizer's weights at `now` (`slot`'s `q` and coefficients), as weights over

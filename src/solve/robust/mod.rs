@@ -419,8 +419,8 @@ impl State<'_> {
 }
 
 /// The robust solve: the nominal solve of `scenario` (`nominal_solve`, on the solve's
-/// backend), then the robust
-/// blocks on the host until the in-sample objective settles. The solution's metrics are
+/// backend), then the robust blocks until the in-sample objective settles, their phase
+/// steps on `kernels` where [`Kernels::robust_phases_on_device`] says so. The solution's metrics are
 /// the nominal ones (jammers where the scenario puts them); [`Solution::robust`] holds the
 /// in-sample objective beside them.
 pub fn solve(

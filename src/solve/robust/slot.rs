@@ -299,19 +299,23 @@ impl<'a> SlotChannels<'a> {
 /// matrix's; Gershgorin bounds those. O(S² J²) per step, instead of O(S² J² M).
 fn curvature(ch: &SlotChannels, q: &[f64], norm_sq: &[f64], device_norm_sq: f64) -> f64 {
     let trace: f64 = q.iter().zip(norm_sq).map(|(q, n)| q * n).sum();
-    let jammers = &q[1..];
-    let gershgorin = jammers
+    trace.min(q[0] * device_norm_sq + ch.max_irs_uav_sq * gershgorin(&q[1..], ch.gram))
+}
+
+/// The largest Gershgorin row sum of the weighted static Gram matrix √(q_t q_t') |h_t^H h_t'|
+/// over the jammer terms' weights `jammers` ([`jammer_gram`] `gram`).
+pub(super) fn gershgorin(jammers: &[f64], gram: &[Vec<f64>]) -> f64 {
+    jammers
         .iter()
         .enumerate()
         .map(|(a, qa)| {
             jammers
                 .iter()
-                .zip(&ch.gram[a])
+                .zip(&gram[a])
                 .map(|(qb, g)| (qa * qb).sqrt() * g)
                 .sum::<f64>()
         })
-        .fold(0.0, f64::max);
-    trace.min(q[0] * device_norm_sq + ch.max_irs_uav_sq * gershgorin)
+        .fold(0.0, f64::max)
 }
 
 /// Σ_s μ_s log2(1 + p r_s): the weighted rate of one slot over the draws, in bit/s/Hz.
@@ -362,22 +366,8 @@ impl Terms<'_> {
             .zip(&self.directs)
             .map(|(b, &d)| combine(d, b, &u))
             .collect();
-        let j = self.jammers;
-        let signal = power_w * h[0].norm_sqr();
-        let interference: Vec<f64> = (0..weights.len())
-            .map(|s| {
-                ch.noise_w
-                    + (0..j)
-                        .map(|jj| ch.jammer_power_w[jj] * h[1 + s * j + jj].norm_sqr())
-                        .sum::<f64>()
-            })
-            .collect();
-        let value = interference
-            .iter()
-            .zip(weights)
-            .map(|(i, w)| w * (signal / i).ln_1p())
-            .sum::<f64>()
-            / std::f64::consts::LN_2;
+        let (signal, interference, value) =
+            weighted_point(&h, power_w, &ch.jammer_power_w, ch.noise_w, weights);
         Point {
             u,
             h,
@@ -488,6 +478,35 @@ pub fn optimize_phases(
         now = terms.sweep(ch, power_w, weights, now, &mut level);
     }
     (ch.set.phases(&now.u, &level), now.value)
+}
+
+/// The signal power p |h_0|², each draw's interference I_s = σ² + Σ_j p_j |h_{1+sJ+j}|² and
+/// the weighted rate Σ_s μ_s log2(1 + p |h_0|² / I_s) of the terms' channels `h` (t = 0 the
+/// device, t = 1 + s J + j jammer j of draw s; `jammer_power_w` the J powers).
+pub(super) fn weighted_point(
+    h: &[Complex64],
+    power_w: f64,
+    jammer_power_w: &[f64],
+    noise_w: f64,
+    weights: &[f64],
+) -> (f64, Vec<f64>, f64) {
+    let j = jammer_power_w.len();
+    let signal = power_w * h[0].norm_sqr();
+    let interference: Vec<f64> = (0..weights.len())
+        .map(|s| {
+            noise_w
+                + (0..j)
+                    .map(|jj| jammer_power_w[jj] * h[1 + s * j + jj].norm_sqr())
+                    .sum::<f64>()
+        })
+        .collect();
+    let value = interference
+        .iter()
+        .zip(weights)
+        .map(|(i, w)| w * (signal / i).ln_1p())
+        .sum::<f64>()
+        / std::f64::consts::LN_2;
+    (signal, interference, value)
 }
 
 /// Most sweeps of [`Terms::sweep`].
