@@ -34,7 +34,7 @@ pub struct StackedDraws {
     norm_sq: Vec<f64>,
     jammers: usize,
     draws: usize,
-    set: PhaseSet,
+    set: PhaseSet<'static>,
 }
 
 /// One slot of a batch: the UAV's position, the device served at `power_w`, and the start
@@ -94,7 +94,7 @@ impl StackedDraws {
             .map(|x| links.source_irs(x).iter().map(|z| z.norm_sqr()).sum())
             .collect();
         StackedDraws {
-            set: PhaseSet::of(&links),
+            set: PhaseSet::of(&links).into_owned(),
             gram: gram.to_vec(),
             norm_sq,
             jammers: assumed.len(),

@@ -20,23 +20,25 @@
 //! again at least its value at the current point, so F still never falls.
 
 use num_complex::Complex64;
+use std::borrow::Cow;
 use std::f64::consts::TAU;
 
 use crate::model::Links;
-use crate::model::amplitude::{Amplitude, LEVELS, coarse_to_fine};
+use crate::model::amplitude::{Amplitude, coarse_to_fine};
 use crate::model::channel::Source;
 
 /// What one element's phase ranges over in a robust slot.
-pub enum PhaseSet {
+pub enum PhaseSet<'a> {
     /// Any phase, unit amplitude: the ideal law with continuous phases.
     Circle,
     /// Finitely many levels θ_l = 2π l / L with coefficients β(θ_l) e^{jθ_l}: the 2^b grid
-    /// of b-bit phase shifters (L = 2^b), or the practical law's [`LEVELS`] levels.
+    /// of b-bit phase shifters (L = 2^b), or the practical law's [`LEVELS`](crate::model::amplitude::LEVELS) levels.
     Levels {
         /// The law the coefficients follow.
         amplitude: Amplitude,
-        /// β(θ_l) e^{jθ_l} ([`Amplitude::reflect_readable`]), l = 0 … L − 1.
-        coefficients: Vec<Complex64>,
+        /// β(θ_l) e^{jθ_l} ([`Amplitude::reflect_readable`]), l = 0 … L − 1: the links'
+        /// own [`Links::levels`] under the practical law, formed here for the 2^b grid.
+        coefficients: Cow<'a, [Complex64]>,
         /// Whether the levels are the 2^b grid of b-bit phase shifters: each element then
         /// scans every level (neighbours are far apart), and element sweeps on the exact
         /// rate follow the MM (`Terms::sweep`), whose surrogate steps stall on so coarse a
@@ -47,22 +49,44 @@ pub enum PhaseSet {
     },
 }
 
-impl PhaseSet {
+impl<'a> PhaseSet<'a> {
     /// The set of `links`' elements: the b-bit grid when `phase_bits` is set (under the
     /// links' law), else the practical law's levels, else the circle.
-    pub fn of(links: &Links) -> PhaseSet {
-        let (count, grid) = match (links.phase_bits, links.amplitude) {
-            (Some(bits), _) => (1usize << bits, true),
-            (None, Amplitude::Practical(_)) => (LEVELS, false),
-            (None, Amplitude::Ideal) => return PhaseSet::Circle,
-        };
-        let step = TAU / count as f64;
-        PhaseSet::Levels {
-            amplitude: links.amplitude,
-            coefficients: (0..count)
-                .map(|l| links.amplitude.reflect_readable(l as f64 * step))
-                .collect(),
-            grid,
+    pub fn of(links: &'a Links) -> PhaseSet<'a> {
+        let amplitude = links.amplitude;
+        match (links.phase_bits, amplitude) {
+            (Some(bits), _) => {
+                let step = TAU / f64::from(1u32 << bits);
+                PhaseSet::Levels {
+                    amplitude,
+                    coefficients: (0..1u32 << bits)
+                        .map(|l| amplitude.reflect_readable(f64::from(l) * step))
+                        .collect(),
+                    grid: true,
+                }
+            }
+            (None, Amplitude::Practical(_)) => PhaseSet::Levels {
+                amplitude,
+                coefficients: Cow::Borrowed(&links.levels),
+                grid: false,
+            },
+            (None, Amplitude::Ideal) => PhaseSet::Circle,
+        }
+    }
+
+    /// The same set, owning its coefficients.
+    pub fn into_owned(self) -> PhaseSet<'static> {
+        match self {
+            PhaseSet::Circle => PhaseSet::Circle,
+            PhaseSet::Levels {
+                amplitude,
+                coefficients,
+                grid,
+            } => PhaseSet::Levels {
+                amplitude,
+                coefficients: Cow::Owned(coefficients.into_owned()),
+                grid,
+            },
         }
     }
 
@@ -176,7 +200,7 @@ pub struct SlotChannels<'a> {
     /// `|h_t^H h_t'|` of the draws' jammer–IRS responses, t = s J + j ([`jammer_gram`]).
     gram: &'a [Vec<f64>],
     /// What each element's phase ranges over.
-    set: PhaseSet,
+    set: PhaseSet<'a>,
 }
 
 /// `|h_t^H h_t'|` for every pair of the draws' jammer–IRS responses h_t, t = s J + j (jammer
@@ -218,7 +242,7 @@ fn combine(direct: Complex64, cascade: &[Complex64], u: &[Complex64]) -> Complex
 impl<'a> SlotChannels<'a> {
     /// The channels of the UAV at `uav` for the training draws `draws` (one [`Links`] per
     /// draw; the devices are the same in all of them), `gram` their [`jammer_gram`].
-    pub fn new(draws: &[Links], gram: &'a [Vec<f64>], uav: &[f64; 3]) -> SlotChannels<'a> {
+    pub fn new(draws: &'a [Links], gram: &'a [Vec<f64>], uav: &[f64; 3]) -> SlotChannels<'a> {
         let first = &draws[0];
         let mut irs_uav = vec![Complex64::new(0.0, 0.0); first.elements()];
         first.irs_uav(uav, &mut irs_uav);
