@@ -375,28 +375,40 @@ fn robust_setup_b_agrees(gpu: &GpuKernels, objectives: &[&str]) {
                 format!("robust_objective={objective}"),
             ])
             .unwrap();
-        let options = SolveOptions::default();
-        let in_sample = |kernels: &dyn Kernels| {
-            let solution = irs_uav::solve(&scenario, kernels, &options).unwrap();
-            let r = solution.robust.expect("a robust record");
-            // The robust blocks did move the design (so that the comparison covers them):
-            // at R = 1 m they gain tens of per cent over the nominal design in sample.
-            assert!(r.in_sample_bits_per_j >= 1.05 * r.nominal_design_in_sample_bits_per_j);
-            r.in_sample_bits_per_j
-        };
-        let (a, b) = (in_sample(&CpuKernels), in_sample(gpu));
-        let e = relative(a, b);
-        eprintln!("{objective}: in-sample {a:.6e} (cpu) vs {b:.6e} (gpu): relative {e:.2e}");
-        let tolerance = if objective == "mean" {
-            EE_RELATIVE
-        } else {
-            WORST_RELATIVE
-        };
-        assert!(
-            e <= tolerance,
-            "{objective}: in-sample objective differs by {e:.2e}"
-        );
+        let [(a, nominal_a), (b, nominal_b)] =
+            [&CpuKernels as &dyn Kernels, gpu].map(|kernels| robust_in_sample(&scenario, kernels));
+        // The robust blocks did move the design (so that the comparison covers them): at
+        // R = 1 m they gain tens of per cent over the nominal design in sample.
+        assert!(a >= 1.05 * nominal_a && b >= 1.05 * nominal_b);
+        assert_robust_backends_agree(objective, objective, a, b);
     }
+}
+
+/// A robust solve of `scenario` on `kernels`: its in-sample objective and the nominal
+/// design's, in bit/J.
+fn robust_in_sample(scenario: &Scenario, kernels: &dyn Kernels) -> (f64, f64) {
+    let solution = irs_uav::solve(scenario, kernels, &SolveOptions::default()).unwrap();
+    let r = solution.robust.expect("a robust record");
+    (
+        r.in_sample_bits_per_j,
+        r.nominal_design_in_sample_bits_per_j,
+    )
+}
+
+/// The CPU's in-sample objective `cpu` and the GPU's `gpu` agree within [`EE_RELATIVE`] for
+/// the mean objective and [`WORST_RELATIVE`] for the worst case.
+fn assert_robust_backends_agree(label: &str, objective: &str, cpu: f64, gpu: f64) {
+    let e = relative(cpu, gpu);
+    eprintln!("{label}: in-sample {cpu:.6e} (cpu) vs {gpu:.6e} (gpu): relative {e:.2e}");
+    let tolerance = if objective == "mean" {
+        EE_RELATIVE
+    } else {
+        WORST_RELATIVE
+    };
+    assert!(
+        e <= tolerance,
+        "{label}: in-sample objective differs by {e:.2e}"
+    );
 }
 
 /// The robust phase step's two kernels (`channels`, `weighted_cascades`) against their f64
@@ -536,22 +548,10 @@ fn robust_phase_steps_run_on_the_device(gpu: &GpuKernels) {
                     format!("robust_objective={objective}"),
                 ])
                 .unwrap();
-            let options = SolveOptions::default();
-            let in_sample = |kernels: &dyn Kernels| {
-                let solution = irs_uav::solve(&scenario, kernels, &options).unwrap();
-                let r = solution.robust.expect("a robust record");
-                assert!(r.in_sample_bits_per_j > r.nominal_design_in_sample_bits_per_j);
-                r.in_sample_bits_per_j
-            };
-            let (a, b) = (in_sample(&CpuKernels), in_sample(&device));
-            let e = relative(a, b);
-            eprintln!("{law}, {objective}: in-sample {a:.6e} (cpu) vs {b:.6e} (device): {e:.2e}");
-            let tolerance = if objective == "mean" {
-                EE_RELATIVE
-            } else {
-                WORST_RELATIVE
-            };
-            assert!(e <= tolerance, "{law}, {objective}: differs by {e:.2e}");
+            let [(a, nominal_a), (b, nominal_b)] = [&CpuKernels as &dyn Kernels, &device]
+                .map(|kernels| robust_in_sample(&scenario, kernels));
+            assert!(a > nominal_a && b > nominal_b);
+            assert_robust_backends_agree(&format!("{law}, {objective}"), objective, a, b);
         }
     }
 }
