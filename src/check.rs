@@ -1,7 +1,8 @@
 //! The local-optimality check of a design (`irs-uav check`): perturb it in every way a
 //! local move can (phases re-optimized, powers re-water-filled, one slot reassigned, two
-//! slots swapped, one waypoint moved and projected back onto the speed limits) and report
-//! the best improvement found, each move scored exactly (f64) like `irs-uav evaluate`.
+//! slots swapped, one waypoint moved and projected back onto the speed limits, every
+//! waypoint stepped together along the EE's exact slope) and report the best improvement
+//! found, each move scored exactly (f64) like `irs-uav evaluate`.
 //!
 //! It also bounds the joint schedule-and-power block at the design's trajectory: the
 //! Lagrangian dual of [`schedule::dual_bound`] over the phases optimized for every device in
@@ -15,6 +16,7 @@ use crate::error::{Error, Result};
 use crate::geometry::distance;
 use crate::model::{Design, Links, feasibility};
 use crate::scenario::Scenario;
+use crate::solve::trajectory::{self, DinkelbachSettings};
 use crate::solve::waypoints::{self, Local, WaypointMove};
 use crate::solve::{phase, power, schedule};
 
@@ -91,6 +93,10 @@ pub enum MoveKind {
     Swap,
     /// One waypoint moved, projected onto the speed limits, its slot's phases re-optimized.
     Waypoint,
+    /// Every waypoint moved at once: the trajectory block's step with the EE's exact slope
+    /// (`solve::trajectory::propose`), within trust radii of 1 m down to 1.6 cm, every
+    /// slot's phases re-optimized.
+    SlopeStep,
 }
 
 impl MoveKind {
@@ -102,6 +108,7 @@ impl MoveKind {
             MoveKind::Reassignment => "reassign one slot",
             MoveKind::Swap => "swap two slots",
             MoveKind::Waypoint => "move one waypoint",
+            MoveKind::SlopeStep => "step every waypoint along the slope",
         }
     }
 }
@@ -275,6 +282,7 @@ pub fn check(
     let mut moves = vec![phase_move(&base, &candidates)?, power_move(&base)?];
     moves.extend(schedule_moves(&base, &candidates)?);
     moves.push(waypoint_move(&base, kernels, settings)?);
+    moves.push(slope_move(&base, kernels, &settings.phase)?);
     let best_change = (moves.iter())
         .map(|m| m.ee_change_bits_per_j)
         .fold(0.0, f64::max);
@@ -477,6 +485,74 @@ fn waypoint_move(base: &Base, kernels: &dyn Kernels, settings: &CheckSettings) -
     );
     let moved = local.apply(std::slice::from_ref(&m));
     base.score(MoveKind::Waypoint, what, &moved, tried)
+}
+
+/// Trust radii of the slope move, m: from steps of metres, where the slope's model can still
+/// hold far from a converged design, down to the centimetres it holds within near one.
+const SLOPE_RADII_M: [f64; 4] = [1.0, 0.25, 0.0625, 0.015625];
+
+/// The trajectory block's SCA step with the exact slope, at each of [`SLOPE_RADII_M`]: every
+/// waypoint moves (within the speed limits), every slot's phases are re-optimized (both
+/// starts), the powers and the schedule stay. The best that meets the demands is scored
+/// exactly. This is the move that a design from the bound model alone misses: its SCA stops
+/// where the model's slope vanishes, not the EE's.
+fn slope_move(base: &Base, kernels: &dyn Kernels, settings: &PhaseSettings) -> Result<Move> {
+    let (scenario, links, design) = (base.scenario, &base.links, base.design);
+    let dinkelbach = DinkelbachSettings::default();
+    let mut tried = 0;
+    let mut best: Option<(f64, Design, f64)> = None;
+    for radius in SLOPE_RADII_M {
+        let proposal = match trajectory::propose(scenario, links, design, radius, &dinkelbach, true)
+        {
+            Ok(Some(p)) => p,
+            Ok(None) => break, // the design moves no bits
+            Err(Error::SolverFailed { .. }) => continue,
+            Err(e) => return Err(e),
+        };
+        let trajectory = proposal.trajectory;
+        let positions = &trajectory[1..];
+        let irs_phases_rad = if links.elements() == 0 {
+            design.irs_phases_rad.clone()
+        } else {
+            let init = &design.irs_phases_rad;
+            (phase::optimize_either_start(
+                kernels,
+                links,
+                positions,
+                &design.schedule,
+                init,
+                settings,
+            )?)
+            .into_iter()
+            .map(|o| o.phases)
+            .collect()
+        };
+        let moved = Design {
+            trajectory: trajectory.clone(),
+            irs_phases_rad,
+            ..design.clone()
+        };
+        tried += 1;
+        if feasibility::check(scenario, &moved).is_err() {
+            continue;
+        }
+        let gains = crate::model::exact::channel_gains(links, positions, &moved.irs_phases_rad);
+        let eval = crate::model::metrics::evaluate(scenario, links, &moved, &gains);
+        let ee = eval.metrics.energy_efficiency_bits_per_j;
+        let meets = feasibility::check_demands(scenario, &moved, &eval.slot_bits).is_ok();
+        if meets && ee > base.ee && best.as_ref().is_none_or(|(b, ..)| ee > *b) {
+            best = Some((ee, moved, radius));
+        }
+    }
+    let Some((_, moved, radius)) = best else {
+        return Ok(base.none(MoveKind::SlopeStep, tried));
+    };
+    let longest = (moved.trajectory.iter())
+        .zip(&design.trajectory)
+        .map(|(a, b)| distance(a, b))
+        .fold(0.0, f64::max);
+    let what = format!("every waypoint, trust radius {radius:.3} m (longest move {longest:.3} m)");
+    base.score(MoveKind::SlopeStep, what, &moved, tried)
 }
 
 /// The dual bound of the joint schedule-and-power block at the design's trajectory, as an

@@ -418,13 +418,20 @@ fn check_reports_moves_and_honours_fail_above() {
         .collect();
     assert_eq!(
         kinds,
-        ["phases", "powers", "reassignment", "swap", "waypoint"]
+        [
+            "phases",
+            "powers",
+            "reassignment",
+            "swap",
+            "waypoint",
+            "slope-step"
+        ]
     );
     let best = json["best_improvement"].as_f64().unwrap();
     assert!((0.0..1e-3).contains(&best), "best improvement {best}");
     assert!(json["schedule_gap"].as_f64().unwrap() >= 0.0);
     // A limit below what the check finds fails, one above it passes (paper-b's design has
-    // a waypoint move of about +0.017 %; a negative limit is refused, tests/inputs.rs).
+    // a slope step of about +0.001 %; a negative limit is refused, tests/inputs.rs).
     assert!(best > 0.0, "paper-b's check finds a move: {best}");
     for (limit, code) in [(best / 2.0, 1), (1.0, 0)] {
         let out = irs_uav()

@@ -233,6 +233,7 @@ fn trajectory_surrogate_is_tight_and_a_lower_bound() {
                 d,
                 radius,
                 &DinkelbachSettings::default(),
+                false,
             )
             .unwrap()
             .expect("the start moves bits");
@@ -255,6 +256,71 @@ fn trajectory_surrogate_is_tight_and_a_lower_bound() {
                 assert!(v <= s.max_speed_mps * (1.0 + 1e-6));
             }
         }
+    }
+}
+
+/// The gain the surrogate predicts for a step of `radius` m from `d`, and the gain the exact
+/// model gives for that step with the phases held (relative to `ee0`, the exact EE at `d`).
+fn predicted_and_held(
+    s: &Scenario,
+    d: &irs_uav::Design,
+    radius: f64,
+    exact_slope: bool,
+) -> (f64, f64) {
+    let links = Links::new(s);
+    let ee0 = irs_uav::model::exact_metrics(s, &links, d)
+        .unwrap()
+        .energy_efficiency_bits_per_j;
+    let p = trajectory::propose(
+        s,
+        &links,
+        d,
+        radius,
+        &DinkelbachSettings::default(),
+        exact_slope,
+    )
+    .unwrap()
+    .expect("the start moves bits");
+    let moved = irs_uav::Design {
+        trajectory: p.trajectory,
+        ..d.clone()
+    };
+    let held = irs_uav::model::exact_metrics(s, &links, &moved)
+        .unwrap()
+        .energy_efficiency_bits_per_j;
+    (p.surrogate_ee / ee0 - 1.0, held / ee0 - 1.0)
+}
+
+#[test]
+fn exact_slope_surrogate_predicts_the_first_order_gain() {
+    // Oracle: the exact EE (f64 model) at the proposed step with the phases held, whose slope
+    // is the re-optimized EE's (envelope theorem). A step of 0.1 mm turns the paths' phases by
+    // 2π·1e-4/λ = 3e-3 rad, so the left-out curvature is about 3e-3 of the gain; the conic
+    // solver's gap (1e-7 of the objective) is about 1e-2 of it. Hence 10 %. The bound model
+    // misses the turning term, which is first order: on these designs its prediction and
+    // the held gain differ in sign or by far more.
+    let cases = [
+        ("paper-a", Scenario::preset("paper-a").unwrap()),
+        ("paper-b", Scenario::preset("paper-b").unwrap()),
+        ("two jammers", common::two_jammers()),
+    ];
+    for (preset, s) in cases {
+        let options = SolveOptions {
+            max_iterations: 0,
+            ..Default::default()
+        };
+        let d = solve(&s, &CpuKernels, &options).unwrap().design;
+        let (predicted, held) = predicted_and_held(&s, &d, 1e-4, true);
+        assert!(predicted > 0.0, "{preset}: predicted {predicted:e}");
+        let ratio = held / predicted;
+        assert!(
+            (0.9..=1.1).contains(&ratio),
+            "{preset}: held {held:e} / predicted {predicted:e} = {ratio}"
+        );
+        let (bound_predicted, bound_held) = predicted_and_held(&s, &d, 1e-4, false);
+        eprintln!(
+            "{preset}: exact slope {predicted:e} -> {held:e}; bound model {bound_predicted:e} -> {bound_held:e}"
+        );
     }
 }
 

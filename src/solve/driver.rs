@@ -25,6 +25,14 @@ const MAX_EXTRAPOLATION: f64 = 16.0;
 const INITIAL_WAYPOINT_STEP_M: f64 = 2.0;
 /// The waypoint pattern search stops once its step falls below this, in m.
 const MIN_WAYPOINT_STEP_M: f64 = 1.0 / 16.0;
+/// A kept trajectory step that gained at least this fraction of what its surrogate
+/// predicted, and reached the trust region's edge, doubles the radius.
+const EXPAND_RATIO: f64 = 0.75;
+/// A kept step that gained less than this fraction of its prediction, or a step not kept,
+/// shrinks the radius to [`SHRINK`] times the step.
+const SHRINK_RATIO: f64 = 0.25;
+/// See [`SHRINK_RATIO`].
+const SHRINK: f64 = 0.25;
 
 /// What the scheduling block judges: `ratios[k][n]` (SINR per watt) of every device in every
 /// slot, and the phases behind them.
@@ -54,6 +62,10 @@ struct State<'a> {
     /// `[k][n]`: every device's phases of the last scheduling block that kept them all
     /// ([`CandidatePhases::PerDevice`]), the next block's warm starts; empty otherwise.
     device_phases: Vec<Vec<Vec<f64>>>,
+    /// The trajectory block's surrogate carries the exact slope ([`trajectory::propose`]).
+    exact_slope: bool,
+    /// The longest waypoint move of the last kept trajectory step, in m (∞ before one).
+    last_step_m: f64,
 }
 
 impl State<'_> {
@@ -75,16 +87,30 @@ impl State<'_> {
 
     /// Keeps `design` if its EE is not below the current one and it meets every demand.
     fn offer(&mut self, design: Design) -> Result<bool> {
+        Ok(self.offer_scored(design)?.0)
+    }
+
+    /// [`State::offer`], also returning the offered design's EE.
+    fn offer_scored(&mut self, design: Design) -> Result<(bool, f64)> {
         let (eval, gains) = self.evaluate(&design)?;
         // A non-finite EE (NaN compares false anyway) is never kept.
         let ee = eval.metrics.energy_efficiency_bits_per_j;
         let meets = feasibility::check_demands(self.scenario, &design, &eval.slot_bits).is_ok();
         if ee.is_finite() && ee >= self.ee() && meets {
             (self.design, self.eval, self.gains) = (design, eval, gains);
-            Ok(true)
+            Ok((true, ee))
         } else {
-            Ok(false)
+            Ok((false, ee))
         }
+    }
+
+    /// Whether the trajectory block may still switch to the exact slope: allowed, not yet
+    /// on, and with an IRS (without one the bound model's slope is already exact).
+    fn slope_pending(&self) -> bool {
+        self.options.exact_slope
+            && !self.exact_slope
+            && self.links.elements() > 0
+            && self.options.baseline != Baseline::StraightLine
     }
 
     fn phases_fixed(&self) -> bool {
@@ -404,6 +430,7 @@ impl State<'_> {
                 &self.design,
                 *radius,
                 &self.options.dinkelbach,
+                self.exact_slope,
             );
             match proposal {
                 Ok(None) => return Ok((false, None)),
@@ -420,16 +447,27 @@ impl State<'_> {
                         ..self.design.with_phases(irs_phases_rad)
                     };
                     let start = self.design.trajectory.clone();
-                    if self.offer(design)? {
-                        if step >= 0.5 * *radius {
+                    let before = self.ee();
+                    let (kept, ee) = self.offer_scored(design)?;
+                    if kept {
+                        // The ratio of the gain to the surrogate's prediction (which is the
+                        // exact EE at the expansion point).
+                        let ratio = (ee - before) / (p.surrogate_ee - before);
+                        if ratio >= EXPAND_RATIO && step >= 0.5 * *radius {
                             *radius = (*radius * 2.0).min(max_radius);
+                        } else if ratio < SHRINK_RATIO {
+                            *radius = radius.min(step) * SHRINK;
                         }
+                        self.last_step_m = step;
                         self.extrapolate(&start)?;
                         return Ok((true, None));
                     }
+                    if self.slope_pending() {
+                        self.exact_slope = true;
+                    }
                     // Shrink below the step actually taken: a radius the step did not reach
                     // would only reproduce the same proposal.
-                    *radius = radius.min(step);
+                    *radius = radius.min(step) * (2.0 * SHRINK);
                 }
                 Err(e @ Error::SolverFailed { .. }) => {
                     errors += 1;
@@ -489,9 +527,9 @@ impl State<'_> {
     }
 
     /// One iteration of the alternating loop: power, schedule, phases, then the trajectory
-    /// (unless the baseline fixes it), by its SCA or, where that is rejected, by the
-    /// waypoint pattern search. Returns the blocks kept and, when a block failed for
-    /// good, its error; the design is then the best kept so far. A block that meets a
+    /// (unless the baseline fixes it), by its SCA and, where that is rejected or gains
+    /// within the tolerance, by the waypoint pattern search. Returns the blocks kept and,
+    /// when a block failed for good, its error; the design is then the best kept so far. A block that meets a
     /// non-finite number counts as such a failure, so the design found is not lost.
     fn iterate(
         &mut self,
@@ -515,10 +553,16 @@ impl State<'_> {
         if self.options.baseline == Baseline::StraightLine {
             return Ok((accepted, None));
         }
+        let before = self.ee();
         let (kept, failure) = self.trajectory_block(radius)?;
         if kept {
             accepted.push("trajectory");
-        } else if failure.is_none() && self.waypoint_block(step_m)? {
+        }
+        // The search also runs after a kept SCA step that gained within the tolerance: the
+        // exact slope's steps stay on one ripple of the paths' interference, the search's
+        // moves reach the next.
+        let small = self.ee() - before <= self.options.tolerance * before.abs();
+        if (!kept || small) && failure.is_none() && self.waypoint_block(step_m)? {
             accepted.push("waypoints");
         }
         Ok((accepted, failure))
@@ -618,6 +662,8 @@ impl<'a> State<'a> {
             },
             design: placeholder,
             device_phases: Vec::new(),
+            exact_slope: false,
+            last_step_m: f64::INFINITY,
             links,
         }
     }
@@ -678,6 +724,13 @@ pub fn solve(
             && step_m >= MIN_WAYPOINT_STEP_M
             && !history[iteration].accepted.contains(&"trajectory");
         if (after - before).abs() <= options.tolerance * before.abs() {
+            if state.slope_pending() {
+                // The bound model has stalled: go on with the exact slope, from a radius no
+                // longer than its last step.
+                state.exact_slope = true;
+                radius = radius.min(state.last_step_m);
+                continue;
+            }
             quiet += 1;
             if quiet >= 2 && !searching {
                 status = Status::Converged;

@@ -88,6 +88,11 @@ pub struct SolveOptions {
     pub initial_trust_radius_m: Option<f64>,
     /// Trajectory proposals tried per iteration before giving up on it.
     pub trajectory_attempts: usize,
+    /// Let the trajectory block's surrogate take the EE's exact slope once the paper's bound
+    /// model stalls (its first proposal not kept, or its first quiet iteration), and
+    /// converge only then (default true; false: the bound model throughout). See
+    /// `docs/model.md`, "The exact slope".
+    pub exact_slope: bool,
     /// Called with each iteration's record as soon as it is known (progress on long runs).
     pub on_iteration: Option<fn(&IterationRecord)>,
     /// The most phase values (K·N·M) the scheduling block keeps for its candidates. Above
@@ -135,6 +140,7 @@ impl Default for SolveOptions {
             baseline: Baseline::None,
             initial_trust_radius_m: None,
             trajectory_attempts: 3,
+            exact_slope: true,
             on_iteration: None,
             candidate_phase_budget: 1 << 27,
             check_memory: true,

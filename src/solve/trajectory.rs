@@ -34,6 +34,20 @@
 //! there equals the exact EE; the surrogate never exceeds the frozen-phase EE. Because the
 //! frozen phases drift as the UAV moves (λ = 0.2 m), the driver accepts a proposal only if
 //! the exact EE, with phases re-optimized, does not fall, and shrinks the trust region if not.
+//!
+//! # The exact slope
+//! The two-term model keeps each path's phase of q0, but every path's phase turns as
+//! e^{−j2πd/λ} when the UAV moves, so the model's slope is not the EE's. The EE the driver
+//! accepts has its phases re-optimized, V(q) = max_θ EE(q, θ), and by the envelope theorem
+//! ∇V(q0) is the slope of EE(q, θ*) with the phases held, turning included. A step of the
+//! bound model alone therefore converges where the model's slope vanishes, not V's, and the
+//! last part of the climb crawls in steps of millimetres. With `exact_slope`, each frozen
+//! gain also carries the linear term ϕ·(q − q0), ϕ = ∇g(q0, θ) − ∇(δᵀAδ)(q0) in the
+//! horizontal plane, g the exact channel's gain (central differences, ε = λ/1000, relative
+//! error about (2πε/λ)² = 4e-5), so the surrogate's slope is the exact one. That surrogate is
+//! no longer a bound (the turning's curvature, of order (2π/λ)², is left out): the driver's
+//! exact check and its trust region, updated from the ratio of the gain to the predicted
+//! one, keep its steps where it holds.
 
 use clarabel::solver::SupportedConeT;
 use num_complex::Complex64;
@@ -88,10 +102,54 @@ struct Link {
     d0: f64,
 }
 
-/// The frozen two-term model |c1/d1 + c2/d2|² of one slot and source.
+/// The frozen two-term model |c1/d1 + c2/d2|² of one slot and source, plus the linear
+/// term in the horizontal position that makes its slope the exact gain's.
 struct Frozen {
     links: [Link; 2],
     a: [[f64; 2]; 2],
+    /// ∇_xy g(q0, θ) − ∇_xy (δᵀAδ): the part of the exact slope the two-term model misses
+    /// (the paths' phases turning as the UAV moves).
+    phase_slope: [f64; 2],
+}
+
+/// h_ru at q0 ± ε along x and y: `[axis][0]` is +ε, `[axis][1]` is −ε.
+struct Shifted {
+    eps: f64,
+    h_ru: [[Vec<Complex64>; 2]; 2],
+    at: [[[f64; 3]; 2]; 2],
+}
+
+impl Shifted {
+    fn new(links: &Links, q0: &[f64; 3]) -> Self {
+        let eps = 1e-3 * links.wavelength_m;
+        let at: [[[f64; 3]; 2]; 2] = std::array::from_fn(|axis| {
+            std::array::from_fn(|side| {
+                let mut q = *q0;
+                q[axis] += if side == 0 { eps } else { -eps };
+                q
+            })
+        });
+        let h_ru = std::array::from_fn(|axis| {
+            std::array::from_fn(|side| {
+                let mut h = vec![Complex64::new(0.0, 0.0); links.elements()];
+                links.irs_uav(&at[axis][side], &mut h);
+                h
+            })
+        });
+        Shifted { eps, h_ru, at }
+    }
+
+    /// ∇_xy |h(q)|² at q0 by central differences (error O((2πε/λ)²) relative).
+    fn gradient(&self, links: &Links, source: Source, theta: &[f64]) -> [f64; 2] {
+        std::array::from_fn(|axis| {
+            let g = |side: usize| {
+                links
+                    .total_channel(source, &self.at[axis][side], &self.h_ru[axis][side], theta)
+                    .norm_sqr()
+            };
+            (g(0) - g(1)) / (2.0 * self.eps)
+        })
+    }
 }
 
 impl Frozen {
@@ -101,6 +159,7 @@ impl Frozen {
         q0: &[f64; 3],
         h_ru: &[Complex64],
         theta: &[f64],
+        shifted: Option<&Shifted>,
     ) -> Self {
         let node = *links.position(source);
         let d_direct = distance(&node, q0);
@@ -115,7 +174,7 @@ impl Frozen {
         };
         let c = [c1, c2];
         let a = std::array::from_fn(|i| std::array::from_fn(|l| (c[i] * c[l].conj()).re));
-        Frozen {
+        let mut frozen = Frozen {
             links: [
                 Link { node, d0: d_direct },
                 Link {
@@ -124,7 +183,31 @@ impl Frozen {
                 },
             ],
             a,
+            phase_slope: [0.0; 2],
+        };
+        if let Some(shifted) = shifted {
+            let exact = shifted.gradient(links, source, theta);
+            let slopes = frozen.scaled_slopes();
+            frozen.phase_slope = std::array::from_fn(|axis| {
+                let model: f64 = (0..2)
+                    .map(|i| {
+                        let l = &frozen.links[i];
+                        -slopes[i] * (q0[axis] - l.node[axis]) / (l.d0 * l.d0)
+                    })
+                    .sum();
+                exact[axis] - model
+            });
         }
+        frozen
+    }
+
+    /// `scale` · ϕ·(q − q0) as an affine expression of waypoint `n`'s scaled coordinates.
+    fn phase_term(&self, n: usize, q0: &[f64; 3], scale_m: f64, scale: f64) -> Affine {
+        let (xi, yi) = Builder::xy(n);
+        let [px, py] = self.phase_slope.map(|v| v * scale);
+        Affine::constant(-(px * q0[0] + py * q0[1]))
+            .with(xi, px * scale_m)
+            .with(yi, py * scale_m)
     }
 
     fn delta0(&self) -> [f64; 2] {
@@ -358,7 +441,13 @@ impl Builder<'_> {
     }
 
     /// Throughput: per slot with a transmitting device, s, γ and the link slacks (C1, C2).
-    fn throughput(&mut self, links: &Links, design: &Design, trust_radius_m: f64) -> RateBound {
+    fn throughput(
+        &mut self,
+        links: &Links,
+        design: &Design,
+        trust_radius_m: f64,
+        exact_slope: bool,
+    ) -> RateBound {
         let scenario = self.scenario;
         let bits_per_slot = scenario.slot_s * scenario.bandwidth_hz;
         let mut bound = RateBound {
@@ -375,7 +464,9 @@ impl Builder<'_> {
             let q = &design.trajectory[n];
             links.irs_uav(q, &mut h_ru);
             let theta = &design.irs_phases_rad[slot];
-            let signal = Frozen::new(links, Source::Device(k), q, &h_ru, theta);
+            let shifted = (exact_slope && links.elements() > 0).then(|| Shifted::new(links, q));
+            let shifted = shifted.as_ref();
+            let signal = Frozen::new(links, Source::Device(k), q, &h_ru, theta, shifted);
             let f0 = signal.value();
             if p <= 0.0 || f0 <= 0.0 {
                 continue;
@@ -386,7 +477,7 @@ impl Builder<'_> {
                 .zip(&links.jammer_power_w)
                 .map(|(j, &power)| {
                     (
-                        Frozen::new(links, j, q, &h_ru, theta),
+                        Frozen::new(links, j, q, &h_ru, theta, shifted),
                         power / links.noise_w,
                     )
                 })
@@ -430,6 +521,9 @@ impl Builder<'_> {
             t.constant -= coeff[i];
             t.add(x, coeff[i]);
         }
+        let phase = signal.phase_term(n, q, self.scale_m, 1.0 / f0);
+        t.constant += phase.constant;
+        t.terms.extend(phase.terms);
         self.product_above(Affine::var(s, 1.0), t, Affine::constant(1.0));
     }
 
@@ -471,6 +565,9 @@ impl Builder<'_> {
                 t.add(x, -coeff[i]);
             }
             beta += pj * jam.lambda_max() * kappa * scale_m * scale_m / g0;
+            let phase = jam.phase_term(n, q, scale_m, -pj / g0);
+            t.constant += phase.constant;
+            t.terms.extend(phase.terms);
         }
         let (xi, yi) = Builder::xy(n);
         let root = beta.sqrt();
@@ -548,14 +645,16 @@ fn dinkelbach(
     Ok((x, surrogate_ee, iterations))
 }
 
-/// Builds and solves the SCA sub-problem around `design` and returns the Dinkelbach optimum.
-/// Returns `Ok(None)` when the design moves no bits (nothing for the trajectory to improve).
+/// Builds and solves the SCA sub-problem around `design` and returns the Dinkelbach optimum;
+/// with `exact_slope`, its gains carry the exact slope (see the module docs). Returns
+/// `Ok(None)` when the design moves no bits (nothing for the trajectory to improve).
 pub fn propose(
     scenario: &Scenario,
     links: &Links,
     design: &Design,
     trust_radius_m: f64,
     settings: &DinkelbachSettings,
+    exact_slope: bool,
 ) -> Result<Option<Proposal>> {
     let n_slots = scenario.slots();
     let q0 = &design.trajectory;
@@ -568,7 +667,7 @@ pub fn propose(
     };
     b.waypoints(q0, trust_radius_m);
     let energy = b.energy(q0);
-    let rate = b.throughput(links, design, trust_radius_m);
+    let rate = b.throughput(links, design, trust_radius_m, exact_slope);
     if rate.terms.is_empty() {
         return Ok(None);
     }
