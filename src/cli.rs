@@ -48,8 +48,9 @@ pub(crate) enum Command {
     /// scenario or another one, without optimizing; write DIR/solution.json and pictures.
     Evaluate(EvaluateArgs),
     /// Check a design (a solution.json) for local optimality: try every single-slot
-    /// reassignment, two-slot swap and small waypoint move, re-optimizing phases and powers,
-    /// and report the best improvement found and a bound on the schedule-and-power block.
+    /// reassignment, two-slot swap and small waypoint move, and steps of every waypoint along
+    /// the EE's exact slope, re-optimizing phases and powers, and report the best improvement
+    /// found and a bound on the schedule-and-power block.
     Check(CheckArgs),
     /// Print a scenario (a preset or a file, with overrides) as TOML, or with --fields the
     /// reference of every field.

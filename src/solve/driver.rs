@@ -527,9 +527,9 @@ impl State<'_> {
     }
 
     /// One iteration of the alternating loop: power, schedule, phases, then the trajectory
-    /// (unless the baseline fixes it), by its SCA and, where that is rejected or gains
-    /// within the tolerance, by the waypoint pattern search. Returns the blocks kept and,
-    /// when a block failed for good, its error; the design is then the best kept so far. A block that meets a
+    /// (unless the baseline fixes it), by its SCA or, where that is rejected, by the
+    /// waypoint pattern search. Returns the blocks kept and, when a block failed for
+    /// good, its error; the design is then the best kept so far. A block that meets a
     /// non-finite number counts as such a failure, so the design found is not lost.
     fn iterate(
         &mut self,
@@ -553,16 +553,10 @@ impl State<'_> {
         if self.options.baseline == Baseline::StraightLine {
             return Ok((accepted, None));
         }
-        let before = self.ee();
         let (kept, failure) = self.trajectory_block(radius)?;
         if kept {
             accepted.push("trajectory");
-        }
-        // The search also runs after a kept SCA step that gained within the tolerance: the
-        // exact slope's steps stay on one ripple of the paths' interference, the search's
-        // moves reach the next.
-        let small = self.ee() - before <= self.options.tolerance * before.abs();
-        if (!kept || small) && failure.is_none() && self.waypoint_block(step_m)? {
+        } else if failure.is_none() && self.waypoint_block(step_m)? {
             accepted.push("waypoints");
         }
         Ok((accepted, failure))
