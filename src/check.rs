@@ -511,22 +511,13 @@ fn slope_move(base: &Base, kernels: &dyn Kernels, settings: &PhaseSettings) -> R
         };
         let trajectory = proposal.trajectory;
         let positions = &trajectory[1..];
-        let irs_phases_rad = if links.elements() == 0 {
-            design.irs_phases_rad.clone()
-        } else {
-            let init = &design.irs_phases_rad;
-            (phase::optimize_either_start(
-                kernels,
-                links,
-                positions,
-                &design.schedule,
-                init,
-                settings,
-            )?)
-            .into_iter()
-            .map(|o| o.phases)
-            .collect()
-        };
+        let init = &design.irs_phases_rad;
+        let schedule = &design.schedule;
+        let irs_phases_rad =
+            phase::optimized_or_fixed(kernels, links, positions, schedule, init, Some(settings))?
+                .into_iter()
+                .map(|(phases, _)| phases)
+                .collect();
         let moved = Design {
             trajectory: trajectory.clone(),
             irs_phases_rad,

@@ -159,7 +159,6 @@ impl Frozen {
         q0: &[f64; 3],
         h_ru: &[Complex64],
         theta: &[f64],
-        shifted: Option<&Shifted>,
     ) -> Self {
         let node = *links.position(source);
         let d_direct = distance(&node, q0);
@@ -174,7 +173,7 @@ impl Frozen {
         };
         let c = [c1, c2];
         let a = std::array::from_fn(|i| std::array::from_fn(|l| (c[i] * c[l].conj()).re));
-        let mut frozen = Frozen {
+        Frozen {
             links: [
                 Link { node, d0: d_direct },
                 Link {
@@ -184,21 +183,30 @@ impl Frozen {
             ],
             a,
             phase_slope: [0.0; 2],
-        };
-        if let Some(shifted) = shifted {
-            let exact = shifted.gradient(links, source, theta);
-            let slopes = frozen.scaled_slopes();
-            frozen.phase_slope = std::array::from_fn(|axis| {
-                let model: f64 = (0..2)
-                    .map(|i| {
-                        let l = &frozen.links[i];
-                        -slopes[i] * (q0[axis] - l.node[axis]) / (l.d0 * l.d0)
-                    })
-                    .sum();
-                exact[axis] - model
-            });
         }
-        frozen
+    }
+
+    /// Sets [`Frozen::phase_slope`] from the exact gain's slope at `q0` (`shifted`), for
+    /// `source` with `theta`.
+    fn take_exact_slope(
+        &mut self,
+        links: &Links,
+        source: Source,
+        q0: &[f64; 3],
+        theta: &[f64],
+        shifted: &Shifted,
+    ) {
+        let exact = shifted.gradient(links, source, theta);
+        let slopes = self.scaled_slopes();
+        self.phase_slope = std::array::from_fn(|axis| {
+            let model: f64 = (0..2)
+                .map(|i| {
+                    let l = &self.links[i];
+                    -slopes[i] * (q0[axis] - l.node[axis]) / (l.d0 * l.d0)
+                })
+                .sum();
+            exact[axis] - model
+        });
     }
 
     /// `scale` · ϕ·(q − q0) as an affine expression of waypoint `n`'s scaled coordinates.
@@ -464,24 +472,29 @@ impl Builder<'_> {
             let q = &design.trajectory[n];
             links.irs_uav(q, &mut h_ru);
             let theta = &design.irs_phases_rad[slot];
-            let shifted = (exact_slope && links.elements() > 0).then(|| Shifted::new(links, q));
-            let shifted = shifted.as_ref();
-            let signal = Frozen::new(links, Source::Device(k), q, &h_ru, theta, shifted);
+            let mut signal = Frozen::new(links, Source::Device(k), q, &h_ru, theta);
             let f0 = signal.value();
             if p <= 0.0 || f0 <= 0.0 {
                 continue;
             }
             // Each jammer's gain at frozen phases, with p_j / σ².
-            let jams: Vec<(Frozen, f64)> = links
+            let mut jams: Vec<(Frozen, f64)> = links
                 .jammer_sources()
                 .zip(&links.jammer_power_w)
                 .map(|(j, &power)| {
                     (
-                        Frozen::new(links, j, q, &h_ru, theta, shifted),
+                        Frozen::new(links, j, q, &h_ru, theta),
                         power / links.noise_w,
                     )
                 })
                 .collect();
+            if exact_slope && links.elements() > 0 {
+                let shifted = Shifted::new(links, q);
+                signal.take_exact_slope(links, Source::Device(k), q, theta, &shifted);
+                for ((jam, _), j) in jams.iter_mut().zip(links.jammer_sources()) {
+                    jam.take_exact_slope(links, j, q, theta, &shifted);
+                }
+            }
             let g0 = 1.0 + jams.iter().map(|(f, pj)| pj * f.value()).sum::<f64>();
             let sinr0 = p * f0 / links.noise_w / g0;
             let slope = std::f64::consts::LOG2_E * sinr0 / (1.0 + sinr0);
