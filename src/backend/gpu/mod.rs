@@ -206,6 +206,22 @@ impl GpuKernels {
         self.f64_slots
             .fetch_add(slots, std::sync::atomic::Ordering::Relaxed);
     }
+
+    /// `device()`, or, when a slot of `positions` is out of f32's range, `host()` (the f64
+    /// twin) for the whole batch, its slots counted.
+    fn on_device_or_host<T>(
+        &self,
+        links: &Links,
+        positions: &[[f64; 3]],
+        device: impl FnOnce() -> Result<T>,
+        host: impl FnOnce() -> T,
+    ) -> Result<T> {
+        if f32_range::slots_needing_f64(links, positions).is_empty() {
+            return device();
+        }
+        self.count_f64(positions.len());
+        Ok(host())
+    }
 }
 
 impl std::fmt::Debug for GpuKernels {
@@ -266,20 +282,12 @@ impl Kernels for GpuKernels {
         positions: &[[f64; 3]],
         phases: &[Vec<f64>],
     ) -> Result<Vec<Vec<Complex64>>> {
-        let exact = f32_range::slots_needing_f64(links, positions);
-        if exact.is_empty() {
-            return channel_gain::channels(
-                &self.context,
-                &self.workspace,
-                links,
-                positions,
-                phases,
-            );
-        }
-        self.count_f64(positions.len());
-        Ok(crate::backend::cpu::channel_gain::channels(
-            links, positions, phases,
-        ))
+        self.on_device_or_host(
+            links,
+            positions,
+            || channel_gain::channels(&self.context, &self.workspace, links, positions, phases),
+            || crate::backend::cpu::channel_gain::channels(links, positions, phases),
+        )
     }
 
     /// On the device, or (a batch with a slot out of f32's range) on the host's f64 twin.
@@ -289,20 +297,15 @@ impl Kernels for GpuKernels {
         positions: &[[f64; 3]],
         weights: &[Vec<Complex64>],
     ) -> Result<Vec<Vec<Complex64>>> {
-        let exact = f32_range::slots_needing_f64(links, positions);
-        if exact.is_empty() {
-            return channel_gain::weighted_cascades(
-                &self.context,
-                &self.workspace,
-                links,
-                positions,
-                weights,
-            );
-        }
-        self.count_f64(positions.len());
-        Ok(crate::backend::cpu::channel_gain::weighted_cascades(
-            links, positions, weights,
-        ))
+        self.on_device_or_host(
+            links,
+            positions,
+            || {
+                let (context, workspace) = (&self.context, &self.workspace);
+                channel_gain::weighted_cascades(context, workspace, links, positions, weights)
+            },
+            || crate::backend::cpu::channel_gain::weighted_cascades(links, positions, weights),
+        )
     }
 
     fn robust_phases_on_device(&self) -> bool {
