@@ -110,9 +110,10 @@ impl ConicProblem {
             },
         );
         let p = CscMatrix::new_from_triplets(n, n, pi, pj, pv);
+        let (ordered, cones) = self.merged();
         let (mut ai, mut aj, mut av) = (Vec::new(), Vec::new(), Vec::new());
         let mut b = Vec::with_capacity(self.rows.len());
-        for (r, row) in self.rows.iter().enumerate() {
+        for (r, row) in ordered.into_iter().enumerate() {
             for &(i, a) in &row.terms {
                 ai.push(r);
                 aj.push(i);
@@ -127,15 +128,18 @@ impl ConicProblem {
             .tol_gap_abs(1e-7)
             .tol_gap_rel(1e-7)
             .tol_feas(1e-7)
+            .iterative_refinement_enable(false)
             .build()
             .map_err(|e| Error::SolverFailed {
                 stage,
                 status: format!("settings: {e:?}"),
             })?;
-        let mut solver = DefaultSolver::new(&p, &self.linear, &a, &b, &self.cones, settings)
-            .map_err(|e| Error::SolverFailed {
-                stage,
-                status: format!("setup: {e}"),
+        let mut solver =
+            DefaultSolver::new(&p, &self.linear, &a, &b, &cones, settings).map_err(|e| {
+                Error::SolverFailed {
+                    stage,
+                    status: format!("setup: {e}"),
+                }
             })?;
         solver.solve();
         let solution = &solver.solution;
@@ -149,6 +153,38 @@ impl ConicProblem {
                 ),
             }),
         }
+    }
+}
+
+impl ConicProblem {
+    /// The rows in clarabel's order with the cones merged: every zero-cone row first as one
+    /// cone, then every nonnegative row as one cone, then the other cones in their order.
+    fn merged(&self) -> (Vec<&Affine>, Vec<SupportedConeT<f64>>) {
+        let (mut zero, mut nonneg, mut rest, mut rest_cones) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut rows = self.rows.iter();
+        for cone in &self.cones {
+            let these = rows.by_ref().take(cone_dim(cone));
+            match cone {
+                SupportedConeT::ZeroConeT(_) => zero.extend(these),
+                SupportedConeT::NonnegativeConeT(_) => nonneg.extend(these),
+                _ => {
+                    rest.extend(these);
+                    rest_cones.push(cone.clone());
+                }
+            }
+        }
+        let mut cones = Vec::with_capacity(rest_cones.len() + 2);
+        if !zero.is_empty() {
+            cones.push(SupportedConeT::ZeroConeT(zero.len()));
+        }
+        if !nonneg.is_empty() {
+            cones.push(SupportedConeT::NonnegativeConeT(nonneg.len()));
+        }
+        cones.extend(rest_cones);
+        zero.extend(nonneg);
+        zero.extend(rest);
+        (zero, cones)
     }
 }
 

@@ -41,13 +41,17 @@
 //! accepts has its phases re-optimized, V(q) = max_θ EE(q, θ), and by the envelope theorem
 //! ∇V(q0) is the slope of EE(q, θ*) with the phases held, turning included. A step of the
 //! bound model alone therefore converges where the model's slope vanishes, not V's, and the
-//! last part of the climb crawls in steps of millimetres. With `exact_slope`, each frozen
-//! gain also carries the linear term ϕ·(q − q0), ϕ = ∇g(q0, θ) − ∇(δᵀAδ)(q0) in the
-//! horizontal plane, g the exact channel's gain (central differences, ε = λ/1000, relative
-//! error about (2πε/λ)² = 4e-5), so the surrogate's slope is the exact one. That surrogate is
-//! no longer a bound (the turning's curvature, of order (2π/λ)², is left out): the driver's
-//! exact check and its trust region, updated from the ratio of the gain to the predicted
-//! one, keep its steps where it holds.
+//! last part of the climb crawls in steps of millimetres. With `exact_slope`, each slot's
+//! throughput is instead its first-order model R0 + ∇R·(q − q0) in the horizontal plane,
+//! ∇R taken from the exact channel's gains (the served device's and every jammer's, far or
+//! near field, the amplitude law included; central differences, ε = λ/1000, relative error
+//! about (2πε/λ)² = 4e-5), so the surrogate's slope is the exact one. The energy keeps its
+//! convex bound. The slacks and the s, γ cones of the bound model are left out there: what
+//! they add over the linear term is second order in 1/d, of order (step/d)², far below the
+//! phase turning's (2π·step/λ)² that no convex model holds. That surrogate is no longer a
+//! bound: the driver's exact check and its trust region, updated from the ratio of the gain
+//! to the predicted one, keep its steps where it holds. It has about half the cones of the
+//! bound model, so its conic solves are cheaper.
 
 use clarabel::solver::SupportedConeT;
 use num_complex::Complex64;
@@ -102,14 +106,10 @@ struct Link {
     d0: f64,
 }
 
-/// The frozen two-term model |c1/d1 + c2/d2|² of one slot and source, plus the linear
-/// term in the horizontal position that makes its slope the exact gain's.
+/// The frozen two-term model |c1/d1 + c2/d2|² of one slot and source.
 struct Frozen {
     links: [Link; 2],
     a: [[f64; 2]; 2],
-    /// ∇_xy g(q0, θ) − ∇_xy (δᵀAδ): the part of the exact slope the two-term model misses
-    /// (the paths' phases turning as the UAV moves).
-    phase_slope: [f64; 2],
 }
 
 /// h_ru at q0 ± ε along x and y: `[axis][0]` is +ε, `[axis][1]` is −ε.
@@ -182,40 +182,7 @@ impl Frozen {
                 },
             ],
             a,
-            phase_slope: [0.0; 2],
         }
-    }
-
-    /// Sets [`Frozen::phase_slope`] from the exact gain's slope at `q0` (`shifted`), for
-    /// `source` with `theta`.
-    fn take_exact_slope(
-        &mut self,
-        links: &Links,
-        source: Source,
-        q0: &[f64; 3],
-        theta: &[f64],
-        shifted: &Shifted,
-    ) {
-        let exact = shifted.gradient(links, source, theta);
-        let slopes = self.scaled_slopes();
-        self.phase_slope = std::array::from_fn(|axis| {
-            let model: f64 = (0..2)
-                .map(|i| {
-                    let l = &self.links[i];
-                    -slopes[i] * (q0[axis] - l.node[axis]) / (l.d0 * l.d0)
-                })
-                .sum();
-            exact[axis] - model
-        });
-    }
-
-    /// `scale` · ϕ·(q − q0) as an affine expression of waypoint `n`'s scaled coordinates.
-    fn phase_term(&self, n: usize, q0: &[f64; 3], scale_m: f64, scale: f64) -> Affine {
-        let (xi, yi) = Builder::xy(n);
-        let [px, py] = self.phase_slope.map(|v| v * scale);
-        Affine::constant(-(px * q0[0] + py * q0[1]))
-            .with(xi, px * scale_m)
-            .with(yi, py * scale_m)
     }
 
     fn delta0(&self) -> [f64; 2] {
@@ -472,13 +439,13 @@ impl Builder<'_> {
             let q = &design.trajectory[n];
             links.irs_uav(q, &mut h_ru);
             let theta = &design.irs_phases_rad[slot];
-            let mut signal = Frozen::new(links, Source::Device(k), q, &h_ru, theta);
+            let signal = Frozen::new(links, Source::Device(k), q, &h_ru, theta);
             let f0 = signal.value();
             if p <= 0.0 || f0 <= 0.0 {
                 continue;
             }
             // Each jammer's gain at frozen phases, with p_j / σ².
-            let mut jams: Vec<(Frozen, f64)> = links
+            let jams: Vec<(Frozen, f64)> = links
                 .jammer_sources()
                 .zip(&links.jammer_power_w)
                 .map(|(j, &power)| {
@@ -490,10 +457,11 @@ impl Builder<'_> {
                 .collect();
             if exact_slope && links.elements() > 0 {
                 let shifted = Shifted::new(links, q);
-                signal.take_exact_slope(links, Source::Device(k), q, theta, &shifted);
-                for ((jam, _), j) in jams.iter_mut().zip(links.jammer_sources()) {
-                    jam.take_exact_slope(links, j, q, theta, &shifted);
-                }
+                let jammers = jams.iter().zip(links.jammer_sources());
+                let (r0, slope) = linear_rate(links, k, p, &signal, jammers, theta, &shifted);
+                let slope = slope.map(|v| bits_per_slot * v);
+                self.linear_rate_terms(&mut bound, n, k, q, bits_per_slot * r0, slope);
+                continue;
             }
             let g0 = 1.0 + jams.iter().map(|(f, pj)| pj * f.value()).sum::<f64>();
             let sinr0 = p * f0 / links.noise_w / g0;
@@ -515,6 +483,28 @@ impl Builder<'_> {
         bound
     }
 
+    /// The exact-slope model of slot `n`'s throughput (device `k`, waypoint `q0`): `bits0`
+    /// plus `slope` · (q − q0) in the horizontal plane, `slope` in bit/m.
+    fn linear_rate_terms(
+        &mut self,
+        bound: &mut RateBound,
+        n: usize,
+        k: usize,
+        q0: &[f64; 3],
+        bits0: f64,
+        slope: [f64; 2],
+    ) {
+        let (xi, yi) = Builder::xy(n);
+        let constant = bits0 - slope[0] * q0[0] - slope[1] * q0[1];
+        let terms = [(xi, slope[0] * self.scale_m), (yi, slope[1] * self.scale_m)];
+        bound.at_start_bits += bits0;
+        bound.constant += constant;
+        bound.terms.extend(terms);
+        let own = &mut bound.per_device[k];
+        own.0 += constant;
+        own.1.extend(terms);
+    }
+
     /// s · t ≥ 1, t = 1 + Σ c_i (x_i − 1), c_i = w_i δ0_i / f0: the served device's gain in
     /// slot `n` bounded below through sign-directed slacks.
     fn signal_bound(&mut self, n: usize, q: &[f64; 3], signal: &Frozen, s: usize, active: usize) {
@@ -534,9 +524,6 @@ impl Builder<'_> {
             t.constant -= coeff[i];
             t.add(x, coeff[i]);
         }
-        let phase = signal.phase_term(n, q, self.scale_m, 1.0 / f0);
-        t.constant += phase.constant;
-        t.terms.extend(phase.terms);
         self.product_above(Affine::var(s, 1.0), t, Affine::constant(1.0));
     }
 
@@ -578,9 +565,6 @@ impl Builder<'_> {
                 t.add(x, -coeff[i]);
             }
             beta += pj * jam.lambda_max() * kappa * scale_m * scale_m / g0;
-            let phase = jam.phase_term(n, q, scale_m, -pj / g0);
-            t.constant += phase.constant;
-            t.terms.extend(phase.terms);
         }
         let (xi, yi) = Builder::xy(n);
         let root = beta.sqrt();
@@ -613,6 +597,33 @@ impl Builder<'_> {
                 .add_cone(SupportedConeT::NonnegativeConeT(1), vec![row]);
         }
     }
+}
+
+/// log2(1 + SINR) of one slot at q0, with device `k` at power `p` W and phases `theta`, and
+/// its exact slope in the horizontal plane (per m): log2(e)·SINR/(1 + SINR) times
+/// ∇g_k/g_k − Σ_j (p_j/σ²) ∇g_j / (1 + Σ_j (p_j/σ²) g_j), each ∇g the exact channel's
+/// ([`Shifted::gradient`]), the phases held.
+fn linear_rate<'a>(
+    links: &Links,
+    k: usize,
+    p: f64,
+    signal: &Frozen,
+    jammers: impl Iterator<Item = (&'a (Frozen, f64), Source)>,
+    theta: &[f64],
+    shifted: &Shifted,
+) -> (f64, [f64; 2]) {
+    let f0 = signal.value();
+    let own = shifted.gradient(links, Source::Device(k), theta);
+    let (mut g0, mut jam_slope) = (1.0, [0.0; 2]);
+    for ((jam, pj), source) in jammers {
+        let g = shifted.gradient(links, source, theta);
+        g0 += pj * jam.value();
+        jam_slope = std::array::from_fn(|a| jam_slope[a] + pj * g[a]);
+    }
+    let sinr0 = p * f0 / links.noise_w / g0;
+    let c = std::f64::consts::LOG2_E * sinr0 / (1.0 + sinr0);
+    let slope = std::array::from_fn(|a| c * (own[a] / f0 - jam_slope[a] / g0));
+    ((1.0 + sinr0).log2(), slope)
 }
 
 /// Dinkelbach on the surrogate EE rate / energy over the constraints of `prob`, from the
