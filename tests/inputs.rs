@@ -678,3 +678,35 @@ fn far_field_refuses_a_node_in_the_arrays_near_zone() {
         base.with_overrides(&[edge.as_str()]).unwrap();
     }
 }
+
+/// `--scenario` reads only a regular file of bounded size: `/dev/zero` (which never ends),
+/// a FIFO (which would block) and a file over 16 MiB are refused with exit 2, naming
+/// `scenario`, before anything is written.
+#[test]
+fn only_a_regular_bounded_scenario_file_is_read() {
+    let dir = temp_dir("scenario-file");
+    let fifo = dir.join("pipe.toml");
+    let made = Command::new("mkfifo").arg(&fifo).status().unwrap();
+    assert!(made.success());
+    let big = dir.join("big.toml");
+    std::fs::write(&big, vec![b'#'; (1 << 24) + 1]).unwrap();
+    for (path, needle) in [
+        (PathBuf::from("/dev/zero"), "regular"),
+        (fifo, "regular"),
+        (big, "bytes"),
+    ] {
+        let out_dir = dir.join("out");
+        let out = irs_uav()
+            .args(["solve", "--no-plots", "--scenario"])
+            .arg(&path)
+            .arg("--out")
+            .arg(&out_dir)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{}: {stderr}", path.display());
+        assert!(stderr.contains("`scenario`"), "{}: {stderr}", path.display());
+        assert!(stderr.contains(needle), "{}: {stderr}", path.display());
+        assert!(!out_dir.exists(), "{}", path.display());
+    }
+}

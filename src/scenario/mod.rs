@@ -366,9 +366,12 @@ impl Scenario {
     /// 2. anything else is a scenario TOML file, `spec` taken relative to `base_dir` (an
     ///    absolute `spec` as it is).
     ///
-    /// A directory, a missing file and an unreadable one are refused naming `scenario`; a
-    /// file that does not parse is refused naming the file.
+    /// A directory, a missing file, an unreadable one and anything but a regular file (a
+    /// device, a pipe) or one over 16 MiB are refused naming `scenario`; a file that does not
+    /// parse is refused naming the file.
     pub fn load(spec: &str, base_dir: &Path) -> Result<Scenario> {
+        /// The longest scenario file read, in bytes (a scenario is a few kB).
+        const MAX_SCENARIO_BYTES: u64 = 1 << 24;
         if PRESETS.contains(&spec) {
             return Scenario::preset(spec);
         }
@@ -383,12 +386,19 @@ impl Scenario {
         if path.is_dir() {
             return Err(refuse("a TOML file, not a directory".into()));
         }
-        let text = std::fs::read_to_string(&path).map_err(|e| match e.kind() {
-            std::io::ErrorKind::NotFound => refuse(format!(
+        if !path.exists() {
+            return Err(refuse(format!(
                 "an existing TOML file; no file {} exists",
                 path.display()
-            )),
-            _ => refuse(format!("a readable TOML file ({}: {e})", path.display())),
+            )));
+        }
+        // Only a regular file within a bound is read: a device or a pipe named as the
+        // scenario would otherwise hang the run or fill its memory.
+        let text = crate::atomic::read_text(&path, MAX_SCENARIO_BYTES).map_err(|e| {
+            refuse(format!(
+                "a readable regular TOML file of at most {MAX_SCENARIO_BYTES} bytes ({}: {e})",
+                path.display()
+            ))
         })?;
         Scenario::parse_toml(&text).map_err(|e| match e {
             Error::Parse(message) => Error::Parse(format!("{}: {message}", path.display())),
