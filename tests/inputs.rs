@@ -705,7 +705,11 @@ fn only_a_regular_bounded_scenario_file_is_read() {
             .unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{}: {stderr}", path.display());
-        assert!(stderr.contains("`scenario`"), "{}: {stderr}", path.display());
+        assert!(
+            stderr.contains("`scenario`"),
+            "{}: {stderr}",
+            path.display()
+        );
         assert!(stderr.contains(needle), "{}: {stderr}", path.display());
         assert!(!out_dir.exists(), "{}", path.display());
     }
