@@ -415,7 +415,9 @@ impl Builder<'_> {
         bound
     }
 
-    /// Throughput: per slot with a transmitting device, s, γ and the link slacks (C1, C2).
+    /// Throughput: per slot with a transmitting device, s, γ and the link slacks (C1, C2);
+    /// with `exact_slope` (and an IRS), the slot's first-order model instead
+    /// ([`linear_rate`]), no variables of its own.
     fn throughput(
         &mut self,
         links: &Links,
