@@ -417,7 +417,7 @@ impl Builder<'_> {
 
     /// Throughput: per slot with a transmitting device, s, γ and the link slacks (C1, C2);
     /// with `exact_slope` (and an IRS), the slot's first-order model instead
-    /// ([`linear_rate`]), no variables of its own.
+    /// ([`rate_slope`]), no variables of its own.
     fn throughput(
         &mut self,
         links: &Links,
@@ -457,16 +457,17 @@ impl Builder<'_> {
                     )
                 })
                 .collect();
-            if exact_slope && links.elements() > 0 {
-                let shifted = Shifted::new(links, q);
-                let jammers = jams.iter().zip(links.jammer_sources());
-                let (r0, slope) = linear_rate(links, k, p, &signal, jammers, theta, &shifted);
-                let slope = slope.map(|v| bits_per_slot * v);
-                self.linear_rate_terms(&mut bound, n, k, q, bits_per_slot * r0, slope);
-                continue;
-            }
             let g0 = 1.0 + jams.iter().map(|(f, pj)| pj * f.value()).sum::<f64>();
             let sinr0 = p * f0 / links.noise_w / g0;
+            if exact_slope && links.elements() > 0 {
+                let shifted = Shifted::new(links, q);
+                let pj = jams.iter().map(|(_, pj)| *pj);
+                let slope = rate_slope(links, k, f0, g0, sinr0, pj, theta, &shifted);
+                let slope = slope.map(|v| bits_per_slot * v);
+                let bits0 = bits_per_slot * (1.0 + sinr0).log2();
+                self.linear_rate_terms(&mut bound, n, k, q, bits0, slope);
+                continue;
+            }
             let slope = std::f64::consts::LOG2_E * sinr0 / (1.0 + sinr0);
             let s = self.prob.add_var();
             let gamma = self.prob.add_var();
@@ -601,31 +602,30 @@ impl Builder<'_> {
     }
 }
 
-/// log2(1 + SINR) of one slot at q0, with device `k` at power `p` W and phases `theta`, and
-/// its exact slope in the horizontal plane (per m): log2(e)·SINR/(1 + SINR) times
-/// ∇g_k/g_k − Σ_j (p_j/σ²) ∇g_j / (1 + Σ_j (p_j/σ²) g_j), each ∇g the exact channel's
-/// ([`Shifted::gradient`]), the phases held.
-fn linear_rate<'a>(
+/// The exact slope of log2(1 + SINR) in the horizontal plane (per m) of one slot at q0,
+/// device `k`'s gain `f0`, G0 = 1 + Σ_j (p_j/σ²) g_j = `g0` (`pj`: each p_j/σ², in the
+/// order of [`Links::jammer_sources`]), SINR `sinr0`: log2(e)·SINR/(1 + SINR) times
+/// ∇g_k/g_k − Σ_j (p_j/σ²) ∇g_j / G0, each ∇g the exact channel's ([`Shifted::gradient`]),
+/// the phases `theta` held.
+#[allow(clippy::too_many_arguments)]
+fn rate_slope(
     links: &Links,
     k: usize,
-    p: f64,
-    signal: &Frozen,
-    jammers: impl Iterator<Item = (&'a (Frozen, f64), Source)>,
+    f0: f64,
+    g0: f64,
+    sinr0: f64,
+    pj: impl Iterator<Item = f64>,
     theta: &[f64],
     shifted: &Shifted,
-) -> (f64, [f64; 2]) {
-    let f0 = signal.value();
+) -> [f64; 2] {
     let own = shifted.gradient(links, Source::Device(k), theta);
-    let (mut g0, mut jam_slope) = (1.0, [0.0; 2]);
-    for ((jam, pj), source) in jammers {
+    let mut jam_slope = [0.0; 2];
+    for (pj, source) in pj.zip(links.jammer_sources()) {
         let g = shifted.gradient(links, source, theta);
-        g0 += pj * jam.value();
         jam_slope = std::array::from_fn(|a| jam_slope[a] + pj * g[a]);
     }
-    let sinr0 = p * f0 / links.noise_w / g0;
     let c = std::f64::consts::LOG2_E * sinr0 / (1.0 + sinr0);
-    let slope = std::array::from_fn(|a| c * (own[a] / f0 - jam_slope[a] / g0));
-    ((1.0 + sinr0).log2(), slope)
+    std::array::from_fn(|a| c * (own[a] / f0 - jam_slope[a] / g0))
 }
 
 /// Dinkelbach on the surrogate EE rate / energy over the constraints of `prob`, from the
