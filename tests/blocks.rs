@@ -136,6 +136,128 @@ fn water_filling_spends_budget_or_caps() {
     assert!(wf.powers[2] >= wf.powers[1] && wf.powers[1] >= wf.powers[0]);
 }
 
+/// Water-filling as the solver first wrote it, a plain transcription kept as the reference
+/// for the faster paths: sort every breakpoint, walk to the piece that meets the budget and,
+/// where that level overspends by rounding, bisect from 0 evaluating every midpoint.
+fn water_fill_reference(ratios: &[f64], budget: f64, p_max: f64) -> (Vec<f64>, Option<f64>) {
+    let powers = |mu: f64| -> Vec<f64> {
+        ratios
+            .iter()
+            .map(|&r| {
+                if r > 0.0 {
+                    (mu - 1.0 / r).clamp(0.0, p_max)
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    };
+    let useful = ratios.iter().filter(|&&r| r > 0.0).count();
+    if useful as f64 * p_max <= budget {
+        return (powers(f64::INFINITY), None);
+    }
+    let mut breaks: Vec<(f64, f64)> = ratios
+        .iter()
+        .filter(|&&r| r > 0.0)
+        .flat_map(|&r| [(1.0 / r, 1.0), (1.0 / r + p_max, -1.0)])
+        .collect();
+    breaks.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (mut spent, mut slope, mut at) = (0.0, 0.0, breaks[0].0);
+    let mut level = at;
+    for &(b, change) in &breaks {
+        let next = spent + slope * (b - at);
+        if next >= budget {
+            level = at + (budget - spent) / slope;
+            break;
+        }
+        (spent, at) = (next, b);
+        slope += change;
+        level = at;
+    }
+    if powers(level).iter().sum::<f64>() > budget {
+        let (mut lo, mut hi) = (0.0_f64, level);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if powers(mid).iter().sum::<f64>() > budget {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+            if hi - lo <= 1e-15 * hi {
+                break;
+            }
+        }
+        level = lo;
+    }
+    (powers(level), Some(level))
+}
+
+/// The schedule block's incremental water-filling (one slot out, one in, the breakpoints kept
+/// sorted) against water-filling the changed slot list from scratch, which is its definition,
+/// and that one against the reference transcription above:
+/// the bits and the level must agree to the last bit, not to a tolerance, because the local
+/// search compares moves' gains at 1e-12 and must take the same moves. The ratios repeat
+/// (ties among the breakpoints), include zeros and ones so small that 1/r + p_max rounds to
+/// 1/r (where the walk overspends and the bisection takes over), and budgets both bind and
+/// do not.
+#[test]
+fn incremental_water_filling_is_bit_for_bit_the_full_one() {
+    let mut r = rng(23);
+    let palette = [0.0, 1e-20, 3e-17, 0.5, 0.5, 1.0, 2.0, 2.0, 7.5, 1e3, 4e8];
+    for case in 0..3_000 {
+        let n = r.gen_range(1..40);
+        let ratios: Vec<f64> = (0..n)
+            .map(|_| {
+                if r.gen_bool(0.5) {
+                    palette[r.gen_range(0..palette.len())]
+                } else {
+                    10f64.powf(r.gen_range(-3.0..6.0))
+                }
+            })
+            .collect();
+        let mut slots: Vec<usize> = (0..n).filter(|_| r.gen_bool(0.6)).collect();
+        // Any order: the block appends slots as they move in.
+        for i in (1..slots.len()).rev() {
+            slots.swap(i, r.gen_range(0..=i));
+        }
+        let outside: Vec<usize> = (0..n).filter(|i| !slots.contains(i)).collect();
+        let remove = match slots.len() {
+            0 => usize::MAX,
+            len if r.gen_bool(0.7) => slots[r.gen_range(0..len)],
+            _ => usize::MAX,
+        };
+        let add = (!outside.is_empty() && r.gen_bool(0.7))
+            .then(|| outside[r.gen_range(0..outside.len())]);
+        let p_max = [0.1, 1.0, 1e-9][case % 3];
+        let budget = p_max * n as f64 * r.gen_range(0.01..1.2);
+        let list: Vec<usize> = slots
+            .iter()
+            .copied()
+            .filter(|&j| j != remove)
+            .chain(add)
+            .collect();
+        let own: Vec<f64> = list.iter().map(|&i| ratios[i]).collect();
+        let full = power::water_fill(&own, budget, p_max);
+        let (powers, level) = water_fill_reference(&own, budget, p_max);
+        let bit = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            (bit(&full.powers), full.level.map(f64::to_bits)),
+            (bit(&powers), level.map(f64::to_bits)),
+            "case {case}: water_fill({own:?}, {budget}, {p_max})"
+        );
+        let bits: f64 = schedule::device_value(&ratios, &list, budget, p_max).0;
+        let kept = power::Breakpoints::of(&ratios, &slots, p_max);
+        let (fast_bits, fast_level) =
+            kept.water_filled(&ratios, &slots, remove, add, budget, p_max);
+        assert_eq!(
+            (fast_bits.to_bits(), fast_level.map(f64::to_bits)),
+            (bits.to_bits(), full.level.map(f64::to_bits)),
+            "case {case}: ratios {ratios:?}, slots {slots:?}, remove {remove}, add {add:?}, \
+             budget {budget}, p_max {p_max}"
+        );
+    }
+}
+
 #[test]
 fn schedule_lp_optimum_is_integral_and_best_device() {
     let mut r = rng(11);

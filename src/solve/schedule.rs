@@ -33,7 +33,7 @@
 use clarabel::solver::SupportedConeT;
 
 use super::conic::{Affine, ConicProblem};
-use super::power::water_fill;
+use super::power::{Breakpoints, water_fill};
 use crate::error::Result;
 
 /// Per slot, the device with the largest rate (`rates[k][n]`); ties go to the lower index.
@@ -134,6 +134,8 @@ struct Block<'a> {
     slots: Vec<Vec<usize>>,
     bits: Vec<f64>,
     phi: Vec<Vec<f64>>,
+    /// Each device's water-filling breakpoints over its slots, for the moves' values.
+    breaks: Vec<Breakpoints>,
 }
 
 impl<'a> Block<'a> {
@@ -153,6 +155,7 @@ impl<'a> Block<'a> {
             slots: vec![Vec::new(); k],
             bits: vec![0.0; k],
             phi: vec![Vec::new(); k],
+            breaks: vec![Breakpoints::default(); k],
         };
         for (i, &d) in schedule.iter().enumerate() {
             block.slots[d].push(i);
@@ -165,8 +168,9 @@ impl<'a> Block<'a> {
 
     /// Recomputes device `d`'s bits, price and priced slot values after its slots changed.
     fn update(&mut self, d: usize) {
-        let (bits, price) =
-            device_value(&self.ratios[d], &self.slots[d], self.budget, self.max_power);
+        self.breaks[d] = Breakpoints::of(&self.ratios[d], &self.slots[d], self.max_power);
+        let (bits, level) = self.water_filled(d, usize::MAX, None);
+        let price = level.map_or(0.0, |mu| std::f64::consts::LOG2_E / mu);
         self.bits[d] = bits;
         self.phi[d] = self.ratios[d]
             .iter()
@@ -174,14 +178,21 @@ impl<'a> Block<'a> {
             .collect();
     }
 
+    /// Device `d`'s bits and water level with slot `remove` taken out and `add` put in last:
+    /// what [`device_value`] gives for that slot list, bit for bit, without sorting again.
+    fn water_filled(&self, d: usize, remove: usize, add: Option<usize>) -> (f64, Option<f64>) {
+        self.breaks[d].water_filled(
+            &self.ratios[d],
+            &self.slots[d],
+            remove,
+            add,
+            self.budget,
+            self.max_power,
+        )
+    }
+
     fn value_with(&self, d: usize, remove: usize, add: Option<usize>) -> f64 {
-        let mut slots: Vec<usize> = self.slots[d]
-            .iter()
-            .copied()
-            .filter(|&j| j != remove)
-            .collect();
-        slots.extend(add);
-        device_value(&self.ratios[d], &slots, self.budget, self.max_power).0
+        self.water_filled(d, remove, add).0
     }
 
     fn total(&self) -> f64 {
