@@ -192,6 +192,107 @@ fn water_fill_reference(ratios: &[f64], budget: f64, p_max: f64) -> (Vec<f64>, O
     (powers(level), Some(level))
 }
 
+/// The dual bound's price search as the solver first wrote it (every bisection step sums every
+/// slot's power), kept as the reference for the early-stopping sum: prices, value and
+/// schedule.
+fn dual_bound_reference(
+    ratios: &[Vec<f64>],
+    budget: f64,
+    max_power: f64,
+    rounds: usize,
+) -> (f64, Vec<f64>, Vec<usize>) {
+    let (k, n) = (ratios.len(), ratios[0].len());
+    let priced = |r: f64, price: f64| schedule::priced_slot(r, price, max_power);
+    let value = |prices: &[f64]| {
+        let mut total: f64 = prices.iter().map(|l| l * budget).sum();
+        let mut best_of = vec![0; n];
+        for i in 0..n {
+            let mut best = f64::NEG_INFINITY;
+            for d in 0..k {
+                let v = priced(ratios[d][i], prices[d]).0;
+                if v > best {
+                    (best, best_of[i]) = (v, d);
+                }
+            }
+            total += best;
+        }
+        (total, best_of)
+    };
+    let mut prices = vec![0.0; k];
+    let ceiling =
+        std::f64::consts::LOG2_E * ratios.iter().flatten().fold(0.0_f64, |a, &r| a.max(r));
+    let mut current = value(&prices).0;
+    for _ in 0..rounds {
+        let before = current;
+        for d in 0..k {
+            let others: Vec<f64> = (0..n)
+                .map(|i| {
+                    (0..k)
+                        .filter(|&o| o != d)
+                        .map(|o| priced(ratios[o][i], prices[o]).0)
+                        .fold(0.0, f64::max)
+                })
+                .collect();
+            let slope = |price: f64| {
+                budget
+                    - (0..n)
+                        .map(|i| {
+                            let (v, p) = priced(ratios[d][i], price);
+                            if v > others[i] { p } else { 0.0 }
+                        })
+                        .sum::<f64>()
+            };
+            let (mut lo, mut hi) = (0.0, ceiling);
+            if slope(0.0) >= 0.0 {
+                prices[d] = 0.0;
+                continue;
+            }
+            for _ in 0..100 {
+                let mid = 0.5 * (lo + hi);
+                if slope(mid) < 0.0 {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
+                if hi - lo <= 1e-15 * hi {
+                    break;
+                }
+            }
+            prices[d] = hi;
+        }
+        current = value(&prices).0;
+        if before - current <= 1e-13 * current.abs() {
+            break;
+        }
+    }
+    let (total, best_of) = value(&prices);
+    (total, prices, best_of)
+}
+
+/// [`schedule::dual_bound`] against its reference transcription, to the last bit: the
+/// schedule it suggests starts the block's local search, so any drift would change solves.
+#[test]
+fn dual_bound_is_bit_for_bit_the_reference() {
+    let mut r = rng(29);
+    for case in 0..200 {
+        let k = r.gen_range(1..6);
+        let n = r.gen_range(1..120);
+        let ratios: Vec<Vec<f64>> = (0..k)
+            .map(|_| (0..n).map(|_| 10f64.powf(r.gen_range(-2.0..5.0))).collect())
+            .collect();
+        let p_max = 0.1;
+        let budget = p_max * n as f64 * r.gen_range(0.05..1.1);
+        let ours = schedule::dual_bound(&ratios, budget, p_max, 50);
+        let (value, prices, best_of) = dual_bound_reference(&ratios, budget, p_max, 50);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            (ours.value.to_bits(), bits(&ours.prices), &ours.schedule),
+            (value.to_bits(), bits(&prices), &best_of),
+            "case {case}"
+        );
+    }
+}
+
 /// The schedule block's incremental water-filling (one slot out, one in, the breakpoints kept
 /// sorted) against water-filling the changed slot list from scratch, which is its definition,
 /// and that one against the reference transcription above:

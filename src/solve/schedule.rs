@@ -480,6 +480,22 @@ pub fn dual_bound(ratios: &[Vec<f64>], budget: f64, max_power: f64, rounds: usiz
                         })
                         .sum::<f64>()
             };
+            // slope(λ) < 0 is the power used exceeding B, and its terms are ≥ 0, so a partial
+            // sum above B already settles it (adding a non-negative term never lowers a
+            // floating-point sum): the same answer as the whole sum, from fewer slots.
+            let overspends = |price: f64| {
+                let mut used = 0.0;
+                for i in 0..n {
+                    let (v, p) = priced_slot(ratios[d][i], price, max_power);
+                    if v > others[i] {
+                        used += p;
+                        if used > budget {
+                            return true;
+                        }
+                    }
+                }
+                false
+            };
             let (mut lo, mut hi) = (0.0, ceiling);
             if slope(0.0) >= 0.0 {
                 prices[d] = 0.0;
@@ -487,7 +503,7 @@ pub fn dual_bound(ratios: &[Vec<f64>], budget: f64, max_power: f64, rounds: usiz
             }
             for _ in 0..100 {
                 let mid = 0.5 * (lo + hi);
-                if slope(mid) < 0.0 {
+                if overspends(mid) {
                     lo = mid
                 } else {
                     hi = mid
