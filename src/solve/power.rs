@@ -186,20 +186,22 @@ fn merge_after_ties(
 /// the budget.
 ///
 /// The spent power is non-decreasing in μ in floating point too (each slot's power is, and so
-/// is their sum in a fixed order), so one evaluation settles every midpoint on its side: a
-/// probe 1e-12 below `hi` (which overspends), where the level usually is, settles the first
-/// forty or so of the fifty-odd halvings to 1e-15, and the search returns the same level as
-/// evaluating every midpoint.
+/// is their sum in a fixed order), so one evaluation settles every midpoint on its side. `hi`
+/// overspends, usually by rounding alone: a probe two ulps below it that stays within the
+/// budget settles all of the fifty-odd halvings to 1e-15, and one 1e-12 below the first forty
+/// or so. The search returns the same level as evaluating every midpoint.
 fn bisect_level(ratios: &[f64], budget: f64, max_power: f64, hi: f64) -> f64 {
     let spent = |mu: f64| powers_at(mu, ratios, max_power).sum::<f64>();
-    let probe = hi * (1.0 - 1e-12);
     // The highest μ known to stay within the budget, and the lowest known to overspend.
-    let mut within = if spent(probe) > budget {
-        f64::NEG_INFINITY
-    } else {
-        probe
-    };
-    let mut over = hi;
+    let (mut within, mut over) = (f64::NEG_INFINITY, hi);
+    for probe in [hi * (1.0 - 2.0 * f64::EPSILON), hi * (1.0 - 1e-12)] {
+        if spent(probe) > budget {
+            over = probe;
+        } else {
+            within = probe;
+            break;
+        }
+    }
     let (mut lo, mut hi) = (0.0_f64, hi);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
