@@ -482,7 +482,9 @@ pub fn dual_bound(ratios: &[Vec<f64>], budget: f64, max_power: f64, rounds: usiz
             };
             // slope(λ) < 0 is the power used exceeding B, and its terms are ≥ 0, so a partial
             // sum above B already settles it (adding a non-negative term never lowers a
-            // floating-point sum): the same answer as the whole sum, from fewer slots.
+            // floating-point sum): the same answer as the whole sum, from fewer slots, for
+            // the finite ratios the schedule block checks for (a NaN term would make the
+            // whole sum NaN, which never exceeds B).
             let overspends = |price: f64| {
                 let mut used = 0.0;
                 for i in 0..n {
