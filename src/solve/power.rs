@@ -29,13 +29,19 @@ fn power_at(level: f64, r: f64, max_power: f64) -> f64 {
     }
 }
 
+/// A useful slot's (r > 0) two breakpoints of the spent power in μ, with the change of its
+/// slope at each: it starts at μ = 1/r and saturates at 1/r + p_max.
+fn breakpoint_pair(r: f64, max_power: f64) -> [(f64, f64); 2] {
+    [(1.0 / r, 1.0), (1.0 / r + max_power, -1.0)]
+}
+
 /// The breakpoints of the spent power in μ, as [`water_fill`] sorts them: for each useful
-/// slot (r > 0) in the order given, (1/r, +1) and (1/r + p_max, −1), sorted by μ with ties in
-/// that order.
+/// slot (r > 0) in the order given, its [`breakpoint_pair`], sorted by μ with ties in that
+/// order.
 fn sorted_breaks(ratios: impl Iterator<Item = f64>, max_power: f64) -> Vec<(f64, f64)> {
     let mut breaks: Vec<(f64, f64)> = ratios
         .filter(|&r| r > 0.0)
-        .flat_map(|r| [(1.0 / r, 1.0), (1.0 / r + max_power, -1.0)])
+        .flat_map(|r| breakpoint_pair(r, max_power))
         .collect();
     breaks.sort_by(|a, b| a.0.total_cmp(&b.0));
     breaks
@@ -105,10 +111,7 @@ impl Breakpoints {
         let mut entries: Vec<(f64, f64, usize)> = slots
             .iter()
             .filter(|&&i| ratios[i] > 0.0)
-            .flat_map(|&i| {
-                let r = ratios[i];
-                [(1.0 / r, 1.0, i), (1.0 / r + max_power, -1.0, i)]
-            })
+            .flat_map(|&i| breakpoint_pair(ratios[i], max_power).map(|(mu, c)| (mu, c, i)))
             .collect();
         // The same stable sort as `sorted_breaks`, so ties keep the slots' order.
         entries.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -142,7 +145,7 @@ impl Breakpoints {
         let level = (useful as f64 * max_power > budget).then(|| {
             let extra = add.map(|a| ratios[a]).filter(|&r| r > 0.0);
             let added = extra
-                .map(|r| [(1.0 / r, 1.0), (1.0 / r + max_power, -1.0)])
+                .map(|r| breakpoint_pair(r, max_power))
                 .into_iter()
                 .flatten();
             let kept = self
