@@ -470,33 +470,28 @@ pub fn dual_bound(ratios: &[Vec<f64>], budget: f64, max_power: f64, rounds: usiz
                         .fold(0.0, f64::max)
                 })
                 .collect();
-            // Right derivative of the dual in λ_d: B − power in the slots d strictly wins.
-            let slope = |price: f64| {
-                budget
-                    - (0..n)
-                        .map(|i| {
-                            let (v, p) = priced_slot(ratios[d][i], price, max_power);
-                            if v > others[i] { p } else { 0.0 }
-                        })
-                        .sum::<f64>()
+            // The power d would use in each slot at `price`, where it strictly wins the slot.
+            let (own, others) = (&ratios[d], &others);
+            let won = |price: f64| {
+                own.iter().zip(others).map(move |(&r, &o)| {
+                    let (v, p) = priced_slot(r, price, max_power);
+                    if v > o { p } else { 0.0 }
+                })
             };
+            // Right derivative of the dual in λ_d: B − power in the slots d strictly wins.
+            let slope = |price: f64| budget - won(price).sum::<f64>();
             // slope(λ) < 0 is the power used exceeding B, and its terms are ≥ 0, so a partial
             // sum above B already settles it (adding a non-negative term never lowers a
             // floating-point sum): the same answer as the whole sum, from fewer slots, for
             // the finite ratios the schedule block checks for (a NaN term would make the
             // whole sum NaN, which never exceeds B).
             let overspends = |price: f64| {
-                let mut used = 0.0;
-                for i in 0..n {
-                    let (v, p) = priced_slot(ratios[d][i], price, max_power);
-                    if v > others[i] {
-                        used += p;
-                        if used > budget {
-                            return true;
-                        }
-                    }
-                }
-                false
+                won(price)
+                    .try_fold(0.0, |used, p| {
+                        let used = used + p;
+                        if used > budget { None } else { Some(used) }
+                    })
+                    .is_none()
             };
             let (mut lo, mut hi) = (0.0, ceiling);
             if slope(0.0) >= 0.0 {
