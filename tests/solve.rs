@@ -428,3 +428,77 @@ fn a_solve_larger_than_the_memory_is_refused_before_it_starts() {
         other => eprintln!("solve() not tried: {other:?} bytes available, {needed} needed"),
     }
 }
+
+#[test]
+fn chain_solver_agrees_with_the_conic_form() {
+    // Oracle: clarabel on the conic form of the same exact-slope sub-problem. A Dinkelbach
+    // step maximizes R̃ − λẼ (λ the EE at the design, where the surrogate is tight) over one
+    // convex set; clarabel stops within 1e-7 of that objective normalized by R̃ at the
+    // design, the chain solver within 1e-9. So the chain's objective is at least the conic
+    // one's less 1e-8 of R̃ (rounding and its own gap), and the ratios R̃/Ẽ of the two
+    // near-optima agree to 1e-6 (1e-7 of the objective moves the ratio by about that over
+    // the energy's share, measured below 5e-7).
+    let two = common::two_jammers();
+    let cases = [
+        ("paper-a", Scenario::preset("paper-a").unwrap()),
+        ("paper-b", Scenario::preset("paper-b").unwrap()),
+        ("two jammers", two),
+    ];
+    let mut worst: f64 = 0.0;
+    for (preset, s) in cases {
+        let links = Links::new(&s);
+        let start = solve(
+            &s,
+            &CpuKernels,
+            &SolveOptions {
+                max_iterations: 0,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let solved = solve(&s, &CpuKernels, &SolveOptions::default()).unwrap();
+        for (which, d) in [("start", &start.design), ("solved", &solved.design)] {
+            let exact = irs_uav::model::exact_metrics(&s, &links, d).unwrap();
+            let (ee0, bits0) = (exact.energy_efficiency_bits_per_j, exact.throughput_bits);
+            for radius in [0.05, 2.0, 10.0, 30.0, 120.0] {
+                for dinkelbach in [1, 4] {
+                    let settings = |chain| DinkelbachSettings {
+                        max_iterations: dinkelbach,
+                        chain,
+                        ..DinkelbachSettings::default()
+                    };
+                    let propose = |chain| {
+                        trajectory::propose(&s, &links, d, radius, &settings(chain), true)
+                            .unwrap()
+                            .expect("the design moves bits")
+                    };
+                    let (by_chain, by_conic) = (propose(true), propose(false));
+                    let case = format!("{preset} {which} r={radius} dinkelbach={dinkelbach}");
+                    assert!(by_chain.by_chain, "{case}: the chain solver did not apply");
+                    assert!(!by_conic.by_chain, "{case}");
+                    let (a, b) = (by_chain.surrogate_ee, by_conic.surrogate_ee);
+                    let gap = a / b - 1.0;
+                    worst = worst.max(gap.abs());
+                    assert!(gap.abs() <= 1e-6, "{case}: chain {a} against conic {b}");
+                    if dinkelbach == 1 {
+                        let objective = |p: &trajectory::Proposal| {
+                            p.surrogate_bits - ee0 * p.surrogate_energy_j
+                        };
+                        let (a, b) = (objective(&by_chain), objective(&by_conic));
+                        assert!(a >= b - 1e-8 * bits0, "{case}: objective {a} below {b}");
+                    }
+                    for (p, q) in by_chain.trajectory.iter().zip(&d.trajectory) {
+                        assert!(
+                            distance(p, q) <= radius * (1.0 + 1e-9),
+                            "{case}: trust region"
+                        );
+                    }
+                    for v in propulsion::speeds_mps(&by_chain.trajectory, s.slot_s) {
+                        assert!(v <= s.max_speed_mps * (1.0 + 1e-9), "{case}: speed {v}");
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("largest relative difference of the surrogate EEs: {worst:.2e}");
+}

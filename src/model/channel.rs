@@ -168,14 +168,42 @@ impl Links {
         irs_uav: &[Complex64],
         phases: &[f64],
     ) -> Complex64 {
-        let cascaded: Complex64 = self
-            .source_irs(source)
+        let reflections = phases.iter().map(|&theta| self.amplitude.reflect(theta));
+        self.direct(source, uav) + self.cascaded(source, irs_uav, reflections)
+    }
+
+    /// Each element's reflection coefficient β(θ_i) e^{jθ_i} at `phases`: what
+    /// [`Links::total_channel_reflected`] takes, for callers that evaluate one phase vector
+    /// at several positions or sources (one exponential per element instead of one per call).
+    pub fn reflections(&self, phases: &[f64]) -> Vec<Complex64> {
+        phases.iter().map(|&t| self.amplitude.reflect(t)).collect()
+    }
+
+    /// [`Links::total_channel`] from the reflection coefficients ([`Links::reflections`]) of
+    /// its phases: the same value, bit for bit.
+    pub fn total_channel_reflected(
+        &self,
+        source: Source,
+        uav: &[f64; 3],
+        irs_uav: &[Complex64],
+        reflections: &[Complex64],
+    ) -> Complex64 {
+        self.direct(source, uav) + self.cascaded(source, irs_uav, reflections.iter().copied())
+    }
+
+    /// Σ_i conj(h_xr[i]) r_i h_ru[i] over the elements that have a coefficient r_i.
+    fn cascaded(
+        &self,
+        source: Source,
+        irs_uav: &[Complex64],
+        reflections: impl Iterator<Item = Complex64>,
+    ) -> Complex64 {
+        self.source_irs(source)
             .iter()
             .zip(irs_uav)
-            .zip(phases)
-            .map(|((h_xr, h_ru), &theta)| h_xr.conj() * self.amplitude.reflect(theta) * h_ru)
-            .sum();
-        self.direct(source, uav) + cascaded
+            .zip(reflections)
+            .map(|((h_xr, h_ru), r)| h_xr.conj() * r * h_ru)
+            .sum()
     }
 
     /// g = |h_xu + h_xr^H Γ h_ru|² (Γ = diag(β(θ_i) e^{jθ_i})) for one UAV position and phase vector (M phases, or

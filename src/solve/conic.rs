@@ -73,6 +73,11 @@ impl ConicProblem {
         }
     }
 
+    /// The number of variables.
+    pub fn vars(&self) -> usize {
+        self.vars
+    }
+
     /// Appends one variable and returns its index.
     pub fn add_var(&mut self) -> usize {
         self.vars += 1;

@@ -2,6 +2,7 @@
 //! the waypoint pattern search that takes over where the trajectory's SCA stalls, and the
 //! driver that alternates them.
 
+pub mod chain;
 pub mod conic;
 pub mod driver;
 pub mod memory;

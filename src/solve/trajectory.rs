@@ -51,11 +51,14 @@
 //! phase turning's (2π·step/λ)² that no convex model holds. That surrogate is no longer a
 //! bound: the driver's exact check and its trust region, updated from the ratio of the gain
 //! to the predicted one, keep its steps where it holds. It has about half the cones of the
-//! bound model, so its conic solves are cheaper.
+//! bound model, and without demands its only coupling runs along the chain of waypoints:
+//! there [`super::chain`] solves it in O(N) per Newton step (clarabel on the conic form
+//! where that solver does not apply, and as the tests' oracle).
 
 use clarabel::solver::SupportedConeT;
 use num_complex::Complex64;
 
+use super::chain::{ChainProblem, Segment};
 use super::conic::{Affine, ConicProblem};
 use crate::error::Result;
 use crate::geometry::distance;
@@ -71,6 +74,11 @@ pub struct DinkelbachSettings {
     /// Stop once the surrogate gap R̃ − λẼ is at most this fraction of the current
     /// throughput (default 1e-5).
     pub tolerance: f64,
+    /// Solve the exact-slope sub-problem on its chain structure ([`super::chain`]) where it
+    /// applies (no demands, no segment at the speed limit at the expansion point), the conic
+    /// form by clarabel elsewhere (default true; false always solves the conic form, the
+    /// oracle the tests compare the chain solver with).
+    pub chain: bool,
 }
 
 impl Default for DinkelbachSettings {
@@ -78,6 +86,7 @@ impl Default for DinkelbachSettings {
         DinkelbachSettings {
             max_iterations: 1,
             tolerance: 1e-5,
+            chain: true,
         }
     }
 }
@@ -89,8 +98,15 @@ pub struct Proposal {
     pub trajectory: Vec<[f64; 3]>,
     /// The surrogate's EE R̃/Ẽ at the proposal, in bit/J (frozen phases; not the exact EE).
     pub surrogate_ee: f64,
-    /// Dinkelbach steps (conic solves) that were run.
+    /// The surrogate's throughput R̃ at the proposal, in bits.
+    pub surrogate_bits: f64,
+    /// The surrogate's energy Ẽ at the proposal, in J.
+    pub surrogate_energy_j: f64,
+    /// Dinkelbach steps (convex solves) that were run.
     pub dinkelbach_iterations: usize,
+    /// Whether the chain solver ([`super::chain`]) solved every one of them (else clarabel
+    /// solved the conic form, in some or all).
+    pub by_chain: bool,
 }
 
 /// Whether a slack bounds 1/d from below (ξ ≤ 1/d) or from above (ξ ≥ 1/d).
@@ -140,11 +156,17 @@ impl Shifted {
     }
 
     /// ∇_xy |h(q)|² at q0 by central differences (error O((2πε/λ)²) relative).
-    fn gradient(&self, links: &Links, source: Source, theta: &[f64]) -> [f64; 2] {
+    /// `reflections`: the phases' coefficients ([`Links::reflections`]).
+    fn gradient(&self, links: &Links, source: Source, reflections: &[Complex64]) -> [f64; 2] {
         std::array::from_fn(|axis| {
             let g = |side: usize| {
                 links
-                    .total_channel(source, &self.at[axis][side], &self.h_ru[axis][side], theta)
+                    .total_channel_reflected(
+                        source,
+                        &self.at[axis][side],
+                        &self.h_ru[axis][side],
+                        reflections,
+                    )
                     .norm_sqr()
             };
             (g(0) - g(1)) / (2.0 * self.eps)
@@ -158,14 +180,14 @@ impl Frozen {
         source: Source,
         q0: &[f64; 3],
         h_ru: &[Complex64],
-        theta: &[f64],
+        reflections: &[Complex64],
     ) -> Self {
         let node = *links.position(source);
         let d_direct = distance(&node, q0);
         let direct = links.direct(source, q0);
         let c1 = direct * d_direct;
         let (c2, d_irs) = if links.elements() > 0 {
-            let cascaded = links.total_channel(source, q0, h_ru, theta) - direct;
+            let cascaded = links.total_channel_reflected(source, q0, h_ru, reflections) - direct;
             let d = distance(&links.irs.position, q0);
             (cascaded * d, d)
         } else {
@@ -296,6 +318,23 @@ struct EnergyBound {
     constant: f64,
     linear: Vec<(usize, f64)>,
     squares: Vec<(usize, f64)>,
+    /// Each slot's segment as the chain solver takes it (n = 1 … N).
+    segments: Vec<SegmentVars>,
+}
+
+/// One segment's variables and energy terms: v̂, ŵ and e with their coefficients in J, the
+/// induced factor's tangent point and ℓ = `ell0` + `ell_u`·ΔX, the part of L0 without e
+/// (ΔX = X_n − X_{n−1}, scaled).
+struct SegmentVars {
+    vhat: usize,
+    what: usize,
+    e: usize,
+    vhat_sq_j: f64,
+    what_j: f64,
+    e_j: f64,
+    e0: f64,
+    ell0: f64,
+    ell_u: [f64; 2],
 }
 
 impl EnergyBound {
@@ -317,6 +356,9 @@ struct RateBound {
     terms: Vec<(usize, f64)>,
     per_device: Vec<(f64, Vec<(usize, f64)>)>,
     at_start_bits: f64,
+    /// Whether every slot took the exact slope's linear model (no variables or cones of
+    /// its own): the chain solver's case.
+    linear_only: bool,
 }
 
 impl RateBound {
@@ -401,16 +443,23 @@ impl Builder<'_> {
                 .with(y1, 2.0 * c * dq0[1] * scale_m)
                 .with(y0, -2.0 * c * dq0[1] * scale_m);
             self.inverse_square_below(Affine::var(e, 1.0), l0);
-            bound.constant += dt * prop.blade_profile_w;
-            bound.squares.push((
+            let segment = SegmentVars {
                 vhat,
-                dt * 3.0 * prop.blade_profile_w * v_ref * v_ref / prop.tip_speed_mps.powi(2),
-            ));
-            bound.linear.push((e, dt * prop.induced_w));
-            bound.linear.push((
                 what,
-                dt * propulsion::parasite_coefficient(prop) * v_ref.powi(3),
-            ));
+                e,
+                vhat_sq_j: dt * 3.0 * prop.blade_profile_w * v_ref * v_ref
+                    / prop.tip_speed_mps.powi(2),
+                what_j: dt * propulsion::parasite_coefficient(prop) * v_ref.powi(3),
+                e_j: dt * prop.induced_w,
+                e0,
+                ell0: -c * (dq0[0].powi(2) + dq0[1].powi(2)),
+                ell_u: [2.0 * c * dq0[0] * scale_m, 2.0 * c * dq0[1] * scale_m],
+            };
+            bound.constant += dt * prop.blade_profile_w;
+            bound.squares.push((vhat, segment.vhat_sq_j));
+            bound.linear.push((e, segment.e_j));
+            bound.linear.push((what, segment.what_j));
+            bound.segments.push(segment);
         }
         bound
     }
@@ -432,6 +481,7 @@ impl Builder<'_> {
             terms: Vec::new(),
             per_device: vec![(0.0, Vec::new()); scenario.devices()],
             at_start_bits: 0.0, // exact, since every bound is tight at q0
+            linear_only: true,
         };
         let mut h_ru = vec![Complex64::new(0.0, 0.0); links.elements()];
         for n in 1..=scenario.slots() {
@@ -440,8 +490,8 @@ impl Builder<'_> {
             let p = design.power_w[k][slot];
             let q = &design.trajectory[n];
             links.irs_uav(q, &mut h_ru);
-            let theta = &design.irs_phases_rad[slot];
-            let signal = Frozen::new(links, Source::Device(k), q, &h_ru, theta);
+            let reflections = links.reflections(&design.irs_phases_rad[slot]);
+            let signal = Frozen::new(links, Source::Device(k), q, &h_ru, &reflections);
             let f0 = signal.value();
             if p <= 0.0 || f0 <= 0.0 {
                 continue;
@@ -452,7 +502,7 @@ impl Builder<'_> {
                 .zip(&links.jammer_power_w)
                 .map(|(j, &power)| {
                     (
-                        Frozen::new(links, j, q, &h_ru, theta),
+                        Frozen::new(links, j, q, &h_ru, &reflections),
                         power / links.noise_w,
                     )
                 })
@@ -462,12 +512,13 @@ impl Builder<'_> {
             if exact_slope && links.elements() > 0 {
                 let shifted = Shifted::new(links, q);
                 let pj = jams.iter().map(|(_, pj)| *pj);
-                let slope = rate_slope(links, k, f0, g0, sinr0, pj, theta, &shifted);
+                let slope = rate_slope(links, k, f0, g0, sinr0, pj, &reflections, &shifted);
                 let slope = slope.map(|v| bits_per_slot * v);
                 let bits0 = bits_per_slot * (1.0 + sinr0).log2();
                 self.linear_rate_terms(&mut bound, n, k, q, bits0, slope);
                 continue;
             }
+            bound.linear_only = false;
             let slope = std::f64::consts::LOG2_E * sinr0 / (1.0 + sinr0);
             let s = self.prob.add_var();
             let gamma = self.prob.add_var();
@@ -606,7 +657,7 @@ impl Builder<'_> {
 /// device `k`'s gain `f0`, G0 = 1 + Σ_j (p_j/σ²) g_j = `g0` (`pj`: each p_j/σ², in the
 /// order of [`Links::jammer_sources`]), SINR `sinr0`: log2(e)·SINR/(1 + SINR) times
 /// ∇g_k/g_k − Σ_j (p_j/σ²) ∇g_j / G0, each ∇g the exact channel's ([`Shifted::gradient`]),
-/// the phases `theta` held.
+/// the phases held (`reflections`, their coefficients).
 #[allow(clippy::too_many_arguments)]
 fn rate_slope(
     links: &Links,
@@ -615,46 +666,144 @@ fn rate_slope(
     g0: f64,
     sinr0: f64,
     pj: impl Iterator<Item = f64>,
-    theta: &[f64],
+    reflections: &[Complex64],
     shifted: &Shifted,
 ) -> [f64; 2] {
-    let own = shifted.gradient(links, Source::Device(k), theta);
+    let own = shifted.gradient(links, Source::Device(k), reflections);
     let mut jam_slope = [0.0; 2];
     for (pj, source) in pj.zip(links.jammer_sources()) {
-        let g = shifted.gradient(links, source, theta);
+        let g = shifted.gradient(links, source, reflections);
         jam_slope = std::array::from_fn(|a| jam_slope[a] + pj * g[a]);
     }
     let c = std::f64::consts::LOG2_E * sinr0 / (1.0 + sinr0);
     std::array::from_fn(|a| c * (own[a] / f0 - jam_slope[a] / g0))
 }
 
+/// The exact-slope sub-problem's constraints in the chain solver's form ([`super::chain`]):
+/// the scaled expansion point (endpoints at the scenario's), the trust radius and the
+/// longest segment, scaled, and v̂ = κ‖ΔX‖.
+struct ChainForm {
+    start: Vec<[f64; 2]>,
+    trust: f64,
+    max_step: f64,
+    kappa: f64,
+    vars: usize,
+}
+
+impl ChainForm {
+    fn new(
+        scenario: &Scenario,
+        q0: &[[f64; 3]],
+        trust_radius_m: f64,
+        scale_m: f64,
+        vars: usize,
+    ) -> ChainForm {
+        let n_slots = scenario.slots();
+        let mut start: Vec<[f64; 2]> = q0
+            .iter()
+            .map(|q| [q[0] / scale_m, q[1] / scale_m])
+            .collect();
+        start[0] = [scenario.start[0] / scale_m, scenario.start[1] / scale_m];
+        start[n_slots] = [scenario.end[0] / scale_m, scenario.end[1] / scale_m];
+        ChainForm {
+            start,
+            trust: trust_radius_m / scale_m,
+            max_step: scenario.max_speed_mps * scenario.slot_s / scale_m,
+            kappa: scale_m / (scenario.max_speed_mps * scenario.slot_s),
+            vars,
+        }
+    }
+
+    /// The Dinkelbach step's minimizer at weight `lambda` as the conic form's variable
+    /// vector (the eliminated v̂, ŵ, e at their tight values), or `None` where the chain
+    /// solver does not apply.
+    fn solve(
+        &self,
+        rate: &RateBound,
+        energy: &EnergyBound,
+        lambda: f64,
+        norm: f64,
+    ) -> Option<Vec<f64>> {
+        let points = self.start.len();
+        let mut linear = vec![[0.0; 2]; points];
+        for &(i, a) in &rate.terms {
+            *linear.get_mut(i / 2)?.get_mut(i % 2)? -= a / norm;
+        }
+        let weight = lambda / norm;
+        let segments: Vec<Segment> = energy
+            .segments
+            .iter()
+            .map(|v| Segment {
+                quadratic: weight * v.vhat_sq_j * self.kappa * self.kappa,
+                cubic: weight * v.what_j * self.kappa.powi(3),
+                induced: weight * v.e_j,
+                e0: v.e0,
+                ell0: v.ell0,
+                ell_u: v.ell_u,
+            })
+            .collect();
+        let chain = ChainProblem {
+            start: self.start.clone(),
+            linear,
+            segments,
+            trust: self.trust,
+            max_step: self.max_step,
+        };
+        let xy = chain.solve()?;
+        let mut x = vec![0.0; self.vars];
+        for (n, p) in xy.iter().enumerate() {
+            let (xi, yi) = Builder::xy(n);
+            (x[xi], x[yi]) = (p[0], p[1]);
+        }
+        for (n, (v, seg)) in energy.segments.iter().zip(&chain.segments).enumerate() {
+            let u = [xy[n + 1][0] - xy[n][0], xy[n + 1][1] - xy[n][1]];
+            let vhat = self.kappa * u[0].hypot(u[1]);
+            let ell = seg.ell0 + seg.ell_u[0] * u[0] + seg.ell_u[1] * u[1];
+            x[v.vhat] = vhat;
+            x[v.what] = vhat.powi(3);
+            x[v.e] = seg.induced_factor(ell, seg.e0);
+        }
+        Some(x)
+    }
+}
+
 /// Dinkelbach on the surrogate EE rate / energy over the constraints of `prob`, from the
 /// expansion point's ratio: returns the best point, its surrogate EE and the conic solves run.
+/// With `chain`, each step is first tried on the chain solver; the last value says whether
+/// it solved every step.
 fn dinkelbach(
     prob: &ConicProblem,
     rate: &RateBound,
     energy: &EnergyBound,
     energy0: f64,
     settings: &DinkelbachSettings,
-) -> Result<(Vec<f64>, f64, usize)> {
+    chain: Option<&ChainForm>,
+) -> Result<(Vec<f64>, f64, usize, bool)> {
     let norm = rate.at_start_bits.max(f64::MIN_POSITIVE);
     let mut lambda = rate.at_start_bits / energy0;
     let mut best: Option<(Vec<f64>, f64)> = None;
     let mut iterations = 0;
+    let mut by_chain = chain.is_some();
     // At least one iteration, whatever the settings: the proposal is its result.
     for _ in 0..settings.max_iterations.max(1) {
         iterations += 1;
-        let mut prob = prob.clone();
-        for &(i, a) in &rate.terms {
-            prob.add_linear(i, -a / norm);
-        }
-        for &(i, a) in &energy.linear {
-            prob.add_linear(i, lambda * a / norm);
-        }
-        for &(i, a) in &energy.squares {
-            prob.add_square(i, lambda * a / norm);
-        }
-        let x = prob.solve("trajectory")?;
+        let x = match chain.and_then(|c| c.solve(rate, energy, lambda, norm)) {
+            Some(x) => x,
+            None => {
+                by_chain = false;
+                let mut prob = prob.clone();
+                for &(i, a) in &rate.terms {
+                    prob.add_linear(i, -a / norm);
+                }
+                for &(i, a) in &energy.linear {
+                    prob.add_linear(i, lambda * a / norm);
+                }
+                for &(i, a) in &energy.squares {
+                    prob.add_square(i, lambda * a / norm);
+                }
+                prob.solve("trajectory")?
+            }
+        };
         let (r, e) = (rate.at(&x), energy.at(&x));
         let gap = r - lambda * e;
         let ratio = r / e;
@@ -668,7 +817,7 @@ fn dinkelbach(
         lambda = ratio;
     }
     let (x, surrogate_ee) = best.expect("at least one Dinkelbach iteration ran");
-    Ok((x, surrogate_ee, iterations))
+    Ok((x, surrogate_ee, iterations, by_chain))
 }
 
 /// Builds and solves the SCA sub-problem around `design` and returns the Dinkelbach optimum;
@@ -699,7 +848,12 @@ pub fn propose(
     }
     b.demands(&rate);
     let energy0 = propulsion::flight_energy_j(&scenario.propulsion, q0, scenario.slot_s);
-    let (x, surrogate_ee, iterations) = dinkelbach(&b.prob, &rate, &energy, energy0, settings)?;
+    let no_demands = scenario.demands_bits().iter().all(|&d| d <= 0.0);
+    let chain = (settings.chain && rate.linear_only && no_demands)
+        .then(|| ChainForm::new(scenario, q0, trust_radius_m, scale_m, b.prob.vars()));
+    let (x, surrogate_ee, iterations, by_chain) =
+        dinkelbach(&b.prob, &rate, &energy, energy0, settings, chain.as_ref())?;
+    let (surrogate_bits, surrogate_energy_j) = (rate.at(&x), energy.at(&x));
     let mut trajectory = (0..=n_slots)
         .map(|n| {
             let (xi, yi) = Builder::xy(n);
@@ -711,6 +865,9 @@ pub fn propose(
     Ok(Some(Proposal {
         trajectory,
         surrogate_ee,
+        surrogate_bits,
+        surrogate_energy_j,
         dinkelbach_iterations: iterations,
+        by_chain,
     }))
 }
