@@ -1,8 +1,9 @@
 //! The exact-slope trajectory sub-problem solved on its own structure: a barrier method
 //! whose Newton systems are block tridiagonal, because the waypoints form a chain.
 //!
-//! With the exact slope ([`super::trajectory`]) and no demands, the sub-problem's only
-//! coupling runs along the flight: each slot's throughput is linear in its own waypoint, and
+//! With the exact slope (the trajectory block's second model) and no demands, the
+//! sub-problem's only coupling runs along the flight: each slot's throughput is linear in its
+//! own waypoint, and
 //! each segment's energy depends on its two ends. Its auxiliary variables (the scaled speed
 //! v̂, ŵ ≥ v̂³ and the induced factor e) are tight at the optimum, since the objective
 //! charges each of them and only their lower bounds bind, so they can be eliminated. What is
