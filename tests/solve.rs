@@ -431,7 +431,8 @@ fn a_solve_larger_than_the_memory_is_refused_before_it_starts() {
 
 #[test]
 fn chain_solver_agrees_with_the_conic_form() {
-    // Oracle: clarabel on the conic form of the same exact-slope sub-problem. A Dinkelbach
+    // Oracle: clarabel on the conic form of the same sub-problem (the exact slope's and the
+    // bound model's, with and without an IRS). A Dinkelbach
     // step maximizes R̃ − λẼ (λ the EE at the design, where the surrogate is tight) over one
     // convex set; clarabel stops within 1e-7 of that objective normalized by R̃ at the
     // design, the chain solver within 1e-9. So the chain's objective is at least the conic
@@ -439,10 +440,18 @@ fn chain_solver_agrees_with_the_conic_form() {
     // near-optima agree to 1e-6 (1e-7 of the objective moves the ratio by about that over
     // the energy's share, measured below 5e-7).
     let two = common::two_jammers();
+    let no_irs = |preset| {
+        Scenario::preset(preset)
+            .unwrap()
+            .with_overrides(&["irs_elements_x=0".to_string()])
+            .unwrap()
+    };
     let cases = [
         ("paper-a", Scenario::preset("paper-a").unwrap()),
         ("paper-b", Scenario::preset("paper-b").unwrap()),
         ("two jammers", two),
+        ("paper-a w/o IRS", no_irs("paper-a")),
+        ("paper-b w/o IRS", no_irs("paper-b")),
     ];
     let mut worst: f64 = 0.0;
     for (preset, s) in cases {
@@ -460,7 +469,10 @@ fn chain_solver_agrees_with_the_conic_form() {
         for (which, d) in [("start", &start.design), ("solved", &solved.design)] {
             let exact = irs_uav::model::exact_metrics(&s, &links, d).unwrap();
             let (ee0, bits0) = (exact.energy_efficiency_bits_per_j, exact.throughput_bits);
-            for radius in [0.05, 2.0, 10.0, 30.0, 120.0] {
+            for (radius, exact_slope) in [0.05, 2.0, 10.0, 30.0, 120.0]
+                .into_iter()
+                .flat_map(|r| [(r, true), (r, false)])
+            {
                 for dinkelbach in [1, 4] {
                     let settings = |chain| DinkelbachSettings {
                         max_iterations: dinkelbach,
@@ -468,12 +480,15 @@ fn chain_solver_agrees_with_the_conic_form() {
                         ..DinkelbachSettings::default()
                     };
                     let propose = |chain| {
-                        trajectory::propose(&s, &links, d, radius, &settings(chain), true)
+                        trajectory::propose(&s, &links, d, radius, &settings(chain), exact_slope)
                             .unwrap()
                             .expect("the design moves bits")
                     };
                     let (by_chain, by_conic) = (propose(true), propose(false));
-                    let case = format!("{preset} {which} r={radius} dinkelbach={dinkelbach}");
+                    let case = format!(
+                        "{preset} {which} r={radius} exact slope {exact_slope} \
+                         dinkelbach={dinkelbach}"
+                    );
                     assert!(by_chain.by_chain, "{case}: the chain solver did not apply");
                     assert!(!by_conic.by_chain, "{case}");
                     let (a, b) = (by_chain.surrogate_ee, by_conic.surrogate_ee);

@@ -1,30 +1,38 @@
-//! The exact-slope trajectory sub-problem solved on its own structure: a barrier method
-//! whose Newton systems are block tridiagonal, because the waypoints form a chain.
+//! The trajectory sub-problem solved on its own structure: a barrier method whose Newton
+//! systems are block tridiagonal, because the waypoints form a chain.
 //!
-//! With the exact slope (the trajectory block's second model) and no demands, the
-//! sub-problem's only coupling runs along the flight: each slot's throughput is linear in its
-//! own waypoint, and
-//! each segment's energy depends on its two ends. Its auxiliary variables (the scaled speed
-//! v̂, ŵ ≥ v̂³ and the induced factor e) are tight at the optimum, since the objective
-//! charges each of them and only their lower bounds bind, so they can be eliminated. What is
-//! left, in the scaled waypoints X_1 … X_{N−1} (X_0 and X_N fixed), u_n = X_n − X_{n−1}:
+//! Without demands, the sub-problem's only coupling runs along the flight: each slot's
+//! throughput depends on its own waypoint, and each segment's energy on its two ends. Its
+//! auxiliary variables are tight at the optimum, since the objective charges each of them
+//! and only one of their bounds binds, so they can be eliminated:
+//! - the energy's scaled speed v̂, ŵ ≥ v̂³ and the induced factor e, per segment;
+//! - with the exact slope, the throughput is linear in the waypoints already;
+//! - in the bound model, each distance slack sits at the bound the sign of its coefficient
+//!   makes binding ([`Slack`]) and s at 1/t, which leaves a convex term per slot
+//!   ([`SlotRate`]); γ ≥ max(J, 1/G0) keeps one variable per slot (the max has a kink),
+//!   eliminated from each Newton system by its Schur complement.
 //!
-//! minimize Σ_n a_n·X_n + Σ_n [α_n ‖u_n‖² + β_n ‖u_n‖³ + γ_n e_n(ℓ_n(u_n))]
-//! subject to ‖u_n‖ ≤ s (the speed limit) and ‖X_n − X0_n‖ ≤ ρ (the trust region),
+//! What is left, in the scaled waypoints X_1 … X_{N−1} (X_0 and X_N fixed), u_n = X_n −
+//! X_{n−1}:
+//!
+//! minimize Σ_n a_n·X_n + Σ_n [α_n ‖u_n‖² + β_n ‖u_n‖³ + γ_n e_n(ℓ_n(u_n))] (+ the slots'
+//! bound-model terms) subject to ‖u_n‖ ≤ s (the speed limit) and ‖X_n − X0_n‖ ≤ ρ (the
+//! trust region),
 //!
 //! where e_n(ℓ) is the positive root of 2e0 e³ + (ℓ − e0²) e² = 1 (the conic model's
 //! e² L0 ≥ 1 at equality) and ℓ_n is affine in u_n. That root is convex and decreasing in ℓ:
 //! e′ = −e³ / (2(1 + e0 e³)) and e″ = 3e⁵ / (4(1 + e0 e³)³) > 0, by implicit
 //! differentiation; ‖u‖² and ‖u‖³ are convex and twice differentiable. The barrier method
-//! (log barriers on s² − ‖u_n‖² and ρ² − ‖X_n − X0_n‖², Newton with a feasible backtracking
-//! line search, the barrier weight raised 16-fold per centring) needs a strictly feasible
-//! start: the expansion point X0 is one unless a segment there flies at the speed limit, in
-//! which case [`solve`] returns `None` and the caller solves the conic form instead.
+//! (log barriers on s² − ‖u_n‖², ρ² − ‖X_n − X0_n‖², γ − J and γ − 1/G0, Newton with a
+//! feasible backtracking line search, the barrier weight raised 16-fold per centring) needs
+//! a strictly feasible start: the expansion point X0 is one unless a segment there flies at
+//! the speed limit, in which case [`ChainProblem::solve`] returns `None` and the caller
+//! solves the conic form instead.
 //!
 //! Each Newton step costs O(N) (a block Thomas solve over 2 × 2 blocks); a solve runs a few
 //! dozen of them, against the interior-point solver's sparse factorizations of the conic form
-//! (five cones per slot). The duality gap m/t is driven to [`GAP`], below the conic solver's
-//! tolerance of 1e-7, so the two agree to that tolerance (a test compares them).
+//! (five to fifteen cones per slot). The duality gap m/t is driven to [`GAP`], below the conic
+//! solver's tolerance of 1e-7, so the two agree to that tolerance (a test compares them).
 
 /// The barrier method stops at a duality gap (constraints / barrier weight) of this much, in
 /// the objective's units (the normalized surrogate, of order 1).
@@ -126,6 +134,145 @@ pub struct ChainProblem {
     pub trust: f64,
     /// s, the longest segment (scaled).
     pub max_step: f64,
+    /// The bound model's throughput at each waypoint n = 0 … N (`None` where its slot moves
+    /// no bits); empty for the exact slope, whose throughput is `linear`.
+    pub rates: Vec<Option<SlotRate>>,
+}
+
+/// The bound model's throughput term of one slot at its waypoint X: w·(1/t(X) + γ) with
+/// γ ≥ J(X) and γ ≥ `floor`, where t(X) = 1 + Σ c (x(X) − 1) over `signal` and
+/// J(X) = 1 + Σ c (x(X) − 1) over `jamming` + β‖X − X0‖², each x(X) the bound its
+/// slack is held to ([`Slack`]). The slacks are eliminated at the bound that the sign of
+/// their coefficient makes binding, which keeps 1/t and J convex; γ stays a variable of the
+/// slot, because max(J, floor) has a kink.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SlotRate {
+    /// w: the weight of s + γ in the objective.
+    pub weight: f64,
+    /// The signal's slacks with their coefficients c.
+    pub signal: Vec<(f64, Slack)>,
+    /// The jammers' slacks with their coefficients c.
+    pub jamming: Vec<(f64, Slack)>,
+    /// β, the jamming bound's curvature (scaled).
+    pub curvature: f64,
+    /// γ's floor 1/G0 (the noise alone).
+    pub floor: f64,
+}
+
+/// A distance slack at the bound it is held to, as a function of the scaled waypoint X
+/// (q = L X horizontally, at the altitude).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Slack {
+    /// x ≤ (3 − F/d0²)/2, F = ‖L X − p‖² + dz², the tangent of x⁻² at 1 (concave in X).
+    Below {
+        /// p, the node's horizontal position (m).
+        node: [f64; 2],
+        /// dz², the squared height of the UAV over the node (m²).
+        dz2: f64,
+        /// d0, the distance at the expansion point (m).
+        d0: f64,
+        /// L, the scale (m per unit of X).
+        scale: f64,
+    },
+    /// x ≥ (1 + g·(L X − q0))^{−1/2}, the tangent of F/d0² at q0 (convex in X).
+    Above {
+        /// g = 2(q0 − p)/d0² (per m).
+        g: [f64; 2],
+        /// q0, the waypoint at the expansion point (m).
+        q0: [f64; 2],
+        /// L.
+        scale: f64,
+    },
+}
+
+impl Slack {
+    /// x(X) with its gradient and Hessian in X; `None` outside its domain.
+    fn at(&self, x: [f64; 2]) -> Option<Derivatives> {
+        match *self {
+            Slack::Below {
+                node,
+                dz2,
+                d0,
+                scale,
+            } => {
+                let r = [scale * x[0] - node[0], scale * x[1] - node[1]];
+                let f = norm2(r) + dz2;
+                let k = scale / (d0 * d0);
+                let h = -scale * k;
+                Some((
+                    0.5 * (3.0 - f / (d0 * d0)),
+                    [-k * r[0], -k * r[1]],
+                    [[h, 0.0], [0.0, h]],
+                ))
+            }
+            Slack::Above { g, q0, scale } => {
+                let tangent = 1.0 + g[0] * (scale * x[0] - q0[0]) + g[1] * (scale * x[1] - q0[1]);
+                if tangent.is_nan() || tangent <= 0.0 {
+                    return None;
+                }
+                let lg = [scale * g[0], scale * g[1]];
+                let value = tangent.powf(-0.5);
+                let first = -0.5 * value / tangent;
+                let second = 0.75 * value / (tangent * tangent);
+                Some((
+                    value,
+                    [first * lg[0], first * lg[1]],
+                    std::array::from_fn(|i| std::array::from_fn(|j| second * lg[i] * lg[j])),
+                ))
+            }
+        }
+    }
+}
+
+impl SlotRate {
+    /// 1 + Σ c (x(X) − 1) over `slacks`, with its gradient and Hessian; `None` outside a
+    /// slack's domain.
+    fn sum(slacks: &[(f64, Slack)], x: [f64; 2]) -> Option<Derivatives> {
+        let (mut value, mut grad, mut hess) = (1.0, [0.0; 2], [[0.0; 2]; 2]);
+        for (c, slack) in slacks {
+            let (v, g, h) = slack.at(x)?;
+            value += c * (v - 1.0);
+            for i in 0..2 {
+                grad[i] += c * g[i];
+                for j in 0..2 {
+                    hess[i][j] += c * h[i][j];
+                }
+            }
+        }
+        Some((value, grad, hess))
+    }
+
+    /// 1/t(X) with its gradient and Hessian; `None` where t ≤ 0 or outside a slack's domain.
+    fn signal_term(&self, x: [f64; 2]) -> Option<Derivatives> {
+        let (t, g, h) = Self::sum(&self.signal, x)?;
+        if t.is_nan() || t <= 0.0 {
+            return None;
+        }
+        // ∇(1/t) = −∇t/t², ∇²(1/t) = 2∇t∇tᵀ/t³ − ∇²t/t²
+        let value = 1.0 / t;
+        Some((
+            value,
+            [-g[0] * value * value, -g[1] * value * value],
+            std::array::from_fn(|i| {
+                std::array::from_fn(|j| {
+                    2.0 * g[i] * g[j] * value * value * value - h[i][j] * value * value
+                })
+            }),
+        ))
+    }
+
+    /// J(X) with its gradient and Hessian, X0 the expansion point; `None` outside a slack's
+    /// domain.
+    fn jamming_term(&self, x: [f64; 2], x0: [f64; 2]) -> Option<Derivatives> {
+        let (mut value, mut grad, mut hess) = Self::sum(&self.jamming, x)?;
+        let d = diff(x, x0);
+        value += self.curvature * norm2(d);
+        for i in 0..2 {
+            grad[i] += 2.0 * self.curvature * d[i];
+            hess[i][i] += 2.0 * self.curvature;
+        }
+        Some((value, grad, hess))
+    }
 }
 
 /// A point of the chain with what the barrier method needs of it.
@@ -133,29 +280,53 @@ struct Point {
     x: Vec<[f64; 2]>,
     /// e_n at the point, for each segment (the next root's guess, too).
     induced: Vec<f64>,
+    /// γ_n of each waypoint with a [`SlotRate`] (0 elsewhere).
+    gamma: Vec<f64>,
+}
+
+/// What a waypoint's γ adds to its Newton system: the coupling b with X, the curvature c
+/// and the gradient in γ.
+#[derive(Clone, Copy)]
+struct Local {
+    coupling: [f64; 2],
+    curvature: f64,
+    grad: f64,
 }
 
 type Block = [[f64; 2]; 2];
+
+/// A value with its gradient and Hessian in one waypoint.
+type Derivatives = (f64, [f64; 2], Block);
 
 impl ChainProblem {
     /// The minimizer, or `None` when the start is not strictly feasible (a segment at the
     /// speed limit) or the method fails (the caller then solves the conic form).
     pub fn solve(&self) -> Option<Vec<[f64; 2]>> {
         let n = self.segments.len();
-        if self.start.len() != n + 1 || self.linear.len() != n + 1 {
+        let rates_ok = self.rates.is_empty() || self.rates.len() == n + 1;
+        if self.start.len() != n + 1 || self.linear.len() != n + 1 || !rates_ok {
             return None;
         }
         if n < 2 {
             return Some(self.start.clone());
         }
-        let induced = vec![0.0; n];
         let mut point = Point {
             x: self.start.clone(),
-            induced,
+            induced: vec![0.0; n],
+            gamma: vec![0.0; n + 1],
         };
         self.refresh(&mut point);
-        self.barrier(&point.x)?;
-        let constraints = (2 * n - 1) as f64;
+        // γ starts strictly above both of its bounds (J = 1 at the expansion point).
+        let mut rate_slots = 0;
+        for (k, rate) in self.rates.iter().enumerate() {
+            if let Some(r) = rate {
+                let (j, _, _) = r.jamming_term(point.x[k], self.start[k])?;
+                point.gamma[k] = j.max(r.floor) + 1e-2 * j.abs().max(r.floor).max(1e-12);
+                rate_slots += 1;
+            }
+        }
+        self.barrier(&point)?;
+        let constraints = (2 * n - 1 + 2 * rate_slots) as f64;
         let mut t = constraints;
         loop {
             self.centre(&mut point, t)?;
@@ -164,6 +335,21 @@ impl ChainProblem {
             }
             t *= 16.0;
         }
+    }
+
+    /// The bound model's s = 1/t(X_n) and γ_n = max(J(X_n), floor) at the waypoints `x`, for
+    /// each waypoint with a [`SlotRate`] (tight, as at the conic form's optimum).
+    pub fn rate_variables(&self, x: &[[f64; 2]]) -> Vec<Option<(f64, f64)>> {
+        self.rates
+            .iter()
+            .enumerate()
+            .map(|(k, rate)| {
+                let r = rate.as_ref()?;
+                let s = r.signal_term(x[k])?.0;
+                let j = r.jamming_term(x[k], self.start[k])?.0;
+                Some((s, j.max(r.floor)))
+            })
+            .collect()
     }
 
     /// e_n at `point`'s waypoints, from its previous values.
@@ -181,7 +367,8 @@ impl ChainProblem {
     }
 
     /// The barrier's value at `x`, or `None` outside the strict interior.
-    fn barrier(&self, x: &[[f64; 2]]) -> Option<f64> {
+    fn barrier(&self, point: &Point) -> Option<f64> {
+        let x = &point.x;
         let s2 = self.max_step * self.max_step;
         let r2 = self.trust * self.trust;
         let mut value = 0.0;
@@ -198,6 +385,18 @@ impl ChainProblem {
                 return None;
             }
             value -= slack.ln();
+        }
+        for (k, rate) in self.rates.iter().enumerate() {
+            let Some(r) = rate else { continue };
+            // The signal term's domain (t > 0) is the objective's; checked here with the rest.
+            r.signal_term(x[k])?;
+            let gamma = point.gamma[k];
+            let above_j = gamma - r.jamming_term(x[k], self.start[k])?.0;
+            let above_floor = gamma - r.floor;
+            if !(above_j > 0.0 && above_floor > 0.0) {
+                return None;
+            }
+            value -= above_j.ln() + above_floor.ln();
         }
         Some(value)
     }
@@ -217,17 +416,34 @@ impl ChainProblem {
                     .0
             })
             .sum();
-        linear + energy
+        let rates: f64 = self
+            .rates
+            .iter()
+            .enumerate()
+            .filter_map(|(k, rate)| {
+                let r = rate.as_ref()?;
+                let s = r.signal_term(point.x[k]).map_or(f64::INFINITY, |v| v.0);
+                Some(r.weight * (s + point.gamma[k]))
+            })
+            .sum();
+        linear + energy + rates
     }
 
     /// t·objective + barrier at `point`, or `None` outside the interior.
     fn weighted(&self, point: &Point, t: f64) -> Option<f64> {
-        Some(t * self.objective(point) + self.barrier(&point.x)?)
+        let barrier = self.barrier(point)?;
+        Some(t * self.objective(point) + barrier)
     }
 
     /// The gradient and the block-tridiagonal Hessian of t·objective + barrier in
-    /// X_1 … X_{N−1}: (gradient, diagonal blocks, blocks between n and n + 1).
-    fn derivatives(&self, point: &Point, t: f64) -> (Vec<[f64; 2]>, Vec<Block>, Vec<Block>) {
+    /// X_1 … X_{N−1}, each waypoint's γ eliminated (Schur complement): (gradient, diagonal
+    /// blocks, blocks between n and n + 1, what each γ adds).
+    #[allow(clippy::type_complexity)]
+    fn derivatives(
+        &self,
+        point: &Point,
+        t: f64,
+    ) -> Option<(Vec<[f64; 2]>, Vec<Block>, Vec<Block>, Vec<Option<Local>>)> {
         let n = self.segments.len();
         let mut grad = vec![[0.0; 2]; n + 1];
         let mut diag = vec![[[0.0; 2]; 2]; n + 1];
@@ -260,7 +476,57 @@ impl ChainProblem {
                 }
             }
         }
-        (grad, diag, off)
+        let mut locals = vec![None; n + 1];
+        for (k, rate) in self.rates.iter().enumerate() {
+            let Some(r) = rate else { continue };
+            let local = self.rate_derivatives(r, point, k, t, &mut grad[k], &mut diag[k])?;
+            locals[k] = Some(local);
+        }
+        Some((grad, diag, off, locals))
+    }
+
+    /// Adds waypoint `k`'s rate term (weight·(1/t + γ), −log(γ − J), −log(γ − floor)) to
+    /// its gradient and diagonal block, γ eliminated; returns what γ adds.
+    fn rate_derivatives(
+        &self,
+        r: &SlotRate,
+        point: &Point,
+        k: usize,
+        t: f64,
+        grad: &mut [f64; 2],
+        diag: &mut Block,
+    ) -> Option<Local> {
+        let x = point.x[k];
+        let (_, sg, sh) = r.signal_term(x)?;
+        let (j, jg, jh) = r.jamming_term(x, self.start[k])?;
+        let gamma = point.gamma[k];
+        let (above_j, above_floor) = (gamma - j, gamma - r.floor);
+        // −log(γ − J): ∇_X = ∇J/(γ − J), ∂γ = −1/(γ − J); ∇²_XX = ∇²J/(γ − J) +
+        // ∇J∇Jᵀ/(γ − J)², ∂γ∂X = −∇J/(γ − J)², ∂γγ = 1/(γ − J)².
+        let mut a: Block = [[0.0; 2]; 2];
+        let mut gx = [0.0; 2];
+        for i in 0..2 {
+            gx[i] = t * r.weight * sg[i] + jg[i] / above_j;
+            for l in 0..2 {
+                a[i][l] = t * r.weight * sh[i][l]
+                    + jh[i][l] / above_j
+                    + jg[i] * jg[l] / (above_j * above_j);
+            }
+        }
+        let local = Local {
+            coupling: [-jg[0] / (above_j * above_j), -jg[1] / (above_j * above_j)],
+            curvature: 1.0 / (above_j * above_j) + 1.0 / (above_floor * above_floor),
+            grad: t * r.weight - 1.0 / above_j - 1.0 / above_floor,
+        };
+        // Eliminate γ: A − b bᵀ/c, g_X − b g_γ/c.
+        let (b, c) = (local.coupling, local.curvature);
+        for i in 0..2 {
+            grad[i] += gx[i] - b[i] * local.grad / c;
+            for l in 0..2 {
+                diag[i][l] += a[i][l] - b[i] * b[l] / c;
+            }
+        }
+        Some(local)
     }
 
     /// Newton's method on t·objective + barrier from `point`, with a backtracking line
@@ -269,14 +535,35 @@ impl ChainProblem {
         let n = self.segments.len();
         let mut previous = f64::INFINITY;
         for _ in 0..100 {
-            let (grad, diag, off) = self.derivatives(point, t);
-            let step = solve_tridiagonal(&grad[1..n], &diag[1..n], &off[1..n - 1])?;
-            // The Newton decrement λ² = −gᵀΔ (Δ = −H⁻¹g).
-            let decrement: f64 = step
+            let (grad, diag, off, locals) = self.derivatives(point, t)?;
+            let mut step = vec![[0.0; 2]; n + 1];
+            step[1..n].copy_from_slice(&solve_tridiagonal(
+                &grad[1..n],
+                &diag[1..n],
+                &off[1..n - 1],
+            )?);
+            // Each γ's step from its row: b·ΔX + c Δγ = g_γ (ΔX = 0 at a fixed endpoint).
+            let gamma_step: Vec<f64> = locals
+                .iter()
+                .zip(&step)
+                .map(|(local, d)| {
+                    local.map_or(0.0, |l| {
+                        (l.grad - l.coupling[0] * d[0] - l.coupling[1] * d[1]) / l.curvature
+                    })
+                })
+                .collect();
+            // The Newton decrement λ² = gᵀΔ over X and γ: with the reduced gradient
+            // g′ = g_X − b g_γ/c and Δγ = (g_γ − b·ΔX)/c it is g′·ΔX + Σ g_γ²/c.
+            let decrement: f64 = step[1..n]
                 .iter()
                 .zip(&grad[1..n])
                 .map(|(d, g)| d[0] * g[0] + d[1] * g[1])
-                .sum::<f64>();
+                .sum::<f64>()
+                + locals
+                    .iter()
+                    .flatten()
+                    .map(|l| l.grad * l.grad / l.curvature)
+                    .sum::<f64>();
             if !decrement.is_finite() {
                 return None;
             }
@@ -297,12 +584,16 @@ impl ChainProblem {
                 let mut trial = Point {
                     x: point.x.clone(),
                     induced: point.induced.clone(),
+                    gamma: point.gamma.clone(),
                 };
-                for (k, d) in step.iter().enumerate() {
-                    trial.x[k + 1][0] -= alpha * d[0];
-                    trial.x[k + 1][1] -= alpha * d[1];
+                for k in 1..n {
+                    trial.x[k][0] -= alpha * step[k][0];
+                    trial.x[k][1] -= alpha * step[k][1];
                 }
-                if self.barrier(&trial.x).is_some() {
+                for (g, d) in trial.gamma.iter_mut().zip(&gamma_step) {
+                    *g -= alpha * d;
+                }
+                if self.barrier(&trial).is_some() {
                     self.refresh(&mut trial);
                     let after = self.weighted(&trial, t)?;
                     if full || after <= before - 0.25 * alpha * decrement {
@@ -476,6 +767,61 @@ mod tests {
     }
 
     #[test]
+    fn slot_rate_derivatives_match_central_differences() {
+        // Oracle: central differences of the values (step 1e-6 in X, whose scale is 100 m
+        // here: error ~1e-8 relative).
+        let below = Slack::Below {
+            node: [30.0, -20.0],
+            dz2: 100.0 * 100.0,
+            d0: 120.0,
+            scale: 100.0,
+        };
+        let above = Slack::Above {
+            g: [0.004, -0.003],
+            q0: [50.0, 40.0],
+            scale: 100.0,
+        };
+        let rate = SlotRate {
+            weight: 1.0,
+            signal: vec![(0.6, below), (-0.3, above)],
+            jamming: vec![(0.2, above), (-0.4, below)],
+            curvature: 0.05,
+            floor: 0.1,
+        };
+        let x0 = [0.5, 0.4];
+        let x = [0.52, 0.37];
+        let terms: [&dyn Fn([f64; 2]) -> Derivatives; 2] =
+            [&|x| rate.signal_term(x).unwrap(), &|x| {
+                rate.jamming_term(x, x0).unwrap()
+            }];
+        for f in terms {
+            let (_, grad, hess) = f(x);
+            let h = 1e-6;
+            for i in 0..2 {
+                let shifted = |d: f64| {
+                    let mut v = x;
+                    v[i] += d;
+                    f(v)
+                };
+                let (plus, minus) = (shifted(h), shifted(-h));
+                let g = (plus.0 - minus.0) / (2.0 * h);
+                assert!(
+                    (g - grad[i]).abs() <= 1e-6 * grad[i].abs().max(1e-3),
+                    "∂{i}"
+                );
+                for j in 0..2 {
+                    let d = (plus.1[j] - minus.1[j]) / (2.0 * h);
+                    let scale = hess[i][j].abs().max(1e-3);
+                    assert!(
+                        (d - hess[i][j]).abs() <= 1e-5 * scale,
+                        "∂{i}{j}: {d} {hess:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
     fn block_tridiagonal_solve_matches_a_dense_one() {
         // Oracle: nalgebra's LU on the assembled dense matrix (tolerance 1e-10: condition
         // numbers of order 10 here).
@@ -530,6 +876,7 @@ mod tests {
             segments: vec![seg; 2],
             trust: 0.5,
             max_step: 1.0,
+            rates: Vec::new(),
         };
         assert!(chain.solve().is_none());
         let roomy = ChainProblem {

@@ -51,14 +51,17 @@
 //! phase turning's (2π·step/λ)² that no convex model holds. That surrogate is no longer a
 //! bound: the driver's exact check and its trust region, updated from the ratio of the gain
 //! to the predicted one, keep its steps where it holds. It has about half the cones of the
-//! bound model, and without demands its only coupling runs along the chain of waypoints:
-//! there [`super::chain`] solves it in O(N) per Newton step (clarabel on the conic form
-//! where that solver does not apply, and as the tests' oracle).
+//! bound model.
+//!
+//! # Solving the sub-problems
+//! Without demands, either model's only coupling runs along the chain of waypoints: there
+//! [`super::chain`] solves it in O(N) per Newton step, its auxiliary variables eliminated.
+//! Elsewhere, and as the tests' oracle, clarabel solves the conic form built here.
 
 use clarabel::solver::SupportedConeT;
 use num_complex::Complex64;
 
-use super::chain::{ChainProblem, Segment};
+use super::chain::{ChainProblem, Segment, Slack, SlotRate};
 use super::conic::{Affine, ConicProblem};
 use crate::error::Result;
 use crate::geometry::distance;
@@ -74,10 +77,10 @@ pub struct DinkelbachSettings {
     /// Stop once the surrogate gap R̃ − λẼ is at most this fraction of the current
     /// throughput (default 1e-5).
     pub tolerance: f64,
-    /// Solve the exact-slope sub-problem on its chain structure ([`super::chain`]) where it
-    /// applies (no demands, no segment at the speed limit at the expansion point), the conic
-    /// form by clarabel elsewhere (default true; false always solves the conic form, the
-    /// oracle the tests compare the chain solver with).
+    /// Solve the sub-problem on its chain structure ([`super::chain`]) where it applies (no
+    /// demands, no segment at the speed limit at the expansion point), the conic form by
+    /// clarabel elsewhere (default true; false always solves the conic form, the oracle the
+    /// tests compare the chain solver with).
     pub chain: bool,
 }
 
@@ -241,21 +244,28 @@ impl Builder<'_> {
         (2 * n, 2 * n + 1)
     }
 
-    /// A slack x = ξ/δ0 on the inverse distance from waypoint n to `link.node`.
-    fn slack(&mut self, n: usize, link: &Link, q0: &[f64; 3], side: Side) -> usize {
+    /// A slack x = ξ/δ0 on the inverse distance from waypoint n to `link.node`, and the
+    /// bound it is held to as the chain solver takes it.
+    fn slack(&mut self, n: usize, link: &Link, q0: &[f64; 3], side: Side) -> (usize, Slack) {
         let x = self.prob.add_var();
         let (xi, yi) = Self::xy(n);
         let l = self.scale_m;
         let d0 = link.d0;
         let p = link.node;
         let dz = self.scenario.altitude_m - p[2];
-        match side {
+        let bound = match side {
             Side::Below => {
                 // F(q)/d0² ≤ 3 − 2x  (tangent of x^{−2} at 1)
                 let t = Affine::constant(3.0 - dz * dz / (d0 * d0)).with(x, -2.0);
                 let z1 = Affine::constant(-p[0] / d0).with(xi, l / d0);
                 let z2 = Affine::constant(-p[1] / d0).with(yi, l / d0);
                 self.square_below(vec![z1, z2], t);
+                Slack::Below {
+                    node: [p[0], p[1]],
+                    dz2: dz * dz,
+                    d0,
+                    scale: l,
+                }
             }
             Side::Above => {
                 // x^{−2} ≤ F̃/d0², F̃ = d0² + 2(q0 − p)·(q − q0)
@@ -265,9 +275,14 @@ impl Builder<'_> {
                     .with(xi, gx * l)
                     .with(yi, gy * l);
                 self.inverse_square_below(Affine::var(x, 1.0), t);
+                Slack::Above {
+                    g: [gx, gy],
+                    q0: [q0[0], q0[1]],
+                    scale: l,
+                }
             }
-        }
-        x
+        };
+        (x, bound)
     }
 
     /// 1/x² ≤ t with x > 0, as two second-order cones: x·y ≥ 1 and y² ≤ t. (Power cones
@@ -357,8 +372,11 @@ struct RateBound {
     per_device: Vec<(f64, Vec<(usize, f64)>)>,
     at_start_bits: f64,
     /// Whether every slot took the exact slope's linear model (no variables or cones of
-    /// its own): the chain solver's case.
+    /// its own).
     linear_only: bool,
+    /// The bound model's slots as the chain solver takes them: (waypoint, its term, the
+    /// variables s and γ).
+    bound_slots: Vec<(usize, SlotRate, usize, usize)>,
 }
 
 impl RateBound {
@@ -482,6 +500,7 @@ impl Builder<'_> {
             per_device: vec![(0.0, Vec::new()); scenario.devices()],
             at_start_bits: 0.0, // exact, since every bound is tight at q0
             linear_only: true,
+            bound_slots: Vec::new(),
         };
         let mut h_ru = vec![Complex64::new(0.0, 0.0); links.elements()];
         for n in 1..=scenario.slots() {
@@ -531,8 +550,17 @@ impl Builder<'_> {
             own.1.push((s, -bits_per_slot * slope));
             own.1.push((gamma, -bits_per_slot * slope));
             let active = if links.elements() > 0 { 2 } else { 1 };
-            self.signal_bound(n, q, &signal, s, active);
-            self.jamming_bound(n, q, &jams, g0, gamma, active, trust_radius_m);
+            let signal = self.signal_bound(n, q, &signal, s, active);
+            let (jamming, curvature) =
+                self.jamming_bound(n, q, &jams, g0, gamma, active, trust_radius_m);
+            let term = SlotRate {
+                weight: bits_per_slot * slope,
+                signal,
+                jamming,
+                curvature,
+                floor: 1.0 / g0,
+            };
+            bound.bound_slots.push((n, term, s, gamma));
         }
         bound
     }
@@ -560,8 +588,16 @@ impl Builder<'_> {
     }
 
     /// s · t ≥ 1, t = 1 + Σ c_i (x_i − 1), c_i = w_i δ0_i / f0: the served device's gain in
-    /// slot `n` bounded below through sign-directed slacks.
-    fn signal_bound(&mut self, n: usize, q: &[f64; 3], signal: &Frozen, s: usize, active: usize) {
+    /// slot `n` bounded below through sign-directed slacks; returns each (c_i, slack bound).
+    fn signal_bound(
+        &mut self,
+        n: usize,
+        q: &[f64; 3],
+        signal: &Frozen,
+        s: usize,
+        active: usize,
+    ) -> Vec<(f64, Slack)> {
+        let mut slacks = Vec::new();
         let f0 = signal.value();
         let coeff = signal.scaled_slopes().map(|w| w / f0);
         let mut t = Affine::constant(1.0);
@@ -574,15 +610,18 @@ impl Builder<'_> {
             } else {
                 Side::Above
             };
-            let x = self.slack(n, &signal.links[i], q, side);
+            let (x, bound) = self.slack(n, &signal.links[i], q, side);
+            slacks.push((coeff[i], bound));
             t.constant -= coeff[i];
             t.add(x, coeff[i]);
         }
         self.product_above(Affine::var(s, 1.0), t, Affine::constant(1.0));
+        slacks
     }
 
     /// γ − 1 − Σ_j Σ_i a_ji (x_ji − 1) ≥ (Σ_j β_j) ‖X − X0‖², and G ≥ σ² (γ ≥ 1/G0): the sum
-    /// over the jammers of each one's upper bound on its gain in slot `n`.
+    /// over the jammers of each one's upper bound on its gain in slot `n`. Returns each
+    /// (a_ji, slack bound) and Σ_j β_j.
     #[allow(clippy::too_many_arguments)]
     fn jamming_bound(
         &mut self,
@@ -593,7 +632,8 @@ impl Builder<'_> {
         gamma: usize,
         active: usize,
         trust_radius_m: f64,
-    ) {
+    ) -> (Vec<(f64, Slack)>, f64) {
+        let mut slacks = Vec::new();
         let (scenario, scale_m) = (self.scenario, self.scale_m);
         let mut t = Affine::var(gamma, 1.0);
         t.constant = -1.0;
@@ -614,7 +654,8 @@ impl Builder<'_> {
                 } else {
                     Side::Below
                 };
-                let x = self.slack(n, link, q, side);
+                let (x, bound) = self.slack(n, link, q, side);
+                slacks.push((coeff[i], bound));
                 t.constant += coeff[i];
                 t.add(x, -coeff[i]);
             }
@@ -633,6 +674,7 @@ impl Builder<'_> {
             SupportedConeT::NonnegativeConeT(1),
             vec![Affine::constant(-1.0 / g0).with(gamma, 1.0)],
         );
+        (slacks, beta)
     }
 
     /// Demands: each device's rate bound, a lower bound on its bits at frozen phases, covers
@@ -679,7 +721,7 @@ fn rate_slope(
     std::array::from_fn(|a| c * (own[a] / f0 - jam_slope[a] / g0))
 }
 
-/// The exact-slope sub-problem's constraints in the chain solver's form ([`super::chain`]):
+/// The sub-problem's constraints in the chain solver's form ([`super::chain`]):
 /// the scaled expansion point (endpoints at the scenario's), the trust radius and the
 /// longest segment, scaled, and v̂ = κ‖ΔX‖.
 struct ChainForm {
@@ -726,8 +768,21 @@ impl ChainForm {
     ) -> Option<Vec<f64>> {
         let points = self.start.len();
         let mut linear = vec![[0.0; 2]; points];
-        for &(i, a) in &rate.terms {
-            *linear.get_mut(i / 2)?.get_mut(i % 2)? -= a / norm;
+        let mut rates = Vec::new();
+        if rate.linear_only {
+            for &(i, a) in &rate.terms {
+                *linear.get_mut(i / 2)?.get_mut(i % 2)? -= a / norm;
+            }
+        } else {
+            // The bound model: every rate term is on a slot's s and γ.
+            rates = vec![None; points];
+            for (n, term) in rate.bound_slots.iter().map(|b| (b.0, &b.1)) {
+                let normalized = SlotRate {
+                    weight: term.weight / norm,
+                    ..term.clone()
+                };
+                *rates.get_mut(n)? = Some(normalized);
+            }
         }
         let weight = lambda / norm;
         let segments: Vec<Segment> = energy
@@ -748,6 +803,7 @@ impl ChainForm {
             segments,
             trust: self.trust,
             max_step: self.max_step,
+            rates,
         };
         let xy = chain.solve()?;
         let mut x = vec![0.0; self.vars];
@@ -762,6 +818,10 @@ impl ChainForm {
             x[v.vhat] = vhat;
             x[v.what] = vhat.powi(3);
             x[v.e] = seg.induced_factor(ell, seg.e0);
+        }
+        let tight = chain.rate_variables(&xy);
+        for &(n, _, s, gamma) in &rate.bound_slots {
+            (x[s], x[gamma]) = tight[n]?;
         }
         Some(x)
     }
@@ -849,7 +909,8 @@ pub fn propose(
     b.demands(&rate);
     let energy0 = propulsion::flight_energy_j(&scenario.propulsion, q0, scenario.slot_s);
     let no_demands = scenario.demands_bits().iter().all(|&d| d <= 0.0);
-    let chain = (settings.chain && rate.linear_only && no_demands)
+    let chain_ready = rate.linear_only || rate.bound_slots.len() * 2 == rate.terms.len();
+    let chain = (settings.chain && chain_ready && no_demands)
         .then(|| ChainForm::new(scenario, q0, trust_radius_m, scale_m, b.prob.vars()));
     let (x, surrogate_ee, iterations, by_chain) =
         dinkelbach(&b.prob, &rate, &energy, energy0, settings, chain.as_ref())?;
