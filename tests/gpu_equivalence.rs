@@ -350,11 +350,12 @@ fn range_edges_agree(gpu: &GpuKernels) {
 /// part of the robust blocks on the host in f64. On each backend the robust blocks gain on
 /// the nominal design (default S = 64). The mean objective's in-sample values agree within
 /// [`MEAN_RELATIVE`]: its ascent follows the start closely, but not to the nominal solve's
-/// 1e-3 (8.5e-5 and 2.6e-4 on llvmpipe on earlier releases; 2.7e-3 once the exact-slope
-/// step moved to the chain solver, whose nominal designs differ from clarabel's by 1e-7:
-/// the CPU then ends higher, 5.0019 against 4.9884 kbit/J, a neighbouring local optimum of
-/// the robust blocks, not a kernel's error). The worst case does not follow the start that
-/// closely: its ascent is on a minimum over draws, whose soft-min weights jump with the
+/// 1e-3 (8.5e-5 and 2.6e-4 on llvmpipe on earlier releases; 2.7e-3 and 3.0e-3 once the
+/// trajectory step moved to the chain solver, whose nominal designs differ from clarabel's
+/// by about 1e-7: the CPU then ends higher, 5.0019 against 4.9868–4.9884 kbit/J, a
+/// neighbouring local optimum of the robust blocks, not a kernel's error). The worst case
+/// does not follow the start that closely: its ascent is on a minimum over draws, whose
+/// soft-min weights jump with the
 /// draw at the bottom, and from starts that differ by f32 rounding the two backends keep
 /// different steps (10 % apart on llvmpipe, CPU 3.39, GPU 3.78 kbit/J; 6 % from the
 /// nominal designs before the trajectory step took the exact slope): within
@@ -566,7 +567,7 @@ fn robust_phase_steps_run_on_the_device(gpu: &GpuKernels) {
 const WORST_RELATIVE: f64 = 0.15;
 
 /// How far apart the CPU's and the GPU's mean-robust designs' in-sample objectives may be
-/// ([`robust_solves_agree_on_setup_b`]): twice the largest measured (2.7e-3).
+/// ([`robust_solves_agree_on_setup_b`]): twice the largest measured (3.0e-3).
 const MEAN_RELATIVE: f64 = 6e-3;
 
 /// A random scenario: geometry, array shape (M from 1 to 4096), devices, powers, slots.
