@@ -15,7 +15,7 @@
 //! What is left, in the scaled waypoints X_1 … X_{N−1} (X_0 and X_N fixed), u_n = X_n −
 //! X_{n−1}:
 //!
-//! minimize Σ_n a_n·X_n + Σ_n [α_n ‖u_n‖² + β_n ‖u_n‖³ + γ_n e_n(ℓ_n(u_n))] (+ the slots'
+//! minimize Σ_n a_n·X_n + Σ_n [α_n ‖u_n‖² + β_n ‖u_n‖³ + c_n e_n(ℓ_n(u_n))] (+ the slots'
 //! bound-model terms) subject to ‖u_n‖ ≤ s (the speed limit) and ‖X_n − X0_n‖ ≤ ρ (the
 //! trust region),
 //!
@@ -38,14 +38,14 @@
 /// the objective's units (the normalized surrogate, of order 1).
 pub const GAP: f64 = 1e-9;
 
-/// One segment's energy: α ‖u‖² + β ‖u‖³ + γ e(ℓ), ℓ = `ell0` + `ell_u`·u.
+/// One segment's energy: α ‖u‖² + β ‖u‖³ + c e(ℓ), ℓ = `ell0` + `ell_u`·u.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Segment {
     /// α: the coefficient of ‖u‖² (blade profile).
     pub quadratic: f64,
     /// β: the coefficient of ‖u‖³ (parasite).
     pub cubic: f64,
-    /// γ: the coefficient of the induced factor e.
+    /// c: the coefficient of the induced factor e.
     pub induced: f64,
     /// e0: the induced factor at the expansion point (the tangent's point).
     pub e0: f64,
@@ -401,7 +401,7 @@ impl ChainProblem {
         Some(value)
     }
 
-    /// The objective Σ a_n·X_n + Σ segments' energy at `point`.
+    /// The objective Σ a_n·X_n + Σ segments' energy + the slots' rate terms at `point`.
     fn objective(&self, point: &Point) -> f64 {
         let n = self.segments.len();
         let linear: f64 = (1..n)
