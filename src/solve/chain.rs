@@ -741,26 +741,38 @@ mod tests {
             let ell = seg.ell0 + seg.ell_u[0] * u[0] + seg.ell_u[1] * u[1];
             seg.terms(u, seg.induced_factor(ell, seg.e0))
         };
-        let u = [0.4, 0.25];
-        let (_, grad, hess) = at(u);
-        let h = 1e-5;
+        assert_derivatives(&at, [0.4, 0.25], 1e-5, (1e-7, 1.0), (1e-6, 1.0));
+    }
+
+    /// Central differences of `f`'s value and gradient at `x` (step `h`) against its
+    /// gradient and Hessian, each within (relative tolerance, floor of the scale).
+    fn assert_derivatives(
+        f: &dyn Fn([f64; 2]) -> Derivatives,
+        x: [f64; 2],
+        h: f64,
+        grad_tol: (f64, f64),
+        hess_tol: (f64, f64),
+    ) {
+        let (_, grad, hess) = f(x);
         for i in 0..2 {
             let shifted = |d: f64| {
-                let mut v = u;
+                let mut v = x;
                 v[i] += d;
-                at(v)
+                f(v)
             };
             let (plus, minus) = (shifted(h), shifted(-h));
             let g = (plus.0 - minus.0) / (2.0 * h);
+            let scale = grad[i].abs().max(grad_tol.1);
             assert!(
-                (g - grad[i]).abs() <= 1e-7 * grad[i].abs().max(1.0),
+                (g - grad[i]).abs() <= grad_tol.0 * scale,
                 "∂{i}: {g} {grad:?}"
             );
             for j in 0..2 {
                 let d = (plus.1[j] - minus.1[j]) / (2.0 * h);
+                let scale = hess[i][j].abs().max(hess_tol.1);
                 assert!(
-                    (d - hess[i][j]).abs() <= 1e-6 * hess[i][j].abs().max(1.0),
-                    "∂{i}{j}"
+                    (d - hess[i][j]).abs() <= hess_tol.0 * scale,
+                    "∂{i}{j}: {d} {hess:?}"
                 );
             }
         }
@@ -790,35 +802,15 @@ mod tests {
         };
         let x0 = [0.5, 0.4];
         let x = [0.52, 0.37];
-        let terms: [&dyn Fn([f64; 2]) -> Derivatives; 2] =
-            [&|x| rate.signal_term(x).unwrap(), &|x| {
-                rate.jamming_term(x, x0).unwrap()
-            }];
-        for f in terms {
-            let (_, grad, hess) = f(x);
-            let h = 1e-6;
-            for i in 0..2 {
-                let shifted = |d: f64| {
-                    let mut v = x;
-                    v[i] += d;
-                    f(v)
-                };
-                let (plus, minus) = (shifted(h), shifted(-h));
-                let g = (plus.0 - minus.0) / (2.0 * h);
-                assert!(
-                    (g - grad[i]).abs() <= 1e-6 * grad[i].abs().max(1e-3),
-                    "∂{i}"
-                );
-                for j in 0..2 {
-                    let d = (plus.1[j] - minus.1[j]) / (2.0 * h);
-                    let scale = hess[i][j].abs().max(1e-3);
-                    assert!(
-                        (d - hess[i][j]).abs() <= 1e-5 * scale,
-                        "∂{i}{j}: {d} {hess:?}"
-                    );
-                }
-            }
-        }
+        assert_derivatives(
+            &|x| rate.signal_term(x).unwrap(),
+            x,
+            1e-6,
+            (1e-6, 1e-3),
+            (1e-5, 1e-3),
+        );
+        let jamming = |x| rate.jamming_term(x, x0).unwrap();
+        assert_derivatives(&jamming, x, 1e-6, (1e-6, 1e-3), (1e-5, 1e-3));
     }
 
     #[test]
