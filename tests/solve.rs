@@ -204,6 +204,16 @@ fn frozen_model_ee(s: &Scenario, design: &irs_uav::Design, q_new: &[[f64; 3]]) -
     bits / propulsion::flight_energy_j(&s.propulsion, q_new, s.slot_s)
 }
 
+/// `s` solved with no iterations: the straight line with its first schedule, powers and
+/// phases, where every solve starts.
+fn start_of(s: &Scenario) -> Solution {
+    let options = SolveOptions {
+        max_iterations: 0,
+        ..Default::default()
+    };
+    solve(s, &CpuKernels, &options).unwrap()
+}
+
 #[test]
 fn trajectory_surrogate_is_tight_and_a_lower_bound() {
     // The presets, and setup (a) with a second jammer beside the IRS (the bound then sums
@@ -215,15 +225,7 @@ fn trajectory_surrogate_is_tight_and_a_lower_bound() {
         ("two jammers", two),
     ];
     for (preset, s) in cases {
-        let start = solve(
-            &s,
-            &CpuKernels,
-            &SolveOptions {
-                max_iterations: 0,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let start = start_of(&s);
         let d = &start.design;
         let ee0 = start.metrics.energy_efficiency_bits_per_j;
         for radius in [2.0, 10.0, 30.0] {
@@ -305,11 +307,7 @@ fn exact_slope_surrogate_predicts_the_first_order_gain() {
         ("two jammers", common::two_jammers()),
     ];
     for (preset, s) in cases {
-        let options = SolveOptions {
-            max_iterations: 0,
-            ..Default::default()
-        };
-        let d = solve(&s, &CpuKernels, &options).unwrap().design;
+        let d = start_of(&s).design;
         let (predicted, held) = predicted_and_held(&s, &d, 1e-4, true);
         assert!(predicted > 0.0, "{preset}: predicted {predicted:e}");
         let ratio = held / predicted;
@@ -456,15 +454,7 @@ fn chain_solver_agrees_with_the_conic_form() {
     let mut worst: f64 = 0.0;
     for (preset, s) in cases {
         let links = Links::new(&s);
-        let start = solve(
-            &s,
-            &CpuKernels,
-            &SolveOptions {
-                max_iterations: 0,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let start = start_of(&s);
         let solved = solve(&s, &CpuKernels, &SolveOptions::default()).unwrap();
         for (which, d) in [("start", &start.design), ("solved", &solved.design)] {
             let exact = irs_uav::model::exact_metrics(&s, &links, d).unwrap();
