@@ -347,14 +347,15 @@ impl State<'_> {
     }
 
     /// The phases of `trajectory` for the current schedule, warm-started from the current
-    /// phases; with `or_fresh` (a proposed trajectory), per slot the better of that and a
-    /// fresh start from co-phasing ([`phase::optimize_either_start`]).
+    /// phases; with `or_fresh` (a proposed trajectory), from co-phasing, and with plain or
+    /// adaptive MM per slot the better of that and the warm start
+    /// ([`phase::optimize_proposed`]).
     fn optimized_phases(&self, trajectory: &[[f64; 3]], or_fresh: bool) -> Result<Vec<Vec<f64>>> {
         if self.phases_fixed() {
             return Ok(self.design.irs_phases_rad.clone());
         }
         let optimize = if or_fresh {
-            phase::optimize_either_start
+            phase::optimize_proposed
         } else {
             phase::optimize
         };

@@ -461,12 +461,19 @@ pub fn better_starts(links: &Links, tasks: &mut [PhaseTask]) {
     });
 }
 
+/// The phases of a proposed trajectory (an SCA step, a waypoint move), per slot. With a
+/// method that has a slow tail (plain and adaptive MM,
+/// [`PhaseMethod::has_slow_tail`](crate::backend::PhaseMethod::has_slow_tail)),
 /// [`optimize`] twice, from `init` and from co-phasing, keeping per slot the better: after
 /// the UAV moves, the old phases can start the iteration on a slow tail that a fresh start
-/// avoids, and a move's gain is judged on its slots' best phases. (Solving once, from the
-/// start of higher SINR, was tried with `auto`: on large arrays MM from the warm start
-/// stops below where the fresh one ends, and the SCA steps were then refused.)
-pub fn optimize_either_start(
+/// avoids, and a move's gain is judged on its slots' best phases. With `auto` and the
+/// family search, from co-phasing alone: on the presets at M = 150, 600 and 2 400 the warm
+/// start's result was never above the fresh one's by more than 1.8e-6 of the slot's SINR,
+/// while the fresh start was above the warm one's by up to 2e-3 at M ≥ 600 (MM from the
+/// warm start stops below it), so the warm solve only cost time (paper-b 0.15 → 0.14 s,
+/// setup (a) at M = 2 400 3.1 → 2.8 s). Solving once from the start of higher SINR was
+/// tried first: the SCA steps were then refused on large arrays.
+pub fn optimize_proposed(
     kernels: &dyn Kernels,
     links: &Links,
     positions: &[[f64; 3]],
@@ -474,9 +481,12 @@ pub fn optimize_either_start(
     init: &[Vec<f64>],
     settings: &PhaseSettings,
 ) -> Result<Vec<PhaseOutcome>> {
-    let warm = optimize(kernels, links, positions, devices, init, settings)?;
     let fresh = vec![Vec::new(); positions.len()];
     let cold = optimize(kernels, links, positions, devices, &fresh, settings)?;
+    if !settings.method.has_slow_tail() {
+        return Ok(cold);
+    }
+    let warm = optimize(kernels, links, positions, devices, init, settings)?;
     Ok(warm
         .into_iter()
         .zip(cold)
@@ -485,7 +495,7 @@ pub fn optimize_either_start(
 }
 
 /// Phases and SINR per watt of `devices[i]` at `positions[i]`: with `settings`,
-/// [`optimize_either_start`] from `init[i]`; without (fixed phases), or with no IRS, the
+/// [`optimize_proposed`] from `init[i]`; without (fixed phases), or with no IRS, the
 /// phases `init[i]` kept and the ratio they give.
 pub fn optimized_or_fixed(
     kernels: &dyn Kernels,
@@ -496,7 +506,7 @@ pub fn optimized_or_fixed(
     settings: Option<&PhaseSettings>,
 ) -> Result<Vec<(Vec<f64>, f64)>> {
     if let Some(settings) = settings.filter(|_| links.elements() > 0) {
-        let out = optimize_either_start(kernels, links, positions, devices, init, settings)?;
+        let out = optimize_proposed(kernels, links, positions, devices, init, settings)?;
         return Ok(out.into_iter().map(|o| (o.phases, o.ratio)).collect());
     }
     let gains = kernels.channel_gains(links, positions, init)?;
