@@ -12,6 +12,7 @@
 
 use num_complex::Complex64;
 
+use super::phasor;
 use crate::scenario::{IrsAmplitude, PRACTICAL_DEFAULTS, Scenario};
 
 /// The parameters of the practical model: β_min in [0, 1], φ in rad, α ≥ 0.
@@ -95,19 +96,46 @@ impl Amplitude {
         }
     }
 
-    /// β(θ) e^{jθ}, the reflection coefficient of an element at phase shift θ.
+    /// β(θ) e^{jθ}, the reflection coefficient of an element at phase shift θ (e^{jθ} from
+    /// [`phasor::unit_phasor`], the same bits as each entry of [`Amplitude::reflections`]).
     pub fn reflect(&self, theta: f64) -> Complex64 {
-        match self {
-            Amplitude::Ideal => Complex64::from_polar(1.0, theta),
-            Amplitude::Practical(p) => Complex64::from_polar(p.beta(theta), theta),
-        }
+        self.scaled(theta, phasor::unit_phasor(theta), 0.0)
+    }
+
+    /// [`Amplitude::reflect`] of every phase of `theta`, in order.
+    pub fn reflections(&self, theta: &[f64]) -> Vec<Complex64> {
+        self.all_scaled(theta, 0.0)
     }
 
     /// [`Amplitude::reflect`] with an amplitude of 0 (β_min = 0 at the dip) raised to the
     /// smallest positive one, so that the phase can be read back from the coefficient: what
     /// the phase solvers iterate on.
     pub fn reflect_readable(&self, theta: f64) -> Complex64 {
-        Complex64::from_polar(self.beta(theta).max(f64::MIN_POSITIVE), theta)
+        self.scaled(theta, phasor::unit_phasor(theta), f64::MIN_POSITIVE)
+    }
+
+    /// [`Amplitude::reflect_readable`] of every phase of `theta`, in order.
+    pub fn reflections_readable(&self, theta: &[f64]) -> Vec<Complex64> {
+        self.all_scaled(theta, f64::MIN_POSITIVE)
+    }
+
+    /// max(β(θ), `floor`) · `unit` for the phasor `unit` = e^{jθ} (times 1, exactly, under
+    /// the ideal law).
+    fn scaled(&self, theta: f64, unit: Complex64, floor: f64) -> Complex64 {
+        match self {
+            Amplitude::Ideal => unit,
+            Amplitude::Practical(p) => unit * p.beta(theta).max(floor),
+        }
+    }
+
+    fn all_scaled(&self, theta: &[f64], floor: f64) -> Vec<Complex64> {
+        let mut out = phasor::unit_phasors(theta);
+        if !self.is_ideal() {
+            for (z, &t) in out.iter_mut().zip(theta) {
+                *z = self.scaled(t, *z, floor);
+            }
+        }
+        out
     }
 
     /// The reflection coefficients of the [`LEVELS`] levels θ_l = 2π l / LEVELS (ideal:

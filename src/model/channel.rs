@@ -168,15 +168,14 @@ impl Links {
         irs_uav: &[Complex64],
         phases: &[f64],
     ) -> Complex64 {
-        let reflections = phases.iter().map(|&theta| self.amplitude.reflect(theta));
-        self.direct(source, uav) + self.cascaded(source, irs_uav, reflections)
+        self.total_channel_reflected(source, uav, irs_uav, &self.reflections(phases))
     }
 
     /// Each element's reflection coefficient β(θ_i) e^{jθ_i} at `phases`: what
     /// [`Links::total_channel_reflected`] takes, for callers that evaluate one phase vector
     /// at several positions or sources (one exponential per element instead of one per call).
     pub fn reflections(&self, phases: &[f64]) -> Vec<Complex64> {
-        phases.iter().map(|&t| self.amplitude.reflect(t)).collect()
+        self.amplitude.reflections(phases)
     }
 
     /// [`Links::total_channel`] from the reflection coefficients ([`Links::reflections`]) of

@@ -28,8 +28,11 @@ pub fn slot_channels(links: &Links, position: &[f64; 3], phases: &[f64]) -> Vec<
     links.irs_uav(position, &mut reflected);
     // Phases missing from `phases` (an empty vector) drop their elements' reflected paths.
     reflected.truncate(phases.len());
-    for (r, &theta) in reflected.iter_mut().zip(phases) {
-        *r *= links.amplitude.reflect(theta);
+    for (r, u) in reflected
+        .iter_mut()
+        .zip(links.amplitude.reflections(phases))
+    {
+        *r *= u;
     }
     (0..links.devices.len())
         .map(Source::Device)

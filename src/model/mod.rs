@@ -7,6 +7,7 @@ pub mod feasibility;
 pub mod geometry;
 pub mod jammer_draws;
 pub mod metrics;
+pub mod phasor;
 pub mod propulsion;
 
 pub use channel::{Gains, Links};

@@ -204,10 +204,7 @@ impl Slot {
     /// The iterate of the phases `theta`: v_i = β(θ_i) e^{jθ_i}, with an amplitude of 0
     /// raised to the smallest positive one so that the phase reads back from v.
     pub(super) fn iterate_of(&self, theta: &[f64]) -> Vec<Complex64> {
-        theta
-            .iter()
-            .map(|&t| self.amplitude.reflect_readable(t))
-            .collect()
+        self.amplitude.reflections_readable(theta)
     }
 
     /// s_k and every s_j at the iterate v.

@@ -52,7 +52,7 @@ pub fn solve_slot_traced(
         PhaseMethod::Auto => auto(&slot, &mut v, &mut s_j, &mut ratio, settings, trace),
     };
     PhaseOutcome {
-        phases: v.iter().map(|z| z.arg()).collect(),
+        phases: crate::model::phasor::phases_of(&v),
         ratio,
         iterations,
     }

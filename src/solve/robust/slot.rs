@@ -95,9 +95,7 @@ impl<'a> PhaseSet<'a> {
     pub(super) fn reflect(&self, theta: &[f64]) -> Vec<Complex64> {
         match self {
             PhaseSet::Circle => unit(theta),
-            PhaseSet::Levels { amplitude, .. } => {
-                theta.iter().map(|&t| amplitude.reflect(t)).collect()
-            }
+            PhaseSet::Levels { amplitude, .. } => amplitude.reflections(theta),
         }
     }
 
@@ -229,10 +227,7 @@ pub fn jammer_gram(draws: &[Links]) -> Vec<Vec<f64>> {
 
 /// The phases `theta` as unit-modulus coefficients.
 fn unit(theta: &[f64]) -> Vec<Complex64> {
-    theta
-        .iter()
-        .map(|&t| Complex64::from_polar(1.0, t))
-        .collect()
+    crate::model::phasor::unit_phasors(theta)
 }
 
 fn combine(direct: Complex64, cascade: &[Complex64], u: &[Complex64]) -> Complex64 {
