@@ -8,9 +8,10 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use irs_uav::Scenario;
+use irs_uav::backend::cpu::CpuKernels;
 use irs_uav::backend::cpu::mm_slot::Spectrum;
 use irs_uav::backend::cpu::phase::solve_slot;
-use irs_uav::backend::{PhaseMethod, PhaseSettings, PhaseTask};
+use irs_uav::backend::{Kernels, PhaseMethod, PhaseSettings, PhaseTask};
 use irs_uav::model::channel::{Links, Source};
 use irs_uav::solve::{power, schedule};
 use num_complex::Complex64;
@@ -847,4 +848,53 @@ fn better_starts_keep_the_start_of_higher_sinr() {
         kept > 0 && replaced > 0,
         "kept {kept}, replaced {replaced}: a one-sided case"
     );
+}
+
+/// The CPU kernels choose the scheduling block's warm starts inside each slot's solve
+/// (`phase_mm_from_better`): the same outcomes, bit for bit, as `better_starts` on the host
+/// and then `phase_mm`, over starts of higher SINR than co-phasing (optimized phases), of
+/// lower (random phases) and empty ones. Planted: the choice inverted fails.
+#[test]
+fn better_starts_inside_the_solve_match_the_host_choice() {
+    let (links, tasks) = line_tasks("paper-b", 15, 5);
+    let settings = PhaseSettings::default();
+    let mut starts = Vec::new();
+    for (i, task) in tasks.iter().enumerate() {
+        let mut draw = rng(100 + i as u64);
+        let init = match i % 3 {
+            0 => solve_slot(&links, task, &with(PhaseMethod::Plain, 400)).phases,
+            1 => (0..links.elements())
+                .map(|_| draw.gen_range(0.0..std::f64::consts::TAU))
+                .collect(),
+            _ => Vec::new(),
+        };
+        starts.push(PhaseTask {
+            init,
+            ..task.clone()
+        });
+    }
+    let fused = CpuKernels
+        .phase_mm_from_better(&links, &starts, &settings)
+        .unwrap();
+    let mut chosen = starts.clone();
+    irs_uav::solve::phase::better_starts(&links, &mut chosen);
+    let host = CpuKernels.phase_mm(&links, &chosen, &settings).unwrap();
+    assert_eq!(fused.len(), host.len());
+    for (a, b) in fused.iter().zip(&host) {
+        assert_eq!(a.phases, b.phases);
+        assert_eq!(a.ratio.to_bits(), b.ratio.to_bits());
+        assert_eq!(a.iterations, b.iterations);
+    }
+    let (kept, replaced) = starts
+        .iter()
+        .zip(&chosen)
+        .filter(|(s, _)| !s.init.is_empty())
+        .fold((0, 0), |(k, r), (s, c)| {
+            if s.init == c.init {
+                (k + 1, r)
+            } else {
+                (k, r + 1)
+            }
+        });
+    assert!(kept > 0 && replaced > 0, "kept {kept}, replaced {replaced}");
 }

@@ -850,6 +850,14 @@ fn a_perturbed_kernel_input_fails_the_comparisons(gpu: &GpuKernels) {
                 .collect();
             self.inner.phase_mm(&self.links(links), &moved, settings)
         }
+        fn phase_mm_from_better(
+            &self,
+            links: &Links,
+            tasks: &[PhaseTask],
+            settings: &PhaseSettings,
+        ) -> irs_uav::Result<Vec<irs_uav::backend::PhaseOutcome>> {
+            irs_uav::backend::cpu::phase::phase_mm_from_host_better(self, links, tasks, settings)
+        }
     }
 
     let shifted = Perturbed {

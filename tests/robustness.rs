@@ -623,6 +623,15 @@ impl irs_uav::Kernels for Faulty {
         }
         Ok(out)
     }
+
+    fn phase_mm_from_better(
+        &self,
+        links: &irs_uav::model::Links,
+        tasks: &[irs_uav::backend::PhaseTask],
+        settings: &irs_uav::backend::PhaseSettings,
+    ) -> irs_uav::Result<Vec<irs_uav::backend::PhaseOutcome>> {
+        irs_uav::backend::cpu::phase::phase_mm_from_host_better(self, links, tasks, settings)
+    }
 }
 
 /// A non-finite number in the first schedule is an input error (nothing to report); later,

@@ -221,6 +221,17 @@ pub trait Kernels: Send + Sync {
         tasks: &[PhaseTask],
         settings: &PhaseSettings,
     ) -> Result<Vec<PhaseOutcome>>;
+
+    /// [`Kernels::phase_mm`] with each task that has `init` phases started from the better,
+    /// by its SINR, of those and co-phasing: the scheduling block's warm starts. The CPU
+    /// kernels choose inside each slot's solve; the GPU's choose on the host in f64
+    /// (`backend::cpu::phase::better_starts`) before [`Kernels::phase_mm`] runs.
+    fn phase_mm_from_better(
+        &self,
+        links: &Links,
+        tasks: &[PhaseTask],
+        settings: &PhaseSettings,
+    ) -> Result<Vec<PhaseOutcome>>;
 }
 
 /// Which backend a command runs on.

@@ -61,4 +61,13 @@ impl Kernels for Fallback {
     ) -> Result<Vec<PhaseOutcome>> {
         cpu::CpuKernels.phase_mm(links, tasks, settings)
     }
+
+    fn phase_mm_from_better(
+        &self,
+        links: &Links,
+        tasks: &[PhaseTask],
+        settings: &PhaseSettings,
+    ) -> Result<Vec<PhaseOutcome>> {
+        cpu::CpuKernels.phase_mm_from_better(links, tasks, settings)
+    }
 }

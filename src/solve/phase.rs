@@ -390,11 +390,29 @@ pub fn solve_tasks(
     tasks: &[PhaseTask],
     settings: &PhaseSettings,
 ) -> Result<Vec<PhaseOutcome>> {
+    solve_tasks_from(kernels, links, tasks, settings, false)
+}
+
+/// [`solve_tasks`], with `better` each task started from the better of its `init` and
+/// co-phasing ([`better_starts`], chosen inside the backend's solve where it can).
+fn solve_tasks_from(
+    kernels: &dyn Kernels,
+    links: &Links,
+    tasks: &[PhaseTask],
+    settings: &PhaseSettings,
+    better: bool,
+) -> Result<Vec<PhaseOutcome>> {
     let out = if practical_sweeps(links, settings) {
+        let mut tasks = tasks.to_vec();
+        if better {
+            better_starts(links, &mut tasks);
+        }
         tasks
             .par_iter()
             .map(|t| sweep_practical(links, t, settings.tolerance))
             .collect()
+    } else if better {
+        kernels.phase_mm_from_better(links, tasks, settings)?
     } else {
         kernels.phase_mm(links, tasks, settings)?
     };
@@ -444,22 +462,7 @@ fn tasks_of(positions: &[[f64; 3]], devices: &[usize], init: &[Vec<f64>]) -> Vec
         .collect()
 }
 
-/// Each task's start: its `init`, or co-phasing (an empty init) where that starts at a higher
-/// SINR. One pass over the elements per task, instead of a second phase solve.
-pub fn better_starts(links: &Links, tasks: &mut [PhaseTask]) {
-    if links.elements() == 0 {
-        return;
-    }
-    tasks.par_iter_mut().for_each(|t| {
-        if t.init.len() == links.elements() {
-            let (warm, fresh) = crate::backend::cpu::phase::start_ratios(links, t);
-            // A NaN start is never kept.
-            if warm.is_nan() || warm < fresh {
-                t.init = Vec::new();
-            }
-        }
-    });
-}
+pub use crate::backend::cpu::phase::better_starts;
 
 /// The phases of a proposed trajectory (an SCA step, a waypoint move), per slot. With a
 /// method that has a slow tail (plain and adaptive MM,
@@ -563,13 +566,11 @@ pub fn optimize_all_devices(
 ) -> Result<Vec<Vec<PhaseOutcome>>> {
     let k = links.devices.len();
     let n = positions.len();
-    let mut tasks: Vec<PhaseTask> = (0..k)
+    let tasks: Vec<PhaseTask> = (0..k)
         .flat_map(|dev| device_tasks(positions, &vec![dev; n], current, current_phases, previous))
         .collect();
-    if !previous.is_empty() {
-        better_starts(links, &mut tasks);
-    }
-    let mut out = solve_tasks(kernels, links, &tasks, settings)?.into_iter();
+    let better = !previous.is_empty();
+    let mut out = solve_tasks_from(kernels, links, &tasks, settings, better)?.into_iter();
     Ok((0..k).map(|_| out.by_ref().take(n).collect()).collect())
 }
 

@@ -36,4 +36,13 @@ impl Kernels for CpuKernels {
     ) -> Result<Vec<PhaseOutcome>> {
         Ok(phase::solve_slots(links, tasks, settings))
     }
+
+    fn phase_mm_from_better(
+        &self,
+        links: &Links,
+        tasks: &[PhaseTask],
+        settings: &PhaseSettings,
+    ) -> Result<Vec<PhaseOutcome>> {
+        Ok(phase::solve_slots_from_better(links, tasks, settings))
+    }
 }

@@ -8,7 +8,10 @@ use rayon::prelude::*;
 
 use super::mm_slot::{Slot, ratio_of};
 use super::{phase_family, phase_mm};
-use crate::backend::kernels::{PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask, auto_stages};
+use crate::backend::kernels::{
+    Kernels, PhaseMethod, PhaseOutcome, PhaseSettings, PhaseTask, auto_stages,
+};
+use crate::error::Result;
 use crate::model::Links;
 
 /// One slot's phase sub-problem, solved in place of the shader's workgroup.
@@ -24,6 +27,25 @@ pub fn solve_slot_traced(
     settings: &PhaseSettings,
     trace: Option<&mut Vec<f64>>,
 ) -> PhaseOutcome {
+    solve_slot_from(links, task, settings, Start::Init, trace)
+}
+
+/// Where a slot's iteration starts.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Start {
+    /// The task's `init` (co-phasing where it is empty).
+    Init,
+    /// The better of `init` and co-phasing by their SINR ([`better_starts`]'s choice).
+    Better,
+}
+
+fn solve_slot_from(
+    links: &Links,
+    task: &PhaseTask,
+    settings: &PhaseSettings,
+    start: Start,
+    trace: Option<&mut Vec<f64>>,
+) -> PhaseOutcome {
     let m = links.elements();
     let slot = Slot::of(links, task);
     let mut s_j = vec![Complex64::new(0.0, 0.0); links.jammer_count()];
@@ -34,10 +56,19 @@ pub fn solve_slot_traced(
             iterations: 0,
         };
     }
-    let mut v: Vec<Complex64> = if task.init.len() == m {
-        slot.iterate_of(&task.init)
-    } else {
+    let mut v: Vec<Complex64> = if task.init.len() != m {
         slot.co_phased()
+    } else if start == Start::Better {
+        let (warm, fresh) = (slot.iterate_of(&task.init), slot.co_phased());
+        let [r_warm, r_fresh] =
+            [&warm, &fresh].map(|v| ratio_of(slot.amplitudes(v, &mut s_j), &s_j));
+        if keeps_fresh(r_warm, r_fresh) {
+            fresh
+        } else {
+            warm
+        }
+    } else {
+        slot.iterate_of(&task.init)
     };
     let s_k = slot.amplitudes(&v, &mut s_j);
     let mut ratio = ratio_of(s_k, &s_j);
@@ -93,6 +124,43 @@ pub fn start_ratios(links: &Links, task: &PhaseTask) -> (f64, f64) {
     (ratio(&init), ratio(&slot.co_phased()))
 }
 
+/// Whether a slot starts from co-phasing rather than its warm start, given the two starts'
+/// SINR: where co-phasing starts higher, or the warm start's is NaN (never kept).
+fn keeps_fresh(warm: f64, fresh: f64) -> bool {
+    warm.is_nan() || warm < fresh
+}
+
+/// Each task's start: its `init`, or co-phasing (an empty init) where that starts at a higher
+/// SINR. One pass over the elements per task, instead of a second phase solve. The CPU
+/// kernels make the same choice inside each slot's solve ([`solve_slots_from_better`]);
+/// other backends make it here, on the host in f64, before their kernels run.
+pub fn better_starts(links: &Links, tasks: &mut [PhaseTask]) {
+    if links.elements() == 0 {
+        return;
+    }
+    tasks.par_iter_mut().for_each(|t| {
+        if t.init.len() == links.elements() {
+            let (warm, fresh) = start_ratios(links, t);
+            if keeps_fresh(warm, fresh) {
+                t.init = Vec::new();
+            }
+        }
+    });
+}
+
+/// [`Kernels::phase_mm_from_better`] for kernels that choose the starts on the host:
+/// [`better_starts`], then their [`Kernels::phase_mm`].
+pub fn phase_mm_from_host_better<K: Kernels + ?Sized>(
+    kernels: &K,
+    links: &Links,
+    tasks: &[PhaseTask],
+    settings: &PhaseSettings,
+) -> Result<Vec<PhaseOutcome>> {
+    let mut tasks = tasks.to_vec();
+    better_starts(links, &mut tasks);
+    kernels.phase_mm(links, &tasks, settings)
+}
+
 /// Solves every task with [`solve_slot`], in parallel on rayon; outcomes in task order.
 pub fn solve_slots(
     links: &Links,
@@ -102,5 +170,19 @@ pub fn solve_slots(
     tasks
         .par_iter()
         .map(|t| solve_slot(links, t, settings))
+        .collect()
+}
+
+/// [`solve_slots`] with each task started as [`better_starts`] would start it, chosen on the
+/// slot's problem that the solve builds anyway (one build per task instead of two): the same
+/// outcomes, bit for bit, as [`better_starts`] and then [`solve_slots`].
+pub fn solve_slots_from_better(
+    links: &Links,
+    tasks: &[PhaseTask],
+    settings: &PhaseSettings,
+) -> Vec<PhaseOutcome> {
+    tasks
+        .par_iter()
+        .map(|t| solve_slot_from(links, t, settings, Start::Better, None))
         .collect()
 }

@@ -347,6 +347,16 @@ impl Kernels for GpuKernels {
             .map(|o| o.expect("every task is on one side"))
             .collect())
     }
+
+    /// The starts chosen on the host in f64, then [`Kernels::phase_mm`].
+    fn phase_mm_from_better(
+        &self,
+        links: &Links,
+        tasks: &[PhaseTask],
+        settings: &PhaseSettings,
+    ) -> Result<Vec<PhaseOutcome>> {
+        crate::backend::cpu::phase::phase_mm_from_host_better(self, links, tasks, settings)
+    }
 }
 
 /// Where f32 on the device cannot give the f64 model's answer, and the split of a call
