@@ -7,8 +7,8 @@
 //! β(θ) = (1 − β_min)·((sin(θ − φ) + 1)/2)^α + β_min.
 //!
 //! The reflected path of element i is β(θ_i) e^{jθ_i} times its cascade. Every gain of the
-//! model goes through [`Amplitude::reflect`], so solve, evaluate, check and the studies all
-//! score a design under the same law.
+//! model goes through [`Amplitude::reflect`] or its vector form [`Amplitude::reflections`],
+//! so solve, evaluate, check and the studies all score a design under the same law.
 
 use num_complex::Complex64;
 

@@ -167,10 +167,7 @@ pub fn solve_slots(
     tasks: &[PhaseTask],
     settings: &PhaseSettings,
 ) -> Vec<PhaseOutcome> {
-    tasks
-        .par_iter()
-        .map(|t| solve_slot(links, t, settings))
-        .collect()
+    solve_all(links, tasks, settings, Start::Init)
 }
 
 /// [`solve_slots`] with each task started as [`better_starts`] would start it, chosen on the
@@ -181,8 +178,17 @@ pub fn solve_slots_from_better(
     tasks: &[PhaseTask],
     settings: &PhaseSettings,
 ) -> Vec<PhaseOutcome> {
+    solve_all(links, tasks, settings, Start::Better)
+}
+
+fn solve_all(
+    links: &Links,
+    tasks: &[PhaseTask],
+    settings: &PhaseSettings,
+    start: Start,
+) -> Vec<PhaseOutcome> {
     tasks
         .par_iter()
-        .map(|t| solve_slot_from(links, t, settings, Start::Better, None))
+        .map(|t| solve_slot_from(links, t, settings, start, None))
         .collect()
 }
