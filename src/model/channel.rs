@@ -187,22 +187,14 @@ impl Links {
         irs_uav: &[Complex64],
         reflections: &[Complex64],
     ) -> Complex64 {
-        self.direct(source, uav) + self.cascaded(source, irs_uav, reflections.iter().copied())
-    }
-
-    /// Σ_i conj(h_xr[i]) r_i h_ru[i] over the elements that have a coefficient r_i.
-    fn cascaded(
-        &self,
-        source: Source,
-        irs_uav: &[Complex64],
-        reflections: impl Iterator<Item = Complex64>,
-    ) -> Complex64 {
-        self.source_irs(source)
+        let cascaded: Complex64 = self
+            .source_irs(source)
             .iter()
             .zip(irs_uav)
             .zip(reflections)
             .map(|((h_xr, h_ru), r)| h_xr.conj() * r * h_ru)
-            .sum()
+            .sum();
+        self.direct(source, uav) + cascaded
     }
 
     /// g = |h_xu + h_xr^H Γ h_ru|² (Γ = diag(β(θ_i) e^{jθ_i})) for one UAV position and phase vector (M phases, or

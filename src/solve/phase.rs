@@ -403,10 +403,13 @@ fn solve_tasks_from(
     better: bool,
 ) -> Result<Vec<PhaseOutcome>> {
     let out = if practical_sweeps(links, settings) {
-        let mut tasks = tasks.to_vec();
-        if better {
-            better_starts(links, &mut tasks);
-        }
+        let tasks: std::borrow::Cow<[PhaseTask]> = if better {
+            let mut chosen = tasks.to_vec();
+            better_starts(links, &mut chosen);
+            chosen.into()
+        } else {
+            tasks.into()
+        };
         tasks
             .par_iter()
             .map(|t| sweep_practical(links, t, settings.tolerance))

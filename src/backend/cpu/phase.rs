@@ -59,9 +59,7 @@ fn solve_slot_from(
     let mut v: Vec<Complex64> = if task.init.len() != m {
         slot.co_phased()
     } else if start == Start::Better {
-        let (warm, fresh) = (slot.iterate_of(&task.init), slot.co_phased());
-        let [r_warm, r_fresh] =
-            [&warm, &fresh].map(|v| ratio_of(slot.amplitudes(v, &mut s_j), &s_j));
+        let [(warm, r_warm), (fresh, r_fresh)] = starts(&slot, &task.init, &mut s_j);
         if keeps_fresh(r_warm, r_fresh) {
             fresh
         } else {
@@ -114,14 +112,18 @@ fn auto(
 /// co-phasing (the start of an empty init), in f64: `(init, co-phased)`. One pass over the
 /// elements each, no iteration.
 pub fn start_ratios(links: &Links, task: &PhaseTask) -> (f64, f64) {
-    let slot = Slot::of(links, task);
     let mut s_j = vec![Complex64::new(0.0, 0.0); links.jammer_count()];
-    let mut ratio = |v: &[Complex64]| {
-        let s_k = slot.amplitudes(v, &mut s_j);
-        ratio_of(s_k, &s_j)
-    };
-    let init = slot.iterate_of(&task.init);
-    (ratio(&init), ratio(&slot.co_phased()))
+    let [(_, warm), (_, fresh)] = starts(&Slot::of(links, task), &task.init, &mut s_j);
+    (warm, fresh)
+}
+
+/// The iterate of the phases `init` and the co-phased one on `slot`, each with its SINR per
+/// watt (`s_j` is scratch): the two starts that [`better_starts`] chooses between.
+fn starts(slot: &Slot, init: &[f64], s_j: &mut [Complex64]) -> [(Vec<Complex64>, f64); 2] {
+    [slot.iterate_of(init), slot.co_phased()].map(|v| {
+        let ratio = ratio_of(slot.amplitudes(&v, s_j), s_j);
+        (v, ratio)
+    })
 }
 
 /// Whether a slot starts from co-phasing rather than its warm start, given the two starts'
