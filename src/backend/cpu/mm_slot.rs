@@ -72,6 +72,9 @@ impl Spectrum {
         let dot = |a: &[Complex64], b: &[Complex64]| -> Complex64 {
             a.iter().zip(b).map(|(x, y)| x * y.conj()).sum()
         };
+        if let [x] = x_j {
+            return Spectrum::one_jammer(dot(x, x).re, dot(x, x_k), norm_k);
+        }
         let gram =
             nalgebra::DMatrix::<Complex64>::from_fn(jammers, jammers, |a, b| dot(&x_j[a], &x_j[b]));
         let cross = nalgebra::DVector::<Complex64>::from_fn(jammers, |a, _| dot(&x_j[a], x_k));
@@ -80,6 +83,33 @@ impl Spectrum {
 
     /// The spectrum from the Gram entries G_ab = x_aᵀ x̄_b, c_a = x_aᵀ x̄_k and ‖x_k‖².
     pub fn from_gram(
+        gram: &nalgebra::DMatrix<Complex64>,
+        cross: &nalgebra::DVector<Complex64>,
+        norm_k: f64,
+    ) -> Spectrum {
+        if gram.nrows() == 1 {
+            return Spectrum::one_jammer(gram[(0, 0)].re, cross[0], norm_k);
+        }
+        Spectrum::from_eigen(gram, cross, norm_k)
+    }
+
+    /// The spectrum of one jammer, in closed form: A = x̄_j x_jᵀ has the one eigenvalue
+    /// α = ‖x_j‖² (`gram`), and w = |x_jᵀ x̄_k|² / α (`cross` = x_jᵀ x̄_k).
+    fn one_jammer(gram: f64, cross: Complex64, norm_k: f64) -> Spectrum {
+        let (alpha, weight) = if gram > 0.0 {
+            (gram, cross.norm_sqr() / gram)
+        } else {
+            (0.0, 0.0) // no jamming cascade (or NaN): no direction of A
+        };
+        Spectrum {
+            alpha: vec![alpha],
+            weight: vec![weight],
+            rest: (norm_k - weight).max(0.0),
+        }
+    }
+
+    /// [`Spectrum::from_gram`] through the eigendecomposition of the Gram matrix.
+    fn from_eigen(
         gram: &nalgebra::DMatrix<Complex64>,
         cross: &nalgebra::DVector<Complex64>,
         norm_k: f64,
@@ -207,8 +237,14 @@ impl Slot {
         self.amplitude.reflections_readable(theta)
     }
 
-    /// s_k and every s_j at the iterate v.
+    /// s_k and every s_j at the iterate v; for one jammer the vectorized sums
+    /// ([`one_jammer::sums`](super::one_jammer::sums)) that the MM step's result shares.
     pub(super) fn amplitudes(&self, v: &[Complex64], s_j: &mut [Complex64]) -> Complex64 {
+        if let [x_j] = self.x_j.as_slice() {
+            let (a_k, a_j) = super::one_jammer::sums(&self.x_k, x_j, v);
+            s_j[0] = self.c_j[0] + a_j;
+            return self.c_k + a_k;
+        }
         for ((s, c), x) in s_j.iter_mut().zip(&self.c_j).zip(&self.x_j) {
             *s = c + x.iter().zip(v).map(|(x, v)| x * v).sum::<Complex64>();
         }
@@ -257,8 +293,9 @@ impl Slot {
 
     /// One MM step and the amplitudes of its result: [`Slot::mm_update`] into `next`, then
     /// s_j of `next` into `next_j`; returns s_k of `next`. For one jammer under the ideal
-    /// model (the presets) the update and both amplitudes share one pass over the elements;
-    /// the same operations in the same order as the two calls, so the same bits.
+    /// model (the presets), [`one_jammer::step`](super::one_jammer::step): the update
+    /// vectorized, with 1/|ω| formed once per element, and the same sums as
+    /// [`Slot::amplitudes`], so the same bits as the two calls.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn mm_step(
         &self,
@@ -274,20 +311,8 @@ impl Slot {
             self.mm_update(v, s_k, s_j, eta, lambda, next);
             return self.amplitudes(next, next_j);
         };
-        let (b_k, b_j) = (eta * s_k, s_j[0]);
-        // The updates first, then the two sums: the sums' additions are one chain each, and
-        // with the square root and division of every element in the same loop the chain
-        // waited on them (1.5× slower, measured at M = 150).
-        for (((out, &vi), &xk), &xj) in next.iter_mut().zip(v).zip(&self.x_k).zip(x_j) {
-            let omega = lambda * vi + xk.conj() * b_k - xj.conj() * b_j;
-            *out = unit_or(omega, vi);
-        }
-        let zero = Complex64::new(0.0, 0.0);
-        let (mut a_k, mut a_j) = (zero, zero);
-        for ((u, &xk), &xj) in next.iter().zip(&self.x_k).zip(x_j) {
-            a_k += xk * u;
-            a_j += xj * u;
-        }
+        let b = [eta * s_k, s_j[0]];
+        let (a_k, a_j) = super::one_jammer::step(&self.x_k, x_j, v, b, lambda, next);
         next_j[0] = self.c_j[0] + a_j;
         self.c_k + a_k
     }
@@ -324,4 +349,46 @@ fn unit_or(omega: Complex64, keep: Complex64) -> Complex64 {
 /// The SINR per watt of device power, |s_k|² / (Σ_j |s_j|² + 1), in the σ-scaled frame.
 pub(super) fn ratio_of(s_k: Complex64, s_j: &[Complex64]) -> f64 {
     s_k.norm_sqr() / (s_j.iter().map(|s| s.norm_sqr()).sum::<f64>() + 1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One jammer's closed form against the eigendecomposition (a 1 × 1 Hermitian matrix:
+    /// the same α, w within 1e-15 of their value), and a zero cascade.
+    #[test]
+    fn the_one_jammer_spectrum_is_the_eigen_one() {
+        let (links, positions) = crate::bench::workload(150, 8);
+        for task in crate::bench::phase_tasks(&links, &positions) {
+            let slot = Slot::of(&links, &task);
+            let gram = nalgebra::DMatrix::from_element(
+                1,
+                1,
+                slot.x_j[0].iter().map(|x| x * x.conj()).sum::<Complex64>(),
+            );
+            let cross = nalgebra::DVector::from_element(
+                1,
+                slot.x_j[0]
+                    .iter()
+                    .zip(&slot.x_k)
+                    .map(|(x, y)| x * y.conj())
+                    .sum::<Complex64>(),
+            );
+            let norm_k: f64 = slot.x_k.iter().map(|x| x.norm_sqr()).sum();
+            let (one, eigen) = (
+                Spectrum::from_gram(&gram, &cross, norm_k),
+                Spectrum::from_eigen(&gram, &cross, norm_k),
+            );
+            assert!((one.alpha[0] - eigen.alpha[0]).abs() <= 1e-15 * eigen.alpha[0]);
+            assert!((one.weight[0] - eigen.weight[0]).abs() <= 1e-15 * eigen.weight[0]);
+            assert!((one.rest - eigen.rest).abs() <= 1e-12 * norm_k);
+            assert_eq!(Spectrum::of(&slot.x_k, &slot.x_j), one);
+            let zero = nalgebra::DMatrix::from_element(1, 1, Complex64::new(0.0, 0.0));
+            assert_eq!(
+                Spectrum::from_gram(&zero, &cross, norm_k),
+                Spectrum::from_eigen(&zero, &cross, norm_k)
+            );
+        }
+    }
 }

@@ -2,6 +2,7 @@
 
 pub mod channel_gain;
 pub mod mm_slot;
+mod one_jammer;
 pub mod phase;
 pub mod phase_family;
 pub mod phase_mm;

@@ -21,6 +21,7 @@ use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
 use super::mm_slot::{Curvature, Slot, Spectrum, ratio_of};
+use super::one_jammer;
 use crate::backend::kernels::{PhaseMethod, PhaseSettings};
 
 /// Most jammers the per-element scratch arrays hold (the scenario's limit).
@@ -40,6 +41,14 @@ impl Point {
     /// ∂u_i/∂Re t_j = −i u_i Im(ū_i x̄_j,i)/|g_i| and ∂u_i/∂Im t_j = −i u_i Re(ū_i x̄_j,i)/|g_i|;
     /// ∂v/∂φ = i v.
     fn at(slot: &Slot, p: &[f64]) -> Point {
+        match slot.x_j.as_slice() {
+            [x_j] => Point::at_one_jammer(slot, x_j, p),
+            _ => Point::at_any(slot, p),
+        }
+    }
+
+    /// [`Point::at`] for any number of jammers.
+    fn at_any(slot: &Slot, p: &[f64]) -> Point {
         let jammers = slot.x_j.len();
         let d = 2 * jammers + 1;
         let rot = Complex64::from_polar(1.0, p[d - 1]);
@@ -96,6 +105,27 @@ impl Point {
             amps,
             jac,
             ratio,
+        }
+    }
+
+    /// [`Point::at`] for one jammer (the presets), p = (Re t, Im t, φ): the same formulas
+    /// with 1/|g_i| formed once per element, vectorized ([`one_jammer::family_point`]).
+    fn at_one_jammer(slot: &Slot, x_j: &[Complex64], p: &[f64]) -> Point {
+        let i_unit = Complex64::new(0.0, 1.0);
+        let rot = Complex64::from_polar(1.0, p[2]);
+        let t = Complex64::new(p[0], p[1]);
+        let mut v = vec![Complex64::new(0.0, 0.0); slot.x_k.len()];
+        let c = [slot.c_k, slot.c_j[0]];
+        let acc = one_jammer::family_point(&slot.x_k, x_j, c, t, rot, &mut v);
+        let jac = vec![
+            vec![acc[2], acc[3], i_unit * (acc[0] - c[0])],
+            vec![acc[4], acc[5], i_unit * (acc[1] - c[1])],
+        ];
+        Point {
+            v,
+            amps: vec![acc[0], acc[1]],
+            jac,
+            ratio: ratio_of(acc[0], &acc[1..2]),
         }
     }
 
@@ -348,4 +378,43 @@ pub(super) fn search(
         }
     }
     iterations
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The one-jammer point against the general one on the paper-a workload's slots, at
+    /// family parameters off any stationary point: v within 4e-16 (1/|g| formed once, where
+    /// the general form divides twice), the amplitudes and Jacobian within 1e-13 of their
+    /// scale (sums of M = 150 terms in a different rounding).
+    #[test]
+    fn the_one_jammer_point_is_the_general_one() {
+        let (links, positions) = crate::bench::workload(150, 8);
+        for task in crate::bench::phase_tasks(&links, &positions) {
+            let slot = Slot::of(&links, &task);
+            for p in [[0.1, -0.3, 0.7], [-2.0, 1.5, -3.0], [0.0, 0.0, 0.0]] {
+                let (one, any) = (
+                    Point::at_one_jammer(&slot, &slot.x_j[0], &p),
+                    Point::at_any(&slot, &p),
+                );
+                for (a, b) in one.v.iter().zip(&any.v) {
+                    assert!((a - b).norm() < 4e-16);
+                }
+                let scale: f64 = slot
+                    .x_k
+                    .iter()
+                    .chain(&slot.x_j[0])
+                    .map(|x| x.norm())
+                    .sum::<f64>()
+                    * (1.0 + p[0].abs() + p[1].abs());
+                let close = |a: Complex64, b: Complex64| (a - b).norm() <= 1e-13 * scale;
+                assert!(one.amps.iter().zip(&any.amps).all(|(a, b)| close(*a, *b)));
+                for (ra, rb) in one.jac.iter().zip(&any.jac) {
+                    assert!(ra.iter().zip(rb).all(|(a, b)| close(*a, *b)));
+                }
+                assert!((one.ratio - any.ratio).abs() <= 1e-12 * any.ratio);
+            }
+        }
+    }
 }
