@@ -60,6 +60,7 @@
 
 use clarabel::solver::SupportedConeT;
 use num_complex::Complex64;
+use rayon::prelude::*;
 
 use super::chain::{ChainProblem, Segment, Slack, SlotRate};
 use super::conic::{Affine, ConicProblem};
@@ -129,6 +130,63 @@ struct Link {
 struct Frozen {
     links: [Link; 2],
     a: [[f64; 2]; 2],
+}
+
+/// What slot n's rate bound needs from the channel at the current design, computed for every
+/// slot in parallel before the bounds are built in order: the served device `k`, its gain
+/// and each jammer's at frozen phases (with p_j / σ²), g0 = 1 + Σ_j p_j g_j / σ², the SINR,
+/// and with the exact slope the rate's gradient in the horizontal plane (bit/s/Hz per m).
+struct SlotChannel {
+    k: usize,
+    signal: Frozen,
+    jams: Vec<(Frozen, f64)>,
+    g0: f64,
+    sinr0: f64,
+    slope: Option<[f64; 2]>,
+}
+
+impl SlotChannel {
+    /// Slot n's channel (waypoint n, slot n − 1), or None where the slot sends nothing
+    /// (no power or no gain), which then has no rate term.
+    fn at(links: &Links, design: &Design, n: usize, exact_slope: bool) -> Option<SlotChannel> {
+        let slot = n - 1;
+        let k = design.schedule[slot];
+        let p = design.power_w[k][slot];
+        let q = &design.trajectory[n];
+        let mut h_ru = vec![Complex64::new(0.0, 0.0); links.elements()];
+        links.irs_uav(q, &mut h_ru);
+        let reflections = links.reflections(&design.irs_phases_rad[slot]);
+        let signal = Frozen::new(links, Source::Device(k), q, &h_ru, &reflections);
+        let f0 = signal.value();
+        if p <= 0.0 || f0 <= 0.0 {
+            return None;
+        }
+        let jams: Vec<(Frozen, f64)> = links
+            .jammer_sources()
+            .zip(&links.jammer_power_w)
+            .map(|(j, &power)| {
+                (
+                    Frozen::new(links, j, q, &h_ru, &reflections),
+                    power / links.noise_w,
+                )
+            })
+            .collect();
+        let g0 = 1.0 + jams.iter().map(|(f, pj)| pj * f.value()).sum::<f64>();
+        let sinr0 = p * f0 / links.noise_w / g0;
+        let slope = (exact_slope && links.elements() > 0).then(|| {
+            let shifted = Shifted::new(links, q);
+            let pj = jams.iter().map(|(_, pj)| *pj);
+            rate_slope(links, k, f0, g0, sinr0, pj, &reflections, &shifted)
+        });
+        Some(SlotChannel {
+            k,
+            signal,
+            jams,
+            g0,
+            sinr0,
+            slope,
+        })
+    }
 }
 
 /// h_ru at q0 ± ε along x and y: `[axis][0]` is +ε, `[axis][1]` is −ε.
@@ -502,36 +560,24 @@ impl Builder<'_> {
             linear_only: true,
             bound_slots: Vec::new(),
         };
-        let mut h_ru = vec![Complex64::new(0.0, 0.0); links.elements()];
-        for n in 1..=scenario.slots() {
-            let slot = n - 1;
-            let k = design.schedule[slot];
-            let p = design.power_w[k][slot];
-            let q = &design.trajectory[n];
-            links.irs_uav(q, &mut h_ru);
-            let reflections = links.reflections(&design.irs_phases_rad[slot]);
-            let signal = Frozen::new(links, Source::Device(k), q, &h_ru, &reflections);
-            let f0 = signal.value();
-            if p <= 0.0 || f0 <= 0.0 {
+        let channels: Vec<Option<SlotChannel>> = (1..=scenario.slots())
+            .into_par_iter()
+            .map(|n| SlotChannel::at(links, design, n, exact_slope))
+            .collect();
+        for (n, channel) in (1..).zip(channels) {
+            let Some(SlotChannel {
+                k,
+                signal,
+                jams,
+                g0,
+                sinr0,
+                slope,
+            }) = channel
+            else {
                 continue;
-            }
-            // Each jammer's gain at frozen phases, with p_j / σ².
-            let jams: Vec<(Frozen, f64)> = links
-                .jammer_sources()
-                .zip(&links.jammer_power_w)
-                .map(|(j, &power)| {
-                    (
-                        Frozen::new(links, j, q, &h_ru, &reflections),
-                        power / links.noise_w,
-                    )
-                })
-                .collect();
-            let g0 = 1.0 + jams.iter().map(|(f, pj)| pj * f.value()).sum::<f64>();
-            let sinr0 = p * f0 / links.noise_w / g0;
-            if exact_slope && links.elements() > 0 {
-                let shifted = Shifted::new(links, q);
-                let pj = jams.iter().map(|(_, pj)| *pj);
-                let slope = rate_slope(links, k, f0, g0, sinr0, pj, &reflections, &shifted);
+            };
+            let q = &design.trajectory[n];
+            if let Some(slope) = slope {
                 let slope = slope.map(|v| bits_per_slot * v);
                 let bits0 = bits_per_slot * (1.0 + sinr0).log2();
                 self.linear_rate_terms(&mut bound, n, k, q, bits0, slope);
