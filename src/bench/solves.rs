@@ -56,16 +56,35 @@ pub fn scenario(m: usize, n: usize) -> Result<Scenario> {
     ])
 }
 
-/// Solves one cell on `kernels` with the phase settings `phase`.
+/// A cell whose solve takes less than this is solved again, [`SHORT_REPEATS`] times in all,
+/// and timed by the median: a single solve of a few tens of milliseconds on a shared machine
+/// (or the first one in the process, which starts the thread pool) is mostly noise.
+pub const SHORT_SOLVE_S: f64 = 0.5;
+
+/// How many times a short cell is solved (see [`SHORT_SOLVE_S`]).
+pub const SHORT_REPEATS: usize = 5;
+
+/// Solves one cell on `kernels` with the phase settings `phase`; the time is one solve's, or
+/// for a short cell the median of [`SHORT_REPEATS`] (the solver is deterministic, so every
+/// repeat gives the same design).
 pub fn row(kernels: &dyn Kernels, m: usize, n: usize, phase: PhaseSettings) -> Result<SolveRow> {
     let s = scenario(m, n)?;
     let options = SolveOptions {
         phase,
         ..SolveOptions::default()
     };
-    let started = Instant::now();
-    let sol = solve(&s, kernels, &options)?;
-    let seconds = started.elapsed().as_secs_f64();
+    let timed = || -> Result<(f64, crate::Solution)> {
+        let started = Instant::now();
+        let sol = solve(&s, kernels, &options)?;
+        Ok((started.elapsed().as_secs_f64(), sol))
+    };
+    let (first, sol) = timed()?;
+    let mut times = vec![first];
+    while first < SHORT_SOLVE_S && times.len() < SHORT_REPEATS {
+        times.push(timed()?.0);
+    }
+    times.sort_by(f64::total_cmp);
+    let seconds = times[times.len() / 2];
     Ok(SolveRow {
         backend: kernels.name(),
         elements: m,
