@@ -187,7 +187,8 @@ mod avx {
     use num_complex::Complex64;
 
     /// x·y of the two complex numbers in each 128-bit half, (p, q)·(c, d) =
-    /// (p c − q d, q c + p d): num-complex's products, term for term.
+    /// (p c − q d, q c + p d): num-complex's product, its imaginary part's two terms added
+    /// in the other order (the same sum).
     #[inline]
     #[target_feature(enable = "avx")]
     fn mul(x: __m256d, y: __m256d) -> __m256d {
