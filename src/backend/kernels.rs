@@ -214,6 +214,18 @@ pub trait Kernels: Send + Sync {
         false
     }
 
+    /// Whether a proposed trajectory's phases are solved from both the current phases and
+    /// co-phasing, the better kept per slot, whatever the method
+    /// (`solve::phase::optimize_proposed`), rather than from co-phasing alone with `auto`
+    /// and the family search: true on a GPU. Its f32 MM from co-phasing hands the family
+    /// search phases a little below the warm ones, and on lavapipe at M = 9 600 (setup (a))
+    /// every trajectory proposal was then refused: the solve kept its initial design
+    /// (100.0331 kbit/J after 6 iterations, 6.5 s), where with both starts it reaches
+    /// 100.0338 in 4 (3.0 s).
+    fn proposals_from_both_starts(&self) -> bool {
+        false
+    }
+
     /// Solves every phase task: maximize g_k / (Σ_j p_j g_j + σ²) over unit-modulus phases.
     fn phase_mm(
         &self,

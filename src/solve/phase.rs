@@ -477,8 +477,10 @@ pub use crate::backend::cpu::phase::better_starts;
 /// start's result was never above the fresh one's by more than 1.8e-6 of the slot's SINR,
 /// while the fresh start was above the warm one's by up to 2e-3 at M ≥ 600 (MM from the
 /// warm start stops below it), so the warm solve only cost time (paper-b 0.15 → 0.14 s,
-/// setup (a) at M = 2 400 3.1 → 2.8 s). Solving once from the start of higher SINR was
-/// tried first: the SCA steps were then refused on large arrays.
+/// setup (a) at M = 2 400 3.1 → 2.8 s), on the CPU; kernels that say so
+/// ([`Kernels::proposals_from_both_starts`], the GPU's f32 ones) keep both starts with every
+/// method. Solving once from the start of higher SINR was tried first: the SCA steps were
+/// then refused on large arrays.
 pub fn optimize_proposed(
     kernels: &dyn Kernels,
     links: &Links,
@@ -489,7 +491,7 @@ pub fn optimize_proposed(
 ) -> Result<Vec<PhaseOutcome>> {
     let fresh = vec![Vec::new(); positions.len()];
     let cold = optimize(kernels, links, positions, devices, &fresh, settings)?;
-    if !settings.method.has_slow_tail() {
+    if !settings.method.has_slow_tail() && !kernels.proposals_from_both_starts() {
         return Ok(cold);
     }
     let warm = optimize(kernels, links, positions, devices, init, settings)?;

@@ -312,6 +312,10 @@ impl Kernels for GpuKernels {
         self.context.robust_on_device
     }
 
+    fn proposals_from_both_starts(&self) -> bool {
+        true
+    }
+
     fn phase_mm(
         &self,
         links: &Links,
