@@ -898,3 +898,88 @@ fn better_starts_inside_the_solve_match_the_host_choice() {
         });
     assert!(kept > 0 && replaced > 0, "kept {kept}, replaced {replaced}");
 }
+
+/// The CPU kernels, saying that a proposal's phases are solved from both starts (as the GPU's
+/// do): [`irs_uav::solve::phase::optimize_proposed`] must then keep per slot the better of
+/// the solve from the current phases and the solve from co-phasing.
+struct BothStarts;
+
+impl Kernels for BothStarts {
+    fn name(&self) -> String {
+        "cpu, both starts".into()
+    }
+
+    fn channel_gains(
+        &self,
+        links: &Links,
+        positions: &[[f64; 3]],
+        phases: &[Vec<f64>],
+    ) -> irs_uav::Result<irs_uav::model::Gains> {
+        CpuKernels.channel_gains(links, positions, phases)
+    }
+
+    fn proposals_from_both_starts(&self) -> bool {
+        true
+    }
+
+    fn phase_mm(
+        &self,
+        links: &Links,
+        tasks: &[PhaseTask],
+        settings: &PhaseSettings,
+    ) -> irs_uav::Result<Vec<irs_uav::backend::PhaseOutcome>> {
+        CpuKernels.phase_mm(links, tasks, settings)
+    }
+
+    fn phase_mm_from_better(
+        &self,
+        links: &Links,
+        tasks: &[PhaseTask],
+        settings: &PhaseSettings,
+    ) -> irs_uav::Result<Vec<irs_uav::backend::PhaseOutcome>> {
+        CpuKernels.phase_mm_from_better(links, tasks, settings)
+    }
+}
+
+/// With `auto`, the CPU solves a proposal's phases from co-phasing alone; kernels that ask
+/// for both starts get, slot by slot, the better of that and the solve from the current
+/// phases (here short MM runs from random phases, some of which end above co-phasing's).
+#[test]
+fn proposals_from_both_starts_keep_the_better_solve() {
+    use irs_uav::solve::phase::{optimize, optimize_proposed};
+    let (links, tasks) = line_tasks("paper-b", 15, 2);
+    let positions: Vec<[f64; 3]> = tasks.iter().map(|t| t.position).collect();
+    let devices: Vec<usize> = tasks.iter().map(|t| t.device).collect();
+    let mut draw = rng(7);
+    let init: Vec<Vec<f64>> = tasks
+        .iter()
+        .map(|_| {
+            (0..links.elements())
+                .map(|_| draw.gen_range(0.0..std::f64::consts::TAU))
+                .collect()
+        })
+        .collect();
+    let settings = with(PhaseMethod::Auto, 6);
+    let fresh = vec![Vec::new(); tasks.len()];
+    let cold = optimize(&CpuKernels, &links, &positions, &devices, &fresh, &settings).unwrap();
+    let warm = optimize(&CpuKernels, &links, &positions, &devices, &init, &settings).unwrap();
+    let cpu =
+        optimize_proposed(&CpuKernels, &links, &positions, &devices, &init, &settings).unwrap();
+    let both =
+        optimize_proposed(&BothStarts, &links, &positions, &devices, &init, &settings).unwrap();
+    let mut from_warm = 0;
+    for n in 0..tasks.len() {
+        assert_eq!(
+            cpu[n], cold[n],
+            "slot {n}: the CPU's proposal is the cold solve"
+        );
+        let better = if cold[n].ratio > warm[n].ratio {
+            &cold[n]
+        } else {
+            from_warm += 1;
+            &warm[n]
+        };
+        assert_eq!(&both[n], better, "slot {n}");
+    }
+    assert!(from_warm > 0, "no slot's warm solve was the better one");
+}
