@@ -30,7 +30,19 @@ pub(super) fn step(
         // SAFETY: the CPU has AVX, checked just above; the lengths are equal, asserted.
         return unsafe { avx::step(x_k, x_j, v, b, lambda, next) };
     }
-    for i in 0..m {
+    step_portable(x_k, x_j, v, b, lambda, next)
+}
+
+/// [`step`] one element at a time: what runs without AVX, and the tests' reference.
+fn step_portable(
+    x_k: &[Complex64],
+    x_j: &[Complex64],
+    v: &[Complex64],
+    b: [Complex64; 2],
+    lambda: f64,
+    next: &mut [Complex64],
+) -> (Complex64, Complex64) {
+    for i in 0..next.len() {
         next[i] = update(v[i], x_k[i], x_j[i], b, lambda);
     }
     sums_from(x_k, x_j, next, 0, [Complex64::new(0.0, 0.0); 4])
@@ -232,27 +244,29 @@ mod avx {
         let m = next.len();
         let (b_k, b_j, lam) = (splat(b[0]), splat(b[1]), _mm256_set1_pd(lambda));
         let (one, zero) = (_mm256_set1_pd(1.0), _mm256_setzero_pd());
-        let omega = |i: usize| {
-            let scaled = _mm256_mul_pd(lam, load(v, i));
+        // ω of elements i and i + 1, whose v is `vi`.
+        let omega = |vi: __m256d, i: usize| {
+            let scaled = _mm256_mul_pd(lam, vi);
             let towards = mul(conj(load(x_k, i)), b_k);
             _mm256_sub_pd(_mm256_add_pd(scaled, towards), mul(conj(load(x_j, i)), b_j))
         };
         let mut i = 0;
         while i + 4 <= m {
-            let (lo, hi) = (omega(i), omega(i + 2)); // elements (i, i+1), (i+2, i+3)
+            let (v_lo, v_hi) = (load(v, i), load(v, i + 2)); // elements (i, i+1), (i+2, i+3)
+            let (lo, hi) = (omega(v_lo, i), omega(v_hi, i + 2));
             // Real and imaginary parts of the four, in the order (i, i+2, i+1, i+3).
             let (re, im) = (_mm256_unpacklo_pd(lo, hi), _mm256_unpackhi_pd(lo, hi));
             let r = _mm256_sqrt_pd(_mm256_add_pd(_mm256_mul_pd(re, re), _mm256_mul_pd(im, im)));
             let inv = _mm256_div_pd(one, r);
             let live = _mm256_cmp_pd::<_CMP_GT_OQ>(r, zero);
             let lo_unit = unit(
-                load(v, i),
+                v_lo,
                 lo,
                 _mm256_unpacklo_pd(inv, inv),
                 _mm256_unpacklo_pd(live, live),
             );
             let hi_unit = unit(
-                load(v, i + 2),
+                v_hi,
                 hi,
                 _mm256_unpackhi_pd(inv, inv),
                 _mm256_unpackhi_pd(live, live),
@@ -397,21 +411,6 @@ mod tests {
             .collect()
     }
 
-    /// The portable arithmetic, element by element, as the reference.
-    fn portable(
-        x_k: &[Complex64],
-        x_j: &[Complex64],
-        v: &[Complex64],
-        b: [Complex64; 2],
-        lambda: f64,
-        next: &mut [Complex64],
-    ) -> (Complex64, Complex64) {
-        for i in 0..next.len() {
-            next[i] = update(v[i], x_k[i], x_j[i], b, lambda);
-        }
-        sums_from(x_k, x_j, next, 0, [Complex64::new(0.0, 0.0); 4])
-    }
-
     /// Both paths give the same bits for every length 0…9 and a large one (the vector loop's
     /// tails), with an element whose ω is exactly zero (it keeps its phase).
     #[test]
@@ -434,7 +433,7 @@ mod tests {
                 vec![Complex64::new(9.0, 9.0); m],
             );
             let got = step(&x_k, &x_j, &v, b, 0.8, &mut fast);
-            let want = portable(&x_k, &x_j, &v, b, 0.8, &mut slow);
+            let want = step_portable(&x_k, &x_j, &v, b, 0.8, &mut slow);
             assert_eq!(bits(&fast), bits(&slow), "M = {m}");
             assert_eq!(bits(&[got.0, got.1]), bits(&[want.0, want.1]), "M = {m}");
             let again = sums(&x_k, &x_j, &fast);
