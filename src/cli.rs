@@ -15,9 +15,9 @@ use std::str::FromStr;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand};
 
-use irs_uav::backend::gpu::PhaseKernel;
-use irs_uav::backend::{BackendKind, PhaseMethod};
-use irs_uav::solve::Baseline;
+use irs_uav::backend::adapters::PhaseKernel;
+use irs_uav::backend::{BackendKind, PhaseMethod, PhaseSettings};
+use irs_uav::solve::{Baseline, SolveOptions};
 
 /// A parser of one of the library's enums: clap lists `names` in the help and in its
 /// errors, and the library's `FromStr` makes the value.
@@ -262,7 +262,7 @@ pub(crate) struct BenchArgs {
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) max_element_slots: Option<u64>,
     /// The phase step of the --solve cells.
-    #[arg(long, default_value = "auto", requires = "solve",
+    #[arg(long, default_value_t = PhaseSettings::default().method, requires = "solve",
           value_parser = choice::<PhaseMethod>(&PhaseMethod::NAMES))]
     pub(crate) phase_method: PhaseMethod,
     /// Skip the CPU columns of cells with M·N above this.
@@ -350,16 +350,18 @@ pub(crate) struct SolveArgs {
     #[arg(long)]
     pub(crate) no_plots: bool,
     /// Relative EE change below which the alternation stops.
-    #[arg(long, default_value_t = 1e-4, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = SolveOptions::default().tolerance, allow_negative_numbers = true)]
     pub(crate) tolerance: f64,
     /// Cap on alternating iterations.
-    #[arg(long, default_value_t = 60, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = SolveOptions::default().max_iterations,
+          allow_negative_numbers = true)]
     pub(crate) max_iterations: usize,
     /// The phase step: auto (plain MM steps while a slot converges, the family search once
     /// it does not within 24 steps: never the slow one), plain (the paper's MM step),
     /// adaptive (the same closed-form step with an adaptive curvature) or family
     /// (Gauss–Newton over the stationary family: at most tens of iterations at any M).
-    #[arg(long, default_value = "auto", value_parser = choice::<PhaseMethod>(&PhaseMethod::NAMES))]
+    #[arg(long, default_value_t = PhaseSettings::default().method,
+          value_parser = choice::<PhaseMethod>(&PhaseMethod::NAMES))]
     pub(crate) phase_method: PhaseMethod,
     /// Run even when the solve's memory estimate (about 48 bytes per phase value N·M) is
     /// above the memory available: by default such a solve is refused before it starts.

@@ -29,23 +29,17 @@
 #![allow(clippy::needless_range_loop)]
 #![warn(missing_docs)]
 
-pub mod atomic;
-pub mod backend;
+pub use irs_uav_solver::{atomic, backend, check, error, geometry, model, scenario, solve};
+
 pub mod bench;
-pub mod check;
-pub mod error;
 pub mod evaluate;
-pub mod geometry;
-pub mod model;
 pub mod output;
 pub mod plot;
 pub mod reproduce;
-pub mod scenario;
-pub mod solve;
 pub mod study;
 
 pub use backend::{BackendKind, Kernels};
 pub use error::{Error, Result};
 pub use model::{Design, Metrics};
 pub use scenario::Scenario;
-pub use solve::{Baseline, Solution, SolveOptions, solve};
+pub use solve::{Baseline, Solution, SolveOptions};

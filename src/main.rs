@@ -8,6 +8,7 @@
 
 mod cli;
 
+use std::ops::ControlFlow;
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -39,17 +40,6 @@ macro_rules! say {
     ($($arg:tt)*) => { emit(&format!("{}\n", format_args!($($arg)*))) };
 }
 
-/// The GPU a measurement compares with the CPU, as `bench`'s `--backend` reads: none (cpu),
-/// the best adapter, software ones included, or an error (gpu), a real GPU or none (auto).
-fn compared_gpu(backend: BackendKind) -> irs_uav::Result<Option<backend::gpu::GpuKernels>> {
-    use irs_uav::backend::gpu::GpuKernels;
-    Ok(match backend {
-        BackendKind::Cpu => None,
-        BackendKind::Gpu => Some(GpuKernels::new()?),
-        BackendKind::Auto => GpuKernels::hardware().ok(),
-    })
-}
-
 /// `value` as pretty JSON with `--json`, else the Markdown `table`.
 fn print_json_or_table<T: serde::Serialize>(json: bool, value: &T, table: impl FnOnce() -> String) {
     if json {
@@ -79,13 +69,8 @@ fn print_iteration(r: &IterationRecord) {
 
 fn run_convergence(args: &ConvergenceArgs) -> irs_uav::Result<ExitCode> {
     use irs_uav::bench::convergence;
-    let gpu = compared_gpu(args.backend)?.map(|g| {
-        let g = match args.phase_kernel {
-            Some(kernel) => g.with_phase_kernel(kernel),
-            None => g,
-        };
-        std::sync::Arc::new(g) as std::sync::Arc<dyn Kernels>
-    });
+    let gpu = backend::compared_gpu(args.backend, args.phase_kernel)?
+        .map(std::sync::Arc::<dyn Kernels>::from);
     let options = convergence::Options {
         elements: args.elements.clone(),
         presets: args.presets.clone(),
@@ -117,7 +102,6 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
         tolerance: args.tolerance,
         max_iterations: args.max_iterations,
         baseline: args.baseline.with_seed(args.seed),
-        on_iteration: on_terminal().then_some(print_iteration as fn(&IterationRecord)),
         phase: PhaseSettings {
             method: args.phase_method,
             ..Default::default()
@@ -131,7 +115,16 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
     options.validate(&scenario)?;
     ensure_writable(&args.out)?;
     let kernels = backend::create(args.backend)?;
-    let solution = irs_uav::solve(&scenario, kernels.as_ref(), &options)?;
+    let progress: irs_uav::solve::Progress = if on_terminal() {
+        Box::new(|r| {
+            print_iteration(r);
+            ControlFlow::Continue(())
+        })
+    } else {
+        Box::new(|_| ControlFlow::Continue(()))
+    };
+    let solution =
+        irs_uav::solve::solve_with_progress(&scenario, kernels.as_ref(), &options, progress)?;
     let written = write_all(&args.out, &solution, !args.no_plots)?;
     let mut name = with_sets(args.source.scenario.clone(), &args.source.set);
     if args.no_irs {
@@ -227,8 +220,10 @@ fn run_check(args: &CheckArgs) -> irs_uav::Result<ExitCode> {
 }
 
 fn run_devices(args: &DevicesArgs) -> irs_uav::Result<ExitCode> {
-    let adapters = backend::gpu::adapters();
-    print_json_or_table(args.json, &adapters, || backend::gpu::listing(&adapters));
+    let adapters = backend::adapters();
+    print_json_or_table(args.json, &adapters, || {
+        backend::adapters::listing(&adapters)
+    });
     Ok(ExitCode::SUCCESS)
 }
 
@@ -236,10 +231,10 @@ fn run_devices(args: &DevicesArgs) -> irs_uav::Result<ExitCode> {
 fn run_bench_solves(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
     use irs_uav::bench::solves;
     let cpu = backend::cpu::CpuKernels;
-    let gpu = compared_gpu(args.backend)?;
+    let gpu = backend::compared_gpu(args.backend, None)?;
     let mut backends: Vec<&dyn Kernels> = vec![&cpu];
     if let Some(g) = &gpu {
-        backends.push(g);
+        backends.push(g.as_ref());
     }
     let phase = PhaseSettings {
         method: args.phase_method,
@@ -415,7 +410,10 @@ fn run_merge(args: &MergeArgs) -> irs_uav::Result<ExitCode> {
 
 fn main() -> ExitCode {
     // SAFETY: first thing in `main`, before any other thread exists.
-    unsafe { backend::gpu::quiet_vulkan_loader() };
+    #[cfg(feature = "gpu")]
+    unsafe {
+        backend::gpu::quiet_vulkan_loader()
+    };
     let cli = Cli::parse();
     let gate_only = matches!(cli.command, Command::Check(_));
     let result = match &cli.command {

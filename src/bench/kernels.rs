@@ -15,12 +15,15 @@ use std::time::Instant;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
+use crate::backend::adapters::{AdapterSummary, PhaseKernel};
 use crate::backend::cpu::CpuKernels;
-use crate::backend::gpu::{AdapterSummary, GpuKernels, PhaseKernel};
-use crate::backend::{Kernels, PhaseSettings, PhaseTask};
+#[cfg(feature = "gpu")]
+use crate::backend::gpu::GpuKernels;
+use crate::backend::{Kernels, PhaseSettings};
 use crate::error::{Error, Result};
 use crate::model::Links;
-use crate::scenario::Scenario;
+
+pub use crate::backend::workload::{phase_tasks, workload};
 
 /// The IRS sizes of the default run: up to 2^14, since larger arrays make a first run on a
 /// CPU adapter compile the resident phase kernel's large tiers, which takes minutes
@@ -226,38 +229,6 @@ fn machine() -> Machine {
     }
 }
 
-/// An M_x × M_z array as square as M allows (150 is the paper's 15 × 10).
-fn shape(m: usize) -> (u32, u32) {
-    let mut m_z = (m as f64).sqrt() as usize;
-    while m_z > 1 && !m.is_multiple_of(m_z) {
-        m_z -= 1;
-    }
-    ((m / m_z.max(1)) as u32, m_z.max(1) as u32)
-}
-
-/// The paper's scenario (a) with an M-element IRS, and N slot positions on the straight line
-/// (also the workload of `benches/kernels.rs`).
-pub fn workload(m: usize, n: usize) -> (Links, Vec<[f64; 3]>) {
-    let mut scenario = Scenario::preset("paper-a").expect("a built-in preset");
-    (scenario.irs_elements_x, scenario.irs_elements_z) = shape(m);
-    scenario.slot_s = scenario.flight_time_s / n as f64;
-    let positions = crate::model::Design::straight_line(&scenario)[1..].to_vec();
-    (Links::new(&scenario), positions)
-}
-
-/// One phase task per slot, the devices taken in turn, each starting from co-phasing.
-pub fn phase_tasks(links: &Links, positions: &[[f64; 3]]) -> Vec<PhaseTask> {
-    positions
-        .iter()
-        .enumerate()
-        .map(|(i, q)| PhaseTask {
-            position: *q,
-            device: i % links.devices.len(),
-            init: Vec::new(),
-        })
-        .collect()
-}
-
 /// Mean time of `f` over repetitions lasting at least `min_time_s` (at least one), and its
 /// last result.
 fn time<T>(min_time_s: f64, mut f: impl FnMut() -> Result<T>) -> Result<(f64, T)> {
@@ -319,10 +290,14 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
             backend: "cpu (1 thread)".into(),
             reason: e.to_string(),
         })?;
+    #[cfg(feature = "gpu")]
     let (gpu, gpu_unavailable) = gpu_kernels(options)?;
+    #[cfg(not(feature = "gpu"))]
+    let gpu_unavailable = no_gpu_kernels(options)?;
     let bench = Bench {
         options,
         one_thread: &one_thread,
+        #[cfg(feature = "gpu")]
         gpu: gpu.as_ref(),
         settings: PhaseSettings {
             max_iterations: options.iterations,
@@ -352,21 +327,44 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
             rows.push(bench.phase_mm_row(m, &links, &positions)?);
         }
     }
+    #[cfg(feature = "gpu")]
+    let (gpu_backend, adapter) = (
+        gpu.as_ref().map(|g| g.name()),
+        gpu.as_ref().map(|g| g.adapter()),
+    );
+    #[cfg(not(feature = "gpu"))]
+    let (gpu_backend, adapter) = (None, None);
     Ok(BenchReport {
         machine: machine(),
         cpu_backend: format!(
             "cpu (f64; 1 thread and {} threads)",
             rayon::current_num_threads()
         ),
-        gpu_backend: gpu.as_ref().map(|g| g.name()),
-        adapter: gpu.as_ref().map(|g| g.adapter()),
+        gpu_backend,
+        adapter,
         gpu_unavailable,
         iterations: options.iterations,
         rows,
     })
 }
 
+/// A build without the `gpu` feature: `--backend gpu` is refused, `auto` runs the CPU
+/// columns and says why.
+#[cfg(not(feature = "gpu"))]
+fn no_gpu_kernels(options: &BenchOptions) -> Result<Option<String>> {
+    use crate::backend::adapters::NO_GPU;
+    match options.gpu {
+        GpuChoice::None => Ok(Some("not requested (--backend cpu)".to_string())),
+        GpuChoice::Any => Err(Error::BackendUnavailable {
+            backend: "gpu".into(),
+            reason: NO_GPU.into(),
+        }),
+        GpuChoice::Hardware => Ok(Some(NO_GPU.to_string())),
+    }
+}
+
 /// The GPU kernels the options ask for (with their phase kernel), or why there are none.
+#[cfg(feature = "gpu")]
 fn gpu_kernels(options: &BenchOptions) -> Result<(Option<GpuKernels>, Option<String>)> {
     let (gpu, unavailable) = match options.gpu {
         GpuChoice::None => (None, Some("not requested (--backend cpu)".to_string())),
@@ -388,6 +386,7 @@ fn gpu_kernels(options: &BenchOptions) -> Result<(Option<GpuKernels>, Option<Str
 struct Bench<'a> {
     options: &'a BenchOptions,
     one_thread: &'a rayon::ThreadPool,
+    #[cfg(feature = "gpu")]
     gpu: Option<&'a GpuKernels>,
     settings: PhaseSettings,
 }
@@ -434,6 +433,7 @@ impl Bench<'_> {
             row.cpu_one_thread = Some(self.one_thread.install(|| gains(&CpuKernels))?);
             row.cpu_all_threads = Some(gains(&CpuKernels)?);
         }
+        #[cfg(feature = "gpu")]
         if let Some(g) = self.gpu {
             // Warm-up on one slot: uploads the scenario's responses.
             g.channel_gains(links, &positions[..1], &phases[..1])?;
@@ -465,6 +465,7 @@ impl Bench<'_> {
             row.cpu_one_thread = Some(self.one_thread.install(|| phase(&CpuKernels))?);
             row.cpu_all_threads = Some(phase(&CpuKernels)?);
         }
+        #[cfg(feature = "gpu")]
         if let Some(g) = self.gpu {
             g.phase_mm(links, &tasks[..1], settings)?;
             row.gpu = Some(phase(g)?);
@@ -536,20 +537,4 @@ pub fn table(report: &BenchReport) -> String {
     }
     out.push_str("\nfigures: element-slot updates per second\n");
     out
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn shapes_multiply_to_m_and_match_the_paper() {
-        assert_eq!(shape(150), (15, 10));
-        for m in ELEMENTS {
-            let (x, z) = shape(m);
-            assert_eq!(x as usize * z as usize, m);
-        }
-        assert_eq!(shape(1_048_576), (1024, 1024));
-        assert_eq!(shape(7), (7, 1));
-    }
 }

@@ -12,7 +12,7 @@ use serde::Serialize;
 use crate::backend::{Kernels, PhaseSettings};
 use crate::error::Result;
 use crate::scenario::Scenario;
-use crate::solve::{SolveOptions, Status, solve};
+use crate::solve::{SolveOptions, solve};
 
 /// The array sizes of the default run (N = 40).
 pub const ELEMENTS: [usize; 5] = [150, 600, 2_400, 9_600, 38_400];
@@ -92,12 +92,7 @@ pub fn row(kernels: &dyn Kernels, m: usize, n: usize, phase: PhaseSettings) -> R
         energy_efficiency_bits_per_j: sol.metrics.energy_efficiency_bits_per_j,
         straight_line_bits_per_j: sol.history[0].energy_efficiency_bits_per_j,
         iterations: sol.history.len() - 1,
-        status: match &sol.status {
-            Status::Converged => "converged".to_string(),
-            Status::IterationLimit => "iteration limit".to_string(),
-            Status::Failed(why) => format!("failed: {why}"),
-            Status::Evaluated => "evaluated".to_string(),
-        },
+        status: sol.status.to_string(),
         seconds,
     })
 }

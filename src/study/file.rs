@@ -2,6 +2,7 @@
 //! `Study`: the base scenario with its overrides, the grid, the designs, the drops, each
 //! checked with an error that names the key.
 
+use crate::solve::SolveOptions;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -51,9 +52,10 @@ pub struct StudyFile {
     /// Also write each point's `solution.json` under `OUT/solutions/<key>/`.
     #[serde(default)]
     pub solutions: bool,
-    /// Settings of every solve.
+    /// Settings of every solve (the `[solve]` table, any key of [`SolveOptions`] but the
+    /// baseline, which `designs` chooses).
     #[serde(default)]
-    pub solve: SolveSettings,
+    pub solve: SolveOptions,
     /// Also score every design out of sample as `evaluate --jammer-error-m R` does, R each
     /// point's `jammer_position_error_m` (points without one are not scored).
     #[serde(default)]
@@ -78,25 +80,6 @@ fn default_designs() -> Vec<DesignKind> {
 
 fn default_seed() -> u64 {
     1
-}
-
-/// The settings of every solve of a study.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct SolveSettings {
-    /// Most alternating iterations (default 60).
-    pub max_iterations: usize,
-    /// Relative EE change below which the alternation stops (default 1e-4).
-    pub tolerance: f64,
-}
-
-impl Default for SolveSettings {
-    fn default() -> Self {
-        SolveSettings {
-            max_iterations: 60,
-            tolerance: 1e-4,
-        }
-    }
 }
 
 /// A design a study compares.

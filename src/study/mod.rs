@@ -28,7 +28,7 @@ use crate::model::{Design, Links};
 use crate::scenario::{IrsChannel, PRESETS, Scenario};
 use crate::solve::{Baseline, SolveOptions, Status, solve};
 pub use drops::{Drops, Region};
-use file::{DesignKind, SolveSettings, StudyFile, flatten, invalid, override_text};
+use file::{DesignKind, StudyFile, flatten, invalid, override_text};
 use results::grid_position;
 pub use row::{Row, Unit};
 pub use shard::{Merged, Shard, merge};
@@ -66,8 +66,8 @@ pub struct Study {
     pub seed: u64,
     /// Write each solve's `solution.json` under `OUT/solutions/<key>/`.
     pub solutions: bool,
-    /// Settings of every solve.
-    pub solve: SolveSettings,
+    /// Settings of every solve (their baseline set by each design).
+    pub solve: SolveOptions,
     /// The out-of-sample scoring against jammer-position error, if the study asks for it.
     pub jammer_error: Option<file::JammerErrorSettings>,
     /// The identity of everything that decides the results (hex FNV-1a of its JSON): the
@@ -108,6 +108,24 @@ impl results::Results {
             rows,
         }
     }
+}
+
+/// The solve settings as a study's identity holds them: the two every study has always
+/// carried (`max_iterations`, `tolerance`), and any other only where it differs from its
+/// default, so that the identity (and the cache) of a study that does not set it stays.
+fn solve_identity(options: &SolveOptions) -> serde_json::Value {
+    let given = serde_json::to_value(options).expect("the settings serialize");
+    let default = serde_json::to_value(SolveOptions::default()).expect("the settings serialize");
+    let mut out = serde_json::Map::new();
+    for key in ["max_iterations", "tolerance"] {
+        out.insert(key.to_string(), given[key].clone());
+    }
+    for (key, value) in given.as_object().into_iter().flatten() {
+        if !out.contains_key(key) && default[key] != *value {
+            out.insert(key.clone(), value.clone());
+        }
+    }
+    serde_json::Value::Object(out)
 }
 
 /// FNV-1a, 64 bits: a hash that is the same on every machine and every Rust version.
@@ -281,7 +299,7 @@ impl Study {
             "designs": file.designs,
             "drops": drops,
             "seed": file.seed,
-            "solve": file.solve,
+            "solve": solve_identity(&file.solve),
         });
         // Only where it is given: the identity (and the cache) of every other study stays.
         if let Some(j) = &file.jammer_error {
@@ -494,10 +512,8 @@ fn solve_unit(study: &Study, unit: &Unit, kernels: &dyn Kernels, out: &Path) -> 
     };
     let solved = study.scenario(unit).and_then(|(scenario, baseline)| {
         let options = SolveOptions {
-            max_iterations: study.solve.max_iterations,
-            tolerance: study.solve.tolerance,
             baseline,
-            ..SolveOptions::default()
+            ..study.solve.clone()
         };
         let sol = solve(&scenario, kernels, &options).map_err(|e| e.to_string())?;
         if unit.design.rescored() {
@@ -512,13 +528,7 @@ fn solve_unit(study: &Study, unit: &Unit, kernels: &dyn Kernels, out: &Path) -> 
             return row;
         }
     };
-    row.status = match &sol.status {
-        Status::Converged => "converged",
-        Status::IterationLimit => "iteration-limit",
-        Status::Failed(_) => "failed",
-        Status::Evaluated => "evaluated",
-    }
-    .into();
+    row.status = sol.status.name().into();
     if let Status::Failed(msg) = &sol.status {
         row.error = Some(format!("solver failed: {msg}"));
     }

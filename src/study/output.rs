@@ -153,9 +153,6 @@ pub fn write(results: &Results, out: &Path) -> Result<Vec<PathBuf>> {
     Ok(written)
 }
 
-/// The largest `results.json` (or cache) read, in bytes: 64 GiB.
-pub const MAX_RESULTS_BYTES: u64 = 1 << 36;
-
 /// Reads a `results.json` (or a shard's `results-shard-<i>-of-<n>.json`) written by a sweep.
 pub fn read(path: &Path) -> Result<Results> {
     let bad = |why: String| Error::InvalidParameter {
@@ -163,7 +160,7 @@ pub fn read(path: &Path) -> Result<Results> {
         value: path.display().to_string(),
         allowed: why,
     };
-    let text = crate::atomic::read_text(path, MAX_RESULTS_BYTES).map_err(|e| {
+    let text = crate::atomic::read_text(path, super::runner::MAX_RESULTS_BYTES).map_err(|e| {
         bad(format!(
             "the results.json of a finished `irs-uav sweep` ({e})"
         ))

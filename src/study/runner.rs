@@ -18,6 +18,9 @@ use serde::de::DeserializeOwned;
 use crate::error::{Error, Result};
 use crate::output::write_atomic;
 
+/// The largest `results.json` (or cache) read, in bytes: 64 GiB.
+pub const MAX_RESULTS_BYTES: u64 = 1 << 36;
+
 /// A job's result as the cache holds it: one JSON line, found again by its key.
 pub trait Cached: Serialize + DeserializeOwned + Send {
     /// The job's identity in the cache (unique within a sweep).
@@ -46,9 +49,9 @@ pub struct CacheRun {
 
 /// The successful results in a cache file, by key. A line cut short by an interruption
 /// does not parse and is simply solved again; a missing file (or one that is not a regular
-/// file within [`MAX_RESULTS_BYTES`](super::output::MAX_RESULTS_BYTES)) is an empty cache.
+/// file within [`MAX_RESULTS_BYTES`]) is an empty cache.
 pub fn read_cache<R: Cached>(path: &Path) -> HashMap<String, R> {
-    let Ok(text) = crate::atomic::read_text(path, super::output::MAX_RESULTS_BYTES) else {
+    let Ok(text) = crate::atomic::read_text(path, MAX_RESULTS_BYTES) else {
         return HashMap::new();
     };
     text.lines()

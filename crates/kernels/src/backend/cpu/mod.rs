@@ -1,0 +1,77 @@
+//! f64 reference kernels, one module per shader, with the shader's names.
+
+pub mod channel_gain;
+pub mod mm_slot;
+mod one_jammer;
+pub mod phase;
+pub mod phase_family;
+pub mod phase_mm;
+
+use num_complex::Complex64;
+
+use super::kernels::{Kernels, PhaseOutcome, PhaseSettings, PhaseTask, Precision, Profile};
+use crate::error::Result;
+use crate::model::{Gains, Links};
+
+/// The CPU backend: rayon across slots, each slot computed sequentially.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CpuKernels;
+
+impl Kernels for CpuKernels {
+    fn name(&self) -> String {
+        format!("cpu (f64, {} threads)", rayon::current_num_threads())
+    }
+
+    fn channel_gains(
+        &self,
+        links: &Links,
+        positions: &[[f64; 3]],
+        phases: &[Vec<f64>],
+    ) -> Result<Gains> {
+        Ok(channel_gain::channel_gains(links, positions, phases))
+    }
+
+    fn phase_mm(
+        &self,
+        links: &Links,
+        tasks: &[PhaseTask],
+        settings: &PhaseSettings,
+    ) -> Result<Vec<PhaseOutcome>> {
+        Ok(phase::solve_slots(links, tasks, settings))
+    }
+
+    fn phase_mm_from_better(
+        &self,
+        links: &Links,
+        tasks: &[PhaseTask],
+        settings: &PhaseSettings,
+    ) -> Result<Vec<PhaseOutcome>> {
+        Ok(phase::solve_slots_from_better(links, tasks, settings))
+    }
+
+    fn channels(
+        &self,
+        links: &Links,
+        positions: &[[f64; 3]],
+        phases: &[Vec<f64>],
+    ) -> Result<Vec<Vec<Complex64>>> {
+        Ok(channel_gain::channels(links, positions, phases))
+    }
+
+    fn weighted_cascades(
+        &self,
+        links: &Links,
+        positions: &[[f64; 3]],
+        weights: &[Vec<Complex64>],
+    ) -> Result<Vec<Vec<Complex64>>> {
+        Ok(channel_gain::weighted_cascades(links, positions, weights))
+    }
+
+    /// The f64 reference; its loops over slots are the batches.
+    fn profile(&self) -> Profile {
+        Profile {
+            precision: Precision::F64,
+            batches_pay: false,
+        }
+    }
+}
