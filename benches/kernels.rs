@@ -10,7 +10,7 @@ use irs_uav::bench::{phase_tasks, workload};
 const SIZES: [(usize, usize); 2] = [(150, 40), (16_384, 40)];
 
 fn backends() -> Vec<Box<dyn Kernels>> {
-    let mut all: Vec<Box<dyn Kernels>> = vec![Box::new(CpuKernels)];
+    let mut all: Vec<Box<dyn Kernels>> = vec![Box::new(CpuKernels::new())];
     match GpuKernels::new() {
         Ok(gpu) => all.push(Box::new(gpu)),
         Err(e) => eprintln!("NOTICE: GPU kernels not benchmarked: {e}"),

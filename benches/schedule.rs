@@ -16,7 +16,7 @@ fn ratios(n: usize) -> (Vec<Vec<f64>>, f64, f64) {
     let line = Design::straight_line(&s);
     let none = vec![usize::MAX; n];
     let all = phase::optimize_all_devices(
-        &CpuKernels,
+        &CpuKernels::new(),
         &links,
         &line[1..],
         &none,

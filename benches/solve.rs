@@ -11,11 +11,11 @@ fn full_solve(c: &mut Criterion) {
     for preset in ["paper-a", "paper-b"] {
         let s = Scenario::preset(preset).unwrap();
         group.bench_function(preset, |b| {
-            b.iter(|| solve(&s, &CpuKernels, &SolveOptions::default()).unwrap())
+            b.iter(|| solve(&s, &CpuKernels::new(), &SolveOptions::default()).unwrap())
         });
         let s = s.without_irs();
         group.bench_function(format!("{preset}-no-irs"), |b| {
-            b.iter(|| solve(&s, &CpuKernels, &SolveOptions::default()).unwrap())
+            b.iter(|| solve(&s, &CpuKernels::new(), &SolveOptions::default()).unwrap())
         });
     }
     group.finish();
@@ -29,7 +29,7 @@ fn large_solves(c: &mut Criterion) {
     for (m, n) in [(600, 40), (9_600, 40), (38_400, 40), (150, 200)] {
         let s = irs_uav::bench::solves::scenario(m, n).unwrap();
         group.bench_function(format!("paper-a-M{m}-N{n}"), |b| {
-            b.iter(|| solve(&s, &CpuKernels, &SolveOptions::default()).unwrap())
+            b.iter(|| solve(&s, &CpuKernels::new(), &SolveOptions::default()).unwrap())
         });
     }
     group.finish();

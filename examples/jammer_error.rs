@@ -34,7 +34,7 @@ fn main() -> irs_uav::Result<()> {
     let mut figure = Vec::new();
     for (setup, preset) in [('a', "paper-a"), ('b', "paper-b")] {
         let scenario = Scenario::preset(preset)?;
-        let design = solve(&scenario, &CpuKernels, &SolveOptions::default())?.design;
+        let design = solve(&scenario, &CpuKernels::new(), &SolveOptions::default())?.design;
         let (mut mean, mut p5) = (Vec::new(), Vec::new());
         for r in RADII_M {
             let rep = jammer_error(&scenario, &design, r, samples, 1)?;

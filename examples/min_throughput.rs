@@ -29,7 +29,7 @@ fn main() -> irs_uav::Result<()> {
                 min_throughput_bits: (i > 0).then_some(Demand::Each(demand)),
                 ..Scenario::preset(preset)?
             };
-            match solve(&scenario, &CpuKernels, &SolveOptions::default()) {
+            match solve(&scenario, &CpuKernels::new(), &SolveOptions::default()) {
                 Ok(solution) => {
                     let ee = solution.metrics.energy_efficiency_bits_per_j;
                     let _ = writeln!(csv, "{setup},{demand},{ee},ok");

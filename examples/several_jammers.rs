@@ -42,7 +42,7 @@ fn main() -> irs_uav::Result<()> {
                 });
             }
             let scenario = with_irs.with_jammers(jammers);
-            let solution = solve(&scenario, &CpuKernels, &SolveOptions::default())?;
+            let solution = solve(&scenario, &CpuKernels::new(), &SolveOptions::default())?;
             let ee = solution.metrics.energy_efficiency_bits_per_j;
             let _ = writeln!(
                 csv,

@@ -312,7 +312,8 @@ pub(crate) struct ConvergenceArgs {
     )]
     pub(crate) gpu_max_elements: usize,
     /// The GPU phase kernel (default: the adapter's own; streaming lets lavapipe run large M
-    /// without compiling the resident kernel's largest tier, over two minutes cold). The family
+    /// without compiling the resident kernel's largest tier, a long compile on a cold cache:
+    /// docs/gpu-bench.md, "Tier choice"). The family
     /// search follows it: `iterate_family_resident` beside the resident kernel, the streaming
     /// `iterate_family` otherwise.
     #[arg(long, value_parser = choice::<PhaseKernel>(&PhaseKernel::NAMES))]
@@ -335,7 +336,7 @@ pub(crate) struct SolveArgs {
     #[arg(long, default_value = "none", value_parser = choice::<Baseline>(&Baseline::NAMES))]
     pub(crate) baseline: Baseline,
     /// Seed of the random phases of --baseline random-phases.
-    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = Baseline::DEFAULT_SEED, allow_negative_numbers = true)]
     pub(crate) seed: u64,
     /// Compute backend for the data-parallel kernels: cpu (f64 reference kernels, rayon),
     /// gpu (f32 WGSL kernels on the best wgpu adapter, software ones such as lavapipe

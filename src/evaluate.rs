@@ -250,7 +250,7 @@ pub fn evaluate(scenario: &Scenario, design: Design, baseline: Baseline) -> Resu
             throughput_bits: m.throughput_bits,
             energy_j: m.energy_j,
             trust_radius_m: 0.0,
-            accepted: vec!["evaluated"],
+            accepted: vec![crate::solve::Block::Evaluated],
         }],
         design,
         metrics: m,

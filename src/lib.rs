@@ -18,7 +18,7 @@
 //!
 //! let scenario = Scenario::preset("paper-b")?;
 //! let options = SolveOptions { max_iterations: 3, ..SolveOptions::default() };
-//! let solution = irs_uav::solve(&scenario, &CpuKernels, &options)?;
+//! let solution = irs_uav::solve(&scenario, &CpuKernels::new(), &options)?;
 //! let ee_kbit_per_j = solution.metrics.energy_efficiency_bits_per_j / 1e3;
 //! assert!(ee_kbit_per_j > 1.0);
 //! println!("{ee_kbit_per_j:.3} kbit/J after {} iterations", solution.history.len() - 1);

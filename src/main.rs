@@ -63,7 +63,11 @@ fn print_iteration(r: &IterationRecord) {
         "iteration {:>3}: EE {:.4} kbit/J, kept {}",
         r.iteration,
         r.energy_efficiency_bits_per_j / 1e3,
-        r.accepted.join(", ")
+        r.accepted
+            .iter()
+            .map(|b| b.name())
+            .collect::<Vec<_>>()
+            .join(", ")
     );
 }
 
@@ -132,8 +136,11 @@ fn run_solve(args: &SolveArgs) -> irs_uav::Result<ExitCode> {
     }
     emit(&summary(&name, &solution, &written));
     Ok(match solution.status {
-        Status::Failed(msg) => {
-            eprintln!("error: solver failed: {msg} (best feasible design written)");
+        Status::Failed { block, source } => {
+            eprintln!(
+                "error: solver failed in the {block} block: {source} (best feasible design \
+                 written)"
+            );
             ExitCode::from(1)
         }
         _ => ExitCode::SUCCESS,
@@ -196,7 +203,7 @@ fn run_check(args: &CheckArgs) -> irs_uav::Result<ExitCode> {
     let report = check::check(
         &file.scenario,
         &file.design,
-        &backend::cpu::CpuKernels,
+        &backend::cpu::CpuKernels::new(),
         &settings,
     )?;
     print_json_or_table(args.json, &report, || check::markdown(&report));
@@ -230,7 +237,7 @@ fn run_devices(args: &DevicesArgs) -> irs_uav::Result<ExitCode> {
 /// `bench --solve`: full solves on the CPU and, unless `--backend cpu`, the GPU.
 fn run_bench_solves(args: &BenchArgs) -> irs_uav::Result<ExitCode> {
     use irs_uav::bench::solves;
-    let cpu = backend::cpu::CpuKernels;
+    let cpu = backend::cpu::CpuKernels::new();
     let gpu = backend::compared_gpu(args.backend, None)?;
     let mut backends: Vec<&dyn Kernels> = vec![&cpu];
     if let Some(g) = &gpu {

@@ -83,10 +83,11 @@ def solve(
     *,
     no_irs: bool = False,
     baseline: Optional[str] = None,
-    seed: int = 1,
-    max_iterations: int = 60,
-    tolerance: float = 1e-4,
-    phase_method: str = "auto",
+    seed: Optional[int] = None,
+    max_iterations: Optional[int] = None,
+    tolerance: Optional[float] = None,
+    phase_method: Optional[str] = None,
+    settings: Optional[Mapping[str, Any]] = None,
     **overrides: Any,
 ) -> Dict[str, Any]:
     """Optimizes the trajectory, IRS phases, powers and schedule of a scenario.
@@ -98,6 +99,9 @@ def solve(
     plain MM steps while a slot converges, the family search on its slow tail), ``"plain"``
     (the paper's MM step), ``"adaptive"`` or ``"family"`` (Gauss–Newton over the stationary
     family, tens of iterations at any M); every method runs on both backends.
+    ``settings`` sets any other solve setting, as a study's ``[solve]`` table does
+    (``{"phase": {"max_iterations": 100}, "check_memory": False}``). A setting left out
+    (``None``) takes the library's default, the one its ``SolveOptions`` holds.
 
     Returns a dict: ``trajectory`` (N+1, 3), ``schedule`` (N,), ``power_w`` (K, N),
     ``irs_phases_rad`` (N, M) and ``history_ee`` as NumPy arrays; ``metrics``
@@ -109,14 +113,19 @@ def solve(
     if no_irs:
         resolved["irs_elements_x"] = 0
         resolved["irs_elements_z"] = 0
+    given: Dict[str, Any] = dict(settings or {})
+    if max_iterations is not None:
+        given["max_iterations"] = int(max_iterations)
+    if tolerance is not None:
+        given["tolerance"] = float(tolerance)
+    if phase_method is not None:
+        given["phase"] = {**given.get("phase", {}), "method": phase_method}
     raw = _native.solve(
         json.dumps(resolved),
         backend,
         baseline or "none",
-        int(seed),
-        int(max_iterations),
-        float(tolerance),
-        phase_method,
+        None if seed is None else int(seed),
+        json.dumps(_jsonable(given)),
     )
     return _result(raw)
 

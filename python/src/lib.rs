@@ -11,7 +11,6 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use serde::Deserialize;
 
-use irs_uav::backend::PhaseSettings;
 use irs_uav::{BackendKind, Baseline, Design, Error, Scenario, Solution, SolveOptions};
 
 /// An irs-uav error as a Python exception: ValueError for invalid input, MemoryError for a
@@ -119,29 +118,24 @@ fn parse<T: std::str::FromStr<Err = Error>>(name: &str) -> PyResult<T> {
 
 /// Solves the scenario (JSON text), with the GIL released during the solve.
 #[pyfunction]
-#[pyo3(signature = (scenario_json, backend, baseline_name, seed, max_iterations, tolerance, method))]
-#[allow(clippy::too_many_arguments)]
+/// The solve settings (a JSON object of the keys given) deserialize into `SolveOptions`, whose
+/// defaults fill the rest; the seed, when given, seeds the random-phases baseline.
+#[pyo3(signature = (scenario_json, backend, baseline_name, seed, settings_json))]
 fn solve<'py>(
     py: Python<'py>,
     scenario_json: &str,
     backend: &str,
     baseline_name: &str,
-    seed: u64,
-    max_iterations: usize,
-    tolerance: f64,
-    method: &str,
+    seed: Option<u64>,
+    settings_json: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let scenario: Scenario = serde_json::from_str(scenario_json).map_err(value_err)?;
     let kind: BackendKind = parse(backend)?;
+    let baseline = parse::<Baseline>(baseline_name)?;
     let options = SolveOptions {
-        max_iterations,
-        tolerance,
-        baseline: parse::<Baseline>(baseline_name)?.with_seed(seed),
-        phase: PhaseSettings {
-            method: parse(method)?,
-            ..PhaseSettings::default()
-        },
-        ..SolveOptions::default()
+        baseline: seed.map_or(baseline, |seed| baseline.with_seed(seed)),
+        ..serde_json::from_str(settings_json)
+            .map_err(|e| value_err(format!("solve settings: {e}")))?
     };
     scenario.validate().map_err(py_err)?;
     options.validate(&scenario).map_err(py_err)?;

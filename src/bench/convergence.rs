@@ -134,7 +134,7 @@ fn first_within(trace: &[f64], target: f64) -> Option<u32> {
 
 fn cpu_time(links: &Links, tasks: &[PhaseTask], method: PhaseMethod, cap: u32) -> f64 {
     let started = Instant::now();
-    let _ = crate::backend::cpu::CpuKernels.phase_mm(links, tasks, &settings(method, cap));
+    let _ = crate::backend::cpu::CpuKernels::new().phase_mm(links, tasks, &settings(method, cap));
     started.elapsed().as_secs_f64()
 }
 
@@ -152,7 +152,7 @@ fn gpu_counts(
             Ok(got
                 .iter()
                 .zip(targets)
-                // The GPU's own ratio, which tests/gpu_equivalence.rs holds to 1e-3 of the
+                // The GPU's own ratio, which tests/it/gpu_equivalence.rs holds to 1e-3 of the
                 // f64 model: enough to place a count on the cap grid.
                 .map(|(o, &t)| db(t) - db(o.ratio))
                 .fold(f64::NEG_INFINITY, f64::max))

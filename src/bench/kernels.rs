@@ -306,7 +306,7 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
         },
     };
     let mut rows = Vec::new();
-    let mut rng = rand::rngs::StdRng::seed_from_u64(1);
+    let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(1);
     for &n in &options.slots {
         for &m in &options.elements {
             // Both factors are checked above, so this product is at most 2^24 · 10^6.
@@ -430,8 +430,8 @@ impl Bench<'_> {
         let run_cpu = cpu_note.is_none();
         let mut row = BenchRow::empty("channel_gain", m, n, cpu_note);
         if run_cpu {
-            row.cpu_one_thread = Some(self.one_thread.install(|| gains(&CpuKernels))?);
-            row.cpu_all_threads = Some(gains(&CpuKernels)?);
+            row.cpu_one_thread = Some(self.one_thread.install(|| gains(&CpuKernels::new()))?);
+            row.cpu_all_threads = Some(gains(&CpuKernels::new())?);
         }
         #[cfg(feature = "gpu")]
         if let Some(g) = self.gpu {
@@ -462,8 +462,8 @@ impl Bench<'_> {
         let run_cpu = cpu_note.is_none();
         let mut row = BenchRow::empty("phase_mm", m, n, cpu_note);
         if run_cpu {
-            row.cpu_one_thread = Some(self.one_thread.install(|| phase(&CpuKernels))?);
-            row.cpu_all_threads = Some(phase(&CpuKernels)?);
+            row.cpu_one_thread = Some(self.one_thread.install(|| phase(&CpuKernels::new()))?);
+            row.cpu_all_threads = Some(phase(&CpuKernels::new())?);
         }
         #[cfg(feature = "gpu")]
         if let Some(g) = self.gpu {

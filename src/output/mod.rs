@@ -52,7 +52,7 @@ fn solution_json_without_phases(solution: &Solution) -> serde_json::Value {
     value
 }
 
-/// Writes the phases (N rows of M) as a float64 NPY file, whole (temporary name, renamed).
+/// Writes the phases (N rows of M) as a float64 NPY file, whole (a [`Pending`](crate::atomic::Pending) file).
 pub fn write_phases_npy(path: &Path, phases: &[Vec<f64>]) -> Result<()> {
     use npyz::WriterBuilder;
     let io = |source| Error::Io {
@@ -60,10 +60,9 @@ pub fn write_phases_npy(path: &Path, phases: &[Vec<f64>]) -> Result<()> {
         source,
     };
     let m = phases.first().map_or(0, Vec::len);
-    let tmp = crate::atomic::temporary(path);
+    let mut pending = crate::atomic::Pending::new(path)?;
     {
-        let file = std::fs::File::create(&tmp).map_err(io)?;
-        let mut out = std::io::BufWriter::new(file);
+        let mut out = std::io::BufWriter::new(pending.file());
         let mut writer = npyz::WriteOptions::new()
             .default_dtype()
             .shape(&[phases.len() as u64, m as u64])
@@ -76,7 +75,7 @@ pub fn write_phases_npy(path: &Path, phases: &[Vec<f64>]) -> Result<()> {
         writer.finish().map_err(io)?;
         std::io::Write::flush(&mut out).map_err(io)?;
     }
-    std::fs::rename(&tmp, path).map_err(io)
+    pending.commit()
 }
 
 /// Reads an N × M float64 NPY file of phases, as [`write_phases_npy`] writes it (or numpy's

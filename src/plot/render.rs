@@ -11,6 +11,7 @@ use plotters::prelude::*;
 
 use super::figure::{DrawResult, Figure};
 use super::font::register_fonts;
+use crate::atomic::Pending;
 use crate::error::{Error, Result};
 
 /// A drawing error on `path`.
@@ -25,27 +26,43 @@ pub fn plot_error(path: &Path, e: impl std::fmt::Display) -> Error {
 /// folder), each under a temporary name renamed when complete; returns both paths.
 pub fn render<F: Figure>(stem: &Path, size: (u32, u32), figure: &F) -> Result<Vec<PathBuf>> {
     register_fonts();
-    if let Some(dir) = stem.parent() {
-        std::fs::create_dir_all(dir).map_err(|source| Error::Io {
-            path: dir.display().to_string(),
-            source,
-        })?;
-    }
     let png = stem.with_extension("png");
     let svg = stem.with_extension("svg");
-    let png_tmp = crate::atomic::temporary(&png);
-    // The drawing area, and with it the backend that writes the file when dropped, is gone
-    // by the end of each statement: the temporary file is complete before it is renamed,
-    // and written (if at all) before it is removed.
+    // The drawing area, and with it the backend that writes into the buffer or the file, is
+    // gone by the end of each statement: the picture is complete before it is encoded, and
+    // the SVG's temporary file before it is committed.
+    let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
     let drawn = draw_root(
-        &BitMapBackend::new(&png_tmp, size).into_drawing_area(),
+        &BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area(),
         figure,
     );
-    finish(drawn, &png_tmp, &png)?;
-    let svg_tmp = crate::atomic::temporary(&svg);
-    let drawn = draw_root(&SVGBackend::new(&svg_tmp, size).into_drawing_area(), figure);
-    finish(drawn, &svg_tmp, &svg)?;
+    drawn.map_err(|e| plot_error(&png, e))?;
+    let mut pending = Pending::new(&png)?;
+    encode_png(pending.file(), size, &rgb).map_err(|e| plot_error(&png, e))?;
+    pending.commit()?;
+    let pending = Pending::new(&svg)?;
+    let drawn = draw_root(
+        &SVGBackend::new(pending.temporary_path(), size).into_drawing_area(),
+        figure,
+    );
+    finish(drawn, pending, &svg)?;
     Ok(vec![png, svg])
+}
+
+/// `rgb` (8-bit RGB rows, top first) as a PNG: fast compression, adaptive filtering, as
+/// plotters' own file backend writes one (through the `image` crate, which this avoids).
+fn encode_png(
+    out: &mut std::fs::File,
+    (width, height): (u32, u32),
+    rgb: &[u8],
+) -> std::result::Result<(), png::EncodingError> {
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(out), width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Fast);
+    encoder.set_filter(png::FilterType::Sub);
+    encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    encoder.write_header()?.write_image_data(rgb)
 }
 
 fn draw_root<DB: DrawingBackend, F: Figure>(
@@ -57,24 +74,17 @@ fn draw_root<DB: DrawingBackend, F: Figure>(
     root.present()
 }
 
-/// Renames a completed drawing into place; after a failed drawing or a failed rename,
-/// removes the temporary file.
+/// Commits a completed drawing; a failed drawing or a failed commit leaves no temporary
+/// file behind.
 fn finish(
     drawn: std::result::Result<(), impl std::fmt::Display>,
-    tmp: &Path,
+    pending: Pending,
     path: &Path,
 ) -> Result<()> {
-    let done = match drawn {
+    match drawn {
         Err(e) => Err(plot_error(path, e)),
-        Ok(()) => std::fs::rename(tmp, path).map_err(|source| Error::Io {
-            path: path.display().to_string(),
-            source,
-        }),
-    };
-    if done.is_err() {
-        let _ = std::fs::remove_file(tmp);
+        Ok(()) => pending.commit(),
     }
-    done
 }
 
 #[cfg(test)]
@@ -148,12 +158,24 @@ mod tests {
     }
 
     #[test]
-    fn temporary_names_differ_per_writer() {
-        let temporary = crate::atomic::temporary;
-        let (a, b) = (temporary(Path::new("f.png")), temporary(Path::new("f.png")));
-        assert_ne!(a, b);
-        let pid = std::process::id();
-        assert!(a.to_string_lossy().starts_with(&format!("f.tmp-{pid}-")));
-        assert_eq!(a.extension().and_then(|e| e.to_str()), Some("png"));
+    fn temporary_names_differ_per_writer_and_keep_the_extension() {
+        let dir = unique_dir("names");
+        let a = Pending::new(&dir.join("f.png")).expect("temporary");
+        let b = Pending::new(&dir.join("f.png")).expect("temporary");
+        assert_ne!(a.temporary_path(), b.temporary_path());
+        let name = a
+            .temporary_path()
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .into_owned();
+        assert!(name.starts_with(".f."), "{name}");
+        assert_eq!(
+            a.temporary_path().extension().and_then(|e| e.to_str()),
+            Some("png")
+        );
+        drop((a, b));
+        assert!(names(&dir).is_empty(), "dropped uncommitted, they are gone");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -115,7 +115,7 @@ fn mix(mut x: u64) -> u64 {
 /// alone draws the base devices in order, so a drop is the same whatever the number of
 /// drops, and any one is drawn without the others.
 pub fn place(region: &Region, base: &[[f64; 3]], drop: usize, seed: u64) -> Vec<[f64; 3]> {
-    let mut rng = rand::rngs::StdRng::seed_from_u64(mix(seed ^ mix(drop as u64)));
+    let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(mix(seed ^ mix(drop as u64)));
     base.iter()
         .map(|p| {
             let [x, y] = region.draw(&mut rng);

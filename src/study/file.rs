@@ -79,7 +79,7 @@ fn default_designs() -> Vec<DesignKind> {
 }
 
 fn default_seed() -> u64 {
-    1
+    crate::solve::Baseline::DEFAULT_SEED
 }
 
 /// A design a study compares.

@@ -529,8 +529,8 @@ fn solve_unit(study: &Study, unit: &Unit, kernels: &dyn Kernels, out: &Path) -> 
         }
     };
     row.status = sol.status.name().into();
-    if let Status::Failed(msg) = &sol.status {
-        row.error = Some(format!("solver failed: {msg}"));
+    if let Status::Failed { source, .. } = &sol.status {
+        row.error = Some(format!("solver failed: {source}"));
     }
     row.energy_efficiency_bits_per_j = Some(sol.metrics.energy_efficiency_bits_per_j);
     row.throughput_bits = Some(sol.metrics.throughput_bits);

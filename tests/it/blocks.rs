@@ -16,8 +16,8 @@ use irs_uav::solve::{power, schedule};
 use num_complex::Complex64;
 use rand::{Rng, SeedableRng};
 
-fn rng(seed: u64) -> rand::rngs::StdRng {
-    rand::rngs::StdRng::seed_from_u64(seed)
+fn rng(seed: u64) -> rand_chacha::ChaCha12Rng {
+    rand_chacha::ChaCha12Rng::seed_from_u64(seed)
 }
 
 /// max Σ log(1 + r_n p_n), Σ p ≤ budget, 0 ≤ p ≤ p_max, as an exponential-cone program.
@@ -872,12 +872,14 @@ fn better_starts_inside_the_solve_match_the_host_choice() {
             ..task.clone()
         });
     }
-    let fused = CpuKernels
+    let fused = CpuKernels::new()
         .phase_mm_from_better(&links, &starts, &settings)
         .unwrap();
     let mut chosen = starts.clone();
     irs_uav::solve::phase::better_starts(&links, &mut chosen);
-    let host = CpuKernels.phase_mm(&links, &chosen, &settings).unwrap();
+    let host = CpuKernels::new()
+        .phase_mm(&links, &chosen, &settings)
+        .unwrap();
     assert_eq!(fused.len(), host.len());
     for (a, b) in fused.iter().zip(&host) {
         assert_eq!(a.phases, b.phases);
@@ -915,7 +917,7 @@ impl Kernels for BothStarts {
         positions: &[[f64; 3]],
         phases: &[Vec<f64>],
     ) -> irs_uav::Result<irs_uav::model::Gains> {
-        CpuKernels.channel_gains(links, positions, phases)
+        CpuKernels::new().channel_gains(links, positions, phases)
     }
 
     fn channels(
@@ -924,7 +926,7 @@ impl Kernels for BothStarts {
         positions: &[[f64; 3]],
         phases: &[Vec<f64>],
     ) -> irs_uav::Result<Vec<Vec<Complex64>>> {
-        CpuKernels.channels(links, positions, phases)
+        CpuKernels::new().channels(links, positions, phases)
     }
 
     fn weighted_cascades(
@@ -933,7 +935,7 @@ impl Kernels for BothStarts {
         positions: &[[f64; 3]],
         weights: &[Vec<Complex64>],
     ) -> irs_uav::Result<Vec<Vec<Complex64>>> {
-        CpuKernels.weighted_cascades(links, positions, weights)
+        CpuKernels::new().weighted_cascades(links, positions, weights)
     }
 
     /// f32's policy on the f64 kernels.
@@ -950,7 +952,7 @@ impl Kernels for BothStarts {
         tasks: &[PhaseTask],
         settings: &PhaseSettings,
     ) -> irs_uav::Result<Vec<irs_uav::backend::PhaseOutcome>> {
-        CpuKernels.phase_mm(links, tasks, settings)
+        CpuKernels::new().phase_mm(links, tasks, settings)
     }
 
     fn phase_mm_from_better(
@@ -959,7 +961,7 @@ impl Kernels for BothStarts {
         tasks: &[PhaseTask],
         settings: &PhaseSettings,
     ) -> irs_uav::Result<Vec<irs_uav::backend::PhaseOutcome>> {
-        CpuKernels.phase_mm_from_better(links, tasks, settings)
+        CpuKernels::new().phase_mm_from_better(links, tasks, settings)
     }
 }
 
@@ -983,10 +985,33 @@ fn proposals_from_both_starts_keep_the_better_solve() {
         .collect();
     let settings = with(PhaseMethod::Auto, 6);
     let fresh = vec![Vec::new(); tasks.len()];
-    let cold = optimize(&CpuKernels, &links, &positions, &devices, &fresh, &settings).unwrap();
-    let warm = optimize(&CpuKernels, &links, &positions, &devices, &init, &settings).unwrap();
-    let cpu =
-        optimize_proposed(&CpuKernels, &links, &positions, &devices, &init, &settings).unwrap();
+    let cold = optimize(
+        &CpuKernels::new(),
+        &links,
+        &positions,
+        &devices,
+        &fresh,
+        &settings,
+    )
+    .unwrap();
+    let warm = optimize(
+        &CpuKernels::new(),
+        &links,
+        &positions,
+        &devices,
+        &init,
+        &settings,
+    )
+    .unwrap();
+    let cpu = optimize_proposed(
+        &CpuKernels::new(),
+        &links,
+        &positions,
+        &devices,
+        &init,
+        &settings,
+    )
+    .unwrap();
     let both =
         optimize_proposed(&BothStarts, &links, &positions, &devices, &init, &settings).unwrap();
     let mut from_warm = 0;

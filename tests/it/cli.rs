@@ -294,7 +294,7 @@ fn large_phase_arrays_go_to_npy_and_read_back() {
         max_iterations: 2,
         ..Default::default()
     };
-    let solution = irs_uav::solve(&s, &irs_uav::backend::cpu::CpuKernels, &options).unwrap();
+    let solution = irs_uav::solve(&s, &irs_uav::backend::cpu::CpuKernels::new(), &options).unwrap();
     let inline = temp_dir("npy-inline");
     let npy = temp_dir("npy-file");
     // 40 × 150 = 6 000 phase values: inline by default, in the NPY file above a limit of 100.
@@ -431,7 +431,7 @@ fn check_reports_moves_and_honours_fail_above() {
     assert!((0.0..1e-3).contains(&best), "best improvement {best}");
     assert!(json["schedule_gap"].as_f64().unwrap() >= 0.0);
     // A limit below what the check finds fails, one above it passes (paper-b's design has
-    // a slope step of about +0.001 %; a negative limit is refused, tests/inputs.rs).
+    // a slope step of about +0.001 %; a negative limit is refused, tests/it/inputs.rs).
     assert!(best > 0.0, "paper-b's check finds a move: {best}");
     for (limit, code) in [(best / 2.0, 1), (1.0, 0)] {
         let out = irs_uav()

@@ -7,8 +7,8 @@
 use irs_uav::backend::cpu::CpuKernels;
 use irs_uav::solve::schedule;
 use irs_uav::{Error, Scenario, SolveOptions, solve};
-use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha12Rng;
 
 use crate::common;
 use common::{device_bits, every_assignment};
@@ -31,7 +31,7 @@ fn demands_in_the_block_match_exhaustive_search() {
     // K ≤ 3, N ≤ 8, demands drawn up to what each device would get alone. Counts how often
     // the block meets feasible demands and reaches the constrained optimum; whatever it
     // returns meets every demand and never exceeds the optimum.
-    let mut rng = StdRng::seed_from_u64(21);
+    let mut rng = ChaCha12Rng::seed_from_u64(21);
     let (mut feasible, mut found, mut optimal) = (0, 0, 0);
     let mut worst: f64 = 0.0;
     for _ in 0..300 {
@@ -102,7 +102,7 @@ fn solved_designs_meet_every_demand_from_the_design_alone() {
     ] {
         let free = solve(
             &Scenario::preset(preset).unwrap(),
-            &CpuKernels,
+            &CpuKernels::new(),
             &SolveOptions::default(),
         )
         .unwrap();
@@ -110,7 +110,7 @@ fn solved_designs_meet_every_demand_from_the_design_alone() {
             min_throughput_bits: Some(irs_uav::scenario::Demand::PerDevice(demand.clone())),
             ..Scenario::preset(preset).unwrap()
         };
-        let solution = solve(&scenario, &CpuKernels, &SolveOptions::default()).unwrap();
+        let solution = solve(&scenario, &CpuKernels::new(), &SolveOptions::default()).unwrap();
         let links = irs_uav::model::Links::new(&scenario);
         let d = &solution.design;
         let mut bits = vec![0.0; scenario.devices()];
@@ -142,7 +142,7 @@ fn an_unmeetable_demand_names_the_device() {
         min_throughput_bits: Some(irs_uav::scenario::Demand::Each(6e6)),
         ..Scenario::preset("paper-a").unwrap()
     };
-    let err = solve(&scenario, &CpuKernels, &SolveOptions::default()).unwrap_err();
+    let err = solve(&scenario, &CpuKernels::new(), &SolveOptions::default()).unwrap_err();
     assert!(err.is_invalid_input(), "{err}");
     let text = err.to_string();
     assert!(text.contains("min_throughput_bits (device "), "{text}");

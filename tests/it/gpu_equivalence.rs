@@ -14,8 +14,11 @@
 //!   accept/reject decisions taken on near-equal candidates).
 //!
 //! The large arrays (M ≥ 2^16: the big resident tiers, the family search at 2^16 and 2^18,
-//! M = 2^20) are the heavy suite: ignored by `cargo test --release`, run by
-//! `cargo test --release -- --ignored` (CI and `scripts/gpu-check` run both).
+//! M = 2^20), and the longer runs of comparisons the fast suite makes on fewer cases (random
+//! seeds 0 and 7 to 23, the worst-case robust solves, the other pairs of law and objective, preset
+//! and b, the family search at M = 2 400 in six of its eight cases and its solve there), are the heavy suite: ignored by
+//! `cargo test --release`, run by `cargo test --release -- --ignored` (CI and
+//! `scripts/gpu-check` run both).
 //!
 //! Without an adapter each test prints a notice and passes, unless IRS_UAV_REQUIRE_GPU=1 (as
 //! in CI), when they fail. On a machine without a GPU, Mesa's lavapipe
@@ -31,8 +34,8 @@ use irs_uav::model::channel::Source;
 use irs_uav::model::{Design, Links};
 use irs_uav::scenario::{IrsChannel, Jammer};
 use irs_uav::{Scenario, SolveOptions};
-use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha12Rng;
 
 use crate::common;
 
@@ -97,7 +100,7 @@ fn ee_on_both(scenario: &Scenario, gpu: &GpuKernels, options: &SolveOptions) -> 
             .metrics
             .energy_efficiency_bits_per_j
     };
-    (ee(&CpuKernels), ee(gpu))
+    (ee(&CpuKernels::new()), ee(gpu))
 }
 
 /// Relative difference, symmetric.
@@ -192,7 +195,10 @@ fn compare_phases(
 
 /// Slot positions along the straight line, and the phase tasks the solver's scheduling
 /// block issues: every device in every slot, the scheduled one warm-started.
-fn preset_case(scenario: &Scenario, rng: &mut StdRng) -> (Links, Vec<[f64; 3]>, Vec<PhaseTask>) {
+fn preset_case(
+    scenario: &Scenario,
+    rng: &mut ChaCha12Rng,
+) -> (Links, Vec<[f64; 3]>, Vec<PhaseTask>) {
     let links = Links::new(scenario);
     let positions: Vec<[f64; 3]> = Design::straight_line(scenario)[1..].to_vec();
     let m = links.elements();
@@ -230,7 +236,7 @@ fn line_tasks(scenario: &Scenario, every: usize) -> Vec<PhaseTask> {
         .collect()
 }
 
-fn random_phases(rng: &mut StdRng, n: usize, m: usize) -> Vec<Vec<f64>> {
+fn random_phases(rng: &mut ChaCha12Rng, n: usize, m: usize) -> Vec<Vec<f64>> {
     (0..n)
         .map(|_| {
             (0..m)
@@ -246,9 +252,9 @@ fn mixed_phases(
     links: &Links,
     tasks: &[PhaseTask],
     positions: &[[f64; 3]],
-    rng: &mut StdRng,
+    rng: &mut ChaCha12Rng,
 ) -> Vec<Vec<f64>> {
-    let optimized = CpuKernels
+    let optimized = CpuKernels::new()
         .phase_mm(links, &tasks[..positions.len()], &PhaseSettings::default())
         .unwrap();
     let random = random_phases(rng, positions.len(), links.elements());
@@ -261,7 +267,7 @@ fn mixed_phases(
 }
 
 fn presets_agree_slot_by_slot(gpu: &GpuKernels) {
-    let mut rng = StdRng::seed_from_u64(3);
+    let mut rng = ChaCha12Rng::seed_from_u64(3);
     for (preset, channel) in irs_uav::scenario::PRESETS
         .iter()
         .flat_map(|p| CHANNELS.map(|c| (p, c)))
@@ -270,12 +276,13 @@ fn presets_agree_slot_by_slot(gpu: &GpuKernels) {
         let preset = format!("{preset} ({})", channel.name());
         let (links, positions, tasks) = preset_case(&scenario, &mut rng);
         let phases = mixed_phases(&links, &tasks, &positions, &mut rng);
-        let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, gpu).unwrap();
+        let sinr = compare_gains(&links, &positions, &phases, &CpuKernels::new(), gpu).unwrap();
         eprintln!("{preset}: worst SINR error {sinr:.2e}");
         for (kernel, kernels) in &phase_kernels(gpu) {
             let settings = PhaseSettings::default();
-            let (gap_db, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, kernels)
-                .unwrap_or_else(|e| panic!("{preset}, {kernel} kernel: {e}"));
+            let (gap_db, ratio) =
+                compare_phases(&links, &tasks, &settings, &CpuKernels::new(), kernels)
+                    .unwrap_or_else(|e| panic!("{preset}, {kernel} kernel: {e}"));
             eprintln!(
                 "{preset}, {kernel} kernel: worst phase SINR gap {gap_db:.2e} dB, worst \
                  reported-ratio error {ratio:.2e}"
@@ -289,7 +296,7 @@ fn presets_agree_slot_by_slot(gpu: &GpuKernels) {
 /// where f32 cannot resolve a slot (deep jammer nulls, `f32_range`), the backend computes it
 /// in f64 and the comparison holds all the same. Then full solves at the two hardest edges.
 fn range_edges_agree(gpu: &GpuKernels) {
-    let mut rng = StdRng::seed_from_u64(11);
+    let mut rng = ChaCha12Rng::seed_from_u64(11);
     let edges = [
         "noise_dbm=-250",
         "noise_dbm=100",
@@ -308,11 +315,16 @@ fn range_edges_agree(gpu: &GpuKernels) {
                 .unwrap();
             let (links, positions, tasks) = preset_case(&scenario, &mut rng);
             let phases = mixed_phases(&links, &tasks, &positions, &mut rng);
-            let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, gpu)
+            let sinr = compare_gains(&links, &positions, &phases, &CpuKernels::new(), gpu)
                 .unwrap_or_else(|e| panic!("{preset}, {edge}: {e}"));
-            let (gap_db, ratio) =
-                compare_phases(&links, &tasks, &PhaseSettings::default(), &CpuKernels, gpu)
-                    .unwrap_or_else(|e| panic!("{preset}, {edge}: {e}"));
+            let (gap_db, ratio) = compare_phases(
+                &links,
+                &tasks,
+                &PhaseSettings::default(),
+                &CpuKernels::new(),
+                gpu,
+            )
+            .unwrap_or_else(|e| panic!("{preset}, {edge}: {e}"));
             eprintln!(
                 "{preset}, {edge}: SINR error {sinr:.2e}, phase gap {gap_db:.2e} dB, ratio \
                  error {ratio:.2e}"
@@ -363,7 +375,13 @@ fn range_edges_agree(gpu: &GpuKernels) {
 /// nominal designs before the trajectory step took the exact slope): within
 /// [`WORST_RELATIVE`], which says how far a backend may move the robust result.
 fn robust_solves_agree_on_setup_b(gpu: &GpuKernels) {
-    robust_setup_b_agrees(gpu, &["mean", "worst"]);
+    robust_setup_b_agrees(gpu, &["mean"]);
+}
+
+/// [`robust_solves_agree_on_setup_b`] for the worst case (the heavy suite's: a full robust
+/// solve on each backend).
+fn robust_worst_case_solves_agree_on_setup_b(gpu: &GpuKernels) {
+    robust_setup_b_agrees(gpu, &["worst"]);
 }
 
 /// [`robust_solves_agree_on_setup_b`]'s mean objective with the robust phase steps on the
@@ -383,8 +401,8 @@ fn robust_setup_b_agrees(gpu: &GpuKernels, objectives: &[&str]) {
                 format!("robust_objective={objective}"),
             ])
             .unwrap();
-        let [(a, nominal_a), (b, nominal_b)] =
-            [&CpuKernels as &dyn Kernels, gpu].map(|kernels| robust_in_sample(&scenario, kernels));
+        let [(a, nominal_a), (b, nominal_b)] = [&CpuKernels::new() as &dyn Kernels, gpu]
+            .map(|kernels| robust_in_sample(&scenario, kernels));
         // The robust blocks did move the design (so that the comparison covers them): at
         // R = 1 m they gain tens of per cent over the nominal design in sample.
         assert!(a >= 1.05 * nominal_a && b >= 1.05 * nominal_b);
@@ -430,7 +448,7 @@ fn assert_robust_backends_agree(label: &str, objective: &str, cpu: f64, gpu: f64
 /// f32 rounding over sums of 150 terms is about 1e-6 of that. Planted bugs (the weights'
 /// complex conjugate in the shader; the law dropped from the channels): fail.
 fn robust_kernels_agree(gpu: &GpuKernels) {
-    let mut rng = StdRng::seed_from_u64(17);
+    let mut rng = ChaCha12Rng::seed_from_u64(17);
     for (channel, law) in [
         (IrsChannel::FarField, "ideal"),
         (IrsChannel::NearField, "ideal"),
@@ -501,7 +519,9 @@ fn robust_kernels_agree(gpu: &GpuKernels) {
                     .collect()
             })
             .collect();
-        let cpu = CpuKernels.channels(&links, &positions, &phases).unwrap();
+        let cpu = CpuKernels::new()
+            .channels(&links, &positions, &phases)
+            .unwrap();
         let dev = gpu.channels(&links, &positions, &phases).unwrap();
         let mut worst = 0.0f64;
         for (n, q) in positions.iter().enumerate() {
@@ -517,7 +537,7 @@ fn robust_kernels_agree(gpu: &GpuKernels) {
         }
         eprintln!("{label}: channels within {worst:.1e} of their scale");
         assert!(worst <= 1e-5, "{label}: channels differ by {worst:.1e}");
-        let cpu = CpuKernels
+        let cpu = CpuKernels::new()
             .weighted_cascades(&links, &positions, &weights)
             .unwrap();
         let dev = gpu.weighted_cascades(&links, &positions, &weights).unwrap();
@@ -544,10 +564,20 @@ fn robust_kernels_agree(gpu: &GpuKernels) {
 /// design's and agrees with the host step's within [`MEAN_RELATIVE`] for the mean objective
 /// and [`WORST_RELATIVE`] for the worst case (see [`robust_solves_agree_on_setup_b`]).
 fn robust_phase_steps_run_on_the_device(gpu: &GpuKernels) {
+    robust_phase_steps_agree(gpu, &[("ideal", "mean"), ("practical", "worst")]);
+}
+
+/// [`robust_phase_steps_run_on_the_device`] for the pairs of law and objective that the fast
+/// suite leaves out.
+fn robust_phase_steps_run_on_the_device_under_every_pair(gpu: &GpuKernels) {
+    robust_phase_steps_agree(gpu, &[("ideal", "worst"), ("practical", "mean")]);
+}
+
+fn robust_phase_steps_agree(gpu: &GpuKernels, pairs: &[(&str, &str)]) {
     let device = gpu.with_robust_phases_on_device(true);
     assert!(device.profile().batches_pay);
-    for law in ["ideal", "practical"] {
-        for objective in ["mean", "worst"] {
+    for &(law, objective) in pairs {
+        {
             let scenario = Scenario::preset("paper-b")
                 .unwrap()
                 .with_overrides(&[
@@ -559,7 +589,7 @@ fn robust_phase_steps_run_on_the_device(gpu: &GpuKernels) {
                     format!("robust_objective={objective}"),
                 ])
                 .unwrap();
-            let [(a, nominal_a), (b, nominal_b)] = [&CpuKernels as &dyn Kernels, &device]
+            let [(a, nominal_a), (b, nominal_b)] = [&CpuKernels::new() as &dyn Kernels, &device]
                 .map(|kernels| robust_in_sample(&scenario, kernels));
             assert!(a > nominal_a && b > nominal_b);
             assert_robust_backends_agree(&format!("{law}, {objective}"), objective, a, b);
@@ -587,7 +617,7 @@ type Case = (Links, Vec<[f64; 3]>, Vec<PhaseTask>, Vec<Vec<f64>>);
 /// With `jammers` jammers: the first drawn with the devices, the others after every other
 /// draw of the scenario (so the one-jammer cases are those this test always drew).
 fn random_case_with_jammers(seed: u64, channel: IrsChannel, jammers: usize) -> Case {
-    let mut rng = StdRng::seed_from_u64(seed);
+    let mut rng = ChaCha12Rng::seed_from_u64(seed);
     let mut scenario = preset_in("paper-a", channel);
     // 1..4096, log-uniform, and both ends exactly.
     let m_target = match seed {
@@ -607,7 +637,7 @@ fn random_case_with_jammers(seed: u64, channel: IrsChannel, jammers: usize) -> C
         rng.gen_range(0.0..200.0),
         rng.gen_range(1.0..30.0),
     ];
-    let ground = |rng: &mut StdRng| {
+    let ground = |rng: &mut ChaCha12Rng| {
         [
             rng.gen_range(0.0..400.0),
             rng.gen_range(0.0..200.0),
@@ -659,7 +689,18 @@ fn random_case_with_jammers(seed: u64, channel: IrsChannel, jammers: usize) -> C
 }
 
 fn random_scenarios_agree(gpu: &GpuKernels) {
-    random_cases_agree(gpu, 0..24, 1);
+    random_cases_agree(gpu, RANDOM_SEEDS_FAST, 1);
+}
+
+/// The fast suite's random scenarios (each in both channel models, with every kernel): six of
+/// the 24 seeds, arrays of 1 to 84 elements. The heavy suite runs the other 18, seed 0's
+/// M = 4 096 among them, whose CPU reference and resident-kernel compile are most of the
+/// 24 seeds' time.
+const RANDOM_SEEDS_FAST: std::ops::Range<u64> = 1..7;
+
+/// [`random_scenarios_agree`] on the seeds the fast suite leaves out.
+fn random_scenarios_agree_at_every_seed(gpu: &GpuKernels) {
+    random_cases_agree(gpu, (0..1).chain(RANDOM_SEEDS_FAST.end..24), 1);
 }
 
 /// Two jammers: the rank-(1 + J) phase update (the secular λ_max) and the gains of every
@@ -675,7 +716,7 @@ fn several_jammers_agree(gpu: &GpuKernels) {
     assert!(e <= EE_RELATIVE, "two jammers: EE differs by {e:.2e}");
 }
 
-fn random_cases_agree(gpu: &GpuKernels, seeds: std::ops::Range<u64>, jammers: usize) {
+fn random_cases_agree(gpu: &GpuKernels, seeds: impl Iterator<Item = u64> + Clone, jammers: usize) {
     let (mut worst_sinr, mut worst_db, mut worst_ratio) = (0.0f64, 0.0f64, 0.0f64);
     for (seed, channel) in seeds.clone().flat_map(|s| CHANNELS.map(|c| (s, c))) {
         let (links, positions, tasks, random) = random_case_with_jammers(seed, channel, jammers);
@@ -688,7 +729,7 @@ fn random_cases_agree(gpu: &GpuKernels, seeds: std::ops::Range<u64>, jammers: us
             positions.len(),
             links.devices.len()
         );
-        let sinr = compare_gains(&links, &positions, &random, &CpuKernels, gpu)
+        let sinr = compare_gains(&links, &positions, &random, &CpuKernels::new(), gpu)
             .unwrap_or_else(|e| panic!("{context}, random phases: {e}"));
         // Plain MM, whose kernels these random cases compare: `auto` hands slots over to the
         // family search on a count, and on random scenarios a slot handed over on one
@@ -699,18 +740,18 @@ fn random_cases_agree(gpu: &GpuKernels, seeds: std::ops::Range<u64>, jammers: us
             method: irs_uav::backend::PhaseMethod::Plain,
             ..PhaseSettings::default()
         };
-        let optimized: Vec<Vec<f64>> = CpuKernels
+        let optimized: Vec<Vec<f64>> = CpuKernels::new()
             .phase_mm(&links, &tasks, &plain)
             .unwrap()
             .into_iter()
             .map(|o| o.phases)
             .collect();
-        let sinr_opt = compare_gains(&links, &positions, &optimized, &CpuKernels, gpu)
+        let sinr_opt = compare_gains(&links, &positions, &optimized, &CpuKernels::new(), gpu)
             .unwrap_or_else(|e| panic!("{context}, optimized phases: {e}"));
         eprintln!("{context}: SINR error {sinr:.1e} (random), {sinr_opt:.1e} (optimized)");
         worst_sinr = worst_sinr.max(sinr).max(sinr_opt);
         for (kernel, kernels) in &phase_kernels(gpu) {
-            let (gap, ratio) = compare_phases(&links, &tasks, &plain, &CpuKernels, kernels)
+            let (gap, ratio) = compare_phases(&links, &tasks, &plain, &CpuKernels::new(), kernels)
                 .unwrap_or_else(|e| panic!("{context}, {kernel} kernel: {e}"));
             eprintln!("  {kernel} kernel: phase gap {gap:.1e} dB; ratio {ratio:.1e}");
             worst_db = worst_db.max(gap);
@@ -721,7 +762,7 @@ fn random_cases_agree(gpu: &GpuKernels, seeds: std::ops::Range<u64>, jammers: us
         "{} random scenarios with {jammers} jammer(s), each in both channel models: worst SINR \
          error {worst_sinr:.2e}, worst phase SINR gap {worst_db:.2e} dB, worst reported-ratio \
          error {worst_ratio:.2e}",
-        seeds.end - seeds.start
+        seeds.count()
     );
 }
 
@@ -733,7 +774,7 @@ fn full_solves_agree_on_the_presets(gpu: &GpuKernels) {
         let scenario = preset_in(preset, channel);
         let preset = format!("{preset} ({})", channel.name());
         let options = SolveOptions::default();
-        let cpu = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
+        let cpu = irs_uav::solve(&scenario, &CpuKernels::new(), &options).unwrap();
         let on_gpu = irs_uav::solve(&scenario, gpu, &options).unwrap();
         let a = cpu.metrics.energy_efficiency_bits_per_j;
         let b = on_gpu.metrics.energy_efficiency_bits_per_j;
@@ -783,7 +824,7 @@ fn full_solves_agree_on_the_presets(gpu: &GpuKernels) {
 /// an eighth of a wavelength off in x, the jammer–IRS response scaled by 1 %) are caught.
 fn a_perturbed_kernel_input_fails_the_comparisons(gpu: &GpuKernels) {
     let scenario = Scenario::preset("paper-b").unwrap();
-    let mut rng = StdRng::seed_from_u64(5);
+    let mut rng = ChaCha12Rng::seed_from_u64(5);
     let (links, positions, tasks) = preset_case(&scenario, &mut rng);
     let phases = mixed_phases(&links, &tasks, &positions, &mut rng);
 
@@ -870,7 +911,7 @@ fn a_perturbed_kernel_input_fails_the_comparisons(gpu: &GpuKernels) {
         shift_m: scenario.wavelength_m / 8.0,
         jammer_scale: 1.0,
     };
-    let err = compare_gains(&links, &positions, &phases, &CpuKernels, &shifted)
+    let err = compare_gains(&links, &positions, &phases, &CpuKernels::new(), &shifted)
         .expect_err("a λ/8 shift of the UAV must change some slot's SINR beyond 1e-3");
     eprintln!("λ/8 shift caught by the SINR comparison: {err}");
 
@@ -883,15 +924,22 @@ fn a_perturbed_kernel_input_fails_the_comparisons(gpu: &GpuKernels) {
         &links,
         &tasks,
         &PhaseSettings::default(),
-        &CpuKernels,
+        &CpuKernels::new(),
         &scaled,
     )
     .expect_err("a 1 % error in the jammer–IRS response must show in the ratio");
     eprintln!("1 % jammer response error caught by the phase comparison: {err}");
 
     // And the unperturbed kernels pass the same comparisons.
-    compare_gains(&links, &positions, &phases, &CpuKernels, gpu).unwrap();
-    compare_phases(&links, &tasks, &PhaseSettings::default(), &CpuKernels, gpu).unwrap();
+    compare_gains(&links, &positions, &phases, &CpuKernels::new(), gpu).unwrap();
+    compare_phases(
+        &links,
+        &tasks,
+        &PhaseSettings::default(),
+        &CpuKernels::new(),
+        gpu,
+    )
+    .unwrap();
 }
 
 /// M = 2^20 elements: more than one slot per binding on lavapipe (128 MiB), so the phase
@@ -920,10 +968,10 @@ fn a_million_elements_run_chunked_and_agree(gpu: &GpuKernels) {
         tolerance: 1e-7,
         method: irs_uav::backend::PhaseMethod::Plain,
     };
-    let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, gpu).unwrap();
-    let mut rng = StdRng::seed_from_u64(11);
+    let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels::new(), gpu).unwrap();
+    let mut rng = ChaCha12Rng::seed_from_u64(11);
     let phases = random_phases(&mut rng, positions.len(), links.elements());
-    let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, gpu).unwrap();
+    let sinr = compare_gains(&links, &positions, &phases, &CpuKernels::new(), gpu).unwrap();
     assert_eq!(
         gpu.f64_fallbacks(),
         fallbacks,
@@ -975,7 +1023,7 @@ fn small_bindings_with_jammers(gpu: &GpuKernels, jammers: usize) {
             .collect(),
     );
     let links = Links::new(&scenario);
-    let mut rng = StdRng::seed_from_u64(17);
+    let mut rng = ChaCha12Rng::seed_from_u64(17);
     let positions: Vec<[f64; 3]> = (0..100)
         .map(|_| [rng.gen_range(0.0..400.0), rng.gen_range(0.0..200.0), 100.0])
         .collect();
@@ -1001,15 +1049,16 @@ fn small_bindings_with_jammers(gpu: &GpuKernels, jammers: usize) {
     };
     let phases = random_phases(&mut rng, positions.len(), links.elements());
     for (what, kernels) in [("default bindings", gpu), ("512 KiB bindings", &small)] {
-        let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, kernels)
+        let sinr = compare_gains(&links, &positions, &phases, &CpuKernels::new(), kernels)
             .unwrap_or_else(|e| panic!("{what}: {e}"));
         eprintln!(
             "J = {jammers}, {what} ({} bytes): SINR error {sinr:.2e}",
             kernels.binding_limit()
         );
         for (kernel, kernels) in &phase_kernels(kernels) {
-            let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, kernels)
-                .unwrap_or_else(|e| panic!("{what}, {kernel} kernel: {e}"));
+            let (gap, ratio) =
+                compare_phases(&links, &tasks, &settings, &CpuKernels::new(), kernels)
+                    .unwrap_or_else(|e| panic!("{what}, {kernel} kernel: {e}"));
             eprintln!("  {kernel} kernel: phase gap {gap:.2e} dB, ratio {ratio:.2e}");
         }
     }
@@ -1025,7 +1074,7 @@ fn slots_resume_across_dispatches(gpu: &GpuKernels) {
     scenario.irs_elements_z = 25;
     let links = Links::new(&scenario);
     let m = links.elements() as u32;
-    let mut rng = StdRng::seed_from_u64(23);
+    let mut rng = ChaCha12Rng::seed_from_u64(23);
     let positions: Vec<[f64; 3]> = (0..30)
         .map(|_| [rng.gen_range(0.0..400.0), rng.gen_range(0.0..200.0), 100.0])
         .collect();
@@ -1050,7 +1099,7 @@ fn slots_resume_across_dispatches(gpu: &GpuKernels) {
     let many = gpu.with_updates_per_dispatch(3 * m);
     let mut iterations = Vec::new();
     for (kernel, kernels) in &phase_kernels(&many) {
-        let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, kernels)
+        let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels::new(), kernels)
             .unwrap_or_else(|e| panic!("{kernel} kernel: {e}"));
         let outcomes = kernels.phase_mm(&links, &tasks, &settings).unwrap();
         let counts: Vec<u32> = outcomes.iter().map(|o| o.iterations).collect();
@@ -1077,14 +1126,24 @@ fn slots_resume_across_dispatches(gpu: &GpuKernels) {
 /// element may round the other way from f32 phases). Measured on lavapipe: all four cells
 /// equal to five digits.
 fn phase_bits_solves_agree_on_the_presets(gpu: &GpuKernels) {
-    for preset in irs_uav::scenario::PRESETS {
-        for bits in [1, 2] {
+    phase_bits_solves_agree(gpu, &[("paper-a", 1), ("paper-b", 2)]);
+}
+
+/// [`phase_bits_solves_agree_on_the_presets`] for the pairs of preset and b that the fast
+/// suite leaves out.
+fn phase_bits_solves_agree_at_every_b(gpu: &GpuKernels) {
+    phase_bits_solves_agree(gpu, &[("paper-a", 2), ("paper-b", 1)]);
+}
+
+fn phase_bits_solves_agree(gpu: &GpuKernels, cases: &[(&str, u32)]) {
+    for &(preset, bits) in cases {
+        {
             let scenario = Scenario {
                 irs_phase_bits: Some(bits),
                 ..Scenario::preset(preset).unwrap()
             };
             let options = irs_uav::SolveOptions::default();
-            let cpu = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
+            let cpu = irs_uav::solve(&scenario, &CpuKernels::new(), &options).unwrap();
             let on_gpu = irs_uav::solve(&scenario, gpu, &options).unwrap();
             irs_uav::model::feasibility::check(&scenario, &on_gpu.design).unwrap();
             let (a, b) = (
@@ -1108,7 +1167,7 @@ fn phase_bits_solves_agree_on_the_presets(gpu: &GpuKernels) {
 /// not carry the law's update.)
 fn practical_law_agrees(gpu: &GpuKernels) {
     use irs_uav::backend::PhaseMethod;
-    let mut rng = StdRng::seed_from_u64(28);
+    let mut rng = ChaCha12Rng::seed_from_u64(28);
     for (preset, channel) in irs_uav::scenario::PRESETS
         .iter()
         .flat_map(|p| CHANNELS.map(|c| (p, c)))
@@ -1125,7 +1184,7 @@ fn practical_law_agrees(gpu: &GpuKernels) {
             let name = format!("{preset} ({}, β_min {min})", channel.name());
             let (links, positions, tasks) = preset_case(&scenario, &mut rng);
             let phases = mixed_phases(&links, &tasks, &positions, &mut rng);
-            let sinr = compare_gains(&links, &positions, &phases, &CpuKernels, gpu).unwrap();
+            let sinr = compare_gains(&links, &positions, &phases, &CpuKernels::new(), gpu).unwrap();
             eprintln!("{name}: worst SINR error {sinr:.2e}");
             for (kernel, kernels) in &phase_kernels(gpu) {
                 let settings = PhaseSettings {
@@ -1133,7 +1192,7 @@ fn practical_law_agrees(gpu: &GpuKernels) {
                     ..PhaseSettings::default()
                 };
                 let (gap_db, ratio) =
-                    compare_phases(&links, &tasks, &settings, &CpuKernels, kernels)
+                    compare_phases(&links, &tasks, &settings, &CpuKernels::new(), kernels)
                         .unwrap_or_else(|e| panic!("{name}, {kernel} kernel: {e}"));
                 eprintln!(
                     "{name}, {kernel} kernel: worst phase SINR gap {gap_db:.2e} dB, worst \
@@ -1176,8 +1235,10 @@ fn adaptive_phases_hold_on_the_gpu(gpu: &GpuKernels) {
         };
         let adaptive = settings(PhaseMethod::Adaptive);
         let on_gpu = gpu.phase_mm(&links, &tasks, &adaptive).unwrap();
-        let on_cpu = CpuKernels.phase_mm(&links, &tasks, &adaptive).unwrap();
-        let plain = CpuKernels
+        let on_cpu = CpuKernels::new()
+            .phase_mm(&links, &tasks, &adaptive)
+            .unwrap();
+        let plain = CpuKernels::new()
             .phase_mm(&links, &tasks, &settings(PhaseMethod::Plain))
             .unwrap();
         let (mut vs_plain, mut vs_cpu) = (f64::INFINITY, f64::INFINITY);
@@ -1217,11 +1278,35 @@ fn adaptive_phases_hold_on_the_gpu(gpu: &GpuKernels) {
 ///   kernels, `iterate_family_resident` beside the resident ones (as on CPU adapters);
 /// - full solves of setup (a) at M = 150 and 2 400: EE within 0.1 %.
 fn family_search_agrees(gpu: &GpuKernels) {
-    for (kernel, kernels) in &phase_kernels(gpu) {
+    for (i, (kernel, kernels)) in phase_kernels(gpu).iter().enumerate() {
         eprintln!("{kernel} kernels (the family kernel follows them):");
-        family_phases_agree(kernels);
+        family_phases_agree(kernels, |case| case == FAST_CASE_AT_2400[i]);
     }
-    for mx in [15, 240] {
+    family_solves_agree(gpu, 15);
+}
+
+/// The preset and channel model (in the order of `PRESETS` × `CHANNELS`) whose M = 2 400
+/// comparisons the fast suite runs, per phase kernel: setup (a) far field on the streaming
+/// kernel, setup (b) near field on the resident one. The heavy suite runs the other six.
+const FAST_CASE_AT_2400: [usize; 2] = [0, 3];
+
+/// [`family_search_agrees`]'s M = 2 400 comparisons in the cases the fast suite leaves out.
+fn family_search_agrees_at_m_2400_in_every_case(gpu: &GpuKernels) {
+    for (i, (kernel, kernels)) in phase_kernels(gpu).iter().enumerate() {
+        eprintln!("{kernel} kernels (the family kernel follows them):");
+        family_phases_agree(kernels, |case| case != FAST_CASE_AT_2400[i]);
+    }
+}
+
+/// [`family_search_agrees`]'s full solve at M = 2 400 (the heavy suite's).
+fn family_search_solves_agree_at_m_2400(gpu: &GpuKernels) {
+    family_solves_agree(gpu, 240);
+}
+
+/// Full solves of setup (a) with the family search and an IRS of `mx` × 10 elements agree
+/// within [`EE_RELATIVE`].
+fn family_solves_agree(gpu: &GpuKernels, mx: u32) {
+    {
         let scenario = Scenario {
             irs_elements_x: mx,
             ..Scenario::preset("paper-a").unwrap()
@@ -1244,26 +1329,30 @@ fn family_search_agrees(gpu: &GpuKernels) {
 }
 
 /// [`family_search_agrees`] on one kind of phase kernels.
-fn family_phases_agree(gpu: &GpuKernels) {
+fn family_phases_agree(gpu: &GpuKernels, at_2400: impl Fn(usize) -> bool) {
     use irs_uav::backend::PhaseMethod;
     let family = |max_iterations| PhaseSettings {
         max_iterations,
         method: PhaseMethod::Family,
         ..PhaseSettings::default()
     };
-    let mut rng = StdRng::seed_from_u64(31);
-    for (preset, channel) in irs_uav::scenario::PRESETS
+    let mut rng = ChaCha12Rng::seed_from_u64(31);
+    for (case, (preset, channel)) in irs_uav::scenario::PRESETS
         .iter()
         .flat_map(|p| CHANNELS.map(|c| (p, c)))
+        .enumerate()
     {
         let scenario = preset_in(preset, channel);
         let (links, _, tasks) = preset_case(&scenario, &mut rng);
-        let (gap, ratio) = compare_phases(&links, &tasks, &family(400), &CpuKernels, gpu)
+        let (gap, ratio) = compare_phases(&links, &tasks, &family(400), &CpuKernels::new(), gpu)
             .unwrap_or_else(|e| panic!("{preset} ({}), M = 150: {e}", channel.name()));
         eprintln!(
             "{preset} ({}), M = 150: family phase gap {gap:.2e} dB, ratio {ratio:.2e}",
             channel.name()
         );
+        if !at_2400(case) {
+            continue;
+        }
         let scenario = Scenario {
             irs_elements_x: 240,
             ..scenario
@@ -1271,15 +1360,15 @@ fn family_phases_agree(gpu: &GpuKernels) {
         let links = Links::new(&scenario);
         let tasks: Vec<PhaseTask> = line_tasks(&scenario, 4);
         let context = format!("{preset} ({}), M = 2 400", channel.name());
-        let (gap, ratio) = compare_phases(&links, &tasks, &family(400), &CpuKernels, gpu)
+        let (gap, ratio) = compare_phases(&links, &tasks, &family(400), &CpuKernels::new(), gpu)
             .unwrap_or_else(|e| panic!("{context}: {e}"));
         // `auto` (the default) hands most of these slots over to the family search after
         // its MM steps: the CPU in one pass per slot, the GPU in two passes.
         let auto = PhaseSettings::default();
         assert_eq!(auto.method, PhaseMethod::Auto);
-        let (auto_gap, auto_ratio) = compare_phases(&links, &tasks, &auto, &CpuKernels, gpu)
+        let (auto_gap, auto_ratio) = compare_phases(&links, &tasks, &auto, &CpuKernels::new(), gpu)
             .unwrap_or_else(|e| panic!("{context}, auto: {e}"));
-        let handed_over = CpuKernels
+        let handed_over = CpuKernels::new()
             .phase_mm(&links, &tasks, &auto)
             .unwrap()
             .iter()
@@ -1296,7 +1385,7 @@ fn family_phases_agree(gpu: &GpuKernels) {
             method: PhaseMethod::Plain,
             ..PhaseSettings::default()
         };
-        let plain = CpuKernels.phase_mm(&links, &tasks, &plain).unwrap();
+        let plain = CpuKernels::new().phase_mm(&links, &tasks, &plain).unwrap();
         let mut over_plain = f64::INFINITY;
         for (n, task) in tasks.iter().enumerate() {
             let below = 10.0
@@ -1323,7 +1412,7 @@ fn family_phases_agree(gpu: &GpuKernels) {
     let m = links.elements() as u32;
     let tasks: Vec<PhaseTask> = line_tasks(&scenario, 1);
     let resumed = gpu.with_updates_per_dispatch(3 * m);
-    compare_phases(&links, &tasks, &family(400), &CpuKernels, &resumed)
+    compare_phases(&links, &tasks, &family(400), &CpuKernels::new(), &resumed)
         .unwrap_or_else(|e| panic!("three iterations per dispatch: {e}"));
     let counts: Vec<u32> = resumed
         .phase_mm(&links, &tasks, &family(400))
@@ -1362,8 +1451,9 @@ fn family_search_agrees_at_large_arrays(gpu: &GpuKernels) {
                 let links = Links::new(&scenario);
                 let tasks = line_tasks(&scenario, 10);
                 let context = format!("{preset}, M = {}, {kernel} kernels", mx * 16);
-                let (gap, ratio) = compare_phases(&links, &tasks, &family, &CpuKernels, kernels)
-                    .unwrap_or_else(|e| panic!("{context}: {e}"));
+                let (gap, ratio) =
+                    compare_phases(&links, &tasks, &family, &CpuKernels::new(), kernels)
+                        .unwrap_or_else(|e| panic!("{context}: {e}"));
                 eprintln!("{context}: family phase gap {gap:.2e} dB, ratio {ratio:.2e}");
             }
         }
@@ -1428,12 +1518,14 @@ fn resident_tiers_agree(gpu: &GpuKernels, chosen: fn(usize) -> bool) {
                 "tier {}x{}, M = {m}, {jammers} jammers",
                 tier.workgroup_size, tier.resident
             );
-            let (gap, ratio) = compare_phases(&links, &tasks, &settings, &CpuKernels, &resident)
-                .unwrap_or_else(|e| panic!("{context}: {e}"));
+            let (gap, ratio) =
+                compare_phases(&links, &tasks, &settings, &CpuKernels::new(), &resident)
+                    .unwrap_or_else(|e| panic!("{context}: {e}"));
             eprintln!("{context}: phase gap {gap:.2e} dB, ratio {ratio:.2e}");
             if jammers == 1 && m <= FAMILY_RESIDENT_MAX_ELEMENTS {
-                let (gap, ratio) = compare_phases(&links, &tasks, &family, &CpuKernels, &resident)
-                    .unwrap_or_else(|e| panic!("{context}, family: {e}"));
+                let (gap, ratio) =
+                    compare_phases(&links, &tasks, &family, &CpuKernels::new(), &resident)
+                        .unwrap_or_else(|e| panic!("{context}, family: {e}"));
                 eprintln!("{context}: family phase gap {gap:.2e} dB, ratio {ratio:.2e}");
             }
         }
@@ -1453,10 +1545,11 @@ fn family_jammers_agree(gpu: &GpuKernels, counts: std::ops::RangeInclusive<usize
         for seed in 100..104 {
             for channel in CHANNELS {
                 let (links, _, tasks, _) = random_case_with_jammers(seed, channel, jammers);
-                let (gap, ratio) = compare_phases(&links, &tasks, &family(400), &CpuKernels, gpu)
-                    .unwrap_or_else(|e| {
-                        panic!("seed {seed}, {}, J = {jammers}: {e}", channel.name())
-                    });
+                let (gap, ratio) =
+                    compare_phases(&links, &tasks, &family(400), &CpuKernels::new(), gpu)
+                        .unwrap_or_else(|e| {
+                            panic!("seed {seed}, {}, J = {jammers}: {e}", channel.name())
+                        });
                 eprintln!(
                     "seed {seed}, {}, J = {jammers}: family phase gap {gap:.1e} dB, ratio \
                      {ratio:.1e}",
@@ -1498,6 +1591,12 @@ mod run {
     #[test]
     fn random_scenarios_agree() {
         on_the_adapter(super::random_scenarios_agree);
+    }
+
+    #[test]
+    #[ignore = "heavy suite: cargo test --release -- --ignored"]
+    fn random_scenarios_agree_at_every_seed() {
+        on_the_adapter(super::random_scenarios_agree_at_every_seed);
     }
 
     #[test]
@@ -1548,8 +1647,26 @@ mod run {
     }
 
     #[test]
+    #[ignore = "heavy suite: cargo test --release -- --ignored"]
+    fn phase_bits_solves_agree_at_every_b() {
+        on_the_adapter(super::phase_bits_solves_agree_at_every_b);
+    }
+
+    #[test]
     fn family_search_agrees() {
         on_the_adapter(super::family_search_agrees);
+    }
+
+    #[test]
+    #[ignore = "heavy suite: cargo test --release -- --ignored"]
+    fn family_search_agrees_at_m_2400_in_every_case() {
+        on_the_adapter(super::family_search_agrees_at_m_2400_in_every_case);
+    }
+
+    #[test]
+    #[ignore = "heavy suite: cargo test --release -- --ignored"]
+    fn family_search_solves_agree_at_m_2400() {
+        on_the_adapter(super::family_search_solves_agree_at_m_2400);
     }
 
     #[test]
@@ -1560,6 +1677,12 @@ mod run {
     #[test]
     fn robust_solves_agree_on_setup_b() {
         on_the_adapter(super::robust_solves_agree_on_setup_b);
+    }
+
+    #[test]
+    #[ignore = "heavy suite: cargo test --release -- --ignored"]
+    fn robust_worst_case_solves_agree_on_setup_b() {
+        on_the_adapter(super::robust_worst_case_solves_agree_on_setup_b);
     }
 
     #[test]
@@ -1576,6 +1699,12 @@ mod run {
     #[test]
     fn robust_phase_steps_run_on_the_device() {
         on_the_adapter(super::robust_phase_steps_run_on_the_device);
+    }
+
+    #[test]
+    #[ignore = "heavy suite: cargo test --release -- --ignored"]
+    fn robust_phase_steps_run_on_the_device_under_every_pair() {
+        on_the_adapter(super::robust_phase_steps_run_on_the_device_under_every_pair);
     }
 
     #[test]

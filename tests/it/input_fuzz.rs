@@ -44,7 +44,7 @@ fn fixture() -> &'static Fixture {
             max_iterations: 1,
             ..SolveOptions::default()
         };
-        let solution = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
+        let solution = irs_uav::solve(&scenario, &CpuKernels::new(), &options).unwrap();
         std::fs::create_dir_all(dir.join("solved")).unwrap();
         irs_uav::output::write_solution(&dir.join("solved"), &solution).unwrap();
         let read = |p: &Path| std::fs::read_to_string(p).unwrap();
@@ -56,7 +56,7 @@ fn fixture() -> &'static Fixture {
             stop_after: None,
             ..resume_options(&run)
         };
-        study::run(&study, &CpuKernels, &whole).unwrap();
+        study::run(&study, &CpuKernels::new(), &whole).unwrap();
         let results = serde_json::from_str(&read(&run.join("results.json"))).unwrap();
         let cache_file = std::fs::read_dir(run.join(".cache"))
             .unwrap()
@@ -396,7 +396,7 @@ fn exercise(case: &Case) -> bool {
                 })
                 .collect();
             std::fs::write(&cache, lines.join("\n") + "\n").unwrap();
-            study::run(&fx.study, &CpuKernels, &resume_options(&dir)).is_ok()
+            study::run(&fx.study, &CpuKernels::new(), &resume_options(&dir)).is_ok()
         }
     };
     let _ = std::fs::remove_dir_all(&dir);
@@ -416,9 +416,12 @@ fn design_case(path: &Path) -> bool {
         steps_m: vec![2.0],
         ..Default::default()
     };
-    if let Ok(report) =
-        irs_uav::check::check(&file.scenario, &solution.design, &CpuKernels, &settings)
-    {
+    if let Ok(report) = irs_uav::check::check(
+        &file.scenario,
+        &solution.design,
+        &CpuKernels::new(),
+        &settings,
+    ) {
         // The report holds no number JSON cannot write.
         let json = serde_json::to_string(&report).unwrap();
         assert!(!json.contains("null"), "{json}");

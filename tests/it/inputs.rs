@@ -51,7 +51,7 @@ fn solved(dir: &Path) -> Vec<Vec<f64>> {
         max_iterations: 2,
         ..SolveOptions::default()
     };
-    let solution = irs_uav::solve(&scenario, &CpuKernels, &options).unwrap();
+    let solution = irs_uav::solve(&scenario, &CpuKernels::new(), &options).unwrap();
     irs_uav::output::write_solution(dir, &solution).unwrap();
     solution.design.irs_phases_rad
 }

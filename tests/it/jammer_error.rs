@@ -7,7 +7,7 @@ use irs_uav::{Scenario, SolveOptions, solve};
 
 fn solved(preset: &str) -> (Scenario, irs_uav::Design) {
     let scenario = Scenario::preset(preset).unwrap();
-    let solution = solve(&scenario, &CpuKernels, &SolveOptions::default()).unwrap();
+    let solution = solve(&scenario, &CpuKernels::new(), &SolveOptions::default()).unwrap();
     (scenario, solution.design)
 }
 
@@ -103,7 +103,7 @@ fn draws_that_miss_a_demand_are_counted_not_refused() {
         .unwrap()
         .with_overrides(&["min_throughput_bits=2e6"])
         .unwrap();
-    let design = solve(&s, &CpuKernels, &SolveOptions::default())
+    let design = solve(&s, &CpuKernels::new(), &SolveOptions::default())
         .unwrap()
         .design;
     let at_zero = jammer_error(&s, &design, 0.0, 8, 1).unwrap();

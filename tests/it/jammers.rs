@@ -11,13 +11,13 @@ use irs_uav::model::Links;
 use irs_uav::model::channel::Source;
 use irs_uav::scenario::{Jammer, MAX_JAMMERS};
 use num_complex::Complex64;
-use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha12Rng;
 
 use crate::common;
 use common::two_jammers;
 
-fn random_c(rng: &mut StdRng) -> Complex64 {
+fn random_c(rng: &mut ChaCha12Rng) -> Complex64 {
     Complex64::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0))
 }
 
@@ -28,7 +28,7 @@ fn random_c(rng: &mut StdRng) -> Complex64 {
 /// equation): fails, 1.4e-4 below the true λ_max.
 #[test]
 fn lambda_max_of_several_jammers_matches_a_dense_eigensolver() {
-    let mut rng = StdRng::seed_from_u64(21);
+    let mut rng = ChaCha12Rng::seed_from_u64(21);
     for trial in 0..400 {
         let jammers = 1 + trial % MAX_JAMMERS;
         let m = rng.gen_range(1..=12);
@@ -82,7 +82,7 @@ fn phases_with_several_jammers_ascend_to_a_stationary_point() {
 /// The ascent and stationarity checks of
 /// [`phases_with_several_jammers_ascend_to_a_stationary_point`] for one phase method.
 fn ascend_to_a_stationary_point(method: PhaseMethod) {
-    let mut rng = StdRng::seed_from_u64(5);
+    let mut rng = ChaCha12Rng::seed_from_u64(5);
     for jammers in 2..=MAX_JAMMERS {
         let mut s = Scenario::preset("paper-b").unwrap();
         s.irs_elements_x = 4;
@@ -158,7 +158,7 @@ fn ascend_to_a_stationary_point(method: PhaseMethod) {
 /// power agrees to rounding (1e-12) in every slot; every phase update of the straight line
 /// reaches the same SINR to 1e-6 (both stop at a 1e-7 gain per iteration; the λ_max of the
 /// bisection and of the closed form differ in the last bits); and the full solves to 1e-3,
-/// the design-path tolerance of tests/gpu_equivalence.rs (near-equal candidates may be
+/// the design-path tolerance of tests/it/gpu_equivalence.rs (near-equal candidates may be
 /// accepted in one and rejected in the other; measured 3.9e-5).
 #[test]
 fn co_located_jammers_add_their_powers() {
@@ -175,8 +175,8 @@ fn co_located_jammers_add_their_powers() {
         },
     ]);
     let options = irs_uav::SolveOptions::default();
-    let a = irs_uav::solve(&one, &CpuKernels, &options).unwrap();
-    let b = irs_uav::solve(&split, &CpuKernels, &options).unwrap();
+    let a = irs_uav::solve(&one, &CpuKernels::new(), &options).unwrap();
+    let b = irs_uav::solve(&split, &CpuKernels::new(), &options).unwrap();
     let (ea, eb) = (
         a.metrics.energy_efficiency_bits_per_j,
         b.metrics.energy_efficiency_bits_per_j,
@@ -193,10 +193,10 @@ fn co_located_jammers_add_their_powers() {
         })
         .collect();
     let settings = PhaseSettings::default();
-    let pa = CpuKernels
+    let pa = CpuKernels::new()
         .phase_mm(&Links::new(&one), &tasks, &settings)
         .unwrap();
-    let pb = CpuKernels
+    let pb = CpuKernels::new()
         .phase_mm(&Links::new(&split), &tasks, &settings)
         .unwrap();
     for (x, y) in pa.iter().zip(&pb) {
@@ -208,11 +208,11 @@ fn co_located_jammers_add_their_powers() {
         );
     }
     let positions = &a.design.trajectory[1..];
-    let ga = CpuKernels
+    let ga = CpuKernels::new()
         .channel_gains(&Links::new(&one), positions, &a.design.irs_phases_rad)
         .unwrap();
     let links_b = Links::new(&split);
-    let gb = CpuKernels
+    let gb = CpuKernels::new()
         .channel_gains(&links_b, positions, &a.design.irs_phases_rad)
         .unwrap();
     for n in 0..positions.len() {
@@ -272,7 +272,7 @@ fn solve_cli(file: &std::path::Path, dir: &std::path::Path, sets: &[&str]) -> se
 /// An exit-0 solve with two jammers writes both to solution.json's scenario, and its EE
 /// recomputes from solution.json alone with the formulas above (1e-9 relative: the same
 /// f64 arithmetic in another order), the flight energy from the crate's propulsion model
-/// (tested on its own in tests/model.rs). The same with 2-bit phases and a 2 Mbit demand
+/// (tested on its own in tests/it/model.rs). The same with 2-bit phases and a 2 Mbit demand
 /// per device on top: the phases lie on the grid and every device's bits, recomputed the
 /// same way, meet the demand.
 #[test]
@@ -352,7 +352,7 @@ fn two_jammer_solutions_recompute_from_their_json() {
     // The second jammer costs EE: the same setup with the first alone does better.
     let alone = irs_uav::solve(
         &Scenario::preset("paper-a").unwrap(),
-        &CpuKernels,
+        &CpuKernels::new(),
         &irs_uav::SolveOptions::default(),
     )
     .unwrap();

@@ -9,6 +9,8 @@ mod common;
 
 mod blocks;
 mod cli;
+#[cfg(not(feature = "gpu"))]
+mod cpu_only;
 mod demands;
 #[cfg(feature = "gpu")]
 mod gpu_equivalence;

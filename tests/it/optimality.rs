@@ -8,8 +8,8 @@ use irs_uav::backend::cpu::CpuKernels;
 use irs_uav::check::{self, CheckSettings, MoveKind};
 use irs_uav::solve::schedule;
 use irs_uav::{SolveOptions, solve};
-use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha12Rng;
 
 use crate::common;
 use common::{every_assignment, throughput};
@@ -25,7 +25,7 @@ fn exhaustive(ratios: &[Vec<f64>], budget: f64, p_max: f64) -> f64 {
 
 /// Random small blocks: K ≤ 3 devices, N ≤ 8 slots, ratios over four decades, budgets from
 /// "one slot at p_max" to "every slot at p_max".
-fn small_block(rng: &mut StdRng) -> (Vec<Vec<f64>>, f64, f64) {
+fn small_block(rng: &mut ChaCha12Rng) -> (Vec<Vec<f64>>, f64, f64) {
     let k = rng.gen_range(1..=3);
     let n = rng.gen_range(1..=8);
     let ratios = (0..k)
@@ -45,7 +45,7 @@ fn improved_schedules_match_exhaustive_search() {
     // The local search (reassignments and swaps) from the LP's closed form against all K^N
     // schedules. Its moves are not a proof of global optimality, so the test also counts
     // how often it reaches the optimum exactly and bounds the loss where it does not.
-    let mut rng = StdRng::seed_from_u64(5);
+    let mut rng = ChaCha12Rng::seed_from_u64(5);
     let cases = 300;
     let mut exact = 0;
     let mut worst: f64 = 0.0;
@@ -90,7 +90,7 @@ fn improved_schedules_match_exhaustive_search() {
 fn no_single_move_or_swap_improves_an_improved_schedule() {
     // Exhaustive scan of every reassignment and swap, each re-water-filled, independent of
     // the bounds improve and best_moves use to skip moves.
-    let mut rng = StdRng::seed_from_u64(8);
+    let mut rng = ChaCha12Rng::seed_from_u64(8);
     for _ in 0..30 {
         let k = rng.gen_range(2..=5);
         let n = rng.gen_range(5..=40);
@@ -141,7 +141,7 @@ fn best_moves_finds_the_planted_improvement() {
 /// Random scenarios around the paper's: 2–6 devices, the jammer, the IRS and the devices
 /// placed at random, flight times from 15 to 30 s, arrays of 30 to 150 elements.
 fn random_scenario(seed: u64) -> Scenario {
-    let mut rng = StdRng::seed_from_u64(seed);
+    let mut rng = ChaCha12Rng::seed_from_u64(seed);
     let mut s = Scenario::preset(if seed.is_multiple_of(2) {
         "paper-a"
     } else {
@@ -173,11 +173,11 @@ fn random_scenario(seed: u64) -> Scenario {
 }
 
 fn check_solved(name: &str, scenario: &Scenario) -> check::CheckReport {
-    let solution = solve(scenario, &CpuKernels, &SolveOptions::default()).unwrap();
+    let solution = solve(scenario, &CpuKernels::new(), &SolveOptions::default()).unwrap();
     let report = check::check(
         scenario,
         &solution.design,
-        &CpuKernels,
+        &CpuKernels::new(),
         &CheckSettings::default(),
     )
     .unwrap();
@@ -228,14 +228,20 @@ fn the_check_finds_a_planted_schedule_loss() {
     // A solved design with one slot handed to another device that transmits nothing there:
     // the check must find a move that recovers at least that loss.
     let scenario = Scenario::preset("paper-a").unwrap();
-    let solution = solve(&scenario, &CpuKernels, &SolveOptions::default()).unwrap();
+    let solution = solve(&scenario, &CpuKernels::new(), &SolveOptions::default()).unwrap();
     let mut design = solution.design.clone();
     let slot = 20;
     let served = design.schedule[slot];
     let other = (served + 2) % scenario.devices();
     design.schedule[slot] = other;
     design.power_w[served][slot] = 0.0;
-    let report = check::check(&scenario, &design, &CpuKernels, &CheckSettings::default()).unwrap();
+    let report = check::check(
+        &scenario,
+        &design,
+        &CpuKernels::new(),
+        &CheckSettings::default(),
+    )
+    .unwrap();
     let planted =
         1.0 - report.energy_efficiency_bits_per_j / solution.metrics.energy_efficiency_bits_per_j;
     assert!(planted > 1e-3, "the planted loss is {planted}");

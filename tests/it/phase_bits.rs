@@ -8,8 +8,8 @@ use irs_uav::backend::{PhaseSettings, PhaseTask};
 use irs_uav::model::channel::{Links, Source};
 use irs_uav::solve::phase;
 use irs_uav::{SolveOptions, solve};
-use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha12Rng;
 
 use crate::common;
 use common::every_assignment;
@@ -21,7 +21,7 @@ fn sinr(links: &Links, task: &PhaseTask, phases: &[f64]) -> f64 {
 
 /// A small IRS (M = M_x · M_z ≤ 8) with b bits, random geometry around the paper's, and one
 /// random slot.
-fn small_case(rng: &mut StdRng, bits: u32) -> (Links, PhaseTask) {
+fn small_case(rng: &mut ChaCha12Rng, bits: u32) -> (Links, PhaseTask) {
     let mut s = Scenario::preset(if rng.gen_bool(0.5) {
         "paper-a"
     } else {
@@ -65,13 +65,13 @@ fn quantized_phases_match_exhaustive_search_for_small_arrays() {
     // The refinement ends at a local optimum of single-element changes, so the test counts
     // how often it reaches the global one and bounds the loss where it does not.
     for bits in [1, 2] {
-        let mut rng = StdRng::seed_from_u64(u64::from(bits));
+        let mut rng = ChaCha12Rng::seed_from_u64(u64::from(bits));
         let cases = 200;
         let (mut exact, mut worst_db) = (0, 0.0_f64);
         for _ in 0..cases {
             let (links, task) = small_case(&mut rng, bits);
             let out = phase::solve_tasks(
-                &CpuKernels,
+                &CpuKernels::new(),
                 &links,
                 std::slice::from_ref(&task),
                 &PhaseSettings::default(),
@@ -96,7 +96,7 @@ fn quantized_phases_match_exhaustive_search_for_small_arrays() {
                 exact += 1;
             } else {
                 let cont = phase::solve_tasks(
-                    &CpuKernels,
+                    &CpuKernels::new(),
                     &Links {
                         phase_bits: None,
                         ..links.clone()
@@ -128,7 +128,7 @@ fn quantized_phases_match_exhaustive_search_for_small_arrays() {
 fn refinement_never_lowers_the_rounded_sinr() {
     // From random continuous phases, the quantized result is at least the SINR of the phases
     // merely rounded to the grid, at every b, on the paper's array.
-    let mut rng = StdRng::seed_from_u64(9);
+    let mut rng = ChaCha12Rng::seed_from_u64(9);
     for bits in 1..=8 {
         let mut s = Scenario::preset("paper-b").unwrap();
         s.irs_phase_bits = Some(bits);
@@ -164,7 +164,7 @@ fn solves_with_phase_bits_stay_on_the_grid_and_recompute() {
         for bits in [None, Some(1), Some(2), Some(3), Some(8)] {
             let mut s = Scenario::preset(preset).unwrap();
             s.irs_phase_bits = bits;
-            let solution = solve(&s, &CpuKernels, &SolveOptions::default()).unwrap();
+            let solution = solve(&s, &CpuKernels::new(), &SolveOptions::default()).unwrap();
             irs_uav::model::feasibility::check(&s, &solution.design).unwrap();
             let again = irs_uav::evaluate::evaluate(&s, solution.design.clone(), solution.baseline)
                 .unwrap();
@@ -186,7 +186,7 @@ fn solves_with_phase_bits_stay_on_the_grid_and_recompute() {
     }
     // A design with a phase off the grid is refused by name.
     let mut s = Scenario::preset("paper-a").unwrap();
-    let solution = solve(&s, &CpuKernels, &SolveOptions::default()).unwrap();
+    let solution = solve(&s, &CpuKernels::new(), &SolveOptions::default()).unwrap();
     s.irs_phase_bits = Some(2);
     let err = irs_uav::model::feasibility::check(&s, &solution.design).unwrap_err();
     assert!(err.to_string().contains("not on the 2-bit grid"), "{err}");

@@ -11,8 +11,8 @@ use irs_uav::model::channel::{Links, Source};
 use irs_uav::scenario::IrsAmplitude;
 use irs_uav::solve::phase;
 use irs_uav::{SolveOptions, solve};
-use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha12Rng;
 
 use crate::common;
 use common::every_assignment;
@@ -30,7 +30,7 @@ fn practical(preset: &str) -> Scenario {
 
 /// A small IRS (M ≤ `max_m`) under the practical model with random β_min, φ and α, random
 /// geometry around the paper's and one random slot.
-fn small_case(rng: &mut StdRng, max_m: u32, bits: Option<u32>) -> (Links, PhaseTask) {
+fn small_case(rng: &mut ChaCha12Rng, max_m: u32, bits: Option<u32>) -> (Links, PhaseTask) {
     let mut s = practical(if rng.gen_bool(0.5) {
         "paper-a"
     } else {
@@ -71,9 +71,14 @@ fn exhaustive(links: &Links, task: &PhaseTask, levels: usize) -> f64 {
 }
 
 fn solve_one(links: &Links, task: &PhaseTask, settings: &PhaseSettings) -> (Vec<f64>, f64) {
-    let out = phase::solve_tasks(&CpuKernels, links, std::slice::from_ref(task), settings)
-        .unwrap()
-        .remove(0);
+    let out = phase::solve_tasks(
+        &CpuKernels::new(),
+        links,
+        std::slice::from_ref(task),
+        settings,
+    )
+    .unwrap()
+    .remove(0);
     // The reported ratio is the SINR of the returned phases under the law (f64 rounding).
     let again = sinr(links, task, &out.phases);
     assert!(
@@ -90,7 +95,7 @@ fn continuous_phases_match_exhaustive_search_at_small_m() {
     // optimum of the problem the element-wise MM works on, to within one level. MM stops at a stationary point of
     // the coupled law, so the test counts how often it reaches the optimum (to 1e-6, the
     // stopping tolerance) and bounds the loss where it does not.
-    let mut rng = StdRng::seed_from_u64(28);
+    let mut rng = ChaCha12Rng::seed_from_u64(28);
     let settings = PhaseSettings::default();
     let cases = 60;
     let (mut exact, mut worst_db) = (0, 0.0_f64);
@@ -118,7 +123,7 @@ fn phase_bits_match_exhaustive_search_at_small_m() {
     // phases (MM, rounding, element-wise and pair refinement, every level tried per element)
     // against every grid vector.
     for bits in [1, 2, 3] {
-        let mut rng = StdRng::seed_from_u64(100 + u64::from(bits));
+        let mut rng = ChaCha12Rng::seed_from_u64(100 + u64::from(bits));
         let cases = 80;
         let (mut exact, mut worst_db) = (0, 0.0_f64);
         for _ in 0..cases {
@@ -147,7 +152,7 @@ fn every_mm_step_keeps_or_raises_the_sinr() {
     // current element on a tie, so the ratio traced after each iteration never falls, on the
     // paper's arrays (M = 150) at random UAV positions, from co-phasing and from random
     // phases. Relative slack 1e-12: f64 rounding of the sums.
-    let mut rng = StdRng::seed_from_u64(5);
+    let mut rng = ChaCha12Rng::seed_from_u64(5);
     for preset in ["paper-a", "paper-b"] {
         let links = Links::new(&practical(preset));
         for trial in 0..10 {
@@ -197,12 +202,12 @@ fn beta_min_one_is_the_ideal_model_bit_for_bit() {
             max_iterations: 4,
             ..SolveOptions::default()
         };
-        let reference = solve(&ideal, &CpuKernels, &options).unwrap();
+        let reference = solve(&ideal, &CpuKernels::new(), &options).unwrap();
         for (min, steepness) in [(1.0, 1.6), (0.2, 0.0)] {
             let mut s = practical(preset);
             s.irs_amplitude_min = Some(min);
             s.irs_amplitude_steepness = Some(steepness);
-            let flat = solve(&s, &CpuKernels, &options).unwrap();
+            let flat = solve(&s, &CpuKernels::new(), &options).unwrap();
             assert_eq!(flat.design, reference.design, "{preset}");
             assert_eq!(flat.metrics, reference.metrics, "{preset}");
             let again =
@@ -221,13 +226,13 @@ fn a_practical_solve_recomputes_and_beats_ideal_phases_rescored() {
     // where the law dims it). Planted bug (the phase update ignoring β): fails.
     for preset in ["paper-a", "paper-b"] {
         let s = practical(preset);
-        let solution = solve(&s, &CpuKernels, &SolveOptions::default()).unwrap();
+        let solution = solve(&s, &CpuKernels::new(), &SolveOptions::default()).unwrap();
         let again =
             irs_uav::evaluate::evaluate(&s, solution.design.clone(), solution.baseline).unwrap();
         assert_eq!(again.metrics, solution.metrics, "{preset}");
         let ideal = solve(
             &Scenario::preset(preset).unwrap(),
-            &CpuKernels,
+            &CpuKernels::new(),
             &SolveOptions::default(),
         )
         .unwrap();
@@ -285,7 +290,7 @@ fn the_law_composes_with_jammers_near_field_bits_and_demands() {
         max_iterations: 6,
         ..SolveOptions::default()
     };
-    let solution = solve(&s, &CpuKernels, &options).unwrap();
+    let solution = solve(&s, &CpuKernels::new(), &options).unwrap();
     irs_uav::model::feasibility::check(&s, &solution.design).unwrap();
     let again =
         irs_uav::evaluate::evaluate(&s, solution.design.clone(), solution.baseline).unwrap();
@@ -293,7 +298,7 @@ fn the_law_composes_with_jammers_near_field_bits_and_demands() {
     let report = irs_uav::check::check(
         &s,
         &solution.design,
-        &CpuKernels,
+        &CpuKernels::new(),
         &irs_uav::check::CheckSettings::default(),
     )
     .unwrap();
@@ -316,7 +321,7 @@ fn element_sweeps_reach_the_coupled_mm_and_start_where_told() {
     // at least MM's SINR less 1e-3 (both end at local optima of a non-convex problem; the
     // bound says the sweeps do not stop short). From given phases the sweeps start there:
     // never below their SINR.
-    let mut rng = StdRng::seed_from_u64(17);
+    let mut rng = ChaCha12Rng::seed_from_u64(17);
     let mm = PhaseSettings {
         method: PhaseMethod::Plain,
         max_iterations: 2000,

@@ -44,7 +44,7 @@ fn run(
     reproduce::run_figure(
         figure,
         study,
-        &CpuKernels,
+        &CpuKernels::new(),
         &options(out, resume, stop_after),
     )
     .unwrap()
@@ -113,7 +113,7 @@ fn an_interrupted_rerun_leaves_finished_files_whole() {
     let (results, failed) = reproduce::reproduce_studies(
         &[Figure::Fig2],
         &reduced,
-        &CpuKernels,
+        &CpuKernels::new(),
         &options(&out, false, None),
     )
     .unwrap();
@@ -126,7 +126,7 @@ fn an_interrupted_rerun_leaves_finished_files_whole() {
     reproduce::reproduce_studies(
         &[Figure::Fig2],
         &reduced,
-        &CpuKernels,
+        &CpuKernels::new(),
         &options(&out, false, Some(1)),
     )
     .unwrap();

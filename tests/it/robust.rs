@@ -49,7 +49,7 @@ fn oracle_rate(
 /// power and the weights of 12 draws (worst-case-like on the later trials, uniform on the
 /// first).
 fn random_slot(
-    rng: &mut rand::rngs::StdRng,
+    rng: &mut rand_chacha::ChaCha12Rng,
     trial: usize,
     devices: usize,
 ) -> ([f64; 3], usize, f64, Vec<f64>) {
@@ -99,7 +99,7 @@ fn training_draws_are_evaluates_draws() {
     let draws = TrainingDraws::new(&s, false).unwrap();
     let design = solve(
         &s.with_overrides(&["robust_objective=nominal"]).unwrap(),
-        &CpuKernels,
+        &CpuKernels::new(),
         &SolveOptions::default(),
     )
     .unwrap()
@@ -129,7 +129,7 @@ fn training_draws_are_evaluates_draws() {
 fn each_phase_step_raises_the_exact_weighted_rate() {
     let s = small("mean", 12);
     let draws = TrainingDraws::new(&s, false).unwrap();
-    let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+    let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(5);
     let m = s.elements();
     for trial in 0..6 {
         let (uav, k, p, w) = random_slot(&mut rng, trial, s.devices());
@@ -209,7 +209,7 @@ fn discrete_phase_steps_raise_the_exact_weighted_rate() {
             true,
         ),
     ];
-    let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+    let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(11);
     for (overrides, levels, grid) in cases {
         // M = 8 × 6: enough elements that the MM alone stops short of a local maximum.
         let s = small("mean", 12)
@@ -293,7 +293,7 @@ fn robust_solves_compose_with_b_bit_phases_and_the_practical_law() {
         &["irs_amplitude=\"practical\""][..],
     ] {
         let s = small("mean", 8).with_overrides(overrides).unwrap();
-        let solution = solve(&s, &CpuKernels, &SolveOptions::default()).unwrap();
+        let solution = solve(&s, &CpuKernels::new(), &SolveOptions::default()).unwrap();
         irs_uav::model::feasibility::check(&s, &solution.design).unwrap();
         let r = solution.robust.as_ref().expect("a robust record");
         assert!(r.in_sample_bits_per_j >= r.nominal_design_in_sample_bits_per_j);
@@ -310,7 +310,7 @@ fn robust_solves_compose_with_b_bit_phases_and_the_practical_law() {
 
 #[test]
 fn weighted_water_filling_is_the_nominal_one_for_one_draw_and_optimal_for_many() {
-    let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+    let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(9);
     for _ in 0..20 {
         let n = rng.gen_range(1..12);
         let ratios: Vec<f64> = (0..n)
@@ -364,7 +364,7 @@ fn a_robust_solve_never_does_worse_in_sample_than_the_nominal_design() {
     for objective in ["mean", "worst"] {
         let s = small(objective, 8);
         let options = SolveOptions::default();
-        let solution = solve(&s, &CpuKernels, &options).unwrap();
+        let solution = solve(&s, &CpuKernels::new(), &options).unwrap();
         let r = solution.robust.as_ref().expect("a robust record");
         assert_eq!(r.objective.name(), objective);
         assert_eq!(r.samples, 8);
@@ -395,7 +395,12 @@ fn a_robust_solve_never_does_worse_in_sample_than_the_nominal_design() {
         assert!(json["robust"]["in_sample_bits_per_j"].as_f64().unwrap() > 0.0);
     }
     // The nominal objective writes no robust record.
-    let plain = solve(&small("nominal", 8), &CpuKernels, &SolveOptions::default()).unwrap();
+    let plain = solve(
+        &small("nominal", 8),
+        &CpuKernels::new(),
+        &SolveOptions::default(),
+    )
+    .unwrap();
     assert!(plain.robust.is_none());
     assert!(
         irs_uav::output::solution_json(&plain)
@@ -411,7 +416,7 @@ fn with_no_error_the_robust_objectives_are_the_nominal_ee() {
         .with_overrides(&["jammer_position_error_m=0"])
         .unwrap();
     let draws = TrainingDraws::new(&s, false).unwrap();
-    let design = solve(&s, &CpuKernels, &SolveOptions::default()).unwrap();
+    let design = solve(&s, &CpuKernels::new(), &SolveOptions::default()).unwrap();
     let sc = score(&s, &draws, RobustObjective::Worst, &design.design);
     let ee = design.metrics.energy_efficiency_bits_per_j;
     assert!((sc.worst_bits_per_j - ee).abs() <= 1e-12 * ee);
@@ -429,7 +434,7 @@ fn with_no_error_the_robust_objectives_are_the_nominal_ee() {
 fn robust_designs_meet_the_out_of_sample_targets_in_setup_b() {
     let base = Scenario::preset("paper-b").unwrap();
     let options = SolveOptions::default();
-    let nominal = solve(&base, &CpuKernels, &options).unwrap().design;
+    let nominal = solve(&base, &CpuKernels::new(), &options).unwrap().design;
     for (radius, phases_only) in [(0.01, 1.00), (0.1, 1.04), (1.0, 1.17)] {
         let with = |objective: &str| {
             let s = base
@@ -438,7 +443,7 @@ fn robust_designs_meet_the_out_of_sample_targets_in_setup_b() {
                     format!("robust_objective={objective}"),
                 ])
                 .unwrap();
-            solve(&s, &CpuKernels, &options).unwrap().design
+            solve(&s, &CpuKernels::new(), &options).unwrap().design
         };
         let score = |design: &irs_uav::Design| {
             irs_uav::evaluate::jammer_error(&base, design, radius, 400, 7).unwrap()
@@ -483,7 +488,7 @@ fn robust_designs_beat_the_nominal_one_under_b_bit_phases_and_the_practical_law(
                     format!("robust_objective={objective}"),
                 ])
                 .unwrap();
-            solve(&s, &CpuKernels, &options).unwrap().design
+            solve(&s, &CpuKernels::new(), &options).unwrap().design
         };
         let score = |design: &irs_uav::Design| {
             irs_uav::evaluate::jammer_error(&base, design, 1.0, 400, 7).unwrap()

@@ -65,7 +65,7 @@ fn bad_inputs(file: &str) -> Vec<BadInput<'_>> {
         (
             vec!["solve", "--set", "irs_channel=sideways"],
             2,
-            "expected `far-field` or `near-field`",
+            "`irs_channel` = sideways: allowed far-field or near-field",
         ),
         (
             vec![
@@ -266,7 +266,7 @@ fn a_slow_hover_stays_within_its_speed() {
         max_iterations: 3,
         ..SolveOptions::default()
     };
-    let solution = irs_uav::solve(&s, &CpuKernels, &options).unwrap();
+    let solution = irs_uav::solve(&s, &CpuKernels::new(), &options).unwrap();
     assert_feasible(&s, &solution);
 }
 
@@ -469,11 +469,11 @@ fn exit_status(base: &Scenario, overrides: &[String]) -> i32 {
         max_iterations: 2,
         ..SolveOptions::default()
     };
-    match irs_uav::solve(&scenario, &CpuKernels, &options) {
+    match irs_uav::solve(&scenario, &CpuKernels::new(), &options) {
         Ok(solution) => {
             assert_feasible(&scenario, &solution);
-            if let irs_uav::solve::Status::Failed(message) = &solution.status {
-                note_failure(message);
+            if let irs_uav::solve::Status::Failed { source, .. } = &solution.status {
+                note_failure(&source.to_string());
                 1
             } else {
                 SOLVED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -605,7 +605,7 @@ impl irs_uav::Kernels for Faulty {
         positions: &[[f64; 3]],
         phases: &[Vec<f64>],
     ) -> irs_uav::Result<irs_uav::model::Gains> {
-        CpuKernels.channel_gains(links, positions, phases)
+        CpuKernels::new().channel_gains(links, positions, phases)
     }
 
     fn phase_mm(
@@ -614,7 +614,7 @@ impl irs_uav::Kernels for Faulty {
         tasks: &[irs_uav::backend::PhaseTask],
         settings: &irs_uav::backend::PhaseSettings,
     ) -> irs_uav::Result<Vec<irs_uav::backend::PhaseOutcome>> {
-        let mut out = CpuKernels.phase_mm(links, tasks, settings)?;
+        let mut out = CpuKernels::new().phase_mm(links, tasks, settings)?;
         let call = self
             .calls
             .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -639,7 +639,7 @@ impl irs_uav::Kernels for Faulty {
         positions: &[[f64; 3]],
         phases: &[Vec<f64>],
     ) -> irs_uav::Result<Vec<Vec<num_complex::Complex64>>> {
-        CpuKernels.channels(links, positions, phases)
+        CpuKernels::new().channels(links, positions, phases)
     }
 
     fn weighted_cascades(
@@ -648,11 +648,11 @@ impl irs_uav::Kernels for Faulty {
         positions: &[[f64; 3]],
         weights: &[Vec<num_complex::Complex64>],
     ) -> irs_uav::Result<Vec<Vec<num_complex::Complex64>>> {
-        CpuKernels.weighted_cascades(links, positions, weights)
+        CpuKernels::new().weighted_cascades(links, positions, weights)
     }
 
     fn profile(&self) -> irs_uav::backend::Profile {
-        CpuKernels.profile()
+        CpuKernels::new().profile()
     }
 }
 
@@ -676,8 +676,12 @@ fn non_finite_candidates_give_an_error_or_the_best_design() {
     };
     let solution = irs_uav::solve(&s, &later, &options).unwrap();
     match &solution.status {
-        irs_uav::solve::Status::Failed(message) => {
-            assert!(message.contains("not finite"), "{message}")
+        irs_uav::solve::Status::Failed { block, source } => {
+            assert!(
+                matches!(**source, irs_uav::Error::NotFinite { .. }),
+                "{block}: {source}"
+            );
+            assert!(source.to_string().contains("not finite"), "{source}");
         }
         other => panic!("expected a failed status, got {other:?}"),
     }

@@ -30,7 +30,7 @@ fn run(preset: &str, case: Case) -> Solution {
         Case::Straight => options.baseline = Baseline::StraightLine,
         Case::RandomPhases => options.baseline = Baseline::RandomPhases { seed: 9 },
     }
-    solve(&s, &CpuKernels, &options).unwrap()
+    solve(&s, &CpuKernels::new(), &options).unwrap()
 }
 
 fn solutions() -> &'static [(String, Solution)] {
@@ -211,7 +211,7 @@ fn start_of(s: &Scenario) -> Solution {
         max_iterations: 0,
         ..Default::default()
     };
-    solve(s, &CpuKernels, &options).unwrap()
+    solve(s, &CpuKernels::new(), &options).unwrap()
 }
 
 #[test]
@@ -333,8 +333,8 @@ fn results_do_not_depend_on_the_thread_count() {
         .num_threads(1)
         .build()
         .unwrap();
-    let a = one.install(|| solve(&s, &CpuKernels, &options).unwrap());
-    let b = solve(&s, &CpuKernels, &options).unwrap();
+    let a = one.install(|| solve(&s, &CpuKernels::new(), &options).unwrap());
+    let b = solve(&s, &CpuKernels::new(), &options).unwrap();
     assert_eq!(a.design, b.design);
     assert_eq!(a.metrics, b.metrics);
 }
@@ -361,15 +361,15 @@ fn recomputing_the_chosen_phases_gives_the_same_design() {
     };
     for preset in ["paper-a", "paper-b"] {
         let s = Scenario::preset(preset).unwrap();
-        let kept = solve(&s, &CpuKernels, &plain).unwrap();
-        let recomputed = solve(&s, &CpuKernels, &recomputing(&plain)).unwrap();
+        let kept = solve(&s, &CpuKernels::new(), &plain).unwrap();
+        let recomputed = solve(&s, &CpuKernels::new(), &recomputing(&plain)).unwrap();
         assert_eq!(kept.metrics, recomputed.metrics, "{preset}");
         assert_eq!(kept.design.schedule, recomputed.design.schedule, "{preset}");
         assert!(kept.design == recomputed.design, "{preset}: designs differ");
         assert_eq!(kept.history.len(), recomputed.history.len(), "{preset}");
         let default = SolveOptions::default();
-        let a = solve(&s, &CpuKernels, &default).unwrap().metrics;
-        let b = solve(&s, &CpuKernels, &recomputing(&default))
+        let a = solve(&s, &CpuKernels::new(), &default).unwrap().metrics;
+        let b = solve(&s, &CpuKernels::new(), &recomputing(&default))
             .unwrap()
             .metrics;
         let e = (a.energy_efficiency_bits_per_j / b.energy_efficiency_bits_per_j - 1.0).abs();
@@ -420,7 +420,7 @@ fn a_solve_larger_than_the_memory_is_refused_before_it_starts() {
     // solve() itself refuses it at once wherever the machine has less (CI: 24 GiB).
     match memory::available_bytes() {
         Some(available) if available < needed => {
-            let e = solve(&large, &CpuKernels, &SolveOptions::default()).unwrap_err();
+            let e = solve(&large, &CpuKernels::new(), &SolveOptions::default()).unwrap_err();
             assert!(matches!(e, Error::OutOfMemory { .. }), "{e}");
         }
         other => eprintln!("solve() not tried: {other:?} bytes available, {needed} needed"),
@@ -455,7 +455,7 @@ fn chain_solver_agrees_with_the_conic_form() {
     for (preset, s) in cases {
         let links = Links::new(&s);
         let start = start_of(&s);
-        let solved = solve(&s, &CpuKernels, &SolveOptions::default()).unwrap();
+        let solved = solve(&s, &CpuKernels::new(), &SolveOptions::default()).unwrap();
         for (which, d) in [("start", &start.design), ("solved", &solved.design)] {
             let exact = irs_uav::model::exact_metrics(&s, &links, d).unwrap();
             let (ee0, bits0) = (exact.energy_efficiency_bits_per_j, exact.throughput_bits);

@@ -95,7 +95,8 @@ fn a_grid_with_20_drops_runs_and_its_summary_matches_a_direct_computation() {
     let study = Study::load(&path).unwrap();
     assert_eq!(study.units().len(), 2 * 2 * 20);
     let out = dir.join("out");
-    let (results, complete) = study::run(&study, &CpuKernels, &options(&out, false, None)).unwrap();
+    let (results, complete) =
+        study::run(&study, &CpuKernels::new(), &options(&out, false, None)).unwrap();
     assert!(complete);
     assert_eq!(results.failed(), 0);
 
@@ -211,10 +212,11 @@ fn a_resumed_study_writes_the_same_files_as_an_uninterrupted_one() {
     let dir = temp_dir("resume");
     let study = Study::load(&write_study(&dir, "s.toml", &study_text(3, 5))).unwrap();
     let whole = dir.join("whole");
-    study::run(&study, &CpuKernels, &options(&whole, false, None)).unwrap();
+    study::run(&study, &CpuKernels::new(), &options(&whole, false, None)).unwrap();
 
     let parts = dir.join("parts");
-    let (_, complete) = study::run(&study, &CpuKernels, &options(&parts, false, Some(5))).unwrap();
+    let (_, complete) =
+        study::run(&study, &CpuKernels::new(), &options(&parts, false, Some(5))).unwrap();
     assert!(!complete);
     assert!(
         !parts.join("sweep.csv").exists(),
@@ -228,7 +230,7 @@ fn a_resumed_study_writes_the_same_files_as_an_uninterrupted_one() {
     text.push_str("{\"key\": \"p1-");
     std::fs::write(&cache, text).unwrap();
     let (results, complete) =
-        study::run(&study, &CpuKernels, &options(&parts, true, None)).unwrap();
+        study::run(&study, &CpuKernels::new(), &options(&parts, true, None)).unwrap();
     assert!(complete);
     assert_eq!(results.rows.len(), 12);
     assert_eq!(std::fs::read_to_string(&cache).unwrap().lines().count(), 12);
@@ -396,7 +398,7 @@ max_iterations = 2
     assert_eq!(study.keys, ["irs_channel", "propulsion.air_density"]);
     assert_eq!(study.units().len(), 2 * 2 * 3);
     let out = dir.join("out");
-    let (results, _) = study::run(&study, &CpuKernels, &options(&out, false, None)).unwrap();
+    let (results, _) = study::run(&study, &CpuKernels::new(), &options(&out, false, None)).unwrap();
     assert_eq!(results.failed(), 0);
     let (head, rows) = csv(&out.join("sweep.csv"));
     assert_eq!(head[1..3], ["irs_channel", "propulsion.air_density"]);
@@ -580,7 +582,8 @@ fn reproduce_reduced(
         progress: false,
         stop_after: None,
     };
-    let (points, complete) = reproduce::run_figure(figure, &study, &CpuKernels, &run).unwrap();
+    let (points, complete) =
+        reproduce::run_figure(figure, &study, &CpuKernels::new(), &run).unwrap();
     assert!(complete);
     points
 }
@@ -594,7 +597,12 @@ fn the_sweep_of_a_shipped_study_is_reproduce_s_figure() {
     use irs_uav::study::file::DesignKind;
     let dir = temp_dir("fig4");
     let study = reduced_study("studies/fig4.toml");
-    let (rows, _) = study::run(&study, &CpuKernels, &options(&dir.join("s"), false, None)).unwrap();
+    let (rows, _) = study::run(
+        &study,
+        &CpuKernels::new(),
+        &options(&dir.join("s"), false, None),
+    )
+    .unwrap();
     assert_eq!(rows.failed(), 0);
     let figure = reproduce_reduced(Figure::Fig4, &dir.join("r"));
     assert_eq!((rows.rows.len(), figure.len()), (42, 30));
@@ -631,7 +639,12 @@ fn a_study_gives_the_same_numbers_as_reproduce_for_the_same_points() {
     let dir = temp_dir("fig3");
     // The example Fig. 3 study (setup (a)) against reproduce's own Fig. 3 study.
     let study = reduced_study("examples/studies/fig3_jammer_power.toml");
-    let (rows, _) = study::run(&study, &CpuKernels, &options(&dir.join("s"), false, None)).unwrap();
+    let (rows, _) = study::run(
+        &study,
+        &CpuKernels::new(),
+        &options(&dir.join("s"), false, None),
+    )
+    .unwrap();
     let figure: Vec<_> = reproduce_reduced(Figure::Fig3, &dir.join("r"))
         .into_iter()
         .filter(|p| p.setup == 'a' && p.channel == irs_uav::scenario::IrsChannel::FarField)
@@ -680,7 +693,7 @@ seed = 7
     let path = write_study(&dir, "error.toml", text);
     let study = Study::resolve(study::file::read(&path).unwrap(), &dir, "error").unwrap();
     let out = dir.join("out");
-    let (results, _) = study::run(&study, &CpuKernels, &options(&out, false, None)).unwrap();
+    let (results, _) = study::run(&study, &CpuKernels::new(), &options(&out, false, None)).unwrap();
     assert_eq!((results.rows.len(), results.failed()), (4, 0));
     for row in &results.rows {
         let radius = study.value(row.point, "jammer_position_error_m").unwrap();

@@ -1,41 +1,95 @@
-//! Files written whole or not at all: each writer writes under a temporary name of its own
-//! (process id and a counter, so that shards sharing a directory never write the same
-//! temporary file) and renames it into place. And their counterpart on the way in: an
-//! input file is read only if it is a regular file within a bound ([`read_text`]), so that a
-//! device or a pipe given as a file can neither hang a run nor fill its memory.
+//! Files written whole or not at all: each writer writes a temporary file of its own
+//! (`tempfile`, a random name in the destination's folder, so that shards sharing a
+//! directory never write the same one), flushes it to disk and renames it into place; a
+//! write that fails, or is dropped before it is committed, leaves no temporary file behind.
+//! And their counterpart on the way in: an input file is read only if it is a regular file
+//! within a bound ([`read_text`]), so that a device or a pipe given as a file can neither
+//! hang a run nor fill its memory.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::error::{Error, Result};
 
-/// The temporary name of `path` for one writer: `<name>.tmp-<pid>-<n>.<ext>` (the extension
-/// kept last: encoders that pick the format from it still see it).
-pub fn temporary(path: &Path) -> PathBuf {
-    static NEXT: AtomicUsize = AtomicUsize::new(0);
-    let n = NEXT.fetch_add(1, Ordering::Relaxed);
-    let ext = path
-        .extension()
-        .map_or(String::new(), |e| format!(".{}", e.to_string_lossy()));
-    path.with_extension(format!("tmp-{}-{n}{ext}", std::process::id()))
+/// A file on its way to `path`: written under a temporary name beside it, removed when
+/// dropped uncommitted, and put in place whole by [`Pending::commit`].
+#[derive(Debug)]
+pub struct Pending {
+    file: tempfile::NamedTempFile,
+    path: PathBuf,
 }
 
-/// Writes `contents` to `path` through a [`temporary`] file (creating the parent directory),
-/// so a reader never sees half a file; the temporary file is removed if the write fails.
-pub fn write_atomic(path: &Path, contents: &str) -> Result<()> {
-    let io = |source| Error::Io {
+impl Pending {
+    /// A new, empty temporary file for `path`, in `path`'s folder (created if need be),
+    /// named `.<name>.<random>.<ext>`: hidden, and with `path`'s extension last, so that
+    /// encoders that pick the format from it still see it.
+    pub fn new(path: &Path) -> Result<Pending> {
+        let dir = path
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        std::fs::create_dir_all(dir).map_err(io_error(path))?;
+        let name = path
+            .file_stem()
+            .map_or(String::new(), |s| s.to_string_lossy().into_owned());
+        let suffix = path
+            .extension()
+            .map_or(String::new(), |e| format!(".{}", e.to_string_lossy()));
+        let file = tempfile::Builder::new()
+            .prefix(&format!(".{name}."))
+            .suffix(&suffix)
+            .tempfile_in(dir)
+            .map_err(io_error(path))?;
+        Ok(Pending {
+            file,
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// The temporary file's path, for writers that open their output by name.
+    pub fn temporary_path(&self) -> &Path {
+        self.file.path()
+    }
+
+    /// The temporary file, to write into.
+    pub fn file(&mut self) -> &mut std::fs::File {
+        self.file.as_file_mut()
+    }
+
+    /// Flushes the file to disk and renames it to its path (then flushes the folder, where
+    /// the platform allows, so that the rename survives a crash too). On an error the
+    /// temporary file is removed.
+    pub fn commit(self) -> Result<()> {
+        let io = io_error(&self.path);
+        self.file.as_file().sync_all().map_err(&io)?;
+        self.file.persist(&self.path).map_err(|e| io(e.error))?;
+        #[cfg(unix)]
+        if let Some(dir) = self.path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::File::open(dir)
+                .and_then(|d| d.sync_all())
+                .map_err(&io)?;
+        }
+        Ok(())
+    }
+}
+
+/// The [`Error::Io`] of a failed write of `path`.
+fn io_error(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
+    move |source| Error::Io {
         path: path.display().to_string(),
         source,
-    };
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(io)?;
     }
-    let tmp = temporary(path);
-    let written = std::fs::write(&tmp, contents).and_then(|()| std::fs::rename(&tmp, path));
-    if written.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    written.map_err(io)
+}
+
+/// Writes `contents` to `path` through a [`Pending`] file, so a reader never sees half a
+/// file and a failed write leaves none.
+pub fn write_atomic(path: &Path, contents: &str) -> Result<()> {
+    let mut pending = Pending::new(path)?;
+    pending
+        .file()
+        .write_all(contents.as_bytes())
+        .map_err(io_error(path))?;
+    pending.commit()
 }
 
 /// The text of the regular file `path`, refused (with the reason, to go into the caller's

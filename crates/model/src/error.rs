@@ -39,7 +39,7 @@ pub enum Error {
         /// The block whose sub-problem failed (e.g. `"trajectory"`).
         stage: &'static str,
         /// The solver's status or setup error, with its residuals where it ran.
-        status: String,
+        status: SubproblemStatus,
     },
     /// A compute backend that cannot run here.
     #[error("backend `{backend}` unavailable: {reason}")]
@@ -121,6 +121,43 @@ pub enum Error {
         /// The plotting backend's error message.
         message: String,
     },
+}
+
+/// Why a convex sub-problem gave no usable solution ([`Error::SolverFailed`]).
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum SubproblemStatus {
+    /// The solver refused its settings (the message it gave).
+    Settings(String),
+    /// The solver refused the problem's data before solving (the message it gave).
+    Setup(String),
+    /// The solver ran and ended without a solution.
+    Ended {
+        /// The solver's name for how it ended (`PrimalInfeasible`, `MaxIterations`, ...).
+        status: String,
+        /// The primal residual it ended at.
+        primal_residual: f64,
+        /// The dual residual it ended at.
+        dual_residual: f64,
+    },
+}
+
+impl std::fmt::Display for SubproblemStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SubproblemStatus::Settings(message) => write!(f, "settings: {message}"),
+            SubproblemStatus::Setup(message) => write!(f, "setup: {message}"),
+            SubproblemStatus::Ended {
+                status,
+                primal_residual,
+                dual_residual,
+            } => write!(
+                f,
+                "{status} (primal residual {primal_residual:.2e}, dual residual \
+                 {dual_residual:.2e})"
+            ),
+        }
+    }
 }
 
 impl Error {

@@ -14,6 +14,7 @@ pub mod atomic;
 pub mod error;
 pub mod geometry;
 pub mod model;
+pub mod names;
 pub mod scenario;
 
 pub use error::{Error, Result};

@@ -78,7 +78,7 @@ mod tests {
             max_iterations: 2,
             ..Default::default()
         };
-        crate::solve(scenario, &crate::backend::cpu::CpuKernels, &options).expect("solve")
+        crate::solve(scenario, &crate::backend::cpu::CpuKernels::new(), &options).expect("solve")
     }
 
     /// Writes the plots of `solution` and checks the four files.

@@ -62,46 +62,16 @@ pub fn listing(adapters: &[AdapterSummary]) -> String {
     out
 }
 
-/// Which kernel runs the phase update.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum PhaseKernel {
-    /// `start`, `iterate`, `finish`: the iterate and both responses go through storage
-    /// buffers every iteration, a few registers per invocation. For real GPUs.
-    Streaming,
-    /// `iterate_resident`: each invocation holds its elements in private arrays for a whole
-    /// dispatch, which starts the slots and writes their phases too. For CPU adapters, where
-    /// a storage-buffer access is a bounds-checked gather or scatter per lane.
-    Resident,
-}
-
-/// `streaming` or `resident`.
-impl std::str::FromStr for PhaseKernel {
-    type Err = crate::error::Error;
-
-    fn from_str(name: &str) -> crate::error::Result<PhaseKernel> {
-        match name {
-            "streaming" => Ok(PhaseKernel::Streaming),
-            "resident" => Ok(PhaseKernel::Resident),
-            other => Err(crate::error::Error::invalid(
-                "phase_kernel",
-                other,
-                "streaming or resident",
-            )),
-        }
+irs_uav_model::named_enum! {
+    /// Which kernel runs the phase update.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum PhaseKernel as "phase_kernel" {
+        /// `start`, `iterate`, `finish`: the iterate and both responses go through storage
+        /// buffers every iteration, a few registers per invocation. For real GPUs.
+        Streaming = "streaming",
+        /// `iterate_resident`: each invocation holds its elements in private arrays for a whole
+        /// dispatch, which starts the slots and writes their phases too. For CPU adapters, where
+        /// a storage-buffer access is a bounds-checked gather or scatter per lane.
+        Resident = "resident",
     }
-}
-
-/// The name [`FromStr`](std::str::FromStr) reads.
-impl std::fmt::Display for PhaseKernel {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            PhaseKernel::Streaming => "streaming",
-            PhaseKernel::Resident => "resident",
-        })
-    }
-}
-
-impl PhaseKernel {
-    /// The names [`PhaseKernel`] parses from, in the order of its variants.
-    pub const NAMES: [&'static str; 2] = ["streaming", "resident"];
 }

@@ -1,10 +1,7 @@
 //! The seam between the solver and the backends: the kernels' trait, their tasks, settings
 //! and outcomes, and the choice of backend.
 
-use std::fmt;
-use std::str::FromStr;
-
-use crate::error::{Error, Result};
+use crate::error::Result;
 use num_complex::Complex64;
 
 use crate::model::{Gains, Links};
@@ -20,32 +17,33 @@ pub struct PhaseTask {
     pub init: Vec<f64>,
 }
 
-/// The step of the per-slot phase iterations (docs/model.md, "Phases").
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum PhaseMethod {
-    /// The default: plain MM steps while they converge, the family search once a slot's
-    /// MM has run [`AUTO_MM_STEPS`] steps without stopping (its slow tail), from where MM
-    /// left it, for the rest of the slot's budget. Decided per slot, on both backends.
-    #[default]
-    Auto,
-    /// The paper's MM step: the surrogate's curvature is λ_max(Φ), a majorizer, so every
-    /// step is monotone. Its steps shrink as M grows, and on some slots it crawls.
-    Plain,
-    /// The same closed-form step with the curvature scaled by an adaptive factor in (0, 1]:
-    /// halved after each step that raises the SINR, quadrupled (up to 1, the MM step) after
-    /// one that would lower it, which is then not taken. Monotone, and at factor 1 it is the
-    /// MM step. Opt-in (`--phase-method adaptive`): much faster on large arrays, but its
-    /// bolder steps make the f32 and f64 paths part on slow tails (docs/model.md).
-    Adaptive,
-    /// Gauss–Newton over the 2J + 1 parameters of the stationary family
-    /// v_i = e^{jφ} normalize(x̄_k,i − Σ_j t_j x̄_j,i), with every step checked on the exact
-    /// SINR (monotone, unit modulus, O(J² M) per iteration), each refused step followed by
-    /// an adaptive MM step. Its iteration count does not grow with M: at most 30 to within
-    /// 1e-3 dB on the presets' straight lines from M = 150 to 2^20, where plain MM does not
-    /// get there in 20 000 at M = 2 400 (docs/model.md, "The family search"). Opt-in
-    /// (`--phase-method family`), on both backends.
-    Family,
+irs_uav_model::named_enum! {
+    /// The step of the per-slot phase iterations (docs/model.md, "Phases").
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+    pub enum PhaseMethod as "phase_method" {
+        /// The default: plain MM steps while they converge, the family search once a slot's
+        /// MM has run [`AUTO_MM_STEPS`] steps without stopping (its slow tail), from where MM
+        /// left it, for the rest of the slot's budget. Decided per slot, on both backends.
+        #[default]
+        Auto = "auto",
+        /// The paper's MM step: the surrogate's curvature is λ_max(Φ), a majorizer, so every
+        /// step is monotone. Its steps shrink as M grows, and on some slots it crawls.
+        Plain = "plain",
+        /// The same closed-form step with the curvature scaled by an adaptive factor in (0, 1]:
+        /// halved after each step that raises the SINR, quadrupled (up to 1, the MM step) after
+        /// one that would lower it, which is then not taken. Monotone, and at factor 1 it is the
+        /// MM step. Opt-in (`--phase-method adaptive`): much faster on large arrays, but its
+        /// bolder steps make the f32 and f64 paths part on slow tails (docs/model.md).
+        Adaptive = "adaptive",
+        /// Gauss–Newton over the 2J + 1 parameters of the stationary family
+        /// v_i = e^{jφ} normalize(x̄_k,i − Σ_j t_j x̄_j,i), with every step checked on the exact
+        /// SINR (monotone, unit modulus, O(J² M) per iteration), each refused step followed by
+        /// an adaptive MM step. Its iteration count does not grow with M: at most 30 to within
+        /// 1e-3 dB on the presets' straight lines from M = 150 to 2^20, where plain MM does not
+        /// get there in 20 000 at M = 2 400 (docs/model.md, "The family search"). Opt-in
+        /// (`--phase-method family`), on both backends.
+        Family = "family",
+    }
 }
 
 /// The plain MM steps a slot of [`PhaseMethod::Auto`] runs before it hands over to the
@@ -245,17 +243,19 @@ pub enum Precision {
     F32,
 }
 
-/// Which backend a command runs on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BackendKind {
-    /// The f64 reference kernels (rayon).
-    Cpu,
-    /// The WGSL kernels on the best adapter wgpu finds, software adapters included; an
-    /// error when there is none.
-    Gpu,
-    /// The GPU kernels on a real GPU, the CPU kernels when there is none (a software adapter
-    /// such as lavapipe is not used).
-    Auto,
+irs_uav_model::named_enum! {
+    /// Which backend a command runs on.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum BackendKind as "backend" {
+        /// The f64 reference kernels (rayon).
+        Cpu = "cpu",
+        /// The WGSL kernels on the best adapter wgpu finds, software adapters included; an
+        /// error when there is none.
+        Gpu = "gpu",
+        /// The GPU kernels on a real GPU, the CPU kernels when there is none (a software adapter
+        /// such as lavapipe is not used).
+        Auto = "auto",
+    }
 }
 
 impl PhaseMethod {
@@ -270,69 +270,5 @@ impl PhaseMethod {
     /// do not.
     pub fn has_slow_tail(self) -> bool {
         matches!(self, PhaseMethod::Plain | PhaseMethod::Adaptive)
-    }
-
-    /// The names [`PhaseMethod`] parses from, in the order of its variants.
-    pub const NAMES: [&'static str; 4] = ["auto", "plain", "adaptive", "family"];
-}
-
-/// `auto`, `plain`, `adaptive` or `family`.
-impl FromStr for PhaseMethod {
-    type Err = Error;
-
-    fn from_str(name: &str) -> Result<PhaseMethod> {
-        match name {
-            "auto" => Ok(PhaseMethod::Auto),
-            "plain" => Ok(PhaseMethod::Plain),
-            "adaptive" => Ok(PhaseMethod::Adaptive),
-            "family" => Ok(PhaseMethod::Family),
-            other => Err(Error::invalid(
-                "phase_method",
-                other,
-                "auto, plain, adaptive or family",
-            )),
-        }
-    }
-}
-
-/// The name [`FromStr`] reads.
-impl fmt::Display for PhaseMethod {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            PhaseMethod::Auto => "auto",
-            PhaseMethod::Plain => "plain",
-            PhaseMethod::Adaptive => "adaptive",
-            PhaseMethod::Family => "family",
-        })
-    }
-}
-
-impl BackendKind {
-    /// The names [`BackendKind`] parses from, in the order of its variants.
-    pub const NAMES: [&'static str; 3] = ["cpu", "gpu", "auto"];
-}
-
-/// `cpu`, `gpu` or `auto`.
-impl FromStr for BackendKind {
-    type Err = Error;
-
-    fn from_str(name: &str) -> Result<BackendKind> {
-        match name {
-            "cpu" => Ok(BackendKind::Cpu),
-            "gpu" => Ok(BackendKind::Gpu),
-            "auto" => Ok(BackendKind::Auto),
-            other => Err(Error::invalid("backend", other, "cpu, gpu or auto")),
-        }
-    }
-}
-
-/// The name [`FromStr`] reads.
-impl fmt::Display for BackendKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            BackendKind::Cpu => "cpu",
-            BackendKind::Gpu => "gpu",
-            BackendKind::Auto => "auto",
-        })
     }
 }

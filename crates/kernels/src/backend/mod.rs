@@ -2,7 +2,7 @@
 //! and weighted cascades the robust phase step reads) and the Dinkelbach-MM phase update of
 //! all slots. The CPU implementation (f64, rayon across slots)
 //! is the reference every other backend is compared against; the GPU implementation (f32,
-//! WGSL through wgpu) must agree with it within the tolerances of `tests/gpu_equivalence.rs`.
+//! WGSL through wgpu) must agree with it within the tolerances of `tests/it/gpu_equivalence.rs`.
 
 pub mod adapters;
 pub mod cpu;
@@ -16,21 +16,23 @@ pub use kernels::{
 };
 
 use crate::error::Result;
-use crate::model::{Gains, Links};
 
 /// Builds the kernels for a backend choice.
 pub fn create(kind: BackendKind) -> Result<Box<dyn Kernels>> {
     match kind {
-        BackendKind::Cpu => Ok(Box::new(cpu::CpuKernels)),
+        BackendKind::Cpu => Ok(Box::new(cpu::CpuKernels::new())),
         BackendKind::Gpu => gpu_kernels(false),
         BackendKind::Auto => match gpu_kernels(true) {
             Ok(kernels) => Ok(kernels),
-            Err(e) => Ok(Box::new(Fallback {
-                reason: match e {
+            Err(e) => {
+                let reason = match e {
                     crate::Error::BackendUnavailable { reason, .. } => reason,
                     other => other.to_string(),
-                },
-            })),
+                };
+                Ok(Box::new(cpu::CpuKernels::noted(format!(
+                    "[auto: no GPU used: {reason}]"
+                ))))
+            }
         },
     }
 }
@@ -93,68 +95,4 @@ pub fn adapters() -> Vec<adapters::AdapterSummary> {
     return gpu::adapters();
     #[cfg(not(feature = "gpu"))]
     Vec::new()
-}
-
-/// The CPU kernels chosen by `auto`, with the reason in their name.
-struct Fallback {
-    reason: String,
-}
-
-impl Kernels for Fallback {
-    fn name(&self) -> String {
-        format!(
-            "{} [auto: no GPU used: {}]",
-            cpu::CpuKernels.name(),
-            self.reason
-        )
-    }
-
-    fn channel_gains(
-        &self,
-        links: &Links,
-        positions: &[[f64; 3]],
-        phases: &[Vec<f64>],
-    ) -> Result<Gains> {
-        cpu::CpuKernels.channel_gains(links, positions, phases)
-    }
-
-    fn phase_mm(
-        &self,
-        links: &Links,
-        tasks: &[PhaseTask],
-        settings: &PhaseSettings,
-    ) -> Result<Vec<PhaseOutcome>> {
-        cpu::CpuKernels.phase_mm(links, tasks, settings)
-    }
-
-    fn phase_mm_from_better(
-        &self,
-        links: &Links,
-        tasks: &[PhaseTask],
-        settings: &PhaseSettings,
-    ) -> Result<Vec<PhaseOutcome>> {
-        cpu::CpuKernels.phase_mm_from_better(links, tasks, settings)
-    }
-
-    fn channels(
-        &self,
-        links: &Links,
-        positions: &[[f64; 3]],
-        phases: &[Vec<f64>],
-    ) -> Result<Vec<Vec<num_complex::Complex64>>> {
-        cpu::CpuKernels.channels(links, positions, phases)
-    }
-
-    fn weighted_cascades(
-        &self,
-        links: &Links,
-        positions: &[[f64; 3]],
-        weights: &[Vec<num_complex::Complex64>],
-    ) -> Result<Vec<Vec<num_complex::Complex64>>> {
-        cpu::CpuKernels.weighted_cascades(links, positions, weights)
-    }
-
-    fn profile(&self) -> Profile {
-        cpu::CpuKernels.profile()
-    }
 }

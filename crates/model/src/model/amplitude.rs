@@ -231,7 +231,7 @@ mod tests {
         // searches differ only where the surrogate has two far-apart near-equal maxima).
         // Planted bug (fine search skipped): fails.
         use rand::{Rng, SeedableRng};
-        let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+        let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(9);
         let levels = Amplitude::Practical(typical()).levels();
         let mut misses = 0;
         for _ in 0..2000 {

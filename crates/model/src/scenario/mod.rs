@@ -173,37 +173,29 @@ pub enum Demand {
     PerDevice(Vec<f64>),
 }
 
-/// The model of every link between an IRS element and a node (docs/model.md, "Near field").
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum IrsChannel {
-    /// The paper's plane wave: one distance per node, a linear phase across the array.
-    #[default]
-    FarField,
-    /// The exact spherical wave: each element's own distance to the node, in amplitude and
-    /// phase.
-    NearField,
-}
-
-impl IrsChannel {
-    /// The TOML spelling (`far-field`, `near-field`).
-    pub fn name(self) -> &'static str {
-        match self {
-            IrsChannel::FarField => "far-field",
-            IrsChannel::NearField => "near-field",
-        }
+crate::named_enum! {
+    /// The model of every link between an IRS element and a node (docs/model.md, "Near field").
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+    pub enum IrsChannel as "irs_channel" {
+        /// The paper's plane wave: one distance per node, a linear phase across the array.
+        #[default]
+        FarField = "far-field",
+        /// The exact spherical wave: each element's own distance to the node, in amplitude and
+        /// phase.
+        NearField = "near-field",
     }
 }
 
-/// The reflection law of the IRS elements (docs/model.md, "The practical phase-shift model").
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum IrsAmplitude {
-    /// Unit amplitude at every phase shift (the paper's model).
-    #[default]
-    Ideal,
-    /// β(θ) = (1 − β_min)((sin(θ − φ) + 1)/2)^α + β_min (Abeywickrama, Zhang, Wu, Yuen).
-    Practical,
+crate::named_enum! {
+    /// The reflection law of the IRS elements (docs/model.md, "The practical phase-shift model").
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+    pub enum IrsAmplitude as "irs_amplitude" {
+        /// Unit amplitude at every phase shift (the paper's model).
+        #[default]
+        Ideal = "ideal",
+        /// β(θ) = (1 − β_min)((sin(θ − φ) + 1)/2)^α + β_min (Abeywickrama, Zhang, Wu, Yuen).
+        Practical = "practical",
+    }
 }
 
 impl IrsAmplitude {
@@ -216,57 +208,25 @@ impl IrsAmplitude {
 /// β_min, φ (rad) and α of the practical model when the scenario leaves them out: the
 /// typical values of Abeywickrama et al., 0.2, 0.43π and 1.6.
 pub const PRACTICAL_DEFAULTS: (f64, f64, f64) = (0.2, 0.43 * std::f64::consts::PI, 1.6);
-/// What a solve maximizes when the jammers' positions are uncertain
-/// (`jammer_position_error_m`): docs/model.md, "Robust objectives".
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum RobustObjective {
-    /// The EE with every jammer at its nominal position.
-    #[default]
-    Nominal,
-    /// The mean EE over the training draws of the jammer positions.
-    Mean,
-    /// The smallest EE over the training draws.
-    Worst,
+crate::named_enum! {
+    /// What a solve maximizes when the jammers' positions are uncertain
+    /// (`jammer_position_error_m`): docs/model.md, "Robust objectives".
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+    pub enum RobustObjective as "robust_objective" {
+        /// The EE with every jammer at its nominal position.
+        #[default]
+        Nominal = "nominal",
+        /// The mean EE over the training draws of the jammer positions.
+        Mean = "mean",
+        /// The smallest EE over the training draws.
+        Worst = "worst",
+    }
 }
 
 impl RobustObjective {
-    /// The TOML spelling (`nominal`, `mean`, `worst`).
-    pub fn name(self) -> &'static str {
-        match self {
-            RobustObjective::Nominal => "nominal",
-            RobustObjective::Mean => "mean",
-            RobustObjective::Worst => "worst",
-        }
-    }
-
     /// Whether this is the default, [`RobustObjective::Nominal`].
     pub fn is_nominal(&self) -> bool {
         *self == RobustObjective::Nominal
-    }
-}
-
-impl std::fmt::Display for RobustObjective {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// `nominal`, `mean` or `worst`.
-impl std::str::FromStr for RobustObjective {
-    type Err = Error;
-
-    fn from_str(name: &str) -> Result<RobustObjective> {
-        match name {
-            "nominal" => Ok(RobustObjective::Nominal),
-            "mean" => Ok(RobustObjective::Mean),
-            "worst" => Ok(RobustObjective::Worst),
-            other => Err(Error::invalid(
-                "robust_objective",
-                other,
-                "nominal, mean or worst",
-            )),
-        }
     }
 }
 

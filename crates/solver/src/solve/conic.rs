@@ -8,7 +8,7 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, SubproblemStatus};
 
 /// An affine expression c + Σ a_i x_i.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -137,13 +137,13 @@ impl ConicProblem {
             .build()
             .map_err(|e| Error::SolverFailed {
                 stage,
-                status: format!("settings: {e:?}"),
+                status: SubproblemStatus::Settings(format!("{e:?}")),
             })?;
         let mut solver =
             DefaultSolver::new(&p, &self.linear, &a, &b, &cones, settings).map_err(|e| {
                 Error::SolverFailed {
                     stage,
-                    status: format!("setup: {e}"),
+                    status: SubproblemStatus::Setup(e.to_string()),
                 }
             })?;
         solver.solve();
@@ -152,10 +152,11 @@ impl ConicProblem {
             SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(solution.x.clone()),
             status => Err(Error::SolverFailed {
                 stage,
-                status: format!(
-                    "{status:?} (primal residual {:.2e}, dual residual {:.2e})",
-                    solution.r_prim, solution.r_dual
-                ),
+                status: SubproblemStatus::Ended {
+                    status: format!("{status:?}"),
+                    primal_residual: solution.r_prim,
+                    dual_residual: solution.r_dual,
+                },
             }),
         }
     }

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
 
-use super::options::{Baseline, IterationRecord, Solution, SolveOptions, Status};
+use super::options::{Baseline, Block, IterationRecord, Solution, SolveOptions, Status};
 use super::trajectory;
 use super::waypoints::{self, Local};
 use super::{memory, phase, power, schedule};
@@ -537,18 +537,18 @@ impl State<'_> {
         &mut self,
         radius: &mut f64,
         step_m: &mut f64,
-    ) -> Result<(Vec<&'static str>, Option<Error>)> {
+    ) -> Result<(Vec<Block>, Option<Failure>)> {
         let mut accepted = Vec::new();
-        for name in ["power", "schedule", "phases"] {
-            let kept = match name {
-                "power" => self.power_block(),
-                "schedule" => self.schedule_block(),
+        for block in [Block::Power, Block::Schedule, Block::Phases] {
+            let kept = match block {
+                Block::Power => self.power_block(),
+                Block::Schedule => self.schedule_block(),
                 _ => self.phase_block(),
             };
             match kept {
-                Ok(true) => accepted.push(name),
+                Ok(true) => accepted.push(block),
                 Ok(false) => {}
-                Err(e @ Error::NotFinite { .. }) => return Ok((accepted, Some(e))),
+                Err(e @ Error::NotFinite { .. }) => return Ok((accepted, Some((block, e)))),
                 Err(e) => return Err(e),
             }
         }
@@ -556,24 +556,25 @@ impl State<'_> {
             return Ok((accepted, None));
         }
         let (kept, failure) = self.trajectory_block(radius)?;
+        let failure = failure.map(|e| (Block::Trajectory, e));
         if kept {
-            accepted.push("trajectory");
+            accepted.push(Block::Trajectory);
         } else if failure.is_none() && self.waypoint_block(step_m)? {
-            accepted.push("waypoints");
+            accepted.push(Block::Waypoints);
         }
         Ok((accepted, failure))
     }
 
     /// Power, schedule and phases once more at the current trajectory; the blocks kept.
-    fn closing_pass(&mut self) -> Result<Vec<&'static str>> {
+    fn closing_pass(&mut self) -> Result<Vec<Block>> {
         let mut accepted = Vec::new();
-        for (name, kept) in [
-            ("power", self.power_block()?),
-            ("schedule", self.schedule_block()?),
-            ("phases", self.phase_block()?),
+        for (block, kept) in [
+            (Block::Power, self.power_block()?),
+            (Block::Schedule, self.schedule_block()?),
+            (Block::Phases, self.phase_block()?),
         ] {
             if kept {
-                accepted.push(name);
+                accepted.push(block);
             }
         }
         Ok(accepted)
@@ -587,12 +588,7 @@ impl State<'_> {
         crate::model::exact_metrics(self.scenario, &self.links, &self.design)
     }
 
-    fn record(
-        &self,
-        iteration: usize,
-        radius: f64,
-        accepted: Vec<&'static str>,
-    ) -> IterationRecord {
+    fn record(&self, iteration: usize, radius: f64, accepted: Vec<Block>) -> IterationRecord {
         let m = &self.eval.metrics;
         IterationRecord {
             iteration,
@@ -605,6 +601,9 @@ impl State<'_> {
     }
 }
 
+/// A block that failed for good, and why.
+type Failure = (Block, Error);
+
 impl<'a> State<'a> {
     /// The state before the first schedule: the straight line, nobody scheduled (so the
     /// schedule block judges every device at p_max), the baseline's fixed phases if any.
@@ -616,9 +615,9 @@ impl<'a> State<'a> {
         let trajectory = Design::straight_line(scenario);
         let irs_phases_rad = match options.baseline {
             Baseline::RandomPhases { seed } => {
-                let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+                let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(seed);
                 // With b-bit shifters, uniform on the 2^b levels.
-                let draw = |rng: &mut rand::rngs::StdRng| match scenario.irs_phase_bits {
+                let draw = |rng: &mut rand_chacha::ChaCha12Rng| match scenario.irs_phase_bits {
                     Some(bits) => {
                         let levels = 1u32 << bits;
                         let l = rng.gen_range(0..levels);
@@ -695,7 +694,7 @@ pub fn solve(
         .initial_trust_radius_m
         .unwrap_or(scenario.max_step_m());
     let mut step_m = INITIAL_WAYPOINT_STEP_M;
-    let mut history = vec![state.record(0, radius, vec!["initial"])];
+    let mut history = vec![state.record(0, radius, vec![Block::Initial])];
     let mut status = Status::IterationLimit;
     if progress(&history[0]).is_break() {
         status = Status::Stopped;
@@ -706,8 +705,11 @@ pub fn solve(
         let (accepted, failure) = state.iterate(&mut radius, &mut step_m)?;
         history.push(state.record(iteration, radius, accepted));
         let stop = progress(&history[iteration]).is_break();
-        if let Some(e) = failure {
-            status = Status::Failed(e.to_string());
+        if let Some((block, e)) = failure {
+            status = Status::Failed {
+                block,
+                source: std::sync::Arc::new(e),
+            };
             break;
         }
         if stop {
@@ -720,7 +722,7 @@ pub fn solve(
         // waypoint search must also have run down to its smallest step.
         let searching = options.baseline != Baseline::StraightLine
             && step_m >= MIN_WAYPOINT_STEP_M
-            && !history[iteration].accepted.contains(&"trajectory");
+            && !history[iteration].accepted.contains(&Block::Trajectory);
         if (after - before).abs() <= options.tolerance * before.abs() {
             if state.slope_pending() {
                 // The bound model has stalled: go on with the exact slope, from a radius no
@@ -738,7 +740,7 @@ pub fn solve(
             quiet = 0;
         }
     }
-    if !matches!(status, Status::Failed(_) | Status::Stopped) {
+    if !matches!(status, Status::Failed { .. } | Status::Stopped) {
         // A closing pass of the blocks at the final trajectory, which the last iteration may
         // have moved after its schedule: the returned schedule is then a local optimum of the
         // joint block for the returned trajectory.

@@ -3,29 +3,27 @@
 //!
 //! At large N·M a solve's memory is its IRS phases: f64, N·M per copy, and a few copies
 //! alive at once (the design, a candidate, the phase block's starts and its two results).
-//! The figures below were measured with peak RSS (`/usr/bin/time -f %M`) on full solves of
-//! setup (a) at M = 2^20 and N = 32, 64 (README, "Memory").
+//! The constants below are set above the peaks measured on full solves of setup (a) at
+//! M = 2^20 (docs/performance.md, "Memory").
 
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
 
-/// Host bytes a solve holds per phase value (N·M) beyond its fixed part: measured 34 to 36
-/// (README, "Memory"), rounded up to six f64 copies for the paths not measured.
+/// Host bytes a solve holds per phase value (N·M) beyond its fixed part: six f64 copies,
+/// above the measured figure (docs/performance.md, "Memory") for the paths not measured.
 pub const BYTES_PER_PHASE_VALUE: u64 = 48;
 /// Host bytes per source–IRS response entry ((K + J)·M): the f64 responses (16 bytes) and
 /// the cascades built from them, with room to spare.
 pub const BYTES_PER_RESPONSE_VALUE: u64 = 64;
 /// What a solve holds whatever its size: the program, the solvers' workspaces, a GPU
-/// context and its chunked buffers. Measured (the peaks less 34 or 36 bytes per phase
-/// value): about 0.2 GiB on the CPU and 1.2 GiB on lavapipe, whose device buffers are host
-/// memory; there the 12 bytes per phase value to spare cover the difference from N·M = 2^26.
-/// Small enough that the paper's scenario (0.5 GiB by this estimate, 0.1 GiB measured) is
-/// not refused on a small or busy machine.
+/// context and its chunked buffers (docs/performance.md, "Memory": lavapipe's device
+/// buffers are host memory, and the bytes per phase value to spare cover its larger fixed
+/// part at large N·M). Small enough that the paper's scenario is not refused on a small or
+/// busy machine.
 pub const FIXED_BYTES: u64 = 1 << 29;
 
-/// The host memory a solve of `scenario` needs at its peak, in bytes (an estimate: above
-/// every peak measured on the CPU, and on lavapipe from N·M = 2^26; at 2^25 lavapipe's
-/// peak was 0.2 % above it):
+/// The host memory a solve of `scenario` needs at its peak, in bytes (an estimate, set above
+/// the peaks measured in docs/performance.md, "Memory"):
 /// the fixed part, the phases, the responses, and the K·N·M candidate phases the scheduling
 /// block keeps where they are at most `candidate_phase_budget`
 /// ([`super::SolveOptions::candidate_phase_budget`]; above it, it keeps none).

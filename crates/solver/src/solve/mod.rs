@@ -15,7 +15,7 @@ pub mod trajectory;
 pub mod waypoints;
 
 pub use options::{
-    Baseline, IterationRecord, Progress, RobustRecord, Solution, SolveOptions, Status,
+    Baseline, Block, IterationRecord, Progress, RobustRecord, Solution, SolveOptions, Status,
 };
 
 use std::ops::ControlFlow;

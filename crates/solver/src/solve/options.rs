@@ -32,6 +32,9 @@ impl Baseline {
     /// The names [`Baseline`] parses from, in the order of its variants.
     pub const NAMES: [&'static str; 3] = ["none", "straight", "random-phases"];
 
+    /// The seed of the random phases when none is given.
+    pub const DEFAULT_SEED: u64 = 1;
+
     /// `self` with the random phases drawn from `seed` (other baselines have no seed).
     pub fn with_seed(self, seed: u64) -> Baseline {
         match self {
@@ -41,7 +44,8 @@ impl Baseline {
     }
 }
 
-/// `none`, `straight` or `random-phases` (seed 1; [`Baseline::with_seed`] sets another).
+/// `none`, `straight` or `random-phases` (seed [`Baseline::DEFAULT_SEED`];
+/// [`Baseline::with_seed`] sets another).
 impl FromStr for Baseline {
     type Err = Error;
 
@@ -49,7 +53,9 @@ impl FromStr for Baseline {
         match name {
             "none" => Ok(Baseline::None),
             "straight" => Ok(Baseline::StraightLine),
-            "random-phases" => Ok(Baseline::RandomPhases { seed: 1 }),
+            "random-phases" => Ok(Baseline::RandomPhases {
+                seed: Baseline::DEFAULT_SEED,
+            }),
             other => Err(Error::invalid(
                 "baseline",
                 other,
@@ -152,6 +158,36 @@ impl Default for SolveOptions {
     }
 }
 
+irs_uav_model::named_enum! {
+    /// A step of the alternating loop whose result an iteration kept (and the two records
+    /// that no block made: the initial design and a design given to `evaluate`).
+    #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+    pub enum Block as "block" {
+        /// The initial design: the straight line and its first schedule.
+        Initial = "initial",
+        /// The devices' powers (water-filling on the schedule).
+        Power = "power",
+        /// The TDMA schedule.
+        Schedule = "schedule",
+        /// The IRS phases of every slot.
+        Phases = "phases",
+        /// The trajectory's SCA step.
+        Trajectory = "trajectory",
+        /// The waypoint pattern search, where the SCA step was not kept.
+        Waypoints = "waypoints",
+        /// A robust objective's power block.
+        RobustPower = "robust-power",
+        /// A robust objective's schedule block.
+        RobustSchedule = "robust-schedule",
+        /// A robust objective's phase block.
+        RobustPhases = "robust-phases",
+        /// A robust objective's trajectory block.
+        RobustTrajectory = "robust-trajectory",
+        /// A design given to `irs-uav evaluate`, not optimized.
+        Evaluated = "evaluated",
+    }
+}
+
 /// What a solve calls with each iteration's record as soon as it is known (progress on long
 /// runs); `ControlFlow::Break(())` asks the solve to stop there and return the best design
 /// so far, with [`Status::Stopped`].
@@ -172,12 +208,12 @@ pub struct IterationRecord {
     /// Trust-region radius for the next trajectory step, in m.
     pub trust_radius_m: f64,
     /// The blocks whose result was kept this iteration.
-    pub accepted: Vec<&'static str>,
+    pub accepted: Vec<Block>,
 }
 
-/// How the alternating loop ended.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(tag = "kind", content = "message", rename_all = "kebab-case")]
+/// How the alternating loop ended. In `solution.json`: `{"kind": <name>}`, and for a failure
+/// its `message` too.
+#[derive(Clone, Debug)]
 pub enum Status {
     /// Two consecutive iterations changed the EE by at most the tolerance.
     Converged,
@@ -186,7 +222,14 @@ pub enum Status {
     /// The caller's [`Progress`] asked the solve to stop.
     Stopped,
     /// A sub-problem failed for good; the design is the best feasible one found before.
-    Failed(String),
+    Failed {
+        /// The block whose step failed.
+        block: Block,
+        /// Why: a number f64 cannot hold ([`Error::NotFinite`]) or a convex sub-problem
+        /// without a usable solution ([`Error::SolverFailed`]); shared, so that the status
+        /// can be cloned.
+        source: std::sync::Arc<Error>,
+    },
     /// The design was given (`irs-uav evaluate`), not optimized: only its metrics are new.
     Evaluated,
 }
@@ -199,9 +242,45 @@ impl Status {
             Status::Converged => "converged",
             Status::IterationLimit => "iteration-limit",
             Status::Stopped => "stopped",
-            Status::Failed(_) => "failed",
+            Status::Failed { .. } => "failed",
             Status::Evaluated => "evaluated",
         }
+    }
+}
+
+/// Two statuses are the same when they name the same end, for a failure in the same block
+/// for the same reason (as its message reads).
+impl PartialEq for Status {
+    fn eq(&self, other: &Status) -> bool {
+        match (self, other) {
+            (
+                Status::Failed { block, source },
+                Status::Failed {
+                    block: other_block,
+                    source: other_source,
+                },
+            ) => block == other_block && source.to_string() == other_source.to_string(),
+            _ => self.name() == other.name(),
+        }
+    }
+}
+
+impl Serialize for Status {
+    fn serialize<S: serde::Serializer>(
+        &self,
+        serializer: S,
+    ) -> std::result::Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let failure = match self {
+            Status::Failed { source, .. } => Some(source.to_string()),
+            _ => None,
+        };
+        let mut out = serializer.serialize_struct("Status", 1 + usize::from(failure.is_some()))?;
+        out.serialize_field("kind", self.name())?;
+        if let Some(message) = failure {
+            out.serialize_field("message", &message)?;
+        }
+        out.end()
     }
 }
 
@@ -209,7 +288,7 @@ impl Status {
 impl fmt::Display for Status {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Status::Failed(why) => write!(f, "failed: {why}"),
+            Status::Failed { source, .. } => write!(f, "failed: {source}"),
             other => f.write_str(other.name()),
         }
     }

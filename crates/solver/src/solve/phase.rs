@@ -631,7 +631,7 @@ mod tests {
         // The closed-form neighbour of the stationary points against all 2^b levels, on
         // random sums and cascades over six decades, b = 1..8. Planted bug (only the lower
         // neighbour of each stationary point): fails.
-        let mut rng = rand::rngs::StdRng::seed_from_u64(4);
+        let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(4);
         let scenario = crate::Scenario::preset("paper-b").unwrap();
         let links = Links::new(&scenario);
         let mut c = |scale: f64| {

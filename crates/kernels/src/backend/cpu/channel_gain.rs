@@ -1,4 +1,4 @@
-//! CPU twin of `shaders/channel_gain/gains.wgsl`: `g_k[n]` and `g_j[n]` of every device and jammer
+//! CPU twin of `crates/kernels/shaders/channel_gain/gains.wgsl`: `g_k[n]` and `g_j[n]` of every device and jammer
 //! for all slots (`finish_gains`), the channels themselves (`finish_channels`) and the robust
 //! phase step's weighted cascades (`weighted_cascades`). The f64 reference is the model's own
 //! exact computation, so the gains' twin is that function.

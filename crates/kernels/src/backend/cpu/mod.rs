@@ -14,12 +14,33 @@ use crate::error::Result;
 use crate::model::{Gains, Links};
 
 /// The CPU backend: rayon across slots, each slot computed sequentially.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct CpuKernels;
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct CpuKernels {
+    /// Said after the backend's name: why these kernels run (`auto` that found no GPU).
+    note: Option<String>,
+}
+
+impl CpuKernels {
+    /// The CPU kernels.
+    pub const fn new() -> CpuKernels {
+        CpuKernels { note: None }
+    }
+
+    /// The CPU kernels, with `note` after their name (`[auto: no GPU used: <why>]`).
+    pub fn noted(note: impl Into<String>) -> CpuKernels {
+        CpuKernels {
+            note: Some(note.into()),
+        }
+    }
+}
 
 impl Kernels for CpuKernels {
     fn name(&self) -> String {
-        format!("cpu (f64, {} threads)", rayon::current_num_threads())
+        let name = format!("cpu (f64, {} threads)", rayon::current_num_threads());
+        match &self.note {
+            Some(note) => format!("{name} {note}"),
+            None => name,
+        }
     }
 
     fn channel_gains(

@@ -415,7 +415,7 @@ mod tests {
     /// tails), with an element whose ω is exactly zero (it keeps its phase).
     #[test]
     fn the_vector_path_gives_the_portable_bits() {
-        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(7);
         for m in (0..10).chain([150, 2_401]) {
             let zero = Complex64::new(0.0, 0.0);
             let (mut x_k, mut x_j, mut v) = (
@@ -468,7 +468,7 @@ mod tests {
     /// 0…9 and 151 (the tails), with an element whose g is exactly zero.
     #[test]
     fn the_vector_family_point_gives_the_portable_bits() {
-        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(11);
         let zero = Complex64::new(0.0, 0.0);
         for m in (0..10).chain([151]) {
             let (mut x_k, mut x_j) = (random(&mut rng, m, 1e-3), random(&mut rng, m, 1e-2));

@@ -1,6 +1,6 @@
 //! [`PhaseMethod::Family`]: Gauss–Newton over the stationary family of one slot's phase
 //! problem (docs/model.md, "The family search"); the f64 twin of `iterate_family` and
-//! `iterate_family_resident` in `shaders/phase_family/`.
+//! `iterate_family_resident` in `crates/kernels/shaders/phase_family/`.
 //!
 //! At a maximum of the SINR R = |s_k|² / (Σ_j |s_j|² + 1) over unit-modulus v, every element
 //! is aligned with its gradient, v_i ∥ x̄_k,i s_k − R Σ_j x̄_j,i s_j. Factoring out s_k gives

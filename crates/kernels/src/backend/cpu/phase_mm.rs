@@ -1,4 +1,4 @@
-//! CPU twin of `shaders/phase_mm/` (slot, streaming, resident): per slot, Dinkelbach on the SINR ratio with the
+//! CPU twin of `crates/kernels/shaders/phase_mm/` (slot, streaming, resident): per slot, Dinkelbach on the SINR ratio with the
 //! closed-form MM update (the paper's Algorithm 1), for J ≥ 1 jammers.
 //!
 //! With v_i = e^{jθ_i}, everything scaled by 1/σ and the device power set to 1 W (the optimal

@@ -72,7 +72,7 @@ pub(super) fn words<T: bytemuck::Pod>(bytes: &[u8]) -> std::borrow::Cow<'_, [T]>
     }
 }
 
-/// The channel gains' buffers (`shaders/channel_gain/`).
+/// The channel gains' buffers (`crates/kernels/shaders/channel_gain/`).
 pub(super) struct GainBuffers {
     pub(super) params: Reusable,
     pub(super) slots: Reusable,
@@ -99,7 +99,7 @@ impl GainBuffers {
     }
 }
 
-/// The phase update's buffers (`shaders/phase_mm/`, `shaders/phase_family/`).
+/// The phase update's buffers (`crates/kernels/shaders/phase_mm/`, `crates/kernels/shaders/phase_family/`).
 pub(super) struct PhaseBuffers {
     pub(super) params: Reusable,
     pub(super) tasks: Reusable,

@@ -1,4 +1,4 @@
-//! Host side of `shaders/channel_gain/` (CPU twin: `backend/cpu/channel_gain.rs`).
+//! Host side of `crates/kernels/shaders/channel_gain/` (CPU twin: `backend/cpu/channel_gain.rs`).
 //!
 //! Per slot the host forms, in f64, the steering phase of a(q[n]) in fixed-point turns, and
 //! per slot and source the direct link h_xu and the cascade amplitude, scaled so that the

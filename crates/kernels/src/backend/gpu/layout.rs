@@ -1,8 +1,8 @@
-//! Host twins of the structs in the files under `shaders/`, byte for byte, and the fixed-point phase
+//! Host twins of the structs in the files under `crates/kernels/shaders/`, byte for byte, and the fixed-point phase
 //! format the shaders share with the host.
 //!
 //! Every struct here is `#[repr(C)]` with no implicit padding (`Pod`), and [`TWINS`] lists
-//! its size and field offsets so that `tests/shaders.rs` can compare them with naga's layout
+//! its size and field offsets so that `tests/it/shaders.rs` can compare them with naga's layout
 //! of the shader struct of the same name, with no adapter.
 
 use std::f64::consts::TAU;
@@ -13,7 +13,7 @@ use bytemuck::{Pod, Zeroable};
 use crate::geometry::distance;
 use crate::model::geometry::IrsArray;
 
-/// Twin of `GainParams` in `shaders/channel_gain/gains.wgsl`.
+/// Twin of `GainParams` in `crates/kernels/shaders/channel_gain/gains.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GainParams {
@@ -45,7 +45,7 @@ pub struct GainParams {
     pub law: AmplitudeLaw,
 }
 
-/// Twin of `AmplitudeLaw` in `shaders/common.wgsl`: the elements' reflection law
+/// Twin of `AmplitudeLaw` in `crates/kernels/shaders/common.wgsl`: the elements' reflection law
 /// ([`Amplitude`](crate::model::amplitude::Amplitude)) in f32.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -75,7 +75,7 @@ impl AmplitudeLaw {
     }
 }
 
-/// Twin of `Steering` in `shaders/common.wgsl`: the phase
+/// Twin of `Steering` in `crates/kernels/shaders/common.wgsl`: the phase
 /// of the IRS–UAV steering vector `a(q)[i]` in fixed-point turns (2^-32 of a turn),
 /// `origin + i_x · step_x + i_z · step_z` modulo one turn, the steps as 64-bit fractions.
 #[repr(C)]
@@ -93,7 +93,7 @@ pub struct Steering {
     pub step_z_lo: u32,
 }
 
-/// Twin of `NearField` in `shaders/common.wgsl`: what the
+/// Twin of `NearField` in `crates/kernels/shaders/common.wgsl`: what the
 /// shaders need, besides [`Steering`], for the exact distance of every element to the UAV.
 ///
 /// Element i sits at q_r − Δ_i, Δ_i = (i_x d, 0, i_z d). With w = q − q_r, D = ‖w‖,
@@ -117,7 +117,7 @@ pub struct NearField {
     pub dist_wavelengths: f32,
 }
 
-/// Twin of `GainSlot` in `shaders/channel_gain/gains.wgsl`.
+/// Twin of `GainSlot` in `crates/kernels/shaders/channel_gain/gains.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GainSlot {
@@ -130,7 +130,7 @@ pub struct GainSlot {
     pub phased_elements: u32,
 }
 
-/// Twin of `SourceLink` in `shaders/channel_gain/gains.wgsl`.
+/// Twin of `SourceLink` in `crates/kernels/shaders/channel_gain/gains.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct SourceLink {
@@ -142,7 +142,7 @@ pub struct SourceLink {
     pub _pad: u32,
 }
 
-/// Twin of `PhaseParams` in `shaders/phase_mm/slot.wgsl`.
+/// Twin of `PhaseParams` in `crates/kernels/shaders/phase_mm/slot.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct PhaseParams {
@@ -175,10 +175,10 @@ pub struct PhaseParams {
 }
 
 /// Jammer entries of [`PhaseTask`] and [`SlotState`] (`MAX_JAMMERS` in the shader, checked
-/// by `tests/shaders.rs`): the most a scenario may have.
+/// by `tests/it/shaders.rs`): the most a scenario may have.
 pub const MAX_JAMMERS: usize = crate::scenario::MAX_JAMMERS;
 
-/// Twin of `PhaseTask` in `shaders/phase_mm/slot.wgsl`.
+/// Twin of `PhaseTask` in `crates/kernels/shaders/phase_mm/slot.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct PhaseTask {
@@ -211,7 +211,7 @@ pub struct PhaseTask {
     pub weights: [f32; MAX_JAMMERS],
 }
 
-/// Twin of `SlotState` in `shaders/phase_mm/slot.wgsl`.
+/// Twin of `SlotState` in `crates/kernels/shaders/phase_mm/slot.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct SlotState {
@@ -238,7 +238,7 @@ pub struct SlotState {
 /// each of the 2J + 1 parameters (`MAX_COLUMNS` in the shader).
 pub const MAX_COLUMNS: usize = 2 * MAX_JAMMERS + 2;
 
-/// Twin of `FamilyState` in `shaders/phase_family/track.wgsl`: the Gauss–Newton track of one slot's
+/// Twin of `FamilyState` in `crates/kernels/shaders/phase_family/track.wgsl`: the Gauss–Newton track of one slot's
 /// family search (CPU twin: `Track` in `backend/cpu/phase_family.rs`), carried across
 /// `iterate_family` dispatches. All zero before the first: no track yet.
 #[repr(C)]
@@ -265,7 +265,7 @@ pub const SLOT_FRESH: u32 = 2;
 /// A host struct and the shader struct it mirrors.
 #[derive(Clone, Copy, Debug)]
 pub struct Twin {
-    /// File under `shaders/` that declares the struct.
+    /// File under `crates/kernels/shaders/` that declares the struct.
     pub shader: &'static str,
     /// Name of the struct in the shader (and on the host).
     pub name: &'static str,

@@ -1,4 +1,4 @@
-//! The GPU backend: the kernels under `shaders/` ([`ShaderVariant`]) through wgpu, on
+//! The GPU backend: the kernels under `crates/kernels/shaders/` ([`ShaderVariant`]) through wgpu, on
 //! any adapter wgpu finds (a real GPU, or Mesa's lavapipe in software).
 //!
 //! # Precision: f32 on the device, f64 on the host
@@ -30,7 +30,7 @@
 //!   error is then about (|δψ| + |δcos/sin| + log₂(M)·2⁻²⁴)·Σ|terms|/|Σ terms| — 10⁻⁶ for a
 //!   co-phased IRS, larger only where the direct link and the IRS nearly cancel.
 //!
-//! What `tests/gpu_equivalence.rs` measures against the f64 CPU backend is reported in
+//! What `tests/it/gpu_equivalence.rs` measures against the f64 CPU backend is reported in
 //! `docs/gpu-bench.md`.
 //!
 //! # Resources

@@ -1,4 +1,4 @@
-//! Host side of `shaders/phase_mm/` and `shaders/phase_family/` (CPU twins:
+//! Host side of `crates/kernels/shaders/phase_mm/` and `crates/kernels/shaders/phase_family/` (CPU twins:
 //! `backend/cpu/phase_mm.rs`, `backend/cpu/phase_family.rs`).
 //!
 //! Two kernels run the same iterations ([`PhaseKernel`]): real GPUs stream every iteration

@@ -7,7 +7,7 @@ pub(super) const CHANNEL_GAIN_BINDINGS: [Binding; 7] = {
     [Read, Read, Read, Read, ReadWrite, Read, ReadWrite]
 };
 /// The bindings of the phase modules in binding order, all storage buffers (`params`
-/// included: see its comment in `shaders/phase_mm/slot.wgsl`); the streaming and resident
+/// included: see its comment in `crates/kernels/shaders/phase_mm/slot.wgsl`); the streaming and resident
 /// modules leave the last (the family search's `families`) unused.
 pub(super) const PHASE_MM_BINDINGS: [Binding; 9] = {
     use Binding::{Read, ReadWrite};

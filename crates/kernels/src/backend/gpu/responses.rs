@@ -14,7 +14,7 @@ use crate::model::channel::Source;
 
 /// Elements each invocation of `cascade_sums` adds up; a workgroup covers 4 096.
 pub(super) const ELEMENTS_PER_THREAD: u32 = 16;
-/// Sources per `cascade_sums` workgroup (`SOURCES_PER_GROUP` in `shaders/channel_gain/gains.wgsl`).
+/// Sources per `cascade_sums` workgroup (`SOURCES_PER_GROUP` in `crates/kernels/shaders/channel_gain/gains.wgsl`).
 pub(super) const SOURCES_PER_GROUP: usize = 8;
 
 /// Source s of the kernels: the devices 0..K, then the jammers K..K + J.

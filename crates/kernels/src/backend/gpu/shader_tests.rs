@@ -15,7 +15,7 @@ fn shader_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders")
 }
 
-/// Every `.wgsl` file under `shaders/`, as paths relative to it.
+/// Every `.wgsl` file under `crates/kernels/shaders/`, as paths relative to it.
 fn files_on_disk(dir: &Path, out: &mut Vec<String>) {
     for entry in std::fs::read_dir(dir).expect("readable shaders/ folder") {
         let path = entry.expect("readable entry").path();

@@ -1,19 +1,19 @@
 //! The shader modules and their variants.
 //!
-//! Kernels come in families, each a few files under `shaders/` (`shaders/<kernel>/`, the
-//! twin of `backend/cpu/<kernel>.rs`) over the shared `shaders/common.wgsl`. A module is
+//! Kernels come in families, each a few files under `crates/kernels/shaders/` (`crates/kernels/shaders/<kernel>/`, the
+//! twin of `backend/cpu/<kernel>.rs`) over the shared `crates/kernels/shaders/common.wgsl`. A module is
 //! compiled from one [`ShaderVariant`]: its [prelude](ShaderVariant::prelude) of `const`
 //! declarations (workgroup size, jammers, resident elements), then `common.wgsl`, then its
 //! family's files, so that each module holds only the bindings and workgroup memory its
-//! entry points use. `tests/shaders.rs` validates [every variant](ShaderVariant::all) with
+//! entry points use. `tests/it/shaders.rs` validates [every variant](ShaderVariant::all) with
 //! naga.
 
 use super::layout::{FamilyState, MAX_JAMMERS, SlotState};
 
-/// One file under `shaders/`, as the crate embeds it.
+/// One file under `crates/kernels/shaders/`, as the crate embeds it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ShaderFile {
-    /// The path under `shaders/`.
+    /// The path under `crates/kernels/shaders/`.
     pub path: &'static str,
     /// The file's text.
     pub text: &'static str,
@@ -28,7 +28,7 @@ macro_rules! shader_file {
     };
 }
 
-/// `shaders/common.wgsl`: the steering and near-field code, the complex helpers and the
+/// `crates/kernels/shaders/common.wgsl`: the steering and near-field code, the complex helpers and the
 /// reductions, in every module.
 pub const COMMON: ShaderFile = shader_file!("common.wgsl");
 const GAINS: ShaderFile = shader_file!("channel_gain/gains.wgsl");

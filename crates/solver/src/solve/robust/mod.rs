@@ -24,7 +24,9 @@ pub mod trajectory;
 
 use rayon::prelude::*;
 
-use super::options::{Baseline, IterationRecord, RobustRecord, Solution, SolveOptions, Status};
+use super::options::{
+    Baseline, Block, IterationRecord, RobustRecord, Solution, SolveOptions, Status,
+};
 use super::schedule;
 use crate::backend::Kernels;
 use crate::error::Result;
@@ -388,16 +390,16 @@ impl State<'_> {
             let before = self.score.objective_bits_per_j;
             let mut accepted = Vec::new();
             if self.power_block() {
-                accepted.push("robust-power");
+                accepted.push(Block::RobustPower);
             }
             if self.schedule_block()? {
-                accepted.push("robust-schedule");
+                accepted.push(Block::RobustSchedule);
             }
             if self.phase_block()? {
-                accepted.push("robust-phases");
+                accepted.push(Block::RobustPhases);
             }
             if options.baseline != Baseline::StraightLine && self.trajectory_block(&mut step_m) {
-                accepted.push("robust-trajectory");
+                accepted.push(Block::RobustTrajectory);
             }
             let after = self.score.objective_bits_per_j;
             objective_history.push(after);
@@ -469,7 +471,7 @@ pub fn solve(
     let mut history = start.history.clone();
     let mut objective_history = vec![first.objective_bits_per_j];
     let (status, rounds) = match start.status {
-        Status::Failed(_) => (start.status.clone(), 0),
+        Status::Failed { .. } => (start.status.clone(), 0),
         _ => state.rounds(options, &mut history, &mut objective_history)?,
     };
     feasibility::check(scenario, &state.design)?;

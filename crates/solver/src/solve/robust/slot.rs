@@ -44,7 +44,7 @@ pub enum PhaseSet<'a> {
         /// rate follow the MM (`Terms::sweep`), whose surrogate steps stall on so coarse a
         /// grid. Else they are the practical law's fine levels, searched coarse-to-fine
         /// ([`coarse_to_fine`]), with the MM alone: on setup (b) at R = 1 m the sweeps
-        /// changed no design there and took 13 times as long.
+        /// changed no design there and cost many times the MM's time.
         grid: bool,
     },
 }
