@@ -92,7 +92,8 @@ pub(crate) struct SweepArgs {
     /// Compute backend for the data-parallel kernels: cpu (f64 reference kernels, rayon),
     /// gpu (f32 WGSL kernels on the best wgpu adapter, software ones such as lavapipe
     /// included) or auto (a real GPU if there is one, the CPU otherwise).
-    #[arg(long, default_value = "cpu", value_parser = choice::<BackendKind>(&BackendKind::NAMES))]
+    #[arg(long, default_value_t = BackendKind::default(),
+          value_parser = choice::<BackendKind>(&BackendKind::NAMES))]
     pub(crate) backend: BackendKind,
 }
 
@@ -124,7 +125,8 @@ pub(crate) struct ReproduceArgs {
     /// Compute backend for the data-parallel kernels: cpu (f64 reference kernels, rayon),
     /// gpu (f32 WGSL kernels on the best wgpu adapter, software ones such as lavapipe
     /// included) or auto (a real GPU if there is one, the CPU otherwise).
-    #[arg(long, default_value = "cpu", value_parser = choice::<BackendKind>(&BackendKind::NAMES))]
+    #[arg(long, default_value_t = BackendKind::default(),
+          value_parser = choice::<BackendKind>(&BackendKind::NAMES))]
     pub(crate) backend: BackendKind,
 }
 
@@ -302,7 +304,8 @@ pub(crate) struct ConvergenceArgs {
     )]
     pub(crate) work_limit: u64,
     /// gpu: also measure the GPU backend (auto: only a real GPU); cpu: CPU columns only.
-    #[arg(long, default_value = "cpu", value_parser = choice::<BackendKind>(&BackendKind::NAMES))]
+    #[arg(long, default_value_t = BackendKind::default(),
+          value_parser = choice::<BackendKind>(&BackendKind::NAMES))]
     pub(crate) backend: BackendKind,
     /// Largest M of the GPU columns.
     #[arg(
@@ -341,7 +344,8 @@ pub(crate) struct SolveArgs {
     /// Compute backend for the data-parallel kernels: cpu (f64 reference kernels, rayon),
     /// gpu (f32 WGSL kernels on the best wgpu adapter, software ones such as lavapipe
     /// included) or auto (a real GPU if there is one, the CPU otherwise).
-    #[arg(long, default_value = "cpu", value_parser = choice::<BackendKind>(&BackendKind::NAMES))]
+    #[arg(long, default_value_t = BackendKind::default(),
+          value_parser = choice::<BackendKind>(&BackendKind::NAMES))]
     pub(crate) backend: BackendKind,
     /// Directory for solution.json, trajectory.csv and the pictures (trajectory.png/svg,
     /// slots.png/svg).

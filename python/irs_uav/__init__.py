@@ -79,7 +79,7 @@ def _result(raw: Dict[str, Any]) -> Dict[str, Any]:
 
 def solve(
     scenario: ScenarioSpec,
-    backend: str = "cpu",
+    backend: Optional[str] = None,
     *,
     no_irs: bool = False,
     baseline: Optional[str] = None,
@@ -93,7 +93,7 @@ def solve(
     """Optimizes the trajectory, IRS phases, powers and schedule of a scenario.
 
     ``scenario`` is a dict, a preset name or a TOML path; ``overrides`` set scenario
-    keys (``jammer_power_dbm=35``). ``backend`` is ``cpu``, ``gpu`` or ``auto``;
+    keys (``jammer_power_dbm=35``). ``backend`` is ``cpu`` (the default), ``gpu`` or ``auto``;
     ``baseline`` is ``None``, ``"straight"`` or ``"random-phases"`` (seeded by ``seed``);
     ``no_irs`` solves without the IRS. ``phase_method`` is ``"auto"`` (the default:
     plain MM steps while a slot converges, the family search on its slow tail), ``"plain"``
@@ -174,7 +174,7 @@ def sweep(
     *,
     shard: Optional[str] = None,
     resume: bool = False,
-    backend: str = "cpu",
+    backend: Optional[str] = None,
 ) -> Dict[str, Any]:
     """Runs a study (a study TOML path, or the same as a dict) as ``irs-uav sweep`` does,
     writing its files into ``out``; ``shard="i/n"`` runs share i of n.

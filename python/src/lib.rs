@@ -111,6 +111,11 @@ fn solution_dict<'py>(py: Python<'py>, sol: &Solution) -> PyResult<Bound<'py, Py
     Ok(out)
 }
 
+/// The backend Python names, or the library's default where it names none.
+fn backend_kind(name: Option<&str>) -> PyResult<BackendKind> {
+    name.map_or(Ok(BackendKind::default()), parse)
+}
+
 /// One of the library's enums from its name, as the CLI parses it.
 fn parse<T: std::str::FromStr<Err = Error>>(name: &str) -> PyResult<T> {
     name.parse().map_err(py_err)
@@ -124,13 +129,13 @@ fn parse<T: std::str::FromStr<Err = Error>>(name: &str) -> PyResult<T> {
 fn solve<'py>(
     py: Python<'py>,
     scenario_json: &str,
-    backend: &str,
+    backend: Option<&str>,
     baseline_name: &str,
     seed: Option<u64>,
     settings_json: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let scenario: Scenario = serde_json::from_str(scenario_json).map_err(value_err)?;
-    let kind: BackendKind = parse(backend)?;
+    let kind = backend_kind(backend)?;
     let baseline = parse::<Baseline>(baseline_name)?;
     let options = SolveOptions {
         baseline: seed.map_or(baseline, |seed| baseline.with_seed(seed)),
@@ -208,7 +213,7 @@ fn sweep(
     out: &str,
     shard: Option<&str>,
     resume: bool,
-    backend: &str,
+    backend: Option<&str>,
 ) -> PyResult<String> {
     use irs_uav::study::{self, Study, StudyOptions};
     let shard = shard
@@ -222,7 +227,7 @@ fn sweep(
             serde_json::from_str(study).map_err(|e| value_err(format!("study: {e}")))?;
         Study::resolve_shard(file, Path::new("."), "study", shard).map_err(py_err)?
     };
-    let kind: BackendKind = parse(backend)?;
+    let kind = backend_kind(backend)?;
     let options = StudyOptions {
         out: out.into(),
         resume,

@@ -16,7 +16,8 @@
 //! The large arrays (M ≥ 2^16: the big resident tiers, the family search at 2^16 and 2^18,
 //! M = 2^20), and the longer runs of comparisons the fast suite makes on fewer cases (random
 //! seeds 0 and 7 to 23, the worst-case robust solves, the other pairs of law and objective, preset
-//! and b, the family search at M = 2 400 in six of its eight cases and its solve there), are the heavy suite: ignored by
+//! and b, the family search at M = 2 400 in seven of its eight cases and its solve there,
+//! the resident tier of 2^14 elements), are the heavy suite: ignored by
 //! `cargo test --release`, run by `cargo test --release -- --ignored` (CI and
 //! `scripts/gpu-check` run both).
 //!
@@ -1280,21 +1281,22 @@ fn adaptive_phases_hold_on_the_gpu(gpu: &GpuKernels) {
 fn family_search_agrees(gpu: &GpuKernels) {
     for (i, (kernel, kernels)) in phase_kernels(gpu).iter().enumerate() {
         eprintln!("{kernel} kernels (the family kernel follows them):");
-        family_phases_agree(kernels, |case| case == FAST_CASE_AT_2400[i]);
+        family_phases_agree(kernels, |case| Some(case) == FAST_CASE_AT_2400[i]);
     }
     family_solves_agree(gpu, 15);
 }
 
 /// The preset and channel model (in the order of `PRESETS` × `CHANNELS`) whose M = 2 400
-/// comparisons the fast suite runs, per phase kernel: setup (a) far field on the streaming
-/// kernel, setup (b) near field on the resident one. The heavy suite runs the other six.
-const FAST_CASE_AT_2400: [usize; 2] = [0, 3];
+/// comparisons the fast suite runs, per phase kernel: none on the streaming kernel (real
+/// GPUs' default; `scripts/gpu-check` runs the heavy suite there), setup (b) near field on
+/// the resident one (CPU adapters'). The heavy suite runs the other seven.
+const FAST_CASE_AT_2400: [Option<usize>; 2] = [None, Some(3)];
 
 /// [`family_search_agrees`]'s M = 2 400 comparisons in the cases the fast suite leaves out.
 fn family_search_agrees_at_m_2400_in_every_case(gpu: &GpuKernels) {
     for (i, (kernel, kernels)) in phase_kernels(gpu).iter().enumerate() {
         eprintln!("{kernel} kernels (the family kernel follows them):");
-        family_phases_agree(kernels, |case| case != FAST_CASE_AT_2400[i]);
+        family_phases_agree(kernels, |case| Some(case) != FAST_CASE_AT_2400[i]);
     }
 }
 
@@ -1467,13 +1469,17 @@ fn family_search_agrees_at_large_arrays(gpu: &GpuKernels) {
 /// cap of 20 the f32 and f64 searches can stand at different points of their tracks), on
 /// the tiers it runs resident (`FAMILY_RESIDENT_MAX_ELEMENTS`).
 fn small_resident_tiers_agree(gpu: &GpuKernels) {
-    resident_tiers_agree(gpu, |m| m < LARGE_ELEMENTS);
+    resident_tiers_agree(gpu, |m| m < LARGE_TIER_ELEMENTS);
 }
 
-/// [`small_resident_tiers_agree`] on the large tiers (2^16 elements and above, the largest
+/// Resident tiers of this many elements and more are the heavy suite's: their compiles and
+/// their CPU references are most of the tiers' time on a CPU adapter.
+const LARGE_TIER_ELEMENTS: usize = 1 << 14;
+
+/// [`small_resident_tiers_agree`] on the large tiers (2^14 elements and above, the largest
 /// excepted): heavy, each tier a long compile on a CPU adapter.
 fn large_resident_tiers_agree(gpu: &GpuKernels) {
-    resident_tiers_agree(gpu, |m| m >= LARGE_ELEMENTS);
+    resident_tiers_agree(gpu, |m| m >= LARGE_TIER_ELEMENTS);
 }
 
 /// The comparisons of [`small_resident_tiers_agree`] on the tiers whose capacity `chosen`
@@ -1560,9 +1566,6 @@ fn family_jammers_agree(gpu: &GpuKernels, counts: std::ops::RangeInclusive<usize
     }
 }
 
-/// Arrays of this many elements and more are the heavy suite's (`cargo test --release --
-/// --ignored`): their kernels' compiles and runs take minutes on a CPU adapter.
-const LARGE_ELEMENTS: usize = 1 << 16;
 
 /// Runs `test` against the adapter, found once for every test of this module. With no
 /// adapter the test prints why and passes, unless IRS_UAV_REQUIRE_GPU=1 (as in CI), when

@@ -28,5 +28,6 @@ mod reproduce;
 mod robust;
 mod robustness;
 mod scenario;
+mod settings;
 mod solve;
 mod study;

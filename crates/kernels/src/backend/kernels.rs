@@ -245,9 +245,10 @@ pub enum Precision {
 
 irs_uav_model::named_enum! {
     /// Which backend a command runs on.
-    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
     pub enum BackendKind as "backend" {
-        /// The f64 reference kernels (rayon).
+        /// The f64 reference kernels (rayon): the default.
+        #[default]
         Cpu = "cpu",
         /// The WGSL kernels on the best adapter wgpu finds, software adapters included; an
         /// error when there is none.
