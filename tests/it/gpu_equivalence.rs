@@ -1566,7 +1566,6 @@ fn family_jammers_agree(gpu: &GpuKernels, counts: std::ops::RangeInclusive<usize
     }
 }
 
-
 /// Runs `test` against the adapter, found once for every test of this module. With no
 /// adapter the test prints why and passes, unless IRS_UAV_REQUIRE_GPU=1 (as in CI), when
 /// [`gpu`] fails it.
