@@ -6,73 +6,42 @@ use std::collections::HashMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::scenario::{IrsChannel, RobustObjective};
 use crate::study::{Row, Study};
 
-/// The paper's figures (the convergence plot rides on the Fig. 2 solves).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Figure {
-    /// Fig. 2: the optimized trajectories of both setups, with and without the IRS.
-    Fig2,
-    /// Fig. 3: EE against the jammer power p_j (20 to 40 dBm).
-    Fig3,
-    /// Fig. 4: EE against the number of IRS elements M (30 to 400).
-    Fig4,
-    /// Fig. 5: EE against the average device power p̄ (10 to 30 dBm).
-    Fig5,
-    /// Beyond the paper: EE against M up to 2 400 in the far-field and the exact
-    /// (near-field) IRS model.
-    NearField,
-    /// Beyond the paper: EE against the phase-shifter resolution b = 1 … 8 bits, with the
-    /// continuous phases (x = 0) as the reference.
-    PhaseBits,
-    /// Beyond the paper: EE against β_min of the practical phase-shift model, for phases
-    /// optimized under it and for ideal-designed phases scored under it.
-    Practical,
-    /// Beyond the paper: the nominal, mean-robust and worst-robust designs' out-of-sample
-    /// EE against the jammer-position error R.
-    Robust,
+irs_uav_model::named_enum! {
+    /// The paper's figures (the convergence plot rides on the Fig. 2 solves).
+    #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+    pub enum Figure as "--only" {
+        /// Fig. 2: the optimized trajectories of both setups, with and without the IRS.
+        Fig2 = "fig2",
+        /// Fig. 3: EE against the jammer power p_j (20 to 40 dBm).
+        Fig3 = "fig3",
+        /// Fig. 4: EE against the number of IRS elements M (30 to 400).
+        Fig4 = "fig4",
+        /// Fig. 5: EE against the average device power p̄ (10 to 30 dBm).
+        Fig5 = "fig5",
+        /// Beyond the paper: EE against M up to 2 400 in the far-field and the exact
+        /// (near-field) IRS model.
+        NearField = "nearfield",
+        /// Beyond the paper: EE against the phase-shifter resolution b = 1 … 8 bits, with the
+        /// continuous phases (x = 0) as the reference.
+        PhaseBits = "phasebits",
+        /// Beyond the paper: EE against β_min of the practical phase-shift model, for phases
+        /// optimized under it and for ideal-designed phases scored under it.
+        Practical = "practical",
+        /// Beyond the paper: the nominal, mean-robust and worst-robust designs' out-of-sample
+        /// EE against the jammer-position error R.
+        Robust = "robust",
+    }
 }
 
 impl Figure {
-    /// Every figure, in run order.
-    pub const ALL: [Figure; 8] = [
-        Figure::Fig2,
-        Figure::Fig3,
-        Figure::Fig4,
-        Figure::Fig5,
-        Figure::NearField,
-        Figure::PhaseBits,
-        Figure::Practical,
-        Figure::Robust,
-    ];
-
-    /// The figure's name (`fig2` … `fig5`), as `--only` takes it and the cache files use it.
-    pub fn name(self) -> &'static str {
-        match self {
-            Figure::Fig2 => "fig2",
-            Figure::Fig3 => "fig3",
-            Figure::Fig4 => "fig4",
-            Figure::Fig5 => "fig5",
-            Figure::NearField => "nearfield",
-            Figure::PhaseBits => "phasebits",
-            Figure::Practical => "practical",
-            Figure::Robust => "robust",
-        }
-    }
-
-    /// The figure called `name` (see [`Figure::name`]); any other name is invalid input.
+    /// The figure called `name` (see [`Figure::name`]: `fig2` … `fig5`, as `--only` takes it
+    /// and the cache files use it); any other name is invalid input.
     pub fn parse(name: &str) -> Result<Figure> {
-        Figure::ALL
-            .into_iter()
-            .find(|f| f.name() == name)
-            .ok_or_else(|| Error::InvalidParameter {
-                name: "--only".into(),
-                value: name.into(),
-                allowed: "fig2, fig3, fig4, fig5, nearfield, phasebits, practical or robust".into(),
-            })
+        name.parse()
     }
 
     /// The figure's x axis, as its CSV names it: a swept scenario key, `elements` (M, 0

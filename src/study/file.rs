@@ -82,51 +82,29 @@ fn default_seed() -> u64 {
     crate::solve::Baseline::DEFAULT_SEED
 }
 
-/// A design a study compares.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum DesignKind {
-    /// The full method with the scenario's IRS.
-    Irs,
-    /// The full method without the IRS (M = 0).
-    NoIrs,
-    /// Straight flight at constant speed, the rest optimized.
-    Straight,
-    /// Fixed random IRS phases (seeded by the study's seed), the rest optimized.
-    RandomPhases,
-    /// The full method with the IRS, solved in the exact (near-field) channel model
-    /// (`irs_channel = "near-field"`).
-    IrsNearField,
-    /// The full method with the IRS solved under the ideal reflection law (unit amplitude),
-    /// then scored under the scenario's own law: what phases designed for ideal elements
-    /// are worth on practical ones (`irs_amplitude = "practical"`).
-    IrsIdealDesign,
+irs_uav_model::named_enum! {
+    /// A design a study compares.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+    pub enum DesignKind as "designs" {
+        /// The full method with the scenario's IRS.
+        Irs = "irs",
+        /// The full method without the IRS (M = 0).
+        NoIrs = "no-irs",
+        /// Straight flight at constant speed, the rest optimized.
+        Straight = "straight",
+        /// Fixed random IRS phases (seeded by the study's seed), the rest optimized.
+        RandomPhases = "random-phases",
+        /// The full method with the IRS, solved in the exact (near-field) channel model
+        /// (`irs_channel = "near-field"`).
+        IrsNearField = "irs-near-field",
+        /// The full method with the IRS solved under the ideal reflection law (unit amplitude),
+        /// then scored under the scenario's own law: what phases designed for ideal elements
+        /// are worth on practical ones (`irs_amplitude = "practical"`).
+        IrsIdealDesign = "irs-ideal-design",
+    }
 }
 
 impl DesignKind {
-    /// Every design, in the order of [`DesignKind::name`]'s list.
-    pub const ALL: [DesignKind; 6] = [
-        DesignKind::Irs,
-        DesignKind::NoIrs,
-        DesignKind::Straight,
-        DesignKind::RandomPhases,
-        DesignKind::IrsNearField,
-        DesignKind::IrsIdealDesign,
-    ];
-
-    /// The name in the study file and the CSV (`irs`, `no-irs`, `straight`,
-    /// `random-phases`, `irs-near-field`, `irs-ideal-design`).
-    pub fn name(self) -> &'static str {
-        match self {
-            DesignKind::Irs => "irs",
-            DesignKind::NoIrs => "no-irs",
-            DesignKind::Straight => "straight",
-            DesignKind::RandomPhases => "random-phases",
-            DesignKind::IrsNearField => "irs-near-field",
-            DesignKind::IrsIdealDesign => "irs-ideal-design",
-        }
-    }
-
     /// Whether the design is solved on another scenario than it is scored on
     /// ([`DesignKind::IrsIdealDesign`]: solved under the ideal law, scored under the
     /// scenario's).

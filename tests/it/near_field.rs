@@ -4,8 +4,8 @@
 
 use approx::assert_relative_eq;
 use irs_uav::Scenario;
+use irs_uav::model::array::IrsArray;
 use irs_uav::model::channel::{Links, Source};
-use irs_uav::model::geometry::IrsArray;
 use irs_uav::scenario::IrsChannel;
 use num_complex::Complex64;
 

@@ -339,7 +339,7 @@ fn bad_study_files_are_refused_with_the_key_named() {
         ),
         (
             ok.replace("designs = [\"irs\", \"no-irs\"]", "designs = [\"magic\"]"),
-            "unknown variant `magic`",
+            "`designs` = magic: allowed irs, no-irs, straight, random-phases, irs-near-field or irs-ideal-design",
         ),
         (ok.replace("paper-a", "paper-z"), "a preset"),
         (

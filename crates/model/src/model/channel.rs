@@ -3,7 +3,7 @@
 use num_complex::Complex64;
 
 use super::amplitude::Amplitude;
-use super::geometry::IrsArray;
+use super::array::IrsArray;
 use crate::geometry::distance;
 use crate::scenario::Scenario;
 

@@ -1,10 +1,10 @@
 //! The exact f64 physics of the model (`docs/model.md`): the single source of truth for every reported figure.
 
 pub mod amplitude;
+pub mod array;
 pub mod channel;
 pub mod exact;
 pub mod feasibility;
-pub mod geometry;
 pub mod jammer_draws;
 pub mod metrics;
 pub mod phasor;

@@ -11,7 +11,7 @@ use std::mem::{offset_of, size_of};
 use bytemuck::{Pod, Zeroable};
 
 use crate::geometry::distance;
-use crate::model::geometry::IrsArray;
+use crate::model::array::IrsArray;
 
 /// Twin of `GainParams` in `crates/kernels/shaders/channel_gain/gains.wgsl`.
 #[repr(C)]

@@ -1,4 +1,4 @@
-//! Positions, distances and the IRS's uniform planar array: its elements, and its response
+//! The IRS's uniform planar array: its elements, and its response
 //! toward a point in the paper's far-field (plane-wave) model or the exact (near-field) one.
 
 use num_complex::Complex64;
