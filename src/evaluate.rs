@@ -295,23 +295,23 @@ impl JammerErrorReport {
     /// `jammer0_x_m`, `jammer1_x_m`, … for several), then the EE.
     pub fn csv(&self) -> String {
         let jammers = self.draws.first().map_or(1, |d| d.0.len());
-        let mut out = String::new();
+        let mut header = Vec::new();
         for j in 0..jammers {
             let name = if jammers == 1 {
                 "jammer".to_string()
             } else {
                 format!("jammer{j}")
             };
-            out.push_str(&format!("{name}_x_m,{name}_y_m,{name}_z_m,"));
+            header.extend(["x", "y", "z"].map(|axis| format!("{name}_{axis}_m")));
         }
-        out.push_str("ee_bits_per_j\n");
+        header.push("ee_bits_per_j".to_string());
+        let mut out = crate::output::table::Table::new(header);
         for (positions, ee) in &self.draws {
-            for p in positions {
-                out.push_str(&format!("{},{},{},", p[0], p[1], p[2]));
-            }
-            out.push_str(&format!("{ee}\n"));
+            let mut row: Vec<String> = positions.iter().flatten().map(f64::to_string).collect();
+            row.push(ee.to_string());
+            out.row(row);
         }
-        out
+        out.into_text()
     }
 
     /// Writes `DIR/jammer_error.csv` (one row per draw) and `DIR/jammer_error.json` (this

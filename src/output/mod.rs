@@ -4,6 +4,7 @@
 pub mod files;
 pub mod plots;
 pub mod summary;
+pub mod table;
 
 use std::path::Path;
 
@@ -148,7 +149,7 @@ pub fn read_phases_npy(path: &Path) -> Result<Vec<Vec<f64>>> {
 /// trajectory.csv: one row per waypoint; slot columns describe the slot that ends there.
 pub fn trajectory_csv(solution: &Solution) -> String {
     let d = &solution.design;
-    let mut out = String::from("n,x_m,y_m,z_m,speed_mps,device,power_w\n");
+    let mut out = table::Table::new(["n", "x_m", "y_m", "z_m", "speed_mps", "device", "power_w"]);
     for (n, q) in d.trajectory.iter().enumerate() {
         let (speed, device, power) = if n == 0 {
             (String::new(), String::new(), String::new())
@@ -162,12 +163,10 @@ pub fn trajectory_csv(solution: &Solution) -> String {
                 format!("{:.6e}", d.power_w[k][slot]),
             )
         };
-        out.push_str(&format!(
-            "{n},{:.6},{:.6},{:.6},{speed},{device},{power}\n",
-            q[0], q[1], q[2]
-        ));
+        let [x, y, z] = q.map(|v| format!("{v:.6}"));
+        out.row([n.to_string(), x, y, z, speed, device, power]);
     }
-    out
+    out.into_text()
 }
 
 pub use crate::atomic::write_atomic;

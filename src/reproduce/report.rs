@@ -1,5 +1,6 @@
 //! The tables behind each figure and `REPORT.md`: the paper's claims checked one by one.
 
+use crate::output::table::Table;
 use std::fmt::Write;
 
 use super::figure::{Figure, PointResult, Results, curve_name};
@@ -20,87 +21,105 @@ fn label(r: &PointResult) -> String {
 
 /// fig2_trajectories.csv: design, waypoint index, x, y.
 pub fn trajectories_csv(res: &[PointResult]) -> String {
-    let mut out = String::from("setup,curve,n,x_m,y_m\n");
+    let mut out = Table::new(["setup", "curve", "n", "x_m", "y_m"]);
     for r in res {
         for (n, q) in r.trajectory.iter().enumerate() {
-            let _ = writeln!(
-                out,
-                "{},{},{n},{:.6},{:.6}",
-                r.setup,
-                curve_name(r.irs),
-                q[0],
-                q[1]
-            );
+            out.row([
+                r.setup.to_string(),
+                curve_name(r.irs).to_string(),
+                n.to_string(),
+                format!("{:.6}", q[0]),
+                format!("{:.6}", q[1]),
+            ]);
         }
     }
-    out
+    out.into_text()
 }
 
 /// convergence.csv: EE per AO iteration of the four default designs.
 pub fn convergence_csv(res: &[PointResult]) -> String {
-    let mut out = String::from("setup,curve,iteration,ee_bits_per_j\n");
+    let mut out = Table::new(["setup", "curve", "iteration", "ee_bits_per_j"]);
     for r in res {
         for (i, ee) in r.history_ee.iter().enumerate() {
-            let _ = writeln!(out, "{},{},{i},{ee:.6}", r.setup, curve_name(r.irs));
+            out.row([
+                r.setup.to_string(),
+                curve_name(r.irs).to_string(),
+                i.to_string(),
+                format!("{ee:.6}"),
+            ]);
         }
     }
-    out
+    out.into_text()
 }
 
-/// A point's status column: `ok`, or its error quoted (double quotes made single).
+/// A point's status column: `ok`, or `failed: ` and its error.
 fn status_cell(r: &PointResult) -> String {
     match &r.error {
         None => "ok".to_string(),
-        Some(e) => format!("\"failed: {}\"", e.replace('"', "'")),
+        Some(e) => format!("failed: {e}"),
     }
 }
 
 /// One row per sweep point; failed points keep their row, with the error.
 pub fn sweep_csv(res: &[PointResult], x_name: &str) -> String {
-    let mut out = format!(
-        "setup,curve,{x_name},ee_bits_per_j,throughput_bits,energy_j,flight_length_m,\
-         exact_model_ee_bits_per_j,status\n"
-    );
+    let mut out = Table::new([
+        "setup",
+        "curve",
+        x_name,
+        "ee_bits_per_j",
+        "throughput_bits",
+        "energy_j",
+        "flight_length_m",
+        "exact_model_ee_bits_per_j",
+        "status",
+    ]);
     for r in res {
-        let status = status_cell(r);
-        let _ = writeln!(
-            out,
-            "{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{status}",
-            r.setup,
-            r.curve(),
-            r.x,
+        let fixed = [
             r.energy_efficiency_bits_per_j,
             r.throughput_bits,
             r.energy_j,
             r.flight_length_m,
-            r.exact_ee_bits_per_j
-        );
+            r.exact_ee_bits_per_j,
+        ]
+        .map(|v| format!("{v:.6}"));
+        let mut row = vec![r.setup.to_string(), r.curve().to_string(), r.x.to_string()];
+        row.extend(fixed);
+        row.push(status_cell(r));
+        out.row(row);
     }
-    out
+    out.into_text()
 }
 
 /// The robust figure's points as CSV: setup, design (its objective), R, the nominal EE and
 /// the out-of-sample mean and 5th percentile, in bit/J.
 pub fn robust_csv(res: &[PointResult]) -> String {
-    let mut out = String::from(
-        "setup,objective,jammer_position_error_m,nominal_ee_bits_per_j,\
-         jammer_error_mean_bits_per_j,jammer_error_p5_bits_per_j,status\n",
-    );
+    let mut out = Table::new([
+        "setup",
+        "objective",
+        "jammer_position_error_m",
+        "nominal_ee_bits_per_j",
+        "jammer_error_mean_bits_per_j",
+        "jammer_error_p5_bits_per_j",
+        "status",
+    ]);
     let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
     for r in res {
-        let status = status_cell(r);
-        let _ = writeln!(
-            out,
-            "{},{},{},{:.6},{:.6},{:.6},{status}",
-            r.setup,
-            r.objective,
-            r.x,
+        let fixed = [
             r.energy_efficiency_bits_per_j,
             nan(r.jammer_error_mean_bits_per_j),
-            nan(r.jammer_error_p5_bits_per_j)
-        );
+            nan(r.jammer_error_p5_bits_per_j),
+        ]
+        .map(|v| format!("{v:.6}"));
+        let mut row = vec![
+            r.setup.to_string(),
+            r.objective.to_string(),
+            r.x.to_string(),
+        ];
+        row.extend(fixed);
+        row.push(status_cell(r));
+        out.row(row);
     }
-    out
+    out.into_text()
 }
 
 /// The (x, EE) points of one far-field curve, in x order, failures left out.

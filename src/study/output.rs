@@ -10,16 +10,8 @@ use super::file::DesignKind;
 pub use super::results::{FORMAT, Results, point_ee};
 use super::stats::Band;
 use crate::error::{Error, Result};
+use crate::output::table::Table;
 use crate::output::write_atomic;
-
-/// A field of a CSV row: quoted when it holds a comma, a quote or a line break.
-fn field(text: &str) -> String {
-    if text.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", text.replace('"', "\"\""))
-    } else {
-        text.to_string()
-    }
-}
 
 /// A swept value as the CSV writes it: a string without quotes, anything else as JSON.
 pub fn value_text(v: &serde_json::Value) -> String {
@@ -36,7 +28,7 @@ fn number<T: ToString>(v: Option<T>) -> String {
 /// `sweep.csv`: one row per point × design × drop.
 pub fn sweep_csv(results: &Results) -> String {
     let mut head = vec!["point".to_string()];
-    head.extend(results.keys.iter().map(|k| field(k)));
+    head.extend(results.keys.iter().cloned());
     head.extend(
         [
             "design",
@@ -52,10 +44,10 @@ pub fn sweep_csv(results: &Results) -> String {
         ]
         .map(String::from),
     );
-    let mut out = head.join(",") + "\n";
+    let mut out = Table::new(head);
     for r in &results.rows {
         let mut cells = vec![r.point.to_string()];
-        cells.extend(results.point(r.point).iter().map(|v| field(&value_text(v))));
+        cells.extend(results.point(r.point).iter().map(|v| value_text(v)));
         cells.push(r.design.name().into());
         cells.push(number(r.drop));
         cells.push(r.status.clone());
@@ -65,19 +57,19 @@ pub fn sweep_csv(results: &Results) -> String {
         cells.push(number(r.flight_length_m));
         cells.push(number(r.iterations));
         cells.push(number(r.exact_ee_bits_per_j));
-        cells.push(field(r.error.as_deref().unwrap_or("")));
-        out.push_str(&(cells.join(",") + "\n"));
+        cells.push(r.error.clone().unwrap_or_default());
+        out.row(cells);
     }
-    out
+    out.into_text()
 }
 
 /// `summary.csv`: per point and design, how many drops succeeded and failed, and the EE's
 /// mean, 5th and 95th percentiles over the successful ones.
 pub fn summary_csv(results: &Results) -> String {
     let mut head = vec!["point".to_string()];
-    head.extend(results.keys.iter().map(|k| field(k)));
+    head.extend(results.keys.iter().cloned());
     head.extend(["design", "ok", "failed", "ee_mean", "ee_p5", "ee_p95"].map(String::from));
-    let mut out = head.join(",") + "\n";
+    let mut out = Table::new(head);
     // The rows of each point and design, gathered once (not searched for each).
     let mut by_unit: std::collections::HashMap<(usize, DesignKind), Vec<&super::row::Row>> =
         std::collections::HashMap::new();
@@ -95,30 +87,30 @@ pub fn summary_csv(results: &Results) -> String {
                 .collect();
             let band = Band::of(&ee);
             let mut cells = vec![p.to_string()];
-            cells.extend(values.iter().map(|v| field(&value_text(v))));
+            cells.extend(values.iter().map(|v| value_text(v)));
             cells.push(design.name().into());
             cells.push(ee.len().to_string());
             cells.push((total - ee.len()).to_string());
             cells.push(number(band.map(|b| b.mean)));
             cells.push(number(band.map(|b| b.p5)));
             cells.push(number(band.map(|b| b.p95)));
-            out.push_str(&(cells.join(",") + "\n"));
+            out.row(cells);
         }
     }
-    out
+    out.into_text()
 }
 
 /// `drops.csv`: the device positions of each drop the results hold (every drop of a whole
 /// study, a shard's own drops in its `drops-shard-<i>-of-<n>.csv`).
 pub fn drops_csv(results: &Results) -> String {
-    let mut out = String::from("drop,device,x_m,y_m,z_m\n");
+    let mut out = Table::new(["drop", "device", "x_m", "y_m", "z_m"]);
     for placement in &results.drops {
         for (k, p) in placement.devices.iter().enumerate() {
-            let d = placement.drop;
-            out.push_str(&format!("{d},{k},{},{},{}\n", p[0], p[1], p[2]));
+            let [x, y, z] = p.map(|v| v.to_string());
+            out.row([placement.drop.to_string(), k.to_string(), x, y, z]);
         }
     }
-    out
+    out.into_text()
 }
 
 /// Writes the outputs of `results` into `out`: `sweep.csv`, `drops.csv`, `results.json`,
