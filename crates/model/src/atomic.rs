@@ -35,11 +35,14 @@ impl Pending {
         let suffix = path
             .extension()
             .map_or(String::new(), |e| format!(".{}", e.to_string_lossy()));
-        let file = tempfile::Builder::new()
-            .prefix(&format!(".{name}."))
-            .suffix(&suffix)
-            .tempfile_in(dir)
-            .map_err(io_error(path))?;
+        let prefix = format!(".{name}.");
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(&suffix);
+        // A temporary file is private (0600) by default; an output is created as any other
+        // file is, 0666 less the umask (0644 under the usual 022).
+        #[cfg(unix)]
+        builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+        let file = builder.tempfile_in(dir).map_err(io_error(path))?;
         Ok(Pending {
             file,
             path: path.to_path_buf(),
@@ -113,4 +116,51 @@ pub fn read_text(path: &Path, max_bytes: u64) -> std::result::Result<String, Str
         .read_to_string(&mut text)
         .map_err(|e| e.to_string())?;
     Ok(text)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(name: &str) -> PathBuf {
+        let dir =
+            std::env::temp_dir().join(format!("irs-uav-atomic-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        dir
+    }
+
+    /// A written file is whole, alone in its folder (no temporary left), and readable as any
+    /// file the process creates is: the mode a plain `File::create` gets beside it.
+    #[test]
+    fn a_written_file_is_whole_alone_and_not_private() {
+        let dir = dir("write");
+        let path = dir.join("out.json");
+        write_atomic(&path, "{}").unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "{}");
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["out.json"]);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let plain = dir.join("plain");
+            std::fs::File::create(&plain).unwrap();
+            let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode(&path), mode(&plain));
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// A pending file dropped uncommitted leaves nothing behind.
+    #[test]
+    fn a_dropped_write_leaves_nothing() {
+        let dir = dir("drop");
+        let mut pending = Pending::new(&dir.join("out.csv")).unwrap();
+        pending.file().write_all(b"half").unwrap();
+        drop(pending);
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
