@@ -348,13 +348,16 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Ben
     })
 }
 
+/// Why the GPU columns are empty with `--backend cpu`.
+const NOT_REQUESTED: &str = "not requested (--backend cpu)";
+
 /// A build without the `gpu` feature: `--backend gpu` is refused, `auto` runs the CPU
 /// columns and says why.
 #[cfg(not(feature = "gpu"))]
 fn no_gpu_kernels(options: &BenchOptions) -> Result<Option<String>> {
     use crate::backend::adapters::NO_GPU;
     match options.gpu {
-        GpuChoice::None => Ok(Some("not requested (--backend cpu)".to_string())),
+        GpuChoice::None => Ok(Some(NOT_REQUESTED.to_string())),
         GpuChoice::Any => Err(Error::BackendUnavailable {
             backend: "gpu".into(),
             reason: NO_GPU.into(),
@@ -367,7 +370,7 @@ fn no_gpu_kernels(options: &BenchOptions) -> Result<Option<String>> {
 #[cfg(feature = "gpu")]
 fn gpu_kernels(options: &BenchOptions) -> Result<(Option<GpuKernels>, Option<String>)> {
     let (gpu, unavailable) = match options.gpu {
-        GpuChoice::None => (None, Some("not requested (--backend cpu)".to_string())),
+        GpuChoice::None => (None, Some(NOT_REQUESTED.to_string())),
         // As `--backend gpu` elsewhere: no adapter is an error.
         GpuChoice::Any => (Some(GpuKernels::new()?), None),
         GpuChoice::Hardware => match GpuKernels::hardware() {

@@ -1576,153 +1576,55 @@ fn on_the_adapter(test: fn(&GpuKernels)) {
     }
 }
 
-/// One `#[test]` per comparison; the large arrays are the heavy suite's (`#[ignore]`).
-mod run {
-    use super::on_the_adapter;
+/// One `#[test]` per comparison, each run on the shared adapter; `heavy` ones are the heavy
+/// suite's (`#[ignore]`).
+macro_rules! adapter_tests {
+    ($($suite:ident $name:ident;)*) => {
+        mod run {
+            $(adapter_tests!(@one $suite $name);)*
+        }
+    };
+    (@one fast $name:ident) => {
+        #[test]
+        fn $name() {
+            super::on_the_adapter(super::$name);
+        }
+    };
+    (@one heavy $name:ident) => {
+        #[test]
+        #[ignore = "heavy suite: cargo test --release -- --ignored"]
+        fn $name() {
+            super::on_the_adapter(super::$name);
+        }
+    };
+}
 
-    #[test]
-    fn presets_agree_slot_by_slot() {
-        on_the_adapter(super::presets_agree_slot_by_slot);
-    }
-
-    #[test]
-    fn range_edges_agree() {
-        on_the_adapter(super::range_edges_agree);
-    }
-
-    #[test]
-    fn random_scenarios_agree() {
-        on_the_adapter(super::random_scenarios_agree);
-    }
-
-    #[test]
-    #[ignore = "heavy suite: cargo test --release -- --ignored"]
-    fn random_scenarios_agree_at_every_seed() {
-        on_the_adapter(super::random_scenarios_agree_at_every_seed);
-    }
-
-    #[test]
-    fn several_jammers_agree() {
-        on_the_adapter(super::several_jammers_agree);
-    }
-
-    #[test]
-    #[ignore = "heavy suite: cargo test --release -- --ignored"]
-    fn more_jammers_agree() {
-        on_the_adapter(super::more_jammers_agree);
-    }
-
-    #[test]
-    fn full_solves_agree_on_the_presets() {
-        on_the_adapter(super::full_solves_agree_on_the_presets);
-    }
-
-    #[test]
-    fn a_perturbed_kernel_input_fails_the_comparisons() {
-        on_the_adapter(super::a_perturbed_kernel_input_fails_the_comparisons);
-    }
-
-    #[test]
-    #[ignore = "heavy suite: cargo test --release -- --ignored"]
-    fn a_million_elements_run_chunked_and_agree() {
-        on_the_adapter(super::a_million_elements_run_chunked_and_agree);
-    }
-
-    #[test]
-    fn small_bindings_force_every_chunked_path() {
-        on_the_adapter(super::small_bindings_force_every_chunked_path);
-    }
-
-    #[test]
-    fn slots_resume_across_dispatches() {
-        on_the_adapter(super::slots_resume_across_dispatches);
-    }
-
-    #[test]
-    fn adaptive_phases_hold_on_the_gpu() {
-        on_the_adapter(super::adaptive_phases_hold_on_the_gpu);
-    }
-
-    #[test]
-    fn phase_bits_solves_agree_on_the_presets() {
-        on_the_adapter(super::phase_bits_solves_agree_on_the_presets);
-    }
-
-    #[test]
-    #[ignore = "heavy suite: cargo test --release -- --ignored"]
-    fn phase_bits_solves_agree_at_every_b() {
-        on_the_adapter(super::phase_bits_solves_agree_at_every_b);
-    }
-
-    #[test]
-    fn family_search_agrees() {
-        on_the_adapter(super::family_search_agrees);
-    }
-
-    #[test]
-    #[ignore = "heavy suite: cargo test --release -- --ignored"]
-    fn family_search_agrees_at_m_2400_in_every_case() {
-        on_the_adapter(super::family_search_agrees_at_m_2400_in_every_case);
-    }
-
-    #[test]
-    #[ignore = "heavy suite: cargo test --release -- --ignored"]
-    fn family_search_solves_agree_at_m_2400() {
-        on_the_adapter(super::family_search_solves_agree_at_m_2400);
-    }
-
-    #[test]
-    fn practical_law_agrees() {
-        on_the_adapter(super::practical_law_agrees);
-    }
-
-    #[test]
-    fn robust_solves_agree_on_setup_b() {
-        on_the_adapter(super::robust_solves_agree_on_setup_b);
-    }
-
-    #[test]
-    #[ignore = "heavy suite: cargo test --release -- --ignored"]
-    fn robust_worst_case_solves_agree_on_setup_b() {
-        on_the_adapter(super::robust_worst_case_solves_agree_on_setup_b);
-    }
-
-    #[test]
-    #[ignore = "heavy suite: cargo test --release -- --ignored"]
-    fn robust_solves_agree_on_setup_b_on_the_device() {
-        on_the_adapter(super::robust_solves_agree_on_setup_b_on_the_device);
-    }
-
-    #[test]
-    fn robust_kernels_agree() {
-        on_the_adapter(super::robust_kernels_agree);
-    }
-
-    #[test]
-    fn robust_phase_steps_run_on_the_device() {
-        on_the_adapter(super::robust_phase_steps_run_on_the_device);
-    }
-
-    #[test]
-    #[ignore = "heavy suite: cargo test --release -- --ignored"]
-    fn robust_phase_steps_run_on_the_device_under_every_pair() {
-        on_the_adapter(super::robust_phase_steps_run_on_the_device_under_every_pair);
-    }
-
-    #[test]
-    fn small_resident_tiers_agree() {
-        on_the_adapter(super::small_resident_tiers_agree);
-    }
-
-    #[test]
-    #[ignore = "heavy suite: cargo test --release -- --ignored"]
-    fn large_resident_tiers_agree() {
-        on_the_adapter(super::large_resident_tiers_agree);
-    }
-
-    #[test]
-    #[ignore = "heavy suite: cargo test --release -- --ignored"]
-    fn family_search_agrees_at_large_arrays() {
-        on_the_adapter(super::family_search_agrees_at_large_arrays);
-    }
+adapter_tests! {
+    fast presets_agree_slot_by_slot;
+    fast range_edges_agree;
+    fast random_scenarios_agree;
+    heavy random_scenarios_agree_at_every_seed;
+    fast several_jammers_agree;
+    heavy more_jammers_agree;
+    fast full_solves_agree_on_the_presets;
+    fast a_perturbed_kernel_input_fails_the_comparisons;
+    heavy a_million_elements_run_chunked_and_agree;
+    fast small_bindings_force_every_chunked_path;
+    fast slots_resume_across_dispatches;
+    fast adaptive_phases_hold_on_the_gpu;
+    fast phase_bits_solves_agree_on_the_presets;
+    heavy phase_bits_solves_agree_at_every_b;
+    fast family_search_agrees;
+    heavy family_search_agrees_at_m_2400_in_every_case;
+    heavy family_search_solves_agree_at_m_2400;
+    fast practical_law_agrees;
+    fast robust_solves_agree_on_setup_b;
+    heavy robust_worst_case_solves_agree_on_setup_b;
+    heavy robust_solves_agree_on_setup_b_on_the_device;
+    fast robust_kernels_agree;
+    fast robust_phase_steps_run_on_the_device;
+    heavy robust_phase_steps_run_on_the_device_under_every_pair;
+    fast small_resident_tiers_agree;
+    heavy large_resident_tiers_agree;
+    heavy family_search_agrees_at_large_arrays;
 }

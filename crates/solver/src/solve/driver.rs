@@ -695,12 +695,13 @@ pub fn solve(
         .unwrap_or(scenario.max_step_m());
     let mut step_m = INITIAL_WAYPOINT_STEP_M;
     let mut history = vec![state.record(0, radius, vec![Block::Initial])];
-    let mut status = Status::IterationLimit;
-    if progress(&history[0]).is_break() {
-        status = Status::Stopped;
-    }
+    let (mut status, iterations) = if progress(&history[0]).is_break() {
+        (Status::Stopped, 0)
+    } else {
+        (Status::IterationLimit, options.max_iterations)
+    };
     let mut quiet = 0; // consecutive iterations below the tolerance
-    for iteration in (1..=options.max_iterations).take_while(|_| status != Status::Stopped) {
+    for iteration in 1..=iterations {
         let before = state.ee();
         let (accepted, failure) = state.iterate(&mut radius, &mut step_m)?;
         history.push(state.record(iteration, radius, accepted));
