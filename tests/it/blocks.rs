@@ -520,7 +520,7 @@ fn no_jammer_gives_the_co_phasing_optimum() {
                 .zip(&h_ru)
                 .map(|(a, b)| a.norm() * b.norm())
                 .sum::<f64>();
-        let best = amplitude * amplitude / links.noise_w;
+        let best = amplitude * amplitude / links.noise_floor_w();
         assert!(
             (start.ratio - best).abs() <= 1e-12 * best,
             "{} vs {}",

@@ -85,6 +85,81 @@ fn sinr_uses_jammer_and_noise() {
     );
 }
 
+/// `Gains::sinr` is p g_k / (Σ_j p_j g_j + σ²) with two jammers, the terms written out.
+#[test]
+fn gains_sinr_sums_every_jammer_and_the_noise() {
+    let mut links = Links::new(&Scenario::preset("paper-a").unwrap());
+    links.jammer_power_w = vec![1.0, 0.1];
+    let gains = irs_uav::model::Gains {
+        device: vec![vec![0.0, 2e-7], vec![5e-8, 0.0]],
+        jammer: vec![vec![1e-9, 3e-8], vec![4e-9, 2e-9]],
+    };
+    // p_1 = 1 W, p_2 = 0.1 W, σ² = 1e-11 W.
+    let by_hand = 0.1 * 2e-7 / (1.0 * 3e-8 + 0.1 * 2e-9 + 1e-11);
+    assert_relative_eq!(gains.sinr(&links, 0.1, 0, 1), by_hand, max_relative = 1e-12);
+    assert_relative_eq!(
+        links.interference_w(3e-8),
+        3e-8 + 1e-11,
+        max_relative = 1e-15
+    );
+}
+
+/// The SINR's denominator is written once in Rust (`model/link.rs`, whose `noise_w` field
+/// nothing else reads) and once in WGSL (`interference` in `common.wgsl`): no other file
+/// reads the noise field, and no shader adds a noise term outside that function.
+#[test]
+fn the_link_model_lives_in_one_place() {
+    fn files(dir: &std::path::Path, ext: &str, out: &mut Vec<std::path::PathBuf>) {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                files(&path, ext, out);
+            } else if path.extension().is_some_and(|e| e == ext) {
+                out.push(path);
+            }
+        }
+    }
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut rust = Vec::new();
+    for dir in ["crates", "src", "benches", "python/src"] {
+        files(&root.join(dir), "rs", &mut rust);
+    }
+    let allowed = [
+        "crates/model/src/model/link.rs",
+        "crates/model/src/model/channel.rs",
+    ];
+    let readers: Vec<String> = rust
+        .iter()
+        .filter(|p| !allowed.iter().any(|a| p.ends_with(a)))
+        .filter(|p| std::fs::read_to_string(p).unwrap().contains(".noise_w"))
+        .map(|p| p.display().to_string())
+        .collect();
+    assert!(
+        readers.is_empty(),
+        "files reading Links::noise_w: {readers:?}"
+    );
+    let mut shaders = Vec::new();
+    files(&root.join("crates/kernels/shaders"), "wgsl", &mut shaders);
+    assert!(shaders.len() >= 8, "shaders not found: {shaders:?}");
+    let mut sums = Vec::new();
+    for path in &shaders {
+        let text = std::fs::read_to_string(path).unwrap();
+        for (i, line) in text.lines().enumerate() {
+            let code = line.split("//").next().unwrap();
+            let adds_noise = ["+ noise", "noise +", "+= noise", "= noise"]
+                .iter()
+                .any(|t| code.contains(t));
+            if adds_noise && code.trim() != "return jamming + noise;" {
+                sums.push(format!("{}:{}: {}", path.display(), i + 1, line.trim()));
+            }
+        }
+    }
+    assert!(
+        sums.is_empty(),
+        "noise terms outside `interference`: {sums:#?}"
+    );
+}
+
 #[test]
 fn array_response_is_kronecker_of_axes() {
     let s = Scenario::preset("paper-a").unwrap();

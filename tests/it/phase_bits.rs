@@ -97,9 +97,10 @@ fn quantized_phases_match_exhaustive_search_for_small_arrays() {
             } else {
                 let cont = phase::solve_tasks(
                     &CpuKernels::new(),
-                    &Links {
-                        phase_bits: None,
-                        ..links.clone()
+                    &{
+                        let mut continuous = links.clone();
+                        continuous.phase_bits = None;
+                        continuous
                     },
                     std::slice::from_ref(&task),
                     &PhaseSettings::default(),

@@ -1,12 +1,18 @@
 // Shared by every kernel module. The host compiles each module as the prelude of its variant
 // (`WORKGROUP_SIZE`, and for the phase kernels `JAMMERS` and `RESIDENT`: `ShaderVariant` in
 // `src/backend/gpu/shaders.rs`), then this file, then its family's files. This file holds
-// the steering phase of the IRS–UAV response in fixed-point turns, the near field's
-// per-element corrections, the complex helpers and the workgroup reductions; the structs
-// mirror `src/backend/gpu/layout.rs`. Each family declares `SUMS`, the complex numbers one
-// reduced value holds.
+// the link model's denominator, the steering phase of the IRS–UAV response in fixed-point
+// turns, the near field's per-element corrections, the complex helpers and the workgroup
+// reductions; the structs mirror `src/backend/gpu/layout.rs`. Each family declares `SUMS`,
+// the complex numbers one reduced value holds.
 
 const TAU_OVER_2_POW_32: f32 = 1.4629180792671596e-9;
+
+// Twin: `Links::interference_w` (the model crate's `model/link.rs`). The SINR's denominator
+// in the task's scale: the jamming at the UAV plus the noise floor.
+fn interference(jamming: f32, noise: f32) -> f32 {
+    return jamming + noise;
+}
 
 // Twin: layout::Steering. The phase of a(q)[i] = exp(−j2π(D + d(i_x φ_x + i_z φ_z))/λ) in
 // turns, as 2^-32 fixed point: `origin` = frac(−D/λ), the steps −dφ/λ as 64-bit fractions

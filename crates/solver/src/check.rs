@@ -266,7 +266,7 @@ pub fn check(
     let served = (0..scenario.slots())
         .map(|n| {
             let k = design.schedule[n];
-            links.sinr(1.0, gains.device[k][n], gains.jamming_w(&links, n))
+            gains.sinr(&links, 1.0, k, n)
         })
         .collect();
     let metrics = crate::model::exact_metrics(scenario, &links, design)?;

@@ -114,7 +114,7 @@ fn slot_sinr(
         .zip(power_w)
         .enumerate()
         .map(|(i, (k, &p))| match *k {
-            Some(k) => links.sinr(p, gains.device[k][i], gains.jamming_w(&links, i)),
+            Some(k) => gains.sinr(&links, p, k, i),
             None => 0.0,
         })
         .collect()

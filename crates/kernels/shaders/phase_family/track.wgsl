@@ -176,7 +176,7 @@ fn family_step(family: FamilyState, noise: f32) -> bool {
                 den += gram_entry(c, q, a, b);
             }
             if a == 0u {
-                den += select(0.0, noise, b == 0u);
+                den = select(den, interference(den, noise), b == 0u);
             } else if b > 0u {
                 let metric = den + gram_entry(c, 0u, a, b);
                 den += family.damping * metric;

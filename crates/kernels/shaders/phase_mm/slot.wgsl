@@ -184,11 +184,11 @@ fn lambda_max(task: PhaseTask, eta: f32) -> f32 {
 
 // |s_k|² / (Σ_j |s_j|² + noise).
 fn ratio_of(s: Sums, noise: f32) -> f32 {
-    var jamming = noise;
+    var jamming = 0.0;
     for (var j = 1u; j < SUMS; j++) {
         jamming += norm_sqr(s[j]);
     }
-    return norm_sqr(s[0]) / jamming;
+    return norm_sqr(s[0]) / interference(jamming, noise);
 }
 
 // The amplitudes: the direct links plus the workgroup's cascaded sums.

@@ -1,4 +1,5 @@
-//! Line-of-sight channels, the IRS cascade, gains and SINR (docs/model.md, "Channels").
+//! Line-of-sight channels, the IRS cascade and gains (docs/model.md, "Channels"); the SINR
+//! built from them is in `model/link.rs`.
 
 use num_complex::Complex64;
 
@@ -34,8 +35,9 @@ pub struct Links {
     pub device_irs: Vec<Vec<Complex64>>,
     /// h_jr for each jammer j: √ρ / D_j · a(q_j).
     pub jammer_irs: Vec<Vec<Complex64>>,
-    /// Noise power σ² at the UAV, in W.
-    pub noise_w: f64,
+    /// Noise power σ² at the UAV, in W: read through [`Links::noise_floor_w`] and the
+    /// other functions of the link model (`link.rs`).
+    pub(crate) noise_w: f64,
     /// Transmit power p_j of each jammer, in W.
     pub jammer_power_w: Vec<f64>,
     /// Phase-shifter resolution b in bits (`None`: continuous phases).
@@ -54,17 +56,6 @@ pub struct Gains {
     pub device: Vec<Vec<f64>>,
     /// `g_j[n]`, each jammer's linear power gain, indexed by jammer then slot.
     pub jammer: Vec<Vec<f64>>,
-}
-
-impl Gains {
-    /// The jamming power at the UAV in slot n, `Σ_j p_j g_j[n]`, in W.
-    pub fn jamming_w(&self, links: &Links, n: usize) -> f64 {
-        self.jammer
-            .iter()
-            .zip(&links.jammer_power_w)
-            .map(|(g, p)| p * g[n])
-            .sum()
-    }
 }
 
 impl Links {
@@ -203,18 +194,5 @@ impl Links {
         let mut irs_uav = vec![Complex64::new(0.0, 0.0); self.elements()];
         self.irs_uav(uav, &mut irs_uav);
         self.total_channel(source, uav, &irs_uav, phases).norm_sqr()
-    }
-
-    /// The jamming power Σ_j p_j g_j at the UAV at `uav` with `phases`, in W.
-    pub fn jamming_w(&self, uav: &[f64; 3], phases: &[f64]) -> f64 {
-        self.jammer_sources()
-            .zip(&self.jammer_power_w)
-            .map(|(j, p)| p * self.gain(j, uav, phases))
-            .sum()
-    }
-
-    /// SINR = p g_k / (Σ_j p_j g_j + σ²), given the jamming power Σ_j p_j g_j in W.
-    pub fn sinr(&self, power_w: f64, device_gain: f64, jamming_w: f64) -> f64 {
-        power_w * device_gain / (jamming_w + self.noise_w)
     }
 }

@@ -89,13 +89,7 @@ pub fn evaluate(scenario: &Scenario, links: &Links, design: &Design, gains: &Gai
         .schedule
         .iter()
         .enumerate()
-        .map(|(n, &k)| {
-            links.sinr(
-                design.power_w[k][n],
-                gains.device[k][n],
-                gains.jamming_w(links, n),
-            )
-        })
+        .map(|(n, &k)| gains.sinr(links, design.power_w[k][n], k, n))
         .collect();
     let slot_bits: Vec<f64> = sinr.iter().map(|&s| slot_bits(scenario, s)).collect();
     let throughput_bits: f64 = slot_bits.iter().sum();

@@ -6,6 +6,7 @@ pub mod channel;
 pub mod exact;
 pub mod feasibility;
 pub mod jammer_draws;
+pub mod link;
 pub mod metrics;
 pub mod phasor;
 pub mod propulsion;

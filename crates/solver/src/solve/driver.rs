@@ -125,13 +125,10 @@ impl State<'_> {
         if self.phases_fixed() {
             let phases = &self.design.irs_phases_rad;
             let gains = self.kernels.channel_gains(&self.links, positions, phases)?;
-            let ratios = gains
-                .device
-                .iter()
-                .map(|g| {
-                    g.iter()
-                        .enumerate()
-                        .map(|(n, &gk)| self.links.sinr(1.0, gk, gains.jamming_w(&self.links, n)))
+            let ratios = (0..gains.device.len())
+                .map(|k| {
+                    (0..positions.len())
+                        .map(|n| gains.sinr(&self.links, 1.0, k, n))
                         .collect()
                 })
                 .collect();
@@ -188,9 +185,7 @@ impl State<'_> {
             .iter()
             .enumerate()
             .map(|(n, &k)| match self.gains.device.get(k) {
-                Some(g) => self
-                    .links
-                    .sinr(1.0, g[n], self.gains.jamming_w(&self.links, n)),
+                Some(_) => self.gains.sinr(&self.links, 1.0, k, n),
                 None => 0.0, // nobody scheduled yet
             })
             .collect()

@@ -39,7 +39,7 @@ struct Grid<'a> {
 impl Grid<'_> {
     fn ratio(&self, s: &Sums) -> f64 {
         let jamming: f64 = s[1..].iter().map(|z| z.norm_sqr()).sum();
-        s[0].norm_sqr() / (jamming + self.links.noise_w)
+        self.links.sinr(1.0, s[0].norm_sqr(), jamming)
     }
 
     fn sums(&self, level: &[usize]) -> Sums {
@@ -74,12 +74,13 @@ impl Grid<'_> {
         let rest: Sums = std::array::from_fn(|a| s[a] - x[a] * u);
         let a = rest[0].norm_sqr() + x[0].norm_sqr();
         let b = 2.0 * rest[0].conj() * x[0];
-        let c = rest[1..]
-            .iter()
-            .zip(&x[1..])
-            .map(|(r, x)| r.norm_sqr() + x.norm_sqr())
-            .sum::<f64>()
-            + self.links.noise_w;
+        let c = self.links.interference_w(
+            rest[1..]
+                .iter()
+                .zip(&x[1..])
+                .map(|(r, x)| r.norm_sqr() + x.norm_sqr())
+                .sum::<f64>(),
+        );
         let d: Complex64 = rest[1..]
             .iter()
             .zip(&x[1..])
@@ -171,7 +172,7 @@ impl Grid<'_> {
             2.0 * rest[0].conj() * x[0],
             x[0].norm_sqr(),
         );
-        let (mut d, mut e, mut f) = (self.links.noise_w, Complex64::new(0.0, 0.0), 0.0);
+        let (mut d, mut e, mut f) = (self.links.noise_floor_w(), Complex64::new(0.0, 0.0), 0.0);
         for (r, x) in rest[1..].iter().zip(&x[1..]) {
             d += r.norm_sqr();
             e += 2.0 * r.conj() * x;
@@ -522,7 +523,7 @@ pub fn optimized_or_fixed(
     let gains = kernels.channel_gains(links, positions, init)?;
     Ok((0..positions.len())
         .map(|i| {
-            let r = links.sinr(1.0, gains.device[devices[i]][i], gains.jamming_w(links, i));
+            let r = gains.sinr(links, 1.0, devices[i], i);
             (init[i].clone(), r)
         })
         .collect())

@@ -67,6 +67,7 @@ use super::conic::{Affine, ConicProblem};
 use crate::error::Result;
 use crate::geometry::distance;
 use crate::model::channel::Source;
+use crate::model::link::interference;
 use crate::model::{Design, Links, propulsion};
 use crate::scenario::Scenario;
 
@@ -169,12 +170,12 @@ impl SlotChannel {
             .map(|(j, &power)| {
                 (
                     Frozen::new(links, j, q, &h_ru, &reflections),
-                    power / links.noise_w,
+                    power / links.noise_floor_w(),
                 )
             })
             .collect();
-        let g0 = 1.0 + jams.iter().map(|(f, pj)| pj * f.value()).sum::<f64>();
-        let sinr0 = p * f0 / links.noise_w / g0;
+        let g0 = interference(jams.iter().map(|(f, pj)| pj * f.value()).sum::<f64>(), 1.0);
+        let sinr0 = p * f0 / links.noise_floor_w() / g0;
         let slope = (exact_slope && links.elements() > 0).then(|| {
             let shifted = Shifted::new(links, q);
             let pj = jams.iter().map(|(_, pj)| *pj);

@@ -9,6 +9,7 @@ use crate::backend::kernels::{PhaseMethod, PhaseTask};
 use crate::model::Links;
 use crate::model::amplitude::{Amplitude, best_reflection};
 use crate::model::channel::Source;
+use crate::model::link::interference;
 
 /// The curvature factor of [`PhaseMethod::Adaptive`] (the shader's `SlotState::curvature`):
 /// the step uses `scale · λ_max`, starting from 1, the MM step, which never lowers the SINR.
@@ -198,7 +199,7 @@ pub(super) struct Slot {
 impl Slot {
     pub(super) fn of(links: &Links, task: &PhaseTask) -> Slot {
         let m = links.elements();
-        let sigma = links.noise_w.sqrt();
+        let sigma = links.noise_floor_w().sqrt();
         let source = Source::Device(task.device);
         let jam = |j: usize| links.jammer_power_w[j].sqrt() / sigma;
         let mut h_ru = vec![Complex64::new(0.0, 0.0); m];
@@ -348,7 +349,7 @@ fn unit_or(omega: Complex64, keep: Complex64) -> Complex64 {
 
 /// The SINR per watt of device power, |s_k|² / (Σ_j |s_j|² + 1), in the σ-scaled frame.
 pub(super) fn ratio_of(s_k: Complex64, s_j: &[Complex64]) -> f64 {
-    s_k.norm_sqr() / (s_j.iter().map(|s| s.norm_sqr()).sum::<f64>() + 1.0)
+    s_k.norm_sqr() / interference(s_j.iter().map(|s| s.norm_sqr()).sum::<f64>(), 1.0)
 }
 
 #[cfg(test)]

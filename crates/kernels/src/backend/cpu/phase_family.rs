@@ -23,6 +23,7 @@ use num_complex::Complex64;
 use super::mm_slot::{Curvature, Slot, Spectrum, ratio_of};
 use super::one_jammer;
 use crate::backend::kernels::{PhaseMethod, PhaseSettings};
+use crate::model::link::interference;
 
 /// Most jammers the per-element scratch arrays hold (the scenario's limit).
 const MOST_JAMMERS: usize = crate::scenario::MAX_JAMMERS;
@@ -150,7 +151,7 @@ impl Point {
         let mut den = DMatrix::<f64>::from_fn(n, n, |a, b| {
             (1..self.amps.len()).map(|q| gram(q, a, b)).sum::<f64>()
         });
-        den[(0, 0)] += 1.0;
+        den[(0, 0)] = interference(den[(0, 0)], 1.0);
         let metric = DMatrix::<f64>::from_fn(n, n, |a, b| den[(a, b)] + gram(0, a, b));
         let floor = STEP_FLOOR * (1..n).map(|a| metric[(a, a)]).fold(0.0, f64::max) + 1e-300;
         for a in 1..n {

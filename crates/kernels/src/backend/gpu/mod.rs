@@ -408,7 +408,7 @@ pub mod f32_range {
                         links.jammer_power_w[j] * (direct + cascade).powi(2)
                     })
                     .sum();
-                links.noise_w < F32_NOISE_FLOOR * (largest_sq + links.noise_w)
+                links.noise_floor_w() < F32_NOISE_FLOOR * links.interference_w(largest_sq)
             })
             .map(|(i, _)| i)
             .collect()

@@ -167,7 +167,7 @@ fn task_twin(links: &Links, responses: &Responses, task: &PhaseTask) -> (TaskTwi
         .iter()
         .map(|(h, c)| (h.norm() + c * bound * m).powi(2))
         .sum();
-    let u = unit((jamming_bound + links.noise_w).sqrt());
+    let u = unit(links.interference_w(jamming_bound).sqrt());
     let alpha_k = cascade_k * t;
     let alpha_j: Vec<f64> = jam.iter().map(|(_, c)| c * u).collect();
     let (gram_k, gram_j, gram_cross) = match links.irs.channel {
@@ -199,7 +199,7 @@ fn task_twin(links: &Links, responses: &Responses, task: &PhaseTask) -> (TaskTwi
         }),
         alpha_k: alpha_k as f32,
         device_offset: 0,
-        noise: (links.noise_w * u * u) as f32,
+        noise: (links.noise_floor_w() * u * u) as f32,
         rest: spectrum.rest as f32,
         alpha_j: lanes(&alpha_j),
         eigenvalues: lanes(&spectrum.alpha),

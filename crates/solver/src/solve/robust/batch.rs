@@ -129,7 +129,6 @@ impl StackedDraws {
             .collect();
         let h = kernels.channels(&self.links, &positions, &theta)?;
         let (k, j) = (self.devices(), self.jammers);
-        let noise = self.links.noise_w;
         let power = &self.links.jammer_power_w;
         Ok(iterates
             .into_iter()
@@ -142,7 +141,7 @@ impl StackedDraws {
                 terms.extend_from_slice(&h[k..]);
                 // Every draw's jammers have the scenario's powers: the first J.
                 let (signal, interference, value) =
-                    weighted_point(&terms, task.power_w, &power[..j], noise, weights);
+                    weighted_point(&terms, task.power_w, &power[..j], &self.links, weights);
                 Point {
                     u,
                     level,

@@ -107,7 +107,7 @@ pub fn score(
                 .schedule
                 .iter()
                 .enumerate()
-                .map(|(n, &k)| links.sinr(1.0, gains.device[k][n], gains.jamming_w(links, n)))
+                .map(|(n, &k)| gains.sinr(links, 1.0, k, n))
                 .collect();
             (eval.metrics.throughput_bits, ratios)
         })

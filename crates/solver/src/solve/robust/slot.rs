@@ -191,7 +191,9 @@ pub struct SlotChannels<'a> {
     /// `[s][j]`: the cascade of jammer j in draw s.
     jammer_cascade: Vec<Vec<Vec<Complex64>>>,
     jammer_power_w: Vec<f64>,
-    noise_w: f64,
+    /// The nominal links, whose link model scores every draw (the draws differ only in
+    /// their jammers).
+    nominal: &'a Links,
     /// max_i |h_ru[i]|², which scales the draws' static Gram matrix into a bound on this
     /// slot's (see [`optimize_phases`]).
     max_irs_uav_sq: f64,
@@ -261,7 +263,7 @@ impl<'a> SlotChannels<'a> {
                 .map(|l| l.jammer_sources().map(|j| cascade(l, j)).collect())
                 .collect(),
             jammer_power_w: first.jammer_power_w.clone(),
-            noise_w: first.noise_w,
+            nominal: first,
             max_irs_uav_sq: irs_uav.iter().map(|h| h.norm_sqr()).fold(0.0, f64::max),
             gram,
             set: PhaseSet::of(first),
@@ -289,13 +291,14 @@ impl<'a> SlotChannels<'a> {
     }
 
     fn interference_w(&self, s: usize, u: &[Complex64]) -> f64 {
-        self.noise_w
-            + self.jammer_direct[s]
+        self.nominal.interference_w(
+            self.jammer_direct[s]
                 .iter()
                 .zip(&self.jammer_cascade[s])
                 .zip(&self.jammer_power_w)
                 .map(|((&d, c), p)| p * combine(d, c, u).norm_sqr())
-                .sum::<f64>()
+                .sum::<f64>(),
+        )
     }
 
     /// The phases that make device `k`'s reflected paths add in phase with its direct link
@@ -386,7 +389,7 @@ impl Terms<'_> {
             .map(|(b, &d)| combine(d, b, &u))
             .collect();
         let (signal, interference, value) =
-            weighted_point(&h, power_w, &ch.jammer_power_w, ch.noise_w, weights);
+            weighted_point(&h, power_w, &ch.jammer_power_w, ch.nominal, weights);
         Point {
             u,
             h,
@@ -499,24 +502,26 @@ pub fn optimize_phases(
     (ch.set.phases(&now.u, &level), now.value)
 }
 
-/// The signal power p |h_0|², each draw's interference I_s = σ² + Σ_j p_j |h_{1+sJ+j}|² and
-/// the weighted rate Σ_s μ_s log2(1 + p |h_0|² / I_s) of the terms' channels `h` (t = 0 the
-/// device, t = 1 + s J + j jammer j of draw s; `jammer_power_w` the J powers).
+/// The signal power p |h_0|², each draw's interference I_s = σ² + Σ_j p_j |h_{1+sJ+j}|² (from
+/// `links`' link model) and the weighted rate Σ_s μ_s log2(1 + p |h_0|² / I_s) of the terms'
+/// channels `h` (t = 0 the device, t = 1 + s J + j jammer j of draw s; `jammer_power_w` the J
+/// powers).
 pub(super) fn weighted_point(
     h: &[Complex64],
     power_w: f64,
     jammer_power_w: &[f64],
-    noise_w: f64,
+    links: &Links,
     weights: &[f64],
 ) -> (f64, Vec<f64>, f64) {
     let j = jammer_power_w.len();
     let signal = power_w * h[0].norm_sqr();
     let interference: Vec<f64> = (0..weights.len())
         .map(|s| {
-            noise_w
-                + (0..j)
+            links.interference_w(
+                (0..j)
                     .map(|jj| jammer_power_w[jj] * h[1 + s * j + jj].norm_sqr())
-                    .sum::<f64>()
+                    .sum::<f64>(),
+            )
         })
         .collect();
     let value = interference
@@ -559,13 +564,14 @@ impl Terms<'_> {
                 .iter()
                 .enumerate()
                 .map(|(s, w)| {
-                    let interference = ch.noise_w
-                        + (0..j)
+                    let interference = ch.nominal.interference_w(
+                        (0..j)
                             .map(|jj| {
                                 let t = 1 + s * j + jj;
                                 ch.jammer_power_w[jj] * (h[t] + self.vectors[t][i] * d).norm_sqr()
                             })
-                            .sum::<f64>();
+                            .sum::<f64>(),
+                    );
                     w * (signal / interference).ln_1p()
                 })
                 .sum()
