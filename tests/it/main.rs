@@ -7,6 +7,7 @@
 
 mod common;
 
+mod active;
 mod blocks;
 mod cli;
 #[cfg(not(feature = "gpu"))]

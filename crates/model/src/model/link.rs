@@ -26,7 +26,14 @@ impl Links {
     /// The SINR's denominator: the jamming power Σ_j p_j g_j at the UAV plus the
     /// [noise floor](Links::noise_floor_w), in W.
     pub fn interference_w(&self, jamming_w: f64) -> f64 {
-        interference(jamming_w, self.noise_floor_w())
+        self.interference_amplified_w(jamming_w, 0.0)
+    }
+
+    /// The SINR's denominator with an active IRS: the jamming, the elements' amplified noise
+    /// σ_v² Σ_m |g_m u_m|² (`irs_noise_w`, [`ActiveIrs::irs_noise_w`](super::active::ActiveIrs::irs_noise_w))
+    /// and σ², in W. With no IRS noise it is [`Links::interference_w`], bit for bit.
+    pub fn interference_amplified_w(&self, jamming_w: f64, irs_noise_w: f64) -> f64 {
+        interference(jamming_w, self.noise_floor_w() + irs_noise_w)
     }
 
     /// SINR = p g_k / (Σ_j p_j g_j + σ²), given the jamming power Σ_j p_j g_j in W.

@@ -1,5 +1,6 @@
 //! The exact f64 physics of the model (`docs/model.md`): the single source of truth for every reported figure.
 
+pub mod active;
 pub mod amplitude;
 pub mod array;
 pub mod channel;

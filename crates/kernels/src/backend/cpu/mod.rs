@@ -1,5 +1,6 @@
 //! f64 reference kernels, one module per shader, with the shader's names.
 
+pub mod active;
 pub mod channel_gain;
 pub mod mm_slot;
 mod one_jammer;

@@ -1,0 +1,74 @@
+//! The active IRS's physics (docs/model.md, "Active IRS"): each element reflects
+//! u_m = a_m e^{jθ_m} with an amplitude 0 ≤ a_m ≤ a_max, adds its own thermal noise, which the
+//! UAV hears through g_m (the element's IRS → UAV channel), and draws on the array's output
+//! power budget P_A, which the jammers' incident power uses up as well as the device's.
+//!
+//! The SINR of the device k served at power p_k is
+//! p_k |h_k + Σ_m c_{k,m} u_m|² / (Σ_j P_j |h_j + Σ_m c_{j,m} u_m|² + σ_v² Σ_m |g_m u_m|² + σ²)
+//! (its denominator from [`Links::interference_amplified_w`]), and the amplifier's output is
+//! P_out = Σ_m a_m² (p_k |h_{k,m}|² + Σ_j P_j |h_{j,m}|² + σ_v²) ≤ P_A.
+
+use num_complex::Complex64;
+
+use super::channel::{Links, Source};
+
+/// The parameters of an active IRS, in linear units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ActiveIrs {
+    /// a_max, the largest amplitude of an element (10^(gain dB / 20)).
+    pub gain_max: f64,
+    /// σ_v², each element's thermal noise power, in W.
+    pub element_noise_w: f64,
+    /// P_A, the bound on the array's output power in every slot, in W.
+    pub budget_w: f64,
+    /// Each element's circuit power, in W.
+    pub element_power_w: f64,
+    /// The amplifier's efficiency: drawing P_out costs P_out / efficiency.
+    pub amplifier_efficiency: f64,
+}
+
+impl ActiveIrs {
+    /// The noise the elements add at the UAV, σ_v² Σ_m |g_m u_m|², in W, from the IRS → UAV
+    /// channel `irs_uav` (g_m, M entries) and the reflection coefficients `u`.
+    pub fn irs_noise_w(&self, irs_uav: &[Complex64], u: &[Complex64]) -> f64 {
+        self.element_noise_w
+            * irs_uav
+                .iter()
+                .zip(u)
+                .map(|(g, u)| (g * u).norm_sqr())
+                .sum::<f64>()
+    }
+
+    /// Each element's weight in the budget, p_k |h_{k,m}|² + Σ_j P_j |h_{j,m}|² + σ_v²: the
+    /// power its amplifier outputs per unit of a_m², with device `device` sending `power_w`.
+    pub fn budget_weights(&self, links: &Links, device: usize, power_w: f64) -> Vec<f64> {
+        let incident = |source: Source, p: f64| {
+            links
+                .source_irs(source)
+                .iter()
+                .map(move |h| p * h.norm_sqr())
+        };
+        let mut w: Vec<f64> = incident(Source::Device(device), power_w).collect();
+        for (j, &p) in links.jammer_sources().zip(&links.jammer_power_w) {
+            w.iter_mut().zip(incident(j, p)).for_each(|(w, x)| *w += x);
+        }
+        w.iter_mut().for_each(|w| *w += self.element_noise_w);
+        w
+    }
+
+    /// The amplifier's output power P_out = Σ_m a_m² w_m, given the [budget
+    /// weights](ActiveIrs::budget_weights) `weights`, in W.
+    pub fn output_power_w(weights: &[f64], u: &[Complex64]) -> f64 {
+        weights.iter().zip(u).map(|(w, u)| w * u.norm_sqr()).sum()
+    }
+
+    /// The IRS's energy over slots of `slot_s` seconds with `elements` elements and the
+    /// output powers `output_w` (one per slot): δ Σ_n (M P_e + P_out[n] / efficiency), in J.
+    pub fn energy_j(&self, slot_s: f64, elements: usize, output_w: &[f64]) -> f64 {
+        output_w
+            .iter()
+            .map(|p| elements as f64 * self.element_power_w + p / self.amplifier_efficiency)
+            .sum::<f64>()
+            * slot_s
+    }
+}

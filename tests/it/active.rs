@@ -1,0 +1,329 @@
+//! The active IRS's per-slot update (`backend::cpu::active`) against the model written out
+//! from `Links` by hand, a dense search over every element's amplitude and phase, the passive
+//! phase kernel in the passive limit, and its own guarantees: the ratio never falls, no
+//! amplitude exceeds a_max and no iterate exceeds the budget.
+
+use irs_uav::Scenario;
+use irs_uav::backend::cpu::CpuKernels;
+use irs_uav::backend::cpu::active::ActiveSlot;
+use irs_uav::backend::{PhaseSettings, PhaseTask};
+use irs_uav::model::Links;
+use irs_uav::model::active::ActiveIrs;
+use irs_uav::model::channel::Source;
+use irs_uav::solve::phase;
+use num_complex::Complex64;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// −70 dBm per element, 10 dB of gain at most.
+fn irs(budget_w: f64) -> ActiveIrs {
+    noisy(budget_w, 1e-10)
+}
+
+/// 10 dB of gain at most and `element_noise_w` per element. At −70 dBm the elements' noise
+/// reaches the UAV some 60 dB below σ²; at 1e-4 W it is comparable to σ², which exercises
+/// its term in the update.
+fn noisy(budget_w: f64, element_noise_w: f64) -> ActiveIrs {
+    ActiveIrs {
+        gain_max: 10f64.powf(10.0 / 20.0),
+        element_noise_w,
+        budget_w,
+        element_power_w: 0.0,
+        amplifier_efficiency: 1.0,
+    }
+}
+
+/// The SINR per watt and P_out written out from the links: direct plus Σ conj(h_xr) u h_ru
+/// for every source, σ_v² Σ |h_ru u|², and Σ |u|² (p |h_kr|² + Σ_j P_j |h_jr|² + σ_v²).
+fn by_hand(
+    links: &Links,
+    irs: &ActiveIrs,
+    uav: &[f64; 3],
+    k: usize,
+    p: f64,
+    u: &[Complex64],
+) -> (f64, f64) {
+    let mut h_ru = vec![Complex64::new(0.0, 0.0); links.elements()];
+    links.irs_uav(uav, &mut h_ru);
+    let total = |s: Source| {
+        let mut h = links.direct(s, uav);
+        for m in 0..u.len() {
+            h += links.source_irs(s)[m].conj() * u[m] * h_ru[m];
+        }
+        h
+    };
+    let mut den = 1e-11; // σ² of the presets, −80 dBm
+    for j in 0..links.jammer_count() {
+        den += links.jammer_power_w[j] * total(Source::Jammer(j)).norm_sqr();
+    }
+    for m in 0..u.len() {
+        den += irs.element_noise_w * (h_ru[m] * u[m]).norm_sqr();
+    }
+    let mut out = 0.0;
+    for m in 0..u.len() {
+        let mut w = p * links.device_irs[k][m].norm_sqr() + irs.element_noise_w;
+        for j in 0..links.jammer_count() {
+            w += links.jammer_power_w[j] * links.jammer_irs[j][m].norm_sqr();
+        }
+        out += u[m].norm_sqr() * w;
+    }
+    (total(Source::Device(k)).norm_sqr() / den, out)
+}
+
+fn scenario(preset: &str, x: u32, z: u32) -> Scenario {
+    let mut s = Scenario::preset(preset).unwrap();
+    s.irs_elements_x = x;
+    s.irs_elements_z = z;
+    s.validate().unwrap();
+    s
+}
+
+fn random_u(rng: &mut ChaCha8Rng, m: usize, a_max: f64) -> Vec<Complex64> {
+    (0..m)
+        .map(|_| Complex64::from_polar(rng.gen_range(0.0..a_max), rng.gen_range(0.0..6.3)))
+        .collect()
+}
+
+/// A random UAV position over the area at the altitude.
+fn random_uav(rng: &mut ChaCha8Rng) -> [f64; 3] {
+    [rng.gen_range(0.0..400.0), rng.gen_range(0.0..200.0), 100.0]
+}
+
+/// The slot's ratio and output power against the equations written out (relative 1e-12:
+/// the same sums in another order).
+#[test]
+fn ratio_and_output_power_follow_the_equations() {
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    for preset in ["paper-a", "paper-b"] {
+        let links = Links::new(&scenario(preset, 5, 4));
+        let irs = irs(1e-3);
+        for _ in 0..20 {
+            let (uav, k, p) = (
+                random_uav(&mut rng),
+                rng.gen_range(0..5),
+                rng.gen_range(0.0..0.4),
+            );
+            let slot = ActiveSlot::new(&links, &irs, &uav, k, p);
+            let u = random_u(&mut rng, 20, irs.gain_max);
+            let (ratio, out) = by_hand(&links, &irs, &uav, k, p, &u);
+            assert!((slot.ratio(&u) / ratio - 1.0).abs() < 1e-12, "{preset}");
+            assert!(
+                (slot.output_power_w(&u) / out - 1.0).abs() < 1e-12,
+                "{preset}"
+            );
+        }
+    }
+}
+
+/// From any start the ratio never falls, every modulus stays within a_max and every iterate
+/// within the budget (each checked by hand), with budgets that bind and one that does not.
+#[test]
+fn steps_never_lower_the_ratio_or_leave_the_feasible_set() {
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    for preset in ["paper-a", "paper-b"] {
+        let links = Links::new(&scenario(preset, 10, 5));
+        for (budget, noise) in [
+            (1e-7, 1e-10),
+            (1e-5, 1e-10),
+            (1e-3, 1e-10),
+            (1.0, 1e-10),
+            (1e-3, 1e-4),
+            (1.0, 1e-4),
+        ] {
+            let irs = noisy(budget, noise);
+            for _ in 0..5 {
+                let (uav, k, p) = (random_uav(&mut rng), rng.gen_range(0..5), 0.1);
+                let slot = ActiveSlot::new(&links, &irs, &uav, k, p);
+                let mut u = slot.feasible(&random_u(&mut rng, 50, 3.0 * irs.gain_max));
+                let mut ratio = by_hand(&links, &irs, &uav, k, p, &u).0;
+                for _ in 0..40 {
+                    u = slot.step(&u);
+                    let (r, out) = by_hand(&links, &irs, &uav, k, p, &u);
+                    assert!(
+                        r >= ratio * (1.0 - 1e-12),
+                        "{preset} {budget}: {r} < {ratio}"
+                    );
+                    assert!(
+                        out <= budget * (1.0 + 1e-12),
+                        "{preset}: P_out {out} > {budget}"
+                    );
+                    assert!(u.iter().all(|u| u.norm() <= irs.gain_max * (1.0 + 1e-12)));
+                    ratio = r;
+                }
+                let run = slot.optimize(&u, 200, 1e-12);
+                assert!(run.trace.windows(2).all(|w| w[1] >= w[0]));
+            }
+        }
+    }
+}
+
+/// The best of a few starts is within the resolution of a dense search over both elements'
+/// amplitudes (41 levels in [0, a_max]) and phases (72 levels) of a two-element array: not
+/// below it by more than 0.5 % (the grid's own loss: 2.5° of phase, a_max/80 of amplitude),
+/// with a budget that binds and one that does not, and with loud elements, in both presets.
+#[test]
+fn two_elements_reach_a_dense_search() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for preset in ["paper-a", "paper-b"] {
+        let s = scenario(preset, 2, 1);
+        let links = Links::new(&s);
+        for (budget, noise) in [(3e-6, 1e-10), (1.0, 1e-10), (1.0, 1e-4)] {
+            let irs = noisy(budget, noise);
+            for _ in 0..3 {
+                let uav = [
+                    rng.gen_range(150.0..260.0),
+                    rng.gen_range(60.0..140.0),
+                    100.0,
+                ];
+                let (k, p) = (rng.gen_range(0..5), 0.1);
+                let slot = ActiveSlot::new(&links, &irs, &uav, k, p);
+                let ours = (0..4)
+                    .map(|_| {
+                        let start = random_u(&mut rng, 2, irs.gain_max);
+                        slot.optimize(&start, 2000, 1e-14).ratio
+                    })
+                    .fold(0.0, f64::max);
+                let levels: Vec<Complex64> = (0..41)
+                    .flat_map(|a| {
+                        (0..72).map(move |t| {
+                            Complex64::from_polar(
+                                a as f64 / 40.0 * irs.gain_max,
+                                t as f64 * std::f64::consts::TAU / 72.0,
+                            )
+                        })
+                    })
+                    .collect();
+                let mut best: f64 = 0.0;
+                for &u0 in &levels {
+                    for &u1 in &levels {
+                        let u = [u0, u1];
+                        if slot.output_power_w(&u) <= budget {
+                            best = best.max(slot.ratio(&u));
+                        }
+                    }
+                }
+                assert!(
+                    ours >= best * (1.0 - 5e-3),
+                    "{preset} {budget}: {ours} vs grid {best}"
+                );
+                assert!(ours.is_finite() && ours > 0.0);
+            }
+        }
+    }
+}
+
+/// In the passive limit (a_max = 1, no IRS noise, a budget that never binds) the update from
+/// the passive phase kernel's phases keeps at least their ratio, the passive SINR per watt.
+#[test]
+fn the_passive_limit_keeps_the_passive_optimum() {
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let passive_limit = ActiveIrs {
+        gain_max: 1.0,
+        element_noise_w: 0.0,
+        budget_w: 1e12,
+        element_power_w: 0.0,
+        amplifier_efficiency: 1.0,
+    };
+    for preset in ["paper-a", "paper-b"] {
+        let links = Links::new(&Scenario::preset(preset).unwrap());
+        let tasks: Vec<PhaseTask> = (0..6)
+            .map(|i| PhaseTask {
+                position: random_uav(&mut rng),
+                device: i % 5,
+                init: Vec::new(),
+            })
+            .collect();
+        let passive = phase::solve_tasks(
+            &CpuKernels::new(),
+            &links,
+            &tasks,
+            &PhaseSettings::default(),
+        )
+        .unwrap();
+        for (task, out) in tasks.iter().zip(&passive) {
+            let slot = ActiveSlot::new(&links, &passive_limit, &task.position, task.device, 0.1);
+            let u: Vec<Complex64> = out
+                .phases
+                .iter()
+                .map(|t| Complex64::from_polar(1.0, *t))
+                .collect();
+            assert!((slot.ratio(&u) / out.ratio - 1.0).abs() < 1e-9, "{preset}");
+            let active = slot.optimize(&u, 100, 1e-12);
+            assert!(active.ratio >= out.ratio * (1.0 - 1e-12), "{preset}");
+        }
+    }
+}
+
+/// At M = 50, eight random starts reach the same ratio to 1e-9, relative, whether the budget
+/// binds or not: the update finds the slot's optimum, not a start's local one (on these
+/// seeded cases).
+#[test]
+fn random_starts_reach_one_optimum() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for preset in ["paper-a", "paper-b"] {
+        let links = Links::new(&scenario(preset, 10, 5));
+        for budget in [1e-6, 1e-3, 1.0] {
+            let irs = irs(budget);
+            let (uav, k) = (random_uav(&mut rng), rng.gen_range(0..5));
+            let slot = ActiveSlot::new(&links, &irs, &uav, k, 0.1);
+            let ratios: Vec<f64> = (0..8)
+                .map(|_| {
+                    slot.optimize(&random_u(&mut rng, 50, irs.gain_max), 2000, 0.0)
+                        .ratio
+                })
+                .collect();
+            let best = ratios.iter().cloned().fold(0.0, f64::max);
+            assert!(
+                ratios.iter().all(|r| *r >= best * (1.0 - 1e-9)),
+                "{preset} {budget}: {ratios:?}"
+            );
+        }
+    }
+}
+
+/// No small feasible move of one element (its phase by ±1e-4 rad, its amplitude by ±1e-4,
+/// relative, where a_max and the budget allow) raises a converged point's ratio by more than
+/// 1e-7, relative: first-order gains of a point that is not stationary would be about 1e-4.
+/// With quiet and loud elements (whose noise term then shapes the optimum) and budgets that
+/// bind and do not.
+#[test]
+fn converged_points_are_local_optima() {
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    for preset in ["paper-a", "paper-b"] {
+        let links = Links::new(&scenario(preset, 5, 4));
+        for (budget, noise) in [
+            (1e-6, 1e-10),
+            (1.0, 1e-10),
+            (1e-4, 1e-4),
+            (1.0, 1e-4),
+            (1.0, 1e-3),
+        ] {
+            let irs = noisy(budget, noise);
+            let (uav, k, p) = (random_uav(&mut rng), rng.gen_range(0..5), 0.1);
+            let slot = ActiveSlot::new(&links, &irs, &uav, k, p);
+            let run = slot.optimize(&random_u(&mut rng, 20, irs.gain_max), 5000, 0.0);
+            let u = &run.reflections;
+            for m in 0..u.len() {
+                let moves = [
+                    u[m] * Complex64::from_polar(1.0, 1e-4),
+                    u[m] * Complex64::from_polar(1.0, -1e-4),
+                    u[m] * (1.0 + 1e-4),
+                    u[m] * (1.0 - 1e-4),
+                ];
+                for v in moves {
+                    let mut w = u.clone();
+                    w[m] = v;
+                    let feasible = v.norm() <= irs.gain_max && slot.output_power_w(&w) <= budget;
+                    if feasible {
+                        let r = by_hand(&links, &irs, &uav, k, p, &w).0;
+                        assert!(
+                            r <= run.ratio * (1.0 + 1e-7),
+                            "{preset} {budget} {noise}: element {m} gains {}",
+                            r / run.ratio - 1.0
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
