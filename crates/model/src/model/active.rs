@@ -63,7 +63,7 @@ impl ActiveIrs {
     }
 
     /// The IRS's energy over slots of `slot_s` seconds with `elements` elements and the
-    /// output powers `output_w` (one per slot): δ Σ_n (M P_e + P_out[n] / efficiency), in J.
+    /// output powers `output_w` (one per slot): δ Σ_n (M P_e + P_out\[n\] / efficiency), in J.
     pub fn energy_j(&self, slot_s: f64, elements: usize, output_w: &[f64]) -> f64 {
         output_w
             .iter()

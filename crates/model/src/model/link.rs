@@ -61,7 +61,7 @@ impl Gains {
     }
 
     /// The SINR of device `k` in slot `n` at the transmit power `power_w`: with a power of
-    /// 1 W, the SINR per watt r_k[n] that the power and schedule blocks work with.
+    /// 1 W, the SINR per watt r_k\[n\] that the power and schedule blocks work with.
     pub fn sinr(&self, links: &Links, power_w: f64, k: usize, n: usize) -> f64 {
         links.sinr(power_w, self.device[k][n], self.jamming_w(links, n))
     }
