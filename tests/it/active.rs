@@ -327,3 +327,156 @@ fn converged_points_are_local_optima() {
         }
     }
 }
+
+/// A solved paper design with random reflection coefficients scores as written out: each
+/// slot's SINR and P_out by hand, the energy δ Σ_n (M P_e + P_out[n]/η_A) plus the
+/// propulsion's (relative 1e-12: the same sums in another order; 1e-10 where the propulsion
+/// enters).
+#[test]
+fn active_designs_recompute_by_hand() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    for preset in ["paper-a", "paper-b"] {
+        let s = Scenario::preset(preset).unwrap();
+        let links = Links::new(&s);
+        let options = irs_uav::SolveOptions::default();
+        let design = irs_uav::solve(&s, &CpuKernels::new(), &options)
+            .unwrap()
+            .design;
+        let irs = ActiveIrs {
+            element_power_w: 4e-4,
+            amplifier_efficiency: 0.9,
+            ..noisy(1e-3, 1e-4)
+        };
+        let m = links.elements();
+        let reflections: Vec<Vec<Complex64>> = (0..s.slots())
+            .map(|_| random_u(&mut rng, m, irs.gain_max))
+            .collect();
+        let eval = irs.evaluate(&s, &links, &design, &reflections);
+        let mut bits = 0.0;
+        let mut irs_j = 0.0;
+        for (n, &k) in design.schedule.iter().enumerate() {
+            let p = design.power_w[k][n];
+            let (ratio, out) = by_hand(
+                &links,
+                &irs,
+                &design.trajectory[n + 1],
+                k,
+                p,
+                &reflections[n],
+            );
+            assert!(
+                (eval.sinr[n] / (p * ratio) - 1.0).abs() < 1e-12,
+                "{preset} slot {n}"
+            );
+            assert!(
+                (eval.output_w[n] / out - 1.0).abs() < 1e-12,
+                "{preset} slot {n}"
+            );
+            bits += s.slot_s * s.bandwidth_hz * (1.0 + p * ratio).log2();
+            irs_j += s.slot_s * (m as f64 * 4e-4 + out / 0.9);
+        }
+        let propulsion = propulsion_energy(&s, &design.trajectory);
+        assert!((eval.irs_j / irs_j - 1.0).abs() < 1e-12);
+        // 1e-10: the induced term written out as √(1 + x²) − x loses digits to cancellation
+        // at speed, which the library's form does not.
+        assert!((eval.propulsion_j / propulsion - 1.0).abs() < 1e-10);
+        let ee = bits / (propulsion + irs_j);
+        assert!((eval.metrics.energy_efficiency_bits_per_j / ee - 1.0).abs() < 1e-10);
+    }
+}
+
+/// Zeng, Xu and Zhang's rotary-wing power, written out, summed over the slots.
+fn propulsion_energy(s: &Scenario, q: &[[f64; 3]]) -> f64 {
+    let p = &s.propulsion;
+    q.windows(2)
+        .map(|w| {
+            let v = irs_uav::geometry::distance(&w[0], &w[1]) / s.slot_s;
+            let blade =
+                p.blade_profile_w * (1.0 + 3.0 * v * v / (p.tip_speed_mps * p.tip_speed_mps));
+            let v0 = p.induced_velocity_mps;
+            let induced = p.induced_w
+                * ((1.0 + v.powi(4) / (4.0 * v0.powi(4))).sqrt() - v * v / (2.0 * v0 * v0)).sqrt();
+            let parasite = 0.5
+                * p.fuselage_drag_ratio
+                * p.air_density
+                * p.rotor_solidity
+                * p.rotor_disc_area_m2
+                * v.powi(3);
+            s.slot_s * (blade + induced + parasite)
+        })
+        .sum()
+}
+
+/// In the passive limit (unit amplitudes at the design's phases, no noise, no circuit power,
+/// a lossless amplifier and a budget that never binds) an active evaluation is the exact
+/// passive model's: EE, throughput and energy to 1e-12, relative.
+#[test]
+fn the_passive_limit_scores_as_the_passive_model() {
+    for preset in ["paper-a", "paper-b"] {
+        let s = Scenario::preset(preset).unwrap();
+        let links = Links::new(&s);
+        let design = irs_uav::solve(&s, &CpuKernels::new(), &irs_uav::SolveOptions::default())
+            .unwrap()
+            .design;
+        let limit = ActiveIrs {
+            gain_max: 1.0,
+            element_noise_w: 0.0,
+            budget_w: 1e12,
+            element_power_w: 0.0,
+            amplifier_efficiency: 1e300,
+        };
+        let reflections: Vec<Vec<Complex64>> = design
+            .irs_phases_rad
+            .iter()
+            .map(|t| t.iter().map(|t| Complex64::from_polar(1.0, *t)).collect())
+            .collect();
+        let active = limit.evaluate(&s, &links, &design, &reflections).metrics;
+        let passive = irs_uav::model::exact_metrics(&s, &links, &design).unwrap();
+        for (a, b) in [
+            (
+                active.energy_efficiency_bits_per_j,
+                passive.energy_efficiency_bits_per_j,
+            ),
+            (active.throughput_bits, passive.throughput_bits),
+            (active.energy_j, passive.energy_j),
+        ] {
+            assert!((a / b - 1.0).abs() < 1e-12, "{preset}: {a} vs {b}");
+        }
+    }
+}
+
+/// The power cap fills the budget exactly where it binds, is 0 where the jammers and the
+/// noise alone fill it, and infinite with no amplification of the device.
+#[test]
+fn the_power_cap_fills_the_budget() {
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let links = Links::new(&scenario("paper-b", 5, 4));
+    let (mut filled, mut binding) = (0, 0);
+    for budget in [1e-5, 1e-4, 1e-3, 1e-1] {
+        let irs = irs(budget);
+        for _ in 0..10 {
+            let k = rng.gen_range(0..5);
+            let scale = rng.gen_range(0.01..1.0);
+            let u = random_u(&mut rng, 20, scale * irs.gain_max);
+            let cap = irs.power_cap_w(&links, k, &u);
+            let rest = ActiveIrs::output_power_w(&irs.budget_weights(&links, k, 0.0), &u);
+            if rest >= budget {
+                assert_eq!(cap, 0.0);
+                filled += 1;
+            } else {
+                let out = ActiveIrs::output_power_w(&irs.budget_weights(&links, k, cap), &u);
+                assert!(
+                    (out / budget - 1.0).abs() < 1e-12,
+                    "P_out {out} at the cap, budget {budget}"
+                );
+                binding += 1;
+            }
+        }
+    }
+    assert!(
+        filled > 0 && binding > 0,
+        "{filled} filled, {binding} binding"
+    );
+    let zero = vec![Complex64::new(0.0, 0.0); 20];
+    assert_eq!(irs(1e-3).power_cap_w(&links, 0, &zero), f64::INFINITY);
+}

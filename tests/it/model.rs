@@ -131,7 +131,13 @@ fn the_link_model_lives_in_one_place() {
     let readers: Vec<String> = rust
         .iter()
         .filter(|p| !allowed.iter().any(|a| p.ends_with(a)))
-        .filter(|p| std::fs::read_to_string(p).unwrap().contains(".noise_w"))
+        .filter(|p| {
+            let text = std::fs::read_to_string(p).unwrap();
+            text.match_indices(".noise_w").any(|(i, m)| {
+                let next = text[i + m.len()..].chars().next();
+                !next.is_some_and(|c| c.is_alphanumeric() || c == '_')
+            })
+        })
         .map(|p| p.display().to_string())
         .collect();
     assert!(

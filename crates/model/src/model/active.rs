@@ -11,6 +11,24 @@
 use num_complex::Complex64;
 
 use super::channel::{Links, Source};
+use super::metrics::{self, Design, Metrics};
+use super::propulsion;
+use crate::scenario::Scenario;
+
+/// An active design's figures, from the exact f64 model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ActiveEvaluation {
+    /// EE, throughput and energy, the energy the propulsion's plus the IRS's.
+    pub metrics: Metrics,
+    /// The propulsion energy, in J.
+    pub propulsion_j: f64,
+    /// The IRS's energy, δ Σ_n (M P_e + P_out\[n\] / efficiency), in J.
+    pub irs_j: f64,
+    /// The amplifier's output power in each slot, in W.
+    pub output_w: Vec<f64>,
+    /// The SINR of the device served in each slot.
+    pub sinr: Vec<f64>,
+}
 
 /// The parameters of an active IRS, in linear units.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -70,5 +88,76 @@ impl ActiveIrs {
             .map(|p| elements as f64 * self.element_power_w + p / self.amplifier_efficiency)
             .sum::<f64>()
             * slot_s
+    }
+
+    /// The most power device `device` may send with the reflection coefficients `u` inside
+    /// the budget: P_A ≥ p Σ_m a_m² |h_{k,m}|² + Σ_m a_m² (Σ_j P_j |h_{j,m}|² + σ_v²), so
+    /// p ≤ (P_A − the second sum) / Σ_m a_m² |h_{k,m}|², in W: 0 where the jammers and the
+    /// noise alone fill the budget, infinite where the device's signal is not amplified.
+    pub fn power_cap_w(&self, links: &Links, device: usize, u: &[Complex64]) -> f64 {
+        let rest = ActiveIrs::output_power_w(&self.budget_weights(links, device, 0.0), u);
+        let own: f64 = links
+            .source_irs(Source::Device(device))
+            .iter()
+            .zip(u)
+            .map(|(h, u)| h.norm_sqr() * u.norm_sqr())
+            .sum();
+        if rest >= self.budget_w {
+            0.0
+        } else if own > 0.0 {
+            (self.budget_w - rest) / own
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// The figures of `design` with the reflection coefficients `reflections[n]` (M per
+    /// slot) in place of its phases: each slot's channels h_x + Σ_m conj(h_{x,m}) u_m g_m,
+    /// the SINR through the link model with the elements' noise, P_out, and the energy of
+    /// the propulsion and the IRS.
+    pub fn evaluate(
+        &self,
+        scenario: &Scenario,
+        links: &Links,
+        design: &Design,
+        reflections: &[Vec<Complex64>],
+    ) -> ActiveEvaluation {
+        let mut g = vec![Complex64::new(0.0, 0.0); links.elements()];
+        let mut sinr = Vec::with_capacity(design.schedule.len());
+        let mut output_w = Vec::with_capacity(design.schedule.len());
+        for (n, &k) in design.schedule.iter().enumerate() {
+            let uav = &design.trajectory[n + 1];
+            let u = &reflections[n];
+            links.irs_uav(uav, &mut g);
+            let power = design.power_w[k][n];
+            let total = |s: Source| links.total_channel_reflected(s, uav, &g, u);
+            let jamming: f64 = links
+                .jammer_sources()
+                .zip(&links.jammer_power_w)
+                .map(|(j, p)| p * total(j).norm_sqr())
+                .sum();
+            let denominator = links.interference_amplified_w(jamming, self.irs_noise_w(&g, u));
+            sinr.push(power * total(Source::Device(k)).norm_sqr() / denominator);
+            output_w.push(ActiveIrs::output_power_w(
+                &self.budget_weights(links, k, power),
+                u,
+            ));
+        }
+        let throughput_bits: f64 = sinr.iter().map(|&x| metrics::slot_bits(scenario, x)).sum();
+        let propulsion_j =
+            propulsion::flight_energy_j(&scenario.propulsion, &design.trajectory, scenario.slot_s);
+        let irs_j = self.energy_j(scenario.slot_s, links.elements(), &output_w);
+        let energy_j = propulsion_j + irs_j;
+        ActiveEvaluation {
+            metrics: Metrics {
+                energy_efficiency_bits_per_j: throughput_bits / energy_j,
+                throughput_bits,
+                energy_j,
+            },
+            propulsion_j,
+            irs_j,
+            output_w,
+            sinr,
+        }
     }
 }
