@@ -49,12 +49,20 @@ impl ActiveIrs {
     /// The noise the elements add at the UAV, σ_v² Σ_m |g_m u_m|², in W, from the IRS → UAV
     /// channel `irs_uav` (g_m, M entries) and the reflection coefficients `u`.
     pub fn irs_noise_w(&self, irs_uav: &[Complex64], u: &[Complex64]) -> f64 {
-        self.element_noise_w
-            * irs_uav
-                .iter()
-                .zip(u)
-                .map(|(g, u)| (g * u).norm_sqr())
-                .sum::<f64>()
+        self.noise_weights(irs_uav)
+            .iter()
+            .zip(u)
+            .map(|(v, u)| v * u.norm_sqr())
+            .sum()
+    }
+
+    /// Each element's weight in the noise at the UAV, ν_m = σ_v² |g_m|², from the IRS → UAV
+    /// channel `irs_uav`: the noise is Σ_m ν_m |u_m|².
+    pub fn noise_weights(&self, irs_uav: &[Complex64]) -> Vec<f64> {
+        irs_uav
+            .iter()
+            .map(|g| self.element_noise_w * g.norm_sqr())
+            .collect()
     }
 
     /// Each element's weight in the budget, p_k |h_{k,m}|² + Σ_j P_j |h_{j,m}|² + σ_v²: the

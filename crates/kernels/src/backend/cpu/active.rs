@@ -1,4 +1,5 @@
-//! One slot's active-IRS update (docs/model.md, "Active IRS: the per-slot update"): the
+//! One slot's active-IRS update (docs/model.md, "Active IRS: the physics and the per-slot
+//! update"): the
 //! reflection coefficients u (amplitudes and phases) that maximize the served device's SINR
 //! with |u_m| ≤ a_max and the output-power budget Σ_m w_m |u_m|² ≤ P_A.
 //!
@@ -20,7 +21,6 @@ use super::mm_slot::Spectrum;
 use crate::model::Links;
 use crate::model::active::ActiveIrs;
 use crate::model::channel::Source;
-use crate::model::link::interference;
 
 /// The relative margin on λ_max, so that rounding in its eigendecomposition cannot make the
 /// jamming's bound fall below the jamming.
@@ -98,10 +98,7 @@ impl<'a> ActiveSlot<'a> {
                 .collect(),
             x_k,
             x_j,
-            noise_weight: g
-                .iter()
-                .map(|g| irs.element_noise_w * g.norm_sqr())
-                .collect(),
+            noise_weight: irs.noise_weights(&g),
             budget_weight: irs.budget_weights(links, device, power_w),
             budget_w: irs.budget_w,
             gain_max: irs.gain_max,
@@ -116,20 +113,26 @@ impl<'a> ActiveSlot<'a> {
     /// The SINR per watt of device power at the reflection coefficients `u`:
     /// |s_k|² / (Σ_j |s_j|² + σ_v² Σ_m |g_m u_m|² + σ²).
     pub fn ratio(&self, u: &[Complex64]) -> f64 {
-        let jamming: f64 = self
+        let s_j: Vec<Complex64> = self
             .c_j
             .iter()
             .zip(&self.x_j)
-            .map(|(c, x)| Self::combine(*c, x, u).norm_sqr())
-            .sum();
+            .map(|(c, x)| Self::combine(*c, x, u))
+            .collect();
+        self.ratio_of(Self::combine(self.c_k, &self.x_k, u), &s_j, u)
+    }
+
+    /// The ratio from the amplitudes s_k and s_j at `u`: the link model's denominator with
+    /// the elements' noise Σ_m ν_m |u_m|².
+    fn ratio_of(&self, s_k: Complex64, s_j: &[Complex64], u: &[Complex64]) -> f64 {
+        let jamming: f64 = s_j.iter().map(|s| s.norm_sqr()).sum();
         let irs_noise: f64 = self
             .noise_weight
             .iter()
             .zip(u)
             .map(|(v, u)| v * u.norm_sqr())
             .sum();
-        Self::combine(self.c_k, &self.x_k, u).norm_sqr()
-            / self.links.interference_amplified_w(jamming, irs_noise)
+        s_k.norm_sqr() / self.links.interference_amplified_w(jamming, irs_noise)
     }
 
     /// The amplifier's output power at `u`, in W.
@@ -169,14 +172,7 @@ impl<'a> ActiveSlot<'a> {
             .zip(&self.x_j)
             .map(|(c, x)| Self::combine(*c, x, u))
             .collect();
-        let jamming: f64 = s_j.iter().map(|s| s.norm_sqr()).sum();
-        let irs_noise: f64 = self
-            .noise_weight
-            .iter()
-            .zip(u)
-            .map(|(v, u)| v * u.norm_sqr())
-            .sum();
-        let eta = s_k.norm_sqr() / interference(jamming, self.links.noise_floor_w() + irs_noise);
+        let eta = self.ratio_of(s_k, &s_j, u);
         let omega: Vec<Complex64> = (0..u.len())
             .map(|m| {
                 let gamma: Complex64 = self
