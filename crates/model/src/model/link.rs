@@ -30,8 +30,9 @@ impl Links {
     }
 
     /// The SINR's denominator with an active IRS: the jamming, the elements' amplified noise
-    /// σ_v² Σ_m |g_m u_m|² (`irs_noise_w`, [`ActiveIrs::irs_noise_w`](super::active::ActiveIrs::irs_noise_w))
-    /// and σ², in W. With no IRS noise it is [`Links::interference_w`], bit for bit.
+    /// σ_v² Σ_m |g_m u_m|² (`irs_noise_w`, from
+    /// [`ActiveIrs::irs_noise_w`](super::active::ActiveIrs::irs_noise_w)) and σ², in W. With
+    /// no IRS noise it is jamming + σ², bit for bit: the passive [`Links::interference_w`].
     pub fn interference_amplified_w(&self, jamming_w: f64, irs_noise_w: f64) -> f64 {
         interference(jamming_w, self.noise_floor_w() + irs_noise_w)
     }
