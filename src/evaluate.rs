@@ -165,6 +165,14 @@ pub fn read_design(path: &Path) -> Result<DesignFile> {
         .map_err(|e| invalid(format!("a readable solution.json ({e})")))?;
     let file = parse_design(&text)
         .map_err(|e| invalid(format!("a solution.json written by irs-uav solve ({e})")))?;
+    if !file.scenario.irs_mode.is_passive() {
+        return Err(invalid(
+            "the design of a passive IRS: this one's scenario has irs_mode = \"active\", \
+             whose figures its solution.json holds (`metrics`, `active`); evaluate and check \
+             do not re-score active designs yet"
+                .into(),
+        ));
+    }
     let irs_phases_rad = match (file.irs_phases_rad, file.irs_phases_file) {
         (Some(phases), None) => phases,
         (None, Some(name)) => {
@@ -259,6 +267,7 @@ pub fn evaluate(scenario: &Scenario, design: Design, baseline: Baseline) -> Resu
         baseline,
         wall_time_s: started.elapsed().as_secs_f64(),
         robust: None,
+        active: None,
     })
 }
 

@@ -107,6 +107,10 @@ fn solution_dict<'py>(py: Python<'py>, sol: &Solution) -> PyResult<Bound<'py, Py
     if let Some(robust) = &sol.robust {
         meta["robust"] = serde_json::json!(robust);
     }
+    // An active IRS's record, as in solution.json.
+    if let Some(active) = &sol.active {
+        meta["active"] = serde_json::json!(active);
+    }
     out.set_item("meta", meta.to_string())?;
     Ok(out)
 }

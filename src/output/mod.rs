@@ -23,6 +23,10 @@ pub const INLINE_PHASE_VALUES: usize = 1_000_000;
 /// N × M, row-major, as `numpy.load` reads it.
 pub const PHASES_NPY: &str = "irs_phases.npy";
 
+/// An active solve's amplitudes beside [`PHASES_NPY`] when the phases go there: float64,
+/// N × M, named by `active.irs_amplitudes_file` in place of `active.irs_amplitudes`.
+pub const AMPLITUDES_NPY: &str = "irs_amplitudes.npy";
+
 /// The solution file's JSON value, with the phases inline (`irs_phases_rad`).
 pub fn solution_json(solution: &Solution) -> serde_json::Value {
     let mut value = solution_json_without_phases(solution);
@@ -49,6 +53,9 @@ fn solution_json_without_phases(solution: &Solution) -> serde_json::Value {
     });
     if let Some(robust) = &solution.robust {
         value["robust"] = json!(robust);
+    }
+    if let Some(active) = &solution.active {
+        value["active"] = json!(active);
     }
     value
 }
@@ -215,6 +222,14 @@ pub fn write_solution_inline_up_to(
         written.push(npy.clone());
         let mut value = solution_json_without_phases(solution);
         value["irs_phases_file"] = json!(PHASES_NPY);
+        if let Some(active) = &solution.active {
+            let path = dir.join(AMPLITUDES_NPY);
+            write_phases_npy(&path, &active.irs_amplitudes)?;
+            written.push(path);
+            let record = value["active"].as_object_mut().expect("an active record");
+            record.remove("irs_amplitudes");
+            record.insert("irs_amplitudes_file".into(), json!(AMPLITUDES_NPY));
+        }
         value
     } else {
         solution_json(solution)
@@ -230,9 +245,12 @@ pub fn write_solution_inline_up_to(
     let csv = dir.join("trajectory.csv");
     write_atomic(&json, &text)?;
     write_atomic(&csv, &trajectory_csv(solution))?;
-    if written.is_empty() && npy.exists() {
-        // A phases file of an earlier, larger solve would contradict this solution.json.
-        let _ = std::fs::remove_file(&npy);
+    for stale in [PHASES_NPY, AMPLITUDES_NPY] {
+        let path = dir.join(stale);
+        if !written.contains(&path) && path.exists() {
+            // A file of an earlier, larger solve would contradict this solution.json.
+            let _ = std::fs::remove_file(&path);
+        }
     }
     written.splice(0..0, [json, csv]);
     Ok(written)

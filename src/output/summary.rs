@@ -41,6 +41,17 @@ pub fn summary(name: &str, solution: &Solution, written: &[PathBuf]) -> String {
     );
     line("throughput", format!("{:.4} Mbit", m.throughput_bits / 1e6));
     line("energy", format!("{:.2} J", m.energy_j));
+    if let Some(active) = &solution.active {
+        line(
+            "active IRS",
+            format!(
+                "propulsion {:.2} J + IRS {:.4} J; the passive IRS's design: {:.4} kbit/J",
+                active.propulsion_energy_j,
+                active.irs_energy_j,
+                active.passive_bits_per_j / 1e3
+            ),
+        );
+    }
     line(
         "flight length",
         format!("{:.2} m", solution.design.flight_length_m()),

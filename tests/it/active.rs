@@ -480,3 +480,173 @@ fn the_power_cap_fills_the_budget() {
     let zero = vec![Complex64::new(0.0, 0.0); 20];
     assert_eq!(irs(1e-3).power_cap_w(&links, 0, &zero), f64::INFINITY);
 }
+
+/// An active solve of `preset` with `overrides` (TOML values).
+fn active_solve(preset: &str, overrides: &[&str]) -> irs_uav::Solution {
+    let mut all = vec!["irs_mode=\"active\""];
+    all.extend_from_slice(overrides);
+    let s = Scenario::preset(preset)
+        .unwrap()
+        .with_overrides(&all)
+        .unwrap();
+    irs_uav::solve(&s, &CpuKernels::new(), &irs_uav::SolveOptions::default()).unwrap()
+}
+
+/// The consistency limit: with no gain above 1, no element noise, a budget that never binds,
+/// no circuit power and a lossless amplifier, an active solve is at least the passive EE less
+/// 1e-6, relative (it starts from the passive design, and no active step lowers the EE).
+#[test]
+fn the_passive_limit_of_a_solve_keeps_the_passive_ee() {
+    let limit = [
+        "irs_gain_max_db=0",
+        "irs_noise_dbm=-300",
+        "irs_power_budget_dbm=100",
+        "irs_element_power_w=0",
+        "irs_amplifier_efficiency=1e12",
+    ];
+    for preset in ["paper-a", "paper-b"] {
+        let active = active_solve(preset, &limit);
+        let s = Scenario::preset(preset).unwrap();
+        let passive = irs_uav::solve(&s, &CpuKernels::new(), &irs_uav::SolveOptions::default())
+            .unwrap()
+            .metrics
+            .energy_efficiency_bits_per_j;
+        let ee = active.metrics.energy_efficiency_bits_per_j;
+        assert!(
+            ee >= passive * (1.0 - 1e-6),
+            "{preset}: active {ee} < passive {passive}"
+        );
+        let record = active.active.unwrap();
+        assert_eq!(record.passive_bits_per_j, passive);
+    }
+}
+
+/// Active designs of both presets, at the defaults and at P_A = 0, 10 and 20 dBm, recompute
+/// in the model written out by hand to 1e-6: every slot's SINR with the elements' noise, the
+/// budget in every slot, amplitudes within [0, a_max], the EE over both energies; the
+/// solution's scenario carries every active key.
+#[test]
+fn active_solves_recompute_by_hand() {
+    for preset in ["paper-a", "paper-b"] {
+        for budget in [None, Some("0"), Some("10"), Some("20")] {
+            let set = budget.map(|b| format!("irs_power_budget_dbm={b}"));
+            let overrides: Vec<&str> = set.iter().map(String::as_str).collect();
+            let solution = active_solve(preset, &overrides);
+            let s = &solution.scenario;
+            assert!(s.irs_gain_max_db.is_some() && s.irs_noise_dbm.is_some());
+            assert!(s.irs_power_budget_dbm.is_some() && s.irs_element_power_w.is_some());
+            assert!(s.irs_amplifier_efficiency.is_some());
+            let irs = ActiveIrs::of(s).unwrap();
+            let links = Links::new(s);
+            let d = &solution.design;
+            let record = solution.active.as_ref().unwrap();
+            let (mut bits, mut irs_j) = (0.0, 0.0);
+            for (n, &k) in d.schedule.iter().enumerate() {
+                let u: Vec<Complex64> = record.irs_amplitudes[n]
+                    .iter()
+                    .zip(&d.irs_phases_rad[n])
+                    .map(|(a, t)| Complex64::from_polar(*a, *t))
+                    .collect();
+                assert!(
+                    record.irs_amplitudes[n]
+                        .iter()
+                        .all(|a| (0.0..=irs.gain_max * (1.0 + 1e-12)).contains(a))
+                );
+                let p = d.power_w[k][n];
+                let (ratio, out) = by_hand(&links, &irs, &d.trajectory[n + 1], k, p, &u);
+                assert!(
+                    out <= irs.budget_w * (1.0 + 1e-9),
+                    "{preset} {budget:?}: slot {n}"
+                );
+                assert!((record.output_power_w[n] / out - 1.0).abs() < 1e-6);
+                bits += s.slot_s * s.bandwidth_hz * (1.0 + p * ratio).log2();
+                irs_j += s.slot_s
+                    * (u.len() as f64 * irs.element_power_w + out / irs.amplifier_efficiency);
+            }
+            let energy = propulsion_energy(s, &d.trajectory) + irs_j;
+            let ee = solution.metrics.energy_efficiency_bits_per_j;
+            assert!(
+                (ee / (bits / energy) - 1.0).abs() < 1e-6,
+                "{preset} {budget:?}"
+            );
+            assert!((record.irs_energy_j / irs_j - 1.0).abs() < 1e-6);
+            assert!(record.history_bits_per_j.windows(2).all(|w| w[1] >= w[0]));
+        }
+    }
+}
+
+/// Demands, the near field and two jammers compose with the active IRS: each device's
+/// demand met, and the design recomputing by hand.
+#[test]
+fn active_solves_compose_with_demands_near_field_and_two_jammers() {
+    let cases: [(Scenario, &[&str]); 3] = [
+        (
+            Scenario::preset("paper-a").unwrap(),
+            &["min_throughput_bits=1e6"],
+        ),
+        (
+            Scenario::preset("paper-b").unwrap(),
+            &["irs_channel=\"near-field\""],
+        ),
+        (crate::common::two_jammers(), &[]),
+    ];
+    for (base, extra) in cases {
+        let mut all = vec!["irs_mode=\"active\""];
+        all.extend_from_slice(extra);
+        let s = base.with_overrides(&all).unwrap();
+        let solution =
+            irs_uav::solve(&s, &CpuKernels::new(), &irs_uav::SolveOptions::default()).unwrap();
+        let (s, d) = (&solution.scenario, &solution.design);
+        let irs = ActiveIrs::of(s).unwrap();
+        let links = Links::new(s);
+        let record = solution.active.as_ref().unwrap();
+        let mut device_bits = vec![0.0; s.devices()];
+        for (n, &k) in d.schedule.iter().enumerate() {
+            let u: Vec<Complex64> = record.irs_amplitudes[n]
+                .iter()
+                .zip(&d.irs_phases_rad[n])
+                .map(|(a, t)| Complex64::from_polar(*a, *t))
+                .collect();
+            let p = d.power_w[k][n];
+            let (ratio, out) = by_hand(&links, &irs, &d.trajectory[n + 1], k, p, &u);
+            assert!(out <= irs.budget_w * (1.0 + 1e-9));
+            device_bits[k] += s.slot_s * s.bandwidth_hz * (1.0 + p * ratio).log2();
+        }
+        if s.min_throughput_bits.is_some() {
+            assert!(
+                device_bits.iter().all(|b| *b >= 1e6 * (1.0 - 1e-9)),
+                "{device_bits:?}"
+            );
+        }
+        assert!(solution.metrics.energy_efficiency_bits_per_j > 0.0);
+    }
+}
+
+/// What the active model does not cover yet is refused, naming the key and why.
+#[test]
+fn active_refuses_what_it_does_not_model() {
+    let a = Scenario::preset("paper-a").unwrap();
+    for (overrides, key) in [
+        (
+            vec!["irs_mode=\"active\"", "irs_amplitude=\"practical\""],
+            "irs_amplitude",
+        ),
+        (
+            vec!["irs_mode=\"active\"", "irs_phase_bits=2"],
+            "irs_phase_bits",
+        ),
+        (
+            vec![
+                "irs_mode=\"active\"",
+                "jammer_position_error_m=1",
+                "robust_objective=\"mean\"",
+            ],
+            "robust_objective",
+        ),
+        (vec!["irs_mode=\"active\"", "irs_elements_x=0"], "irs_mode"),
+        (vec!["irs_noise_dbm=-60"], "irs_noise_dbm"),
+    ] {
+        let err = a.with_overrides(&overrides).unwrap_err().to_string();
+        assert!(err.contains(key), "{overrides:?}: {err}");
+    }
+}

@@ -4,6 +4,7 @@ use plotters::style::RGBColor;
 
 use crate::backend::cpu::channel_gain;
 use crate::model::Links;
+use crate::model::active::{self, ActiveIrs};
 use crate::solve::Solution;
 
 /// At most this many slots are drawn; above it every `stride`-th slot is.
@@ -103,6 +104,18 @@ fn slot_sinr(
 ) -> Vec<f64> {
     let d = &solution.design;
     let links = Links::new(&solution.scenario);
+    if let (Some(irs), Some(record)) = (ActiveIrs::of(&solution.scenario), &solution.active) {
+        // An active design's SINR: its amplitudes and the elements' noise, as its metrics.
+        let reflections = active::coefficients(&record.irs_amplitudes, &d.irs_phases_rad);
+        let sinr = irs
+            .evaluate(&solution.scenario, &links, d, &reflections)
+            .sinr;
+        return drawn
+            .iter()
+            .zip(device)
+            .map(|(&n, k)| if k.is_some() { sinr[n] } else { 0.0 })
+            .collect();
+    }
     let positions: Vec<[f64; 3]> = drawn.iter().map(|&n| d.trajectory[n + 1]).collect();
     let phases: Vec<Vec<f64>> = drawn
         .iter()

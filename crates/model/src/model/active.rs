@@ -13,7 +13,7 @@ use num_complex::Complex64;
 use super::channel::{Links, Source};
 use super::metrics::{self, Design, Metrics};
 use super::propulsion;
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, dbm_to_w};
 
 /// An active design's figures, from the exact f64 model.
 #[derive(Clone, Debug, PartialEq)]
@@ -28,6 +28,22 @@ pub struct ActiveEvaluation {
     pub output_w: Vec<f64>,
     /// The SINR of the device served in each slot.
     pub sinr: Vec<f64>,
+}
+
+/// The reflection coefficients u_m = a_m e^{jθ_m} of every slot from its amplitudes and
+/// phases (N rows of M each): what `solution.json`'s `active.irs_amplitudes` and
+/// `irs_phases_rad` together hold.
+pub fn coefficients(amplitudes: &[Vec<f64>], phases: &[Vec<f64>]) -> Vec<Vec<Complex64>> {
+    amplitudes
+        .iter()
+        .zip(phases)
+        .map(|(a, t)| {
+            a.iter()
+                .zip(t)
+                .map(|(a, t)| Complex64::from_polar(*a, *t))
+                .collect()
+        })
+        .collect()
 }
 
 /// The parameters of an active IRS, in linear units.
@@ -46,6 +62,23 @@ pub struct ActiveIrs {
 }
 
 impl ActiveIrs {
+    /// The active IRS of `scenario` with [`ACTIVE_DEFAULTS`](crate::scenario::ACTIVE_DEFAULTS) for the keys it leaves out, in
+    /// linear units; `None` with a passive IRS.
+    pub fn of(scenario: &Scenario) -> Option<ActiveIrs> {
+        if scenario.irs_mode.is_passive() {
+            return None;
+        }
+        let s = scenario.with_active_defaults();
+        let value = |v: Option<f64>| v.expect("with_active_defaults gives every key");
+        Some(ActiveIrs {
+            gain_max: 10f64.powf(value(s.irs_gain_max_db) / 20.0),
+            element_noise_w: dbm_to_w(value(s.irs_noise_dbm)),
+            budget_w: dbm_to_w(value(s.irs_power_budget_dbm)),
+            element_power_w: value(s.irs_element_power_w),
+            amplifier_efficiency: value(s.irs_amplifier_efficiency),
+        })
+    }
+
     /// The noise the elements add at the UAV, σ_v² Σ_m |g_m u_m|², in W, from the IRS → UAV
     /// channel `irs_uav` (g_m, M entries) and the reflection coefficients `u`.
     pub fn irs_noise_w(&self, irs_uav: &[Complex64], u: &[Complex64]) -> f64 {

@@ -100,6 +100,27 @@ pub struct Scenario {
     /// α of the practical model, ≥ 0 (absent: [`PRACTICAL_DEFAULTS`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub irs_amplitude_steepness: Option<f64>,
+    /// Whether the elements only reflect (`passive`, the paper's) or also amplify, with their
+    /// own noise and an output-power budget (`active`, docs/model.md, "Active IRS").
+    #[serde(default, skip_serializing_if = "IrsMode::is_passive")]
+    pub irs_mode: IrsMode,
+    /// An active element's largest power gain a_max², dB (absent: [`ACTIVE_DEFAULTS`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub irs_gain_max_db: Option<f64>,
+    /// An active element's thermal noise σ_v², dBm (absent: [`ACTIVE_DEFAULTS`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub irs_noise_dbm: Option<f64>,
+    /// The active array's output-power budget P_A in every slot, dBm (absent:
+    /// [`ACTIVE_DEFAULTS`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub irs_power_budget_dbm: Option<f64>,
+    /// An active element's circuit power P_e, W (absent: [`ACTIVE_DEFAULTS`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub irs_element_power_w: Option<f64>,
+    /// The active array's amplifier efficiency η_A, output over drawn power (absent:
+    /// [`ACTIVE_DEFAULTS`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub irs_amplifier_efficiency: Option<f64>,
     /// Bandwidth B, Hz.
     pub bandwidth_hz: f64,
     /// Noise power σ² at the UAV, dBm.
@@ -205,6 +226,51 @@ impl IrsAmplitude {
     }
 }
 
+crate::named_enum! {
+    /// What an IRS element does besides shifting the phase (docs/model.md, "Active IRS").
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+    pub enum IrsMode as "irs_mode" {
+        /// It reflects, with an amplitude of at most 1 and no power drawn (the paper's).
+        #[default]
+        Passive = "passive",
+        /// It amplifies, adds its own noise and draws on the array's output-power budget.
+        Active = "active",
+    }
+}
+
+impl IrsMode {
+    /// Whether this is the passive IRS (the default, left out of written scenarios).
+    pub fn is_passive(&self) -> bool {
+        *self == IrsMode::Passive
+    }
+}
+
+/// The active IRS's parameters when a scenario leaves them out, in the scenario's units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ActiveDefaults {
+    /// `irs_gain_max_db`: a_max² = 10 dB.
+    pub gain_max_db: f64,
+    /// `irs_noise_dbm`: σ_v² = −70 dBm.
+    pub noise_dbm: f64,
+    /// `irs_power_budget_dbm`: P_A = 10 dBm.
+    pub power_budget_dbm: f64,
+    /// `irs_element_power_w`: P_e = −10 dBm (phase control) + −5 dBm (amplifier bias).
+    pub element_power_w: f64,
+    /// `irs_amplifier_efficiency`: η_A = 1/1.1.
+    pub amplifier_efficiency: f64,
+}
+
+/// The values of the active-RIS literature (docs/model.md, "Active IRS": Long, Liang, Pei and
+/// Larsson 2021; Zhang et al. 2023): 10 dB of gain, −70 dBm of element noise, a 10 dBm budget,
+/// 0.416 mW of circuit power per element and an amplifier wasting a tenth of its output.
+pub const ACTIVE_DEFAULTS: ActiveDefaults = ActiveDefaults {
+    gain_max_db: 10.0,
+    noise_dbm: -70.0,
+    power_budget_dbm: 10.0,
+    element_power_w: 1e-4 + 3.162_277_660_168_379_4e-4,
+    amplifier_efficiency: 1.0 / 1.1,
+};
+
 /// β_min, φ (rad) and α of the practical model when the scenario leaves them out: the
 /// typical values of Abeywickrama et al., 0.2, 0.43π and 1.6.
 pub const PRACTICAL_DEFAULTS: (f64, f64, f64) = (0.2, 0.43 * std::f64::consts::PI, 1.6);
@@ -303,6 +369,12 @@ impl Scenario {
             robust_objective: RobustObjective::Nominal,
             robust_samples: None,
             robust_seed: None,
+            irs_mode: IrsMode::Passive,
+            irs_gain_max_db: None,
+            irs_noise_dbm: None,
+            irs_power_budget_dbm: None,
+            irs_element_power_w: None,
+            irs_amplifier_efficiency: None,
             propulsion: Propulsion::default(),
         }
     }
@@ -558,11 +630,46 @@ impl Scenario {
         self.max_speed_mps * self.slot_s
     }
 
-    /// The same scenario without an IRS (the paper's "w/o IRS" benchmark).
+    /// The same scenario without an IRS (the paper's "w/o IRS" benchmark): no elements, so
+    /// no active IRS either.
     pub fn without_irs(&self) -> Scenario {
         Scenario {
             irs_elements_x: 0,
             irs_elements_z: 0,
+            ..self.passive()
+        }
+    }
+
+    /// The same scenario with a passive IRS: `irs_mode` passive and no active key.
+    pub fn passive(&self) -> Scenario {
+        Scenario {
+            irs_mode: IrsMode::Passive,
+            irs_gain_max_db: None,
+            irs_noise_dbm: None,
+            irs_power_budget_dbm: None,
+            irs_element_power_w: None,
+            irs_amplifier_efficiency: None,
+            ..self.clone()
+        }
+    }
+
+    /// With an active IRS, the scenario with every active key given, the absent ones at
+    /// [`ACTIVE_DEFAULTS`] (what a solution writes, so that it recomputes from its file
+    /// alone); a passive scenario as it is.
+    pub fn with_active_defaults(&self) -> Scenario {
+        if self.irs_mode.is_passive() {
+            return self.clone();
+        }
+        let d = ACTIVE_DEFAULTS;
+        Scenario {
+            irs_gain_max_db: Some(self.irs_gain_max_db.unwrap_or(d.gain_max_db)),
+            irs_noise_dbm: Some(self.irs_noise_dbm.unwrap_or(d.noise_dbm)),
+            irs_power_budget_dbm: Some(self.irs_power_budget_dbm.unwrap_or(d.power_budget_dbm)),
+            irs_element_power_w: Some(self.irs_element_power_w.unwrap_or(d.element_power_w)),
+            irs_amplifier_efficiency: Some(
+                self.irs_amplifier_efficiency
+                    .unwrap_or(d.amplifier_efficiency),
+            ),
             ..self.clone()
         }
     }
@@ -575,6 +682,12 @@ const OPTIONAL_KEYS: &[&str] = &[
     "irs_amplitude_min",
     "irs_amplitude_phase_rad",
     "irs_amplitude_steepness",
+    "irs_mode",
+    "irs_gain_max_db",
+    "irs_noise_dbm",
+    "irs_power_budget_dbm",
+    "irs_element_power_w",
+    "irs_amplifier_efficiency",
     "min_throughput_bits",
     "jammer_position",
     "jammer_power_dbm",
@@ -596,6 +709,11 @@ pub const CLEARABLE_KEYS: &[&str] = &[
     "irs_amplitude_min",
     "irs_amplitude_phase_rad",
     "irs_amplitude_steepness",
+    "irs_gain_max_db",
+    "irs_noise_dbm",
+    "irs_power_budget_dbm",
+    "irs_element_power_w",
+    "irs_amplifier_efficiency",
     "min_throughput_bits",
     "jammer_position",
     "jammer_power_dbm",

@@ -197,6 +197,46 @@ pub const RULES: &[Rule] = &[
         Field::OptionalNumber(|s| s.irs_amplitude_steepness)
     ),
     rule!(
+        "irs_gain_max_db",
+        "dB",
+        0.0,
+        40.0,
+        "an active element's largest power gain a_max² (absent: 10; with irs_mode = \"active\")",
+        Field::OptionalNumber(|s| s.irs_gain_max_db)
+    ),
+    rule!(
+        "irs_noise_dbm",
+        "dBm",
+        -300.0,
+        30.0,
+        "an active element's thermal noise σ_v² (absent: −70; with irs_mode = \"active\")",
+        Field::OptionalNumber(|s| s.irs_noise_dbm)
+    ),
+    rule!(
+        "irs_power_budget_dbm",
+        "dBm",
+        -100.0,
+        100.0,
+        "the active array's output-power budget P_A in every slot (absent: 10; with irs_mode = \"active\")",
+        Field::OptionalNumber(|s| s.irs_power_budget_dbm)
+    ),
+    rule!(
+        "irs_element_power_w",
+        "W",
+        0.0,
+        1.0,
+        "an active element's circuit power P_e (absent: 4.16e-4; with irs_mode = \"active\")",
+        Field::OptionalNumber(|s| s.irs_element_power_w)
+    ),
+    rule!(
+        "irs_amplifier_efficiency",
+        "",
+        1e-3,
+        1e12,
+        "the active array's amplifier efficiency η_A, output over drawn power (absent: 1/1.1; with irs_mode = \"active\")",
+        Field::OptionalNumber(|s| s.irs_amplifier_efficiency)
+    ),
+    rule!(
         "irs_spacing_m",
         "m",
         1e-6,
@@ -508,6 +548,12 @@ pub const CHOICES: &[Choice] = &[
               β(θ) = (1 − β_min)((sin(θ − φ) + 1)/2)^α + β_min (practical)",
     },
     Choice {
+        key: "irs_mode",
+        values: &["passive", "active"],
+        doc: "what an element does: reflect (passive, the default) or amplify, with its own \
+              noise and the array's output-power budget (active)",
+    },
+    Choice {
         key: "robust_objective",
         values: &["nominal", "mean", "worst"],
         doc: "what a solve maximizes: the EE at the nominal jammer positions (the default), \
@@ -568,6 +614,7 @@ impl Scenario {
 pub fn validate(s: &Scenario) -> Result<()> {
     check_jammers(s)?;
     check_amplitude(s)?;
+    check_active(s)?;
     for rule in RULES {
         rule.check(s)?;
     }
@@ -687,6 +734,63 @@ fn check_amplitude(s: &Scenario) -> Result<()> {
         )),
         _ => Ok(()),
     }
+}
+
+/// The active keys only with `irs_mode = "active"`, and an active IRS only where its model
+/// applies: with elements, ideal amplitudes (the practical law is a passive element's),
+/// continuous phases and the nominal objective (neither composes with the active update
+/// yet).
+fn check_active(s: &Scenario) -> Result<()> {
+    let given = [
+        ("irs_gain_max_db", s.irs_gain_max_db),
+        ("irs_noise_dbm", s.irs_noise_dbm),
+        ("irs_power_budget_dbm", s.irs_power_budget_dbm),
+        ("irs_element_power_w", s.irs_element_power_w),
+        ("irs_amplifier_efficiency", s.irs_amplifier_efficiency),
+    ];
+    if s.irs_mode.is_passive() {
+        return match given.into_iter().find(|(_, v)| v.is_some()) {
+            Some((key, Some(value))) => Err(Error::invalid(
+                key,
+                value,
+                "absent with irs_mode = \"passive\" (set irs_mode = \"active\" to use it)",
+            )),
+            _ => Ok(()),
+        };
+    }
+    let refuse = |key: &str, value: String, why: &str| Err(Error::invalid(key, value, why));
+    if s.irs_amplitude == super::IrsAmplitude::Practical {
+        return refuse(
+            "irs_amplitude",
+            "\"practical\"".into(),
+            "\"ideal\" with irs_mode = \"active\": the practical law ties a passive element's \
+             amplitude to its phase, and an active element sets both",
+        );
+    }
+    if let Some(b) = s.irs_phase_bits {
+        return refuse(
+            "irs_phase_bits",
+            b.to_string(),
+            "absent with irs_mode = \"active\": b-bit phases with amplifying elements are not \
+             modelled yet",
+        );
+    }
+    if !s.robust_objective.is_nominal() {
+        return refuse(
+            "robust_objective",
+            format!("\"{}\"", s.robust_objective),
+            "\"nominal\" with irs_mode = \"active\": the robust blocks do not model \
+             amplifying elements yet",
+        );
+    }
+    if s.irs_elements_x == 0 || s.irs_elements_z == 0 {
+        return refuse(
+            "irs_mode",
+            "\"active\"".into(),
+            "\"passive\" without IRS elements (irs_elements_x or irs_elements_z is 0)",
+        );
+    }
+    Ok(())
 }
 
 fn check_demands(s: &Scenario) -> Result<()> {

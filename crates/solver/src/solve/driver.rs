@@ -759,5 +759,6 @@ pub fn solve(
         baseline: options.baseline,
         wall_time_s: started.elapsed().as_secs_f64(),
         robust: None,
+        active: None,
     })
 }

@@ -2,6 +2,7 @@
 //! the waypoint pattern search that takes over where the trajectory's SCA stalls, and the
 //! driver that alternates them.
 
+pub mod active;
 pub mod chain;
 pub mod conic;
 pub mod driver;
@@ -15,7 +16,8 @@ pub mod trajectory;
 pub mod waypoints;
 
 pub use options::{
-    Baseline, Block, IterationRecord, Progress, RobustRecord, Solution, SolveOptions, Status,
+    ActiveRecord, Baseline, Binding, Block, IterationRecord, Progress, RobustRecord, Solution,
+    SolveOptions, Status,
 };
 
 use std::ops::ControlFlow;
@@ -23,8 +25,9 @@ use std::ops::ControlFlow;
 use crate::backend::Kernels;
 use crate::error::Result;
 
-/// Runs the alternating optimization of `scenario` on `kernels` ([`driver::solve`]); with a
-/// robust objective (`robust_objective = "mean"` or `"worst"`), from that nominal design on
+/// Runs the alternating optimization of `scenario` on `kernels` ([`driver::solve`]); with an
+/// active IRS, from the passive design of the same scenario on to the active one
+/// ([`active::solve`], on the host in f64); with a robust objective (`robust_objective = "mean"` or `"worst"`), from that nominal design on
 /// to the robust one ([`robust::solve`]: its phase steps run on `kernels` when they are a
 /// GPU's, every other part of its blocks on the host in f64).
 pub fn solve(
@@ -50,7 +53,11 @@ pub fn solve_with_progress(
     options: &SolveOptions,
     mut progress: Progress<'_>,
 ) -> Result<Solution> {
-    if scenario.robust_objective.is_nominal() {
+    if !scenario.irs_mode.is_passive() {
+        active::solve(scenario, options, |passive| {
+            driver::solve(passive, kernels, options, &mut progress)
+        })
+    } else if scenario.robust_objective.is_nominal() {
         driver::solve(scenario, kernels, options, &mut progress)
     } else {
         robust::solve(scenario, kernels, options, |nominal| {

@@ -317,6 +317,48 @@ pub struct Solution {
     /// With a robust objective: what it was and its in-sample value (`None` for the nominal
     /// objective).
     pub robust: Option<RobustRecord>,
+    /// With an active IRS: the amplitudes, each slot's output power and the energy's two
+    /// parts (`None` with a passive IRS).
+    pub active: Option<ActiveRecord>,
+}
+
+irs_uav_model::named_enum! {
+    /// Which of an active slot's constraints binds at the returned design.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum Binding as "binding" {
+        /// Neither: no element at a_max, the output below the budget.
+        Neither = "neither",
+        /// Some element at its largest amplitude a_max.
+        Gain = "gain",
+        /// The output-power budget P_A.
+        Budget = "budget",
+        /// Both.
+        Both = "both",
+    }
+}
+
+/// What an active solve (`solve::active`) returned beyond a passive design, written to
+/// `solution.json` as `active`: the design's phases are the coefficients' arguments, its
+/// `metrics` the EE over both energies.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ActiveRecord {
+    /// a_m of every element in every slot (N × M).
+    pub irs_amplitudes: Vec<Vec<f64>>,
+    /// The amplifiers' output power P_out in each slot, in W.
+    pub output_power_w: Vec<f64>,
+    /// Which constraint binds in each slot.
+    pub binding: Vec<Binding>,
+    /// The propulsion energy, in J.
+    pub propulsion_energy_j: f64,
+    /// The IRS's energy δ Σ_n (M P_e + P_out\[n\] / η_A), in J.
+    pub irs_energy_j: f64,
+    /// The EE of the passive design the active rounds started from (a passive IRS of the
+    /// same scenario), in bit/J.
+    pub passive_bits_per_j: f64,
+    /// Rounds of the active blocks that ran.
+    pub rounds: usize,
+    /// The EE before the first round and after each, in bit/J.
+    pub history_bits_per_j: Vec<f64>,
 }
 
 /// What a robust solve (`solve::robust`) optimized and reached, written to

@@ -1,5 +1,4 @@
-//! One slot's active-IRS update (docs/model.md, "Active IRS: the physics and the per-slot
-//! update"): the
+//! One slot's active-IRS update (docs/model.md, "Active IRS", its per-slot update): the
 //! reflection coefficients u (amplitudes and phases) that maximize the served device's SINR
 //! with |u_m| ≤ a_max and the output-power budget Σ_m w_m |u_m|² ≤ P_A.
 //!
@@ -17,7 +16,7 @@
 
 use num_complex::Complex64;
 
-use super::mm_slot::Spectrum;
+use super::mm_slot::{MIN_CURVATURE, Spectrum};
 use crate::model::Links;
 use crate::model::active::ActiveIrs;
 use crate::model::channel::Source;
@@ -165,6 +164,13 @@ impl<'a> ActiveSlot<'a> {
 
     /// One Dinkelbach-MM step from the feasible `u`: the surrogate's maximizer.
     pub fn step(&self, u: &[Complex64]) -> Vec<Complex64> {
+        self.step_with(u, 1.0)
+    }
+
+    /// The step with the curvature `scale` λ, `scale` in (0, 1]: at 1 the MM step, which
+    /// never lowers the ratio; below 1 a longer step, which may.
+    fn step_with(&self, u: &[Complex64], scale: f64) -> Vec<Complex64> {
+        let lambda = scale * self.lambda;
         let s_k = Self::combine(self.c_k, &self.x_k, u);
         let s_j: Vec<Complex64> = self
             .c_j
@@ -181,13 +187,13 @@ impl<'a> ActiveSlot<'a> {
                     .zip(&s_j)
                     .map(|(x, s)| x[m].conj() * s)
                     .sum();
-                s_k * self.x_k[m].conj() - eta * (gamma - self.lambda * u[m])
+                s_k * self.x_k[m].conj() - eta * (gamma - lambda * u[m])
             })
             .collect();
         let alpha: Vec<f64> = self
             .noise_weight
             .iter()
-            .map(|v| eta * (self.lambda + v))
+            .map(|v| eta * (lambda + v))
             .collect();
         let at = |mu: f64| -> Vec<Complex64> {
             omega
@@ -235,21 +241,32 @@ impl<'a> ActiveSlot<'a> {
         self.feasible(&at(hi))
     }
 
-    /// Dinkelbach-MM from `init` (made [feasible](ActiveSlot::feasible)): steps until the
-    /// ratio rises by less than `tolerance`, relative, or after `max_steps`.
+    /// Dinkelbach-MM from `init` (made [feasible](ActiveSlot::feasible)) with an adaptive
+    /// curvature, as the passive kernel's `adaptive` method: each step uses `scale` λ,
+    /// `scale` starting at 1 (the MM step); a step that does not lower the ratio is taken and
+    /// halves `scale` (down to [`MIN_CURVATURE`]), one that would is not taken and quadruples
+    /// it (up to 1, where no step lowers the ratio). Stops when a taken step raises the ratio
+    /// by at most `tolerance`, relative, when the MM step itself cannot raise it, or after
+    /// `max_steps` steps, rejected ones included.
     pub fn optimize(&self, init: &[Complex64], max_steps: usize, tolerance: f64) -> ActiveOutcome {
         let mut u = self.feasible(init);
         let mut ratio = self.ratio(&u);
         let mut trace = vec![ratio];
+        let mut scale: f64 = 1.0;
         for _ in 0..max_steps {
-            let next = self.step(&u);
+            let next = self.step_with(&u, scale);
             let r = self.ratio(&next);
             if r < ratio || r.is_nan() {
-                break; // rounding at the optimum: keep the better point
+                if scale >= 1.0 {
+                    break; // rounding at the optimum: keep the better point
+                }
+                scale = (scale * 4.0).min(1.0);
+                continue;
             }
             let gain = r - ratio;
             (u, ratio) = (next, r);
             trace.push(ratio);
+            scale = (scale * 0.5).max(MIN_CURVATURE);
             if gain <= tolerance * ratio {
                 break;
             }

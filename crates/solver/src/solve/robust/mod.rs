@@ -501,5 +501,6 @@ pub fn solve(
             rounds,
             objective_history_bits_per_j: objective_history,
         }),
+        active: None,
     })
 }
