@@ -24,8 +24,11 @@ use crate::model::channel::Source;
 /// The relative margin on λ_max, so that rounding in its eigendecomposition cannot make the
 /// jamming's bound fall below the jamming.
 const LAMBDA_MARGIN: f64 = 1e-9;
-/// Bisection steps on the budget's multiplier: the bracket shrinks by 2^-100.
+/// Most steps of the search for the budget's multiplier.
 const BISECTION_STEPS: usize = 100;
+/// The search for the budget's multiplier stops once the output fills the budget to within
+/// this fraction of it (from below).
+const BUDGET_FILL: f64 = 1e-13;
 
 /// One slot's problem in W: s_k(u) = c_k + Σ_m x_{k,m} u_m (the device's channel at 1 W), each
 /// s_j(u) = c_j + Σ_m x_{j,m} u_m (jammer j's, times √P_j), the IRS noise's weights
@@ -226,16 +229,39 @@ impl<'a> ActiveSlot<'a> {
             .zip(&self.budget_weight)
             .map(|(w, b)| w.norm_sqr() / b)
             .sum();
+        // The Illinois variant of regula falsi on B(μ) − P_A, bracketed by [lo, hi] with hi
+        // always within the budget: superlinear where B is smooth, and a bisection step
+        // wherever the secant leaves the bracket.
+        let excess = |mu: f64| self.output_power_w(&at(mu)) - self.budget_w;
         let (mut lo, mut hi) = (0.0, (spare / self.budget_w).sqrt());
+        let (mut f_lo, mut f_hi) = (excess(lo), excess(hi));
+        let mut kept = 0i8; // which end the last two steps kept: -1 lo moved, 1 hi moved
         for _ in 0..BISECTION_STEPS {
-            let mid = 0.5 * (lo + hi);
+            if f_hi >= -BUDGET_FILL * self.budget_w {
+                break; // within the budget and filling it to 1e-13
+            }
+            let secant = (lo * f_hi - hi * f_lo) / (f_hi - f_lo);
+            let mid = if secant > lo && secant < hi {
+                secant
+            } else {
+                0.5 * (lo + hi)
+            };
             if mid <= lo || mid >= hi {
                 break;
             }
-            if self.output_power_w(&at(mid)) <= self.budget_w {
-                hi = mid;
+            let f = excess(mid);
+            if f <= 0.0 {
+                (hi, f_hi) = (mid, f);
+                if kept == 1 {
+                    f_lo *= 0.5;
+                }
+                kept = 1;
             } else {
-                lo = mid;
+                (lo, f_lo) = (mid, f);
+                if kept == -1 {
+                    f_hi *= 0.5;
+                }
+                kept = -1;
             }
         }
         self.feasible(&at(hi))
