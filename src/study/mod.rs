@@ -24,7 +24,8 @@ use std::path::{Path, PathBuf};
 
 use crate::backend::Kernels;
 use crate::error::Result;
-use crate::model::{Design, Links};
+use crate::model::Links;
+use crate::model::active::{self, ActiveIrs};
 use crate::scenario::{IrsChannel, PRESETS, Scenario};
 use crate::solve::{Baseline, SolveOptions, Status, solve};
 pub use drops::{Drops, Region};
@@ -537,7 +538,7 @@ fn solve_unit(study: &Study, unit: &Unit, kernels: &dyn Kernels, out: &Path) -> 
     row.energy_j = Some(sol.metrics.energy_j);
     row.flight_length_m = Some(sol.design.flight_length_m());
     row.iterations = Some(sol.history.len() - 1);
-    match exact_model_ee(&sol.scenario, &sol.design) {
+    match exact_model_ee(&sol) {
         Ok(ee) => row.exact_ee_bits_per_j = Some(ee),
         Err(e) => row.error = Some(format!("exact-model evaluation: {e}")),
     }
@@ -573,14 +574,24 @@ fn rescore(mut sol: crate::Solution, scenario: &Scenario) -> Result<crate::Solut
     Ok(sol)
 }
 
-/// EE of `design` in the exact (near-field) version of `scenario`, on the f64 model.
-fn exact_model_ee(scenario: &Scenario, design: &Design) -> Result<f64> {
+/// EE of `sol`'s design in the exact (near-field) version of its scenario, on the f64 model:
+/// an active design with its amplitudes and the elements' noise.
+fn exact_model_ee(sol: &crate::Solution) -> Result<f64> {
     let exact = Scenario {
         irs_channel: IrsChannel::NearField,
-        ..scenario.clone()
+        ..sol.scenario.clone()
     };
     let links = Links::new(&exact);
-    Ok(crate::model::exact_metrics(&exact, &links, design)?.energy_efficiency_bits_per_j)
+    let metrics = match (ActiveIrs::of(&exact), &sol.active) {
+        (Some(irs), Some(record)) => {
+            let u = active::coefficients(&record.irs_amplitudes, &sol.design.irs_phases_rad);
+            let m = irs.evaluate(&exact, &links, &sol.design, &u).metrics;
+            crate::model::feasibility::check_metrics(&m)?;
+            m
+        }
+        _ => crate::model::exact_metrics(&exact, &links, &sol.design)?,
+    };
+    Ok(metrics.energy_efficiency_bits_per_j)
 }
 
 /// Solves `units` of `study` on the shared cached runner, as `run` describes (`run.cache`,

@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use irs_uav::Scenario;
 use irs_uav::backend::cpu::CpuKernels;
 use irs_uav::study::{self, Region, Shard, Study, StudyOptions, stats};
 
@@ -711,5 +712,46 @@ seed = 7
             Some(report.mean_bits_per_j)
         );
         assert_eq!(row.jammer_error_p5_bits_per_j, Some(report.p5_bits_per_j));
+    }
+}
+
+/// A grid over the active IRS's budget: each point's EE is the direct active solve's, and
+/// its exact-model column scores the active design with its amplitudes and the elements'
+/// noise, in the near-field version of the scenario.
+#[test]
+fn an_active_grid_solves_and_scores_the_active_model() {
+    let dir = temp_dir("active-grid");
+    let text = "name = \"active\"\nscenario = \"paper-b\"\ndesigns = [\"irs\"]\n\n[grid]\nirs_mode = [\"active\"]\nirs_power_budget_dbm = [0.0, 10.0]\n";
+    let study = Study::load(&write_study(&dir, "s.toml", text)).unwrap();
+    let out = dir.join("out");
+    let (results, complete) =
+        study::run(&study, &CpuKernels::new(), &options(&out, false, None)).unwrap();
+    assert!(complete && results.failed() == 0);
+    let (head, rows) = csv(&out.join("sweep.csv"));
+    let col = |name: &str| head.iter().position(|h| h == name).unwrap();
+    for (row, budget) in rows.iter().zip(["0", "10"]) {
+        let s = Scenario::preset("paper-b")
+            .unwrap()
+            .with_overrides(&[
+                "irs_mode=\"active\"",
+                &format!("irs_power_budget_dbm={budget}"),
+            ])
+            .unwrap();
+        let direct =
+            irs_uav::solve(&s, &CpuKernels::new(), &irs_uav::SolveOptions::default()).unwrap();
+        let ee: f64 = row[col("energy_efficiency_bits_per_j")].parse().unwrap();
+        assert_eq!(ee, direct.metrics.energy_efficiency_bits_per_j);
+        let mut near = direct.scenario.clone();
+        near.irs_channel = irs_uav::scenario::IrsChannel::NearField;
+        let record = direct.active.as_ref().unwrap();
+        let u = irs_uav::model::active::coefficients(
+            &record.irs_amplitudes,
+            &direct.design.irs_phases_rad,
+        );
+        let irs = irs_uav::model::active::ActiveIrs::of(&near).unwrap();
+        let links = irs_uav::model::Links::new(&near);
+        let exact = irs.evaluate(&near, &links, &direct.design, &u).metrics;
+        let column: f64 = row[col("exact_ee_bits_per_j")].parse().unwrap();
+        assert!((column / exact.energy_efficiency_bits_per_j - 1.0).abs() < 1e-12);
     }
 }
