@@ -650,3 +650,31 @@ fn active_refuses_what_it_does_not_model() {
         assert!(err.contains(key), "{overrides:?}: {err}");
     }
 }
+
+/// Above the inline limit an active solution's amplitudes go to `irs_amplitudes.npy` beside
+/// the phases' NPY, named by `active.irs_amplitudes_file`, and read back exactly; below it the
+/// file of an earlier, larger solve is removed.
+#[test]
+fn amplitudes_go_to_npy_with_the_phases() {
+    let solution = active_solve("paper-a", &[]);
+    let dir = std::env::temp_dir().join(format!("irs-uav-active-npy-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    irs_uav::output::write_solution_inline_up_to(&dir, &solution, 0).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("solution.json")).unwrap()).unwrap();
+    let record = &json["active"];
+    assert_eq!(record["irs_amplitudes_file"], "irs_amplitudes.npy");
+    assert!(record.get("irs_amplitudes").is_none());
+    let back = irs_uav::output::read_phases_npy(&dir.join("irs_amplitudes.npy")).unwrap();
+    assert_eq!(back, solution.active.as_ref().unwrap().irs_amplitudes);
+    irs_uav::output::write_solution(&dir, &solution).unwrap();
+    assert!(!dir.join("irs_amplitudes.npy").exists());
+    assert!(!dir.join("irs_phases.npy").exists());
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("solution.json")).unwrap()).unwrap();
+    assert_eq!(
+        json["active"]["irs_amplitudes"].as_array().unwrap().len(),
+        40
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
