@@ -406,6 +406,8 @@ fn override_item() -> impl Strategy<Value = String> {
                 }
             })
         }),
+        // The active IRS, so that the fuzzed active keys of other items reach its solve.
+        1 => Just("irs_mode=\"active\"".to_string()),
         1 => prop_oneof![
             Just("slot_s".to_string()),
             Just("=3".to_string()),
