@@ -678,3 +678,28 @@ fn amplitudes_go_to_npy_with_the_phases() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A demand the active rounds cannot meet at a small budget is refused naming the key and the
+/// budget, not reported as a solver defect.
+#[test]
+fn an_unmet_demand_at_a_small_budget_is_refused() {
+    let s = Scenario::preset("paper-b")
+        .unwrap()
+        .with_overrides(&[
+            "irs_mode=\"active\"",
+            "irs_power_budget_dbm=0",
+            "min_throughput_bits=2e6",
+        ])
+        .unwrap();
+    let err =
+        irs_uav::solve(&s, &CpuKernels::new(), &irs_uav::SolveOptions::default()).unwrap_err();
+    assert!(
+        matches!(err, irs_uav::Error::InvalidParameter { .. }),
+        "{err}"
+    );
+    let text = err.to_string();
+    assert!(
+        text.contains("min_throughput_bits") && text.contains("P_A = 0 dBm"),
+        "{text}"
+    );
+}

@@ -6,7 +6,7 @@
 //!    within the budget, so no slot's SINR falls;
 //! 2. every device's powers by water-filling with each slot's cap, the lesser of p_max and
 //!    the power that fills the budget ([`ActiveIrs::power_cap_w`]); the old powers meet the
-//!    new caps, so no device's bits fall, and a demand the passive design met stays met.
+//!    new caps, so no device's bits fall. A demand the rounds do not meet is refused.
 
 use num_complex::Complex64;
 use rayon::prelude::*;
@@ -69,7 +69,24 @@ pub fn solve(
         .iter()
         .map(|&x| metrics::slot_bits(scenario, x))
         .collect();
-    feasibility::check_demands(scenario, &state.design, &slot_bits)?;
+    // The rounds keep the passive schedule and give each device the most bits its slots
+    // allow; a demand they cannot meet needs another budget (or another schedule, which the
+    // active rounds do not search).
+    feasibility::check_demands(scenario, &state.design, &slot_bits).map_err(|e| match e {
+        Error::Infeasible { what } => Error::invalid(
+            "min_throughput_bits",
+            what,
+            format!(
+                "demands an active IRS with P_A = {} dBm meets on the passive design's \
+                 schedule (raise irs_power_budget_dbm, or lower the demand)",
+                scenario
+                    .with_active_defaults()
+                    .irs_power_budget_dbm
+                    .unwrap_or_default()
+            ),
+        ),
+        e => e,
+    })?;
     feasibility::check_metrics(&state.eval.metrics)?;
     let record = state.record(passive_bits_per_j, history);
     Ok(Solution {
