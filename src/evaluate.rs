@@ -165,14 +165,7 @@ pub fn read_design(path: &Path) -> Result<DesignFile> {
         .map_err(|e| invalid(format!("a readable solution.json ({e})")))?;
     let file = parse_design(&text)
         .map_err(|e| invalid(format!("a solution.json written by irs-uav solve ({e})")))?;
-    if !file.scenario.irs_mode.is_passive() {
-        return Err(invalid(
-            "the design of a passive IRS: this one's scenario has irs_mode = \"active\", \
-             whose figures its solution.json holds (`metrics`, `active`); evaluate and check \
-             do not re-score active designs yet"
-                .into(),
-        ));
-    }
+    passive_only(&file.scenario)?;
     let irs_phases_rad = match (file.irs_phases_rad, file.irs_phases_file) {
         (Some(phases), None) => phases,
         (None, Some(name)) => {
@@ -230,12 +223,28 @@ pub fn ensure_apart(design_file: &Path, out: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Refuses an active IRS where only a passive one is scored (`evaluate`, `check`, the
+/// jammer-position error): an active design's figures are in its `solution.json` (`metrics`,
+/// `active`), and re-scoring one is not supported yet.
+pub fn passive_only(scenario: &Scenario) -> Result<()> {
+    if scenario.irs_mode.is_passive() {
+        return Ok(());
+    }
+    Err(Error::invalid(
+        "irs_mode",
+        "active",
+        "\"passive\" to evaluate or check a design: an active design's figures are in its \
+         solution.json (`metrics`, `active`), and re-scoring one is not supported yet",
+    ))
+}
+
 /// Evaluates `design` under `scenario` on the exact f64 model. The scenario is validated,
 /// and the design must fit it (N, K and M) and satisfy every one of its constraints; the
 /// error names the first that does not hold.
 pub fn evaluate(scenario: &Scenario, design: Design, baseline: Baseline) -> Result<Solution> {
     let started = std::time::Instant::now();
     scenario.validate()?;
+    passive_only(scenario)?;
     let refused = |allowed: String| Error::InvalidParameter {
         name: "--design".into(),
         value: "the given design".into(),
@@ -395,6 +404,7 @@ pub fn jammer_error(
     use rayon::prelude::*;
     validate_jammer_error(radius_m, samples)?;
     scenario.validate()?;
+    passive_only(scenario)?;
     feasibility::check(scenario, design).map_err(|e| {
         Error::invalid(
             "design",

@@ -160,6 +160,25 @@ def test_the_practical_phase_shift_model_beats_ideal_phases_rescored():
         irs_uav.solve("paper-a", **QUICK, irs_amplitude_min=0.2)
 
 
+def test_an_active_irs_is_a_scenario_key_like_any_other():
+    # The active record comes back as in solution.json: amplitudes within a_max, every
+    # slot's output within the budget, the EE over both energies; evaluate refuses the design.
+    r = irs_uav.solve("paper-b", irs_mode="active", irs_power_budget_dbm=10.0)
+    active = r["active"]
+    assert r["scenario"]["irs_mode"] == "active"
+    assert r["scenario"]["irs_noise_dbm"] == -70.0
+    a_max = 10 ** (r["scenario"]["irs_gain_max_db"] / 20)
+    assert max(max(row) for row in active["irs_amplitudes"]) <= a_max * (1 + 1e-12)
+    assert max(active["output_power_w"]) <= 1e-2 * (1 + 1e-9)
+    energy = active["propulsion_energy_j"] + active["irs_energy_j"]
+    assert r["metrics"]["energy_j"] == pytest.approx(energy, rel=1e-12)
+    assert r["metrics"]["energy_efficiency_bits_per_j"] > active["passive_bits_per_j"]
+    with pytest.raises(ValueError, match="irs_mode"):
+        irs_uav.solve("paper-b", irs_noise_dbm=-70.0)
+    with pytest.raises(ValueError, match="active"):
+        irs_uav.evaluate(r)
+
+
 def test_the_gil_is_released_during_a_solve():
     """A Python thread keeps counting while another thread solves."""
     done = threading.Event()

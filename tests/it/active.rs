@@ -703,3 +703,26 @@ fn an_unmet_demand_at_a_small_budget_is_refused() {
         "{text}"
     );
 }
+
+/// `evaluate` (and the jammer-position error) refuse an active scenario rather than score a
+/// design with the passive model.
+#[test]
+fn evaluate_refuses_an_active_scenario() {
+    let passive = Scenario::preset("paper-a").unwrap();
+    let design = irs_uav::solve(
+        &passive,
+        &CpuKernels::new(),
+        &irs_uav::SolveOptions::default(),
+    )
+    .unwrap()
+    .design;
+    let active = passive.with_overrides(&["irs_mode=\"active\""]).unwrap();
+    let err = irs_uav::evaluate::evaluate(&active, design.clone(), irs_uav::Baseline::None)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("irs_mode"), "{err}");
+    let err = irs_uav::evaluate::jammer_error(&active, &design, 1.0, 10, 1)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("irs_mode"), "{err}");
+}
