@@ -25,7 +25,6 @@ use std::path::{Path, PathBuf};
 use crate::backend::Kernels;
 use crate::error::Result;
 use crate::model::Links;
-use crate::model::active::{self, ActiveIrs};
 use crate::scenario::{IrsChannel, PRESETS, Scenario};
 use crate::solve::{Baseline, SolveOptions, Status, solve};
 pub use drops::{Drops, Region};
@@ -582,14 +581,12 @@ fn exact_model_ee(sol: &crate::Solution) -> Result<f64> {
         ..sol.scenario.clone()
     };
     let links = Links::new(&exact);
-    let metrics = match (ActiveIrs::of(&exact), &sol.active) {
-        (Some(irs), Some(record)) => {
-            let u = active::coefficients(&record.irs_amplitudes, &sol.design.irs_phases_rad);
-            let m = irs.evaluate(&exact, &links, &sol.design, &u).metrics;
-            crate::model::feasibility::check_metrics(&m)?;
-            m
+    let metrics = match sol.active_evaluation(&exact, &links) {
+        Some(eval) => {
+            crate::model::feasibility::check_metrics(&eval.metrics)?;
+            eval.metrics
         }
-        _ => crate::model::exact_metrics(&exact, &links, &sol.design)?,
+        None => crate::model::exact_metrics(&exact, &links, &sol.design)?,
     };
     Ok(metrics.energy_efficiency_bits_per_j)
 }

@@ -8,7 +8,7 @@ use irs_uav::backend::cpu::CpuKernels;
 use irs_uav::backend::cpu::active::ActiveSlot;
 use irs_uav::backend::{PhaseSettings, PhaseTask};
 use irs_uav::model::Links;
-use irs_uav::model::active::ActiveIrs;
+use irs_uav::model::active::{self, ActiveIrs};
 use irs_uav::model::channel::Source;
 use irs_uav::solve::phase;
 use num_complex::Complex64;
@@ -540,20 +540,17 @@ fn active_solves_recompute_by_hand() {
             let links = Links::new(s);
             let d = &solution.design;
             let record = solution.active.as_ref().unwrap();
+            let coefficients = active::coefficients(&record.irs_amplitudes, &d.irs_phases_rad);
             let (mut bits, mut irs_j) = (0.0, 0.0);
             for (n, &k) in d.schedule.iter().enumerate() {
-                let u: Vec<Complex64> = record.irs_amplitudes[n]
-                    .iter()
-                    .zip(&d.irs_phases_rad[n])
-                    .map(|(a, t)| Complex64::from_polar(*a, *t))
-                    .collect();
+                let u = &coefficients[n];
                 assert!(
                     record.irs_amplitudes[n]
                         .iter()
                         .all(|a| (0.0..=irs.gain_max * (1.0 + 1e-12)).contains(a))
                 );
                 let p = d.power_w[k][n];
-                let (ratio, out) = by_hand(&links, &irs, &d.trajectory[n + 1], k, p, &u);
+                let (ratio, out) = by_hand(&links, &irs, &d.trajectory[n + 1], k, p, u);
                 assert!(
                     out <= irs.budget_w * (1.0 + 1e-9),
                     "{preset} {budget:?}: slot {n}"
@@ -600,15 +597,12 @@ fn active_solves_compose_with_demands_near_field_and_two_jammers() {
         let irs = ActiveIrs::of(s).unwrap();
         let links = Links::new(s);
         let record = solution.active.as_ref().unwrap();
+        let coefficients = active::coefficients(&record.irs_amplitudes, &d.irs_phases_rad);
         let mut device_bits = vec![0.0; s.devices()];
         for (n, &k) in d.schedule.iter().enumerate() {
-            let u: Vec<Complex64> = record.irs_amplitudes[n]
-                .iter()
-                .zip(&d.irs_phases_rad[n])
-                .map(|(a, t)| Complex64::from_polar(*a, *t))
-                .collect();
+            let u = &coefficients[n];
             let p = d.power_w[k][n];
-            let (ratio, out) = by_hand(&links, &irs, &d.trajectory[n + 1], k, p, &u);
+            let (ratio, out) = by_hand(&links, &irs, &d.trajectory[n + 1], k, p, u);
             assert!(out <= irs.budget_w * (1.0 + 1e-9));
             device_bits[k] += s.slot_s * s.bandwidth_hz * (1.0 + p * ratio).log2();
         }

@@ -4,7 +4,6 @@ use plotters::style::RGBColor;
 
 use crate::backend::cpu::channel_gain;
 use crate::model::Links;
-use crate::model::active::{self, ActiveIrs};
 use crate::solve::Solution;
 
 /// At most this many slots are drawn; above it every `stride`-th slot is.
@@ -104,12 +103,9 @@ fn slot_sinr(
 ) -> Vec<f64> {
     let d = &solution.design;
     let links = Links::new(&solution.scenario);
-    if let (Some(irs), Some(record)) = (ActiveIrs::of(&solution.scenario), &solution.active) {
+    if let Some(eval) = solution.active_evaluation(&solution.scenario, &links) {
         // An active design's SINR: its amplitudes and the elements' noise, as its metrics.
-        let reflections = active::coefficients(&record.irs_amplitudes, &d.irs_phases_rad);
-        let sinr = irs
-            .evaluate(&solution.scenario, &links, d, &reflections)
-            .sinr;
+        let sinr = eval.sinr;
         return drawn
             .iter()
             .zip(device)

@@ -46,6 +46,12 @@ pub fn coefficients(amplitudes: &[Vec<f64>], phases: &[Vec<f64>]) -> Vec<Vec<Com
         .collect()
 }
 
+/// Σ_m weights\[m\] |u_m|²: the elements' noise at the UAV with [`ActiveIrs::noise_weights`],
+/// the amplifiers' output with [`ActiveIrs::budget_weights`].
+pub fn weighted_power(weights: &[f64], u: &[Complex64]) -> f64 {
+    weights.iter().zip(u).map(|(w, u)| w * u.norm_sqr()).sum()
+}
+
 /// The parameters of an active IRS, in linear units.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ActiveIrs {
@@ -82,11 +88,7 @@ impl ActiveIrs {
     /// The noise the elements add at the UAV, σ_v² Σ_m |g_m u_m|², in W, from the IRS → UAV
     /// channel `irs_uav` (g_m, M entries) and the reflection coefficients `u`.
     pub fn irs_noise_w(&self, irs_uav: &[Complex64], u: &[Complex64]) -> f64 {
-        self.noise_weights(irs_uav)
-            .iter()
-            .zip(u)
-            .map(|(v, u)| v * u.norm_sqr())
-            .sum()
+        weighted_power(&self.noise_weights(irs_uav), u)
     }
 
     /// Each element's weight in the noise at the UAV, ν_m = σ_v² |g_m|², from the IRS → UAV
@@ -118,7 +120,7 @@ impl ActiveIrs {
     /// The amplifier's output power P_out = Σ_m a_m² w_m, given the [budget
     /// weights](ActiveIrs::budget_weights) `weights`, in W.
     pub fn output_power_w(weights: &[f64], u: &[Complex64]) -> f64 {
-        weights.iter().zip(u).map(|(w, u)| w * u.norm_sqr()).sum()
+        weighted_power(weights, u)
     }
 
     /// The IRS's energy over slots of `slot_s` seconds with `elements` elements and the

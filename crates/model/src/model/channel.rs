@@ -58,6 +58,13 @@ pub struct Gains {
     pub jammer: Vec<Vec<f64>>,
 }
 
+/// A source's channel at the reflection coefficients `u`: its direct link plus
+/// Σ_i cascade\[i\] u_i (`cascade` from [`Links::cascade`], times whatever scale the caller
+/// works in).
+pub fn combine(direct: Complex64, cascade: &[Complex64], u: &[Complex64]) -> Complex64 {
+    direct + cascade.iter().zip(u).map(|(b, x)| b * x).sum::<Complex64>()
+}
+
 impl Links {
     /// Builds the links of `scenario`, computing the source–IRS responses once.
     pub fn new(scenario: &Scenario) -> Links {

@@ -726,13 +726,18 @@ fn check_amplitude(s: &Scenario) -> Result<()> {
         ("irs_amplitude_phase_rad", s.irs_amplitude_phase_rad),
         ("irs_amplitude_steepness", s.irs_amplitude_steepness),
     ];
-    match given.into_iter().find(|(_, v)| v.is_some()) {
-        Some((key, Some(value))) => Err(Error::invalid(
-            key,
-            value,
-            "absent with irs_amplitude = \"ideal\" (set irs_amplitude = \"practical\" to use it)",
-        )),
-        _ => Ok(()),
+    refuse_given(
+        &given,
+        "absent with irs_amplitude = \"ideal\" (set irs_amplitude = \"practical\" to use it)",
+    )
+}
+
+/// The first of `given` (key, value) that is present, refused as `allowed` says: a mode's
+/// parameters outside that mode.
+fn refuse_given(given: &[(&str, Option<f64>)], allowed: &str) -> Result<()> {
+    match given.iter().find_map(|(key, v)| v.map(|v| (*key, v))) {
+        Some((key, value)) => Err(Error::invalid(key, value, allowed)),
+        None => Ok(()),
     }
 }
 
@@ -749,14 +754,10 @@ fn check_active(s: &Scenario) -> Result<()> {
         ("irs_amplifier_efficiency", s.irs_amplifier_efficiency),
     ];
     if s.irs_mode.is_passive() {
-        return match given.into_iter().find(|(_, v)| v.is_some()) {
-            Some((key, Some(value))) => Err(Error::invalid(
-                key,
-                value,
-                "absent with irs_mode = \"passive\" (set irs_mode = \"active\" to use it)",
-            )),
-            _ => Ok(()),
-        };
+        return refuse_given(
+            &given,
+            "absent with irs_mode = \"passive\" (set irs_mode = \"active\" to use it)",
+        );
     }
     let refuse = |key: &str, value: String, why: &str| Err(Error::invalid(key, value, why));
     if s.irs_amplitude == super::IrsAmplitude::Practical {

@@ -10,7 +10,8 @@ use serde::{Deserialize, Serialize};
 use super::trajectory::DinkelbachSettings;
 use crate::backend::PhaseSettings;
 use crate::error::{Error, Result};
-use crate::model::{Design, Metrics};
+use crate::model::active::{ActiveEvaluation, ActiveIrs, coefficients};
+use crate::model::{Design, Links, Metrics};
 use crate::scenario::{RobustObjective, Scenario};
 
 /// The designs users compare the full method with.
@@ -320,6 +321,21 @@ pub struct Solution {
     /// With an active IRS: the amplitudes, each slot's output power and the energy's two
     /// parts (`None` with a passive IRS).
     pub active: Option<ActiveRecord>,
+}
+
+impl Solution {
+    /// With an active record, the design scored by the active model of `scenario` (its own,
+    /// or another geometry's, such as the near-field version): its amplitudes, the phases and
+    /// the elements' noise. `None` for a passive solution or a passive `scenario`.
+    pub fn active_evaluation(
+        &self,
+        scenario: &Scenario,
+        links: &Links,
+    ) -> Option<ActiveEvaluation> {
+        let (irs, record) = (ActiveIrs::of(scenario)?, self.active.as_ref()?);
+        let u = coefficients(&record.irs_amplitudes, &self.design.irs_phases_rad);
+        Some(irs.evaluate(scenario, links, &self.design, &u))
+    }
 }
 
 irs_uav_model::named_enum! {

@@ -18,8 +18,8 @@ use num_complex::Complex64;
 
 use super::mm_slot::{MIN_CURVATURE, Spectrum};
 use crate::model::Links;
-use crate::model::active::ActiveIrs;
-use crate::model::channel::Source;
+use crate::model::active::{ActiveIrs, weighted_power};
+use crate::model::channel::{Source, combine};
 
 /// The relative margin on λ_max, so that rounding in its eigendecomposition cannot make the
 /// jamming's bound fall below the jamming.
@@ -108,10 +108,6 @@ impl<'a> ActiveSlot<'a> {
         }
     }
 
-    fn combine(c: Complex64, x: &[Complex64], u: &[Complex64]) -> Complex64 {
-        c + x.iter().zip(u).map(|(x, u)| x * u).sum::<Complex64>()
-    }
-
     /// The SINR per watt of device power at the reflection coefficients `u`:
     /// |s_k|² / (Σ_j |s_j|² + σ_v² Σ_m |g_m u_m|² + σ²).
     pub fn ratio(&self, u: &[Complex64]) -> f64 {
@@ -119,21 +115,16 @@ impl<'a> ActiveSlot<'a> {
             .c_j
             .iter()
             .zip(&self.x_j)
-            .map(|(c, x)| Self::combine(*c, x, u))
+            .map(|(c, x)| combine(*c, x, u))
             .collect();
-        self.ratio_of(Self::combine(self.c_k, &self.x_k, u), &s_j, u)
+        self.ratio_of(combine(self.c_k, &self.x_k, u), &s_j, u)
     }
 
     /// The ratio from the amplitudes s_k and s_j at `u`: the link model's denominator with
     /// the elements' noise Σ_m ν_m |u_m|².
     fn ratio_of(&self, s_k: Complex64, s_j: &[Complex64], u: &[Complex64]) -> f64 {
         let jamming: f64 = s_j.iter().map(|s| s.norm_sqr()).sum();
-        let irs_noise: f64 = self
-            .noise_weight
-            .iter()
-            .zip(u)
-            .map(|(v, u)| v * u.norm_sqr())
-            .sum();
+        let irs_noise = weighted_power(&self.noise_weight, u);
         s_k.norm_sqr() / self.links.interference_amplified_w(jamming, irs_noise)
     }
 
@@ -174,12 +165,12 @@ impl<'a> ActiveSlot<'a> {
     /// never lowers the ratio; below 1 a longer step, which may.
     fn step_with(&self, u: &[Complex64], scale: f64) -> Vec<Complex64> {
         let lambda = scale * self.lambda;
-        let s_k = Self::combine(self.c_k, &self.x_k, u);
+        let s_k = combine(self.c_k, &self.x_k, u);
         let s_j: Vec<Complex64> = self
             .c_j
             .iter()
             .zip(&self.x_j)
-            .map(|(c, x)| Self::combine(*c, x, u))
+            .map(|(c, x)| combine(*c, x, u))
             .collect();
         let eta = self.ratio_of(s_k, &s_j, u);
         let omega: Vec<Complex64> = (0..u.len())

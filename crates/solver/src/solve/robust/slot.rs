@@ -25,7 +25,7 @@ use std::f64::consts::TAU;
 
 use crate::model::Links;
 use crate::model::amplitude::{Amplitude, coarse_to_fine};
-use crate::model::channel::Source;
+use crate::model::channel::{Source, combine};
 
 /// What one element's phase ranges over in a robust slot.
 pub enum PhaseSet<'a> {
@@ -230,10 +230,6 @@ pub fn jammer_gram(draws: &[Links]) -> Vec<Vec<f64>> {
 /// The phases `theta` as unit-modulus coefficients.
 fn unit(theta: &[f64]) -> Vec<Complex64> {
     crate::model::phasor::unit_phasors(theta)
-}
-
-fn combine(direct: Complex64, cascade: &[Complex64], u: &[Complex64]) -> Complex64 {
-    direct + cascade.iter().zip(u).map(|(b, x)| b * x).sum::<Complex64>()
 }
 
 impl<'a> SlotChannels<'a> {
